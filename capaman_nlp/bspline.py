@@ -1,0 +1,137 @@
+"""Clamped uniform B-splines in normalised time u = t / Tt in [0, 1].
+
+alpha(u) = sum_k p_k B_{k,d}(u), knots [0]*(d+1), 1/(n-d), ..., (n-d-1)/(n-d), [1]*(d+1)
+(n control points, degree d, n - d knot spans). Derivatives use the exact recursion
+on control points, d/du sum p_k B_{k,d} = sum q_k B_{k,d-1} with
+q_k = d (p_{k+1} - p_k) / (t_{k+d+1} - t_{k+1}), written as a matrix D_d (n-1 x n), so
+
+    d^j alpha/du^j (u) = B_{d-j}(u) D_{d-j+1} ... D_d p,        d^j alpha/dt^j = Tt^-j d^j alpha/du^j.
+
+For the cubic (d = 3) the third derivative is piecewise constant: the n - 3 entries of
+D_1 D_2 D_3 p are exactly the jerks du^3 on the n - 3 spans. (The uniform third
+difference (-p_k + 3p_(k+1) - 3p_(k+2) + p_(k+3)) (n-3)^3 is wrong on the spans next
+to the clamped ends, where the knots repeat.) For d > 3 they are the control points
+of the jerk spline and bound it (convex hull).
+
+Evaluation matrices are constant, so the NLP uses them as data: values at fixed
+samples are linear in the control points.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class ClampedBSpline:
+    """A clamped uniform B-spline basis with ``n`` control points of ``degree``."""
+
+    n: int
+    degree: int = 3
+
+    def __post_init__(self) -> None:
+        if self.degree < 1 or self.n < self.degree + 1:
+            raise ValueError(f"need n >= degree + 1 >= 2, got n={self.n}, degree={self.degree}")
+
+    @property
+    def spans(self) -> int:
+        """Number of non-empty knot spans."""
+        return self.n - self.degree
+
+    @cached_property
+    def knots(self) -> np.ndarray:
+        """(n + d + 1,) knot vector on [0, 1]."""
+        d = self.degree
+        inner = np.linspace(0.0, 1.0, self.spans + 1)
+        return np.concatenate([np.zeros(d), inner, np.ones(d)])
+
+    @cached_property
+    def breakpoints(self) -> np.ndarray:
+        """(spans + 1,) distinct knots 0 = u_0 < ... < u_S = 1."""
+        return np.linspace(0.0, 1.0, self.spans + 1)
+
+    def _diff_matrix(self, degree: int) -> np.ndarray:
+        """D_degree: control points of the derivative of a degree-``degree`` spline on the
+        same knot vector (with one fewer clamp at each end)."""
+        t = self.knots
+        n = self.n - (self.degree - degree)           # control points at this degree
+        off = self.degree - degree                     # knots dropped at each end
+        D = np.zeros((n - 1, n))
+        for k in range(n - 1):
+            span = t[off + k + degree + 1] - t[off + k + 1]
+            D[k, k], D[k, k + 1] = -degree / span, degree / span
+        return D
+
+    def derivative_control_map(self, order: int) -> np.ndarray:
+        """(n - order, n) map from control points to those of the ``order``-th derivative."""
+        M = np.eye(self.n)
+        for j in range(order):
+            M = self._diff_matrix(self.degree - j) @ M
+        return M
+
+    def _basis(self, u: np.ndarray, degree: int) -> np.ndarray:
+        """(len(u), n - (d - degree)) Cox-de Boor basis of ``degree`` on the trimmed knots."""
+        off = self.degree - degree
+        t = self.knots[off:len(self.knots) - off]
+        m = len(t) - 1                                  # degree-0 functions
+        u = np.clip(np.asarray(u, dtype=float).ravel(), 0.0, 1.0)
+        B = np.zeros((len(u), m))
+        # degree 0: half-open spans, the last non-empty span closed at u = 1
+        last = max(k for k in range(m) if t[k + 1] > t[k])
+        for k in range(m):
+            if t[k + 1] > t[k]:
+                B[:, k] = (u >= t[k]) & ((u < t[k + 1]) | ((k == last) & (u == t[k + 1])))
+        for d in range(1, degree + 1):
+            Bn = np.zeros((len(u), m - d))
+            for k in range(m - d):
+                left = t[k + d] - t[k]
+                right = t[k + d + 1] - t[k + 1]
+                if left > 0:
+                    Bn[:, k] += (u - t[k]) / left * B[:, k]
+                if right > 0:
+                    Bn[:, k] += (t[k + d + 1] - u) / right * B[:, k + 1]
+            B = Bn
+        return B
+
+    def basis_matrix(self, u: np.ndarray, order: int = 0) -> np.ndarray:
+        """(len(u), n) matrix A with d^order alpha/du^order (u_j) = (A p)_j.
+
+        Args:
+            u: sample points in [0, 1]; order: derivative order 0..degree.
+        """
+        if not 0 <= order <= self.degree:
+            raise ValueError(f"order must be in 0..{self.degree}, got {order}")
+        return self._basis(u, self.degree - order) @ self.derivative_control_map(order)
+
+    def span_jerk_matrix(self) -> np.ndarray:
+        """(n - 3, n) map p -> d^3 alpha/du^3 coefficients (per span, exact for d = 3)."""
+        return self.derivative_control_map(3)
+
+    def gauss_nodes(self, per_span: int) -> tuple[np.ndarray, np.ndarray]:
+        """Gauss-Legendre nodes and weights on [0, 1], ``per_span`` on each knot span.
+
+        Returns (u, w): (spans * per_span,) each; sum(w) = 1.
+        """
+        x, w = np.polynomial.legendre.leggauss(per_span)
+        b = self.breakpoints
+        h = np.diff(b)
+        u = (b[:-1, None] + h[:, None] * (x[None, :] + 1.0) / 2.0).ravel()
+        ww = (h[:, None] * w[None, :] / 2.0).ravel()
+        return u, ww
+
+
+def evaluate(spline: ClampedBSpline, control_points: np.ndarray, travel_time: float,
+             t: np.ndarray) -> list[np.ndarray]:
+    """alpha and its time derivatives 1..3 at times ``t`` [s].
+
+    Args:
+        control_points: (3, n) [rad]; travel_time: Tt [s]; t: (N,) times in [0, Tt].
+
+    Returns:
+        [alpha, alpha', alpha'', alpha'''], each (3, N), in rad, rad/s, rad/s^2, rad/s^3.
+    """
+    u = np.asarray(t, dtype=float) / travel_time
+    cp = np.asarray(control_points, dtype=float)
+    return [(spline.basis_matrix(u, k) @ cp.T).T / travel_time ** k for k in range(4)]

@@ -1,0 +1,45 @@
+"""Exception hierarchy of capaman_nlp.
+
+Every exception carries the data that explains it, so a caller (or the CLI) can
+print one precise line: which key of the problem, which value, what is wrong.
+"""
+from __future__ import annotations
+
+from typing import Any
+
+
+class CapamanError(Exception):
+    """Base class of every error raised on purpose by capaman_nlp."""
+
+
+class ProblemError(CapamanError, ValueError):
+    """A problem file or a problem value is invalid.
+
+    Attributes:
+        key: dotted key of the offending entry, e.g. ``"geometry.b"`` or
+            ``"limits.alpha_deg.1"``; ``"<file>"`` for file-level errors.
+        value: the offending value as read (or the path, for file errors).
+        reason: what is wrong with it, in a few words.
+    """
+
+    def __init__(self, key: str, value: Any, reason: str) -> None:
+        self.key = key
+        self.value = value
+        self.reason = reason
+        super().__init__(f"{key} = {value!r}: {reason}")
+
+
+class UnreachablePoseError(ProblemError):
+    """Crank angles for which the direct kinematics has no real solution."""
+
+
+class SolverError(CapamanError, RuntimeError):
+    """The solver could not be run at all (not raised for a merely infeasible problem).
+
+    Attributes:
+        status: short status string, e.g. ``"build_failed"``.
+    """
+
+    def __init__(self, status: str, message: str) -> None:
+        self.status = status
+        super().__init__(f"{status}: {message}")
