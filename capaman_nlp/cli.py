@@ -1,0 +1,102 @@
+"""Command line: ``python -m capaman_nlp {inspect,solve} ...``.
+
+Thin by design: parse, call the library, print, map outcomes to exit codes
+(0 success, 2 bad input, 3 solver failure or infeasible plan). No physics here.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+from typing import Sequence
+
+DEFAULT_PROBLEM = "problems/capaman_prototype.yaml"
+EXIT_OK, EXIT_INPUT, EXIT_FAILED = 0, 2, 3
+
+
+def _parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="python -m capaman_nlp",
+                                 description="Optimal trajectory planning for the CaPaMan parallel manipulator.")
+    sub = ap.add_subparsers(dest="command", required=True)
+
+    ins = sub.add_parser("inspect", help="start/end poses and the initial trajectory's E, J and torques")
+    ins.add_argument("--problem", default=DEFAULT_PROBLEM, help="problem YAML (default: %(default)s)")
+
+    sol = sub.add_parser("solve", help="plan the optimal trajectory (eq. 15) and write the results")
+    sol.add_argument("--problem", default=DEFAULT_PROBLEM, help="problem YAML (default: %(default)s)")
+    sol.add_argument("--model", choices=("simplified", "complete"), default="complete",
+                     help="inverse-dynamics model (default: %(default)s)")
+    sol.add_argument("--out", default=None, help="output folder (default: results/<problem>-<model>/)")
+    sol.add_argument("--start", choices=("initial",), default="initial",
+                     help="initial guess of IPOPT (default: %(default)s)")
+    sol.add_argument("--solver", choices=("ipopt",), default="ipopt", help="optimiser (default: %(default)s)")
+    sol.add_argument("--rng-seed", type=int, default=0,
+                     help="seed of every random choice (the default solver uses none)")
+    sol.add_argument("--hessian", choices=("limited-memory", "exact"), default="limited-memory",
+                     help="IPOPT Hessian (default: %(default)s)")
+    sol.add_argument("--nodes-per-span", type=int, default=None,
+                     help="Gauss-Legendre nodes per knot span (default: the problem's)")
+    sol.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
+    sol.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    return ap
+
+
+def _load(path: str):
+    from .problem import load_problem
+    return load_problem(path)
+
+
+def cmd_inspect(args: argparse.Namespace) -> int:
+    from .overview import overview
+    print(overview(_load(args.problem)))
+    return EXIT_OK
+
+
+def cmd_solve(args: argparse.Namespace) -> int:
+    from .exceptions import ProblemError
+    from .results import summary_table
+    from .solve import solve
+
+    t0 = time.perf_counter()
+    problem = _load(args.problem)
+    if args.nodes_per_span is not None and args.nodes_per_span < 1:
+        raise ProblemError("--nodes-per-span", args.nodes_per_span, "must be >= 1")
+    out = Path(args.out) if args.out else Path("results") / f"{problem.name}-{args.model}"
+    sol = solve(problem, args.model, start=args.start, hessian=args.hessian,
+                nodes_per_span=args.nodes_per_span)
+    sol.save(out, plots=not args.no_plots)
+    wall = time.perf_counter() - t0
+    if not args.quiet:
+        s = sol.solver
+        print(f"{problem.name}, {sol.model} model, energy = {problem.objective.energy} work")
+        print(summary_table(sol))
+        print(f"status: {sol.status} (IPOPT {s['return_status']}, {s['iterations']} iterations; "
+              f"build {s['build_time_s']:.2f} s, solve {s['solve_time_s']:.2f} s, "
+              f"total {wall:.2f} s)")
+        if sol.verification.violated:
+            print("violated on the 1 kHz grid: " + ", ".join(sol.verification.violated))
+        print(f"results: {out}/")
+    if not sol.ok and args.quiet:
+        print(f"status: {sol.status}", file=sys.stderr)
+    return EXIT_OK if sol.ok else EXIT_FAILED
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the CLI; returns the exit code."""
+    from .exceptions import ProblemError, SolverError
+
+    args = _parser().parse_args(argv)
+    try:
+        return {"inspect": cmd_inspect, "solve": cmd_solve}[args.command](args)
+    except ProblemError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_INPUT
+    except SolverError as exc:
+        print(f"solver error: {exc}", file=sys.stderr)
+        return EXIT_FAILED
+
+
+def main_entry() -> None:
+    """Console-script entry point."""
+    sys.exit(main())

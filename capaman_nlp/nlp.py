@@ -1,0 +1,288 @@
+"""Transcription of the planning problem into a CasADi NLP (build only, no solve).
+
+Decision vector x (named blocks, see :attr:`NLP.blocks`):
+
+* ``cp``      (3, n - 4) free control points p_2 .. p_(n-3) [rad]; p_0 = p_1 = start and
+  p_(n-2) = p_(n-1) = end are eliminated (end points and rest-to-rest).
+* ``Tt``      travel time [s].
+* ``J``       jerk epigraph, J / J0 [-].
+* ``pp``, ``pm`` (3, N) normalised power split at the N Gauss-Legendre nodes:
+  pp - pm = tau_i alpha_i' T0 / E0,  pp, pm >= 0  (exact |p| = pp + pm at the optimum).
+
+Objective, eq. (15) with the energy integral by quadrature on u = t / Tt:
+
+    f = K1 E/E0 + K2 Tt/T0 + K3 J/J0,   E/E0 = Tt/T0 sum_k w_k sum_i (c+ pp_ik + c- pm_ik),
+
+(c+, c-) = (1, 1) absolute work, (1, 0) motoring work, (1, -1) signed work (eq. 17).
+E0, J0 are computed *inside the graph* from the initial control points and T0, so
+f(initial) = 1 exactly and parametric sensitivities see their dependence on masses.
+
+Constraints g (named groups, see :attr:`NLP.groups`): the power split (equalities),
+the jerk epigraph +-D3 p / (Tt^3 J0) <= J per span and leg, torques / tau_scale,
+strokes / s_scale and the reachability margins (1 - w1^2 - w2^2, 1 - sin^2 theta) at
+every node. Crank-angle limits are bounds on the control points (convex hull: they
+then hold for all t); Tt limits are bounds on Tt. Everything that a sweep changes
+(model parameters, start/end, weights, T0, energy mode) is the parameter vector;
+every limit is a bound. So one built NLP (and one solver) serves a whole sweep.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+import casadi as ca
+import numpy as np
+
+from .bspline import ClampedBSpline
+from .dynamics import _check_model, torque_expressions
+from .exceptions import ProblemError
+from .kinematics import N_PARAM, param_vector, pose_expressions
+
+if TYPE_CHECKING:
+    from .problem import Problem
+
+ENERGY_COEFFS = {"absolute": (1.0, 1.0), "positive": (1.0, 0.0), "signed": (1.0, -1.0)}
+REACH_MARGIN = 1e-6   # the poses must exist with a little room: sqrt(0) has no derivative
+
+
+@dataclass(frozen=True)
+class Layout:
+    """Offsets of named blocks in a flat vector: name -> (start, shape)."""
+
+    entries: dict[str, tuple[int, tuple[int, int]]]
+
+    @classmethod
+    def of(cls, shapes: dict[str, tuple[int, int]]) -> "Layout":
+        entries, k = {}, 0
+        for name, shape in shapes.items():
+            entries[name] = (k, shape)
+            k += shape[0] * shape[1]
+        return cls(entries)
+
+    @property
+    def size(self) -> int:
+        start, shape = list(self.entries.values())[-1]
+        return start + shape[0] * shape[1]
+
+    def slice(self, name: str) -> slice:
+        start, shape = self.entries[name]
+        return slice(start, start + shape[0] * shape[1])
+
+    def get(self, v, name: str):
+        """Block ``name`` of ``v`` (numpy or CasADi), reshaped row-major to its shape."""
+        start, shape = self.entries[name]
+        blk = v[start:start + shape[0] * shape[1]]
+        if isinstance(blk, np.ndarray):
+            return blk.reshape(shape)
+        return ca.reshape(blk, shape[1], shape[0]).T   # row-major, like numpy
+
+
+@dataclass
+class NLP:
+    """The symbolic NLP and its numeric data; :func:`capaman_nlp.solve` solves it."""
+
+    problem: "Problem"
+    model: str
+    spline: ClampedBSpline
+    nodes: np.ndarray             # (N,) u of the quadrature nodes
+    weights: np.ndarray           # (N,) quadrature weights on [0, 1]
+    x: ca.MX
+    p: ca.MX
+    f: ca.MX
+    g: ca.MX
+    blocks: Layout                # of x
+    params: Layout                # of p
+    groups: Layout                # of g
+    lbx: np.ndarray
+    ubx: np.ndarray
+    lbg: np.ndarray
+    ubg: np.ndarray
+    x0: np.ndarray
+    p0: np.ndarray
+    scales: dict[str, float]
+    hessian: str = "exact"
+    funcs: dict[str, ca.Function] = field(default_factory=dict)
+
+    def nlp_dict(self) -> dict:
+        return {"x": self.x, "p": self.p, "f": self.f, "g": self.g}
+
+    # -------------------------------------------------------------- numeric helpers
+    def control_points(self, x: np.ndarray, p: np.ndarray | None = None) -> np.ndarray:
+        """(3, n) full control points [rad] of a decision vector."""
+        p = self.p0 if p is None else p
+        return np.array(self.funcs["control_points"](x, p))
+
+    def pack(self, control_points: np.ndarray, travel_time: float,
+             p: np.ndarray | None = None) -> np.ndarray:
+        """Decision vector of a trajectory (full (3, n) control points [rad], Tt [s]), with
+        the epigraph and power-split blocks set to their tightest feasible values."""
+        p = self.p0 if p is None else p
+        x = np.zeros(self.blocks.size)
+        x[self.blocks.slice("cp")] = np.asarray(control_points)[:, 2:-2].ravel()
+        x[self.blocks.slice("Tt")] = travel_time
+        jerk, power = (np.array(v).ravel() for v in self.funcs["lifted"](x, p))
+        x[self.blocks.slice("J")] = jerk[0]
+        x[self.blocks.slice("pp")] = np.maximum(power, 0.0)
+        x[self.blocks.slice("pm")] = np.maximum(-power, 0.0)
+        return x
+
+    def with_problem(self, problem: "Problem") -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                                                         np.ndarray, np.ndarray, np.ndarray]:
+        """(p, lbx, ubx, lbg, ubg, x0) of another problem with the same structure."""
+        check_compatible(self, problem)
+        p = parameter_values(problem, self.params)
+        lbx, ubx, lbg, ubg = bounds(problem, self.blocks, self.groups, self.scales)
+        x0 = self.pack(problem.initial_control_points_rad, problem.trajectory.initial_time, p)
+        return p, lbx, ubx, lbg, ubg, x0
+
+
+def check_compatible(nlp: NLP, problem: "Problem") -> None:
+    """Raise unless ``problem`` has the structure ``nlp`` was built for."""
+    t = problem.trajectory
+    if (t.control_points, t.degree) != (nlp.spline.n, nlp.spline.degree):
+        raise ProblemError("trajectory.control_points", t.control_points,
+                           f"the NLP was built for n={nlp.spline.n}, degree={nlp.spline.degree}")
+    if problem.transcription.nodes_per_span * nlp.spline.spans != len(nlp.nodes):
+        raise ProblemError("transcription.nodes_per_span", problem.transcription.nodes_per_span,
+                           "differs from the built NLP")
+
+
+def parameter_layout(n: int) -> Layout:
+    return Layout.of({"model": (1, N_PARAM), "start": (1, 3), "end": (1, 3), "K": (1, 3),
+                      "T0": (1, 1), "energy": (1, 2), "cp0": (3, n)})
+
+
+def parameter_values(problem: "Problem", layout: Layout) -> np.ndarray:
+    """Numeric parameter vector of ``problem`` (layout of :func:`parameter_layout`)."""
+    p = np.zeros(layout.size)
+    p[layout.slice("model")] = param_vector(problem)
+    p[layout.slice("start")] = problem.start_rad
+    p[layout.slice("end")] = problem.end_rad
+    p[layout.slice("K")] = problem.objective.weights
+    p[layout.slice("T0")] = problem.trajectory.initial_time
+    p[layout.slice("energy")] = ENERGY_COEFFS[problem.objective.energy]
+    p[layout.slice("cp0")] = problem.initial_control_points_rad.ravel()
+    return p
+
+
+def bounds(problem: "Problem", blocks: Layout, groups: Layout,
+           scales: dict[str, float]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(lbx, ubx, lbg, ubg) of ``problem``: every limit enters here, never in the graph."""
+    inf = np.inf
+    lbx, ubx = np.full(blocks.size, -inf), np.full(blocks.size, inf)
+    lim = problem.alpha_limits_rad
+    nfree = blocks.entries["cp"][1][1]
+    lbx[blocks.slice("cp")] = np.repeat(lim[:, 0], nfree)
+    ubx[blocks.slice("cp")] = np.repeat(lim[:, 1], nfree)
+    lbx[blocks.slice("Tt")], ubx[blocks.slice("Tt")] = problem.limits.time
+    for name in ("J", "pp", "pm"):
+        lbx[blocks.slice(name)] = 0.0
+    lbg, ubg = np.zeros(groups.size), np.zeros(groups.size)
+    lbg[groups.slice("jerk")] = -inf                  # +-D3 p / (Tt^3 J0) - J <= 0
+    N = groups.entries["torque"][1][1]
+    tq = problem.torque_limits / scales["torque"]
+    lbg[groups.slice("torque")] = np.repeat(tq[:, 0], N)
+    ubg[groups.slice("torque")] = np.repeat(tq[:, 1], N)
+    lo, hi = np.array(problem.geometry.stroke) / scales["stroke"]
+    lbg[groups.slice("stroke")], ubg[groups.slice("stroke")] = lo, hi
+    lbg[groups.slice("reach")], ubg[groups.slice("reach")] = REACH_MARGIN, inf
+    return lbx, ubx, lbg, ubg
+
+
+def node_function(model: str) -> ca.Function:
+    """SX ``node(alpha, dalpha, ddalpha, p) -> (tau[3], s[3], reach[2])`` for one node."""
+    _check_model(model)
+    x = [ca.SX.sym(n, 3) for n in ("alpha", "dalpha", "ddalpha")]
+    p = ca.SX.sym("p", N_PARAM)
+    _, _, s, reach = pose_expressions(x[0], p)
+    return ca.Function(f"node_{model}", [*x, p], [torque_expressions(*x, p, model), s, reach],
+                       ["alpha", "dalpha", "ddalpha", "p"], ["tau", "s", "reach"])
+
+
+def build_nlp(problem: "Problem", model: str = "complete", *, nodes_per_span: int | None = None,
+              hessian: str = "exact") -> NLP:
+    """Build the NLP of ``problem`` (see module doc).
+
+    Args:
+        problem: validated problem; model: ``"simplified"`` or ``"complete"``;
+        nodes_per_span: Gauss-Legendre nodes per knot span (default from the problem);
+        hessian: ``"exact"`` or ``"limited-memory"`` (stored for the solver).
+
+    Returns:
+        :class:`NLP` with symbols, bounds, parameters and the initial guess.
+    """
+    _check_model(model)
+    if hessian not in ("exact", "limited-memory"):
+        raise ProblemError("hessian", hessian, "must be 'exact' or 'limited-memory'")
+    nps = problem.transcription.nodes_per_span if nodes_per_span is None else nodes_per_span
+    if nodes_per_span is not None:
+        problem = problem.replace({"transcription.nodes_per_span": nps})
+    spline = ClampedBSpline(problem.trajectory.control_points, problem.trajectory.degree)
+    n = spline.n
+    u, w = spline.gauss_nodes(nps)
+    N = len(u)
+    blocks = Layout.of({"cp": (3, n - 4), "Tt": (1, 1), "J": (1, 1), "pp": (3, N), "pm": (3, N)})
+    params = parameter_layout(n)
+    x, p = ca.MX.sym("x", blocks.size), ca.MX.sym("p", params.size)
+    pm_, start, end = params.get(p, "model").T, params.get(p, "start").T, params.get(p, "end").T
+    K, T0, ce = params.get(p, "K"), params.get(p, "T0"), params.get(p, "energy")
+    Tt = blocks.get(x, "Tt")
+    cp = ca.horzcat(start, start, blocks.get(x, "cp"), end, end)            # (3, n)
+    A = [ca.DM(spline.basis_matrix(u, k)) for k in range(3)]                # (N, n)
+    D3 = ca.DM(spline.span_jerk_matrix())                                   # (n-3, n)
+    node = node_function(model).map(N, "serial")
+    wdm = ca.DM(w).T
+
+    def power(cpts, T):
+        """(3, N) actuator power tau_i alpha_i' [W] at the nodes, strokes, reach."""
+        al, dal, ddal = (ca.mtimes(cpts, A[k].T) / T ** k for k in range(3))
+        tau, s, reach = node(al, dal, ddal, ca.repmat(pm_, 1, N))
+        return tau * dal, tau, s, reach
+
+    cp0 = params.get(p, "cp0")
+    pw0, _, _, _ = power(cp0, T0)
+    E0 = T0 * ca.sum2(wdm * ca.sum1(ce[0] * ca.fmax(pw0, 0) + ce[1] * ca.fmax(-pw0, 0)))
+    J0 = ca.mmax(ca.fabs(ca.mtimes(cp0, D3.T))) / T0 ** 3
+    pw, tau, s, reach = power(cp, Tt)
+    pp, pmn = blocks.get(x, "pp"), blocks.get(x, "pm")
+    e_norm = Tt / T0 * ca.sum2(wdm * ca.sum1(ce[0] * pp + ce[1] * pmn))
+    jerk = ca.mtimes(cp, D3.T) / (Tt ** 3 * J0)                             # (3, n-3), J/J0
+    Jv = blocks.get(x, "J")
+    f = K[0] * e_norm + K[1] * Tt / T0 + K[2] * Jv
+
+    # Scales make every constraint O(1) for IPOPT: torque by the problem's limits (or the
+    # gravity torque of the platform), strokes by the stroke range.
+    geo, mas = problem.geometry, problem.masses
+    tl = problem.torque_limits
+    finite = np.abs(tl[np.isfinite(tl)])
+    tau_scale = float(finite.max()) if finite.size else float(
+        (mas.platform + 6 * mas.crank + 3 * mas.coupler + 3 * mas.bar) * problem.gravity * geo.b)
+    s_scale = float(max(abs(geo.stroke[0]), abs(geo.stroke[1])))
+    scales = {"torque": tau_scale, "stroke": s_scale}
+
+    def rowmajor(m):
+        return ca.vec(m.T)
+
+    g_parts = {
+        "power": (3, N, rowmajor(pp - pmn - pw * T0 / E0)),
+        "jerk": (2 * 3, n - 3, ca.vertcat(rowmajor(jerk - Jv), rowmajor(-jerk - Jv))),
+        "torque": (3, N, rowmajor(tau / tau_scale)),
+        "stroke": (3, N, rowmajor(s / s_scale)),
+        "reach": (2, N, rowmajor(reach)),
+    }
+    groups = Layout.of({k: (r, c) for k, (r, c, _) in g_parts.items()})
+    g = ca.vertcat(*[e for _, _, e in g_parts.values()])
+    lbx, ubx, lbg, ubg = bounds(problem, blocks, groups, scales)
+    funcs = {
+        "control_points": ca.Function("control_points", [x, p], [cp]),
+        "lifted": ca.Function("lifted", [x, p], [ca.mmax(ca.fabs(jerk)), rowmajor(pw * T0 / E0)]),
+        "metrics": ca.Function("metrics", [x, p], [f, e_norm * E0, Tt, ca.mmax(ca.fabs(jerk)) * J0,
+                                                   E0, J0],
+                               ["x", "p"], ["f", "E", "Tt", "J", "E0", "J0"]),
+    }
+    nlp = NLP(problem=problem, model=model, spline=spline, nodes=u, weights=w, x=x, p=p, f=f,
+              g=g, blocks=blocks, params=params, groups=groups, lbx=lbx, ubx=ubx, lbg=lbg,
+              ubg=ubg, x0=np.zeros(blocks.size), p0=parameter_values(problem, params),
+              scales=scales, hessian=hessian, funcs=funcs)
+    nlp.x0 = nlp.pack(problem.initial_control_points_rad, problem.trajectory.initial_time)
+    return nlp

@@ -1,0 +1,154 @@
+"""Result files of a solve, written atomically into their own folder.
+
+``solution.json`` (contract keys: problem, model, status, solver, control_points_rad,
+knots, degree, travel_time, initial, optimal, verification, active_constraints),
+``trajectory.csv`` (1 kHz, units in the header), ``summary.md`` and the figures.
+Everything is first written into a hidden sibling folder, which then replaces the
+target in one rename, so a rerun never leaves a mix of old and new files.
+"""
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import tempfile
+from contextlib import contextmanager
+from dataclasses import asdict
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, Iterator
+
+import numpy as np
+
+from .verify import fine_grid, sample
+
+if TYPE_CHECKING:
+    from .solve import Solution
+
+
+def _metrics_dict(m: Any) -> dict[str, float]:
+    return {k: float(v) for k, v in asdict(m).items()}
+
+
+def solution_dict(sol: "Solution") -> dict[str, Any]:
+    """Plain-data view of a solution (the ``solution.json`` content)."""
+    return {
+        "problem": sol.problem.to_dict(),
+        "model": sol.model,
+        "status": sol.status,
+        "ok": sol.ok,
+        "solver": sol.solver,
+        "control_points_rad": np.asarray(sol.control_points).tolist(),
+        "knots": np.asarray(sol.knots).tolist(),
+        "degree": sol.degree,
+        "travel_time": sol.travel_time,
+        "initial": _metrics_dict(sol.initial),
+        "optimal": _metrics_dict(sol.optimal),
+        "performance_index_pct": performance_index(sol),
+        "verification": sol.verification.to_dict(),
+        "active_constraints": sol.active_constraints,
+        "stages": sol.stages,
+        "units": {"E": "J", "Tt": "s", "J": "rad/s^3", "f": "1", "control_points_rad": "rad",
+                  "df_dlimit": "change of f* per unit of the limit, SI"},
+    }
+
+
+def performance_index(sol: "Solution") -> dict[str, float]:
+    """(initial - optimal) / initial in %, as the paper's tables (time: increase is negative)."""
+    a, b = sol.initial, sol.optimal
+    return {k: 100.0 * (getattr(a, k) - getattr(b, k)) / getattr(a, k) for k in ("f", "E", "Tt", "J")}
+
+
+def summary_table(sol: "Solution") -> str:
+    """Markdown table in the layout of the paper's Tables 2, 3, 5 and 6."""
+    a, b, pi = sol.initial, sol.optimal, performance_index(sol)
+    rows = ["|  | Multi-objective function f | Energy E [J] | Total traveling time Tt [s] | Jerk J [rad/s^3] |",
+            "| :-- | --: | --: | --: | --: |",
+            f"| Initial value | {a.f:.3f} | {a.E:.4g} | {a.Tt:.3f} | {a.J:.1f} |",
+            f"| Optimal value | {b.f:.3f} | {b.E:.4g} | {b.Tt:.3f} | {b.J:.1f} |",
+            f"| Performance index | {pi['f']:.1f} % | {pi['E']:.1f} % | - | {pi['J']:.1f} % |"]
+    return "\n".join(rows)
+
+
+def summary_markdown(sol: "Solution") -> str:
+    s, v = sol.solver, sol.verification
+    lines = [f"# {sol.problem.name}, {sol.model} model", "",
+             f"Status: **{sol.status}** (IPOPT: {s['return_status']}, {s['iterations']} iterations, "
+             f"build {s['build_time_s']:.3f} s, solve {s['solve_time_s']:.3f} s)", "",
+             summary_table(sol), "",
+             f"Energy: {sol.problem.objective.energy} actuator work; weights K = "
+             f"{list(sol.problem.objective.weights)}; T0 = {sol.problem.trajectory.initial_time} s.", ""]
+    if sol.stages:
+        lines += ["## Stages", "", "| stage | f | time [s] |", "| :-- | --: | --: |"]
+        lines += [f"| {st['stage']} | {st['f']:.4f} | {st['time_s']:.3f} |" for st in sol.stages]
+        lines.append("")
+    lines += ["## Verification on a 1 kHz grid", "", "| check | max violation |", "| :-- | --: |",
+              f"| crank angles [rad] | {v.alpha_rad:.3g} |", f"| slider strokes [m] | {v.stroke_m:.3g} |",
+              f"| torques [N m] | {v.torque_Nm:.3g} |", f"| travel time [s] | {v.time_s:.3g} |",
+              f"| start / end pose [rad] | {max(v.start_rad, v.end_rad):.3g} |",
+              f"| rest at start / end [rad/s] | {max(v.rest_start_rad_s, v.rest_end_rad_s):.3g} |",
+              f"| E: fine grid vs quadrature (rel.) | {v.energy_rel_diff:.3g} |", "",
+              "Violated: " + (", ".join(v.violated) if v.violated else "none"), "",
+              "## Active constraints", ""]
+    if sol.active_constraints:
+        lines += ["| limit | where | df*/d(limit) | unit |", "| :-- | :-- | --: | :-- |"]
+        lines += [f"| {c['name']} ({c['side']}) | {c['where']} | {c['df_dlimit']:.4g} | {c['unit']} |"
+                  for c in sol.active_constraints]
+    else:
+        lines.append("none")
+    return "\n".join(lines) + "\n"
+
+
+def trajectory_csv(sol: "Solution", path: Path) -> None:
+    """1 kHz samples of the optimal trajectory with units in the header."""
+    S = sample(sol.problem, sol.model, sol.control_points, sol.travel_time, fine_grid(sol.travel_time))
+    cols, names = [S["t"]], ["t [s]"]
+    for key, label, unit in (("alpha", "alpha", "rad"), ("dalpha", "dalpha", "rad/s"),
+                             ("ddalpha", "ddalpha", "rad/s^2"), ("jerk", "jerk", "rad/s^3"),
+                             ("tau", "tau", "N m"), ("power", "power", "W")):
+        for i in range(3):
+            cols.append(S[key][i])
+            names.append(f"{label}_{i + 1} [{unit}]")
+    for i, c in enumerate("xyz"):
+        cols.append(S["P"][i])
+        names.append(f"{c}_P [m]")
+    for i in range(3):
+        cols.append(S["s"][i])
+        names.append(f"s_{i + 1} [m]")
+    np.savetxt(path, np.column_stack(cols), delimiter=",", header=",".join(names), comments="",
+               fmt="%.10g")
+
+
+@contextmanager
+def atomic_dir(target: "str | Path") -> Iterator[Path]:
+    """Yield a fresh temporary folder that replaces ``target`` when the block succeeds.
+
+    On an exception the temporary folder is removed and ``target`` is left untouched.
+    """
+    target = Path(target).resolve()
+    target.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.tmp-", dir=target.parent))
+    os.chmod(tmp, 0o755)   # mkdtemp makes it private; results are for everyone to read
+    try:
+        yield tmp
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    old = None
+    if target.exists():
+        old = Path(tempfile.mkdtemp(prefix=f".{target.name}.old-", dir=target.parent))
+        os.rename(target, old / "d")
+    os.rename(tmp, target)
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
+
+
+def save_solution(sol: "Solution", directory: "str | Path", plots: bool = True) -> Path:
+    """Write solution.json, trajectory.csv, summary.md and (optionally) the figures."""
+    with atomic_dir(directory) as tmp:
+        (tmp / "solution.json").write_text(json.dumps(solution_dict(sol), indent=1) + "\n")
+        trajectory_csv(sol, tmp / "trajectory.csv")
+        (tmp / "summary.md").write_text(summary_markdown(sol))
+        if plots:
+            from .plots import solution_figures
+            solution_figures(sol, tmp)
+    return Path(directory)

@@ -1,0 +1,234 @@
+"""Solving a built NLP with IPOPT, verifying the result, and the :class:`Solution`.
+
+:class:`Planner` owns one built NLP and one IPOPT instance: ``Planner.solve(problem)``
+re-solves for any problem of the same structure (weights, limits, masses, lengths,
+start/end change only numbers), which is what sweeps and sensitivity studies use.
+
+Path constraints (torque, stroke) are imposed at the quadrature nodes; after a solve
+the trajectory is checked on a 1 kHz grid. Where it leaves a limit between nodes, the
+node bounds of that leg are tightened by the excess (plus a margin) and IPOPT is
+warm-started again, up to ``refine`` times: the bounds change, never the graph.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import casadi as ca
+import numpy as np
+
+from .exceptions import SolverError
+from .nlp import NLP, build_nlp
+from .verify import Metrics, Verification, initial_metrics, metrics, verify
+
+if TYPE_CHECKING:
+    from pathlib import Path
+
+    from .problem import Problem
+
+SUCCESS = {"Solve_Succeeded": "optimal", "Solved_To_Acceptable_Level": "acceptable"}
+INFEASIBLE = {"Infeasible_Problem_Detected", "Restoration_Failed",
+              "Local_Infeasibility", "Search_Direction_Becomes_Too_Small"}
+ACTIVE_TOL = 1e-7     # |multiplier| below which a constraint is reported inactive
+
+
+@dataclass
+class Solution:
+    """A solved (or failed) plan; everything ``solution.json`` holds.
+
+    ``status`` is ``optimal`` / ``acceptable`` (IPOPT converged and the fine-grid
+    verification passed), ``limit_violated`` (converged, but a limit is broken on the fine
+    grid), ``infeasible`` or ``failed`` (IPOPT's own word is in ``solver``).
+    """
+
+    problem: "Problem"
+    model: str
+    status: str
+    solver: dict[str, Any]
+    control_points: np.ndarray       # (3, n) rad
+    travel_time: float               # s
+    knots: np.ndarray
+    degree: int
+    initial: Metrics
+    optimal: Metrics
+    verification: Verification
+    active_constraints: list[dict[str, Any]]
+    stages: list[dict[str, Any]] = field(default_factory=list)
+
+    @property
+    def ok(self) -> bool:
+        """Converged and verified."""
+        return self.status in SUCCESS.values() and self.verification.ok
+
+    def to_dict(self) -> dict[str, Any]:
+        from .results import solution_dict
+        return solution_dict(self)
+
+    def save(self, directory: "str | Path", plots: bool = True) -> "Path":
+        """Write every result file into ``directory`` atomically (see :mod:`results`)."""
+        from .results import save_solution
+        return save_solution(self, directory, plots=plots)
+
+
+class Planner:
+    """One built NLP plus its IPOPT solver, reusable across problems of one structure.
+
+    Args:
+        problem: the problem to build for; model: ``"simplified"`` or ``"complete"``;
+        hessian: ``"limited-memory"`` (default: fastest here) or ``"exact"``;
+        nodes_per_span: Gauss-Legendre nodes per knot span (default: the problem's);
+        ipopt: extra IPOPT options, e.g. ``{"max_iter": 200}``.
+    """
+
+    def __init__(self, problem: "Problem", model: str = "complete", *,
+                 hessian: str = "limited-memory", nodes_per_span: int | None = None,
+                 ipopt: dict[str, Any] | None = None) -> None:
+        t0 = time.perf_counter()
+        self.nlp: NLP = build_nlp(problem, model, nodes_per_span=nodes_per_span, hessian=hessian)
+        opts: dict[str, Any] = {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes",
+                                "ipopt.tol": 1e-8, "ipopt.max_iter": 500}
+        if hessian == "limited-memory":
+            opts["ipopt.hessian_approximation"] = "limited-memory"
+        for k, v in (ipopt or {}).items():
+            opts[f"ipopt.{k}"] = v
+        try:
+            self.solver = ca.nlpsol("capaman", "ipopt", self.nlp.nlp_dict(), opts)
+        except RuntimeError as exc:
+            raise SolverError("build_failed", str(exc).splitlines()[-1]) from None
+        self.build_time = time.perf_counter() - t0
+
+    @property
+    def problem(self) -> "Problem":
+        return self.nlp.problem
+
+    def solve(self, problem: "Problem | None" = None, *, guess: tuple[np.ndarray, float] | None = None,
+              refine: int = 3) -> Solution:
+        """Solve for ``problem`` (default: the one built for), from ``guess`` = (control
+        points (3, n) [rad], Tt [s]) or the problem's initial trajectory."""
+        nlp = self.nlp
+        problem = nlp.problem if problem is None else problem
+        p, lbx, ubx, lbg, ubg, x0 = nlp.with_problem(problem)
+        if guess is not None:
+            x0 = nlp.pack(np.asarray(guess[0], dtype=float), float(guess[1]), p)
+        t_start = time.perf_counter()
+        iters, passes = 0, []
+        lbg_run, ubg_run = lbg.copy(), ubg.copy()
+        for k in range(refine + 1):
+            r = self.solver(x0=x0, p=p, lbx=lbx, ubx=ubx, lbg=lbg_run, ubg=ubg_run)
+            st = self.solver.stats()
+            iters += int(st.get("iter_count", 0))
+            x = np.array(r["x"]).ravel()
+            cp, Tt = nlp.control_points(x, p), float(x[nlp.blocks.slice("Tt")][0])
+            e_quad = float(nlp.funcs["metrics"](x, p)[1])
+            ver = verify(problem, nlp.model, cp, Tt, e_quad)
+            passes.append({"return_status": st["return_status"], "iterations": int(st.get("iter_count", 0)),
+                           "violated": list(ver.violated)})
+            fixable = set(ver.violated) <= {"torque", "stroke"}
+            if st["return_status"] not in SUCCESS or ver.ok or not fixable or k == refine:
+                break
+            _tighten(nlp, problem, ver, lbg_run, ubg_run)
+            x0 = x
+        wall = time.perf_counter() - t_start
+        ret = st["return_status"]
+        if ret in SUCCESS:
+            status = SUCCESS[ret] if ver.ok else "limit_violated"
+        else:
+            status = "infeasible" if ret in INFEASIBLE else "failed"
+        init = initial_metrics(problem, nlp.model)
+        opt = metrics(problem, nlp.model, cp, Tt, init.E, init.J)
+        solver_info = {"name": "ipopt", "return_status": ret, "success": bool(st.get("success")),
+                       "iterations": iters, "passes": passes, "hessian": nlp.hessian,
+                       "nodes_per_span": len(nlp.nodes) // nlp.spline.spans,
+                       "build_time_s": self.build_time, "solve_time_s": wall,
+                       "objective_nlp": float(r["f"])}
+        return Solution(problem=problem, model=nlp.model, status=status, solver=solver_info,
+                        control_points=cp, travel_time=Tt, knots=nlp.spline.knots.copy(),
+                        degree=nlp.spline.degree, initial=init, optimal=opt, verification=ver,
+                        active_constraints=active_constraints(nlp, problem, r, x, p, lbg_run, ubg_run))
+
+
+def _tighten(nlp: NLP, problem: "Problem", ver: Verification, lbg: np.ndarray, ubg: np.ndarray) -> None:
+    """Shrink the node bounds of the legs whose torque/stroke left its limit between nodes."""
+    g = nlp.groups
+    for group, key, scale in (("torque", "torque_Nm", nlp.scales["torque"]),
+                              ("stroke", "stroke_m", nlp.scales["stroke"])):
+        excess = np.asarray(ver.worst[key]) / scale
+        sl = g.slice(group)
+        N = g.entries[group][1][1]
+        for i in range(3):
+            if excess[i] > 0:
+                d = 1.5 * excess[i] + 1e-6
+                rows = slice(sl.start + i * N, sl.start + (i + 1) * N)
+                lbg[rows] = np.where(np.isfinite(lbg[rows]), lbg[rows] + d, lbg[rows])
+                ubg[rows] = np.where(np.isfinite(ubg[rows]), ubg[rows] - d, ubg[rows])
+
+
+def active_constraints(nlp: NLP, problem: "Problem", r: dict, x: np.ndarray, p: np.ndarray,
+                       lbg: np.ndarray, ubg: np.ndarray) -> list[dict[str, Any]]:
+    """Limits binding at the solution with df*/d(limit) in SI units (-multiplier / scale).
+
+    A positive ``df_dlimit`` means raising that limit value raises f* (typical of a lower
+    bound); relaxing an upper bound by one unit lowers f* by ``-df_dlimit``.
+    """
+    out: list[dict[str, Any]] = []
+    lam_x, lam_g = np.array(r["lam_x"]).ravel(), np.array(r["lam_g"]).ravel()
+    b = nlp.blocks
+    nfree = b.entries["cp"][1][1]
+    lx = b.get(lam_x, "cp")
+    for i in range(3):
+        for j in range(nfree):
+            lam = lx[i, j]
+            if abs(lam) > ACTIVE_TOL:
+                side = "hi" if lam > 0 else "lo"
+                out.append({"name": f"limits.alpha_deg.{i}.{'1' if side == 'hi' else '0'}",
+                            "kind": "crank_angle", "leg": i + 1, "side": side,
+                            "where": f"control point {j + 2}", "multiplier": float(lam),
+                            "df_dlimit": float(-lam), "unit": "1/rad"})
+    lam = float(lam_x[b.slice("Tt")][0])
+    if abs(lam) > ACTIVE_TOL:
+        side = "hi" if lam > 0 else "lo"
+        out.append({"name": f"limits.time.{'1' if side == 'hi' else '0'}", "kind": "time",
+                    "leg": None, "side": side, "where": "Tt", "multiplier": lam,
+                    "df_dlimit": -lam, "unit": "1/s"})
+    Tt = float(x[b.slice("Tt")][0])
+    g = nlp.groups
+    for group, key, unit in (("torque", "limits.torque", "1/(N m)"), ("stroke", "geometry.stroke", "1/m"),
+                             ("reach", "reach", "1")):
+        lam_blk = g.get(lam_g, group)
+        scale = nlp.scales.get(group, 1.0)
+        for i in range(lam_blk.shape[0]):
+            for j in range(lam_blk.shape[1]):
+                lam = float(lam_blk[i, j])
+                if abs(lam) > ACTIVE_TOL:
+                    side = "hi" if lam > 0 else "lo"
+                    name = (f"{key}.{i}.{1 if side == 'hi' else 0}" if group == "torque"
+                            else f"{key}.{1 if side == 'hi' else 0}" if group == "stroke" else key)
+                    out.append({"name": name, "kind": group, "leg": i + 1, "side": side,
+                                "where": f"t = {nlp.nodes[j] * Tt:.4f} s", "multiplier": lam,
+                                "df_dlimit": -lam / scale, "unit": unit})
+    return out
+
+
+def solve(problem: "Problem", model: str = "complete", *, start: str = "initial",
+          guess: tuple[np.ndarray, float] | None = None, hessian: str = "limited-memory",
+          nodes_per_span: int | None = None, ipopt: dict[str, Any] | None = None,
+          refine: int = 3) -> Solution:
+    """Plan the optimal trajectory of ``problem`` (eq. 15) with IPOPT.
+
+    Args:
+        start: ``"initial"`` (the problem's initial trajectory) unless ``guess`` is given.
+        guess: (control points (3, n) [rad], Tt [s]) to start from.
+        Other arguments as :class:`Planner`; ``refine`` as :meth:`Planner.solve`.
+
+    Returns:
+        :class:`Solution`; check ``solution.ok`` / ``solution.status``.
+    """
+    if start != "initial" and guess is None:
+        from .exceptions import ProblemError
+        raise ProblemError("start", start, "must be 'initial' (or pass guess=)")
+    planner = Planner(problem, model, hessian=hessian, nodes_per_span=nodes_per_span, ipopt=ipopt)
+    sol = planner.solve(guess=guess, refine=refine)
+    sol.stages.append({"stage": "ipopt", "start": "guess" if guess is not None else start,
+                       "f": sol.optimal.f, "time_s": planner.build_time + sol.solver["solve_time_s"]})
+    return sol
