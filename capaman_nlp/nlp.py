@@ -273,11 +273,13 @@ def build_nlp(problem: "Problem", model: str = "complete", *, nodes_per_span: in
     groups = Layout.of({k: (r, c) for k, (r, c, _) in g_parts.items()})
     g = ca.vertcat(*[e for _, _, e in g_parts.values()])
     lbx, ubx, lbg, ubg = bounds(problem, blocks, groups, scales)
+    # E by the quadrature of the node power itself (not of the split, which is only tight
+    # at an optimum with K1 > 0), for reporting and the quadrature-vs-fine-grid check.
+    e_quad = Tt * ca.sum2(wdm * ca.sum1(ce[0] * ca.fmax(pw, 0) + ce[1] * ca.fmax(-pw, 0)))
     funcs = {
         "control_points": ca.Function("control_points", [x, p], [cp]),
         "lifted": ca.Function("lifted", [x, p], [ca.mmax(ca.fabs(jerk)), rowmajor(pw * T0 / E0)]),
-        "metrics": ca.Function("metrics", [x, p], [f, e_norm * E0, Tt, ca.mmax(ca.fabs(jerk)) * J0,
-                                                   E0, J0],
+        "metrics": ca.Function("metrics", [x, p], [f, e_quad, Tt, ca.mmax(ca.fabs(jerk)) * J0, E0, J0],
                                ["x", "p"], ["f", "E", "Tt", "J", "E0", "J0"]),
     }
     nlp = NLP(problem=problem, model=model, spline=spline, nodes=u, weights=w, x=x, p=p, f=f,

@@ -87,7 +87,9 @@ class Planner:
         t0 = time.perf_counter()
         self.nlp: NLP = build_nlp(problem, model, nodes_per_span=nodes_per_span, hessian=hessian)
         opts: dict[str, Any] = {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes",
-                                "ipopt.tol": 1e-8, "ipopt.max_iter": 500}
+                                "ipopt.tol": 1e-8, "ipopt.max_iter": 500,
+                                # IPOPT relaxes bounds by 1e-8 internally; hand back x inside them
+                                "ipopt.honor_original_bounds": "yes"}
         if hessian == "limited-memory":
             opts["ipopt.hessian_approximation"] = "limited-memory"
         for k, v in (ipopt or {}).items():

@@ -1,0 +1,74 @@
+"""The built NLP, inspected without solving: blocks, bounds, f(initial) = 1, jerk, scaling."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from capaman_nlp.nlp import build_nlp
+from capaman_nlp.verify import initial_metrics, max_jerk
+
+
+@pytest.fixture(scope="module", params=["simplified", "complete"])
+def built(request, proto):
+    return build_nlp(proto, request.param)
+
+
+def test_blocks_and_bounds(built, proto):
+    n, N = proto.trajectory.control_points, 5 * proto.transcription.nodes_per_span
+    b = built.blocks
+    assert b.entries["cp"][1] == (3, n - 4) and b.entries["pp"][1] == (3, N)
+    assert built.x.shape[0] == b.size == len(built.lbx) == len(built.ubx) == len(built.x0)
+    assert built.g.shape[0] == built.groups.size == len(built.lbg)
+    lim = proto.alpha_limits_rad
+    np.testing.assert_array_equal(b.get(built.lbx, "cp"), np.repeat(lim[:, :1], n - 4, 1))
+    np.testing.assert_array_equal(b.get(built.ubx, "cp"), np.repeat(lim[:, 1:], n - 4, 1))
+    assert (built.lbx[b.slice("Tt")][0], built.ubx[b.slice("Tt")][0]) == proto.limits.time
+    tq = built.groups.get(built.ubg, "torque") * built.scales["torque"]
+    np.testing.assert_allclose(tq, 5.0)
+
+
+def test_control_points_carry_the_end_and_rest_conditions(built, proto):
+    rng = np.random.default_rng(0)
+    x = built.x0 + rng.normal(scale=0.01, size=len(built.x0))
+    cp = built.control_points(x)
+    np.testing.assert_array_equal(cp[:, 0], proto.start_rad)
+    np.testing.assert_array_equal(cp[:, 1], proto.start_rad)
+    np.testing.assert_array_equal(cp[:, -1], proto.end_rad)
+    np.testing.assert_array_equal(cp[:, -2], proto.end_rad)
+
+
+def test_objective_is_one_at_the_initial_trajectory(built, proto):
+    f, E, Tt, J, E0, J0 = (float(v) for v in built.funcs["metrics"](built.x0, built.p0))
+    assert f == pytest.approx(1.0, abs=1e-15)      # round-off of the quadrature only
+    assert Tt == proto.trajectory.initial_time
+    assert J0 == pytest.approx(max_jerk(proto, proto.initial_control_points_rad, 0.3), rel=1e-14)
+    # the NLP's quadrature E0 against the accurate integral
+    assert E0 == pytest.approx(initial_metrics(proto, built.model).E, rel=5e-3)   # |p| has kinks
+    assert initial_metrics(proto, built.model).f == 1.0
+
+
+def test_initial_guess_is_feasible(built):
+    import casadi as ca
+    g = np.array(ca.Function("g", [built.x, built.p], [built.g])(built.x0, built.p0)).ravel()
+    assert np.all(g >= built.lbg - 1e-12) and np.all(g <= built.ubg + 1e-12)
+    assert np.all(built.x0 >= built.lbx) and np.all(built.x0 <= built.ubx)
+
+
+def test_pack_round_trips(built, proto):
+    cp = proto.initial_control_points_rad
+    cp[:, 3] += 0.01
+    x = built.pack(cp, 0.42)
+    np.testing.assert_allclose(built.control_points(x), cp, atol=1e-15)
+    assert x[built.blocks.slice("Tt")][0] == 0.42
+
+
+def test_parameters_enter_without_rebuild(built, proto):
+    """Another problem of the same structure changes only p and the bounds."""
+    heavy = proto.replace({"masses.platform": 5.0, "objective.weights": [1, 0, 0],
+                           "limits.time": [0.2, 0.4]})
+    p, lbx, ubx, lbg, ubg, x0 = built.with_problem(heavy)
+    assert p[built.params.slice("model")][5] == 5.0
+    np.testing.assert_array_equal(p[built.params.slice("K")], [1, 0, 0])
+    assert (lbx[built.blocks.slice("Tt")][0], ubx[built.blocks.slice("Tt")][0]) == (0.2, 0.4)
+    f = float(built.funcs["metrics"](x0, p)[0])
+    assert f == pytest.approx(1.0, abs=1e-15)

@@ -1,0 +1,151 @@
+"""Solving: feasibility on the fine grid, the behaviour of the weights, infeasibility,
+quadrature accuracy, re-solving one built NLP, result files and the CLI."""
+from __future__ import annotations
+
+import csv
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from capaman_nlp.solve import Planner, solve
+from capaman_nlp.verify import sample, fine_grid
+
+from conftest import PROBLEMS, ROOT
+
+
+@pytest.fixture(scope="module")
+def planner(proto):
+    return Planner(proto, "complete")
+
+
+@pytest.fixture(scope="module")
+def paper_solution(planner):
+    return planner.solve()
+
+
+def test_optimum_is_verified_and_better(paper_solution):
+    s = paper_solution
+    assert s.status == "optimal" and s.ok
+    assert s.initial.f == 1.0
+    assert s.optimal.f < 0.7
+    v = s.verification
+    assert v.violated == [] and v.grid_points >= 0.9 * 1000 * s.travel_time
+    assert v.alpha_rad == 0.0 and v.start_rad < 1e-12 and v.rest_end_rad_s < 1e-9
+    assert s.solver["iterations"] <= 60
+
+
+def test_quadrature_energy_within_one_percent_of_fine_grid(paper_solution):
+    v = paper_solution.verification
+    assert v.energy_rel_diff < 0.01
+    assert paper_solution.optimal.E == pytest.approx(v.energy_fine_grid_J, rel=1e-3)
+
+
+def test_weights_drive_travel_time(planner, proto):
+    fast = planner.solve(proto.replace({"objective.weights": [0, 1, 0]}))
+    smooth = planner.solve(proto.replace({"objective.weights": [0, 0, 1]}))
+    thrifty = planner.solve(proto.replace({"objective.weights": [1, 0, 0]}))
+    for s in (fast, smooth, thrifty):
+        assert s.ok, (s.status, s.verification.violated)
+    assert fast.travel_time == pytest.approx(0.1, abs=1e-9)
+    assert smooth.travel_time == pytest.approx(0.5, abs=1e-9)
+    assert thrifty.optimal.E < min(fast.optimal.E, smooth.optimal.E)
+    assert any(c["name"] == "limits.time.0" and c["df_dlimit"] > 0 for c in fast.active_constraints)
+    # jerk-only: J = J0 (T0/Tt)^3 for the stretched initial path is beaten or matched
+    assert smooth.optimal.J <= smooth.initial.J * (0.3 / 0.5) ** 3 * (1 + 1e-6)
+
+
+def test_torque_limit_below_holding_torque_is_infeasible(planner, proto):
+    # the static holding torque of leg 2 at the start is about 0.33 N m
+    s = planner.solve(proto.replace({"limits.torque": [-0.05, 0.05]}))
+    assert s.status == "infeasible" and not s.ok
+    assert "torque" in s.verification.violated
+
+
+def test_tightening_keeps_torque_inside_between_nodes(robust):
+    """Time-optimal motion of the robust machine rides its torque limits: the node bounds
+    are tightened until the 1 kHz grid is inside too."""
+    pl = Planner(robust, "complete")
+    s = pl.solve(robust.replace({"objective.weights": [0, 1, 0]}))
+    assert s.ok
+    S = sample(s.problem, "complete", s.control_points, s.travel_time, fine_grid(s.travel_time, 5000))
+    assert np.abs(S["tau"]).max() <= 250.0 * (1 + 1e-6)
+
+
+def test_resolve_reuses_the_solver(planner, proto):
+    solver = planner.solver
+    a = planner.solve(proto.replace({"objective.weights": [0.5, 0.2, 0.3]}))
+    assert planner.solver is solver and a.ok
+    b = planner.solve(proto.replace({"objective.weights": [0.5, 0.2, 0.3]}))
+    assert b.optimal.f == pytest.approx(a.optimal.f, rel=1e-12)
+
+
+def test_solution_files(paper_solution, tmp_path):
+    out = tmp_path / "run"
+    paper_solution.save(out, plots=False)
+    d = json.loads((out / "solution.json").read_text())
+    for key in ("problem", "model", "status", "solver", "control_points_rad", "knots", "degree",
+                "travel_time", "initial", "optimal", "verification", "active_constraints"):
+        assert key in d
+    for key in ("f", "E", "Tt", "J"):
+        assert key in d["initial"] and key in d["optimal"]
+    assert np.array(d["control_points_rad"]).shape == (3, 8)
+    with open(out / "trajectory.csv") as fh:
+        header = next(csv.reader(fh))
+        rows = list(csv.reader(fh))
+    assert header[0] == "t [s]" and "tau_2 [N m]" in header and "s_3 [m]" in header
+    assert len(header) == 1 + 6 * 3 + 3 + 3
+    assert all("[" in h for h in header)
+    assert float(rows[-1][0]) == pytest.approx(d["travel_time"])
+    # a rerun replaces the folder whole: a stray file from before is gone
+    (out / "stale.txt").write_text("old")
+    paper_solution.save(out, plots=False)
+    assert not (out / "stale.txt").exists()
+    assert sorted(p.name for p in out.iterdir()) == ["solution.json", "summary.md", "trajectory.csv"]
+
+
+def test_failed_save_leaves_the_old_folder(paper_solution, tmp_path, monkeypatch):
+    out = tmp_path / "run"
+    paper_solution.save(out, plots=False)
+    before = (out / "solution.json").read_text()
+    import capaman_nlp.results as results
+
+    def boom(*a, **k):
+        raise OSError("disk full")
+    monkeypatch.setattr(results, "trajectory_csv", boom)
+    with pytest.raises(OSError):
+        paper_solution.save(out, plots=False)
+    assert (out / "solution.json").read_text() == before
+    assert [p.name for p in tmp_path.iterdir()] == ["run"]
+
+
+def test_cli_solve_infeasible_exit_3(tmp_path):
+    bad = tmp_path / "tight.yaml"
+    bad.write_text((PROBLEMS / "capaman_prototype.yaml").read_text()
+                   .replace("torque: [-5.0, 5.0]", "torque: [-0.05, 0.05]"))
+    out = tmp_path / "out"
+    r = subprocess.run([sys.executable, "-m", "capaman_nlp", "solve", "--problem", str(bad), "--out", str(out),
+                        "--model", "simplified", "--no-plots"], capture_output=True, text=True, cwd=ROOT)
+    assert r.returncode == 3, r.stderr
+    assert "status: infeasible" in r.stdout and "optimal value" not in r.stdout.lower().split("status")[1]
+    d = json.loads((out / "solution.json").read_text())
+    assert d["status"] == "infeasible" and "torque" in d["verification"]["violated"]
+
+
+def test_cli_solve_writes_everything(tmp_path):
+    out = tmp_path / "out"
+    r = subprocess.run([sys.executable, "-m", "capaman_nlp", "solve", "--model", "simplified", "--out", str(out)],
+                       capture_output=True, text=True, cwd=ROOT)
+    assert r.returncode == 0, r.stderr
+    assert "Performance index" in r.stdout and "status: optimal" in r.stdout
+    names = {p.name for p in out.iterdir()}
+    assert {"solution.json", "trajectory.csv", "summary.md", "torques.png", "path.png", "angles.png",
+            "jerk.png"} <= names
+
+
+def test_api_solve(proto):
+    s = solve(proto, "simplified")
+    assert s.ok and s.stages and s.stages[0]["stage"] == "ipopt"
+    assert s.to_dict()["optimal"]["f"] == s.optimal.f
