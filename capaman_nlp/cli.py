@@ -63,9 +63,17 @@ def cmd_solve(args: argparse.Namespace) -> int:
     if args.nodes_per_span is not None and args.nodes_per_span < 1:
         raise ProblemError("--nodes-per-span", args.nodes_per_span, "must be >= 1")
     out = Path(args.out) if args.out else Path("results") / f"{problem.name}-{args.model}"
-    sol = solve(problem, args.model, start=args.start, hessian=args.hessian,
-                nodes_per_span=args.nodes_per_span)
-    sol.save(out, plots=not args.no_plots)
+    worker = None
+    if not args.no_plots:
+        from .plots import PlotWorker
+        worker = PlotWorker()      # imports matplotlib on the other core while we solve
+    try:
+        sol = solve(problem, args.model, start=args.start, hessian=args.hessian,
+                    nodes_per_span=args.nodes_per_span)
+        sol.save(out, plots=not args.no_plots, worker=worker)
+    finally:
+        if worker is not None:
+            worker.close()
     wall = time.perf_counter() - t0
     if not args.quiet:
         s = sol.solver

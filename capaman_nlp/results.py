@@ -142,13 +142,15 @@ def atomic_dir(target: "str | Path") -> Iterator[Path]:
         shutil.rmtree(old, ignore_errors=True)
 
 
-def save_solution(sol: "Solution", directory: "str | Path", plots: bool = True) -> Path:
-    """Write solution.json, trajectory.csv, summary.md and (optionally) the figures."""
+def save_solution(sol: "Solution", directory: "str | Path", plots: bool = True,
+                  worker: Any = None) -> Path:
+    """Write solution.json, trajectory.csv, summary.md and (optionally) the figures,
+    rendered by ``worker`` (a :class:`~capaman_nlp.plots.PlotWorker`) when given."""
     with atomic_dir(directory) as tmp:
         (tmp / "solution.json").write_text(json.dumps(solution_dict(sol), indent=1) + "\n")
         trajectory_csv(sol, tmp / "trajectory.csv")
         (tmp / "summary.md").write_text(summary_markdown(sol))
         if plots:
             from .plots import solution_figures
-            solution_figures(sol, tmp)
+            solution_figures(sol, tmp, worker)
     return Path(directory)

@@ -65,10 +65,10 @@ class Solution:
         from .results import solution_dict
         return solution_dict(self)
 
-    def save(self, directory: "str | Path", plots: bool = True) -> "Path":
+    def save(self, directory: "str | Path", plots: bool = True, worker: Any = None) -> "Path":
         """Write every result file into ``directory`` atomically (see :mod:`results`)."""
         from .results import save_solution
-        return save_solution(self, directory, plots=plots)
+        return save_solution(self, directory, plots=plots, worker=worker)
 
 
 class Planner:
