@@ -217,6 +217,47 @@ def spline_node_function(model: str, n: int) -> ca.Function:
                        ["cp", "Tt", "b0", "b1", "b2", "p"], ["power", "tau", "s", "reach"])
 
 
+def node_map(model: str, n: int, A: list[np.ndarray], custom_jacobian: bool) -> ca.Function:
+    """MX-callable ``nodes(cp[3 x n], Tt, p[13]) -> (power, tau, s, reach)``, each (rows, N),
+    at the N nodes whose basis rows are the columns of ``A[k]`` (n, N), k = 0, 1, 2.
+
+    With ``custom_jacobian`` the Jacobian that CasADi uses is the map of the per-node
+    symbolic (SX) Jacobian, assembled block by block, instead of forward sweeps through
+    the map (one per free control point): the same numbers, ~4x faster here. Second
+    derivatives are not provided that way, so the exact-Hessian build does without it.
+    """
+    f = spline_node_function(model, n)
+    N = A[0].shape[1]
+    rows = [f.size1_out(k) for k in range(4)]                # 3, 3, 3, 2
+    cp, T = ca.SX.sym("cp", 3, n), ca.SX.sym("Tt")
+    b = [ca.SX.sym(f"b{k}", n) for k in range(3)]
+    p = ca.SX.sym("p", N_PARAM)
+    y = ca.vertcat(*f(cp, T, *b, p))                           # (11,) one node
+    fy = ca.Function("node_y", [cp, T, *b, p], [y]).map(N, "serial")
+    CP, TT, P = ca.MX.sym("cp", 3, n), ca.MX.sym("Tt"), ca.MX.sym("p", N_PARAM)
+    Adm = [ca.DM(a) for a in A]
+    Y = ca.vec(fy(CP, TT, *Adm, P))                            # node-major (11 N,)
+    opts: dict = {}
+    if custom_jacobian:
+        jy = ca.Function("node_jac", [cp, T, *b, p],
+                         [ca.jacobian(y, ca.vec(cp)), ca.jacobian(y, T), ca.jacobian(y, p)]).map(N, "serial")
+        blocks = jy(CP, TT, *Adm, P)                           # each (11, N * cols)
+
+        def stack(m, cols):
+            return ca.vertcat(*[m[:, k * cols:(k + 1) * cols] for k in range(N)])
+        Yn = ca.MX.sym("y", Y.sparsity())
+        jac = ca.Function("jac_nodes_y", [CP, TT, P, Yn],
+                          [stack(blocks[0], 3 * n), stack(blocks[1], 1), stack(blocks[2], N_PARAM)],
+                          ["cp", "Tt", "p", "out_y"], ["jac_y_cp", "jac_y_Tt", "jac_y_p"])
+        opts = {"custom_jacobian": jac, "jac_penalty": 0, "never_inline": True}
+    G = ca.Function("nodes_y", [CP, TT, P], [Y], ["cp", "Tt", "p"], ["y"], opts)
+    Ym = ca.reshape(G(CP, TT, P), sum(rows), N)
+    offs = np.cumsum([0] + rows)
+    outs = [Ym[offs[k]:offs[k + 1], :] for k in range(4)]
+    return ca.Function(f"nodes_{model}", [CP, TT, P], outs, ["cp", "Tt", "p"],
+                       ["power", "tau", "s", "reach"])
+
+
 def build_nlp(problem: "Problem", model: str = "complete", *, nodes_per_span: int | None = None,
               hessian: str = "exact") -> NLP:
     """Build the NLP of ``problem`` (see module doc).
@@ -248,12 +289,12 @@ def build_nlp(problem: "Problem", model: str = "complete", *, nodes_per_span: in
     cp = ca.horzcat(start, start, blocks.get(x, "cp"), end, end)            # (3, n)
     A = [ca.DM(spline.basis_matrix(u, k).T) for k in range(3)]              # (n, N)
     D3 = ca.DM(spline.span_jerk_matrix())                                   # (n-3, n)
-    node = spline_node_function(model, n).map(N, "serial")
+    node = node_map(model, n, [np.array(a) for a in A], custom_jacobian=hessian == "limited-memory")
     wdm = ca.DM(w).T
 
     def power(cpts, T):
         """(3, N) actuator power tau_i alpha_i' [W], torques, strokes (3, N), reach (2, N)."""
-        return node(cpts, T, A[0], A[1], A[2], pm_)
+        return node(cpts, T, pm_)
 
     cp0 = params.get(p, "cp0")
     pw0, _, _, _ = power(cp0, T0)

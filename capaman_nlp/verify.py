@@ -8,6 +8,7 @@ NLP's quadrature: the integrand |tau alpha'| has kinks where the power changes s
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
+from functools import lru_cache
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -19,7 +20,7 @@ from .kinematics import param_vector, pose_function
 if TYPE_CHECKING:
     from .problem import Problem
 
-DENSE = 64            # sub-intervals per knot span for the accurate energy
+DENSE = 32            # sub-intervals per knot span for the accurate energy (~1e-6 rel.)
 DENSE_NODES = 6       # Gauss-Legendre nodes per sub-interval
 RATE = 1000.0         # Hz, verification grid
 
@@ -93,8 +94,10 @@ def metrics(problem: "Problem", model: str, control_points: np.ndarray, travel_t
     return Metrics(f=float(f), E=E, Tt=float(travel_time), J=J)
 
 
+@lru_cache(maxsize=256)
 def initial_metrics(problem: "Problem", model: str) -> Metrics:
-    """Metrics of the problem's initial trajectory (f = 1 by construction)."""
+    """Metrics of the problem's initial trajectory (f = K1 + K2 + K3, 1 for the paper's
+    weights, by construction). Cached: problems are frozen and hashable."""
     cp, T0 = problem.initial_control_points_rad, problem.trajectory.initial_time
     E0 = energy(problem, model, cp, T0)
     J0 = max_jerk(problem, cp, T0)

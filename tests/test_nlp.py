@@ -72,3 +72,19 @@ def test_parameters_enter_without_rebuild(built, proto):
     assert (lbx[built.blocks.slice("Tt")][0], ubx[built.blocks.slice("Tt")][0]) == (0.2, 0.4)
     f = float(built.funcs["metrics"](x0, p)[0])
     assert f == pytest.approx(1.0, abs=1e-15)
+
+
+def test_custom_node_jacobian_equals_plain_ad(proto):
+    """The limited-memory build hands CasADi a block-assembled Jacobian of the nodes;
+    it must be the Jacobian of the constraints, to round-off, everywhere."""
+    import casadi as ca
+
+    fast = build_nlp(proto, "complete", hessian="limited-memory")
+    plain = build_nlp(proto, "complete", hessian="exact")
+    rng = np.random.default_rng(4)
+    x = fast.x0 + rng.normal(scale=1e-2, size=len(fast.x0))
+    jf = ca.Function("jf", [fast.x, fast.p], [ca.jacobian(fast.g, fast.x), ca.jacobian(fast.g, fast.p)])
+    jp = ca.Function("jp", [plain.x, plain.p], [ca.jacobian(plain.g, plain.x), ca.jacobian(plain.g, plain.p)])
+    for a, b in zip(jf(x, fast.p0), jp(x, plain.p0)):
+        a, b = np.array(a), np.array(b)
+        assert np.abs(a - b).max() <= 1e-9 * max(1.0, np.abs(b).max())
