@@ -4,8 +4,12 @@ from .problem import Problem, load_problem, problem_from_dict
 from .bspline import ClampedBSpline
 from .kinematics import platform_pose, platform_motion
 from .dynamics import actuator_torques, newton_euler_torques
+from .ga import GASettings
+from .plan import solve
+from .solve import Planner, Solution
 
 __all__ = ["CapamanError", "ProblemError", "SolverError", "UnreachablePoseError", "Problem",
            "load_problem", "problem_from_dict", "ClampedBSpline", "platform_pose",
-           "platform_motion", "actuator_torques", "newton_euler_torques"]
+           "platform_motion", "actuator_torques", "newton_euler_torques", "GASettings", "solve",
+           "Planner", "Solution"]
 __version__ = "0.1.0"

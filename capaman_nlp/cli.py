@@ -28,11 +28,17 @@ def _parser() -> argparse.ArgumentParser:
     sol.add_argument("--model", choices=("simplified", "complete"), default="complete",
                      help="inverse-dynamics model (default: %(default)s)")
     sol.add_argument("--out", default=None, help="output folder (default: results/<problem>-<model>/)")
-    sol.add_argument("--start", choices=("initial",), default="initial",
-                     help="initial guess of IPOPT (default: %(default)s)")
-    sol.add_argument("--solver", choices=("ipopt",), default="ipopt", help="optimiser (default: %(default)s)")
-    sol.add_argument("--rng-seed", type=int, default=0,
-                     help="seed of every random choice (the default solver uses none)")
+    sol.add_argument("--start", choices=("initial", "ga", "multistart"), default="ga",
+                     help="IPOPT's initial guess: the problem's initial trajectory, the GA's best "
+                          "individual, or the --starts best distinct GA individuals (default: %(default)s)")
+    sol.add_argument("--solver", choices=("ipopt", "ga"), default="ipopt",
+                     help="ipopt, or ga alone (the paper's method) (default: %(default)s)")
+    sol.add_argument("--starts", type=int, default=4, help="multistart: number of starts (default: %(default)s)")
+    sol.add_argument("--rng-seed", type=int, default=0, help="seed of the GA (default: %(default)s)")
+    sol.add_argument("--ga-population", type=int, default=None, help="GA population (default: 80)")
+    sol.add_argument("--ga-generations", type=int, default=None, help="GA generations (default: 100)")
+    sol.add_argument("--ga-option", action="append", default=[], metavar="KEY=VALUE",
+                     help="any GA setting, e.g. selection_q=0.1, arith=3, uniform=2 (repeatable)")
     sol.add_argument("--hessian", choices=("limited-memory", "exact"), default="limited-memory",
                      help="IPOPT Hessian (default: %(default)s)")
     sol.add_argument("--nodes-per-span", type=int, default=None,
@@ -55,20 +61,28 @@ def cmd_inspect(args: argparse.Namespace) -> int:
 
 def cmd_solve(args: argparse.Namespace) -> int:
     from .exceptions import ProblemError
-    from .results import summary_table
-    from .solve import solve
+    from .ga import GASettings
+    from .plan import solve
+    from .results import stage_table, summary_table
+    from .seeding import terminal_progress
 
     t0 = time.perf_counter()
     problem = _load(args.problem)
     if args.nodes_per_span is not None and args.nodes_per_span < 1:
         raise ProblemError("--nodes-per-span", args.nodes_per_span, "must be >= 1")
     out = Path(args.out) if args.out else Path("results") / f"{problem.name}-{args.model}"
+    base = {k: v for k, v in (("population", args.ga_population), ("generations", args.ga_generations))
+            if v is not None}
+    ga = GASettings.from_strings(args.ga_option, **base)
+    uses_ga = args.solver == "ga" or args.start != "initial"
+    progress = terminal_progress() if uses_ga and not args.quiet else None
     worker = None
     if not args.no_plots:
         from .plots import PlotWorker
         worker = PlotWorker()      # imports matplotlib on the other core while we solve
     try:
-        sol = solve(problem, args.model, start=args.start, hessian=args.hessian,
+        sol = solve(problem, args.model, start=args.start, solver=args.solver, starts=args.starts,
+                    ga=ga, rng_seed=args.rng_seed, progress=progress, hessian=args.hessian,
                     nodes_per_span=args.nodes_per_span)
         sol.save(out, plots=not args.no_plots, worker=worker)
     finally:
@@ -79,9 +93,14 @@ def cmd_solve(args: argparse.Namespace) -> int:
         s = sol.solver
         print(f"{problem.name}, {sol.model} model, energy = {problem.objective.energy} work")
         print(summary_table(sol))
-        print(f"status: {sol.status} (IPOPT {s['return_status']}, {s['iterations']} iterations; "
-              f"build {s['build_time_s']:.2f} s, solve {s['solve_time_s']:.2f} s, "
-              f"total {wall:.2f} s)")
+        if len(sol.stages) > 1:
+            print(stage_table(sol))
+        if s["name"] == "ipopt":
+            detail = f"IPOPT {s['return_status']}, {s['iterations']} iterations"
+        else:
+            detail = f"GA alone, {s['generations']} generations, {s['evaluations']} evaluations"
+        print(f"status: {sol.status} ({detail}; build {s['build_time_s']:.2f} s, "
+              f"solve {s['solve_time_s']:.2f} s, total {wall:.2f} s)")
         if sol.verification.violated:
             print("violated on the 1 kHz grid: " + ", ".join(sol.verification.violated))
         print(f"results: {out}/")

@@ -333,7 +333,17 @@ def build_nlp(problem: "Problem", model: str = "complete", *, nodes_per_span: in
     # E by the quadrature of the node power itself (not of the split, which is only tight
     # at an optimum with K1 > 0), for reporting and the quadrature-vs-fine-grid check.
     e_quad = Tt * ca.sum2(wdm * ca.sum1(ce[0] * ca.fmax(pw, 0) + ce[1] * ca.fmax(-pw, 0)))
+    # The reduced problem of the GA and the baselines: z = (free control points, Tt) ->
+    # E (node quadrature), Tt, J and the path constraints in the rows (and scaling) of
+    # the torque, stroke and reach groups. No E0 inside: it is constant per problem.
+    z = ca.MX.sym("z", 3 * (n - 4) + 1)
+    cpz = ca.horzcat(start, start, ca.reshape(z[:-1], n - 4, 3).T, end, end)
+    pwz, tauz, sz, reachz = power(cpz, z[-1])
+    terms = [z[-1] * ca.sum2(wdm * ca.sum1(ce[0] * ca.fmax(pwz, 0) + ce[1] * ca.fmax(-pwz, 0))),
+             z[-1], ca.mmax(ca.fabs(ca.mtimes(cpz, D3.T))) / z[-1] ** 3,
+             ca.vertcat(rowmajor(tauz / tau_scale), rowmajor(sz / s_scale), rowmajor(reachz))]
     funcs = {
+        "terms": ca.Function("terms", [z, p], terms, ["z", "p"], ["E", "Tt", "J", "path"]),
         "control_points": ca.Function("control_points", [x, p], [cp]),
         "lifted": ca.Function("lifted", [x, p], [ca.mmax(ca.fabs(jerk)), rowmajor(pw * T0 / E0)]),
         "metrics": ca.Function("metrics", [x, p], [f, e_quad, Tt, ca.mmax(ca.fabs(jerk)) * J0, E0, J0],

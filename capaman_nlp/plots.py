@@ -34,7 +34,8 @@ def figure_data(sol: "Solution") -> dict[str, Any]:
     opt = sample(pr, model, sol.control_points, sol.travel_time, fine_grid(sol.travel_time))
     return {"title": f"{pr.name}, {model} model", "initial": {k: ini[k] for k in keys},
             "optimal": {k: opt[k] for k in keys}, "torque_limits": pr.torque_limits,
-            "alpha_limits_deg": np.array(pr.limits.alpha_deg, dtype=float), "J": sol.optimal.J}
+            "alpha_limits_deg": np.array(pr.limits.alpha_deg, dtype=float), "J": sol.optimal.J,
+            "ga_history": sol.extra.get("ga", {}).get("history")}
 
 
 def render(data: dict[str, Any], directory: Path) -> list[Path]:
@@ -97,6 +98,21 @@ def render(data: dict[str, Any], directory: Path) -> list[Path]:
     _finish(ax, "jerk [rad/s^3]", f"Jerk (dashed: initial, dotted: +-J optimal), {title}")
     fig.subplots_adjust(left=0.14, right=0.97, top=0.92, bottom=0.12)
     out.append(_save(fig, directory / "jerk.png"))
+
+    hist = data.get("ga_history")
+    if hist:
+        fig = Figure(figsize=(6.4, 4.2))
+        ax = fig.subplots()
+        gens = np.arange(1, len(hist["best_f"]) + 1)
+        ax.plot(gens, hist["best_f"], label="best f")
+        ax.plot(gens, hist["mean_f"], "--", label="mean f of the feasible individuals")
+        ax.set_xlabel("generation [-]")
+        ax.set_ylabel("f [-]")
+        ax.set_title(f"GA convergence, {title}", fontsize=9)
+        ax.legend(fontsize=8)
+        ax.grid(alpha=0.3)
+        fig.subplots_adjust(left=0.12, right=0.97, top=0.92, bottom=0.12)
+        out.append(_save(fig, directory / "ga_history.png"))
     return out
 
 

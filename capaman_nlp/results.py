@@ -47,6 +47,7 @@ def solution_dict(sol: "Solution") -> dict[str, Any]:
         "verification": sol.verification.to_dict(),
         "active_constraints": sol.active_constraints,
         "stages": sol.stages,
+        **{k: v for k, v in sol.extra.items()},
         "units": {"E": "J", "Tt": "s", "J": "rad/s^3", "f": "1", "control_points_rad": "rad",
                   "df_dlimit": "change of f* per unit of the limit, SI"},
     }
@@ -69,17 +70,35 @@ def summary_table(sol: "Solution") -> str:
     return "\n".join(rows)
 
 
+def stage_table(sol: "Solution") -> str:
+    """Markdown table of the stages (e.g. GA alone, then GA + IPOPT), side by side."""
+    rows = ["| stage | status | f | E [J] | Tt [s] | J [rad/s^3] | time [s] |",
+            "| :-- | :-- | --: | --: | --: | --: | --: |"]
+    names = {"ga": "GA alone", "ipopt": "GA + IPOPT" if len(sol.stages) > 1 else "IPOPT"}
+    rows += [f"| {names.get(st['stage'], st['stage'])} | {st['status']} | {st['f']:.4f} | {st['E']:.4g} | "
+             f"{st['Tt']:.3f} | {st['J']:.1f} | {st['time_s']:.3f} |" for st in sol.stages]
+    return "\n".join(rows)
+
+
 def summary_markdown(sol: "Solution") -> str:
     s, v = sol.solver, sol.verification
+    how = (f"IPOPT: {s['return_status']}, {s['iterations']} iterations" if s["name"] == "ipopt"
+           else f"GA alone: {s['generations']} generations, {s['evaluations']} evaluations")
     lines = [f"# {sol.problem.name}, {sol.model} model", "",
-             f"Status: **{sol.status}** (IPOPT: {s['return_status']}, {s['iterations']} iterations, "
-             f"build {s['build_time_s']:.3f} s, solve {s['solve_time_s']:.3f} s)", "",
+             f"Status: **{sol.status}** ({how}, build {s['build_time_s']:.3f} s, "
+             f"solve {s['solve_time_s']:.3f} s)", "",
              summary_table(sol), "",
              f"Energy: {sol.problem.objective.energy} actuator work; weights K = "
              f"{list(sol.problem.objective.weights)}; T0 = {sol.problem.trajectory.initial_time} s.", ""]
     if sol.stages:
-        lines += ["## Stages", "", "| stage | f | time [s] |", "| :-- | --: | --: |"]
-        lines += [f"| {st['stage']} | {st['f']:.4f} | {st['time_s']:.3f} |" for st in sol.stages]
+        lines += ["## Stages", "", stage_table(sol), ""]
+        if sol.extra.get("kept") == "ga":
+            lines += ["IPOPT did not improve on the GA's plan from its start; the GA's plan is kept.", ""]
+    if "multistart" in sol.extra:
+        lines += ["## Multistart", "", "| start | GA f | status | f | iterations | time [s] |",
+                  "| --: | --: | :-- | --: | --: | --: |"]
+        lines += [f"| {r['start']} | {r['ga_f']:.4f} | {r['status']} | {r['f']:.4f} | {r['iterations']} | "
+                  f"{r['time_s']:.3f} |" for r in sol.extra["multistart"]]
         lines.append("")
     lines += ["## Verification on a 1 kHz grid", "", "| check | max violation |", "| :-- | --: |",
               f"| crank angles [rad] | {v.alpha_rad:.3g} |", f"| slider strokes [m] | {v.stroke_m:.3g} |",

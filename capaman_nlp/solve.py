@@ -19,7 +19,7 @@ import casadi as ca
 import numpy as np
 
 from .exceptions import SolverError
-from .nlp import NLP, build_nlp
+from .nlp import NLP, build_nlp, parameter_values
 from .verify import Metrics, Verification, initial_metrics, metrics, verify
 
 if TYPE_CHECKING:
@@ -31,6 +31,7 @@ SUCCESS = {"Solve_Succeeded": "optimal", "Solved_To_Acceptable_Level": "acceptab
 INFEASIBLE = {"Infeasible_Problem_Detected", "Restoration_Failed",
               "Local_Infeasibility", "Search_Direction_Becomes_Too_Small"}
 ACTIVE_TOL = 1e-7     # |multiplier| below which a constraint is reported inactive
+OK_STATUSES = ("optimal", "acceptable", "feasible")
 
 
 @dataclass
@@ -55,11 +56,18 @@ class Solution:
     verification: Verification
     active_constraints: list[dict[str, Any]]
     stages: list[dict[str, Any]] = field(default_factory=list)
+    extra: dict[str, Any] = field(default_factory=dict)     # e.g. "ga", "multistart"
 
     @property
     def ok(self) -> bool:
-        """Converged and verified."""
-        return self.status in SUCCESS.values() and self.verification.ok
+        """Converged (or, for the GA alone, feasible) and verified on the fine grid."""
+        return self.status in OK_STATUSES and self.verification.ok
+
+    def stage(self, name: str, time_s: float, **more: Any) -> dict[str, Any]:
+        """A row of the stage table (GA alone vs GA + IPOPT ...): f, E, Tt, J, time."""
+        m = self.optimal
+        return {"stage": name, "status": self.status, "f": m.f, "E": m.E, "Tt": m.Tt, "J": m.J,
+                "time_s": time_s, **more}
 
     def to_dict(self) -> dict[str, Any]:
         from .results import solution_dict
@@ -137,17 +145,30 @@ class Planner:
             status = SUCCESS[ret] if ver.ok else "limit_violated"
         else:
             status = "infeasible" if ret in INFEASIBLE else "failed"
-        init = initial_metrics(problem, nlp.model)
-        opt = metrics(problem, nlp.model, cp, Tt, init.E, init.J)
         solver_info = {"name": "ipopt", "return_status": ret, "success": bool(st.get("success")),
                        "iterations": iters, "passes": passes, "hessian": nlp.hessian,
                        "nodes_per_span": len(nlp.nodes) // nlp.spline.spans,
                        "build_time_s": self.build_time, "solve_time_s": wall,
                        "objective_nlp": float(r["f"])}
+        return self.solution(problem, cp, Tt, status, solver_info, ver,
+                             active_constraints(nlp, problem, r, x, p, lbg_run, ubg_run))
+
+    def solution(self, problem: "Problem", control_points: np.ndarray, travel_time: float,
+                 status: str, solver_info: dict[str, Any], verification: Verification | None = None,
+                 active: list[dict[str, Any]] | None = None) -> Solution:
+        """A :class:`Solution` for any trajectory of this NLP's structure (verified here
+        when ``verification`` is not given)."""
+        nlp = self.nlp
+        if verification is None:
+            x = nlp.pack(control_points, travel_time, nlp.with_problem(problem)[0])
+            e_quad = float(nlp.funcs["metrics"](x, parameter_values(problem, nlp.params))[1])
+            verification = verify(problem, nlp.model, control_points, travel_time, e_quad)
+        init = initial_metrics(problem, nlp.model)
+        opt = metrics(problem, nlp.model, control_points, travel_time, init.E, init.J)
         return Solution(problem=problem, model=nlp.model, status=status, solver=solver_info,
-                        control_points=cp, travel_time=Tt, knots=nlp.spline.knots.copy(),
-                        degree=nlp.spline.degree, initial=init, optimal=opt, verification=ver,
-                        active_constraints=active_constraints(nlp, problem, r, x, p, lbg_run, ubg_run))
+                        control_points=np.asarray(control_points), travel_time=float(travel_time),
+                        knots=nlp.spline.knots.copy(), degree=nlp.spline.degree, initial=init,
+                        optimal=opt, verification=verification, active_constraints=active or [])
 
 
 def _tighten(nlp: NLP, problem: "Problem", ver: Verification, lbg: np.ndarray, ubg: np.ndarray) -> None:
@@ -210,27 +231,3 @@ def active_constraints(nlp: NLP, problem: "Problem", r: dict, x: np.ndarray, p: 
                                 "where": f"t = {nlp.nodes[j] * Tt:.4f} s", "multiplier": lam,
                                 "df_dlimit": -lam / scale, "unit": unit})
     return out
-
-
-def solve(problem: "Problem", model: str = "complete", *, start: str = "initial",
-          guess: tuple[np.ndarray, float] | None = None, hessian: str = "limited-memory",
-          nodes_per_span: int | None = None, ipopt: dict[str, Any] | None = None,
-          refine: int = 3) -> Solution:
-    """Plan the optimal trajectory of ``problem`` (eq. 15) with IPOPT.
-
-    Args:
-        start: ``"initial"`` (the problem's initial trajectory) unless ``guess`` is given.
-        guess: (control points (3, n) [rad], Tt [s]) to start from.
-        Other arguments as :class:`Planner`; ``refine`` as :meth:`Planner.solve`.
-
-    Returns:
-        :class:`Solution`; check ``solution.ok`` / ``solution.status``.
-    """
-    if start != "initial" and guess is None:
-        from .exceptions import ProblemError
-        raise ProblemError("start", start, "must be 'initial' (or pass guess=)")
-    planner = Planner(problem, model, hessian=hessian, nodes_per_span=nodes_per_span, ipopt=ipopt)
-    sol = planner.solve(guess=guess, refine=refine)
-    sol.stages.append({"stage": "ipopt", "start": "guess" if guess is not None else start,
-                       "f": sol.optimal.f, "time_s": planner.build_time + sol.solver["solve_time_s"]})
-    return sol

@@ -10,7 +10,7 @@ import sys
 import numpy as np
 import pytest
 
-from capaman_nlp.solve import Planner, solve
+from capaman_nlp import Planner, solve
 from capaman_nlp.verify import sample, fine_grid
 
 from conftest import PROBLEMS, ROOT
@@ -127,7 +127,8 @@ def test_cli_solve_infeasible_exit_3(tmp_path):
                    .replace("torque: [-5.0, 5.0]", "torque: [-0.05, 0.05]"))
     out = tmp_path / "out"
     r = subprocess.run([sys.executable, "-m", "capaman_nlp", "solve", "--problem", str(bad), "--out", str(out),
-                        "--model", "simplified", "--no-plots"], capture_output=True, text=True, cwd=ROOT)
+                        "--model", "simplified", "--no-plots", "--start", "initial"],
+                       capture_output=True, text=True, cwd=ROOT)
     assert r.returncode == 3, r.stderr
     assert "status: infeasible" in r.stdout and "optimal value" not in r.stdout.lower().split("status")[1]
     d = json.loads((out / "solution.json").read_text())
@@ -146,6 +147,13 @@ def test_cli_solve_writes_everything(tmp_path):
 
 
 def test_api_solve(proto):
-    s = solve(proto, "simplified")
-    assert s.ok and s.stages and s.stages[0]["stage"] == "ipopt"
+    s = solve(proto, "simplified", start="initial")
+    assert s.ok and [st["stage"] for st in s.stages] == ["ipopt"]
     assert s.to_dict()["optimal"]["f"] == s.optimal.f
+
+
+def test_bad_strategy_names_are_input_errors(proto):
+    from capaman_nlp import ProblemError
+    for kw in ({"start": "random"}, {"solver": "slsqp"}, {"starts": 0}):
+        with pytest.raises(ProblemError):
+            solve(proto, "simplified", **kw)

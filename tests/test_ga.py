@@ -1,0 +1,147 @@
+"""The GA: determinism, bounds, feasibility on the paper problems, GA + IPOPT, and a
+multi-modal test function where the GA seed finds the global minimum."""
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from capaman_nlp import GASettings, ProblemError, solve
+from capaman_nlp.ga import GeneticAlgorithm, rank_order
+from capaman_nlp.nlp import build_nlp
+from capaman_nlp.seeding import CapamanGA, distinct_starts, run_ga
+
+from conftest import ROOT
+
+SMALL = GASettings(population=40, generations=25)
+
+
+@pytest.fixture(scope="module")
+def proto_nlp(proto):
+    return build_nlp(proto, "complete", hessian="limited-memory")
+
+
+def test_same_seed_same_result_other_seed_other_result(proto_nlp, proto):
+    _, a = run_ga(proto_nlp, proto, SMALL, seed=3)
+    _, b = run_ga(proto_nlp, proto, SMALL, seed=3)
+    _, c = run_ga(proto_nlp, proto, SMALL, seed=4)
+    np.testing.assert_array_equal(a.population, b.population)
+    assert a.history == b.history and a.f == b.f
+    assert not np.array_equal(a.best, c.best)
+
+
+def test_population_stays_within_bounds(proto_nlp, proto):
+    adapter, res = run_ga(proto_nlp, proto, SMALL, seed=1)
+    assert np.all(res.population >= adapter.lower) and np.all(res.population <= adapter.upper)
+    assert res.evaluations == SMALL.population + SMALL.generations * 30
+
+
+def test_ga_objective_is_the_nlps_f(proto_nlp, proto):
+    adapter = CapamanGA(proto_nlp)
+    f, v = adapter.evaluate(adapter.z0[None, :])
+    assert f[0] == pytest.approx(1.0, abs=1e-15) and v[0] == 0.0
+    # at any individual, GA's f = the NLP objective with the split at its tight values
+    z = adapter.z0.copy()
+    z[:-1] += 0.02
+    cp, Tt = adapter.to_guess(z)
+    x = proto_nlp.pack(cp, Tt)
+    assert adapter.evaluate(z[None, :])[0][0] == pytest.approx(float(proto_nlp.funcs["metrics"](x, proto_nlp.p0)[0]),
+                                                              rel=1e-12)
+
+
+@pytest.mark.parametrize("name", ["proto", "robust"])
+def test_random_population_finds_a_feasible_plan(name, request):
+    """Without the initial trajectory in the population: all individuals random."""
+    problem = request.getfixturevalue(name)
+    nlp = build_nlp(problem, "complete", hessian="limited-memory")
+    adapter = CapamanGA(nlp)
+    res = GeneticAlgorithm(GASettings(population=60, generations=40)).run(adapter, np.random.default_rng(0))
+    assert res.feasible and res.f < 1.0
+    assert res.history["feasible_share"][-1] > res.history["feasible_share"][0] or res.history["feasible_share"][0] == 1
+
+
+def test_ranking_is_feasibility_first():
+    f = np.array([0.5, 0.1, 0.9, np.nan, 0.3])
+    v = np.array([0.0, 2.0, 0.0, np.inf, 0.5])
+    assert rank_order(f, v).tolist() == [0, 2, 4, 1, 3]
+
+
+def test_ga_plus_ipopt_is_never_worse(proto):
+    ga_alone = solve(proto, "simplified", solver="ga", ga=SMALL, rng_seed=2)
+    both = solve(proto, "simplified", start="ga", ga=SMALL, rng_seed=2)
+    assert ga_alone.ok and both.ok
+    assert ga_alone.solver["name"] == "ga" and ga_alone.status == "feasible"
+    assert both.optimal.f < ga_alone.optimal.f
+    assert [s["stage"] for s in both.stages] == ["ga", "ipopt"]
+    assert both.stages[0]["f"] == pytest.approx(ga_alone.optimal.f, rel=1e-12)
+
+
+def test_multistart_lists_every_start(proto):
+    s = solve(proto, "simplified", start="multistart", starts=3, ga=SMALL, rng_seed=1)
+    assert s.ok and len(s.extra["multistart"]) == 3
+    assert s.optimal.f == pytest.approx(min(r["f"] for r in s.extra["multistart"]), rel=1e-9)
+    assert "multistart" in s.to_dict()
+
+
+class Rastrigin:
+    """f(z) = 10 d + sum(z^2 - 10 cos(2 pi z)) on [-5.12, 5.12]^d: global minimum 0 at 0,
+    a local minimum near every integer point."""
+
+    def __init__(self, d: int = 2) -> None:
+        z = ca.MX.sym("z", d)
+        self.f = 10 * d + ca.sum1(z ** 2 - 10 * ca.cos(2 * np.pi * z))
+        self.z = z
+        self.fun = ca.Function("f", [z], [self.f])
+        self.lower, self.upper = np.full(d, -5.12), np.full(d, 5.12)
+
+    def evaluate(self, Z):
+        return np.array(self.fun(Z.T)).ravel(), np.zeros(len(Z))
+
+    def ipopt(self, z0):
+        S = ca.nlpsol("s", "ipopt", {"x": self.z, "f": self.f},
+                      {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes"})
+        r = S(x0=z0, lbx=self.lower, ubx=self.upper)
+        return float(r["f"]), np.array(r["x"]).ravel()
+
+
+def test_ga_seed_reaches_the_global_minimum_where_the_plain_start_does_not():
+    prob = Rastrigin()
+    z_plain = np.array([3.3, -2.2])
+    f_plain, _ = prob.ipopt(z_plain)
+    res = GeneticAlgorithm(GASettings(population=60, generations=60)).run(prob, np.random.default_rng(0))
+    f_seeded, z = prob.ipopt(res.best)
+    assert f_plain > 1.0                 # stuck in a local minimum
+    assert f_seeded < 1e-8 and np.abs(z).max() < 1e-5
+
+
+def test_distinct_starts_are_distinct(proto_nlp, proto):
+    adapter, res = run_ga(proto_nlp, proto, SMALL, seed=0)
+    zs = distinct_starts(adapter, res, 5)
+    assert len(zs) == 5
+    span = adapter.upper - adapter.lower
+    for i in range(5):
+        for j in range(i):
+            assert np.max(np.abs((zs[i] - zs[j]) / span)) > 1e-3
+
+
+def test_settings_are_validated():
+    with pytest.raises(ProblemError) as e:
+        GASettings(population=10)
+    assert e.value.key == "ga.population"
+    with pytest.raises(ProblemError) as e:
+        GASettings(selection_q=1.5)
+    assert e.value.key == "ga.selection_q"
+    s = GASettings.from_strings(["selection_q=0.1", "arith=3", "elitism=no"], population=90)
+    assert (s.selection_q, s.arith, s.elitism, s.population) == (0.1, 3, False, 90)
+    with pytest.raises(ProblemError) as e:
+        GASettings.from_strings(["mutation_rate=0.1"])
+    assert e.value.key == "ga.mutation_rate"
+
+
+def test_cli_bad_ga_option_exit_2(tmp_path):
+    r = subprocess.run([sys.executable, "-m", "capaman_nlp", "solve", "--ga-option", "arith=two",
+                        "--out", str(tmp_path / "o")], capture_output=True, text=True, cwd=ROOT)
+    assert r.returncode == 2 and "ga.arith" in r.stderr and not (tmp_path / "o").exists()
