@@ -194,8 +194,12 @@ def platform_motion(problem: "Problem", alpha: Any, dalpha: Any, ddalpha: Any) -
     return {k: (np.array(v) if k == "R" else np.array(v).ravel()) for k, v in zip(names, out)}
 
 
-def pose_check(problem: "Problem", alpha: np.ndarray, key: str) -> None:
-    """Raise if the pose at ``alpha`` [rad] does not exist or its strokes leave the range.
+def pose_check(problem: "Problem", alpha: np.ndarray, key: str, strokes: bool = True) -> None:
+    """Raise if the pose at ``alpha`` [rad] does not exist, or (``strokes``) if its slider
+    strokes leave ``geometry.stroke``.
+
+    A problem file whose start or end stroke is out of range still loads (the pose
+    exists); ``inspect`` warns and the solve reports the plan infeasible.
 
     Raises:
         UnreachablePoseError: the direct kinematics has no real solution (tilt or yaw).
@@ -209,6 +213,6 @@ def pose_check(problem: "Problem", alpha: np.ndarray, key: str) -> None:
                                    "(the platform cannot close the three legs there)")
     s = np.array(s).ravel()
     lo, hi = problem.geometry.stroke
-    if np.any(s < lo) or np.any(s > hi):
+    if strokes and (np.any(s < lo) or np.any(s > hi)):
         raise ProblemError(key, value, f"slider strokes {np.round(s, 6).tolist()} m leave "
                            f"geometry.stroke = [{lo}, {hi}]")

@@ -23,9 +23,13 @@ def average_abs_torque(problem: "Problem", model: str, control_points: np.ndarra
 def pose_lines(problem: "Problem", label: str, alpha_deg) -> list[str]:
     P, R, s = platform_pose(problem, np.radians(alpha_deg))
     tilt = np.degrees(np.arccos(np.clip(R[2, 2], -1.0, 1.0)))
-    return [f"{label}: alpha = {list(alpha_deg)} deg",
-            f"    P = ({P[0] * 1e3:.3f}, {P[1] * 1e3:.3f}, {P[2] * 1e3:.3f}) mm, tilt = {tilt:.3f} deg,"
-            f" strokes s = ({s[0] * 1e3:.3f}, {s[1] * 1e3:.3f}, {s[2] * 1e3:.3f}) mm"]
+    lines = [f"{label}: alpha = {list(alpha_deg)} deg",
+             f"    P = ({P[0] * 1e3:.3f}, {P[1] * 1e3:.3f}, {P[2] * 1e3:.3f}) mm, tilt = {tilt:.3f} deg,"
+             f" strokes s = ({s[0] * 1e3:.3f}, {s[1] * 1e3:.3f}, {s[2] * 1e3:.3f}) mm"]
+    lo, hi = problem.geometry.stroke
+    if np.any(s < lo) or np.any(s > hi):
+        lines.append(f"    WARNING: strokes outside geometry.stroke = [{lo}, {hi}] m: no plan can be feasible")
+    return lines
 
 
 def overview(problem: "Problem") -> str:

@@ -243,7 +243,7 @@ class Problem:
             for i, (v, (lo, hi)) in enumerate(zip(pose, box)):
                 if not lo <= v <= hi:
                     raise ProblemError(f"{key}.{i}", v, f"outside limits.alpha_deg.{i} = [{lo}, {hi}]")
-            pose_check(self, np.radians(pose), key)
+            pose_check(self, np.radians(pose), key, strokes=False)
         cp = self.trajectory.initial_control_points_deg
         if cp is not None:
             for i, row in enumerate(cp):

@@ -141,12 +141,18 @@ def test_unreachable_pose_is_rejected():
     assert e.value.value == [70.0, 60.0, 85.0]
 
 
-def test_pose_outside_the_stroke_is_rejected():
+def test_pose_outside_the_stroke_loads_but_is_flagged():
+    """The pose exists, so the file is valid; inspect warns and no plan can be feasible."""
+    from capaman_nlp.overview import overview
+    from capaman_nlp.kinematics import pose_check
+
     d = base_dict()
     d["geometry"]["stroke"] = [-0.01, 0.01]
+    p = problem_from_dict(d)
+    assert "WARNING: strokes outside geometry.stroke" in overview(p)
     with pytest.raises(ProblemError) as e:
-        problem_from_dict(d)
-    assert e.value.key == "trajectory.start_deg" and "stroke" in e.value.reason
+        pose_check(p, p.start_rad, "trajectory.start_deg")
+    assert "stroke" in e.value.reason
 
 
 @pytest.mark.parametrize("text,reason", [

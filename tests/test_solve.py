@@ -157,3 +157,18 @@ def test_bad_strategy_names_are_input_errors(proto):
     for kw in ({"start": "random"}, {"solver": "slsqp"}, {"starts": 0}):
         with pytest.raises(ProblemError):
             solve(proto, "simplified", **kw)
+
+
+def test_start_outside_the_stroke_is_reported_infeasible(proto):
+    tight = proto.replace({"geometry.stroke": [-0.01, 0.01]})
+    s = solve(tight, "simplified", start="initial")
+    assert not s.ok and s.status in ("infeasible", "failed", "limit_violated")
+    assert "stroke" in s.verification.violated
+
+
+def test_ga_without_feasible_individual_is_honest(proto):
+    from capaman_nlp import GASettings
+    tight = proto.replace({"limits.torque": [-0.05, 0.05]})
+    s = solve(tight, "simplified", solver="ga", ga=GASettings(population=30, generations=5))
+    assert s.status == "infeasible" and not s.ok
+    assert s.solver["return_status"] == "no_feasible_individual"
