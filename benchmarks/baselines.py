@@ -13,7 +13,7 @@ import casadi as ca
 import numpy as np
 
 from capaman_nlp.nlp import build_nlp
-from capaman_nlp.verify import initial_metrics, metrics, verify
+from capaman_nlp.verify import verify
 
 
 def reduced_functions(nlp):
@@ -66,8 +66,7 @@ def slsqp(problem, model: str = "complete", maxiter: int = 500) -> dict:
     wall = time.perf_counter() - t0
     x = full(r.x)
     cp, Tt = nlp.control_points(x), float(r.x[-1])
-    init = initial_metrics(problem, model)
-    m = metrics(problem, model, cp, Tt, init.E, init.J)
+    m = nlp.metrics(cp, Tt)
     e_quad = float(nlp.funcs["metrics"](x, nlp.p0)[1])
     v = verify(problem, model, cp, Tt, e_quad)
     return {"method": "SLSQP (FD gradients)", "success": bool(r.success), "message": r.message,

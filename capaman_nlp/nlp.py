@@ -40,6 +40,7 @@ from .kinematics import N_PARAM, param_vector, pose_expressions
 
 if TYPE_CHECKING:
     from .problem import Problem
+    from .verify import Metrics
 
 ENERGY_COEFFS = {"absolute": (1.0, 1.0), "positive": (1.0, 0.0), "signed": (1.0, -1.0)}
 REACH_MARGIN = 1e-6   # the poses must exist with a little room: sqrt(0) has no derivative
@@ -86,6 +87,7 @@ class NLP:
     spline: ClampedBSpline
     nodes: np.ndarray             # (N,) u of the quadrature nodes
     weights: np.ndarray           # (N,) quadrature weights on [0, 1]
+    points: np.ndarray            # (Nc,) u of the path-constraint points (nodes, then knots)
     x: ca.MX
     p: ca.MX
     f: ca.MX
@@ -125,6 +127,30 @@ class NLP:
         x[self.blocks.slice("pp")] = np.maximum(power, 0.0)
         x[self.blocks.slice("pm")] = np.maximum(-power, 0.0)
         return x
+
+    def metrics(self, control_points: np.ndarray, travel_time: float,
+                p: np.ndarray | None = None) -> "Metrics":
+        """f, E, Tt, J of a trajectory as the NLP sees them: E by the node quadrature, J
+        exact, f = K1 E/E0 + K2 Tt/T0 + K3 J/J0 with E0, J0 of the initial trajectory by the
+        same quadrature (so f(initial) = K1 + K2 + K3 exactly, and df*/dtheta of these
+        numbers is what :mod:`capaman_nlp.sensitivity` computes)."""
+        from .verify import Metrics
+        p = self.p0 if p is None else p
+        z = np.append(np.asarray(control_points)[:, 2:-2].ravel(), travel_time)
+        E, Tt, J = (float(v) for v in self.funcs["terms"](z, p)[:3])
+        K = p[self.params.slice("K")]
+        T0 = float(p[self.params.slice("T0")][0])
+        E0, J0 = self.reference(p)
+        return Metrics(f=float(K[0] * E / E0 + K[1] * Tt / T0 + K[2] * J / J0), E=E, Tt=Tt, J=J)
+
+    def reference(self, p: np.ndarray | None = None) -> tuple[float, float]:
+        """(E0 [J], J0 [rad/s^3]) of the initial trajectory at T0, by the NLP's quadrature."""
+        p = self.p0 if p is None else p
+        cp0 = p[self.params.slice("cp0")].reshape(3, -1)
+        T0 = float(p[self.params.slice("T0")][0])
+        z0 = np.append(cp0[:, 2:-2].ravel(), T0)
+        E0, _, J0, _ = self.funcs["terms"](z0, p)
+        return float(E0), float(J0)
 
     def with_problem(self, problem: "Problem") -> tuple[np.ndarray, np.ndarray, np.ndarray,
                                                          np.ndarray, np.ndarray, np.ndarray]:
@@ -280,6 +306,11 @@ def build_nlp(problem: "Problem", model: str = "complete", *, nodes_per_span: in
     n = spline.n
     u, w = spline.gauss_nodes(nps)
     N = len(u)
+    # Path constraints hold at the quadrature nodes and at the knots, t = 0 and t = Tt
+    # included: the accelerations, hence the torques, peak at the ends of the motion,
+    # which Gauss nodes never touch.
+    uc = np.concatenate([u, spline.breakpoints])
+    Nc = len(uc)
     blocks = Layout.of({"cp": (3, n - 4), "Tt": (1, 1), "J": (1, 1), "pp": (3, N), "pm": (3, N)})
     params = parameter_layout(n)
     x, p = ca.MX.sym("x", blocks.size), ca.MX.sym("p", params.size)
@@ -287,14 +318,16 @@ def build_nlp(problem: "Problem", model: str = "complete", *, nodes_per_span: in
     K, T0, ce = params.get(p, "K"), params.get(p, "T0"), params.get(p, "energy")
     Tt = blocks.get(x, "Tt")
     cp = ca.horzcat(start, start, blocks.get(x, "cp"), end, end)            # (3, n)
-    A = [ca.DM(spline.basis_matrix(u, k).T) for k in range(3)]              # (n, N)
+    A = [ca.DM(spline.basis_matrix(uc, k).T) for k in range(3)]             # (n, Nc)
     D3 = ca.DM(spline.span_jerk_matrix())                                   # (n-3, n)
     node = node_map(model, n, [np.array(a) for a in A], custom_jacobian=hessian == "limited-memory")
     wdm = ca.DM(w).T
 
     def power(cpts, T):
-        """(3, N) actuator power tau_i alpha_i' [W], torques, strokes (3, N), reach (2, N)."""
-        return node(cpts, T, pm_)
+        """Power tau_i alpha_i' [W] at the N quadrature nodes (3, N); torques, strokes
+        (3, Nc) and reach (2, Nc) at the Nc constraint points."""
+        pw_, tau_, s_, reach_ = node(cpts, T, pm_)
+        return pw_[:, :N], tau_, s_, reach_
 
     cp0 = params.get(p, "cp0")
     pw0, _, _, _ = power(cp0, T0)
@@ -323,9 +356,9 @@ def build_nlp(problem: "Problem", model: str = "complete", *, nodes_per_span: in
     g_parts = {
         "power": (3, N, rowmajor(pp - pmn - pw * T0 / E0)),
         "jerk": (2 * 3, n - 3, ca.vertcat(rowmajor(jerk - Jv), rowmajor(-jerk - Jv))),
-        "torque": (3, N, rowmajor(tau / tau_scale)),
-        "stroke": (3, N, rowmajor(s / s_scale)),
-        "reach": (2, N, rowmajor(reach)),
+        "torque": (3, Nc, rowmajor(tau / tau_scale)),
+        "stroke": (3, Nc, rowmajor(s / s_scale)),
+        "reach": (2, Nc, rowmajor(reach)),
     }
     groups = Layout.of({k: (r, c) for k, (r, c, _) in g_parts.items()})
     g = ca.vertcat(*[e for _, _, e in g_parts.values()])
@@ -349,7 +382,7 @@ def build_nlp(problem: "Problem", model: str = "complete", *, nodes_per_span: in
         "metrics": ca.Function("metrics", [x, p], [f, e_quad, Tt, ca.mmax(ca.fabs(jerk)) * J0, E0, J0],
                                ["x", "p"], ["f", "E", "Tt", "J", "E0", "J0"]),
     }
-    nlp = NLP(problem=problem, model=model, spline=spline, nodes=u, weights=w, x=x, p=p, f=f,
+    nlp = NLP(problem=problem, model=model, spline=spline, nodes=u, weights=w, points=uc, x=x, p=p, f=f,
               g=g, blocks=blocks, params=params, groups=groups, lbx=lbx, ubx=ubx, lbg=lbg,
               ubg=ubg, x0=np.zeros(blocks.size), p0=parameter_values(problem, params),
               scales=scales, hessian=hessian, funcs=funcs)

@@ -7,7 +7,8 @@ import numpy as np
 
 from .dynamics import MODELS
 from .kinematics import platform_pose
-from .verify import fine_grid, initial_metrics, sample
+from .nlp import build_nlp
+from .verify import fine_grid, sample
 
 if TYPE_CHECKING:
     from .problem import Problem
@@ -40,11 +41,12 @@ def overview(problem: "Problem") -> str:
              f"T0 = {t.initial_time} s, energy = {problem.objective.energy} work"]
     lines += pose_lines(problem, "start", t.start_deg)
     lines += pose_lines(problem, "end  ", t.end_deg)
-    lines += ["", "initial trajectory:",
+    lines += ["", "initial trajectory (E by the NLP's quadrature, as solve reports it):",
               "| model | E [J] | J [rad/s^3] | avg abs tau_1 [N m] | avg abs tau_2 [N m] | avg abs tau_3 [N m] |",
               "| :-- | --: | --: | --: | --: | --: |"]
     for model in MODELS:
-        m = initial_metrics(problem, model)
+        m = build_nlp(problem, model, hessian="limited-memory").metrics(
+            problem.initial_control_points_rad, t.initial_time)
         avg = average_abs_torque(problem, model, problem.initial_control_points_rad, t.initial_time)
         lines.append(f"| {model} | {m.E:.5g} | {m.J:.1f} | {avg[0]:.4f} | {avg[1]:.4f} | {avg[2]:.4f} |")
     return "\n".join(lines)

@@ -48,6 +48,19 @@ def solve(problem: "Problem", model: str = "complete", *, start: str = "ga", sol
     Returns:
         :class:`~capaman_nlp.solve.Solution`; check ``.ok`` and ``.status``.
     """
+    return solve_with_planner(problem, model, start=start, solver=solver, starts=starts, ga=ga,
+                              rng_seed=rng_seed, progress=progress, guess=guess, hessian=hessian,
+                              nodes_per_span=nodes_per_span, ipopt=ipopt, refine=refine)[1]
+
+
+def solve_with_planner(problem: "Problem", model: str = "complete", *, start: str = "ga",
+                       solver: str = "ipopt", starts: int = 4, ga: GASettings | None = None,
+                       rng_seed: int = 0, progress: Callable[[int, float, float, float], None] | None = None,
+                       guess: tuple[np.ndarray, float] | None = None, hessian: str = "limited-memory",
+                       nodes_per_span: int | None = None, ipopt: dict[str, Any] | None = None,
+                       refine: int = 3) -> tuple[Planner, Solution]:
+    """:func:`solve`, also returning the :class:`~capaman_nlp.solve.Planner` it built
+    (to re-solve or to take sensitivities without building again)."""
     if start not in STARTS:
         raise ProblemError("start", start, f"must be one of {STARTS}")
     if solver not in SOLVERS:
@@ -60,7 +73,7 @@ def solve(problem: "Problem", model: str = "complete", *, start: str = "ga", sol
         sol = planner.solve(guess=guess, refine=refine)
         sol.stages.append(sol.stage("ipopt", planner.build_time + sol.solver["solve_time_s"],
                                     start="guess" if guess is not None else "initial"))
-        return sol
+        return planner, sol
 
     t0 = time.perf_counter()
     adapter, res = run_ga(planner.nlp, problem, ga, rng_seed, progress)
@@ -79,7 +92,7 @@ def solve(problem: "Problem", model: str = "complete", *, start: str = "ga", sol
     if solver == "ga":
         ga_sol.stages.append(ga_stage)
         ga_sol.extra["ga"] = ga_extra
-        return ga_sol
+        return planner, ga_sol
 
     zs = [res.best] if start == "ga" else distinct_starts(adapter, res, starts)
     runs: list[Solution] = []
@@ -104,4 +117,4 @@ def solve(problem: "Problem", model: str = "complete", *, start: str = "ga", sol
     kept.extra["kept"] = "ga" if kept is ga_sol else "ipopt"
     if start == "multistart":
         kept.extra["multistart"] = records
-    return kept
+    return planner, kept

@@ -324,7 +324,8 @@ class Problem:
                     raise TypeError
             except (KeyError, IndexError, ValueError, TypeError):
                 raise ProblemError(dotted, value, "no such problem key") from None
-        if "platform_inertia" in d and "platform_inertia" not in changes and self._default_inertia():
+        explicit = any(k == "platform_inertia" or k.startswith("platform_inertia.") for k in changes)
+        if "platform_inertia" in d and not explicit and self._default_inertia():
             d.pop("platform_inertia")   # keep the default plate consistent with new mass/size
         return problem_from_dict(d)
 

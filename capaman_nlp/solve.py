@@ -20,7 +20,7 @@ import numpy as np
 
 from .exceptions import SolverError
 from .nlp import NLP, build_nlp, parameter_values
-from .verify import Metrics, Verification, initial_metrics, metrics, verify
+from .verify import Metrics, Verification, verify
 
 if TYPE_CHECKING:
     from pathlib import Path
@@ -57,6 +57,7 @@ class Solution:
     active_constraints: list[dict[str, Any]]
     stages: list[dict[str, Any]] = field(default_factory=list)
     extra: dict[str, Any] = field(default_factory=dict)     # e.g. "ga", "multistart"
+    kkt: dict[str, Any] | None = field(default=None, repr=False)   # IPOPT's x, p, multipliers
 
     @property
     def ok(self) -> bool:
@@ -113,12 +114,19 @@ class Planner:
         return self.nlp.problem
 
     def solve(self, problem: "Problem | None" = None, *, guess: tuple[np.ndarray, float] | None = None,
-              refine: int = 3) -> Solution:
+              refine: int = 3, jerk_max: float | None = None) -> Solution:
         """Solve for ``problem`` (default: the one built for), from ``guess`` = (control
-        points (3, n) [rad], Tt [s]) or the problem's initial trajectory."""
+        points (3, n) [rad], Tt [s]) or the problem's initial trajectory.
+
+        ``jerk_max`` [rad/s^3] bounds J (the epsilon-constraint studies): it is an upper
+        bound on the jerk epigraph variable, so it too changes no graph.
+        """
         nlp = self.nlp
         problem = nlp.problem if problem is None else problem
         p, lbx, ubx, lbg, ubg, x0 = nlp.with_problem(problem)
+        if jerk_max is not None:
+            J0 = float(nlp.funcs["metrics"](x0, p)[5])
+            ubx[nlp.blocks.slice("J")] = jerk_max / J0
         if guess is not None:
             x0 = nlp.pack(np.asarray(guess[0], dtype=float), float(guess[1]), p)
         t_start = time.perf_counter()
@@ -150,8 +158,11 @@ class Planner:
                        "nodes_per_span": len(nlp.nodes) // nlp.spline.spans,
                        "build_time_s": self.build_time, "solve_time_s": wall,
                        "objective_nlp": float(r["f"])}
-        return self.solution(problem, cp, Tt, status, solver_info, ver,
-                             active_constraints(nlp, problem, r, x, p, lbg_run, ubg_run))
+        sol = self.solution(problem, cp, Tt, status, solver_info, ver,
+                            active_constraints(nlp, problem, r, x, p, lbg_run, ubg_run))
+        sol.kkt = {"x": x, "p": p, "lam_x": np.array(r["lam_x"]).ravel(),
+                   "lam_g": np.array(r["lam_g"]).ravel(), "f": float(r["f"])}
+        return sol
 
     def solution(self, problem: "Problem", control_points: np.ndarray, travel_time: float,
                  status: str, solver_info: dict[str, Any], verification: Verification | None = None,
@@ -163,8 +174,9 @@ class Planner:
             x = nlp.pack(control_points, travel_time, nlp.with_problem(problem)[0])
             e_quad = float(nlp.funcs["metrics"](x, parameter_values(problem, nlp.params))[1])
             verification = verify(problem, nlp.model, control_points, travel_time, e_quad)
-        init = initial_metrics(problem, nlp.model)
-        opt = metrics(problem, nlp.model, control_points, travel_time, init.E, init.J)
+        p = parameter_values(problem, nlp.params)
+        init = nlp.metrics(problem.initial_control_points_rad, problem.trajectory.initial_time, p)
+        opt = nlp.metrics(control_points, travel_time, p)
         return Solution(problem=problem, model=nlp.model, status=status, solver=solver_info,
                         control_points=np.asarray(control_points), travel_time=float(travel_time),
                         knots=nlp.spline.knots.copy(), degree=nlp.spline.degree, initial=init,
@@ -228,6 +240,6 @@ def active_constraints(nlp: NLP, problem: "Problem", r: dict, x: np.ndarray, p: 
                     name = (f"{key}.{i}.{1 if side == 'hi' else 0}" if group == "torque"
                             else f"{key}.{1 if side == 'hi' else 0}" if group == "stroke" else key)
                     out.append({"name": name, "kind": group, "leg": i + 1, "side": side,
-                                "where": f"t = {nlp.nodes[j] * Tt:.4f} s", "multiplier": lam,
+                                "where": f"t = {nlp.points[j] * Tt:.4f} s", "multiplier": lam,
                                 "df_dlimit": -lam / scale, "unit": unit})
     return out

@@ -1,14 +1,16 @@
-"""Numeric evaluation of a trajectory: fine-grid samples, accurate metrics, verification.
+"""Numeric evaluation of a trajectory: fine-grid samples, the accurate energy, verification.
 
 Everything here goes through the same CasADi graphs as the NLP (``pose_function``,
-``torque_function``), evaluated on many states at once. The reported energy is the
-accurate integral (Gauss-Legendre, ``DENSE`` sub-intervals per knot span), not the
-NLP's quadrature: the integrand |tau alpha'| has kinks where the power changes sign.
+``torque_function``), evaluated on many states at once. The reported f, E, Tt, J are
+the NLP's own (:meth:`capaman_nlp.nlp.NLP.metrics`); this module checks them: E on the
+1 kHz grid against the quadrature, and :func:`energy` integrates accurately
+(Gauss-Legendre on ``DENSE`` sub-intervals per knot span) for the physics tests; the
+integrand |tau alpha'| has kinks where the power changes sign, which is what limits
+the node quadrature's accuracy.
 """
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
-from functools import lru_cache
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -82,26 +84,6 @@ def max_jerk(problem: "Problem", control_points: np.ndarray, travel_time: float)
     """J = max_i,t |alpha_i'''| [rad/s^3], exact per knot span (cubic)."""
     d3 = spline_of(problem).span_jerk_matrix()
     return float(np.max(np.abs(np.asarray(control_points) @ d3.T))) / travel_time ** 3
-
-
-def metrics(problem: "Problem", model: str, control_points: np.ndarray, travel_time: float,
-            E0: float, J0: float) -> Metrics:
-    """f, E, Tt, J of a trajectory, f = K1 E/E0 + K2 Tt/T0 + K3 J/J0."""
-    K = problem.objective.weights
-    E = energy(problem, model, control_points, travel_time)
-    J = max_jerk(problem, control_points, travel_time)
-    f = K[0] * E / E0 + K[1] * travel_time / problem.trajectory.initial_time + K[2] * J / J0
-    return Metrics(f=float(f), E=E, Tt=float(travel_time), J=J)
-
-
-@lru_cache(maxsize=256)
-def initial_metrics(problem: "Problem", model: str) -> Metrics:
-    """Metrics of the problem's initial trajectory (f = K1 + K2 + K3, 1 for the paper's
-    weights, by construction). Cached: problems are frozen and hashable."""
-    cp, T0 = problem.initial_control_points_rad, problem.trajectory.initial_time
-    E0 = energy(problem, model, cp, T0)
-    J0 = max_jerk(problem, cp, T0)
-    return metrics(problem, model, cp, T0, E0, J0)
 
 
 @dataclass

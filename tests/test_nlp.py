@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from capaman_nlp.nlp import build_nlp
-from capaman_nlp.verify import initial_metrics, max_jerk
+from capaman_nlp.verify import energy, max_jerk
 
 
 @pytest.fixture(scope="module", params=["simplified", "complete"])
@@ -43,8 +43,10 @@ def test_objective_is_one_at_the_initial_trajectory(built, proto):
     assert Tt == proto.trajectory.initial_time
     assert J0 == pytest.approx(max_jerk(proto, proto.initial_control_points_rad, 0.3), rel=1e-14)
     # the NLP's quadrature E0 against the accurate integral
-    assert E0 == pytest.approx(initial_metrics(proto, built.model).E, rel=5e-3)   # |p| has kinks
-    assert initial_metrics(proto, built.model).f == 1.0
+    cp0 = proto.initial_control_points_rad
+    assert E0 == pytest.approx(energy(proto, built.model, cp0, 0.3), rel=5e-3)   # |p| has kinks
+    m = built.metrics(cp0, 0.3)
+    assert m.f == 1.0 and (m.E, m.J) == (E0, J0)
 
 
 def test_initial_guess_is_feasible(built):
