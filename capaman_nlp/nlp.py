@@ -115,17 +115,22 @@ class NLP:
         return np.array(self.funcs["control_points"](x, p))
 
     def pack(self, control_points: np.ndarray, travel_time: float,
-             p: np.ndarray | None = None) -> np.ndarray:
-        """Decision vector of a trajectory (full (3, n) control points [rad], Tt [s]), with
-        the epigraph and power-split blocks set to their tightest feasible values."""
+             p: np.ndarray | None = None, margin: float = 0.0) -> np.ndarray:
+        """Decision vector of a trajectory (full (3, n) control points [rad], Tt [s]): the
+        jerk epigraph at its tightest value and the power split exact (pp - pm = p, one of
+        them zero), so the NLP's f there is the trajectory's f. With ``margin`` > 0 both
+        halves of the split get ``margin`` mean |p| more (still feasible): what an
+        interior-point start wants (from the exact split, warm starts took up to 20x
+        more IPOPT iterations here)."""
         p = self.p0 if p is None else p
         x = np.zeros(self.blocks.size)
         x[self.blocks.slice("cp")] = np.asarray(control_points)[:, 2:-2].ravel()
         x[self.blocks.slice("Tt")] = travel_time
         jerk, power = (np.array(v).ravel() for v in self.funcs["lifted"](x, p))
+        margin = margin * float(np.mean(np.abs(power))) if np.all(np.isfinite(power)) else 0.0
         x[self.blocks.slice("J")] = jerk[0]
-        x[self.blocks.slice("pp")] = np.maximum(power, 0.0)
-        x[self.blocks.slice("pm")] = np.maximum(-power, 0.0)
+        x[self.blocks.slice("pp")] = np.maximum(power, 0.0) + margin
+        x[self.blocks.slice("pm")] = np.maximum(-power, 0.0) + margin
         return x
 
     def metrics(self, control_points: np.ndarray, travel_time: float,

@@ -32,6 +32,7 @@ INFEASIBLE = {"Infeasible_Problem_Detected", "Restoration_Failed",
               "Local_Infeasibility", "Search_Direction_Becomes_Too_Small"}
 ACTIVE_TOL = 1e-7     # |multiplier| below which a constraint is reported inactive
 OK_STATUSES = ("optimal", "acceptable", "feasible")
+START_MARGIN = 0.01   # power split of IPOPT's start, inside its bounds (see NLP.pack)
 
 
 @dataclass
@@ -127,8 +128,9 @@ class Planner:
         if jerk_max is not None:
             J0 = float(nlp.funcs["metrics"](x0, p)[5])
             ubx[nlp.blocks.slice("J")] = jerk_max / J0
-        if guess is not None:
-            x0 = nlp.pack(np.asarray(guess[0], dtype=float), float(guess[1]), p)
+        cp0, T0 = (problem.initial_control_points_rad, problem.trajectory.initial_time) if guess is None \
+            else (np.asarray(guess[0], dtype=float), float(guess[1]))
+        x0 = nlp.pack(cp0, T0, p, margin=START_MARGIN)
         t_start = time.perf_counter()
         iters, passes = 0, []
         lbg_run, ubg_run = lbg.copy(), ubg.copy()
