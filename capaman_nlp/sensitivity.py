@@ -32,7 +32,8 @@ if TYPE_CHECKING:
 
 UNITS = {"masses": "kg", "geometry": "m", "platform_inertia": "kg m^2", "gravity": "m/s^2",
          "objective": "1", "limits.time": "s", "limits.alpha_deg": "deg", "limits.torque": "N m",
-         "trajectory.initial_time": "s", "trajectory.start_deg": "deg", "trajectory.end_deg": "deg"}
+         "trajectory.initial_time": "s", "trajectory.start_deg": "deg", "trajectory.end_deg": "deg",
+         "epsilon.jerk": "rad/s^3", "epsilon.time": "s"}
 
 
 @dataclass(frozen=True)

@@ -88,27 +88,46 @@ class Planner:
         problem: the problem to build for; model: ``"simplified"`` or ``"complete"``;
         hessian: ``"limited-memory"`` (default: fastest here) or ``"exact"``;
         nodes_per_span: Gauss-Legendre nodes per knot span (default: the problem's);
-        ipopt: extra IPOPT options, e.g. ``{"max_iter": 200}``.
+        ipopt: extra IPOPT options, e.g. ``{"max_iter": 200}``;
+        fallback: when a limited-memory solve fails (not: is infeasible), solve again
+            with the exact Hessian (built on first need). Flat problems, such as
+            energy-only objectives whose optimum is nearly degenerate, need it.
     """
 
     def __init__(self, problem: "Problem", model: str = "complete", *,
                  hessian: str = "limited-memory", nodes_per_span: int | None = None,
-                 ipopt: dict[str, Any] | None = None) -> None:
+                 ipopt: dict[str, Any] | None = None, fallback: bool = True) -> None:
         t0 = time.perf_counter()
+        self._args = (model, nodes_per_span, dict(ipopt or {}))
         self.nlp: NLP = build_nlp(problem, model, nodes_per_span=nodes_per_span, hessian=hessian)
+        self.solver = self._ipopt(self.nlp)
+        self.fallback = fallback and hessian == "limited-memory"
+        self._exact: tuple[NLP, Any] | None = None
+        self.build_time = time.perf_counter() - t0
+
+    def _ipopt(self, nlp: NLP) -> Any:
         opts: dict[str, Any] = {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes",
-                                "ipopt.tol": 1e-8, "ipopt.max_iter": 500,
+                                "ipopt.tol": 1e-8,
+                                # limited memory: converges in <= 60 iterations or needs the
+                                # exact Hessian (see fallback); exact: a generous cap
+                                "ipopt.max_iter": 150 if nlp.hessian == "limited-memory" else 500,
                                 # IPOPT relaxes bounds by 1e-8 internally; hand back x inside them
                                 "ipopt.honor_original_bounds": "yes"}
-        if hessian == "limited-memory":
+        if nlp.hessian == "limited-memory":
             opts["ipopt.hessian_approximation"] = "limited-memory"
-        for k, v in (ipopt or {}).items():
+        for k, v in self._args[2].items():
             opts[f"ipopt.{k}"] = v
         try:
-            self.solver = ca.nlpsol("capaman", "ipopt", self.nlp.nlp_dict(), opts)
+            return ca.nlpsol("capaman", "ipopt", nlp.nlp_dict(), opts)
         except RuntimeError as exc:
             raise SolverError("build_failed", str(exc).splitlines()[-1]) from None
-        self.build_time = time.perf_counter() - t0
+
+    def _exact_solver(self) -> tuple[NLP, Any]:
+        if self._exact is None:
+            model, nps, _ = self._args
+            nlp = build_nlp(self.nlp.problem, model, nodes_per_span=nps, hessian="exact")
+            self._exact = (nlp, self._ipopt(nlp))
+        return self._exact
 
     @property
     def problem(self) -> "Problem":
@@ -122,49 +141,58 @@ class Planner:
         ``jerk_max`` [rad/s^3] bounds J (the epsilon-constraint studies): it is an upper
         bound on the jerk epigraph variable, so it too changes no graph.
         """
-        nlp = self.nlp
-        problem = nlp.problem if problem is None else problem
+        problem = self.nlp.problem if problem is None else problem
+        t_start = time.perf_counter()
+        run = self._run(self.nlp, self.solver, problem, guess, refine, jerk_max)
+        fallback = None
+        if self.fallback and run["status"] == "failed":
+            fallback = run["ret"]
+            nlp, solver = self._exact_solver()
+            run = self._run(nlp, solver, problem, guess, refine, jerk_max, run["passes"], run["iters"])
+        nlp, r, x, p = run["nlp"], run["r"], run["x"], run["p"]
+        solver_info = {"name": "ipopt", "return_status": run["ret"], "success": run["ret"] in SUCCESS,
+                       "iterations": run["iters"], "passes": run["passes"], "hessian": nlp.hessian,
+                       "fallback_from": fallback, "nodes_per_span": len(nlp.nodes) // nlp.spline.spans,
+                       "build_time_s": self.build_time, "solve_time_s": time.perf_counter() - t_start,
+                       "objective_nlp": float(r["f"])}
+        sol = self.solution(problem, run["cp"], run["Tt"], run["status"], solver_info, run["ver"],
+                            active_constraints(nlp, problem, r, x, p, run["lbg"], run["ubg"]))
+        sol.kkt = {"x": x, "p": p, "lam_x": np.array(r["lam_x"]).ravel(),
+                   "lam_g": np.array(r["lam_g"]).ravel(), "f": float(r["f"]), "hessian": nlp.hessian}
+        return sol
+
+    def _run(self, nlp: NLP, solver: Any, problem: "Problem", guess: Any, refine: int,
+             jerk_max: float | None, passes: list | None = None, iters: int = 0) -> dict[str, Any]:
+        """IPOPT, then the fine-grid check, tightening node bounds and warm-starting again
+        while only torque/stroke limits are left between nodes (at most ``refine`` times)."""
         p, lbx, ubx, lbg, ubg, x0 = nlp.with_problem(problem)
         if jerk_max is not None:
-            J0 = float(nlp.funcs["metrics"](x0, p)[5])
-            ubx[nlp.blocks.slice("J")] = jerk_max / J0
+            ubx[nlp.blocks.slice("J")] = jerk_max / nlp.reference(p)[1]
         cp0, T0 = (problem.initial_control_points_rad, problem.trajectory.initial_time) if guess is None \
             else (np.asarray(guess[0], dtype=float), float(guess[1]))
         x0 = nlp.pack(cp0, T0, p, margin=START_MARGIN)
-        t_start = time.perf_counter()
-        iters, passes = 0, []
-        lbg_run, ubg_run = lbg.copy(), ubg.copy()
+        passes = [] if passes is None else list(passes)
         for k in range(refine + 1):
-            r = self.solver(x0=x0, p=p, lbx=lbx, ubx=ubx, lbg=lbg_run, ubg=ubg_run)
-            st = self.solver.stats()
+            r = solver(x0=x0, p=p, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+            st = solver.stats()
             iters += int(st.get("iter_count", 0))
             x = np.array(r["x"]).ravel()
             cp, Tt = nlp.control_points(x, p), float(x[nlp.blocks.slice("Tt")][0])
-            e_quad = float(nlp.funcs["metrics"](x, p)[1])
-            ver = verify(problem, nlp.model, cp, Tt, e_quad)
+            ver = verify(problem, nlp.model, cp, Tt, float(nlp.funcs["metrics"](x, p)[1]))
             passes.append({"return_status": st["return_status"], "iterations": int(st.get("iter_count", 0)),
-                           "violated": list(ver.violated)})
+                           "hessian": nlp.hessian, "violated": list(ver.violated)})
             fixable = set(ver.violated) <= {"torque", "stroke"}
             if st["return_status"] not in SUCCESS or ver.ok or not fixable or k == refine:
                 break
-            _tighten(nlp, problem, ver, lbg_run, ubg_run)
+            _tighten(nlp, problem, ver, lbg, ubg)
             x0 = x
-        wall = time.perf_counter() - t_start
         ret = st["return_status"]
         if ret in SUCCESS:
             status = SUCCESS[ret] if ver.ok else "limit_violated"
         else:
             status = "infeasible" if ret in INFEASIBLE else "failed"
-        solver_info = {"name": "ipopt", "return_status": ret, "success": bool(st.get("success")),
-                       "iterations": iters, "passes": passes, "hessian": nlp.hessian,
-                       "nodes_per_span": len(nlp.nodes) // nlp.spline.spans,
-                       "build_time_s": self.build_time, "solve_time_s": wall,
-                       "objective_nlp": float(r["f"])}
-        sol = self.solution(problem, cp, Tt, status, solver_info, ver,
-                            active_constraints(nlp, problem, r, x, p, lbg_run, ubg_run))
-        sol.kkt = {"x": x, "p": p, "lam_x": np.array(r["lam_x"]).ravel(),
-                   "lam_g": np.array(r["lam_g"]).ravel(), "f": float(r["f"])}
-        return sol
+        return {"nlp": nlp, "r": r, "x": x, "p": p, "cp": cp, "Tt": Tt, "ver": ver, "ret": ret,
+                "status": status, "passes": passes, "iters": iters, "lbg": lbg, "ubg": ubg}
 
     def solution(self, problem: "Problem", control_points: np.ndarray, travel_time: float,
                  status: str, solver_info: dict[str, Any], verification: Verification | None = None,
