@@ -7,9 +7,11 @@ from .dynamics import actuator_torques, newton_euler_torques
 from .ga import GASettings
 from .plan import solve
 from .solve import Planner, Solution
+from .sensitivity import sensitivity
+from .studies import sweep
 
 __all__ = ["CapamanError", "ProblemError", "SolverError", "UnreachablePoseError", "Problem",
            "load_problem", "problem_from_dict", "ClampedBSpline", "platform_pose",
            "platform_motion", "actuator_torques", "newton_euler_torques", "GASettings", "solve",
-           "Planner", "Solution"]
+           "Planner", "Solution", "sensitivity", "sweep"]
 __version__ = "0.1.0"

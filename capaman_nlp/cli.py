@@ -1,4 +1,4 @@
-"""Command line: ``python -m capaman_nlp {inspect,solve} ...``.
+"""Command line: ``python -m capaman_nlp {inspect,solve,sweep,sensitivity} ...``.
 
 Thin by design: parse, call the library, print, map outcomes to exit codes
 (0 success, 2 bad input, 3 solver failure or infeasible plan). No physics here.
@@ -45,7 +45,64 @@ def _parser() -> argparse.ArgumentParser:
                      help="Gauss-Legendre nodes per knot span (default: the problem's)")
     sol.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
     sol.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    sw = sub.add_parser("sweep", help="a parameter sweep or epsilon-constraint front from a study file")
+    sw.add_argument("study", help="study YAML (see problems/studies/)")
+    sw.add_argument("--workers", type=int, default=1, help="local processes (default: %(default)s)")
+    sw.add_argument("--out", default=None, help="output folder (default: results/<study name>/)")
+    sw.add_argument("--dask", default=None, metavar="ADDRESS",
+                    help="run the blocks on a Dask cluster (extra 'distributed')")
+    sw.add_argument("--quiet", action="store_true", help="print nothing but errors")
+
+    se = sub.add_parser("sensitivity", help="binding limits and df*/dp of the optimum")
+    se.add_argument("--problem", default=DEFAULT_PROBLEM, help="problem YAML (default: %(default)s)")
+    se.add_argument("--model", choices=("simplified", "complete"), default="complete")
+    se.add_argument("--out", default=None, help="output folder (default: results/<problem>-<model>-sensitivity/)")
+    se.add_argument("--start", choices=("initial", "ga", "multistart"), default="ga")
+    se.add_argument("--rng-seed", type=int, default=0)
+    se.add_argument("--key", action="append", default=None, metavar="DOTTED.KEY",
+                    help="a parameter to differentiate by (repeatable; default: every number of the problem)")
+    se.add_argument("--quiet", action="store_true")
     return ap
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from .exceptions import ProblemError
+    from .studies import load_study, sweep
+
+    study = load_study(args.study)
+    if args.workers < 1:
+        raise ProblemError("--workers", args.workers, "must be >= 1")
+    out = Path(args.out) if args.out else Path("results") / study["name"]
+
+    def progress(done: int, total: int) -> None:
+        if not args.quiet and sys.stderr.isatty():
+            sys.stderr.write(f"\rsweep {study['name']}: {done}/{total} points")
+            sys.stderr.flush()
+    t0 = time.perf_counter()
+    rows = sweep(study, workers=args.workers, out=out, dask=args.dask, progress=progress)
+    wall = time.perf_counter() - t0
+    if not args.quiet:
+        if sys.stderr.isatty():
+            sys.stderr.write("\n")
+        ok = sum(r["ok"] for r in rows)
+        print(f"study {study['name']}: {len(rows)} points, {ok} optimal and verified, "
+              f"{sum(r.get('pareto', False) for r in rows)} non-dominated; {wall:.1f} s "
+              f"({len(rows) / wall:.2f} points/s)")
+        print(f"results: {out}/")
+    return EXIT_OK if all(r["ok"] for r in rows) else EXIT_FAILED
+
+
+def cmd_sensitivity(args: argparse.Namespace) -> int:
+    from .sensitivity import sensitivity, write_sensitivity
+
+    problem = _load(args.problem)
+    out = Path(args.out) if args.out else Path("results") / f"{problem.name}-{args.model}-sensitivity"
+    sol, sens = sensitivity(problem, args.model, keys=args.key, start=args.start, rng_seed=args.rng_seed)
+    text = write_sensitivity(sol, sens, out)
+    if not args.quiet:
+        print(text)
+        print(f"results: {out}/")
+    return EXIT_OK if sol.ok else EXIT_FAILED
 
 
 def _load(path: str):
@@ -115,7 +172,8 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     args = _parser().parse_args(argv)
     try:
-        return {"inspect": cmd_inspect, "solve": cmd_solve}[args.command](args)
+        return {"inspect": cmd_inspect, "solve": cmd_solve, "sweep": cmd_sweep,
+                "sensitivity": cmd_sensitivity}[args.command](args)
     except ProblemError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_INPUT

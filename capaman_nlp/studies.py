@@ -205,7 +205,10 @@ def sweep(study: str | Path | dict[str, Any], *, workers: int = 1, out: str | Pa
         workers: local processes; dask: a ``distributed.Client`` or scheduler address.
         out: result folder (default ``results/<study name>/``); resumable while running.
     """
-    s = load_study(study) if isinstance(study, (str, Path)) else resolve_study(study)
+    if isinstance(study, (str, Path)):
+        s = load_study(study)
+    else:
+        s = study if "hash" in study else resolve_study(study)    # resolved already, or data
     out = Path(out) if out else Path("results") / s["name"]
     work = out.parent / f"{out.name}.partial"
     stamp = work / "study.json"

@@ -97,6 +97,8 @@ def figures(study: dict[str, Any], rows: list[dict[str, Any]], directory: Path) 
     sc = ax.scatter(J, E, c=T, cmap="viridis", s=28)
     ax.scatter(J[front], E[front], facecolors="none", edgecolors="k", s=70, label="non-dominated (E, Tt, J)")
     fig.colorbar(sc, ax=ax, label="Tt [s]")
+    if J.min() > 0 and J.max() / J.min() > 30:
+        ax.set_xscale("log")              # weight sweeps with K3 = 0 leave J free: decades apart
     ax.set_xlabel("J [rad/s^3]")
     ax.set_ylabel("E [J]")
     ax.set_title(f"Trade-off of {study['name']} ({study['model']} model)", fontsize=9)

@@ -1,0 +1,117 @@
+"""Studies: sensitivities against finite differences of re-solves, sweeps (workers,
+resume, Dask), epsilon-constraint fronts and study-file validation."""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from capaman_nlp import ProblemError, sensitivity, sweep
+from capaman_nlp.solve import Planner
+from capaman_nlp.studies import resolve_study, run_block
+
+
+def fd_of_resolves(problem, model, sol, key, value, rel_step=1e-3):
+    planner = Planner(problem, model)
+    h = rel_step * max(abs(value), 1e-2)
+    f = [planner.solve(problem.replace({key: value + s * h}), guess=(sol.control_points, sol.travel_time)).optimal.f
+         for s in (1, -1)]
+    return (f[0] - f[1]) / (2 * h)
+
+
+def test_sensitivities_match_finite_differences_of_resolves(proto):
+    """Time bound active (Tt <= 0.25 s binds); others through the parameters."""
+    problem = proto.replace({"limits.time": [0.1, 0.25]})
+    sol, sens = sensitivity(problem, "complete", start="initial")
+    by = {s.key: s for s in sens}
+    assert any(c["name"] == "limits.time.1" for c in sol.active_constraints)
+    for key in ("masses.platform", "masses.coupler", "geometry.b", "gravity", "objective.weights.0",
+                "limits.time.1", "trajectory.initial_time"):
+        fd = fd_of_resolves(problem, "complete", sol, key, by[key].value)
+        assert by[key].df_dp == pytest.approx(fd, rel=1e-3), key
+    # inactive limits: exactly zero
+    for key in ("limits.time.0", "limits.alpha_deg.0.0", "limits.alpha_deg.1.1", "limits.torque.2.1"):
+        assert by[key].df_dp == 0.0
+
+
+def test_torque_limit_sensitivity(robust):
+    """A time-heavy plan of the robust machine rides its torque limits at t = 0 and t = Tt."""
+    problem = robust.replace({"limits.torque": [-40, 40], "objective.weights": [0.05, 0.9, 0.05]})
+    sol, sens = sensitivity(problem, "simplified", start="initial",
+                            keys=["limits.torque.1.1", "limits.torque.2.1", "masses.platform"])
+    assert sol.ok
+    for s in sens:
+        fd = fd_of_resolves(problem, "simplified", sol, s.key, s.value)
+        assert s.df_dp == pytest.approx(fd, rel=1e-3), s.key
+    assert sens[0].df_dp < 0          # raising an upper torque limit lowers f*
+
+
+SMALL = {"problem": None, "model": "simplified", "vary": {"objective.weights": [[0.3, 0.3, 0.4], [0.5, 0.2, 0.3]],
+                                                          "limits.time.1": [0.4, 0.5]}, "block": 2}
+
+
+def small(problem):
+    return dict(SMALL, problem=problem)
+
+
+def strip(rows):
+    return [{k: v for k, v in r.items() if k != "wall_s"} for r in rows]
+
+
+def test_one_and_two_workers_give_the_same_table(proto, tmp_path):
+    a = sweep(small(proto), workers=1, out=tmp_path / "a")
+    b = sweep(small(proto), workers=2, out=tmp_path / "b")
+    assert len(a) == 4 and all(r["ok"] for r in a)
+    assert strip(a) == strip(b)
+    assert json.loads((tmp_path / "a" / "table.json").read_text())[0]["f"] == a[0]["f"]
+    assert not (tmp_path / "a.partial").exists()
+    assert (tmp_path / "a" / "pareto.png").exists() and (tmp_path / "a" / "param_limits.time.1.png").exists()
+
+
+def test_resume_does_not_recompute_finished_points(proto, tmp_path):
+    study = resolve_study(small(proto))
+    out = tmp_path / "run"
+    work = tmp_path / "run.partial"
+    (work / "points").mkdir(parents=True)
+    (work / "study.json").write_text(json.dumps({"hash": study["hash"]}))
+    first = run_block(study, [0, 1], str(work))                 # "interrupted" after one block
+    rows = sweep(study, out=out)
+    assert [r["wall_s"] for r in rows[:2]] == [r["wall_s"] for r in first]
+    again = sweep(study, out=out)                               # finished: nothing recomputed
+    assert [r["wall_s"] for r in again] == [r["wall_s"] for r in rows]
+
+
+def test_dask_matches_serial(proto, tmp_path):
+    distributed = pytest.importorskip("distributed")
+    serial = sweep(small(proto), out=tmp_path / "s")
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
+                                  dashboard_address=None) as cluster, distributed.Client(cluster) as client:
+        rows = sweep(small(proto), out=tmp_path / "d", dask=client)
+    assert strip(rows) == strip(serial)
+
+
+def test_epsilon_constraint_front(proto, tmp_path):
+    study = {"problem": proto, "model": "simplified", "mode": "epsilon",
+             "epsilon": {"jerk": [150.0, 400.0], "time": [0.4]}}
+    rows = sweep(study, out=tmp_path / "eps")
+    for r in rows:
+        assert r["ok"]
+        assert r["J"] <= r["point"]["epsilon.jerk"] * (1 + 1e-6) and r["Tt"] <= 0.4 + 1e-9
+    assert rows[1]["E"] <= rows[0]["E"] + 1e-12        # a looser jerk bound cannot cost energy
+
+
+@pytest.mark.parametrize("change,key", [
+    ({"colour": 1}, "study.colour"),
+    ({"vary": {"masses.platform": {"range": [1, 2]}}}, "vary.masses.platform"),
+    ({"vary": {"masses.platfrom": [1.0]}}, "masses.platfrom"),
+    ({"vary": {"masses.platform": [-1.0]}}, "masses.platform"),
+    ({"vary": {"limits.time.1": {"simplex": 0.1}}}, "vary.limits.time.1"),
+    ({"mode": "epsilon", "epsilon": {}}, "study.epsilon"),
+    ({"combine": "zip", "vary": {"masses.bar": [1.0], "masses.crank": [1.0, 2.0]}}, "study.combine"),
+])
+def test_bad_studies_name_the_key(proto, change, key):
+    data = {**small(proto), **change}
+    with pytest.raises(ProblemError) as e:
+        resolve_study(data)
+    assert e.value.key == key
