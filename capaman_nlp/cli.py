@@ -1,4 +1,4 @@
-"""Command line: ``python -m capaman_nlp {inspect,solve,sweep,sensitivity} ...``.
+"""Command line: ``python -m capaman_nlp {inspect,solve,sweep,sensitivity,paper,replay} ...``.
 
 Thin by design: parse, call the library, print, map outcomes to exit codes
 (0 success, 2 bad input, 3 solver failure or infeasible plan). No physics here.
@@ -62,7 +62,39 @@ def _parser() -> argparse.ArgumentParser:
     se.add_argument("--key", action="append", default=None, metavar="DOTTED.KEY",
                     help="a parameter to differentiate by (repeatable; default: every number of the problem)")
     se.add_argument("--quiet", action="store_true")
+
+    pa = sub.add_parser("paper", help="redo the paper's four cases: report and figures")
+    pa.add_argument("--out", default="results/paper", help="output folder (default: %(default)s)")
+    pa.add_argument("--problems", default="problems", help="folder of the two machines' files (default: %(default)s)")
+    pa.add_argument("--rng-seed", type=int, default=0)
+    pa.add_argument("--quiet", action="store_true")
+
+    rp = sub.add_parser("replay", help="replay a solution's torques open-loop in MuJoCo (extra 'sim')")
+    rp.add_argument("result", help="a solve output folder (with solution.json)")
+    rp.add_argument("--engine", choices=("mujoco",), default="mujoco")
+    rp.add_argument("--dt", type=float, default=1e-4, help="time step [s] (default: %(default)s)")
+    rp.add_argument("--out", default=None, help="output folder (default: RESULT/replay/)")
+    rp.add_argument("--quiet", action="store_true")
     return ap
+
+
+def cmd_replay(args: argparse.Namespace) -> int:
+    from .replay_report import replay_solution_dir
+
+    text, ok = replay_solution_dir(Path(args.result), out=Path(args.out) if args.out else None, dt=args.dt)
+    if not args.quiet:
+        print(text)
+    return EXIT_OK if ok else EXIT_FAILED
+
+
+def cmd_paper(args: argparse.Namespace) -> int:
+    from .paper import run_paper
+
+    out = run_paper(Path(args.problems), Path(args.out), rng_seed=args.rng_seed)
+    if not args.quiet:
+        print((out / "report.md").read_text())
+        print(f"results: {out}/")
+    return EXIT_OK
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
@@ -173,7 +205,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
         return {"inspect": cmd_inspect, "solve": cmd_solve, "sweep": cmd_sweep,
-                "sensitivity": cmd_sensitivity}[args.command](args)
+                "sensitivity": cmd_sensitivity, "paper": cmd_paper, "replay": cmd_replay}[args.command](args)
     except ProblemError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_INPUT

@@ -1,0 +1,75 @@
+"""MuJoCo replay (extra 'sim'; skipped without it): the MJCF matches the model, a static
+hold stays put, the complete-model plan tracks, the wrong model does not."""
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+mujoco = pytest.importorskip("mujoco")
+
+from capaman_nlp import actuator_torques, platform_pose, solve  # noqa: E402
+from capaman_nlp.replay import Replay, replay  # noqa: E402
+from capaman_nlp.replay_report import TOLERANCE_DEG  # noqa: E402
+
+from conftest import ROOT, random_machine, reachable_angles  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def plan(proto):
+    return solve(proto, "complete", start="initial")
+
+
+@pytest.mark.parametrize("model", ["simplified", "complete"])
+def test_mass_properties(proto, model):
+    sim = Replay(proto, model)
+    m = proto.masses
+    legs = 3 * (2 * m.crank + m.coupler + m.bar) if model == "complete" else 0.0
+    assert sim.model.body_mass.sum() == pytest.approx(m.platform + legs, rel=1e-6)   # + 12 x 1e-7 kg
+    assert sim.model.body("platform").mass[0] == pytest.approx(m.platform)
+    np.testing.assert_allclose(sim.model.body("platform").inertia, proto.platform_inertia, rtol=1e-12)
+
+
+@pytest.mark.parametrize("machine", ["proto", 5])
+def test_pose_matches_platform_pose(machine, request):
+    problem = request.getfixturevalue(machine) if isinstance(machine, str) else random_machine(machine)
+    sim = Replay(problem, "complete")
+    for a in reachable_angles(problem, np.random.default_rng(0), 5):
+        sim.set_state(a, np.zeros(3))
+        P, R, s = platform_pose(problem, a)
+        np.testing.assert_allclose(sim.platform_position(), P, atol=1e-14)
+        np.testing.assert_allclose(sim.data.xmat[sim.model.body("platform").id].reshape(3, 3), R, atol=1e-12)
+        assert sim.closure_residual() < 1e-12
+
+
+def test_static_hold_stays_put(proto):
+    a = np.radians([75.0, 100.0, 88.0])
+    hold = actuator_torques(proto, a, np.zeros(3), np.zeros(3), "complete")
+    sim = Replay(proto, "complete")
+    sim.set_state(a, np.zeros(3))
+    sim.data.ctrl[:] = hold
+    for _ in range(2000):                                   # 0.2 s
+        mujoco.mj_step(sim.model, sim.data)
+    assert np.degrees(np.abs(sim.alpha() - a)).max() < 1e-6
+
+
+def test_complete_plan_tracks_and_wrong_model_does_not(proto, plan):
+    right = replay(proto, plan.control_points, plan.travel_time, "complete")
+    wrong = replay(proto, plan.control_points, plan.travel_time, "complete", torque_model="simplified")
+    assert max(right.alpha_error_deg) < TOLERANCE_DEG
+    assert right.closure_residual_m < 1e-8
+    assert max(wrong.alpha_error_deg) > 1.0                 # legs' inertia left out: visibly off
+
+
+def test_cli_replay(plan, tmp_path):
+    plan.save(tmp_path / "run", plots=False)
+    r = subprocess.run([sys.executable, "-m", "capaman_nlp", "replay", str(tmp_path / "run")],
+                       capture_output=True, text=True, cwd=ROOT)
+    assert r.returncode == 0, r.stderr
+    d = json.loads((tmp_path / "run" / "replay" / "replay.json").read_text())
+    assert d["tracks"] and d["plan"]["max_alpha_error_deg"] < TOLERANCE_DEG
+    assert d["wrong_model"]["max_alpha_error_deg"] > 1.0
+    assert (tmp_path / "run" / "replay" / "replay_angles.png").exists()
