@@ -116,25 +116,32 @@ def discussion(sols: dict[tuple[str, str], Any]) -> list[str]:
         ratio = c.initial.E / s.initial.E
         pap = PAPER[(name, "complete")]["initial"][1] / PAPER[(name, "simplified")]["initial"][1]
         taus, tauc = _avg(s, True), _avg(c, True)
+        more = [str(i + 1) for i in range(3) if tauc[i] > taus[i]]
         out.append(f"- {name}: the complete model needs more energy than the simplified one for the same "
-                   f"initial trajectory, {ratio:.2f}x (paper {pap:.2f}x), and more torque on every leg "
-                   f"({'yes' if np.all(tauc > taus) else 'not on every leg'}: complete / simplified average "
-                   f"|tau| = {' / '.join(f'{v:.2f}' for v in tauc / taus)}). "
-                   f"{'Agrees' if ratio > 1 else 'Differs'} with the paper's conclusion.")
+                   f"initial trajectory, {ratio:.2f}x (paper {pap:.2f}x): "
+                   f"{'agrees' if ratio > 1 else 'differs'} with the paper's conclusion. Average |tau|, "
+                   f"complete / simplified, legs 1 / 2 / 3: {' / '.join(f'{v:.2f}' for v in tauc / taus)} "
+                   f"(higher on leg{'s' if len(more) > 1 else ''} {', '.join(more) or 'none'}; the paper has "
+                   f"the complete model higher on all three).")
     gap_p = _avg(sols[("capaman_prototype", "complete")], True).sum() - _avg(sols[("capaman_prototype", "simplified")], True).sum()
     gap_r = _avg(sols[("robust_hypothetical", "complete")], True).sum() - _avg(sols[("robust_hypothetical", "simplified")], True).sum()
     out.append(f"- The torque gap between the models is larger on the robust machine ({gap_r:.2f} N m summed over "
                f"the legs against {gap_p:.3f} N m for the prototype), as the paper reports: heavy legs matter.")
+    better = all(sol.optimal.f < next(st for st in sol.stages if st["stage"] == "ga")["f"] for sol in sols.values())
+    out.append(f"- GA + IPOPT reaches a lower f than the GA alone (the paper's method) in "
+               f"{'all four cases' if better else 'not every case'}; see `results/benchmarks.md` for the "
+               "times, and for how far a 20x longer GA run gets.")
     for (name, model), sol in sols.items():
         pr = sol.problem
         dV = potential_energy(pr, pr.end_rad, model) - potential_energy(pr, pr.start_rad, model)
         ga = next(st for st in sol.stages if st["stage"] == "ga")
-        out.append(f"- {name}, {model}: f {sol.optimal.f:.3f} (paper {PAPER[(name, model)]['optimal'][0]:.2f}); "
-                   f"the GA alone reaches {ga['f']:.3f}, IPOPT from it {sol.optimal.f:.3f}. J falls by "
-                   f"{performance_index(sol)['J']:.0f} % (paper {100 - 100 * PAPER[(name, model)]['optimal'][3] / PAPER[(name, model)]['initial'][3]:.0f} %). "
-                   f"E falls only {performance_index(sol)['E']:.1f} %: the absolute work of a rest-to-rest motion is "
-                   f"bounded below by the potential-energy change, here dV = {dV:.4g} J = "
-                   f"{100 * dV / sol.initial.E:.0f} % of E0.")
+        paper = PAPER[(name, model)]
+        out.append(f"- {name}, {model}: f {sol.optimal.f:.3f} (paper {paper['optimal'][0]:.2f}); the GA alone "
+                   f"reaches {ga['f']:.3f}. J falls by {performance_index(sol)['J']:.0f} % (paper "
+                   f"{100 - 100 * paper['optimal'][3] / paper['initial'][3]:.0f} %). E falls by "
+                   f"{performance_index(sol)['E']:.1f} % (paper {100 - 100 * paper['optimal'][1] / paper['initial'][1]:.0f} %): "
+                   f"the absolute work of a rest-to-rest motion cannot go below the potential-energy change, "
+                   f"here dV = {dV:.4g} J = {100 * dV / sol.initial.E:.0f} % of E0.")
     out += ["- Why the energy reductions cannot match: the paper's printed energy (eq. 17, signed work) equals the "
             "potential-energy change for every rest-to-rest motion of a frictionless mechanism, so it cannot be "
             "what was minimised; its unit (N m/s^2) and magnitudes (211 for a 3 kg platform moved a few mm in "
