@@ -95,6 +95,7 @@ def test_jacobians_and_rates_against_finite_differences(machine):
         np.testing.assert_allclose(m["v"], (Pp - Pm) / (2 * h), atol=1e-8)
         np.testing.assert_allclose(m["a"], (Pp - 2 * P0 + Pm) / h ** 2, atol=2e-3)
         np.testing.assert_allclose(m["ds"], (sp - sm) / (2 * h), atol=1e-8)
+        np.testing.assert_allclose(m["dds"], (sp - 2 * s0 + sm) / h ** 2, atol=2e-3)
         W = (Rp - Rm) / (2 * h) @ R0.T
         np.testing.assert_allclose(m["omega"], [W[2, 1], W[0, 2], W[1, 0]], atol=1e-7)
         # angular acceleration: FD of omega along the same path
