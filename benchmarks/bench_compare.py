@@ -22,31 +22,16 @@ from __future__ import annotations
 import argparse
 import json
 import statistics
-import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-
-CASES = [("capaman_prototype", "simplified"), ("capaman_prototype", "complete"),
-         ("robust_hypothetical", "simplified"), ("robust_hypothetical", "complete")]
-
-
-def run(cmd: list[str]) -> tuple[float, str]:
-    t = time.perf_counter()
-    r = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT)
-    wall = time.perf_counter() - t
-    if r.returncode not in (0, 3):
-        raise RuntimeError(f"{cmd} failed: {r.stderr[-500:]}")
-    return wall, r.stdout
+from common import CASES, ROOT, timed_process  # noqa: E402,F401
 
 
 def ours(problem: Path, model: str, tmp: str, *extra: str) -> dict:
     out = f"{tmp}/run"
-    wall, _ = run([sys.executable, "-m", "capaman_nlp", "solve", "--problem", str(problem), "--model", model,
+    wall, _ = timed_process([sys.executable, "-m", "capaman_nlp", "solve", "--problem", str(problem), "--model", model,
                    "--out", out, "--quiet", *extra])
     d = json.loads(Path(f"{out}/solution.json").read_text())
     v = d["verification"]
@@ -58,7 +43,7 @@ def ours(problem: Path, model: str, tmp: str, *extra: str) -> dict:
 
 
 def slsqp(problem: Path, model: str) -> dict:
-    wall, out = run([sys.executable, str(ROOT / "benchmarks" / "slsqp_cli.py"), str(problem), model])
+    wall, out = timed_process([sys.executable, str(ROOT / "benchmarks" / "slsqp_cli.py"), str(problem), model])
     d = json.loads(out)
     return {"wall": wall, "f": d["f"], "viol": d["max_violation"], "evals": d["evaluations"],
             "ok": d["success"] and not d["violated"]}

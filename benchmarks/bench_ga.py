@@ -9,18 +9,12 @@ from __future__ import annotations
 
 import argparse
 import statistics
-import sys
-from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+from common import CASES, ROOT, timed_process  # noqa: E402,F401
 
 from capaman_nlp import GASettings, load_problem  # noqa: E402
 from capaman_nlp.seeding import run_ga  # noqa: E402
 from capaman_nlp.solve import Planner  # noqa: E402
-
-CASES = [("capaman_prototype", "simplified"), ("capaman_prototype", "complete"),
-         ("robust_hypothetical", "simplified"), ("robust_hypothetical", "complete")]
 
 
 def main() -> None:

@@ -12,26 +12,15 @@ from __future__ import annotations
 import argparse
 import json
 import statistics
-import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+from common import CASES, ROOT, timed_process  # noqa: E402,F401
 
 from capaman_nlp import load_problem  # noqa: E402
 from capaman_nlp.solve import Planner  # noqa: E402
-
-CASES = [("capaman_prototype", "simplified"), ("capaman_prototype", "complete"),
-         ("robust_hypothetical", "simplified"), ("robust_hypothetical", "complete")]
-
-
-def timed_process(cmd: list[str]) -> tuple[float, str]:
-    t = time.perf_counter()
-    r = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT)
-    return time.perf_counter() - t, r.stdout
 
 
 def main() -> None:

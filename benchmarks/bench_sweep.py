@@ -10,13 +10,11 @@ from __future__ import annotations
 import argparse
 import shutil
 import statistics
-import sys
 import tempfile
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+from common import CASES, ROOT, timed_process  # noqa: E402,F401
 
 from capaman_nlp.studies import load_study, sweep  # noqa: E402
 

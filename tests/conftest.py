@@ -64,6 +64,14 @@ def random_machine(seed: int):
     raise RuntimeError("no reachable pose drawn")
 
 
+@pytest.fixture(params=["proto", "robust", 1, 2, 3], scope="module")
+def machine(request):
+    """The paper's two machines and three random ones (other sizes, r_p != r_b)."""
+    if isinstance(request.param, int):
+        return random_machine(request.param)
+    return request.getfixturevalue(request.param)
+
+
 def reachable_angles(problem, rng, count: int) -> np.ndarray:
     """(count, 3) random crank angles [rad] where the pose exists (with margin)."""
     out = []

@@ -10,16 +10,11 @@ from capaman_nlp.dynamics import potential_energy
 from capaman_nlp.kinematics import param_vector
 from capaman_nlp.verify import energy
 
-from conftest import random_machine, reachable_angles
+from conftest import reachable_angles
 
 MODELS = ("simplified", "complete")
 
 
-@pytest.fixture(params=["proto", "robust", 1, 2, 3], scope="module")
-def machine(request):
-    if isinstance(request.param, int):
-        return random_machine(request.param)
-    return request.getfixturevalue(request.param)
 
 
 def test_statics_by_hand(machine):

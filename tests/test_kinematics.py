@@ -23,11 +23,6 @@ def platform_tops(problem, P, R):
     return np.array([P + problem.geometry.r_p * R @ U_AXES[:, i] for i in range(3)])
 
 
-@pytest.fixture(params=["proto", "robust", 1, 2, 3], scope="module")
-def machine(request):
-    if isinstance(request.param, int):
-        return random_machine(request.param)
-    return request.getfixturevalue(request.param)
 
 
 def test_closure_residual(machine):
