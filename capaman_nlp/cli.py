@@ -200,9 +200,13 @@ def cmd_solve(args: argparse.Namespace) -> int:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the CLI; returns the exit code."""
+    import warnings
+
     from .exceptions import ProblemError, SolverError
 
     args = _parser().parse_args(argv)
+    # one line per warning on stderr, without the source line
+    warnings.formatwarning = lambda msg, cat, *a, **k: f"warning: {msg}\n"
     try:
         return {"inspect": cmd_inspect, "solve": cmd_solve, "sweep": cmd_sweep,
                 "sensitivity": cmd_sensitivity, "paper": cmd_paper, "replay": cmd_replay}[args.command](args)

@@ -12,13 +12,14 @@ warm-started again, up to ``refine`` times: the bounds change, never the graph.
 from __future__ import annotations
 
 import time
+import warnings
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import casadi as ca
 import numpy as np
 
-from .exceptions import SolverError
+from .exceptions import ProblemError, SolverError
 from .nlp import NLP, build_nlp, parameter_values
 from .verify import Metrics, Verification, verify
 
@@ -166,6 +167,7 @@ class Planner:
         """IPOPT, then the fine-grid check, tightening node bounds and warm-starting again
         while only torque/stroke limits are left between nodes (at most ``refine`` times)."""
         p, lbx, ubx, lbg, ubg, x0 = nlp.with_problem(problem)
+        check_reference(problem, nlp.reference(p))
         if jerk_max is not None:
             ubx[nlp.blocks.slice("J")] = jerk_max / nlp.reference(p)[1]
         cp0, T0 = (problem.initial_control_points_rad, problem.trajectory.initial_time) if guess is None \
@@ -211,6 +213,27 @@ class Planner:
                         control_points=np.asarray(control_points), travel_time=float(travel_time),
                         knots=nlp.spline.knots.copy(), degree=nlp.spline.degree, initial=init,
                         optimal=opt, verification=verification, active_constraints=active or [])
+
+
+def check_reference(problem: "Problem", reference: tuple[float, float]) -> None:
+    """E0 and J0 normalise f: they must not vanish. Warn about the signed energy, whose
+    integral is the potential-energy change for every rest-to-rest motion."""
+    E0, J0 = reference
+    mode = problem.objective.energy
+    if mode == "signed":
+        warnings.warn("objective.energy = 'signed' (the paper's eq. 17 as printed) does not depend on the "
+                      "trajectory for a rest-to-rest motion: it equals the potential-energy change",
+                      SignedEnergyWarning, stacklevel=4)
+    if problem.objective.weights[0] > 0 and not abs(E0) > 1e-12:
+        raise ProblemError("objective.energy", mode, f"E0 of the initial trajectory is {E0:.3g} J: "
+                           "E/E0 is undefined (start and end at one height with signed energy?)")
+    if problem.objective.weights[2] > 0 and not J0 > 0:
+        raise ProblemError("trajectory.initial_control_points_deg", None,
+                           "the initial trajectory has no jerk (J0 = 0): J/J0 is undefined")
+
+
+class SignedEnergyWarning(UserWarning):
+    """The signed actuator work is trajectory-independent for rest-to-rest motions."""
 
 
 def _tighten(nlp: NLP, problem: "Problem", ver: Verification, lbg: np.ndarray, ubg: np.ndarray) -> None:

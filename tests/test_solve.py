@@ -172,3 +172,27 @@ def test_ga_without_feasible_individual_is_honest(proto):
     s = solve(tight, "simplified", solver="ga", ga=GASettings(population=30, generations=5))
     assert s.status == "infeasible" and not s.ok
     assert s.solver["return_status"] == "no_feasible_individual"
+
+
+def test_signed_energy_warns_and_is_trajectory_independent(proto):
+    from capaman_nlp.solve import SignedEnergyWarning
+    signed = proto.replace({"objective.energy": "signed", "objective.weights": [1.0, 0.0, 0.0]})
+    pl = Planner(signed, "simplified")
+    with pytest.warns(SignedEnergyWarning):
+        a = pl.solve(signed)
+    with pytest.warns(SignedEnergyWarning):
+        b = pl.solve(signed.replace({"limits.time": [0.4, 0.5]}))
+    # every rest-to-rest motion does the same signed work: the potential-energy change
+    assert a.optimal.E == pytest.approx(b.optimal.E, rel=1e-6)
+    assert a.optimal.f == pytest.approx(1.0, rel=1e-6)
+
+
+def test_positive_energy_counts_motoring_work_only(proto):
+    from capaman_nlp.dynamics import potential_energy
+    pos = proto.replace({"objective.energy": "positive"})
+    s = Planner(pos, "complete").solve(pos)
+    a = Planner(proto, "complete").solve(proto)
+    dV = potential_energy(proto, proto.end_rad) - potential_energy(proto, proto.start_rad)
+    assert s.ok and dV > 0
+    # motoring work >= the potential-energy gain, and never more than the absolute work
+    assert dV * (1 - 1e-3) <= s.optimal.E <= a.optimal.E * (1 + 1e-9) + 1e-12
