@@ -10,7 +10,6 @@ the same machine reproduces it byte for byte.
 """
 from __future__ import annotations
 
-import json
 import time
 from pathlib import Path
 from typing import Any
@@ -21,7 +20,7 @@ from .dynamics import potential_energy
 from .overview import average_abs_torque
 from .plan import solve
 from .problem import load_problem
-from .results import atomic_dir, performance_index, solution_dict, summary_markdown
+from .results import atomic_dir, dump_json, performance_index, solution_dict, summary_markdown
 from .verify import fine_grid, sample
 
 CASES = (("capaman_prototype", "simplified"), ("capaman_prototype", "complete"),
@@ -50,11 +49,11 @@ def run_paper(problems: Path, out: Path, rng_seed: int = 0) -> Path:
                                       "stages": {s["stage"]: s["time_s"] for s in sols[(name, model)].stages}}
     with atomic_dir(out) as tmp:
         (tmp / "report.md").write_text(report(sols))
-        (tmp / "timings.json").write_text(json.dumps(timings, indent=1) + "\n")
+        (tmp / "timings.json").write_text(dump_json(timings))
         for (name, model), sol in sols.items():
             case = tmp / f"{name}-{model}"
             case.mkdir()
-            (case / "solution.json").write_text(json.dumps(solution_dict(sol), indent=1) + "\n")
+            (case / "solution.json").write_text(dump_json(solution_dict(sol)))
             (case / "summary.md").write_text(summary_markdown(sol))
         figures(sols, tmp)
     return out

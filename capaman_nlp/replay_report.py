@@ -14,7 +14,7 @@ import numpy as np
 
 from .exceptions import ProblemError
 from .problem import problem_from_dict
-from .results import atomic_dir
+from .results import atomic_dir, dump_json
 
 #: Tracking tolerance [deg] of a correct replay. REPLAY.md measured 2e-4 deg over 0.3 s
 #: with RK4 at dt = 1e-4 s and stiff constraints; the open-loop error grows with the
@@ -51,9 +51,8 @@ def replay_solution_dir(result: Path, out: Path | None = None, dt: float = 1e-4)
     text = "\n".join(lines) + "\n"
     target = out or result / "replay"
     with atomic_dir(target) as tmp:
-        (tmp / "replay.json").write_text(json.dumps({"tolerance_deg": TOLERANCE_DEG, "tracks": ok,
-                                                    "plan": right.summary(), "wrong_model": wrong.summary()},
-                                                   indent=1) + "\n")
+        (tmp / "replay.json").write_text(dump_json({"tolerance_deg": TOLERANCE_DEG, "tracks": ok,
+                                                    "plan": right.summary(), "wrong_model": wrong.summary()}))
         (tmp / "replay.md").write_text(text)
         _figure(right, wrong, tmp / "replay_angles.png", f"{problem.name}, {model} model")
     return text, ok

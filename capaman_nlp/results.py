@@ -25,6 +25,26 @@ if TYPE_CHECKING:
     from .solve import Solution
 
 
+def finite_or_none(obj: Any) -> Any:
+    """``obj`` with every non-finite float (nan, inf) replaced by None: strict JSON."""
+    if isinstance(obj, float):
+        return obj if np.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: finite_or_none(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [finite_or_none(v) for v in obj]
+    if isinstance(obj, np.generic):
+        return finite_or_none(obj.item())
+    if isinstance(obj, np.ndarray):
+        return finite_or_none(obj.tolist())
+    return obj
+
+
+def dump_json(data: Any) -> str:
+    """Strict JSON text (no NaN or Infinity tokens: missing values are null)."""
+    return json.dumps(finite_or_none(data), indent=1, allow_nan=False) + "\n"
+
+
 def _metrics_dict(m: Any) -> dict[str, float]:
     return {k: float(v) for k, v in asdict(m).items()}
 
@@ -166,7 +186,7 @@ def save_solution(sol: "Solution", directory: "str | Path", plots: bool = True,
     """Write solution.json, trajectory.csv, summary.md and (optionally) the figures,
     rendered by ``worker`` (a :class:`~capaman_nlp.plots.PlotWorker`) when given."""
     with atomic_dir(directory) as tmp:
-        (tmp / "solution.json").write_text(json.dumps(solution_dict(sol), indent=1) + "\n")
+        (tmp / "solution.json").write_text(dump_json(solution_dict(sol)))
         trajectory_csv(sol, tmp / "trajectory.csv")
         (tmp / "summary.md").write_text(summary_markdown(sol))
         if plots:

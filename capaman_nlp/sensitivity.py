@@ -198,10 +198,9 @@ def sensitivity_markdown(sol: "Solution", sens: list[Sensitivity]) -> str:
 
 def write_sensitivity(sol: "Solution", sens: list[Sensitivity], directory: Any) -> str:
     """Write sensitivity.json, sensitivity.md, sensitivity.png and the solution files."""
-    import json
     from pathlib import Path
 
-    from .results import atomic_dir, solution_dict
+    from .results import atomic_dir, dump_json, solution_dict
 
     text = sensitivity_markdown(sol, sens)
     with atomic_dir(Path(directory)) as tmp:
@@ -209,8 +208,8 @@ def write_sensitivity(sol: "Solution", sens: list[Sensitivity], directory: Any) 
                 "f": sol.optimal.f, "parameters": {s.key: s.to_dict() for s in sens},
                 "binding": binding_limits(sens), "active_constraints": sol.active_constraints,
                 "method": "envelope theorem at the IPOPT solution: dL/dp . dp/dtheta - lambda . dbound/dtheta"}
-        (tmp / "sensitivity.json").write_text(json.dumps(data, indent=1) + "\n")
-        (tmp / "solution.json").write_text(json.dumps(solution_dict(sol), indent=1) + "\n")
+        (tmp / "sensitivity.json").write_text(dump_json(data))
+        (tmp / "solution.json").write_text(dump_json(solution_dict(sol)))
         (tmp / "sensitivity.md").write_text(text)
         _bar_chart(sol, sens, tmp / "sensitivity.png")
     return text

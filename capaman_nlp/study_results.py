@@ -9,14 +9,13 @@ records with control points, for scripts and for resuming).
 from __future__ import annotations
 
 import csv
-import json
 import shutil
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from .results import atomic_dir
+from .results import atomic_dir, dump_json
 from .sensitivity import unit_of
 
 UNITS = {"f": "-", "E": "J", "Tt": "s", "J": "rad/s^3"}
@@ -54,9 +53,9 @@ def write_study(study: dict[str, Any], rows: list[dict[str, Any]], out: Path, wo
             w = csv.DictWriter(fh, fieldnames=list(table[0]))
             w.writeheader()
             w.writerows(table)
-        (tmp / "table.json").write_text(json.dumps(table, indent=1) + "\n")
+        (tmp / "table.json").write_text(dump_json(table))
         spec = {k: v for k, v in study.items() if k != "points"}
-        (tmp / "study.json").write_text(json.dumps({**spec, "points": study["points"]}, indent=1) + "\n")
+        (tmp / "study.json").write_text(dump_json({**spec, "points": study["points"]}))
         shutil.copytree(work / "points", tmp / "points")
         (tmp / "summary.md").write_text(summary(study, table, wall))
         figures(study, rows, tmp)

@@ -196,3 +196,14 @@ def test_positive_energy_counts_motoring_work_only(proto):
     assert s.ok and dV > 0
     # motoring work >= the potential-energy gain, and never more than the absolute work
     assert dV * (1 - 1e-3) <= s.optimal.E <= a.optimal.E * (1 + 1e-9) + 1e-12
+
+
+def test_failed_runs_write_strict_json(proto, tmp_path):
+    """An infeasible GA run has NaN in its history: the file must still be strict JSON."""
+    from capaman_nlp import GASettings
+    tight = proto.replace({"limits.torque": [-0.05, 0.05]})
+    s = solve(tight, "simplified", solver="ga", ga=GASettings(population=30, generations=3))
+    s.save(tmp_path / "o", plots=False)
+    text = (tmp_path / "o" / "solution.json").read_text()
+    assert "NaN" not in text and "Infinity" not in text
+    json.loads(text, parse_constant=lambda c: pytest.fail(f"non-standard JSON constant {c}"))
