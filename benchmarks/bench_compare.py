@@ -83,7 +83,7 @@ def compare(runs: int) -> list[str]:
 
 def scaling(runs: int) -> list[str]:
     from capaman_nlp import load_problem
-    from capaman_nlp.solve import Planner
+    from capaman_nlp.solver import Planner
 
     med = statistics.median
     pr = load_problem(ROOT / "problems" / "capaman_prototype.yaml")

@@ -20,7 +20,7 @@ from pathlib import Path
 from common import CASES, ROOT, timed_process  # noqa: E402,F401
 
 from capaman_nlp import load_problem  # noqa: E402
-from capaman_nlp.solve import Planner  # noqa: E402
+from capaman_nlp.solver import Planner  # noqa: E402
 
 
 def main() -> None:

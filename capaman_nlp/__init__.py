@@ -14,7 +14,7 @@ _LAZY = {
     "Problem": "problem", "load_problem": "problem", "problem_from_dict": "problem",
     "ClampedBSpline": "bspline", "platform_pose": "kinematics", "platform_motion": "kinematics",
     "actuator_torques": "dynamics", "newton_euler_torques": "dynamics", "GASettings": "ga",
-    "solve": "plan", "Planner": "solve", "Solution": "solve", "sensitivity": "sensitivity",
+    "solve": "plan", "Planner": "solver", "Solution": "solver", "sensitivity": "sensitivities",
     "sweep": "studies", "build_nlp": "nlp",
 }
 

@@ -125,7 +125,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def cmd_sensitivity(args: argparse.Namespace) -> int:
-    from .sensitivity import sensitivity, write_sensitivity
+    from .sensitivities import sensitivity, write_sensitivity
 
     problem = _load(args.problem)
     out = Path(args.out) if args.out else Path("results") / f"{problem.name}-{args.model}-sensitivity"

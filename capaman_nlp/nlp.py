@@ -139,7 +139,7 @@ class NLP:
         """f, E, Tt, J of a trajectory as the NLP sees them: E by the node quadrature, J
         exact, f = K1 E/E0 + K2 Tt/T0 + K3 J/J0 with E0, J0 of the initial trajectory by the
         same quadrature (so f(initial) = K1 + K2 + K3 exactly, and df*/dtheta of these
-        numbers is what :mod:`capaman_nlp.sensitivity` computes)."""
+        numbers is what :mod:`capaman_nlp.sensitivities` computes)."""
         from .verify import Metrics
         p = self.p0 if p is None else p
         z = np.append(np.asarray(control_points)[:, 2:-2].ravel(), travel_time)

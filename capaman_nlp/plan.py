@@ -1,7 +1,7 @@
 """The planning strategies behind ``solve``: IPOPT from the initial trajectory, from the
 GA's best individual, from several GA individuals (multistart), or the GA alone.
 
-Each strategy is a composition of the same parts: one :class:`~capaman_nlp.solve.Planner`
+Each strategy is a composition of the same parts: one :class:`~capaman_nlp.solver.Planner`
 (one built NLP, one IPOPT instance) and :func:`~capaman_nlp.seeding.run_ga`. The stages
 are recorded in ``Solution.stages`` (f, E, Tt, J and wall time of each), so GA alone and
 GA + IPOPT can be read side by side.
@@ -16,7 +16,7 @@ import numpy as np
 from .exceptions import ProblemError
 from .ga import GASettings
 from .seeding import distinct_starts, run_ga
-from .solve import Planner, Solution
+from .solver import Planner, Solution
 
 if TYPE_CHECKING:
     from .problem import Problem
@@ -43,10 +43,10 @@ def solve(problem: "Problem", model: str = "complete", *, start: str = "ga", sol
         ga: GA settings (GAOT's defaults); rng_seed: seed of the GA (bit-for-bit repeatable).
         progress: per-generation callback of the GA, e.g.
             :func:`capaman_nlp.seeding.terminal_progress`.
-        hessian, nodes_per_span, ipopt, refine: as :class:`~capaman_nlp.solve.Planner`.
+        hessian, nodes_per_span, ipopt, refine: as :class:`~capaman_nlp.solver.Planner`.
 
     Returns:
-        :class:`~capaman_nlp.solve.Solution`; check ``.ok`` and ``.status``.
+        :class:`~capaman_nlp.solver.Solution`; check ``.ok`` and ``.status``.
     """
     return solve_with_planner(problem, model, start=start, solver=solver, starts=starts, ga=ga,
                               rng_seed=rng_seed, progress=progress, guess=guess, hessian=hessian,
@@ -59,7 +59,7 @@ def solve_with_planner(problem: "Problem", model: str = "complete", *, start: st
                        guess: tuple[np.ndarray, float] | None = None, hessian: str = "limited-memory",
                        nodes_per_span: int | None = None, ipopt: dict[str, Any] | None = None,
                        refine: int = 3) -> tuple[Planner, Solution]:
-    """:func:`solve`, also returning the :class:`~capaman_nlp.solve.Planner` it built
+    """:func:`solve`, also returning the :class:`~capaman_nlp.solver.Planner` it built
     (to re-solve or to take sensitivities without building again)."""
     if start not in STARTS:
         raise ProblemError("start", start, f"must be one of {STARTS}")

@@ -19,7 +19,7 @@ import numpy as np
 from .verify import fine_grid, sample
 
 if TYPE_CHECKING:
-    from .solve import Solution
+    from .solver import Solution
 
 LEG_COLORS = ("tab:blue", "tab:orange", "tab:green")
 DPI = 100

@@ -22,7 +22,7 @@ import numpy as np
 from .verify import fine_grid, sample
 
 if TYPE_CHECKING:
-    from .solve import Solution
+    from .solver import Solution
 
 
 def finite_or_none(obj: Any) -> Any:

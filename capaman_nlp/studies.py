@@ -161,7 +161,7 @@ def run_block(study: dict[str, Any], indices: list[int], work: str, guess: Any =
     """Solve the points ``indices`` of ``study`` in order, each from its predecessor's
     solution; write each finished point to ``work/points/<index>.json`` (skipping those
     already there). Module-level so that process pools and Dask can call it."""
-    from .solve import Planner
+    from .solver import Planner
     base = problem_from_dict(study["problem"])
     planner = Planner(base, study["model"])
     folder = Path(work) / "points"

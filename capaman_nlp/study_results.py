@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from .results import atomic_dir, dump_json
-from .sensitivity import unit_of
+from .sensitivities import unit_of
 
 UNITS = {"f": "-", "E": "J", "Tt": "s", "J": "rad/s^3"}
 

@@ -7,7 +7,7 @@ import json
 import pytest
 
 from capaman_nlp import ProblemError, sensitivity, sweep
-from capaman_nlp.solve import Planner
+from capaman_nlp.solver import Planner
 from capaman_nlp.studies import resolve_study, run_block
 
 

@@ -28,7 +28,7 @@ from .nlp import bounds, parameter_values
 
 if TYPE_CHECKING:
     from .problem import Problem
-    from .solve import Planner, Solution
+    from .solver import Planner, Solution
 
 UNITS = {"masses": "kg", "geometry": "m", "platform_inertia": "kg m^2", "gravity": "m/s^2",
          "objective": "1", "limits.time": "s", "limits.alpha_deg": "deg", "limits.torque": "N m",
@@ -126,7 +126,7 @@ class SensitivityModel:
     def _clean(self, lam_x: np.ndarray, lam_g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Multipliers with the interior-point residue of inactive inequalities (|lambda|
         ~ mu / slack, about 1e-10 here) set to exactly zero; equality rows untouched."""
-        from .solve import ACTIVE_TOL
+        from .solver import ACTIVE_TOL
         g = self.planner.nlp.groups
         lam_x = np.where(np.abs(lam_x) > ACTIVE_TOL, lam_x, 0.0)
         lam_g = lam_g.copy()
