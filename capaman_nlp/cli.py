@@ -121,7 +121,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
               f"{sum(r.get('pareto', False) for r in rows)} non-dominated; {wall:.1f} s "
               f"({len(rows) / wall:.2f} points/s)")
         print(f"results: {out}/")
-    return EXIT_OK if all(r["ok"] for r in rows) else EXIT_FAILED
+    # a point that fails is a row of the table; the sweep itself failed only if none solved
+    return EXIT_OK if any(r["ok"] for r in rows) else EXIT_FAILED
 
 
 def cmd_sensitivity(args: argparse.Namespace) -> int:

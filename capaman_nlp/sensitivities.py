@@ -160,7 +160,13 @@ def sensitivity(problem: "Problem", model: str = "complete", keys: list[str] | N
     ``solve_kw`` go to :func:`capaman_nlp.solve` (for example ``start="initial"``).
     """
     from .plan import solve_with_planner
+    if solve_kw.get("solver", "ipopt") != "ipopt":
+        raise ProblemError("solver", solve_kw["solver"], "sensitivities need IPOPT's multipliers")
+    for key in keys or []:
+        value_of(problem, key)           # a bad key is an input error, before any solve
     planner, sol = solve_with_planner(problem, model, **solve_kw)
+    if sol.kkt is None:          # the GA's plan was kept: take IPOPT's KKT point from there
+        sol = planner.solve(sol.problem, guess=(sol.control_points, sol.travel_time))
     return sol, SensitivityModel(planner).of(sol, keys)
 
 
