@@ -140,3 +140,16 @@ def test_cli_sweep_and_sensitivity(tmp_path):
     bad = subprocess.run([sys.executable, "-m", "capaman_nlp", "sensitivity", "--key", "masses.nothing",
                           "--start", "initial", "--out", str(tmp_path / "bad")], capture_output=True, text=True, cwd=ROOT)
     assert bad.returncode == 2 and "masses.nothing" in bad.stderr and not (tmp_path / "bad").exists()
+
+
+def test_sensitivities_obey_scaling_invariants(robust):
+    """f is homogeneous of degree 1 in the weights: sum_k K_k df*/dK_k = f* (Euler); and
+    scaling every mass (with the plate inertia that follows it) scales every torque, so
+    E/E0 and f* do not change: sum_m m df*/dm = 0."""
+    sol, sens = sensitivity(robust, "complete", start="initial")
+    by = {s.key: s for s in sens}
+    euler = sum(by[f"objective.weights.{k}"].elasticity for k in range(3))
+    assert euler == pytest.approx(sol.kkt["f"], rel=1e-7)     # the NLP objective, to IPOPT tol
+    assert sol.kkt["f"] == pytest.approx(sol.optimal.f, rel=1e-6)   # split tight to IPOPT tol
+    masses = sum(by[f"masses.{k}"].elasticity for k in ("platform", "crank", "coupler", "bar"))
+    assert abs(masses) < 1e-7 * sol.optimal.f
