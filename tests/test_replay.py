@@ -73,3 +73,50 @@ def test_cli_replay(plan, tmp_path):
     assert d["tracks"] and d["plan"]["max_alpha_error_deg"] < TOLERANCE_DEG
     assert d["wrong_model"]["max_alpha_error_deg"] > 1.0
     assert (tmp_path / "run" / "replay" / "replay_angles.png").exists()
+
+
+def mujoco_inverse_dynamics(sim, problem, a, da, dda):
+    """tau = J^T (M qacc + bias) with MuJoCo's mass matrix and bias forces, J = dqvel/dalpha'
+    from MODEL.md's kinematics: virtual power on MuJoCo's own model of every body."""
+    from capaman_nlp.kinematics import platform_motion
+    m, d = sim.model, sim.data
+    sim.set_state(a, da)
+    nv = m.nv
+    J = np.zeros((nv, 3))
+    mo = platform_motion(problem, a, da, dda)
+    R = mo["R"]
+    v0 = m.joint("platform").dofadr[0]
+    for k in range(3):
+        e = np.eye(3)[k]
+        col = platform_motion(problem, a, e, np.zeros(3))
+        J[m.joint(f"alpha{k}").dofadr[0], k] = 1
+        J[m.joint(f"follower{k}").dofadr[0], k] = 1
+        J[m.joint(f"coupler{k}").dofadr[0], k] = -1
+        for i in range(3):
+            J[m.joint(f"s{i}").dofadr[0], k] = col["ds"][i]
+        J[v0:v0 + 3, k] = col["v"]
+        J[v0 + 3:v0 + 6, k] = R.T @ col["omega"]
+    qacc = np.zeros(nv)
+    for i in range(3):
+        qacc[m.joint(f"alpha{i}").dofadr[0]] = dda[i]
+        qacc[m.joint(f"follower{i}").dofadr[0]] = dda[i]
+        qacc[m.joint(f"coupler{i}").dofadr[0]] = -dda[i]
+        qacc[m.joint(f"s{i}").dofadr[0]] = mo["dds"][i]
+    qacc[v0:v0 + 3] = mo["a"]
+    qacc[v0 + 3:v0 + 6] = R.T @ mo["domega"]        # d/dt (R^T w) = R^T w'
+    Mqacc = np.zeros(nv)
+    mujoco.mj_mulM(m, d, Mqacc, qacc)
+    return J.T @ (Mqacc + d.qfrc_bias)
+
+
+@pytest.mark.parametrize("machine", ["proto", "robust", 6])
+def test_torques_match_mujoco_inverse_dynamics(machine, request):
+    problem = request.getfixturevalue(machine) if isinstance(machine, str) else random_machine(machine)
+    sim = Replay(problem, "complete")
+    rng = np.random.default_rng(3)
+    for a in reachable_angles(problem, rng, 5):
+        da, dda = rng.normal(size=3) * 2, rng.normal(size=3) * 30
+        ours = actuator_torques(problem, a, da, dda, "complete")
+        theirs = mujoco_inverse_dynamics(sim, problem, a, da, dda)
+        # 4e-11 measured; the 1e-13 kg m^2 axial inertia of the MJCF rods is the residue
+        assert np.abs(ours - theirs).max() <= 1e-9 * max(1.0, np.abs(ours).max())
