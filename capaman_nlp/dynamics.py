@@ -120,7 +120,8 @@ def torque_function(model: str) -> ca.Function:
 
 @lru_cache(maxsize=None)
 def newton_euler_function() -> ca.Function:
-    """``ne(alpha, dalpha, ddalpha, p) -> (tau_P[3], F[6])``, the paper's route (MX solve)."""
+    """``ne(alpha, dalpha, ddalpha, p) -> (tau_P[3], F[6])``, the paper's route (a symbolic
+    6 x 6 linear solve on SX)."""
     x = [ca.SX.sym(n, 3) for n in ("alpha", "dalpha", "ddalpha")]
     p = ca.SX.sym("p", N_PARAM)
     tau, F = newton_euler_expressions(*x, p)

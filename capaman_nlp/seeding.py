@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import os
 import sys
-import time
 from typing import TYPE_CHECKING, Callable
 
 import casadi as ca
@@ -113,8 +112,3 @@ def distinct_starts(adapter: CapamanGA, result: GAResult, count: int, tol: float
             break
     return picked
 
-
-def timed(fn, *args, **kw):
-    t = time.perf_counter()
-    out = fn(*args, **kw)
-    return out, time.perf_counter() - t
