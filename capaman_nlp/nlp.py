@@ -20,7 +20,7 @@ f(initial) = 1 exactly and parametric sensitivities see their dependence on mass
 Constraints g (named groups, see :attr:`NLP.groups`): the power split (equalities),
 the jerk epigraph +-D3 p / (Tt^3 J0) <= J per span and leg, torques / tau_scale,
 strokes / s_scale and the reachability margins (1 - w1^2 - w2^2, 1 - sin^2 theta) at
-every node. Crank-angle limits are bounds on the control points (convex hull: they
+every quadrature node and every knot (t = 0 and Tt included, where torques peak). Crank-angle limits are bounds on the control points (convex hull: they
 then hold for all t); Tt limits are bounds on Tt. Everything that a sweep changes
 (model parameters, start/end, weights, T0, energy mode) is the parameter vector;
 every limit is a bound. So one built NLP (and one solver) serves a whole sweep.

@@ -4,10 +4,12 @@
 re-solves for any problem of the same structure (weights, limits, masses, lengths,
 start/end change only numbers), which is what sweeps and sensitivity studies use.
 
-Path constraints (torque, stroke) are imposed at the quadrature nodes; after a solve
-the trajectory is checked on a 1 kHz grid. Where it leaves a limit between nodes, the
-node bounds of that leg are tightened by the excess (plus a margin) and IPOPT is
-warm-started again, up to ``refine`` times: the bounds change, never the graph.
+Path constraints (torque, stroke, reachability) are imposed at the quadrature nodes and
+the knots; after a solve the trajectory is checked on a 1 kHz grid. Where it leaves a
+limit between those points, the bounds of that leg are tightened by the excess (plus a
+margin) and IPOPT is warm-started again, up to ``refine`` times: the bounds change, never
+the graph. A limited-memory solve that fails (not: is infeasible) is repeated with the
+exact Hessian.
 """
 from __future__ import annotations
 
@@ -29,8 +31,7 @@ if TYPE_CHECKING:
     from .problem import Problem
 
 SUCCESS = {"Solve_Succeeded": "optimal", "Solved_To_Acceptable_Level": "acceptable"}
-INFEASIBLE = {"Infeasible_Problem_Detected", "Restoration_Failed",
-              "Local_Infeasibility", "Search_Direction_Becomes_Too_Small"}
+INFEASIBLE = {"Infeasible_Problem_Detected", "Restoration_Failed", "Local_Infeasibility"}
 ACTIVE_TOL = 1e-7     # |multiplier| below which a constraint is reported inactive
 OK_STATUSES = ("optimal", "acceptable", "feasible")
 START_MARGIN = 0.01   # power split of IPOPT's start, inside its bounds (see NLP.pack)
