@@ -79,13 +79,20 @@ def performance_index(sol: "Solution") -> dict[str, float]:
     return {k: 100.0 * (getattr(a, k) - getattr(b, k)) / getattr(a, k) for k in ("f", "E", "Tt", "J")}
 
 
+def final_label(sol: "Solution") -> str:
+    """Row label of the final plan: "Optimal value" only for a verified optimum."""
+    if sol.ok:
+        return "Optimal value" if sol.solver.get("name") == "ipopt" else "GA best (feasible)"
+    return f"Final value, {sol.status.upper()}"
+
+
 def summary_table(sol: "Solution") -> str:
     """Markdown table in the layout of the paper's Tables 2, 3, 5 and 6."""
     a, b, pi = sol.initial, sol.optimal, performance_index(sol)
     rows = ["|  | Multi-objective function f | Energy E [J] | Total traveling time Tt [s] | Jerk J [rad/s^3] |",
             "| :-- | --: | --: | --: | --: |",
             f"| Initial value | {a.f:.3f} | {a.E:.4g} | {a.Tt:.3f} | {a.J:.1f} |",
-            f"| Optimal value | {b.f:.3f} | {b.E:.4g} | {b.Tt:.3f} | {b.J:.1f} |",
+            f"| {final_label(sol)} | {b.f:.3f} | {b.E:.4g} | {b.Tt:.3f} | {b.J:.1f} |",
             f"| Performance index | {pi['f']:.1f} % | {pi['E']:.1f} % | - | {pi['J']:.1f} % |"]
     return "\n".join(rows)
 

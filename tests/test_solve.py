@@ -130,7 +130,8 @@ def test_cli_solve_infeasible_exit_3(tmp_path):
                         "--model", "simplified", "--no-plots", "--start", "initial"],
                        capture_output=True, text=True, cwd=ROOT)
     assert r.returncode == 3, r.stderr
-    assert "status: infeasible" in r.stdout and "optimal value" not in r.stdout.lower().split("status")[1]
+    assert "status: infeasible" in r.stdout and "Final value, INFEASIBLE" in r.stdout
+    assert "Optimal value" not in r.stdout
     d = json.loads((out / "solution.json").read_text())
     assert d["status"] == "infeasible" and "torque" in d["verification"]["violated"]
 
