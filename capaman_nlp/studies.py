@@ -177,8 +177,9 @@ def run_block(study: dict[str, Any], indices: list[int], work: str, guess: Any =
                 sol = planner.solve(problem, guess=prev, jerk_max=jerk)
                 row = _row(i, study["points"][i], sol, time.perf_counter() - t,
                            "neighbour" if prev is not guess else "base")
-            except ProblemError as exc:          # a point the problem rejects: a row, not a crash
-                row = {"index": i, "point": study["points"][i], "status": "invalid", "ok": False,
+            except Exception as exc:             # a point that cannot be solved is a row, not a crash
+                row = {"index": i, "point": study["points"][i],
+                       "status": "invalid" if isinstance(exc, ProblemError) else "error", "ok": False,
                        **{k: float("nan") for k in METRICS}, "iterations": 0, "active": [],
                        "wall_s": time.perf_counter() - t, "start": "-", "error": str(exc)}
             _write_json(path, row)

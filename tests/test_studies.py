@@ -153,3 +153,13 @@ def test_sensitivities_obey_scaling_invariants(robust):
     assert sol.kkt["f"] == pytest.approx(sol.optimal.f, rel=1e-6)   # split tight to IPOPT tol
     masses = sum(by[f"masses.{k}"].elasticity for k in ("platform", "crank", "coupler", "bar"))
     assert abs(masses) < 1e-7 * sol.optimal.f
+
+
+def test_a_point_the_problem_rejects_is_a_row(proto, tmp_path):
+    """Start at 70 deg: a crank-angle limit above it makes that point invalid, not the sweep."""
+    study = {"problem": proto, "model": "simplified", "vary": {"limits.alpha_deg.0.0": [60.0, 75.0]}}
+    rows = sweep(study, out=tmp_path / "o")
+    assert [r["status"] for r in rows] == ["optimal", "invalid"]
+    assert "trajectory.start_deg.0" in rows[1]["error"]
+    table = json.loads((tmp_path / "o" / "table.json").read_text())
+    assert table[1]["f"] is None                       # strict JSON: NaN is written as null
