@@ -229,6 +229,9 @@ def check_reference(problem: "Problem", reference: tuple[float, float]) -> None:
         raise ProblemError("objective.energy", mode, f"E0 of the initial trajectory is {E0:.3g} J: "
                            "E/E0 is undefined (start and end at one height with signed energy?)")
     if problem.objective.weights[2] > 0 and not J0 > 0:
+        if problem.trajectory.start_deg == problem.trajectory.end_deg:
+            raise ProblemError("trajectory.end_deg", list(problem.trajectory.end_deg),
+                               "equals start_deg: the initial trajectory does not move (J0 = 0)")
         raise ProblemError("trajectory.initial_control_points_deg", None,
                            "the initial trajectory has no jerk (J0 = 0): J/J0 is undefined")
 
