@@ -225,15 +225,15 @@ def check_reference(problem: "Problem", reference: tuple[float, float]) -> None:
         warnings.warn("objective.energy = 'signed' (the paper's eq. 17 as printed) does not depend on the "
                       "trajectory for a rest-to-rest motion: it equals the potential-energy change",
                       SignedEnergyWarning, stacklevel=4)
-    if problem.objective.weights[0] > 0 and not abs(E0) > 1e-12:
-        raise ProblemError("objective.energy", mode, f"E0 of the initial trajectory is {E0:.3g} J: "
-                           "E/E0 is undefined (start and end at one height with signed energy?)")
-    if problem.objective.weights[2] > 0 and not J0 > 0:
+    if not J0 > 1e-9:                    # rad/s^3; round-off of D3 p on a still trajectory
         if problem.trajectory.start_deg == problem.trajectory.end_deg:
             raise ProblemError("trajectory.end_deg", list(problem.trajectory.end_deg),
                                "equals start_deg: the initial trajectory does not move (J0 = 0)")
         raise ProblemError("trajectory.initial_control_points_deg", None,
                            "the initial trajectory has no jerk (J0 = 0): J/J0 is undefined")
+    if problem.objective.weights[0] > 0 and not abs(E0) > 1e-12:
+        raise ProblemError("objective.energy", mode, f"E0 of the initial trajectory is {E0:.3g} J: "
+                           "E/E0 is undefined (start and end at one height with signed energy?)")
 
 
 class SignedEnergyWarning(UserWarning):

@@ -208,3 +208,11 @@ def test_failed_runs_write_strict_json(proto, tmp_path):
     text = (tmp_path / "o" / "solution.json").read_text()
     assert "NaN" not in text and "Infinity" not in text
     json.loads(text, parse_constant=lambda c: pytest.fail(f"non-standard JSON constant {c}"))
+
+
+def test_motionless_problem_is_an_input_error(proto):
+    from capaman_nlp import ProblemError
+    still = proto.replace({"trajectory.end_deg": list(proto.trajectory.start_deg)})
+    with pytest.raises(ProblemError) as e:
+        solve(still, "simplified", start="initial")
+    assert e.value.key == "trajectory.end_deg"
