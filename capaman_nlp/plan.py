@@ -94,7 +94,7 @@ def solve_with_planner(problem: "Problem", model: str = "complete", *, start: st
         ga_sol.extra["ga"] = ga_extra
         return planner, ga_sol
 
-    zs = [res.best] if start == "ga" else distinct_starts(adapter, res, starts)
+    zs = ([res.best] if start == "ga" else distinct_starts(adapter, res, starts)) or [res.best]
     runs: list[Solution] = []
     records = []
     for k, z in enumerate(zs):
