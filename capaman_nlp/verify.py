@@ -105,6 +105,8 @@ class Verification:
     energy_fine_grid_J: float
     energy_quadrature_J: float
     energy_rel_diff: float
+    jerk_fine_grid_rad_s3: float
+    jerk_reported_rad_s3: float
     grid_points: int
     violated: list[str] = field(default_factory=list)
     worst: dict[str, list[float]] = field(default_factory=dict)   # per leg: alpha, stroke, torque
@@ -139,6 +141,8 @@ def verify(problem: "Problem", model: str, control_points: np.ndarray, travel_ti
     integrand = {"absolute": np.abs(p), "positive": np.maximum(p, 0.0), "signed": p}[mode]
     e_fine = float(np.trapezoid(integrand.sum(axis=0), S["t"]))
     scale = max(abs(e_fine), abs(energy_quadrature), 1e-300)
+    jerk_fine = float(np.abs(S["jerk"]).max())
+    jerk_rep = max_jerk(problem, control_points, travel_time)
     v = Verification(
         alpha_rad=float(ex_a.max()), stroke_m=float(ex_s.max()), torque_Nm=float(ex_t.max()),
         reach=float(max(0.0, -S["reach"].min())),
@@ -149,6 +153,7 @@ def verify(problem: "Problem", model: str, control_points: np.ndarray, travel_ti
         rest_end_rad_s=float(np.abs(S["dalpha"][:, -1]).max()),
         energy_fine_grid_J=e_fine, energy_quadrature_J=float(energy_quadrature),
         energy_rel_diff=float(abs(e_fine - energy_quadrature) / scale),
+        jerk_fine_grid_rad_s3=jerk_fine, jerk_reported_rad_s3=jerk_rep,
         grid_points=len(S["t"]),
         worst={"alpha_rad": ex_a.tolist(), "stroke_m": ex_s.tolist(), "torque_Nm": ex_t.tolist()})
     finite = np.abs(tl[np.isfinite(tl)])
@@ -158,6 +163,8 @@ def verify(problem: "Problem", model: str, control_points: np.ndarray, travel_ti
               ("time", v.time_s, TOL["time"]), ("start", v.start_rad, TOL["end"]),
               ("end", v.end_rad, TOL["end"]), ("rest_start", v.rest_start_rad_s, TOL["rest"]),
               ("rest_end", v.rest_end_rad_s, TOL["rest"]),
-              ("energy_quadrature", v.energy_rel_diff, TOL["energy_rel"])]
+              ("energy_quadrature", v.energy_rel_diff, TOL["energy_rel"]),
+              # J is exact for cubics and a control-polygon bound above: never below the grid
+              ("jerk", (jerk_fine - jerk_rep) / max(jerk_rep, 1e-300), 1e-9)]
     v.violated = [name for name, val, tol in checks if not val <= tol]
     return v
