@@ -82,8 +82,7 @@ def solve_with_planner(problem: "Problem", model: str = "complete", *, start: st
                "settings": dict(vars(settings)), "rng_seed": rng_seed, "generations": settings.generations,
                "evaluations": res.evaluations, "best_violation": res.violation,
                "build_time_s": planner.build_time, "solve_time_s": res.time_s, "eval_time_s": res.eval_time_s}
-    ga_sol = planner.solution(problem, *adapter.to_guess(res.best),
-                              status="feasible" if res.feasible else "infeasible", solver_info=ga_info)
+    ga_sol = _verified_ga_plan(planner, problem, adapter, res, ga_info)
     ga_time = planner.build_time + (time.perf_counter() - t0)
     ga_stage = ga_sol.stage("ga", ga_time, evaluations=res.evaluations, feasible=res.feasible)
     ga_extra = {"history": res.history, "settings": ga_info["settings"], "rng_seed": rng_seed,
@@ -118,3 +117,26 @@ def solve_with_planner(problem: "Problem", model: str = "complete", *, start: st
     if start == "multistart":
         kept.extra["multistart"] = records
     return planner, kept
+
+
+GA_VERIFY_CANDIDATES = 20
+
+
+def _verified_ga_plan(planner: Planner, problem: "Problem", adapter: Any, res: Any,
+                      info: dict[str, Any]) -> Solution:
+    """The GA's plan: its best individual, or, when that one leaves a torque or stroke
+    limit between the constraint points (the GA sees the limits only there), the best of
+    the next feasible individuals that passes the fine-grid verification."""
+    status = "feasible" if res.feasible else "infeasible"
+    best = planner.solution(problem, *adapter.to_guess(res.best), status=status, solver_info=info)
+    if best.ok or not res.feasible:
+        return best
+    for k, (z, v) in enumerate(zip(res.population[:GA_VERIFY_CANDIDATES], res.pop_violation)):
+        if v > 0:
+            break
+        cand = planner.solution(problem, *adapter.to_guess(z), status=status, solver_info=info)
+        if cand.ok:
+            cand.solver = {**info, "picked_rank": k, "note": "the best individual left a limit between "
+                           "constraint points; this is the best one that passes the fine-grid check"}
+            return cand
+    return best
