@@ -145,3 +145,26 @@ def test_cli_bad_ga_option_exit_2(tmp_path):
     r = subprocess.run([sys.executable, "-m", "capaman_nlp", "solve", "--ga-option", "arith=two",
                         "--out", str(tmp_path / "o")], capture_output=True, text=True, cwd=ROOT)
     assert r.returncode == 2 and "ga.arith" in r.stderr and not (tmp_path / "o").exists()
+
+
+def test_ga_plan_falls_back_to_a_verified_individual():
+    """If the best individual fails the fine-grid check, the best verified one is reported."""
+    from types import SimpleNamespace
+
+    from capaman_nlp.plan import _verified_ga_plan
+
+    class FakePlanner:
+        def solution(self, problem, cp, Tt, status, solver_info):
+            return SimpleNamespace(ok=cp[0] >= 2, cp=cp, solver=solver_info, status=status)
+
+    class FakeAdapter:
+        def to_guess(self, z):
+            return z, 0.3
+
+    pop = np.array([[1.0], [1.5], [2.0], [3.0]])
+    res = SimpleNamespace(best=pop[0], feasible=True, population=pop, pop_violation=np.zeros(4))
+    sol = _verified_ga_plan(FakePlanner(), None, FakeAdapter(), res, {"name": "ga"})
+    assert sol.ok and sol.cp[0] == 2.0 and sol.solver["picked_rank"] == 2
+    res.pop_violation = np.array([0.0, 0.0, 1.0, 1.0])        # no verified feasible one: keep the best
+    sol = _verified_ga_plan(FakePlanner(), None, FakeAdapter(), res, {"name": "ga"})
+    assert not sol.ok and sol.cp[0] == 1.0
