@@ -25,7 +25,11 @@ from .kinematics import E3, N_AXES, T_AXES, U_AXES, platform_pose
 if TYPE_CHECKING:
     from .problem import Problem
 
-TINY_MASS = 1e-7      # kg: "massless" leg bodies of the simplified model (1e-6 N m of gravity)
+TINY_MASS = 1e-3      # kg: the "massless" leg bodies of the simplified model's mechanism.
+                      # MuJoCo's stiff loops need some mass in every body: at 1e-7 kg the
+                      # replay drifted 22 deg, at 1e-4 kg 0.019 deg, at 1e-3 kg 0.0018 deg.
+                      # Their own small torques are added to the applied ones
+                      # (legs_torques), so the mechanism is still exactly the model.
 AXIAL = 1e-13         # kg m^2 about a slender rod's own axis, about which it never turns
                       # (MuJoCo wants every principal moment above 1e-15)
 
@@ -189,6 +193,12 @@ class ReplayResult:
         return d
 
 
+def legs_torques(problem: "Problem", a: np.ndarray, da: np.ndarray, dda: np.ndarray) -> np.ndarray:
+    """(3, N) torques [N m] that the simplified mechanism's TINY_MASS leg bodies need."""
+    tiny = problem.replace({"masses.crank": TINY_MASS, "masses.coupler": TINY_MASS, "masses.bar": TINY_MASS})
+    return actuator_torques(tiny, a, da, dda, "complete") - actuator_torques(tiny, a, da, dda, "simplified")
+
+
 def replay(problem: "Problem", control_points: np.ndarray, travel_time: float, model: str = "complete",
            torque_model: str | None = None, dt: float = 1e-4, record_every: int = 10) -> ReplayResult:
     """Apply the planned torques open-loop to the MuJoCo model of ``model`` and compare.
@@ -206,6 +216,8 @@ def replay(problem: "Problem", control_points: np.ndarray, travel_time: float, m
     mid = (np.arange(steps) + 0.5) * travel_time / steps
     a, da, dda, _ = evaluate(spline, control_points, travel_time, mid)
     tau = actuator_torques(problem, a, da, dda, torque_model)            # (3, steps), N m
+    if model == "simplified":
+        tau = tau + legs_torques(problem, a, da, dda)
     sim.model.opt.timestep = travel_time / steps                         # land on Tt exactly
     rec = np.arange(0, steps + 1, record_every)
     if rec[-1] != steps:

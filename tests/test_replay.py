@@ -27,8 +27,9 @@ def plan(proto):
 def test_mass_properties(proto, model):
     sim = Replay(proto, model)
     m = proto.masses
-    legs = 3 * (2 * m.crank + m.coupler + m.bar) if model == "complete" else 0.0
-    assert sim.model.body_mass.sum() == pytest.approx(m.platform + legs, rel=1e-6)   # + 12 x 1e-7 kg
+    from capaman_nlp.replay import TINY_MASS
+    legs = 3 * (2 * m.crank + m.coupler + m.bar) if model == "complete" else 12 * TINY_MASS
+    assert sim.model.body_mass.sum() == pytest.approx(m.platform + legs, rel=1e-12)
     assert sim.model.body("platform").mass[0] == pytest.approx(m.platform)
     np.testing.assert_allclose(sim.model.body("platform").inertia, proto.platform_inertia, rtol=1e-12)
 
@@ -62,6 +63,15 @@ def test_complete_plan_tracks_and_wrong_model_does_not(proto, plan):
     assert max(right.alpha_error_deg) < TOLERANCE_DEG
     assert right.closure_residual_m < 1e-8
     assert max(wrong.alpha_error_deg) > 1.0                 # legs' inertia left out: visibly off
+
+
+def test_simplified_plan_tracks_on_the_platform_only_mechanism(robust):
+    """Simplified plan, simplified mechanism (negligible legs whose small torques are added)."""
+    sol = solve(robust, "simplified", start="initial")
+    right = replay(robust, sol.control_points, sol.travel_time, "simplified")
+    wrong = replay(robust, sol.control_points, sol.travel_time, "simplified", torque_model="complete")
+    assert max(right.alpha_error_deg) < TOLERANCE_DEG
+    assert max(wrong.alpha_error_deg) > 1.0
 
 
 def test_cli_replay(plan, tmp_path):
