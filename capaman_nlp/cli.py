@@ -79,8 +79,11 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def cmd_replay(args: argparse.Namespace) -> int:
+    from .exceptions import ProblemError
     from .replay_report import replay_solution_dir
 
+    if not 0 < args.dt <= 1e-2:
+        raise ProblemError("--dt", args.dt, "must be in (0, 0.01] s")
     text, ok = replay_solution_dir(Path(args.result), out=Path(args.out) if args.out else None, dt=args.dt)
     if not args.quiet:
         print(text)
