@@ -130,12 +130,6 @@ def rank_order(f: np.ndarray, violation: np.ndarray) -> np.ndarray:
     return np.lexsort((key_f, np.where(feasible, 0.0, violation), ~feasible))
 
 
-def _better(i: int, j: int, f: np.ndarray, v: np.ndarray) -> bool:
-    if (v[i] <= 0) != (v[j] <= 0):
-        return v[i] <= 0
-    return f[i] < f[j] if v[i] <= 0 else v[i] < v[j]
-
-
 class GeneticAlgorithm:
     """Run the GA of the module doc; ``progress(gen, best_f, feasible_share, elapsed)``
     is called once per generation when given."""
@@ -229,7 +223,7 @@ class GeneticAlgorithm:
             cut = rng.integers(1, len(p1)) if len(p1) > 1 else 0
             return np.r_[p1[:cut], p2[cut:]], np.r_[p2[:cut], p1[cut:]]
         # heuristic (GAOT heuristicXover): extrapolate beyond the better parent
-        good, bad = (p1, p2) if _better(a, b, f, v) else (p2, p1)
+        good, bad = (p1, p2) if _better_than(f[a], v[a], f[b], v[b]) else (p2, p1)
         for _ in range(self.settings.heuristic_retries):
             c = good + rng.random() * (good - bad)
             if np.all(c >= lo) and np.all(c <= hi):

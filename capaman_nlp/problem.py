@@ -77,6 +77,12 @@ def _mapping(key: str, value: Any, allowed: Sequence[str], required: Sequence[st
     return dict(value)
 
 
+def plate_inertia(mass: float, radius: float) -> tuple[float, float, float]:
+    """Principal inertia [kg m^2] of a thin uniform equilateral plate of circumradius
+    ``radius`` [m]: M r^2 (1/8, 1/8, 1/4) (MODEL.md's default platform)."""
+    return (mass * radius * radius / 8, mass * radius * radius / 8, mass * radius * radius / 4)
+
+
 # ----------------------------------------------------------------------- dataclasses
 @dataclass(frozen=True)
 class Geometry:
@@ -224,7 +230,7 @@ class Problem:
         if self.platform_inertia is None:
             m, r = self.masses.platform, self.geometry.r_p
             # Thin uniform equilateral plate of circumradius r_p (MODEL.md).
-            object.__setattr__(self, "platform_inertia", (m * r * r / 8, m * r * r / 8, m * r * r / 4))
+            object.__setattr__(self, "platform_inertia", plate_inertia(m, r))
         inertia = _vector("platform_inertia", self.platform_inertia, 3, positive=True)
         ixx, iyy, izz = inertia
         if ixx + iyy < izz or iyy + izz < ixx or izz + ixx < iyy:
@@ -331,7 +337,7 @@ class Problem:
 
     def _default_inertia(self) -> bool:
         m, r = self.masses.platform, self.geometry.r_p
-        return self.platform_inertia == (m * r * r / 8, m * r * r / 8, m * r * r / 4)
+        return self.platform_inertia == plate_inertia(m, r)
 
 
 # ---------------------------------------------------------------------------- reading

@@ -65,6 +65,11 @@ def fine_grid(travel_time: float, rate: float = RATE) -> np.ndarray:
     return np.append(t, travel_time) if travel_time - t[-1] > 1e-12 else t
 
 
+def work_integrand(power: np.ndarray, mode: str) -> np.ndarray:
+    """The integrand of E for ``objective.energy``: |p|, max(p, 0) or p [W]."""
+    return {"absolute": np.abs(power), "positive": np.maximum(power, 0.0), "signed": power}[mode]
+
+
 def energy(problem: "Problem", model: str, control_points: np.ndarray, travel_time: float,
            mode: str | None = None) -> float:
     """Accurate E [J]: absolute, positive or signed actuator work (``objective.energy``)."""
@@ -76,8 +81,7 @@ def energy(problem: "Problem", model: str, control_points: np.ndarray, travel_ti
     u = (edges[:-1, None] + h[:, None] * (x + 1) / 2).ravel()
     wu = (h[:, None] * w / 2).ravel()
     p = sample(problem, model, control_points, travel_time, u * travel_time)["power"]
-    integrand = {"absolute": np.abs(p), "positive": np.maximum(p, 0.0), "signed": p}[mode]
-    return float(travel_time * np.sum(integrand.sum(axis=0) * wu))
+    return float(travel_time * np.sum(work_integrand(p, mode).sum(axis=0) * wu))
 
 
 def max_jerk(problem: "Problem", control_points: np.ndarray, travel_time: float) -> float:
@@ -137,9 +141,7 @@ def verify(problem: "Problem", model: str, control_points: np.ndarray, travel_ti
     ex_t = _excess(S["tau"], tl[:, 0], tl[:, 1])
     tmin, tmax = problem.limits.time
     mode = problem.objective.energy
-    p = S["power"]
-    integrand = {"absolute": np.abs(p), "positive": np.maximum(p, 0.0), "signed": p}[mode]
-    e_fine = float(np.trapezoid(integrand.sum(axis=0), S["t"]))
+    e_fine = float(np.trapezoid(work_integrand(S["power"], mode).sum(axis=0), S["t"]))
     scale = max(abs(e_fine), abs(energy_quadrature), 1e-300)
     jerk_fine = float(np.abs(S["jerk"]).max())
     jerk_rep = max_jerk(problem, control_points, travel_time)

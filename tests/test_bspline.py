@@ -71,11 +71,9 @@ def test_gauss_nodes_integrate_span_polynomials_exactly():
     u, w = s.gauss_nodes(3)                       # exact to degree 5 on each span
     assert w.sum() == pytest.approx(1.0, abs=1e-15)
     p = np.random.default_rng(3).normal(size=8)
-    f = (s.basis_matrix(u) @ p) ** 2              # degree 6 per span: not exact with 3 nodes
-    g = s.basis_matrix(u) @ p                     # degree 3: exact
+    g = s.basis_matrix(u) @ p                     # degree 3 per span, degree 5 exact with 3 nodes
     fine = np.linspace(0, 1, 200001)
     assert np.sum(w * g) == pytest.approx(np.trapezoid(s.basis_matrix(fine) @ p, fine), abs=1e-9)
-    assert np.isfinite(f).all()
 
 
 def test_time_scaling():

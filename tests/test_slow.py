@@ -1,7 +1,6 @@
 """Longer checks, deselected by default: ``python -m pytest -q -m slow``."""
 from __future__ import annotations
 
-import numpy as np
 import pytest
 
 from capaman_nlp import load_problem, sensitivity, solve
