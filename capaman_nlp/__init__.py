@@ -1,5 +1,9 @@
 """capaman_nlp: optimal rest-to-rest trajectories of the CaPaMan parallel manipulator.
 
+Layers (each imports only from those before it; see docs/architecture.md):
+``exceptions``/``units`` -> ``model`` -> ``problem`` -> ``records`` -> ``reports`` ->
+``transcription`` -> ``planning`` -> ``studies`` -> ``apps``/``sim`` -> ``cli``.
+
 The public names are loaded on first use (PEP 562), so a command pays only for the
 modules it runs.
 """
@@ -8,18 +12,25 @@ from __future__ import annotations
 from importlib import import_module
 from typing import Any
 
+from . import _compat
 from .exceptions import CapamanError, ProblemError, SolverError, UnreachablePoseError
 
 _LAZY = {
     "Problem": "problem", "load_problem": "problem", "problem_from_dict": "problem",
-    "ClampedBSpline": "bspline", "platform_pose": "kinematics", "platform_motion": "kinematics",
-    "actuator_torques": "dynamics", "newton_euler_torques": "dynamics", "GASettings": "ga",
-    "solve": "plan", "Planner": "solver", "Solution": "solver", "sensitivity": "sensitivities",
-    "sweep": "studies", "build_nlp": "nlp",
+    "ClampedBSpline": "model.bspline", "platform_pose": "model.kinematics",
+    "platform_motion": "model.kinematics", "actuator_torques": "model.dynamics",
+    "newton_euler_torques": "model.dynamics", "GASettings": "planning.ga",
+    "SolveOptions": "planning.options", "solve": "planning.strategies", "Planner": "planning.ipopt",
+    "Solution": "records", "Status": "records", "Metrics": "records", "Verification": "records",
+    "Sensitivity": "records", "sensitivity": "studies.sensitivities", "sweep": "studies.runner",
+    "build_nlp": "transcription.nlp", "save_solution": "reports.solution_files",
+    "solution_dict": "reports.solution_files",
 }
 
 __all__ = ["CapamanError", "ProblemError", "SolverError", "UnreachablePoseError", *_LAZY]
 __version__ = "0.1.0"
+
+_compat.install()
 
 
 def __getattr__(name: str) -> Any:

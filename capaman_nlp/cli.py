@@ -9,7 +9,10 @@ import argparse
 import sys
 import time
 from pathlib import Path
-from typing import Sequence
+from typing import TYPE_CHECKING, Sequence
+
+if TYPE_CHECKING:
+    from .problem import Problem
 
 DEFAULT_PROBLEM = "problems/capaman_prototype.yaml"
 EXIT_OK, EXIT_INPUT, EXIT_FAILED = 0, 2, 3
@@ -80,7 +83,7 @@ def _parser() -> argparse.ArgumentParser:
 
 def cmd_replay(args: argparse.Namespace) -> int:
     from .exceptions import ProblemError
-    from .replay_report import replay_solution_dir
+    from .sim.replay_report import replay_solution_dir
 
     if not 0 < args.dt <= 1e-2:
         raise ProblemError("--dt", args.dt, "must be in (0, 0.01] s")
@@ -91,7 +94,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
 
 
 def cmd_paper(args: argparse.Namespace) -> int:
-    from .paper import run_paper
+    from .apps.paper import run_paper
 
     out = run_paper(Path(args.problems), Path(args.out), rng_seed=args.rng_seed)
     if not args.quiet:
@@ -129,7 +132,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def cmd_sensitivity(args: argparse.Namespace) -> int:
-    from .sensitivities import sensitivity, write_sensitivity
+    from .reports.sensitivity_files import write_sensitivity
+    from .studies.sensitivities import sensitivity
 
     problem = _load(args.problem)
     out = Path(args.out) if args.out else Path("results") / f"{problem.name}-{args.model}-sensitivity"
@@ -141,23 +145,24 @@ def cmd_sensitivity(args: argparse.Namespace) -> int:
     return EXIT_OK if sol.ok else EXIT_FAILED
 
 
-def _load(path: str):
+def _load(path: str) -> "Problem":
     from .problem import load_problem
     return load_problem(path)
 
 
 def cmd_inspect(args: argparse.Namespace) -> int:
-    from .overview import overview
+    from .apps.overview import overview
     print(overview(_load(args.problem)))
     return EXIT_OK
 
 
 def cmd_solve(args: argparse.Namespace) -> int:
     from .exceptions import ProblemError
-    from .ga import GASettings
-    from .plan import solve
-    from .results import stage_table, summary_table
-    from .seeding import terminal_progress
+    from .planning.ga import GASettings
+    from .planning.options import SolveOptions
+    from .planning.seeding import terminal_progress
+    from .planning.strategies import solve
+    from .reports.solution_files import save_solution, solver_line, stage_table, summary_table
 
     t0 = time.perf_counter()
     problem = _load(args.problem)
@@ -167,17 +172,17 @@ def cmd_solve(args: argparse.Namespace) -> int:
     base = {k: v for k, v in (("population", args.ga_population), ("generations", args.ga_generations))
             if v is not None}
     ga = GASettings.from_strings(args.ga_option, **base)
-    uses_ga = args.solver == "ga" or args.start != "initial"
-    progress = terminal_progress() if uses_ga and not args.quiet else None
+    options = SolveOptions(start=args.start, solver=args.solver, starts=args.starts, ga=ga,
+                           rng_seed=args.rng_seed, hessian=args.hessian, nodes_per_span=args.nodes_per_span)
+    if options.uses_ga and not args.quiet:
+        options = options.replace(progress=terminal_progress())
     worker = None
     if not args.no_plots:
-        from .plots import PlotWorker
+        from .reports.figures import PlotWorker
         worker = PlotWorker()      # imports matplotlib on the other core while we solve
     try:
-        sol = solve(problem, args.model, start=args.start, solver=args.solver, starts=args.starts,
-                    ga=ga, rng_seed=args.rng_seed, progress=progress, hessian=args.hessian,
-                    nodes_per_span=args.nodes_per_span)
-        sol.save(out, plots=not args.no_plots, worker=worker)
+        sol = solve(problem, args.model, options)
+        save_solution(sol, out, plots=not args.no_plots, worker=worker)
     finally:
         if worker is not None:
             worker.close()
@@ -188,12 +193,9 @@ def cmd_solve(args: argparse.Namespace) -> int:
         print(summary_table(sol))
         if len(sol.stages) > 1:
             print(stage_table(sol))
-        if s["name"] == "ipopt":
-            detail = f"IPOPT {s['return_status']}, {s['iterations']} iterations"
-        else:
-            detail = f"GA alone, {s['generations']} generations, {s['evaluations']} evaluations"
-        print(f"status: {sol.status} ({detail}; build {s['build_time_s']:.2f} s, "
-              f"solve {s['solve_time_s']:.2f} s, total {wall:.2f} s)")
+        detail = solver_line(sol).replace("IPOPT: ", "IPOPT ").replace("GA alone: ", "GA alone, ")
+        print(f"status: {sol.status} ({detail}; build {s.build_time_s:.2f} s, "
+              f"solve {s.solve_time_s:.2f} s, total {wall:.2f} s)")
         if sol.verification.violated:
             print("violated on the 1 kHz grid: " + ", ".join(sol.verification.violated))
         print(f"results: {out}/")

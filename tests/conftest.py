@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from capaman_nlp import load_problem, problem_from_dict
-from capaman_nlp.kinematics import pose_function, param_vector
+from capaman_nlp.model.kinematics import pose_function
 
 ROOT = Path(__file__).resolve().parents[1]
 PROBLEMS = ROOT / "problems"
@@ -75,7 +75,7 @@ def machine(request):
 def reachable_angles(problem, rng, count: int) -> np.ndarray:
     """(count, 3) random crank angles [rad] where the pose exists (with margin)."""
     out = []
-    p = param_vector(problem)
+    p = problem.model_parameters
     while len(out) < count:
         a = np.radians(rng.uniform(55, 125, 3))
         reach = np.array(pose_function()(a, p)[3]).ravel()

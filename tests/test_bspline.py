@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from capaman_nlp.bspline import ClampedBSpline, evaluate
+from capaman_nlp.model.bspline import ClampedBSpline, evaluate
 
 CASES = [(4, 3), (5, 3), (8, 3), (12, 3), (9, 4), (10, 5)]
 

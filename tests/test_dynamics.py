@@ -5,10 +5,9 @@ import numpy as np
 import pytest
 
 from capaman_nlp import actuator_torques, newton_euler_torques, platform_motion
-from capaman_nlp.bspline import ClampedBSpline, evaluate
-from capaman_nlp.dynamics import potential_energy
-from capaman_nlp.kinematics import param_vector
-from capaman_nlp.verify import energy
+from capaman_nlp.model.bspline import ClampedBSpline, evaluate
+from capaman_nlp.model.dynamics import potential_energy
+from capaman_nlp.model.sampling import energy
 
 from conftest import reachable_angles
 
@@ -67,8 +66,8 @@ def random_rest_to_rest(problem, seed):
         trial = np.clip(trial, lo[:, None], hi[:, None])
         t = np.linspace(0, 1, 200)
         a = evaluate(ClampedBSpline(n), trial, 1.0, t)[0]
-        from capaman_nlp.kinematics import pose_function
-        reach = np.array(pose_function()(a, param_vector(problem))[3])
+        from capaman_nlp.model.kinematics import pose_function
+        reach = np.array(pose_function()(a, problem.model_parameters)[3])
         if reach.min() > 0.01:
             return trial
     return cp

@@ -9,10 +9,10 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from capaman_nlp import GASettings, ProblemError, solve
-from capaman_nlp.ga import GeneticAlgorithm, rank_order
-from capaman_nlp.nlp import build_nlp
-from capaman_nlp.seeding import CapamanGA, distinct_starts, run_ga
+from capaman_nlp import GASettings, ProblemError, solution_dict, solve
+from capaman_nlp.planning.ga import GeneticAlgorithm, rank_order
+from capaman_nlp.transcription import build_nlp
+from capaman_nlp.planning.seeding import CapamanGA, distinct_starts, run_ga
 
 from conftest import ROOT
 
@@ -73,17 +73,17 @@ def test_ga_plus_ipopt_is_never_worse(proto):
     ga_alone = solve(proto, "simplified", solver="ga", ga=SMALL, rng_seed=2)
     both = solve(proto, "simplified", start="ga", ga=SMALL, rng_seed=2)
     assert ga_alone.ok and both.ok
-    assert ga_alone.solver["name"] == "ga" and ga_alone.status == "feasible"
+    assert ga_alone.solver.name == "ga" and ga_alone.status == "feasible"
     assert both.optimal.f < ga_alone.optimal.f
-    assert [s["stage"] for s in both.stages] == ["ga", "ipopt"]
-    assert both.stages[0]["f"] == pytest.approx(ga_alone.optimal.f, rel=1e-12)
+    assert [s.stage for s in both.stages] == ["ga", "ipopt"]
+    assert both.stages[0].f == pytest.approx(ga_alone.optimal.f, rel=1e-12)
 
 
 def test_multistart_lists_every_start(proto):
     s = solve(proto, "simplified", start="multistart", starts=3, ga=SMALL, rng_seed=1)
-    assert s.ok and len(s.extra["multistart"]) == 3
-    assert s.optimal.f == pytest.approx(min(r["f"] for r in s.extra["multistart"]), rel=1e-9)
-    assert "multistart" in s.to_dict()
+    assert s.ok and len(s.multistart) == 3
+    assert s.optimal.f == pytest.approx(min(r.f for r in s.multistart), rel=1e-9)
+    assert "multistart" in solution_dict(s)
 
 
 class Rastrigin:
@@ -151,7 +151,8 @@ def test_ga_plan_falls_back_to_a_verified_individual():
     """If the best individual fails the fine-grid check, the best verified one is reported."""
     from types import SimpleNamespace
 
-    from capaman_nlp.plan import _verified_ga_plan
+    from capaman_nlp.planning.strategies import _verified_ga_plan
+    from capaman_nlp.records import GAInfo
 
     class FakePlanner:
         def solution(self, problem, cp, Tt, status, solver_info):
@@ -163,8 +164,9 @@ def test_ga_plan_falls_back_to_a_verified_individual():
 
     pop = np.array([[1.0], [1.5], [2.0], [3.0]])
     res = SimpleNamespace(best=pop[0], feasible=True, population=pop, pop_violation=np.zeros(4))
-    sol = _verified_ga_plan(FakePlanner(), None, FakeAdapter(), res, {"name": "ga"})
-    assert sol.ok and sol.cp[0] == 2.0 and sol.solver["picked_rank"] == 2
+    info = GAInfo(name="ga", return_status="feasible", build_time_s=0.0, solve_time_s=0.0)
+    sol = _verified_ga_plan(FakePlanner(), None, FakeAdapter(), res, info)
+    assert sol.ok and sol.cp[0] == 2.0 and sol.solver.picked_rank == 2
     res.pop_violation = np.array([0.0, 0.0, 1.0, 1.0])        # no verified feasible one: keep the best
-    sol = _verified_ga_plan(FakePlanner(), None, FakeAdapter(), res, {"name": "ga"})
+    sol = _verified_ga_plan(FakePlanner(), None, FakeAdapter(), res, info)
     assert not sol.ok and sol.cp[0] == 1.0

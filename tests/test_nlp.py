@@ -4,8 +4,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from capaman_nlp.nlp import build_nlp
-from capaman_nlp.verify import energy, max_jerk
+from capaman_nlp.transcription import build_nlp
+from capaman_nlp.model.sampling import energy, max_jerk
 
 
 @pytest.fixture(scope="module", params=["simplified", "complete"])
@@ -41,10 +41,10 @@ def test_objective_is_one_at_the_initial_trajectory(built, proto):
     f, E, Tt, J, E0, J0 = (float(v) for v in built.funcs["metrics"](built.x0, built.p0))
     assert f == pytest.approx(1.0, abs=1e-15)      # round-off of the quadrature only
     assert Tt == proto.trajectory.initial_time
-    assert J0 == pytest.approx(max_jerk(proto, proto.initial_control_points_rad, 0.3), rel=1e-14)
+    assert J0 == pytest.approx(max_jerk(proto.initial_control_points_rad, 0.3), rel=1e-14)
     # the NLP's quadrature E0 against the accurate integral
     cp0 = proto.initial_control_points_rad
-    assert E0 == pytest.approx(energy(proto, built.model, cp0, 0.3), rel=5e-3)   # |p| has kinks
+    assert E0 == pytest.approx(energy(proto, built.model, cp0, 0.3, "absolute"), rel=5e-3)   # |p| has kinks
     m = built.metrics(cp0, 0.3)
     assert m.f == 1.0 and (m.E, m.J) == (E0, J0)
 

@@ -11,9 +11,9 @@ import pytest
 
 mujoco = pytest.importorskip("mujoco")
 
-from capaman_nlp import actuator_torques, platform_pose, solve  # noqa: E402
-from capaman_nlp.replay import Replay, replay  # noqa: E402
-from capaman_nlp.replay_report import TOLERANCE_DEG  # noqa: E402
+from capaman_nlp import actuator_torques, platform_pose, save_solution, solve  # noqa: E402
+from capaman_nlp.sim.replay import Replay, replay  # noqa: E402
+from capaman_nlp.sim.replay_report import TOLERANCE_DEG  # noqa: E402
 
 from conftest import ROOT, random_machine, reachable_angles  # noqa: E402
 
@@ -27,7 +27,7 @@ def plan(proto):
 def test_mass_properties(proto, model):
     sim = Replay(proto, model)
     m = proto.masses
-    from capaman_nlp.replay import TINY_MASS
+    from capaman_nlp.sim.replay import TINY_MASS
     legs = 3 * (2 * m.crank + m.coupler + m.bar) if model == "complete" else 12 * TINY_MASS
     assert sim.model.body_mass.sum() == pytest.approx(m.platform + legs, rel=1e-12)
     assert sim.model.body("platform").mass[0] == pytest.approx(m.platform)
@@ -75,7 +75,7 @@ def test_simplified_plan_tracks_on_the_platform_only_mechanism(robust):
 
 
 def test_cli_replay(plan, tmp_path):
-    plan.save(tmp_path / "run", plots=False)
+    save_solution(plan, tmp_path / "run", plots=False)
     r = subprocess.run([sys.executable, "-m", "capaman_nlp", "replay", str(tmp_path / "run")],
                        capture_output=True, text=True, cwd=ROOT)
     assert r.returncode == 0, r.stderr
@@ -88,7 +88,7 @@ def test_cli_replay(plan, tmp_path):
 def mujoco_inverse_dynamics(sim, problem, a, da, dda):
     """tau = J^T (M qacc + bias) with MuJoCo's mass matrix and bias forces, J = dqvel/dalpha'
     from MODEL.md's kinematics: virtual power on MuJoCo's own model of every body."""
-    from capaman_nlp.kinematics import platform_motion
+    from capaman_nlp.model.kinematics import platform_motion
     m, d = sim.model, sim.data
     sim.set_state(a, da)
     nv = m.nv

@@ -4,8 +4,8 @@ from __future__ import annotations
 import pytest
 
 from capaman_nlp import load_problem, sensitivity, solve
-from capaman_nlp.paper import CASES
-from capaman_nlp.solver import Planner
+from capaman_nlp.apps.paper import CASES
+from capaman_nlp.planning import Planner
 
 from conftest import PROBLEMS
 
@@ -16,10 +16,10 @@ pytestmark = pytest.mark.slow
 def test_paper_cases_ga_defaults(name, model):
     """GAOT's defaults on the paper's problems: a feasible individual, and IPOPT from it lower."""
     sol = solve(load_problem(PROBLEMS / f"{name}.yaml"), model, start="ga", rng_seed=7)
-    ga = next(s for s in sol.stages if s["stage"] == "ga")
+    ga = next(s for s in sol.stages if s.stage == "ga")
     assert sol.ok and ga["status"] == "feasible"
     assert sol.optimal.f < ga["f"] < 1.0
-    assert sol.solver["iterations"] <= 150
+    assert sol.solver.iterations <= 150
 
 
 def test_every_default_sensitivity_against_resolves(proto):

@@ -10,8 +10,8 @@ import sys
 import numpy as np
 import pytest
 
-from capaman_nlp import Planner, solve
-from capaman_nlp.verify import sample, fine_grid
+from capaman_nlp import Planner, save_solution, solution_dict, solve
+from capaman_nlp.model.sampling import fine_grid, sample
 
 from conftest import PROBLEMS, ROOT
 
@@ -34,7 +34,7 @@ def test_optimum_is_verified_and_better(paper_solution):
     v = s.verification
     assert v.violated == [] and v.grid_points >= 0.9 * 1000 * s.travel_time
     assert v.alpha_rad == 0.0 and v.start_rad < 1e-12 and v.rest_end_rad_s < 1e-9
-    assert s.solver["iterations"] <= 60
+    assert s.solver.iterations <= 60
 
 
 def test_quadrature_energy_within_one_percent_of_fine_grid(paper_solution):
@@ -52,7 +52,7 @@ def test_weights_drive_travel_time(planner, proto):
     assert fast.travel_time == pytest.approx(0.1, abs=1e-9)
     assert smooth.travel_time == pytest.approx(0.5, abs=1e-9)
     assert thrifty.optimal.E < min(fast.optimal.E, smooth.optimal.E)
-    assert any(c["name"] == "limits.time.0" and c["df_dlimit"] > 0 for c in fast.active_constraints)
+    assert any(c.name == "limits.time.0" and c.df_dlimit > 0 for c in fast.active_constraints)
     # jerk-only: J = J0 (T0/Tt)^3 for the stretched initial path is beaten or matched
     assert smooth.optimal.J <= smooth.initial.J * (0.3 / 0.5) ** 3 * (1 + 1e-6)
 
@@ -71,7 +71,7 @@ def test_tightening_keeps_torque_inside_between_nodes(robust):
     s = pl.solve(robust.replace({"objective.weights": [0, 1, 0]}))
     assert s.ok
     S = sample(s.problem, "complete", s.control_points, s.travel_time, fine_grid(s.travel_time, 5000))
-    assert np.abs(S["tau"]).max() <= 250.0 * (1 + 1e-6)
+    assert np.abs(S.tau).max() <= 250.0 * (1 + 1e-6)
 
 
 def test_resolve_reuses_the_solver(planner, proto):
@@ -84,7 +84,7 @@ def test_resolve_reuses_the_solver(planner, proto):
 
 def test_solution_files(paper_solution, tmp_path):
     out = tmp_path / "run"
-    paper_solution.save(out, plots=False)
+    save_solution(paper_solution, out, plots=False)
     d = json.loads((out / "solution.json").read_text())
     for key in ("problem", "model", "status", "solver", "control_points_rad", "knots", "degree",
                 "travel_time", "initial", "optimal", "verification", "active_constraints"):
@@ -101,22 +101,22 @@ def test_solution_files(paper_solution, tmp_path):
     assert float(rows[-1][0]) == pytest.approx(d["travel_time"])
     # a rerun replaces the folder whole: a stray file from before is gone
     (out / "stale.txt").write_text("old")
-    paper_solution.save(out, plots=False)
+    save_solution(paper_solution, out, plots=False)
     assert not (out / "stale.txt").exists()
     assert sorted(p.name for p in out.iterdir()) == ["solution.json", "summary.md", "trajectory.csv"]
 
 
 def test_failed_save_leaves_the_old_folder(paper_solution, tmp_path, monkeypatch):
     out = tmp_path / "run"
-    paper_solution.save(out, plots=False)
+    save_solution(paper_solution, out, plots=False)
     before = (out / "solution.json").read_text()
-    import capaman_nlp.results as results
+    import capaman_nlp.reports.solution_files as results
 
     def boom(*a, **k):
         raise OSError("disk full")
     monkeypatch.setattr(results, "trajectory_csv", boom)
     with pytest.raises(OSError):
-        paper_solution.save(out, plots=False)
+        save_solution(paper_solution, out, plots=False)
     assert (out / "solution.json").read_text() == before
     assert [p.name for p in tmp_path.iterdir()] == ["run"]
 
@@ -149,8 +149,8 @@ def test_cli_solve_writes_everything(tmp_path):
 
 def test_api_solve(proto):
     s = solve(proto, "simplified", start="initial")
-    assert s.ok and [st["stage"] for st in s.stages] == ["ipopt"]
-    assert s.to_dict()["optimal"]["f"] == s.optimal.f
+    assert s.ok and [st.stage for st in s.stages] == ["ipopt"]
+    assert solution_dict(s)["optimal"]["f"] == s.optimal.f
 
 
 def test_bad_strategy_names_are_input_errors(proto):
@@ -172,7 +172,7 @@ def test_ga_without_feasible_individual_is_honest(proto):
     tight = proto.replace({"limits.torque": [-0.05, 0.05]})
     s = solve(tight, "simplified", solver="ga", ga=GASettings(population=30, generations=5))
     assert s.status == "infeasible" and not s.ok
-    assert s.solver["return_status"] == "no_feasible_individual"
+    assert s.solver.return_status == "no_feasible_individual"
 
 
 def test_signed_energy_warns_and_is_trajectory_independent(proto):
@@ -189,7 +189,7 @@ def test_signed_energy_warns_and_is_trajectory_independent(proto):
 
 
 def test_positive_energy_counts_motoring_work_only(proto):
-    from capaman_nlp.dynamics import potential_energy
+    from capaman_nlp.model.dynamics import potential_energy
     pos = proto.replace({"objective.energy": "positive"})
     s = Planner(pos, "complete").solve(pos)
     a = Planner(proto, "complete").solve(proto)
@@ -204,7 +204,7 @@ def test_failed_runs_write_strict_json(proto, tmp_path):
     from capaman_nlp import GASettings
     tight = proto.replace({"limits.torque": [-0.05, 0.05]})
     s = solve(tight, "simplified", solver="ga", ga=GASettings(population=30, generations=3))
-    s.save(tmp_path / "o", plots=False)
+    save_solution(s, tmp_path / "o", plots=False)
     text = (tmp_path / "o" / "solution.json").read_text()
     assert "NaN" not in text and "Infinity" not in text
     json.loads(text, parse_constant=lambda c: pytest.fail(f"non-standard JSON constant {c}"))

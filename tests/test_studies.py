@@ -7,7 +7,7 @@ import json
 import pytest
 
 from capaman_nlp import ProblemError, sensitivity, sweep
-from capaman_nlp.solver import Planner
+from capaman_nlp.planning import Planner
 from capaman_nlp.studies import resolve_study, run_block
 
 
@@ -24,7 +24,7 @@ def test_sensitivities_match_finite_differences_of_resolves(proto):
     problem = proto.replace({"limits.time": [0.1, 0.25]})
     sol, sens = sensitivity(problem, "complete", start="initial")
     by = {s.key: s for s in sens}
-    assert any(c["name"] == "limits.time.1" for c in sol.active_constraints)
+    assert any(c.name == "limits.time.1" for c in sol.active_constraints)
     for key in ("masses.platform", "masses.coupler", "geometry.b", "gravity", "objective.weights.0",
                 "limits.time.1", "trajectory.initial_time"):
         fd = fd_of_resolves(problem, "complete", sol, key, by[key].value)
@@ -149,8 +149,8 @@ def test_sensitivities_obey_scaling_invariants(robust):
     sol, sens = sensitivity(robust, "complete", start="initial")
     by = {s.key: s for s in sens}
     euler = sum(by[f"objective.weights.{k}"].elasticity for k in range(3))
-    assert euler == pytest.approx(sol.kkt["f"], rel=1e-7)     # the NLP objective, to IPOPT tol
-    assert sol.kkt["f"] == pytest.approx(sol.optimal.f, rel=1e-6)   # split tight to IPOPT tol
+    assert euler == pytest.approx(sol.kkt.f, rel=1e-7)     # the NLP objective, to IPOPT tol
+    assert sol.kkt.f == pytest.approx(sol.optimal.f, rel=1e-6)   # split tight to IPOPT tol
     masses = sum(by[f"masses.{k}"].elasticity for k in ("platform", "crank", "coupler", "bar"))
     assert abs(masses) < 1e-7 * sol.optimal.f
 

@@ -1,0 +1,51 @@
+"""Text overview of a problem (the ``inspect`` command): poses and the initial trajectory."""
+from __future__ import annotations
+
+from typing import Sequence
+
+import numpy as np
+
+from ..model.dynamics import MODELS
+from ..model.kinematics import platform_pose
+from ..model.sampling import fine_grid, sample
+from ..problem import Problem
+from ..transcription import build_nlp
+
+
+def average_abs_torque(problem: Problem, model: str, control_points: np.ndarray,
+                       travel_time: float) -> np.ndarray:
+    """(3,) time average of |tau_i| [N m] over the motion (paper's Table 7)."""
+    S = sample(problem, model, control_points, travel_time, fine_grid(travel_time, 10000.0),
+               problem.trajectory.degree)
+    return np.asarray(np.trapezoid(np.abs(S.tau), S.t, axis=1) / travel_time)
+
+
+def pose_lines(problem: Problem, label: str, alpha_deg: Sequence[float]) -> list[str]:
+    P, R, s = platform_pose(problem, np.radians(alpha_deg))
+    tilt = np.degrees(np.arccos(np.clip(R[2, 2], -1.0, 1.0)))
+    lines = [f"{label}: alpha = {list(alpha_deg)} deg",
+             f"    P = ({P[0] * 1e3:.3f}, {P[1] * 1e3:.3f}, {P[2] * 1e3:.3f}) mm, tilt = {tilt:.3f} deg,"
+             f" strokes s = ({s[0] * 1e3:.3f}, {s[1] * 1e3:.3f}, {s[2] * 1e3:.3f}) mm"]
+    lo, hi = problem.geometry.stroke
+    if np.any(s < lo) or np.any(s > hi):
+        lines.append(f"    WARNING: strokes outside geometry.stroke = [{lo}, {hi}] m: no plan can be feasible")
+    return lines
+
+
+def overview(problem: Problem) -> str:
+    """Start and end poses, and E, J and the average |tau| per leg of the initial trajectory
+    for both models (the analogue of the paper's Table 7)."""
+    t = problem.trajectory
+    lines = [f"problem {problem.name}: {t.control_points} control points, degree {t.degree}, "
+             f"T0 = {t.initial_time} s, energy = {problem.objective.energy} work"]
+    lines += pose_lines(problem, "start", t.start_deg)
+    lines += pose_lines(problem, "end  ", t.end_deg)
+    lines += ["", "initial trajectory (E by the NLP's quadrature, as solve reports it):",
+              "| model | E [J] | J [rad/s^3] | avg abs tau_1 [N m] | avg abs tau_2 [N m] | avg abs tau_3 [N m] |",
+              "| :-- | --: | --: | --: | --: | --: |"]
+    for model in MODELS:
+        m = build_nlp(problem, model, hessian="limited-memory").metrics(
+            problem.initial_control_points_rad, t.initial_time)
+        avg = average_abs_torque(problem, model, problem.initial_control_points_rad, t.initial_time)
+        lines.append(f"| {model} | {m.E:.5g} | {m.J:.1f} | {avg[0]:.4f} | {avg[1]:.4f} | {avg[2]:.4f} |")
+    return "\n".join(lines)

@@ -1,0 +1,95 @@
+"""Numeric evaluation of a spline trajectory: samples on a grid and the accurate energy.
+
+Everything goes through the same CasADi graphs as the NLP (``pose_function``,
+``torque_function``), evaluated on many states at once. :func:`energy` integrates
+accurately (Gauss-Legendre on ``DENSE`` sub-intervals per knot span); the integrand
+|tau alpha'| has kinks where the power changes sign, which is what limits the NLP's
+node quadrature.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .bspline import ClampedBSpline, evaluate
+from .dynamics import actuator_torques
+from .kinematics import pose_function
+from .machine import parameters_of
+
+DENSE = 32            # sub-intervals per knot span for the accurate energy (~1e-6 rel.)
+DENSE_NODES = 6       # Gauss-Legendre nodes per sub-interval
+RATE = 1000.0         # Hz, default verification and output grid
+ENERGY_MODES = ("absolute", "positive", "signed")
+
+
+@dataclass(frozen=True)
+class Samples:
+    """A trajectory sampled at N times; every array is (3, N) unless said otherwise.
+
+    Attributes:
+        t: (N,) times [s]. alpha, dalpha, ddalpha, jerk: crank angles [rad] and their
+        1st-3rd time derivatives [rad/s, rad/s^2, rad/s^3]. tau: actuator torques [N m].
+        power: tau_i alpha_i' [W]. P: platform centre [m] (x, y, z rows). s: slider
+        strokes [m]. reach: (2, N) existence margins of the pose (> 0 where it exists).
+    """
+
+    t: np.ndarray
+    alpha: np.ndarray
+    dalpha: np.ndarray
+    ddalpha: np.ndarray
+    jerk: np.ndarray
+    tau: np.ndarray
+    power: np.ndarray
+    P: np.ndarray
+    s: np.ndarray
+    reach: np.ndarray
+
+
+def sample(machine: Any, model: str, control_points: np.ndarray, travel_time: float,
+           t: np.ndarray, degree: int = 3) -> Samples:
+    """States, torques, power, platform centre and strokes at times ``t`` [s].
+
+    Args:
+        machine: a problem or its (13,) parameter vector; model: ``simplified`` or
+        ``complete``; control_points: (3, n) [rad]; travel_time: Tt [s]; t: (N,) in
+        [0, Tt]; degree: of the clamped B-spline.
+    """
+    spline = ClampedBSpline(np.asarray(control_points).shape[1], degree)
+    a, da, dda, jerk = evaluate(spline, control_points, travel_time, t)
+    tau = actuator_torques(machine, a, da, dda, model)
+    P, _, s, reach = pose_function()(a, parameters_of(machine))
+    return Samples(t=np.asarray(t, dtype=float), alpha=a, dalpha=da, ddalpha=dda, jerk=jerk,
+                   tau=tau, power=tau * da, P=np.array(P), s=np.array(s), reach=np.array(reach))
+
+
+def fine_grid(travel_time: float, rate: float = RATE) -> np.ndarray:
+    """Times 0, 1/rate, ... and Tt itself [s]."""
+    t = np.arange(0.0, travel_time, 1.0 / rate)
+    return np.append(t, travel_time) if travel_time - t[-1] > 1e-12 else t
+
+
+def work_integrand(power: np.ndarray, mode: str) -> np.ndarray:
+    """The integrand of E for an energy mode: |p| (absolute), max(p, 0) (positive) or p (signed) [W]."""
+    return {"absolute": np.abs(power), "positive": np.maximum(power, 0.0), "signed": power}[mode]
+
+
+def energy(machine: Any, model: str, control_points: np.ndarray, travel_time: float,
+           mode: str, degree: int = 3) -> float:
+    """Accurate E [J]: the absolute, positive or signed actuator work of a trajectory."""
+    spline = ClampedBSpline(np.asarray(control_points).shape[1], degree)
+    x, w = np.polynomial.legendre.leggauss(DENSE_NODES)
+    edges = np.linspace(0.0, 1.0, spline.spans * DENSE + 1)
+    h = np.diff(edges)
+    u = (edges[:-1, None] + h[:, None] * (x + 1) / 2).ravel()
+    wu = (h[:, None] * w / 2).ravel()
+    p = sample(machine, model, control_points, travel_time, u * travel_time, degree).power
+    return float(travel_time * np.sum(work_integrand(p, mode).sum(axis=0) * wu))
+
+
+def max_jerk(control_points: np.ndarray, travel_time: float, degree: int = 3) -> float:
+    """J = max_i,t |alpha_i'''| [rad/s^3], exact per knot span (cubic; a bound above)."""
+    cp = np.asarray(control_points)
+    d3 = ClampedBSpline(cp.shape[1], degree).span_jerk_matrix()
+    return float(np.max(np.abs(cp @ d3.T))) / travel_time ** 3

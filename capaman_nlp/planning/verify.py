@@ -1,0 +1,68 @@
+"""Verification of a plan on a fine grid: every limit, the end conditions, E and J.
+
+The reported f, E, Tt, J are the NLP's own (:meth:`capaman_nlp.transcription.NLP.metrics`);
+this module checks them on a 1 kHz grid through the model's graphs
+(:func:`capaman_nlp.model.sampling.sample`): limits, start/end poses and rest, E there
+against the NLP's quadrature, and the grid's jerk against the reported J.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..model.sampling import RATE, fine_grid, max_jerk, sample, work_integrand
+from ..problem import Problem
+from ..records import Verification
+
+#: Tolerances of the verification (SI units).
+TOL = {"alpha": 1e-9, "stroke": 1e-7, "torque_rel": 1e-6, "end": 1e-9, "rest": 1e-9,
+       "time": 1e-9, "reach": 0.0, "energy_rel": 0.01}
+
+
+def _excess(v: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """(3,) largest amount by which each row of v leaves [lo, hi] (0 inside)."""
+    return np.maximum(np.max(v - hi[:, None], axis=1), np.max(lo[:, None] - v, axis=1)).clip(min=0)
+
+
+def verify(problem: Problem, model: str, control_points: np.ndarray, travel_time: float,
+           energy_quadrature: float, rate: float = RATE) -> Verification:
+    """Check every limit and end condition on a ``rate`` grid; compare E there to the
+    NLP's quadrature value (relative difference must be within ``TOL['energy_rel']``)."""
+    S = sample(problem, model, control_points, travel_time, fine_grid(travel_time, rate),
+               problem.trajectory.degree)
+    lim = problem.alpha_limits_rad
+    ex_a = _excess(S.alpha, lim[:, 0], lim[:, 1])
+    lo, hi = problem.geometry.stroke
+    ex_s = _excess(S.s, np.full(3, lo), np.full(3, hi))
+    tl = problem.torque_limits
+    ex_t = _excess(S.tau, tl[:, 0], tl[:, 1])
+    tmin, tmax = problem.limits.time
+    mode = problem.objective.energy
+    e_fine = float(np.trapezoid(work_integrand(S.power, mode).sum(axis=0), S.t))
+    scale = max(abs(e_fine), abs(energy_quadrature), 1e-300)
+    jerk_fine = float(np.abs(S.jerk).max())
+    jerk_rep = max_jerk(control_points, travel_time, problem.trajectory.degree)
+    v = Verification(
+        alpha_rad=float(ex_a.max()), stroke_m=float(ex_s.max()), torque_Nm=float(ex_t.max()),
+        reach=float(max(0.0, -S.reach.min())),
+        time_s=float(max(tmin - travel_time, travel_time - tmax, 0.0)),
+        start_rad=float(np.abs(S.alpha[:, 0] - problem.start_rad).max()),
+        end_rad=float(np.abs(S.alpha[:, -1] - problem.end_rad).max()),
+        rest_start_rad_s=float(np.abs(S.dalpha[:, 0]).max()),
+        rest_end_rad_s=float(np.abs(S.dalpha[:, -1]).max()),
+        energy_fine_grid_J=e_fine, energy_quadrature_J=float(energy_quadrature),
+        energy_rel_diff=float(abs(e_fine - energy_quadrature) / scale),
+        jerk_fine_grid_rad_s3=jerk_fine, jerk_reported_rad_s3=jerk_rep,
+        grid_points=len(S.t),
+        worst={"alpha_rad": ex_a.tolist(), "stroke_m": ex_s.tolist(), "torque_Nm": ex_t.tolist()})
+    finite = np.abs(tl[np.isfinite(tl)])
+    torque_tol = TOL["torque_rel"] * (finite.max() if finite.size else 1.0)
+    checks = [("alpha", v.alpha_rad, TOL["alpha"]), ("stroke", v.stroke_m, TOL["stroke"]),
+              ("torque", v.torque_Nm, torque_tol), ("reach", v.reach, TOL["reach"]),
+              ("time", v.time_s, TOL["time"]), ("start", v.start_rad, TOL["end"]),
+              ("end", v.end_rad, TOL["end"]), ("rest_start", v.rest_start_rad_s, TOL["rest"]),
+              ("rest_end", v.rest_end_rad_s, TOL["rest"]),
+              ("energy_quadrature", v.energy_rel_diff, TOL["energy_rel"]),
+              # J is exact for cubics and a control-polygon bound above: never below the grid
+              ("jerk", (jerk_fine - jerk_rep) / max(jerk_rep, 1e-300), 1e-9)]
+    v.violated = [name for name, val, tol in checks if not val <= tol]
+    return v

@@ -1,0 +1,59 @@
+"""Validators of problem values: each returns the clean value or raises one
+:class:`~capaman_nlp.exceptions.ProblemError` naming the dotted key and the value."""
+from __future__ import annotations
+
+import math
+from typing import Any, Mapping, Sequence
+
+from ..exceptions import ProblemError
+
+def number(key: str, value: Any, *, positive: bool = False, nonneg: bool = False) -> float:
+    """A finite real number (bools are rejected: YAML ``yes`` is not a length)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ProblemError(key, value, "must be a number")
+    x = float(value)
+    if not math.isfinite(x):
+        raise ProblemError(key, value, "must be finite")
+    if positive and x <= 0.0:
+        raise ProblemError(key, value, "must be > 0")
+    if nonneg and x < 0.0:
+        raise ProblemError(key, value, "must be >= 0")
+    return x
+
+
+def integer(key: str, value: Any, minimum: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise ProblemError(key, value, "must be an integer")
+    if value < minimum:
+        raise ProblemError(key, value, f"must be >= {minimum}")
+    return int(value)
+
+
+def vector(key: str, value: Any, length: int, **kw: bool) -> tuple[float, ...]:
+    if not isinstance(value, (list, tuple)) or len(value) != length:
+        raise ProblemError(key, value, f"must be a list of {length} numbers")
+    return tuple(number(f"{key}.{i}", v, **kw) for i, v in enumerate(value))
+
+
+def interval(key: str, value: Any, **kw: bool) -> tuple[float, float]:
+    """A pair [lo, hi] with lo < hi."""
+    if not isinstance(value, (list, tuple)) or len(value) != 2:
+        raise ProblemError(key, value, "must be a pair [lo, hi]")
+    lo, hi = (number(f"{key}.{i}", v, **kw) for i, v in enumerate(value))
+    if not lo < hi:
+        raise ProblemError(key, value, "must satisfy lo < hi")
+    return lo, hi
+
+
+def mapping(key: str, value: Any, allowed: Sequence[str], required: Sequence[str]) -> dict:
+    if not isinstance(value, Mapping):
+        raise ProblemError(key, value, "must be a mapping")
+    for k in value:
+        if k not in allowed:
+            name = f"{key}.{k}" if key else str(k)
+            raise ProblemError(name, value[k], f"unknown key (allowed: {', '.join(allowed)})")
+    for k in required:
+        if k not in value:
+            name = f"{key}.{k}" if key else k
+            raise ProblemError(name, None, "missing required key")
+    return dict(value)

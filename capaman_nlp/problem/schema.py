@@ -1,0 +1,325 @@
+"""Problem data: frozen, validated dataclasses.
+
+Units as in problem files: metres, kilograms, seconds, newton-metres, **degrees** for
+angles. Inside the dataclasses angles stay in degrees (as written); the ``*_rad``
+properties give radians, which is what every computation uses. Every violation raises
+one :class:`~capaman_nlp.exceptions.ProblemError` naming the dotted key and the value.
+"""
+from __future__ import annotations
+
+import copy
+import dataclasses
+from dataclasses import dataclass, field
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+
+from ..exceptions import ProblemError
+from ..model.sampling import ENERGY_MODES
+from .checks import integer, interval, mapping, number, vector
+from .poses import pose_check
+
+
+def plate_inertia(mass: float, radius: float) -> tuple[float, float, float]:
+    """Principal inertia [kg m^2] of a thin uniform equilateral plate of circumradius
+    ``radius`` [m]: M r^2 (1/8, 1/8, 1/4) (the default platform, docs/model.md)."""
+    return (mass * radius * radius / 8, mass * radius * radius / 8, mass * radius * radius / 4)
+
+
+@dataclass(frozen=True)
+class Geometry:
+    """Link lengths [m] (paper's Tables 1 and 4) and the slider stroke range [m]."""
+
+    a: float      # frame link a_i = coupler c_i
+    b: float      # crank b_i = follower d_i
+    h: float      # connecting bar h_i
+    r_p: float    # platform radius, P to H_i
+    r_b: float    # base radius, O to O_i
+    stroke: tuple[float, float]   # passive prismatic joint s_i range
+
+    def __post_init__(self) -> None:
+        for k in ("a", "b", "h", "r_p", "r_b"):
+            object.__setattr__(self, k, number(f"geometry.{k}", getattr(self, k), positive=True))
+        object.__setattr__(self, "stroke", interval("geometry.stroke", self.stroke))
+
+
+@dataclass(frozen=True)
+class Masses:
+    """Body masses [kg]; ``crank`` is each of b_i and d_i; ``payload`` rides on the platform."""
+
+    platform: float
+    crank: float
+    coupler: float
+    bar: float
+    payload: float = 0.0
+
+    def __post_init__(self) -> None:
+        for k in ("platform", "crank", "coupler", "bar"):
+            object.__setattr__(self, k, number(f"masses.{k}", getattr(self, k), positive=True))
+        object.__setattr__(self, "payload", number("masses.payload", self.payload, nonneg=True))
+
+
+@dataclass(frozen=True)
+class TrajectorySpec:
+    """Clamped uniform B-spline of ``degree`` with ``control_points`` per crank angle.
+
+    ``start_deg``/``end_deg`` [deg] are the rest poses; ``initial_time`` is T0 [s];
+    ``initial_control_points_deg`` (3 x n, deg) the initial trajectory, by default
+    p0 = p1 = start, p(n-2) = p(n-1) = end, the others evenly spaced between.
+    """
+
+    control_points: int
+    start_deg: tuple[float, float, float]
+    end_deg: tuple[float, float, float]
+    initial_time: float
+    degree: int = 3
+    initial_control_points_deg: tuple[tuple[float, ...], ...] | None = None
+
+    def __post_init__(self) -> None:
+        deg = integer("trajectory.degree", self.degree, 3)
+        n = integer("trajectory.control_points", self.control_points, max(4, deg + 1))
+        object.__setattr__(self, "degree", deg)
+        object.__setattr__(self, "control_points", n)
+        object.__setattr__(self, "start_deg", vector("trajectory.start_deg", self.start_deg, 3))
+        object.__setattr__(self, "end_deg", vector("trajectory.end_deg", self.end_deg, 3))
+        object.__setattr__(self, "initial_time",
+                           number("trajectory.initial_time", self.initial_time, positive=True))
+        key = "trajectory.initial_control_points_deg"
+        cp = self.initial_control_points_deg
+        if cp is not None:
+            if not isinstance(cp, (list, tuple)) or len(cp) != 3:
+                raise ProblemError(key, cp, f"must be 3 rows of {n} numbers")
+            rows = tuple(vector(f"{key}.{i}", r, n) for i, r in enumerate(cp))
+            for i, r in enumerate(rows):
+                # Rest-to-rest and end points are built into the formulation, so the
+                # initial trajectory must honour them too.
+                if not (r[0] == r[1] == self.start_deg[i] and r[-2] == r[-1] == self.end_deg[i]):
+                    raise ProblemError(f"{key}.{i}", list(r),
+                                       "must start with start_deg twice and end with end_deg twice")
+            object.__setattr__(self, "initial_control_points_deg", rows)
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Crank-angle box [deg] (3 pairs), travel-time range [s], optional torque range [N m]."""
+
+    alpha_deg: tuple[tuple[float, float], tuple[float, float], tuple[float, float]]
+    time: tuple[float, float]
+    torque: tuple[tuple[float, float], tuple[float, float], tuple[float, float]] | None = None
+
+    def __post_init__(self) -> None:
+        a = self.alpha_deg
+        if not isinstance(a, (list, tuple)) or len(a) != 3:
+            raise ProblemError("limits.alpha_deg", a, "must be three pairs [lo, hi] in degrees")
+        object.__setattr__(self, "alpha_deg",
+                           tuple(interval(f"limits.alpha_deg.{i}", p) for i, p in enumerate(a)))
+        object.__setattr__(self, "time", interval("limits.time", self.time, positive=True))
+        tq = self.torque
+        if tq is not None:
+            if isinstance(tq, (list, tuple)) and len(tq) == 2 and not isinstance(tq[0], (list, tuple)):
+                tq = [tq, tq, tq]   # one pair for all legs
+            if not isinstance(tq, (list, tuple)) or len(tq) != 3:
+                raise ProblemError("limits.torque", self.torque,
+                                   "must be [lo, hi] or three pairs [lo, hi] in N m")
+            object.__setattr__(self, "torque",
+                               tuple(interval(f"limits.torque.{i}", p) for i, p in enumerate(tq)))
+
+
+@dataclass(frozen=True)
+class Objective:
+    """Weights (K1 energy, K2 time, K3 jerk) of eq. (15) and the energy definition."""
+
+    weights: tuple[float, float, float]
+    energy: str = "absolute"
+
+    def __post_init__(self) -> None:
+        w = vector("objective.weights", self.weights, 3, nonneg=True)
+        if sum(w) <= 0.0:
+            raise ProblemError("objective.weights", list(w), "must not all be zero")
+        object.__setattr__(self, "weights", w)
+        if self.energy not in ENERGY_MODES:
+            raise ProblemError("objective.energy", self.energy, f"must be one of {ENERGY_MODES}")
+
+
+@dataclass(frozen=True)
+class Transcription:
+    """How the continuous problem is discretised: Gauss-Legendre nodes per knot span."""
+
+    nodes_per_span: int = 5
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "nodes_per_span",
+                           integer("transcription.nodes_per_span", self.nodes_per_span, 1))
+
+
+@dataclass(frozen=True)
+class Problem:
+    """A complete, validated CaPaMan trajectory-planning problem (see module doc)."""
+
+    name: str
+    geometry: Geometry
+    masses: Masses
+    trajectory: TrajectorySpec
+    limits: Limits
+    objective: Objective
+    platform_inertia: tuple[float, float, float] | None = None   # kg m^2, MP frame
+    gravity: float = 9.81
+    transcription: Transcription = field(default_factory=Transcription)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not self.name.strip():
+            raise ProblemError("name", self.name, "must be a non-empty string")
+        if self.platform_inertia is None:
+            m, r = self.masses.platform, self.geometry.r_p
+            # Thin uniform equilateral plate of circumradius r_p (docs/model.md).
+            object.__setattr__(self, "platform_inertia", plate_inertia(m, r))
+        inertia = vector("platform_inertia", self.platform_inertia, 3, positive=True)
+        ixx, iyy, izz = inertia
+        if ixx + iyy < izz or iyy + izz < ixx or izz + ixx < iyy:
+            raise ProblemError("platform_inertia", list(inertia),
+                               "principal moments must satisfy the triangle inequality")
+        object.__setattr__(self, "platform_inertia", inertia)
+        object.__setattr__(self, "gravity", number("gravity", self.gravity, nonneg=True))
+        self._check_poses()
+
+    def _check_poses(self) -> None:
+        box = self.limits.alpha_deg
+        for key, pose in (("trajectory.start_deg", self.trajectory.start_deg),
+                          ("trajectory.end_deg", self.trajectory.end_deg)):
+            for i, (v, (lo, hi)) in enumerate(zip(pose, box)):
+                if not lo <= v <= hi:
+                    raise ProblemError(f"{key}.{i}", v, f"outside limits.alpha_deg.{i} = [{lo}, {hi}]")
+            pose_check(self, np.radians(pose), key, strokes=False)
+        cp = self.trajectory.initial_control_points_deg
+        if cp is not None:
+            for i, row in enumerate(cp):
+                lo, hi = box[i]
+                if min(row) < lo or max(row) > hi:
+                    raise ProblemError(f"trajectory.initial_control_points_deg.{i}", list(row),
+                                       f"outside limits.alpha_deg.{i} = [{lo}, {hi}]")
+
+    # ----------------------------------------------------------------- derived data
+    @property
+    def model_parameters(self) -> np.ndarray:
+        """(13,) model parameters in the order of ``model.machine.PARAM_NAMES`` (SI).
+
+        ``M`` is the platform mass plus the payload (a point mass at P).
+        """
+        g, m = self.geometry, self.masses
+        return np.array([g.a, g.b, g.h, g.r_p, g.r_b, m.platform + m.payload, m.crank, m.coupler,
+                         m.bar, *self.platform_inertia, self.gravity], dtype=float)
+
+    @property
+    def alpha_limits_rad(self) -> np.ndarray:
+        """(3, 2) crank-angle limits [rad]."""
+        return np.radians(np.array(self.limits.alpha_deg, dtype=float))
+
+    @property
+    def start_rad(self) -> np.ndarray:
+        return np.radians(np.array(self.trajectory.start_deg, dtype=float))
+
+    @property
+    def end_rad(self) -> np.ndarray:
+        return np.radians(np.array(self.trajectory.end_deg, dtype=float))
+
+    @property
+    def initial_control_points_rad(self) -> np.ndarray:
+        """(3, n) control points of the initial trajectory [rad]."""
+        cp = self.trajectory.initial_control_points_deg
+        if cp is not None:
+            return np.radians(np.array(cp, dtype=float))
+        n = self.trajectory.control_points
+        inner = np.linspace(0.0, 1.0, n - 2)[:, None]   # p1 .. p(n-2)
+        pts = self.start_rad + inner * (self.end_rad - self.start_rad)
+        return np.vstack([self.start_rad, pts, self.end_rad]).T
+
+    @property
+    def torque_limits(self) -> np.ndarray:
+        """(3, 2) torque limits [N m]; +-inf where the problem sets none."""
+        if self.limits.torque is None:
+            return np.tile([-np.inf, np.inf], (3, 1))
+        return np.array(self.limits.torque, dtype=float)
+
+    # ------------------------------------------------------------------ conversions
+    def to_dict(self) -> dict:
+        """The resolved problem (defaults filled in) as plain YAML/JSON data."""
+        d = dataclasses.asdict(self)
+
+        def plain(x: Any) -> Any:
+            if isinstance(x, dict):
+                return {k: plain(v) for k, v in x.items()}
+            if isinstance(x, (list, tuple)):
+                return [plain(v) for v in x]
+            return x
+
+        d = plain(d)
+        if d["limits"]["torque"] is None:
+            del d["limits"]["torque"]
+        if d["trajectory"]["initial_control_points_deg"] is None:
+            del d["trajectory"]["initial_control_points_deg"]
+        return d
+
+    def replace(self, changes: Mapping[str, Any]) -> "Problem":
+        """A new, re-validated problem with dotted keys set, e.g. ``{"masses.platform": 3.0}``.
+
+        Integer path parts index lists: ``"limits.alpha_deg.1.0"`` is leg 2's lower limit.
+        """
+        d = self.to_dict()
+        for dotted, value in changes.items():
+            parts = dotted.split(".")
+            node: Any = d
+            try:
+                for p in parts[:-1]:
+                    node = node[int(p)] if isinstance(node, list) else node[p]
+                last = parts[-1]
+                if isinstance(node, list):
+                    node[int(last)] = value
+                elif isinstance(node, dict):
+                    node[last] = value
+                else:
+                    raise TypeError
+            except (KeyError, IndexError, ValueError, TypeError):
+                raise ProblemError(dotted, value, "no such problem key") from None
+        explicit = any(k == "platform_inertia" or k.startswith("platform_inertia.") for k in changes)
+        if "platform_inertia" in d and not explicit and self._default_inertia():
+            d.pop("platform_inertia")   # keep the default plate consistent with new mass/size
+        return problem_from_dict(d)
+
+    def _default_inertia(self) -> bool:
+        m, r = self.masses.platform, self.geometry.r_p
+        return self.platform_inertia == plate_inertia(m, r)
+
+
+_TOP = ("name", "geometry", "masses", "platform_inertia", "gravity", "trajectory",
+        "limits", "objective", "transcription")
+_REQUIRED = ("name", "geometry", "masses", "trajectory", "limits", "objective")
+
+
+def _section(cls: type, key: str, data: Any, required: Sequence[str]) -> Any:
+    names = [f.name for f in dataclasses.fields(cls)]
+    return cls(**mapping(key, data, names, required))
+
+
+def problem_from_dict(data: Any) -> Problem:
+    """Map plain data (as from ``yaml.safe_load``) onto a validated :class:`Problem`."""
+    d = mapping("", data, _TOP, _REQUIRED)
+    d = copy.deepcopy(d)
+    kwargs: dict[str, Any] = {
+        "name": d["name"],
+        "geometry": _section(Geometry, "geometry", d["geometry"], ("a", "b", "h", "r_p", "r_b", "stroke")),
+        "masses": _section(Masses, "masses", d["masses"], ("platform", "crank", "coupler", "bar")),
+        "trajectory": _section(TrajectorySpec, "trajectory", d["trajectory"],
+                               ("control_points", "start_deg", "end_deg", "initial_time")),
+        "limits": _section(Limits, "limits", d["limits"], ("alpha_deg", "time")),
+        "objective": _section(Objective, "objective", d["objective"], ("weights",)),
+    }
+    if d.get("transcription") is not None:
+        kwargs["transcription"] = _section(Transcription, "transcription", d["transcription"], ())
+    if d.get("platform_inertia") is not None:
+        kwargs["platform_inertia"] = d["platform_inertia"]
+    if d.get("gravity") is not None:
+        kwargs["gravity"] = d["gravity"]
+    try:
+        return Problem(**kwargs)
+    except TypeError as exc:   # a wrong type reaching a dataclass constructor
+        raise ProblemError("<problem>", data, str(exc)) from None

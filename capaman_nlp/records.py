@@ -1,0 +1,262 @@
+"""Result records: plain, typed data that every layer above passes around.
+
+A leaf of the package (it imports only the problem and model layers): the planners fill
+these records, the reports render them, the studies tabulate them. Nothing here solves
+or writes anything. Units are SI (angles in rad), as everywhere inside the code.
+"""
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+from enum import Enum
+from typing import Any
+
+import numpy as np
+
+from .model.sampling import RATE, Samples, fine_grid, sample
+from .problem import Problem
+
+
+class Status(str, Enum):
+    """Outcome of a plan (one set of names across IPOPT, the GA and the studies)."""
+
+    OPTIMAL = "optimal"                  # IPOPT converged, fine-grid verification passed
+    ACCEPTABLE = "acceptable"            # IPOPT converged to its acceptable level, verified
+    FEASIBLE = "feasible"                # GA alone: best individual feasible and verified
+    LIMIT_VIOLATED = "limit_violated"    # converged, but a limit is broken on the fine grid
+    INFEASIBLE = "infeasible"            # the solver reports the problem infeasible
+    FAILED = "failed"                    # the solver broke down (no proof of anything)
+    INVALID = "invalid"                  # a study point whose problem is not valid
+    ERROR = "error"                      # a study point that raised
+
+    def __str__(self) -> str:
+        return self.value
+
+    def __format__(self, spec: str) -> str:
+        return format(self.value, spec)
+
+
+OK_STATUSES = (Status.OPTIMAL, Status.ACCEPTABLE, Status.FEASIBLE)
+
+
+@dataclass(frozen=True)
+class Metrics:
+    """Terms of eq. (15): f [-], E [J], Tt [s], J [rad/s^3]."""
+
+    f: float
+    E: float
+    Tt: float
+    J: float
+
+
+@dataclass
+class Verification:
+    """Largest violation of each requirement on the fine grid (0 when satisfied), SI units.
+
+    ``violated`` lists the names of the requirements beyond tolerance; ``worst`` the
+    per-leg excesses of the crank angles [rad], strokes [m] and torques [N m].
+    """
+
+    alpha_rad: float
+    stroke_m: float
+    torque_Nm: float
+    reach: float
+    time_s: float
+    start_rad: float
+    end_rad: float
+    rest_start_rad_s: float
+    rest_end_rad_s: float
+    energy_fine_grid_J: float
+    energy_quadrature_J: float
+    energy_rel_diff: float
+    jerk_fine_grid_rad_s3: float
+    jerk_reported_rad_s3: float
+    grid_points: int
+    violated: list[str] = field(default_factory=list)
+    worst: dict[str, list[float]] = field(default_factory=dict)
+
+    @property
+    def ok(self) -> bool:
+        """No requirement is violated."""
+        return not self.violated
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain data (``solution.json``'s ``verification``)."""
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class ActiveConstraint:
+    """A limit binding at an IPOPT solution and df*/d(limit) in SI units (-multiplier/scale)."""
+
+    name: str                # dotted problem key of the limit, e.g. "limits.time.1"
+    kind: str                # crank_angle, time, torque, stroke, reach
+    leg: int | None
+    side: str                # "lo" or "hi"
+    where: str               # control point or time of the binding point
+    multiplier: float
+    df_dlimit: float
+    unit: str
+
+
+@dataclass(frozen=True)
+class IpoptPass:
+    """One IPOPT run of a solve (solves are repeated when bounds are tightened)."""
+
+    return_status: str
+    iterations: int
+    hessian: str
+    violated: list[str]
+
+
+@dataclass
+class SolverInfo:
+    """How a plan was produced; ``name`` is ``"ipopt"`` or ``"ga"``."""
+
+    name: str
+    return_status: str
+    build_time_s: float
+    solve_time_s: float
+
+
+@dataclass
+class IpoptInfo(SolverInfo):
+    """IPOPT's account of a solve."""
+
+    success: bool = False
+    iterations: int = 0
+    passes: list[IpoptPass] = field(default_factory=list)
+    hessian: str = "limited-memory"
+    fallback_from: str | None = None        # the limited-memory status that led to "exact"
+    nodes_per_span: int = 0
+    objective_nlp: float = float("nan")
+
+
+@dataclass
+class GAInfo(SolverInfo):
+    """The GA's account of a run (``return_status`` feasible / no_feasible_individual)."""
+
+    settings: dict[str, Any] = field(default_factory=dict)
+    rng_seed: int = 0
+    generations: int = 0
+    evaluations: int = 0
+    best_violation: float = 0.0
+    eval_time_s: float = 0.0
+    picked_rank: int | None = None          # set when the best individual failed verification
+    note: str | None = None
+
+
+@dataclass(frozen=True)
+class Stage:
+    """A row of the stage table (GA alone, GA + IPOPT, ...): f, E, Tt, J and wall time."""
+
+    stage: str
+    status: Status
+    f: float
+    E: float
+    Tt: float
+    J: float
+    time_s: float
+    start: str | None = None
+    starts: int | None = None
+    evaluations: int | None = None
+    feasible: bool | None = None
+
+
+@dataclass(frozen=True)
+class GARecord:
+    """The GA run behind a plan: per-generation history and totals."""
+
+    history: dict[str, list[float]]
+    settings: dict[str, Any]
+    rng_seed: int
+    evaluations: int
+    time_s: float
+    eval_time_s: float
+    feasible: bool
+    f: float
+
+
+@dataclass(frozen=True)
+class StartRecord:
+    """One IPOPT start of a multistart."""
+
+    start: int
+    ga_f: float
+    status: Status
+    f: float
+    iterations: int
+    time_s: float
+
+
+@dataclass(frozen=True)
+class KKTPoint:
+    """IPOPT's primal-dual point: what sensitivities are computed from."""
+
+    x: np.ndarray
+    p: np.ndarray
+    lam_x: np.ndarray
+    lam_g: np.ndarray
+    f: float
+    hessian: str
+
+
+@dataclass
+class Solution:
+    """A solved (or failed) plan; everything ``solution.json`` holds.
+
+    ``status``: see :class:`Status`; IPOPT's or the GA's own word is in ``solver``.
+    ``control_points`` (3, n) [rad] and ``travel_time`` [s] define the plan;
+    ``knots`` and ``degree`` its clamped B-spline on u = t / Tt.
+    """
+
+    problem: Problem
+    model: str
+    status: Status
+    solver: SolverInfo
+    control_points: np.ndarray
+    travel_time: float
+    knots: np.ndarray
+    degree: int
+    initial: Metrics
+    optimal: Metrics
+    verification: Verification
+    active_constraints: list[ActiveConstraint]
+    stages: list[Stage] = field(default_factory=list)
+    ga: GARecord | None = None
+    kept: str | None = None                  # "ga" or "ipopt", when the GA seeded IPOPT
+    multistart: list[StartRecord] | None = None
+    kkt: KKTPoint | None = field(default=None, repr=False)
+
+    @property
+    def ok(self) -> bool:
+        """Converged (or, for the GA alone, feasible) and verified on the fine grid."""
+        return self.status in OK_STATUSES and self.verification.ok
+
+    def stage(self, name: str, time_s: float, **more: Any) -> Stage:
+        """A row of the stage table for this plan (see :class:`Stage`)."""
+        m = self.optimal
+        return Stage(stage=name, status=self.status, f=m.f, E=m.E, Tt=m.Tt, J=m.J, time_s=time_s, **more)
+
+    def sample(self, t: np.ndarray | None = None, *, rate: float = RATE) -> Samples:
+        """The plan at times ``t`` [s] (default: 0, 1/rate, ..., Tt), see :class:`Samples`."""
+        times = fine_grid(self.travel_time, rate) if t is None else np.asarray(t, dtype=float)
+        return sample(self.problem, self.model, self.control_points, self.travel_time, times, self.degree)
+
+
+@dataclass(frozen=True)
+class Sensitivity:
+    """df*/dtheta of one problem number theta (dotted key), with its value and unit."""
+
+    key: str
+    value: float
+    df_dp: float
+    unit: str
+
+    @property
+    def elasticity(self) -> float:
+        """theta df*/dtheta (divide by f* for the relative elasticity)."""
+        return self.value * self.df_dp
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain data (a ``sensitivity.json`` entry)."""
+        return {"value": self.value, "df_dp": self.df_dp, "unit": self.unit}

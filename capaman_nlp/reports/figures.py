@@ -1,0 +1,187 @@
+"""Figures of a solution (matplotlib, Agg): the paper's Figs 3-6 and two more.
+
+torques.png (Figs 3/5: tau_i(t), initial vs optimal), path.png (Figs 4/6: 3-D path of P),
+angles.png (alpha_i(t) with the limits), jerk.png (alpha_i'''(t) with +-J).
+Every axis carries its unit.
+
+Rendering works from plain arrays (:func:`figure_data`), so it can run in a helper
+process: :class:`PlotWorker` forks one at the start of a CLI run, where importing
+matplotlib (about 0.4 s here) overlaps the solve on the second core.
+"""
+from __future__ import annotations
+
+import multiprocessing as mp
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..model.sampling import fine_grid, sample
+from ..records import Solution
+from .style import DPI, LEG_COLORS, use_style
+
+
+def figure_data(sol: Solution) -> dict[str, Any]:
+    """Everything the figures show, as numpy arrays and plain values (picklable)."""
+    pr, model = sol.problem, sol.model
+    T0 = pr.trajectory.initial_time
+    keys = ("t", "tau", "P", "alpha", "jerk")
+    ini = sample(pr, model, pr.initial_control_points_rad, T0, fine_grid(T0), pr.trajectory.degree)
+    opt = sol.sample()
+    return {"title": f"{pr.name}, {model} model", "initial": {k: getattr(ini, k) for k in keys},
+            "optimal": {k: getattr(opt, k) for k in keys}, "torque_limits": pr.torque_limits,
+            "alpha_limits_deg": np.array(pr.limits.alpha_deg, dtype=float), "J": sol.optimal.J,
+            "ga_history": sol.ga.history if sol.ga is not None else None}
+
+
+def render(data: dict[str, Any], directory: Path) -> list[Path]:
+    """Write the four figures of ``data`` (see :func:`figure_data`) into ``directory``."""
+    use_style()
+    from matplotlib.figure import Figure
+
+    directory = Path(directory)
+    ini, opt, title = data["initial"], data["optimal"], data["title"]
+    out = []
+
+    fig = Figure(figsize=(6.4, 7.0))
+    axes = fig.subplots(3, 1, sharex=True)
+    peak = max(np.abs(ini["tau"]).max(), np.abs(opt["tau"]).max())
+    for i, ax in enumerate(axes):
+        ax.plot(ini["t"], ini["tau"][i], "--", color="0.4", label="initial")
+        ax.plot(opt["t"], opt["tau"][i], color=LEG_COLORS[i], label="optimal")
+        for v in data["torque_limits"][i]:
+            if np.isfinite(v) and abs(v) < 3 * peak:     # show a limit only when it is near
+                ax.axhline(v, color="r", lw=0.8, ls=":")
+        ax.set_ylabel(f"tau_{i + 1} [N m]")
+        ax.grid(alpha=0.3)
+    axes[0].legend(loc="best", fontsize=8)
+    axes[0].set_title(f"Actuator torques, {title}", fontsize=10)
+    axes[-1].set_xlabel("t [s]")
+    fig.subplots_adjust(left=0.14, right=0.97, top=0.95, bottom=0.07, hspace=0.12)
+    out.append(_save(fig, directory / "torques.png"))
+
+    fig = Figure(figsize=(6.4, 5.2))
+    ax = fig.add_subplot(projection="3d")
+    ax.plot(*(1e3 * ini["P"]), "--", color="0.4", label="initial")
+    ax.plot(*(1e3 * opt["P"]), color="tab:blue", label="optimal")
+    ax.scatter(*(1e3 * opt["P"][:, [0, -1]]), color="k", s=12)
+    ax.set_xlabel("x [mm]")
+    ax.set_ylabel("y [mm]")
+    ax.set_zlabel("z [mm]")
+    ax.set_title(f"Path of the platform centre P, {title}", fontsize=9)
+    ax.legend(fontsize=8)
+    out.append(_save(fig, directory / "path.png"))
+
+    fig = Figure(figsize=(6.4, 4.2))
+    ax = fig.subplots()
+    for i in range(3):
+        ax.plot(ini["t"], np.degrees(ini["alpha"][i]), "--", color=LEG_COLORS[i], alpha=0.5)
+        ax.plot(opt["t"], np.degrees(opt["alpha"][i]), color=LEG_COLORS[i], label=f"alpha_{i + 1}")
+        for v in data["alpha_limits_deg"][i]:
+            ax.axhline(v, color=LEG_COLORS[i], lw=0.8, ls=":")
+    _finish(ax, "crank angle [deg]", f"Crank angles (dashed: initial, dotted: limits), {title}")
+    fig.subplots_adjust(left=0.12, right=0.97, top=0.92, bottom=0.12)
+    out.append(_save(fig, directory / "angles.png"))
+
+    fig = Figure(figsize=(6.4, 4.2))
+    ax = fig.subplots()
+    for i in range(3):
+        ax.step(ini["t"], ini["jerk"][i], "--", where="post", color=LEG_COLORS[i], alpha=0.5)
+        ax.step(opt["t"], opt["jerk"][i], where="post", color=LEG_COLORS[i], label=f"leg {i + 1}")
+    for v in (data["J"], -data["J"]):
+        ax.axhline(v, color="k", lw=0.8, ls=":")
+    _finish(ax, "jerk [rad/s^3]", f"Jerk (dashed: initial, dotted: +-J optimal), {title}")
+    fig.subplots_adjust(left=0.14, right=0.97, top=0.92, bottom=0.12)
+    out.append(_save(fig, directory / "jerk.png"))
+
+    hist = data.get("ga_history")
+    if hist:
+        fig = Figure(figsize=(6.4, 4.2))
+        ax = fig.subplots()
+        gens = np.arange(1, len(hist["best_f"]) + 1)
+        ax.plot(gens, hist["best_f"], label="best f")
+        ax.plot(gens, hist["mean_f"], "--", label="mean f of the feasible individuals")
+        ax.set_xlabel("generation [-]")
+        ax.set_ylabel("f [-]")
+        ax.set_title(f"GA convergence, {title}", fontsize=9)
+        ax.legend(fontsize=8)
+        ax.grid(alpha=0.3)
+        fig.subplots_adjust(left=0.12, right=0.97, top=0.92, bottom=0.12)
+        out.append(_save(fig, directory / "ga_history.png"))
+    return out
+
+
+def _finish(ax: Any, ylabel: str, title: str) -> None:
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title, fontsize=9)
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+
+
+def _save(fig: Any, path: Path) -> Path:
+    fig.savefig(path, dpi=DPI)
+    return path
+
+
+def solution_figures(sol: Solution, directory: Path, worker: "PlotWorker | None" = None) -> None:
+    """Write the figures of ``sol``, in ``worker`` when one is given."""
+    data = figure_data(sol)
+    if worker is None:
+        render(data, directory)
+    else:
+        worker.render(data, directory)
+
+
+def _serve(conn: Any) -> None:
+    import io
+
+    use_style()                # the point of the worker: pay for the matplotlib import early
+    from matplotlib.figure import Figure
+    # warm up fonts, text layout and the 3-D axes while the parent is still solving
+    fig = Figure(figsize=(2, 2))
+    ax = fig.add_subplot(projection="3d")
+    ax.plot([0, 1], [0, 1], [0, 1], label="x")
+    ax.set_xlabel("x [mm]")
+    ax.legend()
+    fig.savefig(io.BytesIO(), format="png", dpi=DPI)
+    job = conn.recv()
+    if job is None:
+        return
+    try:
+        render(*job)
+        conn.send(None)
+    except BaseException as exc:            # reported to the parent, which re-raises
+        conn.send(repr(exc))
+
+
+class PlotWorker:
+    """A forked helper process that imports matplotlib at once and renders one job.
+
+    Falls back to rendering in-process where ``fork`` is unavailable.
+    """
+
+    def __init__(self) -> None:
+        self._proc: Any = None
+        if "fork" in mp.get_all_start_methods():
+            ctx = mp.get_context("fork")
+            self._conn, child = ctx.Pipe()
+            self._proc = ctx.Process(target=_serve, args=(child,), daemon=True)
+            self._proc.start()
+
+    def render(self, data: dict[str, Any], directory: Path) -> None:
+        if self._proc is None:
+            render(data, directory)
+            return
+        self._conn.send((data, Path(directory)))
+        err = self._conn.recv()
+        self._proc.join()
+        self._proc = None
+        if err is not None:
+            raise RuntimeError(f"plot worker failed: {err}")
+
+    def close(self) -> None:
+        if self._proc is not None:
+            self._conn.send(None)
+            self._proc.join(timeout=5)
+            self._proc = None

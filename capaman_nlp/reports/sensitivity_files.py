@@ -1,0 +1,82 @@
+"""Files of a sensitivity study: the binding limits in words, df*/dtheta, a bar chart.
+
+``sensitivity.json`` (``parameters: {"<dotted.key>": {"value", "df_dp", "unit"}}``),
+``sensitivity.md``, ``sensitivity.png`` (elasticities) and the solution's own
+``solution.json``, written atomically into one folder.
+"""
+from __future__ import annotations
+
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any
+
+from ..records import Sensitivity, Solution
+from .output import atomic_dir, dump_json
+from .solution_files import solution_dict
+from .style import use_style
+
+
+def binding_limits(sens: list[Sensitivity]) -> list[dict[str, Any]]:
+    """The limits whose multipliers are not zero, said as a researcher reads them."""
+    out = []
+    for s in sens:
+        if not s.key.startswith(("limits.", "geometry.stroke")) or abs(s.df_dp) < 1e-9:
+            continue
+        lower = s.key.endswith(".0")
+        direction = "lowering" if lower else "raising"
+        out.append({"key": s.key, "value": s.value, "unit": s.unit, "df_dp": s.df_dp,
+                    "reading": f"{s.key} = {s.value:g} {s.unit} binds: {direction} it by 1 {s.unit} "
+                               f"changes f* by {(-1 if lower else 1) * s.df_dp:+.4g}"})
+    return out
+
+
+def sensitivity_markdown(sol: Solution, sens: list[Sensitivity]) -> str:
+    """The binding limits in words, then every df*/dtheta with its elasticity."""
+    lines = [f"# Sensitivity of the optimum: {sol.problem.name}, {sol.model} model", "",
+             f"f* = {sol.optimal.f:.6f} ({sol.status}); first-order, valid while the active set "
+             "does not change.", "", "## Binding limits", ""]
+    bind = binding_limits(sens)
+    lines += [f"- {b['reading']}" for b in bind] or ["- none: no limit binds at this optimum"]
+    lines += ["", "## df*/dtheta", "", "| parameter | value | unit | df*/dtheta [1/unit] | elasticity [-] |",
+              "| :-- | --: | :-- | --: | --: |"]
+    for s in sens:
+        el = s.elasticity / sol.optimal.f if sol.optimal.f else float("nan")
+        lines.append(f"| {s.key} | {s.value:.6g} | {s.unit} | {s.df_dp:.6g} | {el:.4g} |")
+    lines += ["", "Elasticity: (theta / f*) df*/dtheta, the % change of f* per % change of theta.",
+              "Torque and stroke limits are imposed at the quadrature nodes and knots; their "
+              "multipliers are those of the node constraints."]
+    return "\n".join(lines) + "\n"
+
+
+def write_sensitivity(sol: Solution, sens: list[Sensitivity], directory: str | Path) -> str:
+    """Write sensitivity.json, sensitivity.md, sensitivity.png and the solution files."""
+    text = sensitivity_markdown(sol, sens)
+    with atomic_dir(Path(directory)) as tmp:
+        data = {"problem": sol.problem.to_dict(), "model": sol.model, "status": sol.status,
+                "f": sol.optimal.f, "parameters": {s.key: s.to_dict() for s in sens},
+                "binding": binding_limits(sens),
+                "active_constraints": [asdict(c) for c in sol.active_constraints],
+                "method": "envelope theorem at the IPOPT solution: dL/dp . dp/dtheta - lambda . dbound/dtheta"}
+        (tmp / "sensitivity.json").write_text(dump_json(data))
+        (tmp / "solution.json").write_text(dump_json(solution_dict(sol)))
+        (tmp / "sensitivity.md").write_text(text)
+        _bar_chart(sol, sens, tmp / "sensitivity.png")
+    return text
+
+
+def _bar_chart(sol: Solution, sens: list[Sensitivity], path: Path) -> None:
+    use_style()
+    from matplotlib.figure import Figure
+
+    items = [(s.key, s.elasticity / sol.optimal.f) for s in sens if s.value != 0 and abs(s.df_dp) > 1e-12]
+    items.sort(key=lambda kv: abs(kv[1]))
+    fig = Figure(figsize=(7.0, 0.28 * max(len(items), 4) + 1.2))
+    ax = fig.subplots()
+    ax.barh([k for k, _ in items], [v for _, v in items], color=["tab:red" if v > 0 else "tab:blue" for _, v in items])
+    ax.axvline(0, color="k", lw=0.8)
+    ax.set_xlabel("elasticity of f*: (theta / f*) df*/dtheta [-]")
+    ax.set_title(f"Sensitivity of f* = {sol.optimal.f:.4f}, {sol.problem.name}, {sol.model} model", fontsize=9)
+    ax.tick_params(axis="y", labelsize=7)
+    ax.grid(alpha=0.3, axis="x")
+    fig.subplots_adjust(left=0.32, right=0.97, top=0.94, bottom=0.08)
+    fig.savefig(path, dpi=100)

@@ -1,0 +1,185 @@
+"""Result files of a solve, written atomically into their own folder.
+
+``solution.json`` (contract keys: problem, model, status, solver, control_points_rad,
+knots, degree, travel_time, initial, optimal, verification, active_constraints),
+``trajectory.csv`` (1 kHz, units in the header), ``summary.md`` and the figures.
+Everything is first written into a hidden sibling folder, which then replaces the
+target in one rename (:func:`~.output.atomic_dir`), so a rerun never leaves a mix of
+old and new files.
+"""
+from __future__ import annotations
+
+from dataclasses import asdict
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from ..records import GAInfo, IpoptInfo, Metrics, Solution
+from ..units import QUANTITY_UNITS
+from .output import atomic_dir, dump_json
+
+if TYPE_CHECKING:
+    from .figures import PlotWorker
+
+
+def _metrics_dict(m: Metrics) -> dict[str, float]:
+    return {k: float(v) for k, v in asdict(m).items()}
+
+
+def plain(record: Any) -> dict[str, Any]:
+    """A record as plain data, leaving out fields that do not apply (None)."""
+    return {k: v for k, v in asdict(record).items() if v is not None}
+
+
+def solver_dict(sol: Solution) -> dict[str, Any]:
+    """``solution.json``'s ``solver``: the solver record, without the GA's unset notes."""
+    d = asdict(sol.solver)
+    for k in ("picked_rank", "note"):
+        if k in d and d[k] is None:
+            del d[k]
+    return d
+
+
+def solution_dict(sol: Solution) -> dict[str, Any]:
+    """Plain-data view of a solution (the ``solution.json`` content)."""
+    extra: dict[str, Any] = {}
+    if sol.ga is not None:
+        extra["ga"] = asdict(sol.ga)
+    if sol.kept is not None:
+        extra["kept"] = sol.kept
+    if sol.multistart is not None:
+        extra["multistart"] = [asdict(r) for r in sol.multistart]
+    return {
+        "problem": sol.problem.to_dict(),
+        "model": sol.model,
+        "status": sol.status.value,
+        "ok": sol.ok,
+        "solver": solver_dict(sol),
+        "control_points_rad": np.asarray(sol.control_points).tolist(),
+        "knots": np.asarray(sol.knots).tolist(),
+        "degree": sol.degree,
+        "travel_time": sol.travel_time,
+        "initial": _metrics_dict(sol.initial),
+        "optimal": _metrics_dict(sol.optimal),
+        "performance_index_pct": performance_index(sol),
+        "verification": sol.verification.to_dict(),
+        "active_constraints": [asdict(c) for c in sol.active_constraints],
+        "stages": [plain(st) for st in sol.stages],
+        **extra,
+        "units": {"E": "J", "Tt": "s", "J": "rad/s^3", "f": "1", "control_points_rad": "rad",
+                  "df_dlimit": "change of f* per unit of the limit, SI"},
+    }
+
+
+def performance_index(sol: Solution) -> dict[str, float]:
+    """(initial - optimal) / initial in %, as the paper's tables (time: increase is negative)."""
+    a, b = sol.initial, sol.optimal
+    return {k: 100.0 * (getattr(a, k) - getattr(b, k)) / getattr(a, k) for k in ("f", "E", "Tt", "J")}
+
+
+def final_label(sol: Solution) -> str:
+    """Row label of the final plan: "Optimal value" only for a verified optimum."""
+    if sol.ok:
+        return "Optimal value" if sol.solver.name == "ipopt" else "GA best (feasible)"
+    return f"Final value, {sol.status.upper()}"
+
+
+def summary_table(sol: Solution) -> str:
+    """Markdown table in the layout of the paper's Tables 2, 3, 5 and 6."""
+    a, b, pi = sol.initial, sol.optimal, performance_index(sol)
+    rows = ["|  | Multi-objective function f | Energy E [J] | Total traveling time Tt [s] | Jerk J [rad/s^3] |",
+            "| :-- | --: | --: | --: | --: |",
+            f"| Initial value | {a.f:.3f} | {a.E:.4g} | {a.Tt:.3f} | {a.J:.1f} |",
+            f"| {final_label(sol)} | {b.f:.3f} | {b.E:.4g} | {b.Tt:.3f} | {b.J:.1f} |",
+            f"| Performance index | {pi['f']:.1f} % | {pi['E']:.1f} % | - | {pi['J']:.1f} % |"]
+    return "\n".join(rows)
+
+
+def stage_table(sol: Solution) -> str:
+    """Markdown table of the stages (e.g. GA alone, then GA + IPOPT), side by side."""
+    rows = ["| stage | status | f | E [J] | Tt [s] | J [rad/s^3] | time [s] |",
+            "| :-- | :-- | --: | --: | --: | --: | --: |"]
+    names = {"ga": "GA alone", "ipopt": "GA + IPOPT" if len(sol.stages) > 1 else "IPOPT"}
+    rows += [f"| {names.get(st.stage, st.stage)} | {st.status} | {st.f:.4f} | {st.E:.4g} | "
+             f"{st.Tt:.3f} | {st.J:.1f} | {st.time_s:.3f} |" for st in sol.stages]
+    return "\n".join(rows)
+
+
+def summary_markdown(sol: Solution) -> str:
+    s, v = sol.solver, sol.verification
+    lines = [f"# {sol.problem.name}, {sol.model} model", "",
+             f"Status: **{sol.status}** ({solver_line(sol)}, build {s.build_time_s:.3f} s, "
+             f"solve {s.solve_time_s:.3f} s)", "",
+             summary_table(sol), "",
+             f"Energy: {sol.problem.objective.energy} actuator work; weights K = "
+             f"{list(sol.problem.objective.weights)}; T0 = {sol.problem.trajectory.initial_time} s.", ""]
+    if sol.stages:
+        lines += ["## Stages", "", stage_table(sol), ""]
+        if sol.kept == "ga":
+            lines += ["IPOPT did not improve on the GA's plan from its start; the GA's plan is kept.", ""]
+    if sol.multistart is not None:
+        lines += ["## Multistart", "", "| start | GA f | status | f | iterations | time [s] |",
+                  "| --: | --: | :-- | --: | --: | --: |"]
+        lines += [f"| {r.start} | {r.ga_f:.4f} | {r.status} | {r.f:.4f} | {r.iterations} | "
+                  f"{r.time_s:.3f} |" for r in sol.multistart]
+        lines.append("")
+    lines += ["## Verification on a 1 kHz grid", "", "| check | max violation |", "| :-- | --: |",
+              f"| crank angles [rad] | {v.alpha_rad:.3g} |", f"| slider strokes [m] | {v.stroke_m:.3g} |",
+              f"| torques [N m] | {v.torque_Nm:.3g} |", f"| travel time [s] | {v.time_s:.3g} |",
+              f"| start / end pose [rad] | {max(v.start_rad, v.end_rad):.3g} |",
+              f"| rest at start / end [rad/s] | {max(v.rest_start_rad_s, v.rest_end_rad_s):.3g} |",
+              f"| E: fine grid vs quadrature (rel.) | {v.energy_rel_diff:.3g} |",
+              f"| max abs jerk on the grid / J [rad/s^3] | {v.jerk_fine_grid_rad_s3:.4g} / {v.jerk_reported_rad_s3:.4g} |",
+              "",
+              "Violated: " + (", ".join(v.violated) if v.violated else "none"), "",
+              "## Active constraints", ""]
+    if sol.active_constraints:
+        lines += ["| limit | where | df*/d(limit) | unit |", "| :-- | :-- | --: | :-- |"]
+        lines += [f"| {c.name} ({c.side}) | {c.where} | {c.df_dlimit:.4g} | {c.unit} |"
+                  for c in sol.active_constraints]
+    else:
+        lines.append("none")
+    return "\n".join(lines) + "\n"
+
+
+def solver_line(sol: Solution) -> str:
+    """How the plan was produced, in a few words (IPOPT's status or the GA's run)."""
+    s = sol.solver
+    if isinstance(s, IpoptInfo):
+        return f"IPOPT: {s.return_status}, {s.iterations} iterations"
+    if isinstance(s, GAInfo):
+        return f"GA alone: {s.generations} generations, {s.evaluations} evaluations"
+    return f"{s.name}: {s.return_status}"
+
+
+def trajectory_csv(sol: Solution, path: Path) -> None:
+    """1 kHz samples of the optimal trajectory with units in the header."""
+    S = sol.sample()
+    cols, names = [S.t], [f"t [{QUANTITY_UNITS['t']}]"]
+    for key in ("alpha", "dalpha", "ddalpha", "jerk", "tau", "power"):
+        for i in range(3):
+            cols.append(getattr(S, key)[i])
+            names.append(f"{key}_{i + 1} [{QUANTITY_UNITS[key]}]")
+    for i, c in enumerate("xyz"):
+        cols.append(S.P[i])
+        names.append(f"{c}_P [{QUANTITY_UNITS['P']}]")
+    for i in range(3):
+        cols.append(S.s[i])
+        names.append(f"s_{i + 1} [{QUANTITY_UNITS['s']}]")
+    np.savetxt(path, np.column_stack(cols), delimiter=",", header=",".join(names), comments="",
+               fmt="%.10g")
+
+
+def save_solution(sol: Solution, directory: "str | Path", plots: bool = True,
+                  worker: "PlotWorker | None" = None) -> Path:
+    """Write solution.json, trajectory.csv, summary.md and (optionally) the figures,
+    rendered by ``worker`` (a :class:`~.figures.PlotWorker`) when given."""
+    with atomic_dir(directory) as tmp:
+        (tmp / "solution.json").write_text(dump_json(solution_dict(sol)))
+        trajectory_csv(sol, tmp / "trajectory.csv")
+        (tmp / "summary.md").write_text(summary_markdown(sol))
+        if plots:
+            from .figures import solution_figures   # matplotlib only when figures are wanted
+            solution_figures(sol, tmp, worker)
+    return Path(directory)

@@ -1,0 +1,118 @@
+"""Tables and figures of a sweep (see :mod:`capaman_nlp.studies`), written atomically.
+
+``table.csv`` / ``table.json``: one row per point (its parameters, status, f, E [J],
+Tt [s], J [rad/s^3], active constraints, Pareto flag, IPOPT iterations, wall time);
+``pareto.png``: E against J coloured by Tt, non-dominated points ringed; ``param_<key>.png``:
+each swept parameter against f*, E, Tt and J; ``summary.md``; ``points/`` (the per-point
+records with control points, for scripts and for resuming).
+"""
+from __future__ import annotations
+
+import csv
+import shutil
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..units import QUANTITY_UNITS, unit_of
+from .output import atomic_dir, dump_json
+from .style import use_style
+
+
+def flat_point(point: dict[str, Any]) -> dict[str, float]:
+    """Parameters of a point as scalar columns (lists become key.0, key.1, ...)."""
+    out: dict[str, float] = {}
+    for k, v in point.items():
+        if isinstance(v, (list, tuple)):
+            for i, x in enumerate(v):
+                out[f"{k}.{i}"] = float(x)
+        else:
+            out[k] = float(v)
+    return out
+
+
+def table_rows(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The printable table (no control points)."""
+    out = []
+    for r in rows:
+        out.append({"index": r["index"], **flat_point(r["point"]), "status": r["status"], "ok": r["ok"],
+                    "f": r["f"], "E [J]": r["E"], "Tt [s]": r["Tt"], "J [rad/s^3]": r["J"],
+                    "active": ";".join(r["active"]), "pareto": r.get("pareto", False),
+                    "iterations": r["iterations"], "wall_s": r["wall_s"], "start": r["start"]})
+    return out
+
+
+def write_study(study: dict[str, Any], rows: list[dict[str, Any]], out: Path, work: Path,
+                wall: float) -> Path:
+    """Replace ``out`` with the study's table, figures, summary and point records."""
+    table = table_rows(rows)
+    with atomic_dir(out) as tmp:
+        with open(tmp / "table.csv", "w", newline="") as fh:
+            w = csv.DictWriter(fh, fieldnames=list(table[0]))
+            w.writeheader()
+            w.writerows(table)
+        (tmp / "table.json").write_text(dump_json(table))
+        spec = {k: v for k, v in study.items() if k != "points"}
+        (tmp / "study.json").write_text(dump_json({**spec, "points": study["points"]}))
+        shutil.copytree(work / "points", tmp / "points")
+        (tmp / "summary.md").write_text(summary(study, table, wall))
+        figures(study, rows, tmp)
+    return out
+
+
+def summary(study: dict[str, Any], table: list[dict[str, Any]], wall: float) -> str:
+    statuses: dict[str, int] = {}
+    for r in table:
+        statuses[r["status"]] = statuses.get(r["status"], 0) + 1
+    keys = [k for k in table[0] if k not in ("index", "status", "ok", "f", "E [J]", "Tt [s]", "J [rad/s^3]",
+                                              "active", "pareto", "iterations", "wall_s", "start")]
+    lines = [f"# Study {study['name']}", "",
+             f"{len(table)} points, {study['model']} model, mode {study['mode']}, "
+             f"{wall:.1f} s wall ({len(table) / max(wall, 1e-9):.2f} points/s).", "",
+             "Status: " + ", ".join(f"{k} {v}" for k, v in sorted(statuses.items())), "",
+             "| # | " + " | ".join(keys) + " | status | f | E [J] | Tt [s] | J [rad/s^3] | Pareto | active |",
+             "| " + " | ".join(["--:"] * (len(keys) + 1)) + " | :-- | --: | --: | --: | --: | :-: | :-- |"]
+    for r in table:
+        vals = " | ".join(f"{r[k]:.4g}" for k in keys)
+        lines.append(f"| {r['index']} | {vals} | {r['status']} | {r['f']:.4f} | {r['E [J]']:.4g} | "
+                     f"{r['Tt [s]']:.3f} | {r['J [rad/s^3]']:.1f} | {'x' if r['pareto'] else ''} | {r['active']} |")
+    return "\n".join(lines) + "\n"
+
+
+def figures(study: dict[str, Any], rows: list[dict[str, Any]], directory: Path) -> None:
+    use_style()
+    from matplotlib.figure import Figure
+
+    ok = [r for r in rows if r.get("ok")]
+    if not ok:
+        return
+    E, J, T = (np.array([r[k] for r in ok]) for k in ("E", "J", "Tt"))
+    front = np.array([r.get("pareto", False) for r in ok])
+    fig = Figure(figsize=(6.4, 4.8))
+    ax = fig.subplots()
+    sc = ax.scatter(J, E, c=T, cmap="viridis", s=28)
+    ax.scatter(J[front], E[front], facecolors="none", edgecolors="k", s=70, label="non-dominated (E, Tt, J)")
+    fig.colorbar(sc, ax=ax, label="Tt [s]")
+    if J.min() > 0 and J.max() / J.min() > 30:
+        ax.set_xscale("log")              # weight sweeps with K3 = 0 leave J free: decades apart
+    ax.set_xlabel("J [rad/s^3]")
+    ax.set_ylabel("E [J]")
+    ax.set_title(f"Trade-off of {study['name']} ({study['model']} model)", fontsize=9)
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    fig.savefig(directory / "pareto.png", dpi=100)
+
+    params = sorted({k for r in ok for k in flat_point(r["point"])})
+    for key in params:
+        x = np.array([flat_point(r["point"])[key] for r in ok])
+        fig = Figure(figsize=(8.0, 5.6))
+        axes = fig.subplots(2, 2, sharex=True).ravel()
+        for ax, m in zip(axes, ("f", "E", "Tt", "J")):
+            ax.plot(x, [r[m] for r in ok], "o", ms=4)
+            ax.set_ylabel(f"{m}{'*' if m == 'f' else ''} [{QUANTITY_UNITS[m]}]")
+            ax.grid(alpha=0.3)
+        for ax in axes[2:]:
+            ax.set_xlabel(f"{key} [{unit_of(key) or '-'}]")
+        fig.suptitle(f"{study['name']}: effect of {key}", fontsize=10)
+        fig.savefig(directory / f"param_{key}.png", dpi=90)

@@ -1,0 +1,1 @@
+"""MuJoCo replay of plans: an independent physics check (extra ``sim``)."""

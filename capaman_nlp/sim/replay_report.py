@@ -1,0 +1,85 @@
+"""The ``replay`` command: read a solution folder, replay it, write the verdict.
+
+Two replays: the plan's own torques on the mechanism of the plan's model (must track),
+and, as a control, the torques of the other dynamic model on the same mechanism (a wrong
+model: must visibly not track). Writes ``replay.json``, ``replay.md`` and
+``replay_angles.png`` (planned vs simulated crank angles) into ``RESULT/replay/``.
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from ..exceptions import ProblemError
+from ..problem import problem_from_dict
+from ..reports.output import atomic_dir, dump_json
+from ..reports.style import use_style
+from .replay import ReplayResult, replay
+
+#: Tracking tolerance [deg] of a correct replay (docs/replay.md). We measured 2e-4 deg over 0.3 s
+#: with RK4 at dt = 1e-4 s and stiff constraints; the open-loop error grows with the
+#: torque error (1e-4 N m bias -> 0.16 deg), so 0.01 deg leaves room for longer and
+#: faster plans while staying 10x under the issue's 0.1 deg.
+TOLERANCE_DEG = 0.01
+
+
+def replay_solution_dir(result: Path, out: Path | None = None, dt: float = 1e-4) -> tuple[str, bool]:
+    path = result / "solution.json"
+    try:
+        sol = json.loads(path.read_text())
+    except (OSError, ValueError):
+        raise ProblemError("<file>", str(path), "is not a readable solution.json") from None
+    problem = problem_from_dict(sol["problem"])
+    cp, Tt, model = np.array(sol["control_points_rad"]), float(sol["travel_time"]), sol["model"]
+    other = "simplified" if model == "complete" else "complete"
+    right = replay(problem, cp, Tt, model=model, dt=dt)
+    wrong = replay(problem, cp, Tt, model=model, torque_model=other, dt=dt)
+    ok = max(right.alpha_error_deg) <= TOLERANCE_DEG
+    lines = [f"# MuJoCo replay of {problem.name}, {model} model", "",
+             f"Open loop, RK4, dt = {right.dt:.3g} s, {right.steps} steps over Tt = {Tt:.4f} s; torques evaluated "
+             "from the solution's control points at the middle of each step.", "",
+             "| torques applied | max abs alpha error, legs 1 / 2 / 3 [deg] | max P error [mm] | max closure residual [m] |",
+             "| :-- | :-- | --: | --: |"]
+    for r in (right, wrong):
+        lines.append(f"| {r.torques} model{' (the plan)' if r is right else ' (wrong model)'} | "
+                     f"{' / '.join(f'{e:.2e}' for e in r.alpha_error_deg)} | {r.platform_error_mm:.3g} | "
+                     f"{r.closure_residual_m:.2e} |")
+    lines += ["", f"Tolerance {TOLERANCE_DEG} deg: the plan {'tracks' if ok else 'does NOT track'}; "
+              f"the wrong model is off by up to {max(wrong.alpha_error_deg):.3g} deg."]
+    text = "\n".join(lines) + "\n"
+    target = out or result / "replay"
+    with atomic_dir(target) as tmp:
+        (tmp / "replay.json").write_text(dump_json({"tolerance_deg": TOLERANCE_DEG, "tracks": ok,
+                                                    "plan": right.summary(), "wrong_model": wrong.summary()}))
+        (tmp / "replay.md").write_text(text)
+        _figure(right, wrong, tmp / "replay_angles.png", f"{problem.name}, {model} model")
+    return text, ok
+
+
+def _figure(right: ReplayResult, wrong: ReplayResult, path: Path, title: str) -> None:
+    use_style()
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(6.4, 6.4))
+    axes = fig.subplots(2, 1, sharex=True)
+    colors = ("tab:blue", "tab:orange", "tab:green")
+    for i in range(3):
+        axes[0].plot(right.t, np.degrees(right.alpha_plan[i]), color=colors[i], lw=2.5, alpha=0.4,
+                     label=f"planned alpha_{i + 1}")
+        axes[0].plot(right.t, np.degrees(right.alpha_sim[i]), "--", color=colors[i], label=f"MuJoCo, {right.torques} torques")
+        axes[0].plot(wrong.t, np.degrees(wrong.alpha_sim[i]), ":", color=colors[i], label=f"MuJoCo, {wrong.torques} torques")
+        axes[1].semilogy(right.t[1:], np.abs(np.degrees(right.alpha_sim[i] - right.alpha_plan[i]))[1:] + 1e-12,
+                         "--", color=colors[i])
+        axes[1].semilogy(wrong.t[1:], np.abs(np.degrees(wrong.alpha_sim[i] - wrong.alpha_plan[i]))[1:] + 1e-12,
+                         ":", color=colors[i])
+    axes[0].set_ylabel("crank angle [deg]")
+    axes[0].legend(fontsize=6, ncol=3)
+    axes[0].set_title(f"Open-loop replay in MuJoCo, {title}", fontsize=9)
+    axes[1].set_ylabel("abs tracking error [deg]")
+    axes[1].set_xlabel("t [s]")
+    for ax in axes:
+        ax.grid(alpha=0.3, which="both")
+    fig.subplots_adjust(left=0.12, right=0.97, top=0.94, bottom=0.08, hspace=0.1)
+    fig.savefig(path, dpi=100)

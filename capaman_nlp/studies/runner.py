@@ -1,0 +1,169 @@
+"""Parameter sweeps and epsilon-constraint Pareto fronts (``python -m capaman_nlp sweep``).
+
+A study file (YAML; see ``problems/studies/``) names a base problem, a model and what to
+vary, by the problem's own dotted keys::
+
+    name: weights_simplex
+    problem: ../capaman_prototype.yaml        # relative to the study file
+    model: simplified
+    vary:
+      objective.weights: {simplex: 0.1}       # every (K1, K2, K3) >= 0 summing to 1, step 0.1
+      masses.payload: {range: [0.0, 2.0, 5]}  # numpy.linspace(start, stop, count)
+      limits.time.1: [0.3, 0.4, 0.5]          # an explicit list
+    combine: grid                             # grid (cartesian product) or zip
+    mode: weighted                            # or epsilon: minimise E s.t. J <= jerk, Tt <= time
+    epsilon: {jerk: [100, 200], time: [0.3, 0.5]}   # rad/s^3, s (epsilon mode)
+    start: initial                            # or ga: the GA's best for the base problem
+    block: 11                                 # points per warm-start chain
+
+Points are cut into fixed blocks; within a block each point starts from the previous
+point's solution (its solved neighbour), the first from the base start. Blocks do not
+depend on the number of workers, so 1, N processes or a Dask cluster give the same
+table. Every finished point is written at once to ``<out>.partial/points/`` (keyed by
+a hash of the study): an interrupted sweep resumes there without recomputing them.
+When all are done, the table, figures and points replace ``<out>`` in one rename.
+"""
+from __future__ import annotations
+
+import concurrent.futures as cf
+import json
+import multiprocessing as mp
+import os
+import shutil
+import time
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+from ..exceptions import ProblemError
+from ..planning.ipopt import Planner
+from ..planning.strategies import solve_with_planner
+from ..problem import problem_from_dict
+from ..records import IpoptInfo, Solution, Status
+from ..reports.study_files import write_study
+from .study import load_study, point_problem, resolve_study
+
+METRICS = ("f", "E", "Tt", "J")
+
+
+def _row(index: int, point: dict[str, Any], sol: Solution, wall: float, guess: str) -> dict[str, Any]:
+    m = sol.optimal
+    iters = sol.solver.iterations if isinstance(sol.solver, IpoptInfo) else 0
+    return {"index": index, "point": point, "status": sol.status.value, "ok": sol.ok,
+            "f": m.f, "E": m.E, "Tt": m.Tt, "J": m.J, "iterations": iters,
+            "active": sorted({c.name for c in sol.active_constraints}), "wall_s": wall, "start": guess,
+            "control_points_rad": np.asarray(sol.control_points).tolist(), "travel_time": sol.travel_time}
+
+
+def _write_json(path: Path, data: Any) -> None:
+    tmp = path.with_suffix(f".tmp-{os.getpid()}")
+    tmp.write_text(json.dumps(data))
+    os.replace(tmp, path)
+
+
+def run_block(study: dict[str, Any], indices: list[int], work: str,
+              guess: Any = None) -> list[dict[str, Any]]:
+    """Solve the points ``indices`` of ``study`` in order, each from its predecessor's
+    solution; write each finished point to ``work/points/<index>.json`` (skipping those
+    already there). Module-level so that process pools and Dask can call it."""
+    base = problem_from_dict(study["problem"])
+    planner = Planner(base, study["model"])
+    folder = Path(work) / "points"
+    rows, prev = [], guess
+    for i in indices:
+        path = folder / f"{i:05d}.json"
+        if path.exists():
+            row = json.loads(path.read_text())
+        else:
+            t = time.perf_counter()
+            try:
+                problem, jerk = point_problem(base, study, study["points"][i])
+                sol = planner.solve(problem, guess=prev, jerk_max=jerk)
+                row = _row(i, study["points"][i], sol, time.perf_counter() - t,
+                           "neighbour" if prev is not guess else "base")
+            except Exception as exc:             # a point that cannot be solved is a row, not a crash
+                status = Status.INVALID if isinstance(exc, ProblemError) else Status.ERROR
+                row = {"index": i, "point": study["points"][i], "status": status.value, "ok": False,
+                       **{k: float("nan") for k in METRICS}, "iterations": 0, "active": [],
+                       "wall_s": time.perf_counter() - t, "start": "-", "error": str(exc)}
+            _write_json(path, row)
+        rows.append(row)
+        if row.get("ok"):
+            prev = (np.array(row["control_points_rad"]), row["travel_time"])
+    return rows
+
+
+def _base_guess(study: dict[str, Any]) -> Any:
+    if study["start"] != "ga":
+        return None
+    _, sol = solve_with_planner(problem_from_dict(study["problem"]), study["model"], solver="ga")
+    return (np.asarray(sol.control_points).tolist(), sol.travel_time)
+
+
+def sweep(study: str | Path | dict[str, Any], *, workers: int = 1, out: str | Path | None = None,
+          dask: Any = None, progress: Callable[[int, int], None] | None = None) -> list[dict[str, Any]]:
+    """Run a study; returns its table (one dict per point, in point order).
+
+    Args:
+        study: a study file, or a study as data (see module doc).
+        workers: local processes; dask: a ``distributed.Client`` or scheduler address.
+        out: result folder (default ``results/<study name>/``); resumable while running.
+    """
+    if isinstance(study, (str, Path)):
+        s = load_study(study)
+    else:
+        s = study if "hash" in study else resolve_study(study)    # resolved already, or data
+    out = Path(out) if out else Path("results") / s["name"]
+    work = out.parent / f"{out.name}.partial"
+    stamp = work / "study.json"
+    if not (stamp.exists() and json.loads(stamp.read_text()).get("hash") == s["hash"]):
+        shutil.rmtree(work, ignore_errors=True)     # another study: never mix its points
+        (work / "points").mkdir(parents=True)
+        _write_json(stamp, {"hash": s["hash"], "name": s["name"]})
+        done = out / "points"                        # a finished run of this same study
+        if (out / "study.json").exists() and json.loads((out / "study.json").read_text()).get("hash") == s["hash"]:
+            for f in done.glob("*.json"):
+                shutil.copy2(f, work / "points" / f.name)
+    n, b = len(s["points"]), s["block"]
+    blocks = [list(range(k, min(k + b, n))) for k in range(0, n, b)]
+    guess = _base_guess(s) if any(not (work / "points" / f"{i:05d}.json").exists() for i in range(n)) else None
+    t0 = time.perf_counter()
+    if dask is not None:
+        client = dask
+        if isinstance(dask, str):
+            from distributed import Client
+            client = Client(dask)
+        futures = client.map(run_block, [s] * len(blocks), blocks, [str(work)] * len(blocks),
+                             [guess] * len(blocks), pure=False)
+        results = client.gather(futures)
+    elif workers > 1:
+        ctx = mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
+        with cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+            futs = [pool.submit(run_block, s, blk, str(work), guess) for blk in blocks]
+            results = []
+            for k, fu in enumerate(futs):
+                results.append(fu.result())
+                if progress:
+                    progress(sum(len(r) for r in results), n)
+    else:
+        results = []
+        for blk in blocks:
+            results.append(run_block(s, blk, str(work), guess))
+            if progress:
+                progress(sum(len(r) for r in results), n)
+    rows = sorted((r for res in results for r in res), key=lambda r: r["index"])
+    mark_pareto(rows)
+    write_study(s, rows, out, work, time.perf_counter() - t0)
+    shutil.rmtree(work, ignore_errors=True)
+    return rows
+
+
+def mark_pareto(rows: list[dict[str, Any]]) -> None:
+    """Set ``pareto`` on every row: True when no other feasible point is at least as good
+    in E, Tt and J and better in one."""
+    pts = [(r["E"], r["Tt"], r["J"]) if r.get("ok") else None for r in rows]
+    for r, a in zip(rows, pts):
+        r["pareto"] = a is not None and not any(
+            b is not None and all(x <= y for x, y in zip(b, a)) and any(x < y for x, y in zip(b, a))
+            for b in pts)

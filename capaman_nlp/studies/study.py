@@ -1,0 +1,119 @@
+"""Study files: what to vary, how to combine it, and the problem of each point.
+
+A study file (YAML; see ``problems/studies/`` and :mod:`.sweep`) names a base problem,
+a model and what to vary, by the problem's own dotted keys. :func:`resolve_study`
+validates it and expands its points; :func:`point_problem` turns one point into a
+problem (and the epsilon bound on J, in epsilon mode).
+"""
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from ..exceptions import ProblemError
+from ..problem import Problem, load_problem, problem_from_dict
+
+STUDY_KEYS = ("name", "problem", "model", "vary", "combine", "mode", "epsilon", "start", "block")
+
+
+def _values(key: str, spec: Any) -> list[Any]:
+    """The values of one ``vary`` entry."""
+    where = f"vary.{key}"
+    if isinstance(spec, list) and spec:
+        return list(spec)
+    if isinstance(spec, dict) and len(spec) == 1:
+        (kind, arg), = spec.items()
+        if kind == "simplex":
+            if key != "objective.weights" or not isinstance(arg, (int, float)) or not 0 < arg <= 1:
+                raise ProblemError(where, spec, "simplex needs objective.weights and a step in (0, 1]")
+            m = int(round(1.0 / arg))
+            if abs(m * arg - 1.0) > 1e-9:
+                raise ProblemError(where, spec, "the simplex step must divide 1")
+            return [[round(i / m, 12), round(j / m, 12), round((m - i - j) / m, 12)]
+                    for i in range(m + 1) for j in range(m + 1 - i)]
+        if kind == "range":
+            if (not isinstance(arg, list) or len(arg) != 3 or isinstance(arg[2], bool)
+                    or not isinstance(arg[2], int) or arg[2] < 1):
+                raise ProblemError(where, spec, "range needs [start, stop, count]")
+            return [float(v) for v in np.linspace(float(arg[0]), float(arg[1]), arg[2])]
+    raise ProblemError(where, spec, "must be a non-empty list, {range: [start, stop, count]} or {simplex: step}")
+
+
+def load_study(path: str | Path) -> dict[str, Any]:
+    """Read and validate a study file; returns the resolved study (problem as data)."""
+    path = Path(path)
+    try:
+        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise ProblemError("<file>", str(path), f"cannot be read ({exc.__class__.__name__})") from None
+    except yaml.YAMLError:
+        raise ProblemError("<file>", str(path), "is not valid YAML") from None
+    if not isinstance(data, dict):
+        raise ProblemError("<file>", str(path), "must hold a mapping")
+    if "problem" in data and isinstance(data["problem"], str):
+        data = dict(data, problem=str((path.parent / data["problem"]).resolve()))
+    data.setdefault("name", path.stem)
+    return resolve_study(data)
+
+
+def resolve_study(data: dict[str, Any]) -> dict[str, Any]:
+    """Validate a study given as data; expand its points."""
+    for k in data:
+        if k not in STUDY_KEYS:
+            raise ProblemError(f"study.{k}", data[k], f"unknown key (allowed: {', '.join(STUDY_KEYS)})")
+    if "problem" not in data:
+        raise ProblemError("study.problem", None, "missing required key")
+    prob = data["problem"]
+    base = prob if isinstance(prob, Problem) else (
+        problem_from_dict(prob) if isinstance(prob, dict) else load_problem(prob))
+    s = {"name": str(data.get("name", base.name)), "problem": base.to_dict(),
+         "model": data.get("model", "complete"), "combine": data.get("combine", "grid"),
+         "mode": data.get("mode", "weighted"), "start": data.get("start", "initial"),
+         "block": data.get("block", 11), "vary": dict(data.get("vary") or {}),
+         "epsilon": dict(data.get("epsilon") or {})}
+    for key, allowed in (("model", ("simplified", "complete")), ("combine", ("grid", "zip")),
+                         ("mode", ("weighted", "epsilon")), ("start", ("initial", "ga"))):
+        if s[key] not in allowed:
+            raise ProblemError(f"study.{key}", s[key], f"must be one of {allowed}")
+    if isinstance(s["block"], bool) or not isinstance(s["block"], int) or s["block"] < 1:
+        raise ProblemError("study.block", s["block"], "must be an integer >= 1")
+    axes = {k: _values(k, v) for k, v in s["vary"].items()}
+    if s["mode"] == "epsilon":
+        for k, v in s["epsilon"].items():
+            if k not in ("jerk", "time"):
+                raise ProblemError(f"study.epsilon.{k}", v, "must be jerk or time")
+            axes[f"epsilon.{k}"] = _values(f"epsilon.{k}", v)
+        if not s["epsilon"]:
+            raise ProblemError("study.epsilon", None, "epsilon mode needs jerk and/or time bounds")
+    if not axes:
+        raise ProblemError("study.vary", None, "nothing to vary")
+    if s["combine"] == "zip":
+        sizes = {len(v) for v in axes.values()}
+        if len(sizes) != 1:
+            raise ProblemError("study.combine", "zip", f"needs lists of one length, got {sorted(sizes)}")
+        combos = list(zip(*axes.values()))
+    else:
+        combos = list(itertools.product(*axes.values()))
+    s["points"] = [dict(zip(axes, c)) for c in combos]
+    point_problem(base, s, s["points"][0])        # names a bad key or value before any solve
+    s["hash"] = hashlib.sha256(json.dumps({k: s[k] for k in ("problem", "model", "mode", "start", "points")},
+                                          sort_keys=True).encode()).hexdigest()[:16]
+    return s
+
+
+def point_problem(base: Problem, study: dict[str, Any], point: dict[str, Any]) -> tuple[Problem, float | None]:
+    """(problem, jerk bound or None) of one point."""
+    changes = {k: v for k, v in point.items() if not k.startswith("epsilon.")}
+    jerk = None
+    if study["mode"] == "epsilon":
+        changes["objective.weights"] = [1.0, 0.0, 0.0]
+        if "epsilon.time" in point:
+            changes["limits.time.1"] = point["epsilon.time"]
+        jerk = point.get("epsilon.jerk")
+    return (base.replace(changes) if changes else base), jerk

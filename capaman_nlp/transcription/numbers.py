@@ -1,0 +1,72 @@
+"""The numbers of a problem in a built NLP: parameter vector and bounds.
+
+Everything a sweep changes (model parameters, start/end, weights, T0, energy mode, the
+initial control points) is a parameter; every limit is a bound. So one built NLP (and
+one solver) serves a whole sweep, and these two functions are all that maps a problem
+onto it.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..exceptions import ProblemError
+from ..model.bspline import ClampedBSpline
+from ..model.machine import N_PARAM
+from ..problem import Problem
+from .layout import Layout
+
+ENERGY_COEFFS = {"absolute": (1.0, 1.0), "positive": (1.0, 0.0), "signed": (1.0, -1.0)}
+REACH_MARGIN = 1e-6   # the poses must exist with a little room: sqrt(0) has no derivative
+
+
+def check_compatible(spline: ClampedBSpline, nodes: int, problem: Problem) -> None:
+    """Raise unless ``problem`` has the structure (spline, number of nodes) an NLP was built for."""
+    t = problem.trajectory
+    if (t.control_points, t.degree) != (spline.n, spline.degree):
+        raise ProblemError("trajectory.control_points", t.control_points,
+                           f"the NLP was built for n={spline.n}, degree={spline.degree}")
+    if problem.transcription.nodes_per_span * spline.spans != nodes:
+        raise ProblemError("transcription.nodes_per_span", problem.transcription.nodes_per_span,
+                           "differs from the built NLP")
+
+
+def parameter_layout(n: int) -> Layout:
+    return Layout.of({"model": (1, N_PARAM), "start": (1, 3), "end": (1, 3), "K": (1, 3),
+                      "T0": (1, 1), "energy": (1, 2), "cp0": (3, n)})
+
+
+def parameter_values(problem: Problem, layout: Layout) -> np.ndarray:
+    """Numeric parameter vector of ``problem`` (layout of :func:`parameter_layout`)."""
+    p = np.zeros(layout.size)
+    p[layout.slice("model")] = problem.model_parameters
+    p[layout.slice("start")] = problem.start_rad
+    p[layout.slice("end")] = problem.end_rad
+    p[layout.slice("K")] = problem.objective.weights
+    p[layout.slice("T0")] = problem.trajectory.initial_time
+    p[layout.slice("energy")] = ENERGY_COEFFS[problem.objective.energy]
+    p[layout.slice("cp0")] = problem.initial_control_points_rad.ravel()
+    return p
+
+
+def bounds(problem: Problem, blocks: Layout, groups: Layout,
+           scales: dict[str, float]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(lbx, ubx, lbg, ubg) of ``problem``: every limit enters here, never in the graph."""
+    inf = np.inf
+    lbx, ubx = np.full(blocks.size, -inf), np.full(blocks.size, inf)
+    lim = problem.alpha_limits_rad
+    nfree = blocks.entries["cp"][1][1]
+    lbx[blocks.slice("cp")] = np.repeat(lim[:, 0], nfree)
+    ubx[blocks.slice("cp")] = np.repeat(lim[:, 1], nfree)
+    lbx[blocks.slice("Tt")], ubx[blocks.slice("Tt")] = problem.limits.time
+    for name in ("J", "pp", "pm"):
+        lbx[blocks.slice(name)] = 0.0
+    lbg, ubg = np.zeros(groups.size), np.zeros(groups.size)
+    lbg[groups.slice("jerk")] = -inf                  # +-D3 p / (Tt^3 J0) - J <= 0
+    N = groups.entries["torque"][1][1]
+    tq = problem.torque_limits / scales["torque"]
+    lbg[groups.slice("torque")] = np.repeat(tq[:, 0], N)
+    ubg[groups.slice("torque")] = np.repeat(tq[:, 1], N)
+    lo, hi = np.array(problem.geometry.stroke) / scales["stroke"]
+    lbg[groups.slice("stroke")], ubg[groups.slice("stroke")] = lo, hi
+    lbg[groups.slice("reach")], ubg[groups.slice("reach")] = REACH_MARGIN, inf
+    return lbx, ubx, lbg, ubg
