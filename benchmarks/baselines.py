@@ -12,8 +12,8 @@ import time
 import casadi as ca
 import numpy as np
 
-from capaman_nlp.nlp import build_nlp
-from capaman_nlp.verify import verify
+from capaman_nlp.planning.verify import verify
+from capaman_nlp.transcription import build_nlp
 
 
 def reduced_functions(nlp):

@@ -83,7 +83,7 @@ def compare(runs: int) -> list[str]:
 
 def scaling(runs: int) -> list[str]:
     from capaman_nlp import load_problem
-    from capaman_nlp.solver import Planner
+    from capaman_nlp.planning import Planner
 
     med = statistics.median
     pr = load_problem(ROOT / "problems" / "capaman_prototype.yaml")
@@ -96,8 +96,8 @@ def scaling(runs: int) -> list[str]:
                 pl = Planner(q, "complete")
                 sol = pl.solve()
                 b.append(pl.build_time)
-                s.append(sol.solver["solve_time_s"])
-                it.append(sol.solver["iterations"])
+                s.append(sol.solver.solve_time_s)
+                it.append(sol.solver.iterations)
                 f = sol.optimal.f
             rows.append((n, nps, med(b), med(s), med(it), f, sol.status))
     lines = ["## Scaling (prototype, complete model, from the initial trajectory, in-process, "

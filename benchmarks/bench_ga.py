@@ -13,8 +13,8 @@ import statistics
 from common import CASES, ROOT, timed_process  # noqa: E402,F401
 
 from capaman_nlp import GASettings, load_problem  # noqa: E402
-from capaman_nlp.seeding import run_ga  # noqa: E402
-from capaman_nlp.solver import Planner  # noqa: E402
+from capaman_nlp.planning import Planner  # noqa: E402
+from capaman_nlp.planning.seeding import run_ga  # noqa: E402
 
 
 def main() -> None:

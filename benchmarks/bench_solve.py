@@ -20,7 +20,7 @@ from pathlib import Path
 from common import CASES, ROOT, timed_process  # noqa: E402,F401
 
 from capaman_nlp import load_problem  # noqa: E402
-from capaman_nlp.solver import Planner  # noqa: E402
+from capaman_nlp.planning import Planner  # noqa: E402
 
 
 def main() -> None:
@@ -37,8 +37,8 @@ def main() -> None:
             pl = Planner(pr, model)
             s = pl.solve()
             builds.append(pl.build_time)
-            solves.append(s.solver["solve_time_s"])
-            iters.append(s.solver["iterations"])
+            solves.append(s.solver.solve_time_s)
+            iters.append(s.solver.iterations)
             t = time.perf_counter()
             other = pl.solve(pr.replace({"objective.weights": [0.5, 0.2, 0.3]}))
             resolves.append(time.perf_counter() - t)

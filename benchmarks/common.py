@@ -1,5 +1,6 @@
 """What the benchmark scripts share: the repository root on sys.path, the paper's four
-cases, and timing a whole process."""
+cases, and timing a whole process.
+"""
 from __future__ import annotations
 
 import subprocess
@@ -11,7 +12,7 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from capaman_nlp.paper import CASES  # noqa: E402,F401  (re-exported)
+from capaman_nlp.apps.paper import CASES  # noqa: E402,F401  (re-exported)
 
 
 def timed_process(cmd: list[str], ok_codes: tuple[int, ...] = (0, 3)) -> tuple[float, str]:

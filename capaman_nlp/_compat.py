@@ -13,7 +13,8 @@ import importlib.machinery
 import sys
 import types
 import warnings
-from typing import Any, Sequence
+from collections.abc import Sequence
+from typing import Any
 
 PACKAGE = "capaman_nlp"
 

@@ -8,13 +8,16 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Sequence
+from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
     from .problem import Problem
 
 DEFAULT_PROBLEM = "problems/capaman_prototype.yaml"
+MODELS = ("simplified", "complete")
+STARTS = ("initial", "ga", "multistart")
 EXIT_OK, EXIT_INPUT, EXIT_FAILED = 0, 2, 3
 
 
@@ -22,16 +25,25 @@ def _parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="python -m capaman_nlp",
                                  description="Optimal trajectory planning for the CaPaMan parallel manipulator.")
     sub = ap.add_subparsers(dest="command", required=True)
-
     ins = sub.add_parser("inspect", help="start/end poses and the initial trajectory's E, J and torques")
     ins.add_argument("--problem", default=DEFAULT_PROBLEM, help="problem YAML (default: %(default)s)")
+    _solve_parser(sub)
+    _study_parsers(sub)
+    _app_parsers(sub)
+    return ap
 
+
+def _quiet(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--quiet", action="store_true", help="print nothing but errors")
+
+
+def _solve_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     sol = sub.add_parser("solve", help="plan the optimal trajectory (eq. 15) and write the results")
     sol.add_argument("--problem", default=DEFAULT_PROBLEM, help="problem YAML (default: %(default)s)")
-    sol.add_argument("--model", choices=("simplified", "complete"), default="complete",
+    sol.add_argument("--model", choices=MODELS, default="complete",
                      help="inverse-dynamics model (default: %(default)s)")
     sol.add_argument("--out", default=None, help="output folder (default: results/<problem>-<model>/)")
-    sol.add_argument("--start", choices=("initial", "ga", "multistart"), default="ga",
+    sol.add_argument("--start", choices=STARTS, default="ga",
                      help="IPOPT's initial guess: the problem's initial trajectory, the GA's best "
                           "individual, or the --starts best distinct GA individuals (default: %(default)s)")
     sol.add_argument("--solver", choices=("ipopt", "ga"), default="ipopt",
@@ -47,41 +59,46 @@ def _parser() -> argparse.ArgumentParser:
     sol.add_argument("--nodes-per-span", type=int, default=None,
                      help="Gauss-Legendre nodes per knot span (default: the problem's)")
     sol.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
-    sol.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    _quiet(sol)
+
+
+def _study_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     sw = sub.add_parser("sweep", help="a parameter sweep or epsilon-constraint front from a study file")
     sw.add_argument("study", help="study YAML (see problems/studies/)")
     sw.add_argument("--workers", type=int, default=1, help="local processes (default: %(default)s)")
     sw.add_argument("--out", default=None, help="output folder (default: results/<study name>/)")
     sw.add_argument("--dask", default=None, metavar="ADDRESS",
-                    help="run the blocks on a Dask cluster (extra 'distributed')")
-    sw.add_argument("--quiet", action="store_true", help="print nothing but errors")
-
+                    help="run the blocks on a Dask cluster (extra 'distributed'; default: local)")
+    _quiet(sw)
     se = sub.add_parser("sensitivity", help="binding limits and df*/dp of the optimum")
     se.add_argument("--problem", default=DEFAULT_PROBLEM, help="problem YAML (default: %(default)s)")
-    se.add_argument("--model", choices=("simplified", "complete"), default="complete")
+    se.add_argument("--model", choices=MODELS, default="complete",
+                    help="inverse-dynamics model (default: %(default)s)")
     se.add_argument("--out", default=None, help="output folder (default: results/<problem>-<model>-sensitivity/)")
-    se.add_argument("--start", choices=("initial", "ga", "multistart"), default="ga")
-    se.add_argument("--rng-seed", type=int, default=0)
+    se.add_argument("--start", choices=STARTS, default="ga",
+                    help="IPOPT's initial guess, as for solve (default: %(default)s)")
+    se.add_argument("--rng-seed", type=int, default=0, help="seed of the GA (default: %(default)s)")
     se.add_argument("--key", action="append", default=None, metavar="DOTTED.KEY",
                     help="a parameter to differentiate by (repeatable; default: every number of the problem)")
-    se.add_argument("--quiet", action="store_true")
+    _quiet(se)
 
+
+def _app_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     pa = sub.add_parser("paper", help="redo the paper's four cases: report and figures")
     pa.add_argument("--out", default="results/paper", help="output folder (default: %(default)s)")
     pa.add_argument("--problems", default="problems", help="folder of the two machines' files (default: %(default)s)")
-    pa.add_argument("--rng-seed", type=int, default=0)
-    pa.add_argument("--quiet", action="store_true")
-
+    pa.add_argument("--rng-seed", type=int, default=0, help="seed of the GA (default: %(default)s)")
+    _quiet(pa)
     rp = sub.add_parser("replay", help="replay a solution's torques open-loop in MuJoCo (extra 'sim')")
     rp.add_argument("result", help="a solve output folder (with solution.json)")
-    rp.add_argument("--engine", choices=("mujoco",), default="mujoco")
+    rp.add_argument("--engine", choices=("mujoco",), default="mujoco", help="physics engine (default: %(default)s)")
     rp.add_argument("--dt", type=float, default=1e-4, help="time step [s] (default: %(default)s)")
     rp.add_argument("--out", default=None, help="output folder (default: RESULT/replay/)")
-    rp.add_argument("--quiet", action="store_true")
-    return ap
+    _quiet(rp)
 
 
 def cmd_replay(args: argparse.Namespace) -> int:
+    """``replay``: replay a solution folder in MuJoCo; exit 0 when it tracks."""
     from .exceptions import ProblemError
     from .sim.replay_report import replay_solution_dir
 
@@ -94,6 +111,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
 
 
 def cmd_paper(args: argparse.Namespace) -> int:
+    """``paper``: redo the paper's four cases and print the report."""
     from .apps.paper import run_paper
 
     out = run_paper(Path(args.problems), Path(args.out), rng_seed=args.rng_seed)
@@ -104,6 +122,7 @@ def cmd_paper(args: argparse.Namespace) -> int:
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
+    """``sweep``: run a study file; exit 0 when any point solved."""
     from .exceptions import ProblemError
     from .studies import load_study, sweep
 
@@ -132,6 +151,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def cmd_sensitivity(args: argparse.Namespace) -> int:
+    """``sensitivity``: solve, then write df*/dtheta and the binding limits."""
     from .reports.sensitivity_files import write_sensitivity
     from .studies.sensitivities import sensitivity
 
@@ -145,18 +165,20 @@ def cmd_sensitivity(args: argparse.Namespace) -> int:
     return EXIT_OK if sol.ok else EXIT_FAILED
 
 
-def _load(path: str) -> "Problem":
+def _load(path: str) -> Problem:
     from .problem import load_problem
     return load_problem(path)
 
 
 def cmd_inspect(args: argparse.Namespace) -> int:
+    """``inspect``: poses and the initial trajectory of a problem."""
     from .apps.overview import overview
     print(overview(_load(args.problem)))
     return EXIT_OK
 
 
 def cmd_solve(args: argparse.Namespace) -> int:
+    """``solve``: plan, verify and write the result folder; exit 0 only for a verified plan."""
     from .exceptions import ProblemError
     from .planning.ga import GASettings
     from .planning.options import SolveOptions

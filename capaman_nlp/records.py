@@ -254,7 +254,7 @@ class Sensitivity:
 
     @property
     def elasticity(self) -> float:
-        """theta df*/dtheta (divide by f* for the relative elasticity)."""
+        """Theta df*/dtheta (divide by f* for the relative elasticity)."""
         return self.value * self.df_dp
 
     def to_dict(self) -> dict[str, Any]:

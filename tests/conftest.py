@@ -40,7 +40,8 @@ def base_dict(**over) -> dict:
 
 def random_machine(seed: int):
     """A machine unlike the paper's two (other sizes, unequal r_p / r_b, heavy legs),
-    with a start and end pose drawn until reachable and within its stroke."""
+    with a start and end pose drawn until reachable and within its stroke.
+    """
     rng = np.random.default_rng(seed)
     b = rng.uniform(0.05, 0.5)
     geo = {"a": float(rng.uniform(1.5, 3.0) * b), "b": float(b), "h": float(rng.uniform(0.5, 2.0) * b),

@@ -3,13 +3,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import reachable_angles
 
 from capaman_nlp import actuator_torques, newton_euler_torques, platform_motion
 from capaman_nlp.model.bspline import ClampedBSpline, evaluate
 from capaman_nlp.model.dynamics import potential_energy
 from capaman_nlp.model.sampling import energy
-
-from conftest import reachable_angles
 
 MODELS = ("simplified", "complete")
 
@@ -18,7 +17,8 @@ MODELS = ("simplified", "complete")
 
 def test_statics_by_hand(machine):
     """At rest, z_P = mean(z_i) gives tau_i = (M g b / 3) cos(alpha_i) for the platform;
-    the legs add b g cos(alpha_i) (m_b + m_c + m_h) (two cranks with centres at b/2)."""
+    the legs add b g cos(alpha_i) (m_b + m_c + m_h) (two cranks with centres at b/2).
+    """
     m, g, b = machine.masses, machine.gravity, machine.geometry.b
     zero = np.zeros(3)
     for a in reachable_angles(machine, np.random.default_rng(3), 10):
@@ -102,7 +102,7 @@ def kinetic_energy(problem, model, a, da):
 
 @pytest.mark.parametrize("model", MODELS)
 def test_instantaneous_power_equals_rate_of_total_energy(machine, model):
-    """tau . alpha' = d/dt (T + V) at any instant of any motion (not only rest-to-rest)."""
+    """Tau . alpha' = d/dt (T + V) at any instant of any motion (not only rest-to-rest)."""
     rng = np.random.default_rng(8)
     h = 1e-5
     for a in reachable_angles(machine, rng, 5):

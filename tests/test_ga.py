@@ -1,5 +1,6 @@
 """The GA: determinism, bounds, feasibility on the paper problems, GA + IPOPT, and a
-multi-modal test function where the GA seed finds the global minimum."""
+multi-modal test function where the GA seed finds the global minimum.
+"""
 from __future__ import annotations
 
 import subprocess
@@ -8,13 +9,12 @@ import sys
 import casadi as ca
 import numpy as np
 import pytest
+from conftest import ROOT
 
 from capaman_nlp import GASettings, ProblemError, solution_dict, solve
 from capaman_nlp.planning.ga import GeneticAlgorithm, rank_order
-from capaman_nlp.transcription import build_nlp
 from capaman_nlp.planning.seeding import CapamanGA, distinct_starts, run_ga
-
-from conftest import ROOT
+from capaman_nlp.transcription import build_nlp
 
 SMALL = GASettings(population=40, generations=25)
 
@@ -88,7 +88,8 @@ def test_multistart_lists_every_start(proto):
 
 class Rastrigin:
     """f(z) = 10 d + sum(z^2 - 10 cos(2 pi z)) on [-5.12, 5.12]^d: global minimum 0 at 0,
-    a local minimum near every integer point."""
+    a local minimum near every integer point.
+    """
 
     def __init__(self, d: int = 2) -> None:
         z = ca.MX.sym("z", d)

@@ -4,13 +4,12 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 import pytest
+from conftest import random_machine, reachable_angles
 from scipy.optimize import fsolve
 from scipy.spatial.transform import Rotation
 
 from capaman_nlp import platform_motion, platform_pose
 from capaman_nlp.model.kinematics import E3, N_AXES, T_AXES, U_AXES
-
-from conftest import random_machine, reachable_angles
 
 
 def leg_tops(problem, alpha, s):
@@ -37,7 +36,8 @@ def test_closure_residual(machine):
 
 def test_against_root_finding_of_the_closure_equations(machine):
     """Solve H_leg(alpha, s) = P + r_p R(rotvec) u_i for (P, rotvec, s) with fsolve,
-    continued from the home pose (alpha = 90 deg) in small steps: no closed form used."""
+    continued from the home pose (alpha = 90 deg) in small steps: no closed form used.
+    """
     g = machine.geometry
     home = np.radians([90.0, 90.0, 90.0])
     # at home the platform is level and centred: P = (0, 0, b + h), R = I, s = r_p - r_b

@@ -4,8 +4,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from capaman_nlp.transcription import build_nlp
 from capaman_nlp.model.sampling import energy, max_jerk
+from capaman_nlp.transcription import build_nlp
 
 
 @pytest.fixture(scope="module", params=["simplified", "complete"])
@@ -78,7 +78,8 @@ def test_parameters_enter_without_rebuild(built, proto):
 
 def test_custom_node_jacobian_equals_plain_ad(proto):
     """The limited-memory build hands CasADi a block-assembled Jacobian of the nodes;
-    it must be the Jacobian of the constraints, to round-off, everywhere."""
+    it must be the Jacobian of the constraints, to round-off, everywhere.
+    """
     import casadi as ca
 
     fast = build_nlp(proto, "complete", hessian="limited-memory")

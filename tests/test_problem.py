@@ -7,10 +7,9 @@ import sys
 
 import numpy as np
 import pytest
+from conftest import PROBLEMS, ROOT, base_dict
 
 from capaman_nlp import ProblemError, UnreachablePoseError, load_problem, problem_from_dict
-
-from conftest import PROBLEMS, ROOT, base_dict
 
 
 def test_shipped_problems_match_the_paper(proto, robust):

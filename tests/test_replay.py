@@ -1,5 +1,6 @@
 """MuJoCo replay (extra 'sim'; skipped without it): the MJCF matches the model, a static
-hold stays put, the complete-model plan tracks, the wrong model does not."""
+hold stays put, the complete-model plan tracks, the wrong model does not.
+"""
 from __future__ import annotations
 
 import json
@@ -11,11 +12,11 @@ import pytest
 
 mujoco = pytest.importorskip("mujoco")
 
+from conftest import ROOT, random_machine, reachable_angles  # noqa: E402
+
 from capaman_nlp import actuator_torques, platform_pose, save_solution, solve  # noqa: E402
 from capaman_nlp.sim.replay import Replay, replay  # noqa: E402
 from capaman_nlp.sim.replay_report import TOLERANCE_DEG  # noqa: E402
-
-from conftest import ROOT, random_machine, reachable_angles  # noqa: E402
 
 
 @pytest.fixture(scope="module")
@@ -86,8 +87,9 @@ def test_cli_replay(plan, tmp_path):
 
 
 def mujoco_inverse_dynamics(sim, problem, a, da, dda):
-    """tau = J^T (M qacc + bias) with MuJoCo's mass matrix and bias forces, J = dqvel/dalpha'
-    from MODEL.md's kinematics: virtual power on MuJoCo's own model of every body."""
+    """Tau = J^T (M qacc + bias) with MuJoCo's mass matrix and bias forces, J = dqvel/dalpha'
+    from MODEL.md's kinematics: virtual power on MuJoCo's own model of every body.
+    """
     from capaman_nlp.model.kinematics import platform_motion
     m, d = sim.model, sim.data
     sim.set_state(a, da)

@@ -2,12 +2,11 @@
 from __future__ import annotations
 
 import pytest
+from conftest import PROBLEMS
 
 from capaman_nlp import load_problem, sensitivity, solve
 from capaman_nlp.apps.paper import CASES
 from capaman_nlp.planning import Planner
-
-from conftest import PROBLEMS
 
 pytestmark = pytest.mark.slow
 
@@ -24,7 +23,8 @@ def test_paper_cases_ga_defaults(name, model):
 
 def test_every_default_sensitivity_against_resolves(proto):
     """Every number of the prototype problem, central differences of re-solves (one-sided
-    where a side is invalid, e.g. the plate inertia at its triangle-inequality edge)."""
+    where a side is invalid, e.g. the plate inertia at its triangle-inequality edge).
+    """
     problem = proto.replace({"limits.time": [0.1, 0.25]})
     sol, sens = sensitivity(problem, "complete", start="initial")
     planner = Planner(problem, "complete")

@@ -1,5 +1,6 @@
 """Solving: feasibility on the fine grid, the behaviour of the weights, infeasibility,
-quadrature accuracy, re-solving one built NLP, result files and the CLI."""
+quadrature accuracy, re-solving one built NLP, result files and the CLI.
+"""
 from __future__ import annotations
 
 import csv
@@ -9,11 +10,10 @@ import sys
 
 import numpy as np
 import pytest
+from conftest import PROBLEMS, ROOT
 
 from capaman_nlp import Planner, save_solution, solution_dict, solve
 from capaman_nlp.model.sampling import fine_grid, sample
-
-from conftest import PROBLEMS, ROOT
 
 
 @pytest.fixture(scope="module")
@@ -66,7 +66,8 @@ def test_torque_limit_below_holding_torque_is_infeasible(planner, proto):
 
 def test_tightening_keeps_torque_inside_between_nodes(robust):
     """Time-optimal motion of the robust machine rides its torque limits: the node bounds
-    are tightened until the 1 kHz grid is inside too."""
+    are tightened until the 1 kHz grid is inside too.
+    """
     pl = Planner(robust, "complete")
     s = pl.solve(robust.replace({"objective.weights": [0, 1, 0]}))
     assert s.ok

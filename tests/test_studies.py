@@ -1,5 +1,6 @@
 """Studies: sensitivities against finite differences of re-solves, sweeps (workers,
-resume, Dask), epsilon-constraint fronts and study-file validation."""
+resume, Dask), epsilon-constraint fronts and study-file validation.
+"""
 from __future__ import annotations
 
 import json
@@ -143,9 +144,10 @@ def test_cli_sweep_and_sensitivity(tmp_path):
 
 
 def test_sensitivities_obey_scaling_invariants(robust):
-    """f is homogeneous of degree 1 in the weights: sum_k K_k df*/dK_k = f* (Euler); and
+    """F is homogeneous of degree 1 in the weights: sum_k K_k df*/dK_k = f* (Euler); and
     scaling every mass (with the plate inertia that follows it) scales every torque, so
-    E/E0 and f* do not change: sum_m m df*/dm = 0."""
+    E/E0 and f* do not change: sum_m m df*/dm = 0.
+    """
     sol, sens = sensitivity(robust, "complete", start="initial")
     by = {s.key: s for s in sens}
     euler = sum(by[f"objective.weights.{k}"].elasticity for k in range(3))

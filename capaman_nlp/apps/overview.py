@@ -1,7 +1,7 @@
 """Text overview of a problem (the ``inspect`` command): poses and the initial trajectory."""
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -21,6 +21,7 @@ def average_abs_torque(problem: Problem, model: str, control_points: np.ndarray,
 
 
 def pose_lines(problem: Problem, label: str, alpha_deg: Sequence[float]) -> list[str]:
+    """Lines of ``inspect`` for one pose: angles, P [mm], tilt [deg], strokes [mm]."""
     P, R, s = platform_pose(problem, np.radians(alpha_deg))
     tilt = np.degrees(np.arccos(np.clip(R[2, 2], -1.0, 1.0)))
     lines = [f"{label}: alpha = {list(alpha_deg)} deg",
@@ -34,7 +35,8 @@ def pose_lines(problem: Problem, label: str, alpha_deg: Sequence[float]) -> list
 
 def overview(problem: Problem) -> str:
     """Start and end poses, and E, J and the average |tau| per leg of the initial trajectory
-    for both models (the analogue of the paper's Table 7)."""
+    for both models (the analogue of the paper's Table 7).
+    """
     t = problem.trajectory
     lines = [f"problem {problem.name}: {t.control_points} control points, degree {t.degree}, "
              f"T0 = {t.initial_time} s, energy = {problem.objective.energy} work"]

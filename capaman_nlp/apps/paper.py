@@ -62,7 +62,7 @@ def run_paper(problems: Path, out: Path, rng_seed: int = 0) -> Path:
     return out
 
 
-def _avg(sol, initial: bool) -> np.ndarray:
+def _avg(sol: Solution, initial: bool) -> np.ndarray:
     pr = sol.problem
     if initial:
         return average_abs_torque(pr, sol.model, pr.initial_control_points_rad, pr.trajectory.initial_time)
@@ -70,6 +70,7 @@ def _avg(sol, initial: bool) -> np.ndarray:
 
 
 def report(sols: dict[tuple[str, str], Solution]) -> str:
+    """``report.md``: our numbers beside the paper's Tables 2, 3, 5, 6 and 7."""
     L = ["# The paper's study, redone", "",
          "Produced by `python -m capaman_nlp paper`. Four cases: the CaPaMan prototype and the robust "
          "hypothetical machine, each with the simplified (platform only) and the complete (every body) "
@@ -112,6 +113,7 @@ def report(sols: dict[tuple[str, str], Solution]) -> str:
 
 
 def discussion(sols: dict[tuple[str, str], Solution]) -> list[str]:
+    """The report's last section: what agrees with the paper, what differs, and why."""
     out = []
     for name in ("capaman_prototype", "robust_hypothetical"):
         s, c = sols[(name, "simplified")], sols[(name, "complete")]

@@ -54,7 +54,8 @@ class ClampedBSpline:
 
     def _diff_matrix(self, degree: int) -> np.ndarray:
         """D_degree: control points of the derivative of a degree-``degree`` spline on the
-        same knot vector (with one fewer clamp at each end)."""
+        same knot vector (with one fewer clamp at each end).
+        """
         t = self.knots
         n = self.n - (self.degree - degree)           # control points at this degree
         off = self.degree - degree                     # knots dropped at each end
@@ -124,7 +125,7 @@ class ClampedBSpline:
 
 def evaluate(spline: ClampedBSpline, control_points: np.ndarray, travel_time: float,
              t: np.ndarray) -> list[np.ndarray]:
-    """alpha and its time derivatives 1..3 at times ``t`` [s].
+    """Alpha and its time derivatives 1..3 at times ``t`` [s].
 
     Args:
         control_points: (3, n) [rad]; travel_time: Tt [s]; t: (N,) times in [0, Tt].

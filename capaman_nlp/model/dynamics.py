@@ -18,15 +18,14 @@ tau_Pi = b (F_iz cos alpha_i - F_iy sin alpha_i) (virtual work of the massless l
 """
 from __future__ import annotations
 
-from functools import lru_cache
+from functools import cache
 from typing import Any
 
 import casadi as ca
 import numpy as np
 
 from ..exceptions import ProblemError
-from .kinematics import (E3, N_AXES, T_AXES, U_AXES, angular_velocity, platform_pose,
-                         pose_expressions, time_derivatives)
+from .kinematics import E3, N_AXES, T_AXES, U_AXES, angular_velocity, platform_pose, pose_expressions, time_derivatives
 from .machine import N_PARAM, parameters_of, unpack
 
 MODELS = ("simplified", "complete")
@@ -107,23 +106,24 @@ def newton_euler_expressions(alpha: Any, dalpha: Any, ddalpha: Any, p: Any) -> t
     return tau, F
 
 
-@lru_cache(maxsize=None)
+@cache
 def torque_function(model: str) -> ca.Function:
     """``tau(alpha[3], dalpha[3], ddalpha[3], p[13]) -> tau[3]`` as an SX Function [N m]."""
     check_model(model)
     x = [ca.SX.sym(n, 3) for n in ("alpha", "dalpha", "ddalpha")]
     p = ca.SX.sym("p", N_PARAM)
-    return ca.Function(f"tau_{model}", [*x, p], [torque_expressions(*x, p, model)],
+    return ca.Function(f"tau_{model}", [*x, p], [torque_expressions(x[0], x[1], x[2], p, model)],
                        ["alpha", "dalpha", "ddalpha", "p"], ["tau"])
 
 
-@lru_cache(maxsize=None)
+@cache
 def newton_euler_function() -> ca.Function:
     """``ne(alpha, dalpha, ddalpha, p) -> (tau_P[3], F[6])``, the paper's route (a symbolic
-    6 x 6 linear solve on SX)."""
+    6 x 6 linear solve on SX).
+    """
     x = [ca.SX.sym(n, 3) for n in ("alpha", "dalpha", "ddalpha")]
     p = ca.SX.sym("p", N_PARAM)
-    tau, F = newton_euler_expressions(*x, p)
+    tau, F = newton_euler_expressions(x[0], x[1], x[2], p)
     return ca.Function("newton_euler", [*x, p], [tau, F],
                        ["alpha", "dalpha", "ddalpha", "p"], ["tau", "F"])
 

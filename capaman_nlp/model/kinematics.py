@@ -25,7 +25,7 @@ serves every machine and parametric sensitivities come for free.
 """
 from __future__ import annotations
 
-from functools import lru_cache
+from functools import cache
 from typing import Any
 
 import casadi as ca
@@ -89,7 +89,7 @@ def pose_expressions(alpha: Any, p: Any) -> tuple[Any, Any, Any, Any]:
     Rz = ca.vertcat(ca.horzcat(ct, -st, 0), ca.horzcat(st, ct, 0), ca.horzcat(0, 0, 1))
     R = ca.mtimes(Rz, Q)
     RU = ca.mtimes(R, ca.DM(U_AXES))                       # columns R u_i
-    pxy = 0
+    pxy: Any = 0
     for i in range(3):
         ti = ca.DM(T_AXES[:, i])
         pxy = pxy + ti * (y[i] - rp * ca.dot(ti, RU[:, i]))
@@ -116,7 +116,8 @@ def angular_velocity(R: Any, q: Any, dq: Any) -> Any:
 
 def motion_expressions(alpha: Any, dalpha: Any, ddalpha: Any, p: Any) -> dict[str, Any]:
     """Platform position, velocity, acceleration [m, m/s, m/s^2], R, angular velocity and
-    acceleration [rad/s, rad/s^2] in the world frame, strokes and their rates."""
+    acceleration [rad/s, rad/s^2] in the world frame, strokes and their rates.
+    """
     P, R, s, reach = pose_expressions(alpha, p)
     v, a = time_derivatives(P, alpha, dalpha, ddalpha)
     ds, dds = time_derivatives(s, alpha, dalpha, ddalpha)
@@ -127,7 +128,7 @@ def motion_expressions(alpha: Any, dalpha: Any, ddalpha: Any, p: Any) -> dict[st
 
 
 # ------------------------------------------------------------------ cached functions
-@lru_cache(maxsize=None)
+@cache
 def pose_function() -> ca.Function:
     """``pose(alpha[3], p[13]) -> (P[3], R[3x3], s[3], reach[2])`` as an SX Function."""
     alpha, p = ca.SX.sym("alpha", 3), ca.SX.sym("p", N_PARAM)
@@ -136,7 +137,7 @@ def pose_function() -> ca.Function:
                        ["alpha", "p"], ["P", "R", "s", "reach"])
 
 
-@lru_cache(maxsize=None)
+@cache
 def motion_function() -> ca.Function:
     """``motion(alpha, dalpha, ddalpha, p) -> (P, v, a, R, omega, domega, s, ds, dds)``."""
     alpha, dalpha, ddalpha = (ca.SX.sym(n, 3) for n in ("alpha", "dalpha", "ddalpha"))

@@ -43,3 +43,10 @@ def parameters_of(machine: Any) -> np.ndarray:
 def unpack(p: Any) -> dict[str, Any]:
     """Name the entries of a parameter vector (numeric or symbolic)."""
     return {name: p[i] for i, name in enumerate(PARAM_NAMES)}
+
+
+def plate_inertia(mass: float, radius: float) -> tuple[float, float, float]:
+    """Principal inertia [kg m^2] of a thin uniform equilateral plate of circumradius
+    ``radius`` [m]: M r^2 (1/8, 1/8, 1/4) (the default platform, docs/model.md).
+    """
+    return (mass * radius * radius / 8, mass * radius * radius / 8, mass * radius * radius / 4)

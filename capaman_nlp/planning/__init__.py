@@ -1,5 +1,6 @@
 """The planning layer: IPOPT on a built NLP, fine-grid verification, the GA seed and the
-strategies behind ``solve``."""
+strategies behind ``solve``.
+"""
 from .ga import GASettings, GeneticAlgorithm
 from .ipopt import Planner
 from .options import SolveOptions

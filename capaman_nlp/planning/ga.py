@@ -20,8 +20,9 @@ drawn with probability q' (1 - q)^(r - 1), q' = q / (1 - (1 - q)^P).
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field, fields
-from typing import Callable, Protocol
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -45,7 +46,8 @@ class BatchProblem(Protocol):
 class GASettings:
     """GAOT's defaults: population 80, 100 generations, q = 0.08, crossovers
     arith/heuristic/simple twice each (heuristic: 3 retries), mutations boundary 4,
-    multi-non-uniform 6, non-uniform 4, uniform 4 (b = 3), elitism."""
+    multi-non-uniform 6, non-uniform 4, uniform 4 (b = 3), elitism.
+    """
 
     population: int = 80
     generations: int = 100
@@ -79,7 +81,7 @@ class GASettings:
                                f"must be >= the {changed} individuals the operators change per generation")
 
     @classmethod
-    def from_strings(cls, items: list[str], **base) -> "GASettings":
+    def from_strings(cls, items: list[str], **base: Any) -> GASettings:
         """Settings from ``KEY=VALUE`` strings (the CLI's ``--ga-option``)."""
         kinds = {f.name: f.type for f in fields(cls)}
         kw = dict(base)
@@ -114,9 +116,11 @@ class GAResult:
 
     @property
     def feasible(self) -> bool:
+        """The best individual violates no constraint."""
         return self.violation <= 0.0
 
-    def summary(self) -> dict:
+    def summary(self) -> dict[str, Any]:
+        """Plain data of the run, without the final population."""
         d = {k: v for k, v in asdict(self).items() if k not in ("population", "pop_f", "pop_violation")}
         d["best"] = self.best.tolist()
         d["feasible"] = self.feasible
@@ -132,7 +136,8 @@ def rank_order(f: np.ndarray, violation: np.ndarray) -> np.ndarray:
 
 class GeneticAlgorithm:
     """Run the GA of the module doc; ``progress(gen, best_f, feasible_share, elapsed)``
-    is called once per generation when given."""
+    is called once per generation when given.
+    """
 
     def __init__(self, settings: GASettings | None = None) -> None:
         self.settings = settings or GASettings()
@@ -141,7 +146,11 @@ class GeneticAlgorithm:
             initial: np.ndarray | None = None,
             progress: Callable[[int, float, float, float], None] | None = None) -> GAResult:
         """Minimise ``problem``; ``initial`` (k, nz) individuals are put in the first
-        population (the rest uniform in the bounds)."""
+        population (the rest uniform in the bounds).
+
+        Long because one generation (selection, operators, batch evaluation, elitism,
+        history) reads best as one loop, in the order of GAOT's ``ga.m``.
+        """
         s = self.settings
         lo, hi = np.asarray(problem.lower, float), np.asarray(problem.upper, float)
         P, nz = s.population, len(lo)
@@ -149,7 +158,7 @@ class GeneticAlgorithm:
         eval_time = [0.0]
         n_evals = [0]
 
-        def evaluate(Z):
+        def evaluate(Z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             t = time.perf_counter()
             f, v = problem.evaluate(Z)
             eval_time[0] += time.perf_counter() - t
@@ -164,7 +173,7 @@ class GeneticAlgorithm:
             k = min(len(initial), P)
             pop[:k] = np.clip(np.asarray(initial, float)[:k], lo, hi)
         f, v = evaluate(pop)
-        hist = {"best_f": [], "mean_f": [], "feasible_share": [], "best_violation": []}
+        hist: dict[str, list[float]] = {"best_f": [], "mean_f": [], "feasible_share": [], "best_violation": []}
         qq = s.selection_q / (1.0 - (1.0 - s.selection_q) ** P)
         probs = qq * (1.0 - s.selection_q) ** np.arange(P)
         cum = np.cumsum(probs)
@@ -215,7 +224,9 @@ class GeneticAlgorithm:
                         time_s=time.perf_counter() - t_start, eval_time_s=eval_time[0])
 
     # ------------------------------------------------------------------ operators
-    def _crossover(self, op, p1, p2, a, b, f, v, lo, hi, rng):
+    def _crossover(self, op: str, p1: np.ndarray, p2: np.ndarray, a: int, b: int, f: np.ndarray,
+                   v: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+                   rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
         if op == "arith":                      # GAOT arithXover
             r = rng.random()
             return r * p1 + (1 - r) * p2, (1 - r) * p1 + r * p2
@@ -230,7 +241,8 @@ class GeneticAlgorithm:
                 return c, good.copy()
         return good.copy(), good.copy()
 
-    def _mutate(self, op, x, lo, hi, gen, rng):
+    def _mutate(self, op: str, x: np.ndarray, lo: np.ndarray, hi: np.ndarray, gen: int,
+                rng: np.random.Generator) -> np.ndarray:
         x = x.copy()
         j = rng.integers(len(x))
         if op == "uniform":                    # GAOT unifMutation

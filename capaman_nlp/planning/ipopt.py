@@ -23,7 +23,7 @@ import numpy as np
 
 from ..exceptions import ProblemError, SolverError
 from ..problem import Problem
-from ..records import IpoptInfo, IpoptPass, KKTPoint, Solution, SolverInfo, Status, Verification
+from ..records import ActiveConstraint, IpoptInfo, IpoptPass, KKTPoint, Solution, SolverInfo, Status, Verification
 from ..transcription import NLP, build_nlp, parameter_values
 from .active import active_constraints
 from .verify import verify
@@ -137,7 +137,8 @@ class Planner:
              refine: int, jerk_max: float | None, passes: list[IpoptPass] | None = None,
              iters: int = 0) -> IpoptRun:
         """IPOPT, then the fine-grid check, tightening node bounds and warm-starting again
-        while only torque/stroke limits are left between nodes (at most ``refine`` times)."""
+        while only torque/stroke limits are left between nodes (at most ``refine`` times).
+        """
         p, lbx, ubx, lbg, ubg, x0 = nlp.with_problem(problem)
         check_reference(problem, nlp.reference(p))
         if jerk_max is not None:
@@ -170,9 +171,10 @@ class Planner:
 
     def solution(self, problem: Problem, control_points: np.ndarray, travel_time: float,
                  status: Status, solver_info: SolverInfo, verification: Verification | None = None,
-                 active: list | None = None) -> Solution:
+                 active: list[ActiveConstraint] | None = None) -> Solution:
         """A :class:`~capaman_nlp.records.Solution` for any trajectory of this NLP's
-        structure (verified here when ``verification`` is not given)."""
+        structure (verified here when ``verification`` is not given).
+        """
         nlp = self.nlp
         if verification is None:
             x = nlp.pack(control_points, travel_time, nlp.with_problem(problem)[0])
@@ -189,7 +191,8 @@ class Planner:
 
 def check_reference(problem: Problem, reference: tuple[float, float]) -> None:
     """E0 and J0 normalise f: they must not vanish. Warn about the signed energy, whose
-    integral is the potential-energy change for every rest-to-rest motion."""
+    integral is the potential-energy change for every rest-to-rest motion.
+    """
     E0, J0 = reference
     mode = problem.objective.energy
     if mode == "signed":

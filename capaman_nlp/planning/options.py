@@ -61,7 +61,7 @@ class SolveOptions:
         if self.ga is None:
             object.__setattr__(self, "ga", GASettings())
 
-    def replace(self, **changes: Any) -> "SolveOptions":
+    def replace(self, **changes: Any) -> SolveOptions:
         """A copy with some options changed (validated again)."""
         return dataclasses.replace(self, **changes)
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import os
 import sys
-from typing import Callable
+from collections.abc import Callable
 
 import casadi as ca
 import numpy as np
@@ -54,6 +54,7 @@ class CapamanGA:
         return self._maps[k]
 
     def to_z(self, control_points: np.ndarray, travel_time: float) -> np.ndarray:
+        """The GA's design vector (free control points [rad], Tt [s]) of a trajectory."""
         return np.append(np.asarray(control_points)[:, 2:-2].ravel(), travel_time)
 
     def to_guess(self, z: np.ndarray) -> tuple[np.ndarray, float]:
@@ -90,7 +91,8 @@ def terminal_progress(label: str = "GA") -> Progress | None:
 def run_ga(nlp: NLP, problem: Problem, settings: GASettings | None = None, seed: int = 0,
            progress: Progress | None = None) -> tuple[CapamanGA, GAResult]:
     """Run the GA on ``problem`` (with the NLP's structure); the initial trajectory is one
-    member of the first population. Bit-for-bit repeatable for a given ``seed``."""
+    member of the first population. Bit-for-bit repeatable for a given ``seed``.
+    """
     adapter = CapamanGA(nlp, problem)
     rng = np.random.default_rng(seed)
     result = GeneticAlgorithm(settings).run(adapter, rng, initial=adapter.z0[None, :], progress=progress)
@@ -101,7 +103,8 @@ def run_ga(nlp: NLP, problem: Problem, settings: GASettings | None = None, seed:
 
 def distinct_starts(adapter: CapamanGA, result: GAResult, count: int, tol: float = 1e-3) -> list[np.ndarray]:
     """Up to ``count`` individuals of the final population, best first, each at least
-    ``tol`` (in bound-normalised units, infinity norm) from those already taken."""
+    ``tol`` (in bound-normalised units, infinity norm) from those already taken.
+    """
     span = np.where(adapter.upper > adapter.lower, adapter.upper - adapter.lower, 1.0)
     picked: list[np.ndarray] = []
     for z, v in zip(result.population, result.pop_violation):

@@ -19,6 +19,7 @@ from .ipopt import Planner
 from .options import SolveOptions
 from .seeding import CapamanGA, distinct_starts, run_ga
 
+
 def solve(problem: Problem, model: str = "complete", options: SolveOptions | None = None,
           **overrides: Any) -> Solution:
     """Plan the optimal trajectory of ``problem`` (eq. 15).
@@ -37,7 +38,8 @@ def solve(problem: Problem, model: str = "complete", options: SolveOptions | Non
 def solve_with_planner(problem: Problem, model: str = "complete", options: SolveOptions | None = None,
                        **overrides: Any) -> tuple[Planner, Solution]:
     """:func:`solve`, also returning the :class:`~.ipopt.Planner` it built (to re-solve or
-    to take sensitivities without building again)."""
+    to take sensitivities without building again).
+    """
     opts = (options or SolveOptions()).replace(**overrides) if overrides else (options or SolveOptions())
     planner = Planner(problem, model, hessian=opts.hessian, nodes_per_span=opts.nodes_per_span,
                       ipopt=opts.ipopt)
@@ -99,7 +101,8 @@ def _verified_ga_plan(planner: Planner, problem: Problem, adapter: CapamanGA, re
                       info: GAInfo) -> Solution:
     """The GA's plan: its best individual, or, when that one leaves a torque or stroke
     limit between the constraint points (the GA sees the limits only there), the best of
-    the next feasible individuals that passes the fine-grid verification."""
+    the next feasible individuals that passes the fine-grid verification.
+    """
     status = Status.FEASIBLE if res.feasible else Status.INFEASIBLE
     best = planner.solution(problem, *adapter.to_guess(res.best), status=status, solver_info=info)
     if best.ok or not res.feasible:

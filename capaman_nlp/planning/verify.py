@@ -26,7 +26,8 @@ def _excess(v: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
 def verify(problem: Problem, model: str, control_points: np.ndarray, travel_time: float,
            energy_quadrature: float, rate: float = RATE) -> Verification:
     """Check every limit and end condition on a ``rate`` grid; compare E there to the
-    NLP's quadrature value (relative difference must be within ``TOL['energy_rel']``)."""
+    NLP's quadrature value (relative difference must be within ``TOL['energy_rel']``).
+    """
     S = sample(problem, model, control_points, travel_time, fine_grid(travel_time, rate),
                problem.trajectory.degree)
     lim = problem.alpha_limits_rad

@@ -1,8 +1,17 @@
 """The problem layer: validated problem data, YAML reading and the pose checks."""
 from .poses import pose_check
 from .reader import load_problem
-from .schema import (Geometry, Limits, Masses, Objective, Problem, TrajectorySpec, Transcription,
-                     plate_inertia, problem_from_dict)
+from .schema import (
+                     Geometry,
+                     Limits,
+                     Masses,
+                     Objective,
+                     Problem,
+                     TrajectorySpec,
+                     Transcription,
+                     plate_inertia,
+                     problem_from_dict,
+)
 
 __all__ = ["Geometry", "Limits", "Masses", "Objective", "Problem", "TrajectorySpec", "Transcription",
            "load_problem", "pose_check", "plate_inertia", "problem_from_dict"]

@@ -1,11 +1,14 @@
 """Validators of problem values: each returns the clean value or raises one
-:class:`~capaman_nlp.exceptions.ProblemError` naming the dotted key and the value."""
+:class:`~capaman_nlp.exceptions.ProblemError` naming the dotted key and the value.
+"""
 from __future__ import annotations
 
 import math
-from typing import Any, Mapping, Sequence
+from collections.abc import Mapping, Sequence
+from typing import Any
 
 from ..exceptions import ProblemError
+
 
 def number(key: str, value: Any, *, positive: bool = False, nonneg: bool = False) -> float:
     """A finite real number (bools are rejected: YAML ``yes`` is not a length)."""
@@ -22,6 +25,7 @@ def number(key: str, value: Any, *, positive: bool = False, nonneg: bool = False
 
 
 def integer(key: str, value: Any, minimum: int) -> int:
+    """An integer >= ``minimum`` (bools are rejected)."""
     if isinstance(value, bool) or not isinstance(value, int):
         raise ProblemError(key, value, "must be an integer")
     if value < minimum:
@@ -30,6 +34,7 @@ def integer(key: str, value: Any, minimum: int) -> int:
 
 
 def vector(key: str, value: Any, length: int, **kw: bool) -> tuple[float, ...]:
+    """A list of ``length`` numbers, each checked as :func:`number`."""
     if not isinstance(value, (list, tuple)) or len(value) != length:
         raise ProblemError(key, value, f"must be a list of {length} numbers")
     return tuple(number(f"{key}.{i}", v, **kw) for i, v in enumerate(value))
@@ -45,7 +50,8 @@ def interval(key: str, value: Any, **kw: bool) -> tuple[float, float]:
     return lo, hi
 
 
-def mapping(key: str, value: Any, allowed: Sequence[str], required: Sequence[str]) -> dict:
+def mapping(key: str, value: Any, allowed: Sequence[str], required: Sequence[str]) -> dict[str, Any]:
+    """A mapping with only ``allowed`` keys and every ``required`` one."""
     if not isinstance(value, Mapping):
         raise ProblemError(key, value, "must be a mapping")
     for k in value:
@@ -57,3 +63,25 @@ def mapping(key: str, value: Any, allowed: Sequence[str], required: Sequence[str
             name = f"{key}.{k}" if key else k
             raise ProblemError(name, None, "missing required key")
     return dict(value)
+
+
+def set_dotted(data: dict[str, Any], dotted: str, value: Any) -> None:
+    """Set ``data[a][b][i] = value`` for ``dotted = "a.b.i"`` (integer parts index lists).
+
+    Raises:
+        ProblemError: when the path does not exist in ``data``.
+    """
+    parts = dotted.split(".")
+    node: Any = data
+    try:
+        for p in parts[:-1]:
+            node = node[int(p)] if isinstance(node, list) else node[p]
+        last = parts[-1]
+        if isinstance(node, list):
+            node[int(last)] = value
+        elif isinstance(node, dict):
+            node[last] = value
+        else:
+            raise TypeError
+    except (KeyError, IndexError, ValueError, TypeError):
+        raise ProblemError(dotted, value, "no such problem key") from None

@@ -13,6 +13,7 @@ import yaml
 from ..exceptions import ProblemError
 from .schema import Problem, problem_from_dict
 
+
 def load_problem(path: str | Path) -> Problem:
     """Read and validate a YAML problem file.
 

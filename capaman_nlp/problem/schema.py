@@ -9,21 +9,17 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
 from ..exceptions import ProblemError
+from ..model.machine import plate_inertia
 from ..model.sampling import ENERGY_MODES
-from .checks import integer, interval, mapping, number, vector
+from .checks import integer, interval, mapping, number, set_dotted, vector
 from .poses import pose_check
-
-
-def plate_inertia(mass: float, radius: float) -> tuple[float, float, float]:
-    """Principal inertia [kg m^2] of a thin uniform equilateral plate of circumradius
-    ``radius`` [m]: M r^2 (1/8, 1/8, 1/4) (the default platform, docs/model.md)."""
-    return (mass * radius * radius / 8, mass * radius * radius / 8, mass * radius * radius / 4)
 
 
 @dataclass(frozen=True)
@@ -207,7 +203,12 @@ class Problem:
         """
         g, m = self.geometry, self.masses
         return np.array([g.a, g.b, g.h, g.r_p, g.r_b, m.platform + m.payload, m.crank, m.coupler,
-                         m.bar, *self.platform_inertia, self.gravity], dtype=float)
+                         m.bar, *self.inertia, self.gravity], dtype=float)
+
+    @property
+    def inertia(self) -> tuple[float, float, float]:
+        """Principal inertia of the platform [kg m^2] (the default plate filled in)."""
+        return self.platform_inertia or plate_inertia(self.masses.platform, self.geometry.r_p)
 
     @property
     def alpha_limits_rad(self) -> np.ndarray:
@@ -216,10 +217,12 @@ class Problem:
 
     @property
     def start_rad(self) -> np.ndarray:
+        """(3,) start pose [rad]."""
         return np.radians(np.array(self.trajectory.start_deg, dtype=float))
 
     @property
     def end_rad(self) -> np.ndarray:
+        """(3,) end pose [rad]."""
         return np.radians(np.array(self.trajectory.end_deg, dtype=float))
 
     @property
@@ -241,7 +244,7 @@ class Problem:
         return np.array(self.limits.torque, dtype=float)
 
     # ------------------------------------------------------------------ conversions
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
         """The resolved problem (defaults filled in) as plain YAML/JSON data."""
         d = dataclasses.asdict(self)
 
@@ -259,27 +262,14 @@ class Problem:
             del d["trajectory"]["initial_control_points_deg"]
         return d
 
-    def replace(self, changes: Mapping[str, Any]) -> "Problem":
+    def replace(self, changes: Mapping[str, Any]) -> Problem:
         """A new, re-validated problem with dotted keys set, e.g. ``{"masses.platform": 3.0}``.
 
         Integer path parts index lists: ``"limits.alpha_deg.1.0"`` is leg 2's lower limit.
         """
         d = self.to_dict()
         for dotted, value in changes.items():
-            parts = dotted.split(".")
-            node: Any = d
-            try:
-                for p in parts[:-1]:
-                    node = node[int(p)] if isinstance(node, list) else node[p]
-                last = parts[-1]
-                if isinstance(node, list):
-                    node[int(last)] = value
-                elif isinstance(node, dict):
-                    node[last] = value
-                else:
-                    raise TypeError
-            except (KeyError, IndexError, ValueError, TypeError):
-                raise ProblemError(dotted, value, "no such problem key") from None
+            set_dotted(d, dotted, value)
         explicit = any(k == "platform_inertia" or k.startswith("platform_inertia.") for k in changes)
         if "platform_inertia" in d and not explicit and self._default_inertia():
             d.pop("platform_inertia")   # keep the default plate consistent with new mass/size

@@ -35,14 +35,19 @@ def figure_data(sol: Solution) -> dict[str, Any]:
 
 
 def render(data: dict[str, Any], directory: Path) -> list[Path]:
-    """Write the four figures of ``data`` (see :func:`figure_data`) into ``directory``."""
+    """Write the figures of ``data`` (see :func:`figure_data`) into ``directory``."""
     use_style()
-    from matplotlib.figure import Figure
-
     directory = Path(directory)
-    ini, opt, title = data["initial"], data["optimal"], data["title"]
-    out = []
+    out = [_torques(data, directory / "torques.png"), _path(data, directory / "path.png"),
+           _angles(data, directory / "angles.png"), _jerk(data, directory / "jerk.png")]
+    if data.get("ga_history"):
+        out.append(_ga_history(data, directory / "ga_history.png"))
+    return out
 
+
+def _torques(data: dict[str, Any], path: Path) -> Path:
+    from matplotlib.figure import Figure
+    ini, opt, title = data["initial"], data["optimal"], data["title"]
     fig = Figure(figsize=(6.4, 7.0))
     axes = fig.subplots(3, 1, sharex=True)
     peak = max(np.abs(ini["tau"]).max(), np.abs(opt["tau"]).max())
@@ -58,8 +63,12 @@ def render(data: dict[str, Any], directory: Path) -> list[Path]:
     axes[0].set_title(f"Actuator torques, {title}", fontsize=10)
     axes[-1].set_xlabel("t [s]")
     fig.subplots_adjust(left=0.14, right=0.97, top=0.95, bottom=0.07, hspace=0.12)
-    out.append(_save(fig, directory / "torques.png"))
+    return _save(fig, path)
 
+
+def _path(data: dict[str, Any], path: Path) -> Path:
+    from matplotlib.figure import Figure
+    ini, opt, title = data["initial"], data["optimal"], data["title"]
     fig = Figure(figsize=(6.4, 5.2))
     ax = fig.add_subplot(projection="3d")
     ax.plot(*(1e3 * ini["P"]), "--", color="0.4", label="initial")
@@ -70,8 +79,12 @@ def render(data: dict[str, Any], directory: Path) -> list[Path]:
     ax.set_zlabel("z [mm]")
     ax.set_title(f"Path of the platform centre P, {title}", fontsize=9)
     ax.legend(fontsize=8)
-    out.append(_save(fig, directory / "path.png"))
+    return _save(fig, path)
 
+
+def _angles(data: dict[str, Any], path: Path) -> Path:
+    from matplotlib.figure import Figure
+    ini, opt, title = data["initial"], data["optimal"], data["title"]
     fig = Figure(figsize=(6.4, 4.2))
     ax = fig.subplots()
     for i in range(3):
@@ -81,8 +94,12 @@ def render(data: dict[str, Any], directory: Path) -> list[Path]:
             ax.axhline(v, color=LEG_COLORS[i], lw=0.8, ls=":")
     _finish(ax, "crank angle [deg]", f"Crank angles (dashed: initial, dotted: limits), {title}")
     fig.subplots_adjust(left=0.12, right=0.97, top=0.92, bottom=0.12)
-    out.append(_save(fig, directory / "angles.png"))
+    return _save(fig, path)
 
+
+def _jerk(data: dict[str, Any], path: Path) -> Path:
+    from matplotlib.figure import Figure
+    ini, opt, title = data["initial"], data["optimal"], data["title"]
     fig = Figure(figsize=(6.4, 4.2))
     ax = fig.subplots()
     for i in range(3):
@@ -92,23 +109,24 @@ def render(data: dict[str, Any], directory: Path) -> list[Path]:
         ax.axhline(v, color="k", lw=0.8, ls=":")
     _finish(ax, "jerk [rad/s^3]", f"Jerk (dashed: initial, dotted: +-J optimal), {title}")
     fig.subplots_adjust(left=0.14, right=0.97, top=0.92, bottom=0.12)
-    out.append(_save(fig, directory / "jerk.png"))
+    return _save(fig, path)
 
-    hist = data.get("ga_history")
-    if hist:
-        fig = Figure(figsize=(6.4, 4.2))
-        ax = fig.subplots()
-        gens = np.arange(1, len(hist["best_f"]) + 1)
-        ax.plot(gens, hist["best_f"], label="best f")
-        ax.plot(gens, hist["mean_f"], "--", label="mean f of the feasible individuals")
-        ax.set_xlabel("generation [-]")
-        ax.set_ylabel("f [-]")
-        ax.set_title(f"GA convergence, {title}", fontsize=9)
-        ax.legend(fontsize=8)
-        ax.grid(alpha=0.3)
-        fig.subplots_adjust(left=0.12, right=0.97, top=0.92, bottom=0.12)
-        out.append(_save(fig, directory / "ga_history.png"))
-    return out
+
+def _ga_history(data: dict[str, Any], path: Path) -> Path:
+    from matplotlib.figure import Figure
+    hist, title = data["ga_history"], data["title"]
+    fig = Figure(figsize=(6.4, 4.2))
+    ax = fig.subplots()
+    gens = np.arange(1, len(hist["best_f"]) + 1)
+    ax.plot(gens, hist["best_f"], label="best f")
+    ax.plot(gens, hist["mean_f"], "--", label="mean f of the feasible individuals")
+    ax.set_xlabel("generation [-]")
+    ax.set_ylabel("f [-]")
+    ax.set_title(f"GA convergence, {title}", fontsize=9)
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    fig.subplots_adjust(left=0.12, right=0.97, top=0.92, bottom=0.12)
+    return _save(fig, path)
 
 
 def _finish(ax: Any, ylabel: str, title: str) -> None:
@@ -124,7 +142,7 @@ def _save(fig: Any, path: Path) -> Path:
     return path
 
 
-def solution_figures(sol: Solution, directory: Path, worker: "PlotWorker | None" = None) -> None:
+def solution_figures(sol: Solution, directory: Path, worker: PlotWorker | None = None) -> None:
     """Write the figures of ``sol``, in ``worker`` when one is given."""
     data = figure_data(sol)
     if worker is None:
@@ -170,6 +188,7 @@ class PlotWorker:
             self._proc.start()
 
     def render(self, data: dict[str, Any], directory: Path) -> None:
+        """Render ``data`` into ``directory`` in the worker (or here); raise its error."""
         if self._proc is None:
             render(data, directory)
             return
@@ -181,6 +200,7 @@ class PlotWorker:
             raise RuntimeError(f"plot worker failed: {err}")
 
     def close(self) -> None:
+        """Stop the worker if it was never given a job."""
         if self._proc is not None:
             self._conn.send(None)
             self._proc.join(timeout=5)

@@ -5,9 +5,10 @@ import json
 import os
 import shutil
 import tempfile
+from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any
 
 import numpy as np
 
@@ -33,7 +34,7 @@ def dump_json(data: Any) -> str:
 
 
 @contextmanager
-def atomic_dir(target: "str | Path") -> Iterator[Path]:
+def atomic_dir(target: str | Path) -> Iterator[Path]:
     """Yield a fresh temporary folder that replaces ``target`` when the block succeeds.
 
     On an exception the temporary folder is removed and ``target`` is left untouched.

@@ -107,6 +107,7 @@ def stage_table(sol: Solution) -> str:
 
 
 def summary_markdown(sol: Solution) -> str:
+    """``summary.md``: status, the paper-style table, stages, verification, active limits."""
     s, v = sol.solver, sol.verification
     lines = [f"# {sol.problem.name}, {sol.model} model", "",
              f"Status: **{sol.status}** ({solver_line(sol)}, build {s.build_time_s:.3f} s, "
@@ -171,15 +172,16 @@ def trajectory_csv(sol: Solution, path: Path) -> None:
                fmt="%.10g")
 
 
-def save_solution(sol: Solution, directory: "str | Path", plots: bool = True,
-                  worker: "PlotWorker | None" = None) -> Path:
+def save_solution(sol: Solution, directory: str | Path, plots: bool = True,
+                  worker: PlotWorker | None = None) -> Path:
     """Write solution.json, trajectory.csv, summary.md and (optionally) the figures,
-    rendered by ``worker`` (a :class:`~.figures.PlotWorker`) when given."""
+    rendered by ``worker`` (a :class:`~.figures.PlotWorker`) when given.
+    """
     with atomic_dir(directory) as tmp:
         (tmp / "solution.json").write_text(dump_json(solution_dict(sol)))
         trajectory_csv(sol, tmp / "trajectory.csv")
         (tmp / "summary.md").write_text(summary_markdown(sol))
         if plots:
-            from .figures import solution_figures   # matplotlib only when figures are wanted
+            from .figures import solution_figures  # matplotlib only when figures are wanted
             solution_figures(sol, tmp, worker)
     return Path(directory)

@@ -62,6 +62,7 @@ def write_study(study: dict[str, Any], rows: list[dict[str, Any]], out: Path, wo
 
 
 def summary(study: dict[str, Any], table: list[dict[str, Any]], wall: float) -> str:
+    """``summary.md`` of a study: statuses and the table in Markdown."""
     statuses: dict[str, int] = {}
     for r in table:
         statuses[r["status"]] = statuses.get(r["status"], 0) + 1
@@ -81,6 +82,7 @@ def summary(study: dict[str, Any], table: list[dict[str, Any]], wall: float) -> 
 
 
 def figures(study: dict[str, Any], rows: list[dict[str, Any]], directory: Path) -> None:
+    """``pareto.png`` (E vs J coloured by Tt) and one ``param_<key>.png`` per swept key."""
     use_style()
     from matplotlib.figure import Figure
 

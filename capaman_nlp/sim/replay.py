@@ -33,7 +33,7 @@ AXIAL = 1e-13         # kg m^2 about a slender rod's own axis, about which it ne
                       # (MuJoCo wants every principal moment above 1e-15)
 
 
-def _mujoco():
+def _mujoco() -> Any:
     try:
         import mujoco
     except ImportError as exc:           # pragma: no cover - exercised without the extra
@@ -41,12 +41,12 @@ def _mujoco():
     return mujoco
 
 
-def _v(x) -> str:
+def _v(x: Any) -> str:
     return " ".join(f"{float(c):.17g}" for c in np.ravel(x))
 
 
 def _rod(mass: float, length: float, axis: np.ndarray) -> str:
-    """fullinertia (xx yy zz xy xz yz) of a slender rod along ``axis`` about its centre."""
+    """Fullinertia (xx yy zz xy xz yz) of a slender rod along ``axis`` about its centre."""
     I = mass * length ** 2 / 12.0 * (np.eye(3) - np.outer(axis, axis)) + AXIAL * np.eye(3)
     return _v([I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]])
 
@@ -87,7 +87,7 @@ def mjcf(problem: Problem, model: str = "complete", dt: float = 1e-4) -> str:
         eqs.append(f'    <connect site1="Hp{i}" site2="H{i}" solref="{ref}" solimp="0.9999 0.9999 0.001 0.5 2"/>')
         acts.append(f'    <motor name="tau{i}" joint="alpha{i}" gear="1"/>')
     sites = "\n".join(f'      <site name="Hp{i}" pos="{_v(g.r_p * U_AXES[:, i])}"/>' for i in range(3))
-    Ixx, Iyy, Izz = problem.platform_inertia
+    Ixx, Iyy, Izz = problem.inertia
     return f"""<mujoco model="capaman_{problem.name}_{model}">
   <option timestep="{dt!r}" integrator="RK4" gravity="0 0 {-problem.gravity!r}">
     <flag contact="disable"/>
@@ -155,9 +155,11 @@ class Replay:
         mujoco.mj_forward(m, d)
 
     def alpha(self) -> np.ndarray:
+        """(3,) simulated crank angles [rad]."""
         return np.array([self.data.qpos[j] for j in self.q_alpha])
 
     def platform_position(self) -> np.ndarray:
+        """(3,) simulated platform centre P [m]."""
         return np.array(self.data.qpos[self.q_free:self.q_free + 3])
 
     def closure_residual(self) -> float:
@@ -183,6 +185,7 @@ class ReplayResult:
     alpha_plan: np.ndarray
 
     def summary(self) -> dict[str, Any]:
+        """Plain data of the replay (no time series)."""
         d = asdict(self)
         for k in ("t", "alpha_sim", "alpha_plan"):
             d.pop(k)
@@ -235,9 +238,9 @@ def replay(problem: Problem, control_points: np.ndarray, travel_time: float, mod
             sim_P.append(sim.platform_position())
             k_rec += 1
     closure = max(closure, sim.closure_residual())
-    sim_alpha, sim_P = np.array(sim_alpha).T, np.array(sim_P)
-    err = np.degrees(np.abs(sim_alpha - plan)).max(axis=1)
+    alpha_sim, P_sim = np.array(sim_alpha).T, np.array(sim_P)
+    err = np.degrees(np.abs(alpha_sim - plan)).max(axis=1)
     return ReplayResult(model=model, torques=torque_model, dt=travel_time / steps, steps=steps,
                         alpha_error_deg=err.tolist(),
-                        platform_error_mm=float(1e3 * np.linalg.norm(sim_P - P_plan, axis=1).max()),
-                        closure_residual_m=closure, t=t_rec, alpha_sim=sim_alpha, alpha_plan=plan)
+                        platform_error_mm=float(1e3 * np.linalg.norm(P_sim - P_plan, axis=1).max()),
+                        closure_residual_m=closure, t=t_rec, alpha_sim=alpha_sim, alpha_plan=plan)

@@ -26,6 +26,7 @@ TOLERANCE_DEG = 0.01
 
 
 def replay_solution_dir(result: Path, out: Path | None = None, dt: float = 1e-4) -> tuple[str, bool]:
+    """Replay ``result``'s plan (and the wrong model's torques); write the verdict. Returns (text, tracks)."""
     path = result / "solution.json"
     try:
         sol = json.loads(path.read_text())

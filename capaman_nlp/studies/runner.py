@@ -31,8 +31,9 @@ import multiprocessing as mp
 import os
 import shutil
 import time
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
@@ -66,7 +67,8 @@ def run_block(study: dict[str, Any], indices: list[int], work: str,
               guess: Any = None) -> list[dict[str, Any]]:
     """Solve the points ``indices`` of ``study`` in order, each from its predecessor's
     solution; write each finished point to ``work/points/<index>.json`` (skipping those
-    already there). Module-level so that process pools and Dask can call it."""
+    already there). Module-level so that process pools and Dask can call it.
+    """
     base = problem_from_dict(study["problem"])
     planner = Planner(base, study["model"])
     folder = Path(work) / "points"
@@ -142,7 +144,7 @@ def sweep(study: str | Path | dict[str, Any], *, workers: int = 1, out: str | Pa
         with cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
             futs = [pool.submit(run_block, s, blk, str(work), guess) for blk in blocks]
             results = []
-            for k, fu in enumerate(futs):
+            for fu in futs:
                 results.append(fu.result())
                 if progress:
                     progress(sum(len(r) for r in results), n)
@@ -161,7 +163,8 @@ def sweep(study: str | Path | dict[str, Any], *, workers: int = 1, out: str | Pa
 
 def mark_pareto(rows: list[dict[str, Any]]) -> None:
     """Set ``pareto`` on every row: True when no other feasible point is at least as good
-    in E, Tt and J and better in one."""
+    in E, Tt and J and better in one.
+    """
     pts = [(r["E"], r["Tt"], r["J"]) if r.get("ok") else None for r in rows]
     for r, a in zip(rows, pts):
         r["pareto"] = a is not None and not any(

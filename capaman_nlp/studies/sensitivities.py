@@ -98,7 +98,8 @@ class SensitivityModel:
 
     def _clean(self, lam_x: np.ndarray, lam_g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Multipliers with the interior-point residue of inactive inequalities (|lambda|
-        ~ mu / slack, about 1e-10 here) set to exactly zero; equality rows untouched."""
+        ~ mu / slack, about 1e-10 here) set to exactly zero; equality rows untouched.
+        """
         g = self.planner.nlp.groups
         lam_x = np.where(np.abs(lam_x) > ACTIVE_TOL, lam_x, 0.0)
         lam_g = lam_g.copy()

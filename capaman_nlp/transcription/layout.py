@@ -15,7 +15,8 @@ class Layout:
     entries: dict[str, tuple[int, tuple[int, int]]]
 
     @classmethod
-    def of(cls, shapes: dict[str, tuple[int, int]]) -> "Layout":
+    def of(cls, shapes: dict[str, tuple[int, int]]) -> Layout:
+        """Blocks laid out one after another in the order given."""
         entries, k = {}, 0
         for name, shape in shapes.items():
             entries[name] = (k, shape)
@@ -24,10 +25,12 @@ class Layout:
 
     @property
     def size(self) -> int:
+        """Length of the flat vector."""
         start, shape = list(self.entries.values())[-1]
         return start + shape[0] * shape[1]
 
     def slice(self, name: str) -> slice:
+        """Slice of block ``name`` in the flat vector."""
         start, shape = self.entries[name]
         return slice(start, start + shape[0] * shape[1])
 

@@ -20,8 +20,9 @@ f(initial) = 1 exactly and parametric sensitivities see their dependence on mass
 Constraints g (named groups, see :attr:`NLP.groups`): the power split (equalities),
 the jerk epigraph +-D3 p / (Tt^3 J0) <= J per span and leg, torques / tau_scale,
 strokes / s_scale and the reachability margins (1 - w1^2 - w2^2, 1 - sin^2 theta) at
-every quadrature node and every knot (t = 0 and Tt included, where torques peak). Crank-angle limits are bounds on the control points (convex hull: they
-then hold for all t); Tt limits are bounds on Tt. Everything that a sweep changes
+every quadrature node and every knot (t = 0 and Tt included, where torques peak).
+Crank-angle limits are bounds on the control points (convex hull: they then hold for
+all t); Tt limits are bounds on Tt. Everything that a sweep changes
 (model parameters, start/end, weights, T0, energy mode) is the parameter vector;
 every limit is a bound. So one built NLP (and one solver) serves a whole sweep.
 """
@@ -41,6 +42,7 @@ from ..records import Metrics
 from .layout import Layout
 from .nodes import node_map
 from .numbers import bounds, check_compatible, parameter_layout, parameter_values
+
 
 @dataclass
 class NLP:
@@ -69,7 +71,8 @@ class NLP:
     hessian: str = "exact"
     funcs: dict[str, ca.Function] = field(default_factory=dict)
 
-    def nlp_dict(self) -> dict:
+    def nlp_dict(self) -> dict[str, Any]:
+        """The ``{x, p, f, g}`` dict that ``casadi.nlpsol`` takes."""
         return {"x": self.x, "p": self.p, "f": self.f, "g": self.g}
 
     # -------------------------------------------------------------- numeric helpers
@@ -85,7 +88,8 @@ class NLP:
         them zero), so the NLP's f there is the trajectory's f. With ``margin`` > 0 both
         halves of the split get ``margin`` mean |p| more (still feasible): what an
         interior-point start wants (from the exact split, warm starts took up to 20x
-        more IPOPT iterations here)."""
+        more IPOPT iterations here).
+        """
         p = self.p0 if p is None else p
         x = np.zeros(self.blocks.size)
         x[self.blocks.slice("cp")] = np.asarray(control_points)[:, 2:-2].ravel()
@@ -102,7 +106,8 @@ class NLP:
         """f, E, Tt, J of a trajectory as the NLP sees them: E by the node quadrature, J
         exact, f = K1 E/E0 + K2 Tt/T0 + K3 J/J0 with E0, J0 of the initial trajectory by the
         same quadrature (so f(initial) = K1 + K2 + K3 exactly, and df*/dtheta of these
-        numbers is what :mod:`capaman_nlp.sensitivities` computes)."""
+        numbers is what :mod:`capaman_nlp.sensitivities` computes).
+        """
         p = self.p0 if p is None else p
         z = np.append(np.asarray(control_points)[:, 2:-2].ravel(), travel_time)
         E, Tt, J = (float(v) for v in self.funcs["terms"](z, p)[:3])
@@ -141,6 +146,10 @@ def build_nlp(problem: Problem, model: str = "complete", *, nodes_per_span: int 
 
     Returns:
         :class:`NLP` with symbols, bounds, parameters and the initial guess.
+
+    Long because the graph is one derivation, top to bottom, in the order of the module
+    doc: nodes, E0 and J0, the objective, the scaled constraint groups, the GA's reduced
+    problem; split, its pieces would pass a dozen symbols each.
     """
     check_model(model)
     if hessian not in ("exact", "limited-memory"):
@@ -169,9 +178,10 @@ def build_nlp(problem: Problem, model: str = "complete", *, nodes_per_span: int 
     node = node_map(model, n, [np.array(a) for a in A], custom_jacobian=hessian == "limited-memory")
     wdm = ca.DM(w).T
 
-    def power(cpts, T):
+    def power(cpts: Any, T: Any) -> tuple[Any, Any, Any, Any]:
         """Power tau_i alpha_i' [W] at the N quadrature nodes (3, N); torques, strokes
-        (3, Nc) and reach (2, Nc) at the Nc constraint points."""
+        (3, Nc) and reach (2, Nc) at the Nc constraint points.
+        """
         pw_, tau_, s_, reach_ = node(cpts, T, pm_)
         return pw_[:, :N], tau_, s_, reach_
 
@@ -196,7 +206,7 @@ def build_nlp(problem: Problem, model: str = "complete", *, nodes_per_span: int 
     s_scale = float(max(abs(geo.stroke[0]), abs(geo.stroke[1])))
     scales = {"torque": tau_scale, "stroke": s_scale}
 
-    def rowmajor(m):
+    def rowmajor(m: Any) -> Any:
         return ca.vec(m.T)
 
     g_parts = {

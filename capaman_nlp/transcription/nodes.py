@@ -8,6 +8,8 @@ reachability margins of the direct kinematics (see :mod:`capaman_nlp.model.kinem
 """
 from __future__ import annotations
 
+from typing import Any
+
 import casadi as ca
 import numpy as np
 
@@ -22,7 +24,7 @@ def node_function(model: str) -> ca.Function:
     x = [ca.SX.sym(n, 3) for n in ("alpha", "dalpha", "ddalpha")]
     p = ca.SX.sym("p", N_PARAM)
     _, _, s, reach = pose_expressions(x[0], p)
-    return ca.Function(f"node_{model}", [*x, p], [torque_expressions(*x, p, model), s, reach],
+    return ca.Function(f"node_{model}", [*x, p], [torque_expressions(x[0], x[1], x[2], p, model), s, reach],
                        ["alpha", "dalpha", "ddalpha", "p"], ["tau", "s", "reach"])
 
 
@@ -64,13 +66,13 @@ def node_map(model: str, n: int, A: list[np.ndarray], custom_jacobian: bool) -> 
     CP, TT, P = ca.MX.sym("cp", 3, n), ca.MX.sym("Tt"), ca.MX.sym("p", N_PARAM)
     Adm = [ca.DM(a) for a in A]
     Y = ca.vec(fy(CP, TT, *Adm, P))                            # node-major (11 N,)
-    opts: dict = {}
+    opts: dict[str, Any] = {}
     if custom_jacobian:
         jy = ca.Function("node_jac", [cp, T, *b, p],
                          [ca.jacobian(y, ca.vec(cp)), ca.jacobian(y, T), ca.jacobian(y, p)]).map(N, "serial")
         blocks = jy(CP, TT, *Adm, P)                           # each (11, N * cols)
 
-        def stack(m, cols):
+        def stack(m: Any, cols: int) -> Any:
             return ca.vertcat(*[m[:, k * cols:(k + 1) * cols] for k in range(N)])
         Yn = ca.MX.sym("y", Y.sparsity())
         jac = ca.Function("jac_nodes_y", [CP, TT, P, Yn],

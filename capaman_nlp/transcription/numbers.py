@@ -31,6 +31,7 @@ def check_compatible(spline: ClampedBSpline, nodes: int, problem: Problem) -> No
 
 
 def parameter_layout(n: int) -> Layout:
+    """Layout of the parameter vector for ``n`` control points per leg."""
     return Layout.of({"model": (1, N_PARAM), "start": (1, 3), "end": (1, 3), "K": (1, 3),
                       "T0": (1, 1), "energy": (1, 2), "cp0": (3, n)})
 
