@@ -25,6 +25,6 @@ limits:
   torque: [-5.0, 5.0]                           # N m, every leg
 objective:
   weights: [0.3, 0.3, 0.4]             # K1 energy, K2 time, K3 jerk (paper)
-  energy: absolute                     # integral of sum |tau_i alpha_i'| dt (MODEL.md; the paper's eq. 17 is trajectory-independent)
+  energy: absolute                     # integral of sum |tau_i alpha_i'| dt (docs/model.md; the paper's eq. 17 is trajectory-independent)
 transcription:
   nodes_per_span: 5                    # Gauss-Legendre nodes on each of the 5 knot spans

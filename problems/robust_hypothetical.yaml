@@ -9,7 +9,7 @@ trajectory:
   control_points: 8                    # assumption, as for the prototype
   degree: 3
   # Assumption: only ~41 % of the paper's angle box keeps |s_i| <= 100 mm on this
-  # machine (MODEL.md), so start/end are chosen inside the stroke-feasible region:
+  # machine (docs/model.md), so start/end are chosen inside the stroke-feasible region:
   # strokes stay within [-68, 31] mm along the initial path. Leg 2 travels 18 deg:
   # J0 = 1018 rad/s^3 (paper: 1059).
   start_deg: [75.0, 70.0, 85.0]

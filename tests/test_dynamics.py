@@ -86,7 +86,7 @@ def test_power_balance_rest_to_rest(machine, model):
 
 
 def kinetic_energy(problem, model, a, da):
-    """T = 1/2 sum m v^2 + 1/2 w.Iw, written from the body list of MODEL.md by hand."""
+    """T = 1/2 sum m v^2 + 1/2 w.Iw, written from the body list of docs/model.md by hand."""
     m, g = problem.masses, problem.geometry
     mo = platform_motion(problem, a, da, np.zeros(3))
     R = mo["R"]

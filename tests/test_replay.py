@@ -88,7 +88,7 @@ def test_cli_replay(plan, tmp_path):
 
 def mujoco_inverse_dynamics(sim, problem, a, da, dda):
     """Tau = J^T (M qacc + bias) with MuJoCo's mass matrix and bias forces, J = dqvel/dalpha'
-    from MODEL.md's kinematics: virtual power on MuJoCo's own model of every body.
+    from the closed-form kinematics (docs/model.md): virtual power on MuJoCo's own model of every body.
     """
     from capaman_nlp.model.kinematics import platform_motion
     m, d = sim.model, sim.data
