@@ -6,6 +6,7 @@ Thin by design: parse, call the library, print, map outcomes to exit codes
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 import time
 from collections.abc import Sequence
@@ -19,6 +20,7 @@ DEFAULT_PROBLEM = "problems/capaman_prototype.yaml"
 MODELS = ("simplified", "complete")
 STARTS = ("initial", "ga", "multistart")
 EXIT_OK, EXIT_INPUT, EXIT_FAILED = 0, 2, 3
+EXIT_INTERRUPTED, EXIT_TERMINATED = 130, 143   # 128 + SIGINT, 128 + SIGTERM, as shells report
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -104,7 +106,10 @@ def cmd_replay(args: argparse.Namespace) -> int:
 
     if not 0 < args.dt <= 1e-2:
         raise ProblemError("--dt", args.dt, "must be in (0, 0.01] s")
-    text, ok = replay_solution_dir(Path(args.result), out=Path(args.out) if args.out else None, dt=args.dt)
+    result = Path(args.result)
+    out = Path(args.out) if args.out else result / "replay"
+    _check_out(out, "replay", reading=result)
+    text, ok = replay_solution_dir(result, out=out, dt=args.dt)
     if not args.quiet:
         print(text)
     return EXIT_OK if ok else EXIT_FAILED
@@ -114,6 +119,7 @@ def cmd_paper(args: argparse.Namespace) -> int:
     """``paper``: redo the paper's four cases and print the report."""
     from .apps.paper import run_paper
 
+    _check_out(args.out, "paper")
     out = run_paper(Path(args.problems), Path(args.out), rng_seed=args.rng_seed)
     if not args.quiet:
         print((out / "report.md").read_text())
@@ -130,6 +136,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     if args.workers < 1:
         raise ProblemError("--workers", args.workers, "must be >= 1")
     out = Path(args.out) if args.out else Path("results") / study["name"]
+    _check_out(out, "sweep")
 
     def progress(done: int, total: int) -> None:
         if not args.quiet and sys.stderr.isatty():
@@ -157,12 +164,19 @@ def cmd_sensitivity(args: argparse.Namespace) -> int:
 
     problem = _load(args.problem)
     out = Path(args.out) if args.out else Path("results") / f"{problem.name}-{args.model}-sensitivity"
+    _check_out(out, "sensitivity")
     sol, sens = sensitivity(problem, args.model, keys=args.key, start=args.start, rng_seed=args.rng_seed)
     text = write_sensitivity(sol, sens, out)
     if not args.quiet:
         print(text)
         print(f"results: {out}/")
     return EXIT_OK if sol.ok else EXIT_FAILED
+
+
+def _check_out(out: str | Path, kind: str, reading: Path | None = None) -> None:
+    """Refuse, before any work, an output folder that the command may not replace."""
+    from .reports.safety import MARKERS, check_target
+    check_target(out, MARKERS[kind], reading=reading, probe=True)
 
 
 def _load(path: str) -> Problem:
@@ -191,6 +205,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
     if args.nodes_per_span is not None and args.nodes_per_span < 1:
         raise ProblemError("--nodes-per-span", args.nodes_per_span, "must be >= 1")
     out = Path(args.out) if args.out else Path("results") / f"{problem.name}-{args.model}"
+    _check_out(out, "solve")
     base = {k: v for k, v in (("population", args.ga_population), ("generations", args.ga_generations))
             if v is not None}
     ga = GASettings.from_strings(args.ga_option, **base)
@@ -235,6 +250,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     # one line per warning on stderr, without the source line
     warnings.formatwarning = lambda msg, cat, *a, **k: f"warning: {msg}\n"
+    previous = signal.signal(signal.SIGTERM, _terminate)
     try:
         return {"inspect": cmd_inspect, "solve": cmd_solve, "sweep": cmd_sweep,
                 "sensitivity": cmd_sensitivity, "paper": cmd_paper, "replay": cmd_replay}[args.command](args)
@@ -244,6 +260,22 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SolverError as exc:
         print(f"solver error: {exc}", file=sys.stderr)
         return EXIT_FAILED
+    except KeyboardInterrupt:             # temporary folders are removed on the way out
+        print("interrupted: nothing was written", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except _Terminated:
+        print("terminated: nothing was written", file=sys.stderr)
+        return EXIT_TERMINATED
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+class _Terminated(BaseException):
+    """SIGTERM, raised in the main thread so that cleanup (temporary folders) runs."""
+
+
+def _terminate(signum: int, frame: object) -> None:
+    raise _Terminated
 
 
 def main_entry() -> None:

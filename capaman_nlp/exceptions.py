@@ -7,6 +7,20 @@ from __future__ import annotations
 
 from typing import Any
 
+#: At most this many characters of a value are quoted in a message (a value may be huge).
+QUOTE_LIMIT = 200
+
+
+def quote(value: Any, limit: int = QUOTE_LIMIT) -> str:
+    """``repr(value)``, cut to ``limit`` characters (with the original length said)."""
+    try:
+        text = repr(value)
+    except RecursionError:            # a structure too deep to print
+        return "<a value nested too deeply to print>"
+    if len(text) <= limit:
+        return text
+    return f"{text[:limit]}... ({len(text)} characters)"
+
 
 class CapamanError(Exception):
     """Base class of every error raised on purpose by capaman_nlp."""
@@ -26,7 +40,14 @@ class ProblemError(CapamanError, ValueError):
         self.key = key
         self.value = value
         self.reason = reason
-        super().__init__(f"{key} = {value!r}: {reason}")
+        super().__init__(f"{key} = {quote(value)}: {reason}")
+
+
+class OutputError(ProblemError):
+    """An output folder that may not be written (it would destroy something else).
+
+    ``key`` is the option or field that named it (``--out``, ``name``), ``value`` the path.
+    """
 
 
 class UnreachablePoseError(ProblemError):

@@ -22,6 +22,7 @@ from ..planning.strategies import solve
 from ..problem import load_problem
 from ..records import Solution
 from ..reports.output import atomic_dir, dump_json
+from ..reports.safety import MARKERS
 from ..reports.solution_files import performance_index, solution_dict, summary_markdown
 from ..reports.style import use_style
 from .overview import average_abs_torque
@@ -50,7 +51,7 @@ def run_paper(problems: Path, out: Path, rng_seed: int = 0) -> Path:
         sols[(name, model)] = solve(load_problem(problems / f"{name}.yaml"), model, start="ga", rng_seed=rng_seed)
         timings[f"{name}-{model}"] = {"wall_s": time.perf_counter() - t,
                                       "stages": {s.stage: s.time_s for s in sols[(name, model)].stages}}
-    with atomic_dir(out) as tmp:
+    with atomic_dir(out, MARKERS["paper"]) as tmp:
         (tmp / "report.md").write_text(report(sols))
         (tmp / "timings.json").write_text(dump_json(timings))
         for (name, model), sol in sols.items():

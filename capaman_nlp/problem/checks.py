@@ -85,3 +85,16 @@ def set_dotted(data: dict[str, Any], dotted: str, value: Any) -> None:
             raise TypeError
     except (KeyError, IndexError, ValueError, TypeError):
         raise ProblemError(dotted, value, "no such problem key") from None
+
+
+def file_name(key: str, value: Any) -> str:
+    """A plain file name (it names an output folder): a non-empty string without path
+    separators, NUL, surrounding blanks or a leading dot (so never ``.`` or ``..``).
+    """
+    if not isinstance(value, str) or not value.strip():
+        raise ProblemError(key, value, "must be a non-empty string")
+    if value.startswith(".") or any(c in value for c in "/\\\0") or value.strip() != value:
+        raise ProblemError(key, value, "must be a plain file name (no path separators, no leading dot)")
+    if len(value) > 200:
+        raise ProblemError(key, value, "must be at most 200 characters")
+    return value

@@ -18,7 +18,7 @@ import numpy as np
 from ..exceptions import ProblemError
 from ..model.machine import plate_inertia
 from ..model.sampling import ENERGY_MODES
-from .checks import integer, interval, mapping, number, set_dotted, vector
+from .checks import file_name, integer, interval, mapping, number, set_dotted, vector
 from .poses import pose_check
 
 
@@ -163,8 +163,7 @@ class Problem:
     transcription: Transcription = field(default_factory=Transcription)
 
     def __post_init__(self) -> None:
-        if not isinstance(self.name, str) or not self.name.strip():
-            raise ProblemError("name", self.name, "must be a non-empty string")
+        file_name("name", self.name)
         if self.platform_inertia is None:
             m, r = self.masses.platform, self.geometry.r_p
             # Thin uniform equilateral plate of circumradius r_p (docs/model.md).

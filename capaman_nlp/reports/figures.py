@@ -153,6 +153,9 @@ def solution_figures(sol: Solution, directory: Path, worker: PlotWorker | None =
 
 def _serve(conn: Any) -> None:
     import io
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)   # Ctrl-C is the parent's to handle
 
     use_style()                # the point of the worker: pay for the matplotlib import early
     from matplotlib.figure import Figure

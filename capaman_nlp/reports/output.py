@@ -12,6 +12,9 @@ from typing import Any
 
 import numpy as np
 
+from ..exceptions import OutputError
+from .safety import MARKERS, check_target, clean_stale
+
 
 def finite_or_none(obj: Any) -> Any:
     """``obj`` with every non-finite float (nan, inf) replaced by None: strict JSON."""
@@ -34,24 +37,39 @@ def dump_json(data: Any) -> str:
 
 
 @contextmanager
-def atomic_dir(target: str | Path) -> Iterator[Path]:
+def atomic_dir(target: str | Path, marker: str = MARKERS["solve"], *,
+               reading: str | Path | None = None) -> Iterator[Path]:
     """Yield a fresh temporary folder that replaces ``target`` when the block succeeds.
 
-    On an exception the temporary folder is removed and ``target`` is left untouched.
+    ``target`` must pass :func:`~.safety.check_target` for a result folder whose
+    ``marker`` file the block writes. On an exception (a signal included, once it is
+    turned into one) the temporary folder is removed and ``target`` is left untouched.
     """
-    target = Path(target).resolve()
-    target.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.tmp-", dir=target.parent))
-    os.chmod(tmp, 0o755)   # mkdtemp makes it private; results are for everyone to read
+    raw = str(target)
+    target = check_target(target, marker, reading=reading)
+    pid = os.getpid()
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        clean_stale(target.parent)
+        tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.tmp-{pid}-", dir=target.parent))
+        os.chmod(tmp, 0o755)   # mkdtemp makes it private; results are for everyone to read
+    except OSError as exc:
+        raise OutputError("--out", raw, f"cannot be written ({exc.strerror or exc})") from None
+    old: Path | None = None
     try:
         yield tmp
+        if not (tmp / marker).is_file():
+            raise RuntimeError(f"a result folder must hold {marker}")
+        if target.exists():
+            old = Path(tempfile.mkdtemp(prefix=f".{target.name}.old-{pid}-", dir=target.parent))
+            os.rename(target, old / "d")
+        os.rename(tmp, target)
     except BaseException:
+        if old is not None and (old / "d").exists() and not target.exists():
+            os.rename(old / "d", target)          # interrupted between the two renames
         shutil.rmtree(tmp, ignore_errors=True)
+        if old is not None:
+            shutil.rmtree(old, ignore_errors=True)
         raise
-    old = None
-    if target.exists():
-        old = Path(tempfile.mkdtemp(prefix=f".{target.name}.old-", dir=target.parent))
-        os.rename(target, old / "d")
-    os.rename(tmp, target)
     if old is not None:
         shutil.rmtree(old, ignore_errors=True)

@@ -12,6 +12,7 @@ from typing import Any
 
 from ..records import Sensitivity, Solution
 from .output import atomic_dir, dump_json
+from .safety import MARKERS
 from .solution_files import solution_dict
 from .style import use_style
 
@@ -51,7 +52,7 @@ def sensitivity_markdown(sol: Solution, sens: list[Sensitivity]) -> str:
 def write_sensitivity(sol: Solution, sens: list[Sensitivity], directory: str | Path) -> str:
     """Write sensitivity.json, sensitivity.md, sensitivity.png and the solution files."""
     text = sensitivity_markdown(sol, sens)
-    with atomic_dir(Path(directory)) as tmp:
+    with atomic_dir(Path(directory), MARKERS["sensitivity"]) as tmp:
         data = {"problem": sol.problem.to_dict(), "model": sol.model, "status": sol.status,
                 "f": sol.optimal.f, "parameters": {s.key: s.to_dict() for s in sens},
                 "binding": binding_limits(sens),

@@ -17,6 +17,7 @@ import numpy as np
 
 from ..units import QUANTITY_UNITS, unit_of
 from .output import atomic_dir, dump_json
+from .safety import MARKERS
 from .style import use_style
 
 
@@ -47,7 +48,7 @@ def write_study(study: dict[str, Any], rows: list[dict[str, Any]], out: Path, wo
                 wall: float) -> Path:
     """Replace ``out`` with the study's table, figures, summary and point records."""
     table = table_rows(rows)
-    with atomic_dir(out) as tmp:
+    with atomic_dir(out, MARKERS["sweep"]) as tmp:
         with open(tmp / "table.csv", "w", newline="") as fh:
             w = csv.DictWriter(fh, fieldnames=list(table[0]))
             w.writeheader()

@@ -15,6 +15,7 @@ import numpy as np
 from ..exceptions import ProblemError
 from ..problem import problem_from_dict
 from ..reports.output import atomic_dir, dump_json
+from ..reports.safety import MARKERS
 from ..reports.style import use_style
 from .replay import ReplayResult, replay
 
@@ -51,7 +52,7 @@ def replay_solution_dir(result: Path, out: Path | None = None, dt: float = 1e-4)
               f"the wrong model is off by up to {max(wrong.alpha_error_deg):.3g} deg."]
     text = "\n".join(lines) + "\n"
     target = out or result / "replay"
-    with atomic_dir(target) as tmp:
+    with atomic_dir(target, MARKERS["replay"], reading=result) as tmp:
         (tmp / "replay.json").write_text(dump_json({"tolerance_deg": TOLERANCE_DEG, "tracks": ok,
                                                     "plan": right.summary(), "wrong_model": wrong.summary()}))
         (tmp / "replay.md").write_text(text)

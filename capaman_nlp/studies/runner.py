@@ -37,11 +37,12 @@ from typing import Any
 
 import numpy as np
 
-from ..exceptions import ProblemError
+from ..exceptions import OutputError, ProblemError
 from ..planning.ipopt import Planner
 from ..planning.strategies import solve_with_planner
 from ..problem import problem_from_dict
 from ..records import IpoptInfo, Solution, Status
+from ..reports.safety import MARKERS, check_target
 from ..reports.study_files import write_study
 from .study import load_study, point_problem, resolve_study
 
@@ -55,6 +56,15 @@ def _row(index: int, point: dict[str, Any], sol: Solution, wall: float, guess: s
             "f": m.f, "E": m.E, "Tt": m.Tt, "J": m.J, "iterations": iters,
             "active": sorted({c.name for c in sol.active_constraints}), "wall_s": wall, "start": guess,
             "control_points_rad": np.asarray(sol.control_points).tolist(), "travel_time": sol.travel_time}
+
+
+def _read_json(path: Path) -> dict[str, Any]:
+    """A journal or study record; an unreadable one counts as another study's."""
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return {}
+    return data if isinstance(data, dict) else {}
 
 
 def _write_json(path: Path, data: Any) -> None:
@@ -116,15 +126,18 @@ def sweep(study: str | Path | dict[str, Any], *, workers: int = 1, out: str | Pa
         s = load_study(study)
     else:
         s = study if "hash" in study else resolve_study(study)    # resolved already, or data
-    out = Path(out) if out else Path("results") / s["name"]
+    # absolute: Dask workers may run in another directory
+    out = check_target(Path(out) if out else Path("results") / s["name"], MARKERS["sweep"])
     work = out.parent / f"{out.name}.partial"
     stamp = work / "study.json"
-    if not (stamp.exists() and json.loads(stamp.read_text()).get("hash") == s["hash"]):
-        shutil.rmtree(work, ignore_errors=True)     # another study: never mix its points
+    if (work.exists() or work.is_symlink()) and not (work.is_dir() and stamp.is_file()):
+        raise OutputError("--out", str(work), "the sweep's journal folder exists and is not a sweep journal")
+    if not (stamp.exists() and _read_json(stamp).get("hash") == s["hash"]):
+        shutil.rmtree(work, ignore_errors=True)     # another study's journal: never mix its points
         (work / "points").mkdir(parents=True)
         _write_json(stamp, {"hash": s["hash"], "name": s["name"]})
         done = out / "points"                        # a finished run of this same study
-        if (out / "study.json").exists() and json.loads((out / "study.json").read_text()).get("hash") == s["hash"]:
+        if (out / "study.json").exists() and _read_json(out / "study.json").get("hash") == s["hash"]:
             for f in done.glob("*.json"):
                 shutil.copy2(f, work / "points" / f.name)
     n, b = len(s["points"]), s["block"]

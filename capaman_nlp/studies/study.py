@@ -18,6 +18,7 @@ import yaml
 
 from ..exceptions import ProblemError
 from ..problem import Problem, load_problem, problem_from_dict
+from ..problem.checks import file_name
 
 STUDY_KEYS = ("name", "problem", "model", "vary", "combine", "mode", "epsilon", "start", "block")
 
@@ -72,7 +73,7 @@ def resolve_study(data: dict[str, Any]) -> dict[str, Any]:
     prob = data["problem"]
     base = prob if isinstance(prob, Problem) else (
         problem_from_dict(prob) if isinstance(prob, dict) else load_problem(prob))
-    s = {"name": str(data.get("name", base.name)), "problem": base.to_dict(),
+    s = {"name": file_name("study.name", data.get("name", base.name)), "problem": base.to_dict(),
          "model": data.get("model", "complete"), "combine": data.get("combine", "grid"),
          "mode": data.get("mode", "weighted"), "start": data.get("start", "initial"),
          "block": data.get("block", 11), "vary": dict(data.get("vary") or {}),
