@@ -149,7 +149,7 @@ def test_stale_temp_folders_of_dead_writers_are_cleaned_and_a_moved_result_resto
     live.mkdir()
     clean_stale(tmp_path)
     names = sorted(p.name for p in tmp_path.iterdir())
-    assert names == [".busy.tmp-%d-q" % os.getpid(), "other"]
+    assert names == [f".busy.tmp-{os.getpid()}-q", "other"]
     assert (tmp_path / "other" / "solution.json").read_text() == "previous"
 
 
