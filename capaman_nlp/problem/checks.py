@@ -10,8 +10,11 @@ from typing import Any
 from ..exceptions import ProblemError
 
 
-def number(key: str, value: Any, *, positive: bool = False, nonneg: bool = False) -> float:
-    """A finite real number (bools are rejected: YAML ``yes`` is not a length)."""
+def number(key: str, value: Any, *, positive: bool = False, nonneg: bool = False,
+           low: float | None = None, high: float | None = None, unit: str = "") -> float:
+    """A finite real number (bools are rejected: YAML ``yes`` is not a length), optionally
+    > 0, >= 0, and within [low, high] (physically meaningful bounds, said with ``unit``).
+    """
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ProblemError(key, value, "must be a number")
     x = float(value)
@@ -21,26 +24,33 @@ def number(key: str, value: Any, *, positive: bool = False, nonneg: bool = False
         raise ProblemError(key, value, "must be > 0")
     if nonneg and x < 0.0:
         raise ProblemError(key, value, "must be >= 0")
+    u = f" {unit}" if unit else ""
+    if low is not None and x < low:
+        raise ProblemError(key, value, f"must be >= {low:g}{u}")
+    if high is not None and x > high:
+        raise ProblemError(key, value, f"must be <= {high:g}{u}")
     return x
 
 
-def integer(key: str, value: Any, minimum: int) -> int:
-    """An integer >= ``minimum`` (bools are rejected)."""
+def integer(key: str, value: Any, minimum: int, maximum: int | None = None) -> int:
+    """An integer in [minimum, maximum] (bools are rejected)."""
     if isinstance(value, bool) or not isinstance(value, int):
         raise ProblemError(key, value, "must be an integer")
     if value < minimum:
         raise ProblemError(key, value, f"must be >= {minimum}")
+    if maximum is not None and value > maximum:
+        raise ProblemError(key, value, f"must be <= {maximum}")
     return int(value)
 
 
-def vector(key: str, value: Any, length: int, **kw: bool) -> tuple[float, ...]:
+def vector(key: str, value: Any, length: int, **kw: Any) -> tuple[float, ...]:
     """A list of ``length`` numbers, each checked as :func:`number`."""
     if not isinstance(value, (list, tuple)) or len(value) != length:
         raise ProblemError(key, value, f"must be a list of {length} numbers")
     return tuple(number(f"{key}.{i}", v, **kw) for i, v in enumerate(value))
 
 
-def interval(key: str, value: Any, **kw: bool) -> tuple[float, float]:
+def interval(key: str, value: Any, **kw: Any) -> tuple[float, float]:
     """A pair [lo, hi] with lo < hi."""
     if not isinstance(value, (list, tuple)) or len(value) != 2:
         raise ProblemError(key, value, "must be a pair [lo, hi]")

@@ -8,32 +8,37 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import yaml
-
 from ..exceptions import ProblemError
 from .schema import Problem, problem_from_dict
+from .yaml_safe import read_yaml
 
 
 def load_problem(path: str | Path) -> Problem:
-    """Read and validate a YAML problem file.
+    """Read and validate a YAML problem file (within the limits of :mod:`.yaml_safe`).
 
     Raises:
-        ProblemError: with ``key="<file>"`` for a missing, empty or non-YAML file or one
-            that is not a mapping; otherwise with the offending dotted key and value.
+        ProblemError: with ``key="<file>"`` for a missing, empty, oversized, non-regular
+            or non-YAML file or one that is not a mapping; otherwise with the offending
+            dotted key and value.
     """
     p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ProblemError("<file>", str(p), f"cannot be read ({exc.__class__.__name__})") from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}" if mark is not None else ""
-        raise ProblemError("<file>", str(p), f"is not valid YAML{where}") from None
+    data = read_yaml(p)
     if data is None:
         raise ProblemError("<file>", str(p), "is empty")
     if not isinstance(data, dict):
         raise ProblemError("<file>", str(p), f"must hold a mapping, not a {type(data).__name__}")
-    return problem_from_dict(data)
+    problem = problem_from_dict(data)
+    check_file_rules(problem)
+    return problem
+
+
+def check_file_rules(problem: Problem) -> None:
+    """Rules for a problem as a user writes it (not for the points a study derives from it).
+
+    T0 must lie within ``limits.time``: it is the initial trajectory's duration and the
+    normaliser of Tt in f (a T0 of 1e-4 s made f = 438857 look optimal). A study may still
+    tighten the time bound below T0 (an epsilon front does), keeping T0 as the reference.
+    """
+    t0, (tmin, tmax) = problem.trajectory.initial_time, problem.limits.time
+    if not tmin <= t0 <= tmax:
+        raise ProblemError("trajectory.initial_time", t0, f"outside limits.time = [{tmin:g}, {tmax:g}] s")

@@ -14,11 +14,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from ..exceptions import ProblemError
 from ..problem import Problem, load_problem, problem_from_dict
 from ..problem.checks import file_name
+from ..problem.yaml_safe import read_yaml
 
 STUDY_KEYS = ("name", "problem", "model", "vary", "combine", "mode", "epsilon", "start", "block")
 
@@ -49,12 +49,7 @@ def _values(key: str, spec: Any) -> list[Any]:
 def load_study(path: str | Path) -> dict[str, Any]:
     """Read and validate a study file; returns the resolved study (problem as data)."""
     path = Path(path)
-    try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise ProblemError("<file>", str(path), f"cannot be read ({exc.__class__.__name__})") from None
-    except yaml.YAMLError:
-        raise ProblemError("<file>", str(path), "is not valid YAML") from None
+    data = read_yaml(path)
     if not isinstance(data, dict):
         raise ProblemError("<file>", str(path), "must hold a mapping")
     if "problem" in data and isinstance(data["problem"], str):

@@ -1,0 +1,153 @@
+"""The sections of a problem file, as frozen dataclasses validated on construction.
+
+Units as in problem files: metres, kilograms, seconds, newton-metres, **degrees** for
+angles. Every violation raises one :class:`~capaman_nlp.exceptions.ProblemError` naming
+the dotted key and the value.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from ..exceptions import ProblemError
+from ..model.sampling import ENERGY_MODES
+from .checks import integer, interval, number, vector
+
+#: Physically meaningful ranges (SI). Lengths from 0.1 mm to 100 m, masses up to 10 t;
+#: times up to 60 s, because every plan is verified on a 1 kHz grid (60 000 samples).
+MIN_LENGTH, MAX_LENGTH = 1e-4, 100.0
+MIN_MASS, MAX_MASS = 1e-6, 1e4
+MIN_TIME, MAX_TIME = 1e-3, 60.0
+MAX_GRAVITY = 100.0
+MAX_DEGREE, MAX_CONTROL_POINTS, MAX_NODES_PER_SPAN = 7, 400, 20
+
+
+@dataclass(frozen=True)
+class Geometry:
+    """Link lengths [m] (paper's Tables 1 and 4) and the slider stroke range [m]."""
+
+    a: float      # frame link a_i = coupler c_i
+    b: float      # crank b_i = follower d_i
+    h: float      # connecting bar h_i
+    r_p: float    # platform radius, P to H_i
+    r_b: float    # base radius, O to O_i
+    stroke: tuple[float, float]   # passive prismatic joint s_i range
+
+    def __post_init__(self) -> None:
+        for k in ("a", "b", "h", "r_p", "r_b"):
+            object.__setattr__(self, k, number(f"geometry.{k}", getattr(self, k), low=MIN_LENGTH,
+                                               high=MAX_LENGTH, unit="m"))
+        object.__setattr__(self, "stroke", interval("geometry.stroke", self.stroke, low=-MAX_LENGTH,
+                                                    high=MAX_LENGTH, unit="m"))
+
+
+@dataclass(frozen=True)
+class Masses:
+    """Body masses [kg]; ``crank`` is each of b_i and d_i; ``payload`` rides on the platform."""
+
+    platform: float
+    crank: float
+    coupler: float
+    bar: float
+    payload: float = 0.0
+
+    def __post_init__(self) -> None:
+        for k in ("platform", "crank", "coupler", "bar"):
+            object.__setattr__(self, k, number(f"masses.{k}", getattr(self, k), positive=True,
+                                               low=MIN_MASS, high=MAX_MASS, unit="kg"))
+        object.__setattr__(self, "payload", number("masses.payload", self.payload, nonneg=True,
+                                                   high=MAX_MASS, unit="kg"))
+
+
+@dataclass(frozen=True)
+class TrajectorySpec:
+    """Clamped uniform B-spline of ``degree`` with ``control_points`` per crank angle.
+
+    ``start_deg``/``end_deg`` [deg] are the rest poses; ``initial_time`` is T0 [s];
+    ``initial_control_points_deg`` (3 x n, deg) the initial trajectory, by default
+    p0 = p1 = start, p(n-2) = p(n-1) = end, the others evenly spaced between.
+    """
+
+    control_points: int
+    start_deg: tuple[float, float, float]
+    end_deg: tuple[float, float, float]
+    initial_time: float
+    degree: int = 3
+    initial_control_points_deg: tuple[tuple[float, ...], ...] | None = None
+
+    def __post_init__(self) -> None:
+        deg = integer("trajectory.degree", self.degree, 3, MAX_DEGREE)
+        n = integer("trajectory.control_points", self.control_points, max(4, deg + 1), MAX_CONTROL_POINTS)
+        object.__setattr__(self, "degree", deg)
+        object.__setattr__(self, "control_points", n)
+        object.__setattr__(self, "start_deg", vector("trajectory.start_deg", self.start_deg, 3))
+        object.__setattr__(self, "end_deg", vector("trajectory.end_deg", self.end_deg, 3))
+        object.__setattr__(self, "initial_time",
+                           number("trajectory.initial_time", self.initial_time, positive=True,
+                                  low=MIN_TIME, high=MAX_TIME, unit="s"))
+        key = "trajectory.initial_control_points_deg"
+        cp = self.initial_control_points_deg
+        if cp is not None:
+            if not isinstance(cp, (list, tuple)) or len(cp) != 3:
+                raise ProblemError(key, cp, f"must be 3 rows of {n} numbers")
+            rows = tuple(vector(f"{key}.{i}", r, n) for i, r in enumerate(cp))
+            for i, r in enumerate(rows):
+                # Rest-to-rest and end points are built into the formulation, so the
+                # initial trajectory must honour them too.
+                if not (r[0] == r[1] == self.start_deg[i] and r[-2] == r[-1] == self.end_deg[i]):
+                    raise ProblemError(f"{key}.{i}", list(r),
+                                       "must start with start_deg twice and end with end_deg twice")
+            object.__setattr__(self, "initial_control_points_deg", rows)
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Crank-angle box [deg] (3 pairs), travel-time range [s], optional torque range [N m]."""
+
+    alpha_deg: tuple[tuple[float, float], tuple[float, float], tuple[float, float]]
+    time: tuple[float, float]
+    torque: tuple[tuple[float, float], tuple[float, float], tuple[float, float]] | None = None
+
+    def __post_init__(self) -> None:
+        a = self.alpha_deg
+        if not isinstance(a, (list, tuple)) or len(a) != 3:
+            raise ProblemError("limits.alpha_deg", a, "must be three pairs [lo, hi] in degrees")
+        object.__setattr__(self, "alpha_deg",
+                           tuple(interval(f"limits.alpha_deg.{i}", p) for i, p in enumerate(a)))
+        object.__setattr__(self, "time", interval("limits.time", self.time, positive=True, low=MIN_TIME,
+                                                  high=MAX_TIME, unit="s"))
+        tq = self.torque
+        if tq is not None:
+            if isinstance(tq, (list, tuple)) and len(tq) == 2 and not isinstance(tq[0], (list, tuple)):
+                tq = [tq, tq, tq]   # one pair for all legs
+            if not isinstance(tq, (list, tuple)) or len(tq) != 3:
+                raise ProblemError("limits.torque", self.torque,
+                                   "must be [lo, hi] or three pairs [lo, hi] in N m")
+            object.__setattr__(self, "torque",
+                               tuple(interval(f"limits.torque.{i}", p) for i, p in enumerate(tq)))
+
+
+@dataclass(frozen=True)
+class Objective:
+    """Weights (K1 energy, K2 time, K3 jerk) of eq. (15) and the energy definition."""
+
+    weights: tuple[float, float, float]
+    energy: str = "absolute"
+
+    def __post_init__(self) -> None:
+        w = vector("objective.weights", self.weights, 3, nonneg=True)
+        if sum(w) <= 0.0:
+            raise ProblemError("objective.weights", list(w), "must not all be zero")
+        object.__setattr__(self, "weights", w)
+        if self.energy not in ENERGY_MODES:
+            raise ProblemError("objective.energy", self.energy, f"must be one of {ENERGY_MODES}")
+
+
+@dataclass(frozen=True)
+class Transcription:
+    """How the continuous problem is discretised: Gauss-Legendre nodes per knot span."""
+
+    nodes_per_span: int = 5
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "nodes_per_span",
+                           integer("transcription.nodes_per_span", self.nodes_per_span, 1, MAX_NODES_PER_SPAN))
