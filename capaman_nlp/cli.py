@@ -71,6 +71,8 @@ def _study_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> 
     sw.add_argument("--out", default=None, help="output folder (default: results/<study name>/)")
     sw.add_argument("--dask", default=None, metavar="ADDRESS",
                     help="run the blocks on a Dask cluster (extra 'distributed'; default: local)")
+    sw.add_argument("--worker-timeout", type=float, default=60.0,
+                    help="Dask: give up (exit 3) after this many seconds with no worker (default: %(default)s)")
     _quiet(sw)
     se = sub.add_parser("sensitivity", help="binding limits and df*/dp of the optimum")
     se.add_argument("--problem", default=DEFAULT_PROBLEM, help="problem YAML (default: %(default)s)")
@@ -96,6 +98,7 @@ def _app_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> No
     rp.add_argument("--engine", choices=("mujoco",), default="mujoco", help="physics engine (default: %(default)s)")
     rp.add_argument("--dt", type=float, default=1e-4, help="time step [s] (default: %(default)s)")
     rp.add_argument("--out", default=None, help="output folder (default: RESULT/replay/)")
+    rp.add_argument("--force", action="store_true", help="replay a plan whose status is not ok (default: refuse)")
     _quiet(rp)
 
 
@@ -109,9 +112,10 @@ def cmd_replay(args: argparse.Namespace) -> int:
     result = Path(args.result)
     out = Path(args.out) if args.out else result / "replay"
     _check_out(out, "replay", reading=result)
-    text, ok = replay_solution_dir(result, out=out, dt=args.dt)
+    text, ok = replay_solution_dir(result, out=out, dt=args.dt, force=args.force)
     if not args.quiet:
         print(text)
+        print(f"results: {out}/")
     return EXIT_OK if ok else EXIT_FAILED
 
 
@@ -143,7 +147,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             sys.stderr.write(f"\rsweep {study['name']}: {done}/{total} points")
             sys.stderr.flush()
     t0 = time.perf_counter()
-    rows = sweep(study, workers=args.workers, out=out, dask=args.dask, progress=progress)
+    rows = sweep(study, workers=args.workers, out=out, dask=args.dask, progress=progress,
+                 worker_timeout=args.worker_timeout)
     wall = time.perf_counter() - t0
     if not args.quiet:
         if sys.stderr.isatty():

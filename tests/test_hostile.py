@@ -175,3 +175,186 @@ def test_signals_end_with_one_line_and_no_leftovers(tmp_path, sig, code, word):
     assert proc.returncode == code, err
     assert "Traceback" not in err and word in err and len(err.strip().splitlines()) <= 2
     assert list(tmp_path.iterdir()) == []
+
+
+# ------------------------------------------------------------------ input files
+def _write(tmp_path: Path, name: str, text: str) -> str:
+    p = tmp_path / name
+    p.write_text(text)
+    return str(p)
+
+
+def _bomb() -> str:
+    text, prev = 'a: &a ["lol","lol","lol","lol","lol","lol","lol","lol","lol"]\n', "a"
+    for k in "bcdefghi":
+        text += f"{k}: &{k} [" + ",".join([f"*{prev}"] * 9) + "]\n"
+        prev = k
+    return text
+
+
+PROTO_TEXT = Path(PROTO).read_text()
+HOSTILE_FILES = {
+    "alias_bomb": (_bomb(), "aliases"),
+    "deep_nesting": ("[" * 10000 + "]" * 10000 + "\n", "nests deeper"),
+    "duplicate_limits": (PROTO_TEXT + "\nlimits:\n  alpha_deg: [[60, 90], [50, 120], [80, 100]]\n  time: [0.1, 0.5]\n",
+                         "given twice"),
+    "huge_list": ("name: x\ngeometry: [" + ",".join(["1"] * 200000) + "]\n", "missing required key"),
+    "huge_time": (PROTO_TEXT.replace("initial_time: 0.3", "initial_time: 1e308"), "trajectory.initial_time"),
+    "time_1e4": (PROTO_TEXT.replace("initial_time: 0.3", "initial_time: 1e4"), "trajectory.initial_time"),
+    "t0_outside_limits": (PROTO_TEXT.replace("initial_time: 0.3", "initial_time: 0.0001"), "trajectory.initial_time"),
+    "tiny_b": (PROTO_TEXT.replace("b: 0.080", "b: 1e-300").replace("b: 0.08 ", "b: 1e-300 "), "geometry.b"),
+    "negative_payload": (PROTO_TEXT.replace("bar: 0.100}", "bar: 0.100, payload: -1e-9}"), "masses.payload"),
+    "many_control_points": (PROTO_TEXT.replace("control_points: 8 ", "control_points: 100000 "),
+                            "trajectory.control_points"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(HOSTILE_FILES))
+@pytest.mark.parametrize("command", ["inspect", "solve"])
+def test_hostile_problem_files_exit_2_quickly_with_one_short_line(tmp_path, case, command):
+    text, word = HOSTILE_FILES[case]
+    path = _write(tmp_path, f"{case}.yaml", text)
+    t = time.perf_counter()
+    args = [command, "--problem", path] + (["--out", str(tmp_path / "o"), "--no-plots"] if command == "solve" else [])
+    r = cli(*args, timeout=60)
+    assert time.perf_counter() - t < 20
+    one_line_error(r, word)
+    assert not (tmp_path / "o").exists()
+
+
+def test_dev_zero_is_refused_at_once():
+    t = time.perf_counter()
+    r = cli("inspect", "--problem", "/dev/zero", timeout=30)
+    one_line_error(r, "not a regular file")
+    assert time.perf_counter() - t < 10
+
+
+def test_exponent_numbers_without_a_dot_are_numbers(tmp_path):
+    from capaman_nlp import load_problem
+    text = PROTO_TEXT.replace("gravity: 9.81", "gravity: 981e-2")
+    assert load_problem(_write(tmp_path, "e.yaml", text)).gravity == pytest.approx(9.81)
+
+
+def test_error_messages_quote_at_most_200_characters_of_a_value():
+    from capaman_nlp.exceptions import ProblemError
+    msg = str(ProblemError("k", list(range(10 ** 6)), "bad"))
+    assert len(msg) < 300 and "characters" in msg
+
+
+@pytest.mark.parametrize("args, key", [
+    (["--rng-seed", "-1"], "rng_seed"), (["--ga-generations", "0"], "ga.generations"),
+    (["--ga-population", "1"], "ga.population"), (["--ga-option", "elitism=on2"], "ga.elitism"),
+    (["--ga-option", "arith=x"], "ga.arith"), (["--starts", "0", "--start", "multistart"], "starts"),
+    ([f"--ga-option={k}=0" for k in ("arith", "heuristic", "simple", "boundary", "multi_non_uniform",
+                                     "non_uniform", "uniform")], "ga.arith"),
+])
+def test_bad_solve_options_name_their_key(tmp_path, args, key):
+    r = cli("solve", "--problem", PROTO, "--out", str(tmp_path / "o"), *args)
+    one_line_error(r, key)
+    assert "must be a int" not in r.stderr and not (tmp_path / "o").exists()
+
+
+def test_elitism_words_are_read_or_refused():
+    from capaman_nlp import GASettings
+    assert GASettings.from_strings(["elitism=on"]).elitism is True
+    assert GASettings.from_strings(["elitism=off"]).elitism is False
+
+
+# ----------------------------------------------------------------------- studies
+MALFORMED_STUDIES = {
+    "vary_a_list": ("vary: [1, 2]\n", "study.vary"),
+    "vary_a_string": ("vary: payload\n", "study.vary"),
+    "bad_value_in_list": ("vary:\n  masses.payload: [0.0, abc, 1.0]\n", "masses.payload"),
+    "negative_in_list": ("vary:\n  masses.payload: [0.0, -1.0]\n", "masses.payload"),
+    "range_huge": ("vary:\n  masses.payload: {range: [0, 1, 100000000]}\n", "study.vary.masses.payload"),
+    "range_strings": ("vary:\n  masses.payload: {range: [a, b, 3]}\n", "study.vary.masses.payload"),
+    "simplex_tiny": ("vary:\n  objective.weights: {simplex: 0.0001}\n", "study.vary.objective.weights"),
+    "product_too_big": ("vary:\n  masses.payload: {range: [0, 1, 1000]}\n  masses.bar: {range: [0.1, 1, 1000]}\n",
+                        "study.vary"),
+    "block_zero": ("block: 0\nvary:\n  masses.payload: [0.0]\n", "study.block"),
+    "model_list": ("model: [complete]\nvary:\n  masses.payload: [0.0]\n", "study.model"),
+    "epsilon_not_mapping": ("mode: epsilon\nepsilon: [1, 2]\n", "study.epsilon"),
+    "epsilon_negative_jerk": ("mode: epsilon\nepsilon:\n  jerk: [-5]\n", "study.epsilon.jerk"),
+    "epsilon_in_weighted": ("epsilon:\n  jerk: [100]\nvary:\n  masses.payload: [0.0]\n", "study.epsilon"),
+    "unknown_key": ("colour: red\nvary:\n  masses.payload: [0.0]\n", "study.colour"),
+    "not_a_mapping": ("- 1\n- 2\n", "mapping"),
+    "problem_missing": ("problem: nowhere.yaml\nvary:\n  masses.payload: [0.0]\n", "<file>"),
+    "name_path": ("name: ../../x\nvary:\n  masses.payload: [0.0]\n", "study.name"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(MALFORMED_STUDIES))
+def test_malformed_studies_exit_2_before_any_solve(tmp_path, case):
+    body, word = MALFORMED_STUDIES[case]
+    head = "" if "problem:" in body or case == "not_a_mapping" else f"problem: {PROTO}\n"
+    if case != "not_a_mapping" and "model:" not in body:
+        head += "model: simplified\n"
+    path = _write(tmp_path, "s.yaml", head + body)
+    t = time.perf_counter()
+    r = cli("sweep", path, "--out", str(tmp_path / "o"), cwd=tmp_path, timeout=60)
+    one_line_error(r, word)
+    assert time.perf_counter() - t < 20
+    assert not (tmp_path / "o").exists() and not (tmp_path / "o.partial").exists()
+
+
+# ------------------------------------------------------------------- tampered plans
+@pytest.fixture(scope="module")
+def saved_plan(tmp_path_factory):
+    from capaman_nlp import load_problem, save_solution, solve
+    out = tmp_path_factory.mktemp("plan") / "run"
+    save_solution(solve(load_problem(PROTO), "complete", start="initial"), out, plots=False)
+    return out
+
+
+def _tamper(saved_plan: Path, tmp_path: Path, edit) -> Path:
+    import json
+    import shutil
+    target = tmp_path / "run"
+    shutil.copytree(saved_plan, target)
+    data = json.loads((target / "solution.json").read_text())
+    edit(data)
+    (target / "solution.json").write_text(json.dumps(data) if data is not None else "{not json")
+    return target
+
+
+TAMPERED = {
+    "not_json": (lambda d: d.clear() or d.update({"x": None}), "missing required key"),
+    "no_problem": (lambda d: d.pop("problem"), "problem"),
+    "problem_bad_mass": (lambda d: d["problem"]["masses"].update(platform=-1), "problem.masses.platform"),
+    "model_unknown": (lambda d: d.update(model="rigid"), "model"),
+    "status_unknown": (lambda d: d.update(status="great"), "status"),
+    "cp_short": (lambda d: d["control_points_rad"][0].pop(), "control_points_rad"),
+    "cp_string": (lambda d: d["control_points_rad"][1].__setitem__(2, "x"), "control_points_rad"),
+    "cp_null": (lambda d: d["control_points_rad"][1].__setitem__(2, None), "control_points_rad"),
+    "tt_negative": (lambda d: d.update(travel_time=-0.3), "travel_time"),
+    "tt_huge": (lambda d: d.update(travel_time=1e9), "travel_time"),
+    "tt_string": (lambda d: d.update(travel_time="fast"), "travel_time"),
+    "degree_wrong": (lambda d: d.update(degree=5), "degree"),
+    "solver_name": (lambda d: d["solver"].update(name="magic"), "solver.name"),
+    "verification_extra": (lambda d: d["verification"].update(colour=1), "verification.colour"),
+    "verification_missing": (lambda d: d["verification"].pop("alpha_rad"), "verification.alpha_rad"),
+    "active_not_list": (lambda d: d.update(active_constraints=5), "active_constraints"),
+    "metrics_string": (lambda d: d["optimal"].update(f="low"), "optimal.f"),
+    "edited_cp": (lambda d: d["control_points_rad"][0].__setitem__(3, d["control_points_rad"][0][3] + 0.01),
+                  "trajectory.csv"),
+    "failed_status": (lambda d: d.update(status="failed"), "--force"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(TAMPERED))
+def test_tampered_solutions_are_refused_by_replay(saved_plan, tmp_path, case):
+    edit, word = TAMPERED[case]
+    target = _tamper(saved_plan, tmp_path, edit)
+    r = cli("replay", str(target), timeout=120)
+    one_line_error(r, word)
+    assert not (target / "replay").exists()
+
+
+def test_load_solution_round_trip(saved_plan):
+    import json
+
+    from capaman_nlp.reports.loading import load_solution
+    from capaman_nlp.reports.output import dump_json
+    from capaman_nlp.reports.solution_files import solution_dict
+    again = json.loads(dump_json(solution_dict(load_solution(saved_plan))))
+    assert again == json.loads((saved_plan / "solution.json").read_text())

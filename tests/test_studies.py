@@ -103,10 +103,10 @@ def test_epsilon_constraint_front(proto, tmp_path):
 
 @pytest.mark.parametrize("change,key", [
     ({"colour": 1}, "study.colour"),
-    ({"vary": {"masses.platform": {"range": [1, 2]}}}, "vary.masses.platform"),
+    ({"vary": {"masses.platform": {"range": [1, 2]}}}, "study.vary.masses.platform"),
     ({"vary": {"masses.platfrom": [1.0]}}, "masses.platfrom"),
     ({"vary": {"masses.platform": [-1.0]}}, "masses.platform"),
-    ({"vary": {"limits.time.1": {"simplex": 0.1}}}, "vary.limits.time.1"),
+    ({"vary": {"limits.time.1": {"simplex": 0.1}}}, "study.vary.limits.time.1"),
     ({"mode": "epsilon", "epsilon": {}}, "study.epsilon"),
     ({"combine": "zip", "vary": {"masses.bar": [1.0], "masses.crank": [1.0, 2.0]}}, "study.combine"),
 ])
@@ -157,11 +157,34 @@ def test_sensitivities_obey_scaling_invariants(robust):
     assert abs(masses) < 1e-7 * sol.optimal.f
 
 
-def test_a_point_the_problem_rejects_is_a_row(proto, tmp_path):
-    """Start at 70 deg: a crank-angle limit above it makes that point invalid, not the sweep."""
+def test_a_point_the_problem_rejects_stops_the_study_before_any_solve(proto, tmp_path):
+    """Start at 70 deg: a crank-angle limit above it makes that point invalid; the study is
+    refused before anything runs, naming the key and the point.
+    """
     study = {"problem": proto, "model": "simplified", "vary": {"limits.alpha_deg.0.0": [60.0, 75.0]}}
+    with pytest.raises(ProblemError) as e:
+        sweep(study, out=tmp_path / "o")
+    assert e.value.key == "trajectory.start_deg.0" and "study point 1" in str(e.value)
+    assert not (tmp_path / "o").exists() and not (tmp_path / "o.partial").exists()
+
+
+def test_a_point_that_raises_while_solving_is_a_row(proto, tmp_path, monkeypatch):
+    import capaman_nlp.studies.runner as runner
+
+    real = runner.Planner.solve
+    calls = []
+
+    def flaky(self, problem=None, **kw):
+        calls.append(1)
+        if len(calls) == 2:
+            raise RuntimeError("solver blew up")
+        return real(self, problem, **kw)
+    monkeypatch.setattr(runner.Planner, "solve", flaky)
+    study = {"problem": proto, "model": "simplified", "vary": {"masses.payload": [0.0, 0.5, 1.0]}}
     rows = sweep(study, out=tmp_path / "o")
-    assert [r["status"] for r in rows] == ["optimal", "invalid"]
-    assert "trajectory.start_deg.0" in rows[1]["error"]
+    assert [r["status"] for r in rows] == ["optimal", "error", "optimal"]
+    assert "solver blew up" in rows[1]["error"]
     table = json.loads((tmp_path / "o" / "table.json").read_text())
     assert table[1]["f"] is None                       # strict JSON: NaN is written as null
+
+

@@ -8,6 +8,7 @@ import numpy as np
 from ..model.dynamics import MODELS
 from ..model.kinematics import platform_pose
 from ..model.sampling import fine_grid, sample
+from ..planning.ipopt import check_reference
 from ..problem import Problem
 from ..transcription import build_nlp
 
@@ -46,8 +47,9 @@ def overview(problem: Problem) -> str:
               "| model | E [J] | J [rad/s^3] | avg abs tau_1 [N m] | avg abs tau_2 [N m] | avg abs tau_3 [N m] |",
               "| :-- | --: | --: | --: | --: | --: |"]
     for model in MODELS:
-        m = build_nlp(problem, model, hessian="limited-memory").metrics(
-            problem.initial_control_points_rad, t.initial_time)
+        nlp = build_nlp(problem, model, hessian="limited-memory")
+        check_reference(problem, nlp.reference())          # the checks solve makes first
+        m = nlp.metrics(problem.initial_control_points_rad, t.initial_time)
         avg = average_abs_torque(problem, model, problem.initial_control_points_rad, t.initial_time)
         lines.append(f"| {model} | {m.E:.5g} | {m.J:.1f} | {avg[0]:.4f} | {avg[1]:.4f} | {avg[2]:.4f} |")
     return "\n".join(lines)

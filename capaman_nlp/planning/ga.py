@@ -29,6 +29,7 @@ import numpy as np
 from ..exceptions import ProblemError
 
 CROSSOVERS = ("arith", "heuristic", "simple")
+_TRUE, _FALSE = ("1", "true", "yes", "on"), ("0", "false", "no", "off")
 MUTATIONS = ("boundary", "multi_non_uniform", "non_uniform", "uniform")
 
 
@@ -68,8 +69,13 @@ class GASettings:
             v = getattr(self, f.name)
             if f.type in ("int", int) and (isinstance(v, bool) or not isinstance(v, int) or v < 0):
                 raise ProblemError(f"ga.{f.name}", v, "must be an integer >= 0")
-        if self.population < 2 or self.generations < 1:
-            raise ProblemError("ga.population", self.population, "needs population >= 2, generations >= 1")
+        if self.population < 2:
+            raise ProblemError("ga.population", self.population, "must be >= 2")
+        if self.generations < 1:
+            raise ProblemError("ga.generations", self.generations, "must be >= 1")
+        if self.arith + self.heuristic + self.simple + sum(getattr(self, m) for m in MUTATIONS) == 0:
+            raise ProblemError("ga.arith", self.arith, "every crossover and mutation count is 0: the GA "
+                               "would never change an individual")
         if not 0.0 < self.selection_q < 1.0:
             raise ProblemError("ga.selection_q", self.selection_q, "must be in (0, 1)")
         if self.non_uniform_b <= 0:
@@ -91,11 +97,17 @@ class GASettings:
                 raise ProblemError(f"ga.{key}", raw if sep else item,
                                    f"unknown GA setting (known: {', '.join(kinds)})")
             kind = kinds[key]
+            if kind in ("bool", bool):
+                word = raw.strip().lower()
+                if word not in _TRUE + _FALSE:
+                    raise ProblemError(f"ga.{key}", raw, "must be true or false (yes/no, on/off, 1/0)")
+                kw[key] = word in _TRUE
+                continue
             try:
-                kw[key] = (raw.lower() in ("1", "true", "yes") if kind in ("bool", bool)
-                           else float(raw) if kind in ("float", float) else int(raw))
+                kw[key] = float(raw) if kind in ("float", float) else int(raw)
             except ValueError:
-                raise ProblemError(f"ga.{key}", raw, f"must be a {kind}") from None
+                what = "a number" if kind in ("float", float) else "an integer"
+                raise ProblemError(f"ga.{key}", raw, f"must be {what}") from None
         return cls(**kw)
 
 

@@ -22,6 +22,7 @@ import casadi as ca
 import numpy as np
 
 from ..exceptions import ProblemError, SolverError
+from ..model.kinematics import platform_pose
 from ..problem import Problem
 from ..records import ActiveConstraint, IpoptInfo, IpoptPass, KKTPoint, Solution, SolverInfo, Status, Verification
 from ..transcription import NLP, build_nlp, parameter_values
@@ -29,7 +30,10 @@ from .active import active_constraints
 from .verify import verify
 
 SUCCESS = {"Solve_Succeeded": Status.OPTIMAL, "Solved_To_Acceptable_Level": Status.ACCEPTABLE}
-INFEASIBLE = {"Infeasible_Problem_Detected", "Restoration_Failed", "Local_Infeasibility"}
+#: IPOPT's own certificate: it converged to a (local) minimiser of the infeasibility. Every
+#: other unsuccessful status (Restoration_Failed, Error_In_Step_Computation, iteration or
+#: time limits, ...) is a breakdown of the solver, not a proof, and is reported "failed".
+INFEASIBLE = {"Infeasible_Problem_Detected"}
 START_MARGIN = 0.01   # power split of IPOPT's start, inside its bounds (see NLP.pack)
 
 
@@ -165,7 +169,8 @@ class Planner:
         if ret in SUCCESS:
             status = SUCCESS[ret] if ver.ok else Status.LIMIT_VIOLATED
         else:
-            status = Status.INFEASIBLE if ret in INFEASIBLE else Status.FAILED
+            proven = ret in INFEASIBLE or ends_infeasible(problem)
+            status = Status.INFEASIBLE if proven else Status.FAILED
         return IpoptRun(nlp=nlp, result=r, x=x, p=p, control_points=cp, travel_time=Tt, verification=ver,
                         return_status=ret, status=status, passes=passes, iterations=iters, lbg=lbg, ubg=ubg)
 
@@ -187,6 +192,16 @@ class Planner:
                         control_points=np.asarray(control_points), travel_time=float(travel_time),
                         knots=nlp.spline.knots.copy(), degree=nlp.spline.degree, initial=init,
                         optimal=opt, verification=verification, active_constraints=active or [])
+
+
+def ends_infeasible(problem: Problem) -> bool:
+    """A proof of infeasibility: a rest pose (fixed in every plan) leaves ``geometry.stroke``."""
+    lo, hi = problem.geometry.stroke
+    for pose in (problem.start_rad, problem.end_rad):
+        _, _, s = platform_pose(problem, pose)
+        if np.any(s < lo) or np.any(s > hi):
+            return True
+    return False
 
 
 def check_reference(problem: Problem, reference: tuple[float, float]) -> None:

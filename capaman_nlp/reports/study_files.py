@@ -21,16 +21,28 @@ from .safety import MARKERS
 from .style import use_style
 
 
-def flat_point(point: dict[str, Any]) -> dict[str, float]:
-    """Parameters of a point as scalar columns (lists become key.0, key.1, ...)."""
-    out: dict[str, float] = {}
+def flat_point(point: dict[str, Any]) -> dict[str, Any]:
+    """Parameters of a point as scalar columns (lists become key.0, key.1, ...); a value
+    that is not a number (an invalid point's) is kept as its text.
+    """
+    out: dict[str, Any] = {}
     for k, v in point.items():
         if isinstance(v, (list, tuple)):
             for i, x in enumerate(v):
-                out[f"{k}.{i}"] = float(x)
+                out[f"{k}.{i}"] = _scalar(x)
         else:
-            out[k] = float(v)
+            out[k] = _scalar(v)
     return out
+
+
+def _scalar(x: Any) -> Any:
+    if isinstance(x, bool) or not isinstance(x, (int, float)):
+        return str(x)[:200]
+    return float(x)
+
+
+def _fmt(x: Any) -> str:
+    return f"{x:.4g}" if isinstance(x, float) else str(x)
 
 
 def table_rows(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
@@ -76,7 +88,7 @@ def summary(study: dict[str, Any], table: list[dict[str, Any]], wall: float) -> 
              "| # | " + " | ".join(keys) + " | status | f | E [J] | Tt [s] | J [rad/s^3] | Pareto | active |",
              "| " + " | ".join(["--:"] * (len(keys) + 1)) + " | :-- | --: | --: | --: | --: | :-: | :-- |"]
     for r in table:
-        vals = " | ".join(f"{r[k]:.4g}" for k in keys)
+        vals = " | ".join(_fmt(r[k]) for k in keys)
         lines.append(f"| {r['index']} | {vals} | {r['status']} | {r['f']:.4f} | {r['E [J]']:.4g} | "
                      f"{r['Tt [s]']:.3f} | {r['J [rad/s^3]']:.1f} | {'x' if r['pareto'] else ''} | {r['active']} |")
     return "\n".join(lines) + "\n"

@@ -7,13 +7,13 @@ model: must visibly not track). Writes ``replay.json``, ``replay.md`` and
 """
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
 
 from ..exceptions import ProblemError
-from ..problem import problem_from_dict
+from ..records import Solution
+from ..reports.loading import load_solution
 from ..reports.output import atomic_dir, dump_json
 from ..reports.safety import MARKERS
 from ..reports.style import use_style
@@ -26,15 +26,20 @@ from .replay import ReplayResult, replay
 TOLERANCE_DEG = 0.01
 
 
-def replay_solution_dir(result: Path, out: Path | None = None, dt: float = 1e-4) -> tuple[str, bool]:
-    """Replay ``result``'s plan (and the wrong model's torques); write the verdict. Returns (text, tracks)."""
-    path = result / "solution.json"
-    try:
-        sol = json.loads(path.read_text())
-    except (OSError, ValueError):
-        raise ProblemError("<file>", str(path), "is not a readable solution.json") from None
-    problem = problem_from_dict(sol["problem"])
-    cp, Tt, model = np.array(sol["control_points_rad"]), float(sol["travel_time"]), sol["model"]
+def replay_solution_dir(result: Path, out: Path | None = None, dt: float = 1e-4,
+                        force: bool = False) -> tuple[str, bool]:
+    """Replay ``result``'s plan (and the wrong model's torques); write the verdict.
+
+    The solution is validated like a problem file; a plan whose status is not ok is
+    refused unless ``force``; a plan whose control points no longer reproduce its own
+    ``trajectory.csv`` (an edited file) is refused. Returns (text, tracks).
+    """
+    sol = load_solution(result)
+    if not sol.ok and not force:
+        raise ProblemError("status", sol.status.value, "the plan is not a verified plan "
+                           "(replay it anyway with --force)")
+    check_against_csv(sol, result / "trajectory.csv")
+    problem, cp, Tt, model = sol.problem, sol.control_points, sol.travel_time, sol.model
     other = "simplified" if model == "complete" else "complete"
     right = replay(problem, cp, Tt, model=model, dt=dt)
     wrong = replay(problem, cp, Tt, model=model, torque_model=other, dt=dt)
@@ -58,6 +63,29 @@ def replay_solution_dir(result: Path, out: Path | None = None, dt: float = 1e-4)
         (tmp / "replay.md").write_text(text)
         _figure(right, wrong, tmp / "replay_angles.png", f"{problem.name}, {model} model")
     return text, ok
+
+
+def check_against_csv(sol: Solution, csv_path: Path, rel: float = 1e-6) -> None:
+    """Raise unless the plan's control points reproduce the angles and torques it saved."""
+    if not csv_path.is_file():
+        return
+    try:
+        with open(csv_path) as fh:
+            header = fh.readline().strip().split(",")
+        data = np.loadtxt(csv_path, delimiter=",", skiprows=1, ndmin=2)
+    except (OSError, ValueError):
+        raise ProblemError("<file>", str(csv_path), "is not a readable trajectory.csv") from None
+    cols = {name.split(" [")[0]: k for k, name in enumerate(header)}
+    need = ["t"] + [f"alpha_{i}" for i in (1, 2, 3)] + [f"tau_{i}" for i in (1, 2, 3)]
+    if any(c not in cols for c in need) or data.shape[1] != len(header):
+        raise ProblemError("<file>", str(csv_path), "lacks the t, alpha_i and tau_i columns")
+    S = sol.sample(data[:, cols["t"]])
+    for name, arr in (("alpha", S.alpha), ("tau", S.tau)):
+        saved = data[:, [cols[f"{name}_{i}"] for i in (1, 2, 3)]].T
+        scale = max(float(np.abs(saved).max()), 1e-12)
+        if not np.all(np.abs(arr - saved) <= rel * scale + 1e-9):
+            raise ProblemError("control_points_rad", "(from solution.json)", f"do not reproduce the {name} "
+                               "columns of trajectory.csv: the solution was edited or belongs elsewhere")
 
 
 def _figure(right: ReplayResult, wrong: ReplayResult, path: Path, title: str) -> None:

@@ -26,10 +26,13 @@ When all are done, the table, figures and points replace ``<out>`` in one rename
 from __future__ import annotations
 
 import concurrent.futures as cf
+import ctypes
 import json
 import multiprocessing as mp
 import os
 import shutil
+import signal
+import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -37,7 +40,7 @@ from typing import Any
 
 import numpy as np
 
-from ..exceptions import OutputError, ProblemError
+from ..exceptions import OutputError, ProblemError, SolverError
 from ..planning.ipopt import Planner
 from ..planning.strategies import solve_with_planner
 from ..problem import problem_from_dict
@@ -47,6 +50,7 @@ from ..reports.study_files import write_study
 from .study import load_study, point_problem, resolve_study
 
 METRICS = ("f", "E", "Tt", "J")
+PR_SET_PDEATHSIG = 1       # linux/prctl.h
 
 
 def _row(index: int, point: dict[str, Any], sol: Solution, wall: float, guess: str) -> dict[str, Any]:
@@ -114,13 +118,16 @@ def _base_guess(study: dict[str, Any]) -> Any:
 
 
 def sweep(study: str | Path | dict[str, Any], *, workers: int = 1, out: str | Path | None = None,
-          dask: Any = None, progress: Callable[[int, int], None] | None = None) -> list[dict[str, Any]]:
+          dask: Any = None, progress: Callable[[int, int], None] | None = None,
+          worker_timeout: float = 60.0) -> list[dict[str, Any]]:
     """Run a study; returns its table (one dict per point, in point order).
 
     Args:
         study: a study file, or a study as data (see module doc).
         workers: local processes; dask: a ``distributed.Client`` or scheduler address.
         out: result folder (default ``results/<study name>/``); resumable while running.
+        worker_timeout: [s] how long a Dask sweep waits with no worker at all before it
+            gives up (SolverError "no_workers"; the finished points stay journaled).
     """
     if isinstance(study, (str, Path)):
         s = load_study(study)
@@ -128,18 +135,7 @@ def sweep(study: str | Path | dict[str, Any], *, workers: int = 1, out: str | Pa
         s = study if "hash" in study else resolve_study(study)    # resolved already, or data
     # absolute: Dask workers may run in another directory
     out = check_target(Path(out) if out else Path("results") / s["name"], MARKERS["sweep"])
-    work = out.parent / f"{out.name}.partial"
-    stamp = work / "study.json"
-    if (work.exists() or work.is_symlink()) and not (work.is_dir() and stamp.is_file()):
-        raise OutputError("--out", str(work), "the sweep's journal folder exists and is not a sweep journal")
-    if not (stamp.exists() and _read_json(stamp).get("hash") == s["hash"]):
-        shutil.rmtree(work, ignore_errors=True)     # another study's journal: never mix its points
-        (work / "points").mkdir(parents=True)
-        _write_json(stamp, {"hash": s["hash"], "name": s["name"]})
-        done = out / "points"                        # a finished run of this same study
-        if (out / "study.json").exists() and _read_json(out / "study.json").get("hash") == s["hash"]:
-            for f in done.glob("*.json"):
-                shutil.copy2(f, work / "points" / f.name)
+    work = _journal(s, out)
     n, b = len(s["points"]), s["block"]
     blocks = [list(range(k, min(k + b, n))) for k in range(0, n, b)]
     guess = _base_guess(s) if any(not (work / "points" / f"{i:05d}.json").exists() for i in range(n)) else None
@@ -151,10 +147,10 @@ def sweep(study: str | Path | dict[str, Any], *, workers: int = 1, out: str | Pa
             client = Client(dask)
         futures = client.map(run_block, [s] * len(blocks), blocks, [str(work)] * len(blocks),
                              [guess] * len(blocks), pure=False)
-        results = client.gather(futures)
+        results = gather_or_give_up(client, futures, worker_timeout)
     elif workers > 1:
         ctx = mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
-        with cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+        with cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=die_with_parent) as pool:
             futs = [pool.submit(run_block, s, blk, str(work), guess) for blk in blocks]
             results = []
             for fu in futs:
@@ -172,6 +168,64 @@ def sweep(study: str | Path | dict[str, Any], *, workers: int = 1, out: str | Pa
     write_study(s, rows, out, work, time.perf_counter() - t0)
     shutil.rmtree(work, ignore_errors=True)
     return rows
+
+
+def _journal(s: dict[str, Any], out: Path) -> Path:
+    """The journal folder ``<out>.partial`` of this study: kept when it is this study's,
+    started afresh (with the points of a finished run of the same study) otherwise.
+    """
+    work = out.parent / f"{out.name}.partial"
+    stamp = work / "study.json"
+    if (work.exists() or work.is_symlink()) and not (work.is_dir() and stamp.is_file()):
+        raise OutputError("--out", str(work), "the sweep's journal folder exists and is not a sweep journal")
+    if not (stamp.exists() and _read_json(stamp).get("hash") == s["hash"]):
+        shutil.rmtree(work, ignore_errors=True)     # another study's journal: never mix its points
+        (work / "points").mkdir(parents=True)
+        _write_json(stamp, {"hash": s["hash"], "name": s["name"]})
+        done = out / "points"                        # a finished run of this same study
+        if (out / "study.json").exists() and _read_json(out / "study.json").get("hash") == s["hash"]:
+            for f in done.glob("*.json"):
+                shutil.copy2(f, work / "points" / f.name)
+    return work
+
+
+def die_with_parent() -> None:
+    """Pool initializer: on Linux, ask the kernel to end this worker when its parent dies
+    (a killed ``sweep --workers 2`` left both workers running, still journaling).
+    """
+    if not sys.platform.startswith("linux"):
+        return
+    try:
+        libc = ctypes.CDLL("libc.so.6", use_errno=True)
+        libc.prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+    except (OSError, AttributeError):     # pragma: no cover - exotic libc
+        return
+    if os.getppid() == 1:                 # the parent died before we asked
+        os._exit(1)
+
+
+def gather_or_give_up(client: Any, futures: list[Any], worker_timeout: float,
+                      poll: float = 1.0) -> list[Any]:
+    """``client.gather(futures)``, but raise :class:`SolverError` ("no_workers") once the
+    cluster has had no worker for ``worker_timeout`` seconds while results are pending.
+    """
+    from distributed import wait
+
+    alone_since: float | None = None
+    while True:
+        try:
+            wait(futures, timeout=poll, return_when="ALL_COMPLETED")
+            return list(client.gather(futures))
+        except TimeoutError:               # not all finished within this poll
+            pass
+        workers = client.scheduler_info().get("workers", {})
+        if workers:
+            alone_since = None
+        elif alone_since is None:
+            alone_since = time.monotonic()
+        elif time.monotonic() - alone_since > worker_timeout:
+            raise SolverError("no_workers", f"the Dask cluster has had no worker for {worker_timeout:g} s; "
+                              f"{sum(f.done() for f in futures)} of {len(futures)} blocks finished (journaled)")
 
 
 def mark_pareto(rows: list[dict[str, Any]]) -> None:

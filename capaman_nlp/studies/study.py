@@ -10,6 +10,7 @@ from __future__ import annotations
 import hashlib
 import itertools
 import json
+import math
 from pathlib import Path
 from typing import Any
 
@@ -20,30 +21,47 @@ from ..problem import Problem, load_problem, problem_from_dict
 from ..problem.checks import file_name
 from ..problem.yaml_safe import read_yaml
 
+MAX_POINTS = 10_000        # points of one study (each is a solve)
+MIN_SIMPLEX_STEP = 0.01    # 5151 weight vectors
 STUDY_KEYS = ("name", "problem", "model", "vary", "combine", "mode", "epsilon", "start", "block")
 
 
 def _values(key: str, spec: Any) -> list[Any]:
-    """The values of one ``vary`` entry."""
-    where = f"vary.{key}"
+    """The values of one ``vary`` (or ``epsilon``) entry, at most ``MAX_POINTS`` of them."""
+    where = f"study.vary.{key}" if not key.startswith("epsilon.") else f"study.{key}"
     if isinstance(spec, list) and spec:
+        if len(spec) > MAX_POINTS:
+            raise ProblemError(where, spec, f"has {len(spec)} values; at most {MAX_POINTS}")
         return list(spec)
     if isinstance(spec, dict) and len(spec) == 1:
         (kind, arg), = spec.items()
         if kind == "simplex":
-            if key != "objective.weights" or not isinstance(arg, (int, float)) or not 0 < arg <= 1:
-                raise ProblemError(where, spec, "simplex needs objective.weights and a step in (0, 1]")
+            if (key != "objective.weights" or isinstance(arg, bool) or not isinstance(arg, (int, float))
+                    or not MIN_SIMPLEX_STEP <= arg <= 1):
+                raise ProblemError(where, spec, f"simplex needs objective.weights and a step in [{MIN_SIMPLEX_STEP}, 1]")
             m = int(round(1.0 / arg))
             if abs(m * arg - 1.0) > 1e-9:
                 raise ProblemError(where, spec, "the simplex step must divide 1")
             return [[round(i / m, 12), round(j / m, 12), round((m - i - j) / m, 12)]
                     for i in range(m + 1) for j in range(m + 1 - i)]
         if kind == "range":
-            if (not isinstance(arg, list) or len(arg) != 3 or isinstance(arg[2], bool)
-                    or not isinstance(arg[2], int) or arg[2] < 1):
-                raise ProblemError(where, spec, "range needs [start, stop, count]")
+            ok = (isinstance(arg, list) and len(arg) == 3 and all(
+                not isinstance(v, bool) and isinstance(v, (int, float)) and np.isfinite(v) for v in arg)
+                and isinstance(arg[2], int) and 1 <= arg[2] <= MAX_POINTS)
+            if not ok:
+                raise ProblemError(where, spec, f"range needs [start, stop, count], finite numbers, "
+                                   f"1 <= count <= {MAX_POINTS}")
             return [float(v) for v in np.linspace(float(arg[0]), float(arg[1]), arg[2])]
     raise ProblemError(where, spec, "must be a non-empty list, {range: [start, stop, count]} or {simplex: step}")
+
+
+def _section(key: str, value: Any) -> dict[str, Any]:
+    """An optional mapping of the study file (``vary``, ``epsilon``) with string keys."""
+    if value is None:
+        return {}
+    if not isinstance(value, dict) or not all(isinstance(k, str) for k in value):
+        raise ProblemError(key, value, "must be a mapping of dotted keys to values")
+    return dict(value)
 
 
 def load_study(path: str | Path) -> dict[str, Any]:
@@ -71,22 +89,27 @@ def resolve_study(data: dict[str, Any]) -> dict[str, Any]:
     s = {"name": file_name("study.name", data.get("name", base.name)), "problem": base.to_dict(),
          "model": data.get("model", "complete"), "combine": data.get("combine", "grid"),
          "mode": data.get("mode", "weighted"), "start": data.get("start", "initial"),
-         "block": data.get("block", 11), "vary": dict(data.get("vary") or {}),
-         "epsilon": dict(data.get("epsilon") or {})}
+         "block": data.get("block", 11), "vary": _section("study.vary", data.get("vary")),
+         "epsilon": _section("study.epsilon", data.get("epsilon"))}
     for key, allowed in (("model", ("simplified", "complete")), ("combine", ("grid", "zip")),
                          ("mode", ("weighted", "epsilon")), ("start", ("initial", "ga"))):
-        if s[key] not in allowed:
+        if not isinstance(s[key], str) or s[key] not in allowed:
             raise ProblemError(f"study.{key}", s[key], f"must be one of {allowed}")
-    if isinstance(s["block"], bool) or not isinstance(s["block"], int) or s["block"] < 1:
-        raise ProblemError("study.block", s["block"], "must be an integer >= 1")
+    if isinstance(s["block"], bool) or not isinstance(s["block"], int) or not 1 <= s["block"] <= MAX_POINTS:
+        raise ProblemError("study.block", s["block"], f"must be an integer in [1, {MAX_POINTS}]")
     axes = {k: _values(k, v) for k, v in s["vary"].items()}
     if s["mode"] == "epsilon":
         for k, v in s["epsilon"].items():
             if k not in ("jerk", "time"):
                 raise ProblemError(f"study.epsilon.{k}", v, "must be jerk or time")
             axes[f"epsilon.{k}"] = _values(f"epsilon.{k}", v)
+        for i, v in enumerate(axes.get("epsilon.jerk", [])):
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not (np.isfinite(v) and v > 0):
+                raise ProblemError(f"study.epsilon.jerk.{i}", v, "must be a number > 0 (rad/s^3)")
         if not s["epsilon"]:
             raise ProblemError("study.epsilon", None, "epsilon mode needs jerk and/or time bounds")
+    elif s["epsilon"]:
+        raise ProblemError("study.epsilon", s["epsilon"], "is only read in epsilon mode (mode: epsilon)")
     if not axes:
         raise ProblemError("study.vary", None, "nothing to vary")
     if s["combine"] == "zip":
@@ -95,9 +118,17 @@ def resolve_study(data: dict[str, Any]) -> dict[str, Any]:
             raise ProblemError("study.combine", "zip", f"needs lists of one length, got {sorted(sizes)}")
         combos = list(zip(*axes.values()))
     else:
+        count = math.prod(len(v) for v in axes.values())
+        if count > MAX_POINTS:
+            raise ProblemError("study.vary", {k: len(v) for k, v in axes.items()},
+                               f"makes {count} points; at most {MAX_POINTS}")
         combos = list(itertools.product(*axes.values()))
     s["points"] = [dict(zip(axes, c)) for c in combos]
-    point_problem(base, s, s["points"][0])        # names a bad key or value before any solve
+    for i, point in enumerate(s["points"]):     # every value checked before any solve
+        try:
+            point_problem(base, s, point)
+        except ProblemError as exc:
+            raise ProblemError(exc.key, exc.value, f"{exc.reason} (study point {i})") from None
     s["hash"] = hashlib.sha256(json.dumps({k: s[k] for k in ("problem", "model", "mode", "start", "points")},
                                           sort_keys=True).encode()).hexdigest()[:16]
     return s
