@@ -358,3 +358,56 @@ def test_load_solution_round_trip(saved_plan):
     from capaman_nlp.reports.solution_files import solution_dict
     again = json.loads(dump_json(solution_dict(load_solution(saved_plan))))
     assert again == json.loads((saved_plan / "solution.json").read_text())
+
+
+# ----------------------------------------------------------------- sweep workers
+def _children(pid: int) -> list[int]:
+    out = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[1]) == pid:
+            out.append(int(stat.parent.name))
+    return out
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="PR_SET_PDEATHSIG is Linux's")
+def test_pool_workers_die_with_their_parent(tmp_path):
+    study = _write(tmp_path, "s.yaml", f"problem: {PROTO}\nmodel: simplified\nblock: 1\n"
+                   "vary:\n  masses.payload: {range: [0.0, 5.0, 200]}\n")
+    proc = subprocess.Popen([sys.executable, "-m", "capaman_nlp", "sweep", study, "--workers", "2",
+                             "--out", str(tmp_path / "o"), "--quiet"], cwd=ROOT,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 30
+    while time.time() < deadline and len(_children(proc.pid)) < 2:
+        time.sleep(0.2)
+    kids = _children(proc.pid)
+    assert len(kids) >= 2
+    proc.kill()
+    proc.wait()
+    deadline = time.time() + 15
+    while time.time() < deadline and any(Path(f"/proc/{k}").exists() for k in kids):
+        time.sleep(0.2)
+    alive = [k for k in kids if Path(f"/proc/{k}").exists()
+             and "zombie" not in Path(f"/proc/{k}/status").read_text().lower()]
+    assert alive == []
+
+
+def test_a_dask_sweep_without_workers_gives_up(proto, tmp_path):
+    import threading
+
+    distributed = pytest.importorskip("distributed")
+    from capaman_nlp import sweep
+    from capaman_nlp.exceptions import SolverError
+    study = {"problem": proto, "model": "simplified", "block": 1,
+             "vary": {"masses.payload": [0.1 * k for k in range(40)]}}
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
+                                  dashboard_address=None) as cluster, distributed.Client(cluster) as client:
+        threading.Timer(1.0, lambda: cluster.scale(0)).start()
+        t = time.perf_counter()
+        with pytest.raises(SolverError) as err:
+            sweep(study, out=tmp_path / "o", dask=client, worker_timeout=2.0)
+    assert err.value.status == "no_workers" and time.perf_counter() - t < 30
+    assert (tmp_path / "o.partial" / "points").is_dir() and not (tmp_path / "o").exists()

@@ -193,6 +193,9 @@ def die_with_parent() -> None:
     """Pool initializer: on Linux, ask the kernel to end this worker when its parent dies
     (a killed ``sweep --workers 2`` left both workers running, still journaling).
     """
+    # a forked worker inherits the CLI's handlers: SIGTERM must end it, Ctrl-C is the parent's
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     if not sys.platform.startswith("linux"):
         return
     try:
