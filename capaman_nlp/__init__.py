@@ -24,7 +24,7 @@ _LAZY = {
     "Solution": "records", "Status": "records", "Metrics": "records", "Verification": "records",
     "Sensitivity": "records", "sensitivity": "studies.sensitivities", "sweep": "studies.runner",
     "build_nlp": "transcription.nlp", "save_solution": "reports.solution_files",
-    "solution_dict": "reports.solution_files",
+    "solution_dict": "reports.solution_files", "load_solution": "reports.loading",
 }
 
 __all__ = ["CapamanError", "ProblemError", "SolverError", "UnreachablePoseError", *_LAZY]
