@@ -71,6 +71,12 @@ class Verification:
     jerk_fine_grid_rad_s3: float
     jerk_reported_rad_s3: float
     grid_points: int
+    velocity_rad_s: float = 0.0          # excess over limits.velocity
+    acceleration_rad_s2: float = 0.0     # excess over limits.acceleration
+    jerk_limit_rad_s3: float = 0.0       # excess over limits.jerk (exact per span)
+    #: largest jump over the legs at [start, end]: of the acceleration [rad/s^2] (from rest)
+    #: and of the torque from the static holding torque [N m]; 0 for smooth ends
+    end_steps: dict[str, list[float]] = field(default_factory=dict)
     violated: list[str] = field(default_factory=list)
     worst: dict[str, list[float]] = field(default_factory=dict)
 

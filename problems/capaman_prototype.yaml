@@ -7,7 +7,8 @@ masses: {platform: 2.912, crank: 0.103, coupler: 0.547, bar: 0.100}   # kg (pape
 # platform_inertia: omitted -> thin uniform triangular plate, M r_p^2 (1/8, 1/8, 1/4) (assumption)
 gravity: 9.81                          # m/s^2
 trajectory:
-  control_points: 8                    # assumption: 8 per angle = 4 free after end/rest conditions
+  control_points: 10                   # assumption: 10 per angle = 4 free after the smooth ends (3 fixed each end)
+  boundary: acceleration               # v = a = 0 at both ends (the default); the paper's is velocity (v = 0 only)
   degree: 3                            # cubic (paper)
   # Assumption: start/end not given. Chosen inside the paper's angle box, strokes
   # within 23 mm along the initial path, leg 2 moving most (as Table 7 suggests). The

@@ -6,7 +6,8 @@ masses: {platform: 10.0, crank: 0.60, coupler: 1.0, bar: 1.0}   # kg (paper); cr
 # platform_inertia: omitted -> thin uniform triangular plate, M r_p^2 (1/8, 1/8, 1/4) (assumption)
 gravity: 9.81                          # m/s^2
 trajectory:
-  control_points: 8                    # assumption, as for the prototype
+  control_points: 10                   # assumption, as for the prototype (4 free per angle)
+  boundary: acceleration               # v = a = 0 at both ends (the default); the paper's is velocity
   degree: 3
   # Assumption: only ~41 % of the paper's angle box keeps |s_i| <= 100 mm on this
   # machine (docs/model.md), so start/end are chosen inside the stroke-feasible region:

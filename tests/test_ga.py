@@ -55,7 +55,8 @@ def test_ga_objective_is_the_nlps_f(proto_nlp, proto):
 @pytest.mark.parametrize("name", ["proto", "robust"])
 def test_random_population_finds_a_feasible_plan(name, request):
     """Without the initial trajectory in the population: all individuals random."""
-    problem = request.getfixturevalue(name)
+    paper = {"trajectory.boundary": "velocity", "trajectory.control_points": 8}   # the paper's formulation
+    problem = request.getfixturevalue(name).replace(paper)
     nlp = build_nlp(problem, "complete", hessian="limited-memory")
     adapter = CapamanGA(nlp)
     res = GeneticAlgorithm(GASettings(population=60, generations=40)).run(adapter, np.random.default_rng(0))

@@ -204,7 +204,7 @@ HOSTILE_FILES = {
     "t0_outside_limits": (PROTO_TEXT.replace("initial_time: 0.3", "initial_time: 0.0001"), "trajectory.initial_time"),
     "tiny_b": (PROTO_TEXT.replace("b: 0.080", "b: 1e-300").replace("b: 0.08 ", "b: 1e-300 "), "geometry.b"),
     "negative_payload": (PROTO_TEXT.replace("bar: 0.100}", "bar: 0.100, payload: -1e-9}"), "masses.payload"),
-    "many_control_points": (PROTO_TEXT.replace("control_points: 8 ", "control_points: 100000 "),
+    "many_control_points": (PROTO_TEXT.replace("control_points: 10 ", "control_points: 100000 "),
                             "trajectory.control_points"),
 }
 

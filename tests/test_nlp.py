@@ -14,14 +14,16 @@ def built(request, proto):
 
 
 def test_blocks_and_bounds(built, proto):
-    n, N = proto.trajectory.control_points, 5 * proto.transcription.nodes_per_span
+    n, N = proto.trajectory.control_points, (n_spans := proto.trajectory.control_points - 3) * proto.transcription.nodes_per_span
+    m = proto.trajectory.fixed_ends
+    assert m == 3 and n_spans == built.spline.spans
     b = built.blocks
-    assert b.entries["cp"][1] == (3, n - 4) and b.entries["pp"][1] == (3, N)
+    assert b.entries["cp"][1] == (3, n - 2 * m) and b.entries["pp"][1] == (3, N)
     assert built.x.shape[0] == b.size == len(built.lbx) == len(built.ubx) == len(built.x0)
     assert built.g.shape[0] == built.groups.size == len(built.lbg)
     lim = proto.alpha_limits_rad
-    np.testing.assert_array_equal(b.get(built.lbx, "cp"), np.repeat(lim[:, :1], n - 4, 1))
-    np.testing.assert_array_equal(b.get(built.ubx, "cp"), np.repeat(lim[:, 1:], n - 4, 1))
+    np.testing.assert_array_equal(b.get(built.lbx, "cp"), np.repeat(lim[:, :1], n - 2 * m, 1))
+    np.testing.assert_array_equal(b.get(built.ubx, "cp"), np.repeat(lim[:, 1:], n - 2 * m, 1))
     assert (built.lbx[b.slice("Tt")][0], built.ubx[b.slice("Tt")][0]) == proto.limits.time
     tq = built.groups.get(built.ubg, "torque") * built.scales["torque"]
     np.testing.assert_allclose(tq, 5.0)

@@ -30,10 +30,12 @@ def test_default_initial_trajectory(proto):
     cp = proto.initial_control_points_rad
     n = proto.trajectory.control_points
     assert cp.shape == (3, n)
-    np.testing.assert_array_equal(cp[:, 0], proto.start_rad)
-    np.testing.assert_array_equal(cp[:, 1], proto.start_rad)
-    np.testing.assert_allclose(cp[:, -2:], np.repeat(proto.end_rad[:, None], 2, 1), atol=1e-15)
-    steps = np.diff(cp[:, 1:-1], axis=1)
+    m = proto.trajectory.fixed_ends                        # v = a = 0: three at each end
+    assert m == 3
+    for k in range(m):
+        np.testing.assert_array_equal(cp[:, k], proto.start_rad)
+    np.testing.assert_allclose(cp[:, -m:], np.repeat(proto.end_rad[:, None], m, 1), atol=1e-15)
+    steps = np.diff(cp[:, m - 1:n - m + 1], axis=1)
     np.testing.assert_allclose(steps, steps[:, :1].repeat(steps.shape[1], 1), atol=1e-15)
 
 

@@ -30,7 +30,9 @@ def test_optimum_is_verified_and_better(paper_solution):
     s = paper_solution
     assert s.status == "optimal" and s.ok
     assert s.initial.f == 1.0
-    assert s.optimal.f < 0.7
+    assert s.optimal.f < 0.8
+    assert max(s.verification.end_steps["acceleration"]) < 1e-9          # smooth ends by default
+    assert max(s.verification.end_steps["torque"]) < 1e-9
     v = s.verification
     assert v.violated == [] and v.grid_points >= 0.9 * 1000 * s.travel_time
     assert v.alpha_rad == 0.0 and v.start_rad < 1e-12 and v.rest_end_rad_s < 1e-9
@@ -92,7 +94,7 @@ def test_solution_files(paper_solution, tmp_path):
         assert key in d
     for key in ("f", "E", "Tt", "J"):
         assert key in d["initial"] and key in d["optimal"]
-    assert np.array(d["control_points_rad"]).shape == (3, 8)
+    assert np.array(d["control_points_rad"]).shape == (3, paper_solution.problem.trajectory.control_points)
     with open(out / "trajectory.csv") as fh:
         header = next(csv.reader(fh))
         rows = list(csv.reader(fh))

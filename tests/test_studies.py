@@ -37,7 +37,8 @@ def test_sensitivities_match_finite_differences_of_resolves(proto):
 
 def test_torque_limit_sensitivity(robust):
     """A time-heavy plan of the robust machine rides its torque limits at t = 0 and t = Tt."""
-    problem = robust.replace({"limits.torque": [-40, 40], "objective.weights": [0.05, 0.9, 0.05]})
+    problem = robust.replace({"limits.torque": [-40, 40], "objective.weights": [0.05, 0.9, 0.05],
+                              "trajectory.boundary": "velocity", "trajectory.control_points": 8})
     sol, sens = sensitivity(problem, "simplified", start="initial",
                             keys=["limits.torque.1.1", "limits.torque.2.1", "masses.platform"])
     assert sol.ok

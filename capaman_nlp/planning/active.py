@@ -1,4 +1,11 @@
-"""The limits that bind at an IPOPT solution, read from its multipliers."""
+"""The limits that bind at an IPOPT solution: at their bound and with a real multiplier.
+
+A limit is reported active only when both hold: its slack is within ``SLACK_TOL`` (in the
+constraint's own scaled units, that is relative to the limit's size) and its multiplier
+exceeds ``ACTIVE_TOL``. An interior-point solution leaves multipliers of about mu / slack
+on inactive limits; a time limit at Tt = 0.388 s < 0.4 s with a multiplier of 2e-7 was
+once listed as active while the jerk bound that really bound was not.
+"""
 from __future__ import annotations
 
 from typing import Any
@@ -8,49 +15,77 @@ import numpy as np
 from ..records import ActiveConstraint
 from ..transcription import NLP
 
-ACTIVE_TOL = 1e-7     # |multiplier| below which a constraint is reported inactive
+ACTIVE_TOL = 1e-7     # |multiplier| below which a constraint is inactive
+SLACK_TOL = 1e-6      # scaled distance to the bound within which a constraint is at it
+
+#: group -> (problem key of its limit, kind, unit of df/dlimit, key has a per-leg index)
+_GROUPS = {"torque": ("limits.torque", "torque", "1/(N m)", True), "stroke": ("geometry.stroke", "stroke", "1/m", False),
+           "reach": ("reach", "reach", "1", False), "velocity": ("limits.velocity", "velocity", "1/(rad/s)", True),
+           "acceleration": ("limits.acceleration", "acceleration", "1/(rad/s^2)", True),
+           "jerk_limit": ("limits.jerk", "jerk", "1/(rad/s^3)", True)}
 
 
-def active_constraints(nlp: NLP, r: dict[str, Any], x: np.ndarray) -> list[ActiveConstraint]:
+def _side(lam: float) -> str:
+    return "hi" if lam > 0 else "lo"
+
+
+def _at_bound(value: float, lo: float, hi: float, lam: float, scale: float = 1.0) -> bool:
+    bound = hi if lam > 0 else lo
+    return bool(np.isfinite(bound) and abs(value - bound) <= SLACK_TOL * max(1.0, abs(bound) * scale))
+
+
+def active_constraints(nlp: NLP, r: dict[str, Any], x: np.ndarray, bounds: tuple[np.ndarray, ...],
+                       jerk_max: float | None = None) -> list[ActiveConstraint]:
     """Limits binding at the solution with df*/d(limit) in SI units (-multiplier / scale).
 
-    A positive ``df_dlimit`` means raising that limit value raises f* (typical of a lower
-    bound); relaxing an upper bound by one unit lowers f* by ``-df_dlimit``.
+    ``bounds`` = (lbx, ubx, lbg, ubg) of the solve; ``jerk_max`` the epsilon bound on J, if
+    any. A positive ``df_dlimit`` means raising that limit raises f* (typical of a lower
+    bound); relaxing an upper bound by one unit lowers f* by ``-df_dlimit``. Path limits
+    are listed in time order.
     """
+    lbx, ubx, lbg, ubg = bounds
     out: list[ActiveConstraint] = []
     lam_x, lam_g = np.array(r["lam_x"]).ravel(), np.array(r["lam_g"]).ravel()
+    g = np.array(r["g"]).ravel()
     b = nlp.blocks
-    nfree = b.entries["cp"][1][1]
-    lx = b.get(lam_x, "cp")
-    for i in range(3):
-        for j in range(nfree):
-            lam = lx[i, j]
-            if abs(lam) > ACTIVE_TOL:
-                side = "hi" if lam > 0 else "lo"
-                out.append(ActiveConstraint(
-                    name=f"limits.alpha_deg.{i}.{'1' if side == 'hi' else '0'}", kind="crank_angle",
-                    leg=i + 1, side=side, where=f"control point {j + 2}", multiplier=float(lam),
-                    df_dlimit=float(-lam), unit="1/rad"))
-    lam = float(lam_x[b.slice("Tt")][0])
-    if abs(lam) > ACTIVE_TOL:
-        side = "hi" if lam > 0 else "lo"
-        out.append(ActiveConstraint(name=f"limits.time.{'1' if side == 'hi' else '0'}", kind="time",
-                                    leg=None, side=side, where="Tt", multiplier=lam, df_dlimit=-lam,
-                                    unit="1/s"))
+    sl = b.slice("cp")
+    nfree, m = b.entries["cp"][1][1], nlp.fixed_ends
+    for k in range(sl.start, sl.stop):
+        lam = lam_x[k]
+        if abs(lam) > ACTIVE_TOL and _at_bound(x[k], lbx[k], ubx[k], lam):
+            i, j = divmod(k - sl.start, nfree)
+            out.append(ActiveConstraint(
+                name=f"limits.alpha_deg.{i}.{'1' if lam > 0 else '0'}", kind="crank_angle", leg=i + 1,
+                side=_side(lam), where=f"control point {j + m}", multiplier=float(lam), df_dlimit=float(-lam),
+                unit="1/rad"))
+    k = b.slice("Tt").start
+    lam = float(lam_x[k])
+    if abs(lam) > ACTIVE_TOL and _at_bound(x[k], lbx[k], ubx[k], lam):
+        out.append(ActiveConstraint(name=f"limits.time.{'1' if lam > 0 else '0'}", kind="time", leg=None,
+                                    side=_side(lam), where="Tt", multiplier=lam, df_dlimit=-lam, unit="1/s"))
+    k = b.slice("J").start
+    lam = float(lam_x[k])
+    if jerk_max is not None and lam > ACTIVE_TOL and _at_bound(x[k], lbx[k], ubx[k], lam):
+        J0 = jerk_max / ubx[k]                    # the bound is jerk_max / J0 on J / J0
+        out.append(ActiveConstraint(name="epsilon.jerk", kind="jerk", leg=None, side="hi", where="max over spans",
+                                    multiplier=lam, df_dlimit=-lam / J0, unit="1/(rad/s^3)"))
     Tt = float(x[b.slice("Tt")][0])
-    g = nlp.groups
-    for group, key, unit in (("torque", "limits.torque", "1/(N m)"), ("stroke", "geometry.stroke", "1/m"),
-                             ("reach", "reach", "1")):
-        lam_blk = g.get(lam_g, group)
+    timed: list[tuple[float, ActiveConstraint]] = []
+    for group, (key, kind, unit, per_leg) in _GROUPS.items():
+        gs = nlp.groups.slice(group)
+        rows, cols = nlp.groups.entries[group][1]
         scale = nlp.scales.get(group, 1.0)
-        for i in range(lam_blk.shape[0]):
-            for j in range(lam_blk.shape[1]):
-                lam = float(lam_blk[i, j])
-                if abs(lam) > ACTIVE_TOL:
-                    side = "hi" if lam > 0 else "lo"
-                    name = (f"{key}.{i}.{1 if side == 'hi' else 0}" if group == "torque"
-                            else f"{key}.{1 if side == 'hi' else 0}" if group == "stroke" else key)
-                    out.append(ActiveConstraint(name=name, kind=group, leg=i + 1, side=side,
-                                                where=f"t = {nlp.points[j] * Tt:.4f} s", multiplier=lam,
-                                                df_dlimit=-lam / scale, unit=unit))
+        for idx in range(gs.start, gs.stop):
+            lam = float(lam_g[idx])
+            if abs(lam) <= ACTIVE_TOL or not _at_bound(g[idx], lbg[idx], ubg[idx], lam):
+                continue
+            i, j = divmod(idx - gs.start, cols)
+            hi = "1" if lam > 0 else "0"
+            name = (f"{key}.{i}.{hi}" if group == "torque" else f"{key}.{hi}" if group == "stroke"
+                    else f"{key}.{i}" if per_leg else key)
+            t = (nlp.spline.breakpoints[j] if group == "jerk_limit" else nlp.points[j]) * Tt
+            where = f"span {j + 1}" if group == "jerk_limit" else f"t = {t:.4f} s"
+            timed.append((t, ActiveConstraint(name=name, kind=kind, leg=i + 1, side=_side(lam), where=where,
+                                              multiplier=lam, df_dlimit=-lam / scale, unit=unit)))
+    out += [c for _, c in sorted(timed, key=lambda tc: tc[0])]
     return out

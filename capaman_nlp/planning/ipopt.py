@@ -54,6 +54,7 @@ class IpoptRun:
     iterations: int
     lbg: np.ndarray
     ubg: np.ndarray
+    bounds: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]   # (lbx, ubx, lbg, ubg) of the last pass
 
 
 class Planner:
@@ -132,7 +133,7 @@ class Planner:
                          fallback_from=fallback, nodes_per_span=len(nlp.nodes) // nlp.spline.spans,
                          objective_nlp=float(r["f"]))
         sol = self.solution(problem, run.control_points, run.travel_time, run.status, info, run.verification,
-                            active_constraints(nlp, r, run.x))
+                            active_constraints(nlp, r, run.x, run.bounds, jerk_max))
         sol.kkt = KKTPoint(x=run.x, p=run.p, lam_x=np.array(r["lam_x"]).ravel(),
                            lam_g=np.array(r["lam_g"]).ravel(), f=float(r["f"]), hessian=nlp.hessian)
         return sol
@@ -160,7 +161,7 @@ class Planner:
             ver = verify(problem, nlp.model, cp, Tt, float(nlp.funcs["metrics"](x, p)[1]))
             passes.append(IpoptPass(return_status=st["return_status"], iterations=int(st.get("iter_count", 0)),
                                     hessian=nlp.hessian, violated=list(ver.violated)))
-            fixable = set(ver.violated) <= {"torque", "stroke"}
+            fixable = set(ver.violated) <= {"torque", "stroke", "velocity", "acceleration"}
             if st["return_status"] not in SUCCESS or ver.ok or not fixable or k == refine:
                 break
             _tighten(nlp, ver, lbg, ubg)
@@ -172,7 +173,8 @@ class Planner:
             proven = ret in INFEASIBLE or ends_infeasible(problem)
             status = Status.INFEASIBLE if proven else Status.FAILED
         return IpoptRun(nlp=nlp, result=r, x=x, p=p, control_points=cp, travel_time=Tt, verification=ver,
-                        return_status=ret, status=status, passes=passes, iterations=iters, lbg=lbg, ubg=ubg)
+                        return_status=ret, status=status, passes=passes, iterations=iters, lbg=lbg, ubg=ubg,
+                        bounds=(lbx, ubx, lbg, ubg))
 
     def solution(self, problem: Problem, control_points: np.ndarray, travel_time: float,
                  status: Status, solver_info: SolverInfo, verification: Verification | None = None,
@@ -233,7 +235,9 @@ def _tighten(nlp: NLP, ver: Verification, lbg: np.ndarray, ubg: np.ndarray) -> N
     """Shrink the node bounds of the legs whose torque/stroke left its limit between nodes."""
     g = nlp.groups
     for group, key, scale in (("torque", "torque_Nm", nlp.scales["torque"]),
-                              ("stroke", "stroke_m", nlp.scales["stroke"])):
+                              ("stroke", "stroke_m", nlp.scales["stroke"]),
+                              ("velocity", "velocity_rad_s", nlp.scales["velocity"]),
+                              ("acceleration", "acceleration_rad_s2", nlp.scales["acceleration"])):
         excess = np.asarray(ver.worst[key]) / scale
         sl = g.slice(group)
         N = g.entries[group][1][1]

@@ -36,7 +36,7 @@ class CapamanGA:
         b, g = nlp.blocks, nlp.groups
         self.lower = np.append(lbx[b.slice("cp")], lbx[b.slice("Tt")])
         self.upper = np.append(ubx[b.slice("cp")], ubx[b.slice("Tt")])
-        rows = slice(g.slice("torque").start, g.slice("reach").stop)
+        rows = slice(g.slice("torque").start, g.slice("jerk_limit").stop)   # the "path" rows of terms
         self.lbg, self.ubg = lbg[rows], ubg[rows]
         _, _, _, _, E0, J0 = (float(v) for v in nlp.funcs["metrics"](x0, p))
         self.E0, self.J0 = E0, J0
@@ -55,7 +55,7 @@ class CapamanGA:
 
     def to_z(self, control_points: np.ndarray, travel_time: float) -> np.ndarray:
         """The GA's design vector (free control points [rad], Tt [s]) of a trajectory."""
-        return np.append(np.asarray(control_points)[:, 2:-2].ravel(), travel_time)
+        return np.append(self.nlp.free(control_points), travel_time)
 
     def to_guess(self, z: np.ndarray) -> tuple[np.ndarray, float]:
         """(full control points (3, n) [rad], Tt [s]) of an individual."""

@@ -9,13 +9,21 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..model.bspline import ClampedBSpline
+from ..model.dynamics import actuator_torques
 from ..model.sampling import RATE, fine_grid, max_jerk, sample, work_integrand
 from ..problem import Problem
 from ..records import Verification
 
 #: Tolerances of the verification (SI units).
 TOL = {"alpha": 1e-9, "stroke": 1e-7, "torque_rel": 1e-6, "end": 1e-9, "rest": 1e-9,
-       "time": 1e-9, "reach": 0.0, "energy_rel": 0.01}
+       "time": 1e-9, "reach": 0.0, "energy_rel": 0.01, "kinematic_rel": 1e-6}
+
+
+def _finite_max(problem: Problem, kind: str) -> float:
+    lim = problem.kinematic_limits(kind)
+    finite = lim[np.isfinite(lim)]
+    return float(finite.max()) if finite.size else 1.0
 
 
 def _excess(v: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
@@ -42,6 +50,15 @@ def verify(problem: Problem, model: str, control_points: np.ndarray, travel_time
     scale = max(abs(e_fine), abs(energy_quadrature), 1e-300)
     jerk_fine = float(np.abs(S.jerk).max())
     jerk_rep = max_jerk(control_points, travel_time, problem.trajectory.degree)
+    ex_v = _excess(np.abs(S.dalpha), np.zeros(3), problem.kinematic_limits("velocity"))
+    ex_acc = _excess(np.abs(S.ddalpha), np.zeros(3), problem.kinematic_limits("acceleration"))
+    d3 = ClampedBSpline(np.asarray(control_points).shape[1], problem.trajectory.degree).span_jerk_matrix()
+    span_jerk = np.abs(np.asarray(control_points) @ d3.T) / travel_time ** 3     # exact per span
+    ex_j = _excess(span_jerk, np.zeros(3), problem.kinematic_limits("jerk"))
+    held = actuator_torques(problem, np.stack([problem.start_rad, problem.end_rad], axis=1),
+                            np.zeros((3, 2)), np.zeros((3, 2)), model)       # static holding torques
+    steps = {"acceleration": [float(np.abs(S.ddalpha[:, 0]).max()), float(np.abs(S.ddalpha[:, -1]).max())],
+             "torque": [float(np.abs(S.tau[:, 0] - held[:, 0]).max()), float(np.abs(S.tau[:, -1] - held[:, 1]).max())]}
     v = Verification(
         alpha_rad=float(ex_a.max()), stroke_m=float(ex_s.max()), torque_Nm=float(ex_t.max()),
         reach=float(max(0.0, -S.reach.min())),
@@ -53,8 +70,10 @@ def verify(problem: Problem, model: str, control_points: np.ndarray, travel_time
         energy_fine_grid_J=e_fine, energy_quadrature_J=float(energy_quadrature),
         energy_rel_diff=float(abs(e_fine - energy_quadrature) / scale),
         jerk_fine_grid_rad_s3=jerk_fine, jerk_reported_rad_s3=jerk_rep,
-        grid_points=len(S.t),
-        worst={"alpha_rad": ex_a.tolist(), "stroke_m": ex_s.tolist(), "torque_Nm": ex_t.tolist()})
+        grid_points=len(S.t), velocity_rad_s=float(ex_v.max()), acceleration_rad_s2=float(ex_acc.max()),
+        jerk_limit_rad_s3=float(ex_j.max()), end_steps=steps,
+        worst={"alpha_rad": ex_a.tolist(), "stroke_m": ex_s.tolist(), "torque_Nm": ex_t.tolist(),
+               "velocity_rad_s": ex_v.tolist(), "acceleration_rad_s2": ex_acc.tolist()})
     finite = np.abs(tl[np.isfinite(tl)])
     torque_tol = TOL["torque_rel"] * (finite.max() if finite.size else 1.0)
     checks = [("alpha", v.alpha_rad, TOL["alpha"]), ("stroke", v.stroke_m, TOL["stroke"]),
@@ -64,6 +83,11 @@ def verify(problem: Problem, model: str, control_points: np.ndarray, travel_time
               ("rest_end", v.rest_end_rad_s, TOL["rest"]),
               ("energy_quadrature", v.energy_rel_diff, TOL["energy_rel"]),
               # J is exact for cubics and a control-polygon bound above: never below the grid
-              ("jerk", (jerk_fine - jerk_rep) / max(jerk_rep, 1e-300), 1e-9)]
+              ("jerk", (jerk_fine - jerk_rep) / max(jerk_rep, 1e-300), 1e-9),
+              ("velocity", v.velocity_rad_s, TOL["kinematic_rel"] * _finite_max(problem, "velocity")),
+              ("acceleration", v.acceleration_rad_s2, TOL["kinematic_rel"] * _finite_max(problem, "acceleration")),
+              ("jerk_limit", v.jerk_limit_rad_s3, TOL["kinematic_rel"] * _finite_max(problem, "jerk"))]
+    if problem.trajectory.boundary == "acceleration":     # smooth ends: no step at all
+        checks.append(("smooth_ends", max(steps["acceleration"]), TOL["rest"]))
     v.violated = [name for name, val, tol in checks if not val <= tol]
     return v

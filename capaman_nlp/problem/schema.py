@@ -106,10 +106,15 @@ class Problem:
         cp = self.trajectory.initial_control_points_deg
         if cp is not None:
             return np.radians(np.array(cp, dtype=float))
-        n = self.trajectory.control_points
-        inner = np.linspace(0.0, 1.0, n - 2)[:, None]   # p1 .. p(n-2)
+        n, m = self.trajectory.control_points, self.trajectory.fixed_ends
+        inner = np.linspace(0.0, 1.0, n - 2 * (m - 1))[:, None]   # p(m-1) .. p(n-m)
         pts = self.start_rad + inner * (self.end_rad - self.start_rad)
-        return np.vstack([self.start_rad, pts, self.end_rad]).T
+        return np.vstack([self.start_rad] * (m - 1) + [pts] + [self.end_rad] * (m - 1)).T
+
+    def kinematic_limits(self, kind: str) -> np.ndarray:
+        """(3,) limit on |d^k alpha_i/dt^k| for kind velocity, acceleration or jerk; inf where none."""
+        v = getattr(self.limits, kind)
+        return np.full(3, np.inf) if v is None else np.array(v, dtype=float)
 
     @property
     def torque_limits(self) -> np.ndarray:
@@ -131,8 +136,11 @@ class Problem:
             return x
 
         d = plain(d)
-        if d["limits"]["torque"] is None:
-            del d["limits"]["torque"]
+        for k in ("torque", "velocity", "acceleration", "jerk"):
+            if d["limits"][k] is None:
+                del d["limits"][k]
+        if d["objective"]["reference"] is None:
+            del d["objective"]["reference"]
         if d["trajectory"]["initial_control_points_deg"] is None:
             del d["trajectory"]["initial_control_points_deg"]
         return d

@@ -7,10 +7,13 @@ the dotted key and the value.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 from ..exceptions import ProblemError
 from ..model.sampling import ENERGY_MODES
 from .checks import integer, interval, number, vector
+
+BOUNDARIES = ("acceleration", "velocity")
 
 #: Physically meaningful ranges (SI). Lengths from 0.1 mm to 100 m, masses up to 10 t;
 #: times up to 60 s, because every plan is verified on a 1 kHz grid (60 000 samples).
@@ -62,9 +65,14 @@ class Masses:
 class TrajectorySpec:
     """Clamped uniform B-spline of ``degree`` with ``control_points`` per crank angle.
 
-    ``start_deg``/``end_deg`` [deg] are the rest poses; ``initial_time`` is T0 [s];
-    ``initial_control_points_deg`` (3 x n, deg) the initial trajectory, by default
-    p0 = p1 = start, p(n-2) = p(n-1) = end, the others evenly spaced between.
+    ``start_deg``/``end_deg`` [deg] are the rest poses; ``initial_time`` is T0 [s].
+    ``boundary``: ``acceleration`` (default) holds v = a = 0 at both ends, which for a
+    clamped spline of any degree fixes the first three and the last three control points
+    (p0 = p1 = p2 = start, ...), so the torque at t = 0 and Tt is the static holding torque;
+    ``velocity`` (the paper's) holds only v = 0 (two control points each end), so the
+    acceleration, hence the torque, steps at both ends.
+    ``initial_control_points_deg`` (3 x n, deg) the initial trajectory, by default the
+    fixed end points and the others evenly spaced between.
     """
 
     control_points: int
@@ -73,10 +81,20 @@ class TrajectorySpec:
     initial_time: float
     degree: int = 3
     initial_control_points_deg: tuple[tuple[float, ...], ...] | None = None
+    boundary: str = "acceleration"
+
+    @property
+    def fixed_ends(self) -> int:
+        """Control points fixed at each end: 3 (v = a = 0) or 2 (v = 0)."""
+        return 3 if self.boundary == "acceleration" else 2
 
     def __post_init__(self) -> None:
+        if self.boundary not in BOUNDARIES:
+            raise ProblemError("trajectory.boundary", self.boundary, f"must be one of {BOUNDARIES}")
         deg = integer("trajectory.degree", self.degree, 3, MAX_DEGREE)
-        n = integer("trajectory.control_points", self.control_points, max(4, deg + 1), MAX_CONTROL_POINTS)
+        m = self.fixed_ends
+        n = integer("trajectory.control_points", self.control_points, max(2 * m + 1, deg + 1),
+                    MAX_CONTROL_POINTS)
         object.__setattr__(self, "degree", deg)
         object.__setattr__(self, "control_points", n)
         object.__setattr__(self, "start_deg", vector("trajectory.start_deg", self.start_deg, 3))
@@ -91,23 +109,45 @@ class TrajectorySpec:
                 raise ProblemError(key, cp, f"must be 3 rows of {n} numbers")
             rows = tuple(vector(f"{key}.{i}", r, n) for i, r in enumerate(cp))
             for i, r in enumerate(rows):
-                # Rest-to-rest and end points are built into the formulation, so the
-                # initial trajectory must honour them too.
-                if not (r[0] == r[1] == self.start_deg[i] and r[-2] == r[-1] == self.end_deg[i]):
-                    raise ProblemError(f"{key}.{i}", list(r),
-                                       "must start with start_deg twice and end with end_deg twice")
+                # The ends are built into the formulation, so the initial trajectory must
+                # honour them too.
+                if not (all(v == self.start_deg[i] for v in r[:m]) and all(v == self.end_deg[i] for v in r[-m:])):
+                    raise ProblemError(f"{key}.{i}", list(r), f"must start with start_deg {m} times and end "
+                                       f"with end_deg {m} times (trajectory.boundary = {self.boundary})")
             object.__setattr__(self, "initial_control_points_deg", rows)
+
+
+def magnitudes(key: str, value: Any, unit: str) -> tuple[float, float, float] | None:
+    """An optional positive limit, for all legs (a number) or per leg (three numbers)."""
+    if value is None:
+        return None
+    if isinstance(value, (list, tuple)):
+        if len(value) != 3:
+            raise ProblemError(key, value, f"must be one number or three (one per leg) in {unit}")
+        v = vector(key, value, 3, positive=True, unit=unit)
+        return (v[0], v[1], v[2])
+    x = number(key, value, positive=True, unit=unit)
+    return (x, x, x)
 
 
 @dataclass(frozen=True)
 class Limits:
-    """Crank-angle box [deg] (3 pairs), travel-time range [s], optional torque range [N m]."""
+    """Crank-angle box [deg] (3 pairs), travel-time range [s], optional torque range [N m],
+    optional kinematic limits on the magnitudes of the crank rates [rad/s] (velocity),
+    accelerations [rad/s^2] (acceleration) and jerks [rad/s^3] (jerk), each one number for
+    all legs or three, one per leg.
+    """
 
     alpha_deg: tuple[tuple[float, float], tuple[float, float], tuple[float, float]]
     time: tuple[float, float]
     torque: tuple[tuple[float, float], tuple[float, float], tuple[float, float]] | None = None
+    velocity: tuple[float, float, float] | None = None
+    acceleration: tuple[float, float, float] | None = None
+    jerk: tuple[float, float, float] | None = None
 
     def __post_init__(self) -> None:
+        for k, unit in (("velocity", "rad/s"), ("acceleration", "rad/s^2"), ("jerk", "rad/s^3")):
+            object.__setattr__(self, k, magnitudes(f"limits.{k}", getattr(self, k), unit))
         a = self.alpha_deg
         if not isinstance(a, (list, tuple)) or len(a) != 3:
             raise ProblemError("limits.alpha_deg", a, "must be three pairs [lo, hi] in degrees")
@@ -132,8 +172,15 @@ class Objective:
 
     weights: tuple[float, float, float]
     energy: str = "absolute"
+    reference: dict[str, float] | None = None    # {energy: E0 [J], jerk: J0 [rad/s^3]}
 
     def __post_init__(self) -> None:
+        ref = self.reference
+        if ref is not None:
+            if not isinstance(ref, dict) or not ref or any(k not in ("energy", "jerk") for k in ref):
+                raise ProblemError("objective.reference", ref, "must be a mapping with energy [J] and/or jerk [rad/s^3]")
+            object.__setattr__(self, "reference", {k: number(f"objective.reference.{k}", v, positive=True)
+                                                   for k, v in ref.items()})
         w = vector("objective.weights", self.weights, 3, nonneg=True)
         if sum(w) <= 0.0:
             raise ProblemError("objective.weights", list(w), "must not all be zero")

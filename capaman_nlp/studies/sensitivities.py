@@ -103,7 +103,7 @@ class SensitivityModel:
         g = self.planner.nlp.groups
         lam_x = np.where(np.abs(lam_x) > ACTIVE_TOL, lam_x, 0.0)
         lam_g = lam_g.copy()
-        for group in ("jerk", "torque", "stroke", "reach"):
+        for group in ("jerk", "torque", "stroke", "reach", "velocity", "acceleration", "jerk_limit"):
             sl = g.slice(group)
             lam_g[sl] = np.where(np.abs(lam_g[sl]) > ACTIVE_TOL, lam_g[sl], 0.0)
         return lam_x, lam_g

@@ -2,8 +2,9 @@
 
 Decision vector x (named blocks, see :attr:`NLP.blocks`):
 
-* ``cp``      (3, n - 4) free control points p_2 .. p_(n-3) [rad]; p_0 = p_1 = start and
-  p_(n-2) = p_(n-1) = end are eliminated (end points and rest-to-rest).
+* ``cp``      (3, n - 2m) free control points p_m .. p_(n-m-1) [rad]; the first and last m
+  are eliminated (m = 3: v = a = 0 at both ends, ``trajectory.boundary: acceleration``;
+  m = 2: v = 0 only, the paper's ``velocity``).
 * ``Tt``      travel time [s].
 * ``J``       jerk epigraph, J / J0 [-].
 * ``pp``, ``pm`` (3, N) normalised power split at the N Gauss-Legendre nodes:
@@ -92,7 +93,7 @@ class NLP:
         """
         p = self.p0 if p is None else p
         x = np.zeros(self.blocks.size)
-        x[self.blocks.slice("cp")] = np.asarray(control_points)[:, 2:-2].ravel()
+        x[self.blocks.slice("cp")] = self.free(control_points)
         x[self.blocks.slice("Tt")] = travel_time
         jerk, power = (np.array(v).ravel() for v in self.funcs["lifted"](x, p))
         margin = margin * float(np.mean(np.abs(power))) if np.all(np.isfinite(power)) else 0.0
@@ -109,7 +110,7 @@ class NLP:
         numbers is what :mod:`capaman_nlp.sensitivities` computes).
         """
         p = self.p0 if p is None else p
-        z = np.append(np.asarray(control_points)[:, 2:-2].ravel(), travel_time)
+        z = np.append(self.free(control_points), travel_time)
         E, Tt, J = (float(v) for v in self.funcs["terms"](z, p)[:3])
         K = p[self.params.slice("K")]
         T0 = float(p[self.params.slice("T0")][0])
@@ -117,22 +118,55 @@ class NLP:
         return Metrics(f=float(K[0] * E / E0 + K[1] * Tt / T0 + K[2] * J / J0), E=E, Tt=Tt, J=J)
 
     def reference(self, p: np.ndarray | None = None) -> tuple[float, float]:
-        """(E0 [J], J0 [rad/s^3]) of the initial trajectory at T0, by the NLP's quadrature."""
+        """(E0 [J], J0 [rad/s^3]) that normalise f: ``objective.reference`` where given,
+        else those of the initial trajectory at T0, by the NLP's quadrature.
+        """
         p = self.p0 if p is None else p
         cp0 = p[self.params.slice("cp0")].reshape(3, -1)
         T0 = float(p[self.params.slice("T0")][0])
-        z0 = np.append(cp0[:, 2:-2].ravel(), T0)
-        E0, _, J0, _ = self.funcs["terms"](z0, p)
-        return float(E0), float(J0)
+        E0, _, J0, _ = self.funcs["terms"](np.append(self.free(cp0), T0), p)
+        ref = p[self.params.slice("ref")]
+        return (float(ref[0]) if ref[0] > 0 else float(E0)), (float(ref[1]) if ref[1] > 0 else float(J0))
+
+    def free(self, control_points: np.ndarray) -> np.ndarray:
+        """The free control points (row-major) of full (3, n) control points [rad]."""
+        m = self.fixed_ends
+        return np.asarray(control_points)[:, m:-m].ravel()
+
+    @property
+    def fixed_ends(self) -> int:
+        """Control points fixed at each end (3: v = a = 0; 2: v = 0)."""
+        return (self.spline.n - self.blocks.entries["cp"][1][1]) // 2
 
     def with_problem(self, problem: Problem) -> tuple[np.ndarray, np.ndarray, np.ndarray,
                                                          np.ndarray, np.ndarray, np.ndarray]:
         """(p, lbx, ubx, lbg, ubg, x0) of another problem with the same structure."""
-        check_compatible(self.spline, len(self.nodes), problem)
+        check_compatible(self.spline, len(self.nodes), problem, self.problem.trajectory.boundary)
         p = parameter_values(problem, self.params)
         lbx, ubx, lbg, ubg = bounds(problem, self.blocks, self.groups, self.scales)
         x0 = self.pack(problem.initial_control_points_rad, problem.trajectory.initial_time, p)
         return p, lbx, ubx, lbg, ubg, x0
+
+
+def kinematic_scale(problem: Problem, kind: str) -> float:
+    """Scale of a kinematic-limit group: its largest finite limit (1 when there is none)."""
+    lim = problem.kinematic_limits("jerk" if kind == "jerk_limit" else kind)
+    finite = lim[np.isfinite(lim)]
+    return float(finite.max()) if finite.size else 1.0
+
+
+def kinematic_groups(cp: Any, Tt: Any, A: list[Any], D3: Any, scales: dict[str, float],
+                     rowmajor: Any) -> dict[str, tuple[int, int, Any]]:
+    """Crank rates [rad/s] and accelerations [rad/s^2] at the constraint points (columns of
+    A[1], A[2]) and the exact per-span jerks [rad/s^3] (D3), each divided by its scale:
+    linear in the control points for a given Tt.
+    """
+    vel = ca.mtimes(cp, A[1]) / Tt
+    acc = ca.mtimes(cp, A[2]) / Tt ** 2
+    jrk = ca.mtimes(cp, D3.T) / Tt ** 3
+    return {"velocity": (3, vel.shape[1], rowmajor(vel / scales["velocity"])),
+            "acceleration": (3, acc.shape[1], rowmajor(acc / scales["acceleration"])),
+            "jerk_limit": (3, jrk.shape[1], rowmajor(jrk / scales["jerk_limit"]))}
 
 
 def build_nlp(problem: Problem, model: str = "complete", *, nodes_per_span: int | None = None,
@@ -166,13 +200,15 @@ def build_nlp(problem: Problem, model: str = "complete", *, nodes_per_span: int 
     # which Gauss nodes never touch.
     uc = np.concatenate([u, spline.breakpoints])
     Nc = len(uc)
-    blocks = Layout.of({"cp": (3, n - 4), "Tt": (1, 1), "J": (1, 1), "pp": (3, N), "pm": (3, N)})
+    m = problem.trajectory.fixed_ends                    # 3: v = a = 0 at the ends; 2: v = 0
+    nf = n - 2 * m
+    blocks = Layout.of({"cp": (3, nf), "Tt": (1, 1), "J": (1, 1), "pp": (3, N), "pm": (3, N)})
     params = parameter_layout(n)
     x, p = ca.MX.sym("x", blocks.size), ca.MX.sym("p", params.size)
     pm_, start, end = params.get(p, "model").T, params.get(p, "start").T, params.get(p, "end").T
     K, T0, ce = params.get(p, "K"), params.get(p, "T0"), params.get(p, "energy")
     Tt = blocks.get(x, "Tt")
-    cp = ca.horzcat(start, start, blocks.get(x, "cp"), end, end)            # (3, n)
+    cp = ca.horzcat(*[start] * m, blocks.get(x, "cp"), *[end] * m)          # (3, n)
     A = [ca.DM(spline.basis_matrix(uc, k).T) for k in range(3)]             # (n, Nc)
     D3 = ca.DM(spline.span_jerk_matrix())                                   # (n-3, n)
     node = node_map(model, n, [np.array(a) for a in A], custom_jacobian=hessian == "limited-memory")
@@ -189,6 +225,9 @@ def build_nlp(problem: Problem, model: str = "complete", *, nodes_per_span: int 
     pw0, _, _, _ = power(cp0, T0)
     E0 = T0 * ca.sum2(wdm * ca.sum1(ce[0] * ca.fmax(pw0, 0) + ce[1] * ca.fmax(-pw0, 0)))
     J0 = ca.mmax(ca.fabs(ca.mtimes(cp0, D3.T))) / T0 ** 3
+    ref = params.get(p, "ref")                       # objective.reference, 0 where not given
+    E0 = ca.if_else(ref[0] > 0, ref[0], E0)
+    J0 = ca.if_else(ref[1] > 0, ref[1], J0)
     pw, tau, s, reach = power(cp, Tt)
     pp, pmn = blocks.get(x, "pp"), blocks.get(x, "pm")
     e_norm = Tt / T0 * ca.sum2(wdm * ca.sum1(ce[0] * pp + ce[1] * pmn))
@@ -204,7 +243,8 @@ def build_nlp(problem: Problem, model: str = "complete", *, nodes_per_span: int 
     tau_scale = float(finite.max()) if finite.size else float(
         (mas.platform + 6 * mas.crank + 3 * mas.coupler + 3 * mas.bar) * problem.gravity * geo.b)
     s_scale = float(max(abs(geo.stroke[0]), abs(geo.stroke[1])))
-    scales = {"torque": tau_scale, "stroke": s_scale}
+    scales = {"torque": tau_scale, "stroke": s_scale,
+              **{k: kinematic_scale(problem, k) for k in ("velocity", "acceleration", "jerk_limit")}}
 
     def rowmajor(m: Any) -> Any:
         return ca.vec(m.T)
@@ -215,6 +255,7 @@ def build_nlp(problem: Problem, model: str = "complete", *, nodes_per_span: int 
         "torque": (3, Nc, rowmajor(tau / tau_scale)),
         "stroke": (3, Nc, rowmajor(s / s_scale)),
         "reach": (2, Nc, rowmajor(reach)),
+        **kinematic_groups(cp, Tt, A, D3, scales, rowmajor),
     }
     groups = Layout.of({k: (r, c) for k, (r, c, _) in g_parts.items()})
     g = ca.vertcat(*[e for _, _, e in g_parts.values()])
@@ -225,12 +266,14 @@ def build_nlp(problem: Problem, model: str = "complete", *, nodes_per_span: int 
     # The reduced problem of the GA and the baselines: z = (free control points, Tt) ->
     # E (node quadrature), Tt, J and the path constraints in the rows (and scaling) of
     # the torque, stroke and reach groups. No E0 inside: it is constant per problem.
-    z = ca.MX.sym("z", 3 * (n - 4) + 1)
-    cpz = ca.horzcat(start, start, ca.reshape(z[:-1], n - 4, 3).T, end, end)
+    z = ca.MX.sym("z", 3 * nf + 1)
+    cpz = ca.horzcat(*[start] * m, ca.reshape(z[:-1], nf, 3).T, *[end] * m)
     pwz, tauz, sz, reachz = power(cpz, z[-1])
+    kin = kinematic_groups(cpz, z[-1], A, D3, scales, rowmajor)
     terms = [z[-1] * ca.sum2(wdm * ca.sum1(ce[0] * ca.fmax(pwz, 0) + ce[1] * ca.fmax(-pwz, 0))),
              z[-1], ca.mmax(ca.fabs(ca.mtimes(cpz, D3.T))) / z[-1] ** 3,
-             ca.vertcat(rowmajor(tauz / tau_scale), rowmajor(sz / s_scale), rowmajor(reachz))]
+             ca.vertcat(rowmajor(tauz / tau_scale), rowmajor(sz / s_scale), rowmajor(reachz),
+                        *[e for _, _, e in kin.values()])]
     funcs = {
         "terms": ca.Function("terms", [z, p], terms, ["z", "p"], ["E", "Tt", "J", "path"]),
         "control_points": ca.Function("control_points", [x, p], [cp]),

@@ -19,12 +19,14 @@ ENERGY_COEFFS = {"absolute": (1.0, 1.0), "positive": (1.0, 0.0), "signed": (1.0,
 REACH_MARGIN = 1e-6   # the poses must exist with a little room: sqrt(0) has no derivative
 
 
-def check_compatible(spline: ClampedBSpline, nodes: int, problem: Problem) -> None:
+def check_compatible(spline: ClampedBSpline, nodes: int, problem: Problem, boundary: str) -> None:
     """Raise unless ``problem`` has the structure (spline, number of nodes) an NLP was built for."""
     t = problem.trajectory
     if (t.control_points, t.degree) != (spline.n, spline.degree):
         raise ProblemError("trajectory.control_points", t.control_points,
                            f"the NLP was built for n={spline.n}, degree={spline.degree}")
+    if problem.trajectory.boundary != boundary:
+        raise ProblemError("trajectory.boundary", problem.trajectory.boundary, f"the NLP was built for {boundary}")
     if problem.transcription.nodes_per_span * spline.spans != nodes:
         raise ProblemError("transcription.nodes_per_span", problem.transcription.nodes_per_span,
                            "differs from the built NLP")
@@ -33,7 +35,8 @@ def check_compatible(spline: ClampedBSpline, nodes: int, problem: Problem) -> No
 def parameter_layout(n: int) -> Layout:
     """Layout of the parameter vector for ``n`` control points per leg."""
     return Layout.of({"model": (1, N_PARAM), "start": (1, 3), "end": (1, 3), "K": (1, 3),
-                      "T0": (1, 1), "energy": (1, 2), "cp0": (3, n)})
+                      "T0": (1, 1), "energy": (1, 2), "cp0": (3, n),
+                      "ref": (1, 2)})
 
 
 def parameter_values(problem: Problem, layout: Layout) -> np.ndarray:
@@ -46,6 +49,8 @@ def parameter_values(problem: Problem, layout: Layout) -> np.ndarray:
     p[layout.slice("T0")] = problem.trajectory.initial_time
     p[layout.slice("energy")] = ENERGY_COEFFS[problem.objective.energy]
     p[layout.slice("cp0")] = problem.initial_control_points_rad.ravel()
+    ref = problem.objective.reference or {}
+    p[layout.slice("ref")] = [ref.get("energy", 0.0), ref.get("jerk", 0.0)]
     return p
 
 
@@ -70,4 +75,8 @@ def bounds(problem: Problem, blocks: Layout, groups: Layout,
     lo, hi = np.array(problem.geometry.stroke) / scales["stroke"]
     lbg[groups.slice("stroke")], ubg[groups.slice("stroke")] = lo, hi
     lbg[groups.slice("reach")], ubg[groups.slice("reach")] = REACH_MARGIN, inf
+    for group, kind in (("velocity", "velocity"), ("acceleration", "acceleration"), ("jerk_limit", "jerk")):
+        cols = groups.entries[group][1][1]
+        lim = np.repeat(problem.kinematic_limits(kind) / scales[group], cols)
+        lbg[groups.slice(group)], ubg[groups.slice(group)] = -lim, lim
     return lbx, ubx, lbg, ubg
