@@ -203,7 +203,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
     from .planning.options import SolveOptions
     from .planning.seeding import terminal_progress
     from .planning.strategies import solve
-    from .reports.solution_files import save_solution, solver_line, stage_table, summary_table
+    from .reports.solution_files import ends_line, save_solution, solver_line, stage_table, summary_table
 
     t0 = time.perf_counter()
     problem = _load(args.problem)
@@ -240,6 +240,8 @@ def cmd_solve(args: argparse.Namespace) -> int:
               f"solve {s.solve_time_s:.2f} s, total {wall:.2f} s)")
         if sol.verification.violated:
             print("violated on the 1 kHz grid: " + ", ".join(sol.verification.violated))
+        if max(sum(sol.verification.end_steps.values(), [0.0])) > 1e-9:
+            print(ends_line(sol))
         print(f"results: {out}/")
     if not sol.ok and args.quiet:
         print(f"status: {sol.status}", file=sys.stderr)

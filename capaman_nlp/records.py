@@ -251,12 +251,17 @@ class Solution:
 
 @dataclass(frozen=True)
 class Sensitivity:
-    """df*/dtheta of one problem number theta (dotted key), with its value and unit."""
+    """Sensitivities of the optimum to one problem number theta (dotted key): df*/dtheta
+    [1/unit], and of the optimal plan's E [J/unit], Tt [s/unit] and J [rad/s^3 per unit].
+    """
 
     key: str
     value: float
     df_dp: float
     unit: str
+    dE_dp: float = float("nan")
+    dTt_dp: float = float("nan")
+    dJ_dp: float = float("nan")
 
     @property
     def elasticity(self) -> float:
@@ -265,4 +270,5 @@ class Sensitivity:
 
     def to_dict(self) -> dict[str, Any]:
         """Plain data (a ``sensitivity.json`` entry)."""
-        return {"value": self.value, "df_dp": self.df_dp, "unit": self.unit}
+        return {"value": self.value, "df_dp": self.df_dp, "dE_dp": self.dE_dp, "dTt_dp": self.dTt_dp,
+                "dJ_dp": self.dJ_dp, "unit": self.unit}

@@ -16,8 +16,8 @@ def test_paper_cases_ga_defaults(name, model):
     """GAOT's defaults on the paper's problems: a feasible individual, and IPOPT from it lower."""
     sol = solve(load_problem(PROBLEMS / f"{name}.yaml"), model, start="ga", rng_seed=7)
     ga = next(s for s in sol.stages if s.stage == "ga")
-    assert sol.ok and ga["status"] == "feasible"
-    assert sol.optimal.f < ga["f"] < 1.0
+    assert sol.ok and ga.status == "feasible"
+    assert sol.optimal.f < ga.f < 1.0
     assert sol.solver.iterations <= 150
 
 
@@ -26,7 +26,8 @@ def test_every_default_sensitivity_against_resolves(proto):
     where a side is invalid, e.g. the plate inertia at its triangle-inequality edge).
     """
     problem = proto.replace({"limits.time": [0.1, 0.25]})
-    sol, sens = sensitivity(problem, "complete", start="initial")
+    sol, sens = sensitivity(problem, "complete", start="initial", metrics=False)
+    problem = sol.problem                      # with the references held fixed
     planner = Planner(problem, "complete")
 
     def f_at(key, v):

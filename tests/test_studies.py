@@ -23,12 +23,13 @@ def fd_of_resolves(problem, model, sol, key, value, rel_step=1e-3):
 def test_sensitivities_match_finite_differences_of_resolves(proto):
     """Time bound active (Tt <= 0.25 s binds); others through the parameters."""
     problem = proto.replace({"limits.time": [0.1, 0.25]})
-    sol, sens = sensitivity(problem, "complete", start="initial")
+    sol, sens = sensitivity(problem, "complete", start="initial", metrics=False)
     by = {s.key: s for s in sens}
     assert any(c.name == "limits.time.1" for c in sol.active_constraints)
+    assert sol.problem.objective.reference is not None        # E0, J0 held at the base's
     for key in ("masses.platform", "masses.coupler", "geometry.b", "gravity", "objective.weights.0",
                 "limits.time.1", "trajectory.initial_time"):
-        fd = fd_of_resolves(problem, "complete", sol, key, by[key].value)
+        fd = fd_of_resolves(sol.problem, "complete", sol, key, by[key].value)
         assert by[key].df_dp == pytest.approx(fd, rel=1e-3), key
     # inactive limits: exactly zero
     for key in ("limits.time.0", "limits.alpha_deg.0.0", "limits.alpha_deg.1.1", "limits.torque.2.1"):
@@ -43,7 +44,7 @@ def test_torque_limit_sensitivity(robust):
                             keys=["limits.torque.1.1", "limits.torque.2.1", "masses.platform"])
     assert sol.ok
     for s in sens:
-        fd = fd_of_resolves(problem, "simplified", sol, s.key, s.value)
+        fd = fd_of_resolves(sol.problem, "simplified", sol, s.key, s.value)
         assert s.df_dp == pytest.approx(fd, rel=1e-3), s.key
     assert sens[0].df_dp < 0          # raising an upper torque limit lowers f*
 
@@ -146,16 +147,48 @@ def test_cli_sweep_and_sensitivity(tmp_path):
 
 def test_sensitivities_obey_scaling_invariants(robust):
     """F is homogeneous of degree 1 in the weights: sum_k K_k df*/dK_k = f* (Euler); and
-    scaling every mass (with the plate inertia that follows it) scales every torque, so
-    E/E0 and f* do not change: sum_m m df*/dm = 0.
+    scaling every mass (with the plate inertia that follows it) scales every torque, so E:
+    with E0 re-computed per problem f* does not change (sum_m m df*/dm = 0); with E0 held
+    fixed, sum_m m df*/dm = K1 E*/E0.
     """
-    sol, sens = sensitivity(robust, "complete", start="initial")
+    sol, sens = sensitivity(robust, "complete", start="initial", fixed_reference=False, metrics=False)
     by = {s.key: s for s in sens}
     euler = sum(by[f"objective.weights.{k}"].elasticity for k in range(3))
     assert euler == pytest.approx(sol.kkt.f, rel=1e-7)     # the NLP objective, to IPOPT tol
     assert sol.kkt.f == pytest.approx(sol.optimal.f, rel=1e-6)   # split tight to IPOPT tol
     masses = sum(by[f"masses.{k}"].elasticity for k in ("platform", "crank", "coupler", "bar"))
     assert abs(masses) < 1e-7 * sol.optimal.f
+    fixed, sens = sensitivity(robust, "complete", start="initial", metrics=False,
+                              keys=[f"masses.{k}" for k in ("platform", "crank", "coupler", "bar")])
+    K1, E0 = robust.objective.weights[0], fixed.problem.objective.reference["energy"]
+    assert sum(s.elasticity for s in sens) == pytest.approx(K1 * fixed.optimal.E / E0, rel=1e-5)
+
+
+def test_with_fixed_references_a_heavier_payload_costs_more(proto):
+    """f* and E* rise with the payload once E0, J0 are the base problem's (they fell before:
+    each point divided by its own E0).
+    """
+    problem = proto.replace({"masses.payload": 1.0})
+    sol, sens = sensitivity(problem, "complete", start="initial", keys=["masses.payload"])
+    s = sens[0]
+    assert s.df_dp > 0 and s.dE_dp > 0
+    assert s.df_dp == pytest.approx(fd_of_resolves(sol.problem, "complete", sol, s.key, s.value), rel=1e-3)
+    planner = Planner(sol.problem, "complete")
+    E = [planner.solve(sol.problem.replace({s.key: s.value + d}), guess=(sol.control_points, sol.travel_time)).optimal.E
+         for d in (0.01, -0.01)]
+    assert s.dE_dp == pytest.approx((E[0] - E[1]) / 0.02, rel=2e-2)
+
+
+def test_an_epsilon_point_lists_the_jerk_bound_it_sits_on(proto):
+    """J <= 400 binds and Tt ends below its 0.4 s bound: only the jerk bound is active."""
+    planner = Planner(proto, "complete")
+    problem = proto.replace({"objective.weights": [1.0, 0.0, 0.0], "limits.time.1": 0.4})
+    sol = planner.solve(problem, jerk_max=400.0)
+    assert sol.ok and sol.optimal.J == pytest.approx(400.0, rel=1e-6)
+    names = [c.name for c in sol.active_constraints]
+    assert "epsilon.jerk" in names
+    if sol.optimal.Tt < 0.4 - 1e-4:
+        assert "limits.time.1" not in names
 
 
 def test_a_point_the_problem_rejects_stops_the_study_before_any_solve(proto, tmp_path):

@@ -38,12 +38,21 @@ def sensitivity_markdown(sol: Solution, sens: list[Sensitivity]) -> str:
              "does not change.", "", "## Binding limits", ""]
     bind = binding_limits(sens)
     lines += [f"- {b['reading']}" for b in bind] or ["- none: no limit binds at this optimum"]
-    lines += ["", "## df*/dtheta", "", "| parameter | value | unit | df*/dtheta [1/unit] | elasticity [-] |",
-              "| :-- | --: | :-- | --: | --: |"]
+    ref = sol.problem.objective.reference or {}
+    lines += ["", f"References held fixed for every perturbation: E0 = {ref.get('energy', float('nan')):.6g} J, "
+              f"J0 = {ref.get('jerk', float('nan')):.6g} rad/s^3, T0 = {sol.problem.trajectory.initial_time:g} s "
+              "(objective.reference).", "",
+              "## Sensitivities", "",
+              "| parameter | value | unit | df*/dtheta [1/unit] | elasticity [-] | dE*/dtheta [J/unit] "
+              "| dTt*/dtheta [s/unit] | dJ*/dtheta [rad/s^3/unit] |",
+              "| :-- | --: | :-- | --: | --: | --: | --: | --: |"]
     for s in sens:
         el = s.elasticity / sol.optimal.f if sol.optimal.f else float("nan")
-        lines.append(f"| {s.key} | {s.value:.6g} | {s.unit} | {s.df_dp:.6g} | {el:.4g} |")
+        lines.append(f"| {s.key} | {s.value:.6g} | {s.unit} | {s.df_dp:.6g} | {el:.4g} | {s.dE_dp:.4g} | "
+                     f"{s.dTt_dp:.4g} | {s.dJ_dp:.4g} |")
     lines += ["", "Elasticity: (theta / f*) df*/dtheta, the % change of f* per % change of theta.",
+              "df*/dtheta by the envelope theorem at the IPOPT solution; dE*, dTt*, dJ* by central differences "
+              "of warm-started re-solves (step 1e-4 of the value).",
               "Torque and stroke limits are imposed at the quadrature nodes and knots; their "
               "multipliers are those of the node constraints."]
     return "\n".join(lines) + "\n"
@@ -57,7 +66,10 @@ def write_sensitivity(sol: Solution, sens: list[Sensitivity], directory: str | P
                 "f": sol.optimal.f, "parameters": {s.key: s.to_dict() for s in sens},
                 "binding": binding_limits(sens),
                 "active_constraints": [asdict(c) for c in sol.active_constraints],
-                "method": "envelope theorem at the IPOPT solution: dL/dp . dp/dtheta - lambda . dbound/dtheta"}
+                "reference": sol.problem.objective.reference,
+                "units": {"df_dp": "1/unit", "dE_dp": "J/unit", "dTt_dp": "s/unit", "dJ_dp": "rad/s^3/unit"},
+                "method": "df_dp: envelope theorem at the IPOPT solution, dL/dp . dp/dtheta - lambda . dbound/dtheta; "
+                          "dE_dp, dTt_dp, dJ_dp: central differences of warm-started re-solves"}
         (tmp / "sensitivity.json").write_text(dump_json(data))
         (tmp / "solution.json").write_text(dump_json(solution_dict(sol)))
         (tmp / "sensitivity.md").write_text(text)
@@ -65,19 +77,30 @@ def write_sensitivity(sol: Solution, sens: list[Sensitivity], directory: str | P
     return text
 
 
+PHYSICAL = ("masses.", "geometry.", "platform_inertia", "gravity")
+
+
 def _bar_chart(sol: Solution, sens: list[Sensitivity], path: Path) -> None:
+    """Elasticities of f*, the machine's physical parameters in a panel of their own (the
+    weights and limits, often ten times larger, would dwarf them).
+    """
     use_style()
     from matplotlib.figure import Figure
 
     items = [(s.key, s.elasticity / sol.optimal.f) for s in sens if s.value != 0 and abs(s.df_dp) > 1e-12]
-    items.sort(key=lambda kv: abs(kv[1]))
-    fig = Figure(figsize=(7.0, 0.28 * max(len(items), 4) + 1.2))
-    ax = fig.subplots()
-    ax.barh([k for k, _ in items], [v for _, v in items], color=["tab:red" if v > 0 else "tab:blue" for _, v in items])
-    ax.axvline(0, color="k", lw=0.8)
-    ax.set_xlabel("elasticity of f*: (theta / f*) df*/dtheta [-]")
-    ax.set_title(f"Sensitivity of f* = {sol.optimal.f:.4f}, {sol.problem.name}, {sol.model} model", fontsize=9)
-    ax.tick_params(axis="y", labelsize=7)
-    ax.grid(alpha=0.3, axis="x")
-    fig.subplots_adjust(left=0.32, right=0.97, top=0.94, bottom=0.08)
-    fig.savefig(path, dpi=100)
+    panels = [("machine (physical parameters)", [kv for kv in items if kv[0].startswith(PHYSICAL)]),
+              ("task (weights, limits, T0)", [kv for kv in items if not kv[0].startswith(PHYSICAL)])]
+    panels = [(t, sorted(p, key=lambda kv: abs(kv[1]))) for t, p in panels if p]
+    heights = [max(len(p), 2) for _, p in panels] or [2]
+    fig = Figure(figsize=(7.0, 0.3 * sum(heights) + 1.0 + 0.5 * len(heights)))
+    axes = fig.subplots(len(heights), 1, gridspec_kw={"height_ratios": heights}, squeeze=False)[:, 0]
+    for ax, (title, p) in zip(axes, panels):
+        ax.barh([k for k, _ in p], [v for _, v in p], color=["tab:red" if v > 0 else "tab:blue" for _, v in p])
+        ax.axvline(0, color="k", lw=0.8)
+        ax.set_title(title, fontsize=9)
+        ax.tick_params(axis="y", labelsize=8)
+        ax.grid(alpha=0.3, axis="x")
+    axes[-1].set_xlabel("elasticity of f*: (theta / f*) df*/dtheta [-]")
+    fig.suptitle(f"Sensitivity of f* = {sol.optimal.f:.4f}, {sol.problem.name}, {sol.model} model", fontsize=10)
+    fig.subplots_adjust(left=0.32, right=0.97, top=0.92, bottom=0.08, hspace=0.35)
+    fig.savefig(path, dpi=150)

@@ -132,8 +132,11 @@ def summary_markdown(sol: Solution) -> str:
               f"| rest at start / end [rad/s] | {max(v.rest_start_rad_s, v.rest_end_rad_s):.3g} |",
               f"| E: fine grid vs quadrature (rel.) | {v.energy_rel_diff:.3g} |",
               f"| max abs jerk on the grid / J [rad/s^3] | {v.jerk_fine_grid_rad_s3:.4g} / {v.jerk_reported_rad_s3:.4g} |",
+              f"| velocity / acceleration / jerk limits [rad/s, rad/s^2, rad/s^3] | {v.velocity_rad_s:.3g} / "
+              f"{v.acceleration_rad_s2:.3g} / {v.jerk_limit_rad_s3:.3g} |",
               "",
               "Violated: " + (", ".join(v.violated) if v.violated else "none"), "",
+              ends_line(sol), "", references_line(sol), "",
               "## Active constraints", ""]
     if sol.active_constraints:
         lines += ["| limit | where | df*/d(limit) | unit |", "| :-- | :-- | --: | :-- |"]
@@ -152,6 +155,30 @@ def solver_line(sol: Solution) -> str:
     if isinstance(s, GAInfo):
         return f"GA alone: {s.generations} generations, {s.evaluations} evaluations"
     return f"{s.name}: {s.return_status}"
+
+
+def ends_line(sol: Solution) -> str:
+    """The plan's end steps in one sentence (what the jerk score never counts)."""
+    st = sol.verification.end_steps
+    if not st:
+        return "End steps: not measured."
+    a, t = st.get("acceleration", [0.0, 0.0]), st.get("torque", [0.0, 0.0])
+    b = sol.problem.trajectory.boundary
+    if max(a + t) <= 1e-9:
+        return (f"End steps: none (trajectory.boundary: {b}: v = a = 0 at both ends; the torques start and end "
+                "at the static holding torques).")
+    return (f"End steps: the acceleration jumps by {a[0]:.4g} / {a[1]:.4g} rad/s^2 and the torque by "
+            f"{t[0]:.4g} / {t[1]:.4g} N m from the holding torque at start / end (trajectory.boundary: {b}; "
+            "'acceleration' makes the ends smooth).")
+
+
+def references_line(sol: Solution) -> str:
+    """Which E0, J0, T0 normalise f."""
+    ref = sol.problem.objective.reference or {}
+    T0 = sol.problem.trajectory.initial_time
+    src = "objective.reference" if ref else "the initial trajectory"
+    return (f"References: E0 = {ref.get('energy', sol.initial.E):.6g} J, J0 = {ref.get('jerk', sol.initial.J):.6g} "
+            f"rad/s^3 ({src}), T0 = {T0:g} s; f = K1 E/E0 + K2 Tt/T0 + K3 J/J0.")
 
 
 def trajectory_csv(sol: Solution, path: Path) -> None:

@@ -85,6 +85,7 @@ def summary(study: dict[str, Any], table: list[dict[str, Any]], wall: float) -> 
              f"{len(table)} points, {study['model']} model, mode {study['mode']}, "
              f"{wall:.1f} s wall ({len(table) / max(wall, 1e-9):.2f} points/s).", "",
              "Status: " + ", ".join(f"{k} {v}" for k, v in sorted(statuses.items())), "",
+             _references(study), "",
              "| # | " + " | ".join(keys) + " | status | f | E [J] | Tt [s] | J [rad/s^3] | Pareto | active |",
              "| " + " | ".join(["--:"] * (len(keys) + 1)) + " | :-- | --: | --: | --: | --: | :-: | :-- |"]
     for r in table:
@@ -92,6 +93,15 @@ def summary(study: dict[str, Any], table: list[dict[str, Any]], wall: float) -> 
         lines.append(f"| {r['index']} | {vals} | {r['status']} | {r['f']:.4f} | {r['E [J]']:.4g} | "
                      f"{r['Tt [s]']:.3f} | {r['J [rad/s^3]']:.1f} | {'x' if r['pareto'] else ''} | {r['active']} |")
     return "\n".join(lines) + "\n"
+
+
+def _references(study: dict[str, Any]) -> str:
+    ref = study["problem"]["objective"].get("reference") or {}
+    if study.get("reference", "base") == "base" and ref:
+        return (f"References: E0 = {ref['energy']:.6g} J, J0 = {ref['jerk']:.6g} rad/s^3, "
+                f"T0 = {study['problem']['trajectory']['initial_time']:g} s, the base problem's, held fixed for every "
+                "point (f* compares machines); Pareto flags compare points of one machine only.")
+    return "References: each point's own initial trajectory (reference: per-point)."
 
 
 def figures(study: dict[str, Any], rows: list[dict[str, Any]], directory: Path) -> None:

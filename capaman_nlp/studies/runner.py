@@ -232,11 +232,17 @@ def gather_or_give_up(client: Any, futures: list[Any], worker_timeout: float,
 
 
 def mark_pareto(rows: list[dict[str, Any]]) -> None:
-    """Set ``pareto`` on every row: True when no other feasible point is at least as good
-    in E, Tt and J and better in one.
+    """Set ``pareto`` on every row: True when no other feasible point *of the same machine*
+    (same values of every swept key outside ``objective.``, ``epsilon.`` and ``limits.``)
+    is at least as good in E, Tt and J and better in one. A heavier payload is another
+    machine, not a worse plan.
     """
-    pts = [(r["E"], r["Tt"], r["J"]) if r.get("ok") else None for r in rows]
+    def machine(r: dict[str, Any]) -> str:
+        return json.dumps({k: v for k, v in r["point"].items()
+                           if not k.startswith(("objective.", "epsilon.", "limits."))}, sort_keys=True, default=str)
+
+    pts = [(machine(r), (r["E"], r["Tt"], r["J"])) if r.get("ok") else None for r in rows]
     for r, a in zip(rows, pts):
         r["pareto"] = a is not None and not any(
-            b is not None and all(x <= y for x, y in zip(b, a)) and any(x < y for x, y in zip(b, a))
-            for b in pts)
+            b is not None and b[0] == a[0] and all(x <= y for x, y in zip(b[1], a[1]))
+            and any(x < y for x, y in zip(b[1], a[1])) for b in pts)

@@ -30,6 +30,7 @@ from ..problem import Problem
 from ..records import Sensitivity, Solution
 from ..transcription import bounds, parameter_values
 from ..units import unit_of
+from .study import with_reference
 
 
 def value_of(problem: Problem, key: str) -> float:
@@ -72,8 +73,14 @@ class SensitivityModel:
         return [parameter_values(problem, nlp.params),
                 *bounds(problem, nlp.blocks, nlp.groups, nlp.scales)]
 
-    def of(self, sol: Solution, keys: list[str] | None = None) -> list[Sensitivity]:
-        """Sensitivities of ``sol``'s optimum to ``keys`` (default: :func:`default_keys`)."""
+    def of(self, sol: Solution, keys: list[str] | None = None, metrics: bool = True) -> list[Sensitivity]:
+        """Sensitivities of ``sol``'s optimum to ``keys`` (default: :func:`default_keys`).
+
+        df*/dtheta by the envelope theorem (module doc); with ``metrics`` also dE*/dtheta,
+        dTt*/dtheta and dJ*/dtheta of the optimal plan, by central differences of re-solves
+        warm-started at the solution (step 1e-4 of the value; E, Tt and J are not the
+        objective, so the envelope theorem does not give them).
+        """
         if sol.kkt is None:
             raise ProblemError("solution", sol.status, "has no KKT data (not an IPOPT solution)")
         problem, kkt = sol.problem, sol.kkt
@@ -93,8 +100,33 @@ class SensitivityModel:
             bx = np.where(lam_x != 0, bound_x, 0.0)
             bg = np.where(lam_g != 0, bound_g, 0.0)
             d = float(dLdp @ dp - np.nansum(lam_x * bx) - np.nansum(lam_g * bg))
-            out.append(Sensitivity(key=key, value=v, df_dp=d, unit=unit_of(key)))
+            dE, dTt, dJ = self._metric_slopes(sol, key, v) if metrics else (float("nan"),) * 3
+            out.append(Sensitivity(key=key, value=v, df_dp=d, unit=unit_of(key), dE_dp=dE, dTt_dp=dTt, dJ_dp=dJ))
         return out
+
+    def _metric_slopes(self, sol: Solution, key: str, v: float) -> tuple[float, float, float]:
+        """(dE*, dTt*, dJ*)/dtheta by central differences of warm-started re-solves (one-sided
+        where one side is not a valid problem; nan where a re-solve fails).
+        """
+        h = 1e-4 * max(abs(v), 1e-2)
+        guess = (sol.control_points, sol.travel_time)
+        ends = []
+        for x in (v + h, v - h):
+            try:
+                s = self.planner.solve(sol.problem.replace({key: x}), guess=guess)
+            except ProblemError:
+                s = None
+            ends.append((x, s.optimal) if s is not None and s.ok else None)
+        if all(e is not None for e in ends):
+            (xa, a), (xb, b) = ends      # type: ignore[misc]
+        elif ends[0] is not None:
+            (xa, a), (xb, b) = ends[0], (v, sol.optimal)
+        elif ends[1] is not None:
+            (xa, a), (xb, b) = (v, sol.optimal), ends[1]
+        else:
+            return float("nan"), float("nan"), float("nan")
+        w = xa - xb
+        return (a.E - b.E) / w, (a.Tt - b.Tt) / w, (a.J - b.J) / w
 
     def _clean(self, lam_x: np.ndarray, lam_g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Multipliers with the interior-point residue of inactive inequalities (|lambda|
@@ -128,16 +160,22 @@ class SensitivityModel:
 
 
 def sensitivity(problem: Problem, model: str = "complete", keys: list[str] | None = None,
+                fixed_reference: bool = True, metrics: bool = True,
                 **solve_kw: Any) -> tuple[Solution, list[Sensitivity]]:
-    """Solve ``problem`` and return (solution, df*/dtheta for ``keys``).
+    """Solve ``problem`` and return (solution, sensitivities of the optimum for ``keys``).
 
+    With ``fixed_reference`` (the default) E0 and J0 are held at the problem's own values
+    (``objective.reference``), so a heavier machine shows a higher f*, not a re-normalised
+    one. ``metrics``: also dE*, dTt*, dJ* per key (2 re-solves each).
     ``solve_kw`` go to :func:`capaman_nlp.solve` (for example ``start="initial"``).
     """
     if solve_kw.get("solver", "ipopt") != "ipopt":
         raise ProblemError("solver", solve_kw["solver"], "sensitivities need IPOPT's multipliers")
     for key in keys or []:
         value_of(problem, key)           # a bad key is an input error, before any solve
+    if fixed_reference:                  # perturbations compare machines, not their own E0, J0
+        problem = with_reference(problem, model)
     planner, sol = solve_with_planner(problem, model, **solve_kw)
     if sol.kkt is None:          # the GA's plan was kept: take IPOPT's KKT point from there
         sol = planner.solve(sol.problem, guess=(sol.control_points, sol.travel_time))
-    return sol, SensitivityModel(planner).of(sol, keys)
+    return sol, SensitivityModel(planner).of(sol, keys, metrics=metrics)

@@ -20,10 +20,12 @@ from ..exceptions import ProblemError
 from ..problem import Problem, load_problem, problem_from_dict
 from ..problem.checks import file_name
 from ..problem.yaml_safe import read_yaml
+from ..transcription import build_nlp
 
 MAX_POINTS = 10_000        # points of one study (each is a solve)
 MIN_SIMPLEX_STEP = 0.01    # 5151 weight vectors
-STUDY_KEYS = ("name", "problem", "model", "vary", "combine", "mode", "epsilon", "start", "block")
+STUDY_KEYS = ("name", "problem", "model", "vary", "combine", "mode", "epsilon", "start", "block", "reference")
+REFERENCES = ("base", "per-point")
 
 
 def _values(key: str, spec: Any) -> list[Any]:
@@ -91,25 +93,14 @@ def resolve_study(data: dict[str, Any]) -> dict[str, Any]:
          "mode": data.get("mode", "weighted"), "start": data.get("start", "initial"),
          "block": data.get("block", 11), "vary": _section("study.vary", data.get("vary")),
          "epsilon": _section("study.epsilon", data.get("epsilon"))}
+    s["reference"] = data.get("reference", "base")
     for key, allowed in (("model", ("simplified", "complete")), ("combine", ("grid", "zip")),
-                         ("mode", ("weighted", "epsilon")), ("start", ("initial", "ga"))):
+                         ("mode", ("weighted", "epsilon")), ("start", ("initial", "ga")), ("reference", REFERENCES)):
         if not isinstance(s[key], str) or s[key] not in allowed:
             raise ProblemError(f"study.{key}", s[key], f"must be one of {allowed}")
     if isinstance(s["block"], bool) or not isinstance(s["block"], int) or not 1 <= s["block"] <= MAX_POINTS:
         raise ProblemError("study.block", s["block"], f"must be an integer in [1, {MAX_POINTS}]")
-    axes = {k: _values(k, v) for k, v in s["vary"].items()}
-    if s["mode"] == "epsilon":
-        for k, v in s["epsilon"].items():
-            if k not in ("jerk", "time"):
-                raise ProblemError(f"study.epsilon.{k}", v, "must be jerk or time")
-            axes[f"epsilon.{k}"] = _values(f"epsilon.{k}", v)
-        for i, v in enumerate(axes.get("epsilon.jerk", [])):
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not (np.isfinite(v) and v > 0):
-                raise ProblemError(f"study.epsilon.jerk.{i}", v, "must be a number > 0 (rad/s^3)")
-        if not s["epsilon"]:
-            raise ProblemError("study.epsilon", None, "epsilon mode needs jerk and/or time bounds")
-    elif s["epsilon"]:
-        raise ProblemError("study.epsilon", s["epsilon"], "is only read in epsilon mode (mode: epsilon)")
+    axes = _axes(s)
     if not axes:
         raise ProblemError("study.vary", None, "nothing to vary")
     if s["combine"] == "zip":
@@ -124,14 +115,49 @@ def resolve_study(data: dict[str, Any]) -> dict[str, Any]:
                                f"makes {count} points; at most {MAX_POINTS}")
         combos = list(itertools.product(*axes.values()))
     s["points"] = [dict(zip(axes, c)) for c in combos]
+    if s["reference"] == "base":          # every point is normalised by the base problem's E0, J0
+        base = with_reference(base, s["model"])
+        s["problem"] = base.to_dict()
     for i, point in enumerate(s["points"]):     # every value checked before any solve
         try:
             point_problem(base, s, point)
         except ProblemError as exc:
             raise ProblemError(exc.key, exc.value, f"{exc.reason} (study point {i})") from None
-    s["hash"] = hashlib.sha256(json.dumps({k: s[k] for k in ("problem", "model", "mode", "start", "points")},
+    s["hash"] = hashlib.sha256(json.dumps({k: s[k] for k in ("problem", "model", "mode", "start", "points",
+                                                                "reference")},
                                           sort_keys=True).encode()).hexdigest()[:16]
     return s
+
+
+def _axes(s: dict[str, Any]) -> dict[str, list[Any]]:
+    """The swept values of every ``vary`` key and, in epsilon mode, of the epsilon bounds."""
+    axes = {k: _values(k, v) for k, v in s["vary"].items()}
+    if s["mode"] == "epsilon":
+        for k, v in s["epsilon"].items():
+            if k not in ("jerk", "time"):
+                raise ProblemError(f"study.epsilon.{k}", v, "must be jerk or time")
+            axes[f"epsilon.{k}"] = _values(f"epsilon.{k}", v)
+        for i, v in enumerate(axes.get("epsilon.jerk", [])):
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not (np.isfinite(v) and v > 0):
+                raise ProblemError(f"study.epsilon.jerk.{i}", v, "must be a number > 0 (rad/s^3)")
+        if not s["epsilon"]:
+            raise ProblemError("study.epsilon", None, "epsilon mode needs jerk and/or time bounds")
+    elif s["epsilon"]:
+        raise ProblemError("study.epsilon", s["epsilon"], "is only read in epsilon mode (mode: epsilon)")
+    return axes
+
+
+def with_reference(problem: Problem, model: str) -> Problem:
+    """``problem`` with ``objective.reference`` set to its own E0 [J] and J0 [rad/s^3] (those
+    of its initial trajectory at T0) where not given, so that derived problems (a study's
+    points, a sensitivity's perturbations) are all normalised by the same numbers.
+    """
+    given = problem.objective.reference or {}
+    if {"energy", "jerk"} <= set(given):
+        return problem
+    E0, J0 = build_nlp(problem, model, hessian="limited-memory").reference()
+    return problem.replace({"objective.reference": {"energy": given.get("energy", E0),
+                                                    "jerk": given.get("jerk", J0)}})
 
 
 def point_problem(base: Problem, study: dict[str, Any], point: dict[str, Any]) -> tuple[Problem, float | None]:
