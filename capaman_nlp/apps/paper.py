@@ -1,7 +1,8 @@
 """Redo the paper's study (``python -m capaman_nlp paper``): four cases, report, figures.
 
 Cases: the prototype and the robust machine, each with the simplified and the complete
-model, the paper's weights K = 0.3/0.3/0.4, T0 = 0.3 s and limits, planned by GA + IPOPT
+model, the paper's weights K = 0.3/0.3/0.4, T0 = 0.3 s and limits, the paper's ends (v = 0
+only, 8 control points), planned by GA + IPOPT
 (the GA alone is the first stage of the same run, so both are reported). ``report.md``
 sets our numbers beside the paper's Tables 2, 3, 5, 6 and 7 and says what agrees and what
 cannot; ``fig3``..``fig6`` match the paper's Figs 3-6 (initial vs optimal, both models
@@ -25,6 +26,7 @@ from ..reports.output import atomic_dir, dump_json
 from ..reports.safety import MARKERS
 from ..reports.solution_files import performance_index, solution_dict, summary_markdown
 from ..reports.style import use_style
+from ..studies.study import with_reference
 from .overview import average_abs_torque
 
 CASES = (("capaman_prototype", "simplified"), ("capaman_prototype", "complete"),
@@ -41,18 +43,28 @@ PAPER: dict[tuple[str, str], dict[str, Any]] = {
                                           "optimal": (0.64, 3833.5, 0.47, 218.1), "avg_tau": (7.9213, 14.7554, 3.2302)},
 }
 KEYS = ("f", "E", "Tt", "J")
+#: The paper's formulation: v = 0 only at the ends, 8 control points (4 free) per angle.
+PAPER_ENDS = {"trajectory.boundary": "velocity", "trajectory.control_points": 8}
+#: The same freedom with smooth ends (v = a = 0): 10 control points, 4 free.
+SMOOTH_ENDS = {"trajectory.boundary": "acceleration", "trajectory.control_points": 10}
 
 
 def run_paper(problems: Path, out: Path, rng_seed: int = 0) -> Path:
-    """Solve the four cases and write the report, figures and per-case solutions."""
-    sols, timings = {}, {}
+    """Solve the four cases (the paper's ends) and, beside each, the same case with smooth
+    ends normalised by the same E0, J0; write the report, figures and per-case solutions."""
+    sols, smooth, timings = {}, {}, {}
     for name, model in CASES:
         t = time.perf_counter()
-        sols[(name, model)] = solve(load_problem(problems / f"{name}.yaml"), model, start="ga", rng_seed=rng_seed)
+        base = load_problem(problems / f"{name}.yaml")
+        paper = with_reference(base.replace(PAPER_ENDS), model)
+        sols[(name, model)] = solve(paper, model, start="ga", rng_seed=rng_seed)
         timings[f"{name}-{model}"] = {"wall_s": time.perf_counter() - t,
                                       "stages": {s.stage: s.time_s for s in sols[(name, model)].stages}}
+        ref = paper.objective.reference
+        smooth[(name, model)] = solve(base.replace({**SMOOTH_ENDS, "objective.reference": ref}), model,
+                                      start="ga", rng_seed=rng_seed)
     with atomic_dir(out, MARKERS["paper"]) as tmp:
-        (tmp / "report.md").write_text(report(sols))
+        (tmp / "report.md").write_text(report(sols) + smooth_section(sols, smooth))
         (tmp / "timings.json").write_text(dump_json(timings))
         for (name, model), sol in sols.items():
             case = tmp / f"{name}-{model}"
@@ -61,6 +73,25 @@ def run_paper(problems: Path, out: Path, rng_seed: int = 0) -> Path:
             (case / "summary.md").write_text(summary_markdown(sol))
         figures(sols, tmp)
     return out
+
+
+def smooth_section(sols: dict[tuple[str, str], Solution], smooth: dict[tuple[str, str], Solution]) -> str:
+    """What smooth ends cost: each case with the paper's ends (v = 0) beside smooth ends
+    (v = a = 0), both with 4 free control points per angle and the same E0, J0, T0."""
+    L = ["", "## Smooth ends: what honesty costs", "",
+         "The paper's ends hold only v = 0, so every plan above starts and stops with a step in "
+         "acceleration, hence in torque, that J never counts. Beside each, the same case with "
+         "v = a = 0 at both ends (`trajectory.boundary: acceleration`, 10 control points: the same 4 free "
+         "per angle), f normalised by the same E0, J0 and T0.", "",
+         "| case | f, paper's ends | f, smooth | Tt [s], paper's / smooth | J [rad/s^3], paper's / smooth "
+         "| end steps of the paper's plan: acceleration [rad/s^2], torque [N m] |",
+         "| :-- | --: | --: | --: | --: | :-- |"]
+    for key, sol in sols.items():
+        sm, st = smooth[key], sol.verification.end_steps
+        L.append(f"| {key[0]}, {key[1]} | {sol.optimal.f:.3f} | {sm.optimal.f:.3f} ({sm.status}) | "
+                 f"{sol.optimal.Tt:.3f} / {sm.optimal.Tt:.3f} | {sol.optimal.J:.1f} / {sm.optimal.J:.1f} | "
+                 f"{max(st['acceleration']):.3g}, {max(st['torque']):.3g} |")
+    return "\n".join(L) + "\n"
 
 
 def _avg(sol: Solution, initial: bool) -> np.ndarray:
