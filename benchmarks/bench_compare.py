@@ -26,7 +26,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from common import CASES, ROOT, timed_process  # noqa: E402,F401
+from common import CASES, ROOT, kept_sections, timed_process  # noqa: E402,F401
 
 
 def ours(problem: Path, model: str, tmp: str, *extra: str) -> dict:
@@ -135,7 +135,8 @@ def main() -> None:
             f"{platform.machine()}, {platform.python_implementation()} {platform.python_version()}, "
             "2 cores.", ""]
     text = "\n".join(head + compare(args.runs) + [""] + scaling(args.runs)) + "\n"
-    Path(args.out).write_text(text)
+    kept = kept_sections(Path(args.out), "compare")        # e.g. bench_min_time.py's section
+    Path(args.out).write_text(text + ("\n" + kept if kept else ""))
     print(text)
 
 

@@ -23,3 +23,26 @@ def timed_process(cmd: list[str], ok_codes: tuple[int, ...] = (0, 3)) -> tuple[f
     if r.returncode not in ok_codes:
         raise RuntimeError(f"{cmd} exited {r.returncode}: {r.stderr[-500:]}")
     return wall, r.stdout
+
+
+def write_section(path: Path, name: str, text: str) -> None:
+    """Replace (or append) the section between ``<!-- name -->`` markers of a Markdown file,
+    so that each benchmark script owns its part of results/benchmarks.md.
+    """
+    start, end = f"<!-- {name} -->", f"<!-- /{name} -->"
+    block = f"{start}\n{text.rstrip()}\n{end}\n"
+    old = path.read_text() if path.exists() else ""
+    if start in old and end in old:
+        head, rest = old.split(start, 1)
+        new = head + block + rest.split(end, 1)[1].lstrip("\n")
+    else:
+        new = old.rstrip() + "\n\n" + block if old else block
+    path.write_text(new)
+
+
+def kept_sections(path: Path, owner: str) -> str:
+    """The marked sections of ``path`` that another script wrote (to keep on rewriting)."""
+    import re
+    old = path.read_text() if path.exists() else ""
+    return "".join(m.group(0) + "\n" for m in re.finditer(r"<!-- ([\w-]+) -->.*?<!-- /\1 -->", old, re.S)
+                   if m.group(1) != owner)
