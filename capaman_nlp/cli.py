@@ -13,93 +13,13 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from .cli_args import build_parser
+
 if TYPE_CHECKING:
     from .problem import Problem
 
-DEFAULT_PROBLEM = "problems/capaman_prototype.yaml"
-MODELS = ("simplified", "complete")
-STARTS = ("initial", "ga", "multistart")
 EXIT_OK, EXIT_INPUT, EXIT_FAILED = 0, 2, 3
 EXIT_INTERRUPTED, EXIT_TERMINATED = 130, 143   # 128 + SIGINT, 128 + SIGTERM, as shells report
-
-
-def _parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="python -m capaman_nlp",
-                                 description="Optimal trajectory planning for the CaPaMan parallel manipulator.")
-    sub = ap.add_subparsers(dest="command", required=True)
-    ins = sub.add_parser("inspect", help="start/end poses and the initial trajectory's E, J and torques")
-    ins.add_argument("--problem", default=DEFAULT_PROBLEM, help="problem YAML (default: %(default)s)")
-    _solve_parser(sub)
-    _study_parsers(sub)
-    _app_parsers(sub)
-    return ap
-
-
-def _quiet(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--quiet", action="store_true", help="print nothing but errors")
-
-
-def _solve_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    sol = sub.add_parser("solve", help="plan the optimal trajectory (eq. 15) and write the results")
-    sol.add_argument("--problem", default=DEFAULT_PROBLEM, help="problem YAML (default: %(default)s)")
-    sol.add_argument("--model", choices=MODELS, default="complete",
-                     help="inverse-dynamics model (default: %(default)s)")
-    sol.add_argument("--out", default=None, help="output folder (default: results/<problem>-<model>/)")
-    sol.add_argument("--start", choices=STARTS, default="ga",
-                     help="IPOPT's initial guess: the problem's initial trajectory, the GA's best "
-                          "individual, or the --starts best distinct GA individuals (default: %(default)s)")
-    sol.add_argument("--solver", choices=("ipopt", "ga"), default="ipopt",
-                     help="ipopt, or ga alone (the paper's method) (default: %(default)s)")
-    sol.add_argument("--starts", type=int, default=4, help="multistart: number of starts (default: %(default)s)")
-    sol.add_argument("--rng-seed", type=int, default=0, help="seed of the GA (default: %(default)s)")
-    sol.add_argument("--ga-population", type=int, default=None, help="GA population (default: 80)")
-    sol.add_argument("--ga-generations", type=int, default=None, help="GA generations (default: 100)")
-    sol.add_argument("--ga-option", action="append", default=[], metavar="KEY=VALUE",
-                     help="any GA setting, e.g. selection_q=0.1, arith=3, uniform=2 (repeatable)")
-    sol.add_argument("--hessian", choices=("limited-memory", "exact"), default="limited-memory",
-                     help="IPOPT Hessian (default: %(default)s)")
-    sol.add_argument("--nodes-per-span", type=int, default=None,
-                     help="Gauss-Legendre nodes per knot span (default: the problem's)")
-    sol.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
-    _quiet(sol)
-
-
-def _study_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    sw = sub.add_parser("sweep", help="a parameter sweep or epsilon-constraint front from a study file")
-    sw.add_argument("study", help="study YAML (see problems/studies/)")
-    sw.add_argument("--workers", type=int, default=1, help="local processes (default: %(default)s)")
-    sw.add_argument("--out", default=None, help="output folder (default: results/<study name>/)")
-    sw.add_argument("--dask", default=None, metavar="ADDRESS",
-                    help="run the blocks on a Dask cluster (extra 'distributed'; default: local)")
-    sw.add_argument("--worker-timeout", type=float, default=60.0,
-                    help="Dask: give up (exit 3) after this many seconds with no worker (default: %(default)s)")
-    _quiet(sw)
-    se = sub.add_parser("sensitivity", help="binding limits and df*/dp of the optimum")
-    se.add_argument("--problem", default=DEFAULT_PROBLEM, help="problem YAML (default: %(default)s)")
-    se.add_argument("--model", choices=MODELS, default="complete",
-                    help="inverse-dynamics model (default: %(default)s)")
-    se.add_argument("--out", default=None, help="output folder (default: results/<problem>-<model>-sensitivity/)")
-    se.add_argument("--start", choices=STARTS, default="ga",
-                    help="IPOPT's initial guess, as for solve (default: %(default)s)")
-    se.add_argument("--rng-seed", type=int, default=0, help="seed of the GA (default: %(default)s)")
-    se.add_argument("--key", action="append", default=None, metavar="DOTTED.KEY",
-                    help="a parameter to differentiate by (repeatable; default: every number of the problem)")
-    _quiet(se)
-
-
-def _app_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    pa = sub.add_parser("paper", help="redo the paper's four cases: report and figures")
-    pa.add_argument("--out", default="results/paper", help="output folder (default: %(default)s)")
-    pa.add_argument("--problems", default="problems", help="folder of the two machines' files (default: %(default)s)")
-    pa.add_argument("--rng-seed", type=int, default=0, help="seed of the GA (default: %(default)s)")
-    _quiet(pa)
-    rp = sub.add_parser("replay", help="replay a solution's torques open-loop in MuJoCo (extra 'sim')")
-    rp.add_argument("result", help="a solve output folder (with solution.json)")
-    rp.add_argument("--engine", choices=("mujoco",), default="mujoco", help="physics engine (default: %(default)s)")
-    rp.add_argument("--dt", type=float, default=1e-4, help="time step [s] (default: %(default)s)")
-    rp.add_argument("--out", default=None, help="output folder (default: RESULT/replay/)")
-    rp.add_argument("--force", action="store_true", help="replay a plan whose status is not ok (default: refuse)")
-    _quiet(rp)
 
 
 def cmd_replay(args: argparse.Namespace) -> int:
@@ -119,12 +39,30 @@ def cmd_replay(args: argparse.Namespace) -> int:
     return EXIT_OK if ok else EXIT_FAILED
 
 
+def cmd_export(args: argparse.Namespace) -> int:
+    """``export``: a solution folder as a controller's input (JointTrajectory JSON or CSV)."""
+    from .exceptions import ProblemError
+    from .reports.export import export_result
+
+    if not 1.0 <= args.rate <= 1e5:
+        raise ProblemError("--rate", args.rate, "must be in [1, 100000] Hz")
+    result = Path(args.result)
+    out = Path(args.out) if args.out else result / "export"
+    _check_out(out, "export", reading=result)
+    path = export_result(result, args.format, args.rate, out)
+    if not args.quiet:
+        print(f"results: {path}/")
+    return EXIT_OK
+
+
 def cmd_paper(args: argparse.Namespace) -> int:
     """``paper``: redo the paper's four cases and print the report."""
     from .apps.paper import run_paper
 
     _check_out(args.out, "paper")
-    out = run_paper(Path(args.problems), Path(args.out), rng_seed=args.rng_seed)
+    from .problem import installed_problems
+    folder = Path(args.problems) if args.problems else installed_problems()["capaman_prototype"].parent
+    out = run_paper(folder, Path(args.out), rng_seed=args.rng_seed)
     if not args.quiet:
         print((out / "report.md").read_text())
         print(f"results: {out}/")
@@ -192,7 +130,9 @@ def _load(path: str) -> Problem:
 def cmd_inspect(args: argparse.Namespace) -> int:
     """``inspect``: poses and the initial trajectory of a problem."""
     from .apps.overview import overview
+    from .problem import installed_problems
     print(overview(_load(args.problem)))
+    print("\ninstalled problems (--problem NAME): " + ", ".join(installed_problems()))
     return EXIT_OK
 
 
@@ -211,6 +151,8 @@ def cmd_solve(args: argparse.Namespace) -> int:
         raise ProblemError("--nodes-per-span", args.nodes_per_span, "must be >= 1")
     out = Path(args.out) if args.out else Path("results") / f"{problem.name}-{args.model}"
     _check_out(out, "solve")
+    if not 1.0 <= args.rate <= 1e5:
+        raise ProblemError("--rate", args.rate, "must be in [1, 100000] Hz")
     base = {k: v for k, v in (("population", args.ga_population), ("generations", args.ga_generations))
             if v is not None}
     ga = GASettings.from_strings(args.ga_option, **base)
@@ -224,7 +166,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
         worker = PlotWorker()      # imports matplotlib on the other core while we solve
     try:
         sol = solve(problem, args.model, options)
-        save_solution(sol, out, plots=not args.no_plots, worker=worker)
+        save_solution(sol, out, plots=not args.no_plots, worker=worker, rate=args.rate)
     finally:
         if worker is not None:
             worker.close()
@@ -254,13 +196,14 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     from .exceptions import ProblemError, SolverError
 
-    args = _parser().parse_args(argv)
+    args = build_parser().parse_args(argv)
     # one line per warning on stderr, without the source line
     warnings.formatwarning = lambda msg, cat, *a, **k: f"warning: {msg}\n"
     previous = signal.signal(signal.SIGTERM, _terminate)
     try:
         return {"inspect": cmd_inspect, "solve": cmd_solve, "sweep": cmd_sweep,
-                "sensitivity": cmd_sensitivity, "paper": cmd_paper, "replay": cmd_replay}[args.command](args)
+                "sensitivity": cmd_sensitivity, "paper": cmd_paper, "replay": cmd_replay,
+                "export": cmd_export}[args.command](args)
     except ProblemError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_INPUT

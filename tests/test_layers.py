@@ -14,7 +14,7 @@ PKG = Path(__file__).resolve().parents[1] / "capaman_nlp"
 LAYERS = {"exceptions": 0, "units": 0, "model": 1, "problem": 2, "records": 3, "reports": 4,
           "transcription": 5, "planning": 6, "studies": 7, "apps": 8, "sim": 8}
 #: The entry points and the deprecation shims sit above everything.
-EXEMPT = {"cli", "__main__", "__init__", "_compat"}
+EXEMPT = {"cli", "cli_args", "__main__", "__init__", "_compat"}
 MAX_MODULE_LINES = 320
 MAX_FUNCTION_LINES = 60
 

@@ -51,7 +51,8 @@ SMOOTH_ENDS = {"trajectory.boundary": "acceleration", "trajectory.control_points
 
 def run_paper(problems: Path, out: Path, rng_seed: int = 0) -> Path:
     """Solve the four cases (the paper's ends) and, beside each, the same case with smooth
-    ends normalised by the same E0, J0; write the report, figures and per-case solutions."""
+    ends normalised by the same E0, J0; write the report, figures and per-case solutions.
+    """
     sols, smooth, timings = {}, {}, {}
     for name, model in CASES:
         t = time.perf_counter()
@@ -77,7 +78,8 @@ def run_paper(problems: Path, out: Path, rng_seed: int = 0) -> Path:
 
 def smooth_section(sols: dict[tuple[str, str], Solution], smooth: dict[tuple[str, str], Solution]) -> str:
     """What smooth ends cost: each case with the paper's ends (v = 0) beside smooth ends
-    (v = a = 0), both with 4 free control points per angle and the same E0, J0, T0."""
+    (v = a = 0), both with 4 free control points per angle and the same E0, J0, T0.
+    """
     L = ["", "## Smooth ends: what honesty costs", "",
          "The paper's ends hold only v = 0, so every plan above starts and stops with a step in "
          "acceleration, hence in torque, that J never counts. Beside each, the same case with "

@@ -70,6 +70,14 @@ def fine_grid(travel_time: float, rate: float = RATE) -> np.ndarray:
     return np.append(t, travel_time) if travel_time - t[-1] > 1e-12 else t
 
 
+def uniform_grid(travel_time: float, rate: float) -> tuple[np.ndarray, float]:
+    """(t, actual rate [Hz]): Tt split into a whole number of equal steps, the step as close
+    to 1/rate as that allows, the last sample exactly at Tt.
+    """
+    steps = max(1, int(round(travel_time * rate)))
+    return np.linspace(0.0, travel_time, steps + 1), steps / travel_time
+
+
 def work_integrand(power: np.ndarray, mode: str) -> np.ndarray:
     """The integrand of E for an energy mode: |p| (absolute), max(p, 0) (positive) or p (signed) [W]."""
     return {"absolute": np.abs(power), "positive": np.maximum(power, 0.0), "signed": power}[mode]

@@ -1,6 +1,6 @@
 """The problem layer: validated problem data, YAML reading and the pose checks."""
 from .poses import pose_check
-from .reader import load_problem
+from .reader import find_problem, installed_problems, load_problem
 from .schema import (
                      Geometry,
                      Limits,
@@ -14,4 +14,4 @@ from .schema import (
 )
 
 __all__ = ["Geometry", "Limits", "Masses", "Objective", "Problem", "TrajectorySpec", "Transcription",
-           "load_problem", "pose_check", "plate_inertia", "problem_from_dict"]
+           "find_problem", "installed_problems", "load_problem", "pose_check", "plate_inertia", "problem_from_dict"]

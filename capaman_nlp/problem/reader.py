@@ -13,15 +13,36 @@ from .schema import Problem, problem_from_dict
 from .yaml_safe import read_yaml
 
 
+def installed_problems() -> dict[str, Path]:
+    """The example problems installed with the package, by name (file stem)."""
+    folder = Path(__file__).resolve().parents[1] / "problem_files"
+    return {p.stem: p for p in sorted(folder.glob("*.yaml"))} if folder.is_dir() else {}
+
+
+def find_problem(name_or_path: str | Path) -> Path:
+    """A problem file: ``name_or_path`` itself when it exists, else an installed problem of
+    that name (``capaman_prototype`` or ``capaman_prototype.yaml``), from any directory.
+    """
+    p = Path(name_or_path)
+    if p.exists() or p.parent != Path("."):
+        return p
+    known = installed_problems()
+    stem = p.name[:-5] if p.name.endswith(".yaml") else p.name
+    if stem in known:
+        return known[stem]
+    raise ProblemError("<file>", str(p), f"is neither a file nor an installed problem ({', '.join(known)})")
+
+
 def load_problem(path: str | Path) -> Problem:
-    """Read and validate a YAML problem file (within the limits of :mod:`.yaml_safe`).
+    """Read and validate a YAML problem file (within the limits of :mod:`.yaml_safe`), given
+    as a path or as the name of an installed problem (see :func:`installed_problems`).
 
     Raises:
         ProblemError: with ``key="<file>"`` for a missing, empty, oversized, non-regular
             or non-YAML file or one that is not a mapping; otherwise with the offending
             dotted key and value.
     """
-    p = Path(path)
+    p = find_problem(path)
     data = read_yaml(p)
     if data is None:
         raise ProblemError("<file>", str(p), "is empty")

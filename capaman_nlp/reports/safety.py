@@ -25,7 +25,7 @@ from ..exceptions import OutputError
 
 #: Marker file of each kind of result folder.
 MARKERS = {"solve": "solution.json", "sweep": "table.csv", "sensitivity": "sensitivity.json",
-           "paper": "report.md", "replay": "replay.json"}
+           "paper": "report.md", "replay": "replay.json", "export": "export.json"}
 _TEMP = re.compile(r"^\.(?P<name>.+)\.(?P<kind>tmp|old)-(?P<pid>\d+)-[^/]+$")
 
 

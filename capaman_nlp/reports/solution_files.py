@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ..model.sampling import RATE, uniform_grid
 from ..records import GAInfo, IpoptInfo, Metrics, Solution
 from ..units import QUANTITY_UNITS
 from .output import atomic_dir, dump_json
@@ -181,9 +182,12 @@ def references_line(sol: Solution) -> str:
             f"rad/s^3 ({src}), T0 = {T0:g} s; f = K1 E/E0 + K2 Tt/T0 + K3 J/J0.")
 
 
-def trajectory_csv(sol: Solution, path: Path) -> None:
-    """1 kHz samples of the optimal trajectory with units in the header."""
-    S = sol.sample()
+def trajectory_csv(sol: Solution, path: Path, rate: float = RATE) -> float:
+    """Samples of the plan on a uniform grid ending exactly at Tt (``rate`` [Hz] rounded so
+    that Tt is a whole number of steps), units in the header; returns the rate used.
+    """
+    t, used = uniform_grid(sol.travel_time, rate)
+    S = sol.sample(t)
     cols, names = [S.t], [f"t [{QUANTITY_UNITS['t']}]"]
     for key in ("alpha", "dalpha", "ddalpha", "jerk", "tau", "power"):
         for i in range(3):
@@ -196,18 +200,21 @@ def trajectory_csv(sol: Solution, path: Path) -> None:
         cols.append(S.s[i])
         names.append(f"s_{i + 1} [{QUANTITY_UNITS['s']}]")
     np.savetxt(path, np.column_stack(cols), delimiter=",", header=",".join(names), comments="",
-               fmt="%.10g")
+               fmt="%.17g")           # round-trips every double: the last row is Tt exactly
+    return used
 
 
 def save_solution(sol: Solution, directory: str | Path, plots: bool = True,
-                  worker: PlotWorker | None = None) -> Path:
+                  worker: PlotWorker | None = None, rate: float = RATE) -> Path:
     """Write solution.json, trajectory.csv, summary.md and (optionally) the figures,
     rendered by ``worker`` (a :class:`~.figures.PlotWorker`) when given.
     """
     with atomic_dir(directory) as tmp:
         (tmp / "solution.json").write_text(dump_json(solution_dict(sol)))
-        trajectory_csv(sol, tmp / "trajectory.csv")
-        (tmp / "summary.md").write_text(summary_markdown(sol))
+        used = trajectory_csv(sol, tmp / "trajectory.csv", rate)
+        (tmp / "summary.md").write_text(summary_markdown(sol) + f"\ntrajectory.csv: {used:.6g} Hz "
+                                        f"({round(sol.travel_time * used)} equal steps of "
+                                        f"{1e3 / used:.6g} ms, the last row at Tt = {sol.travel_time:.6g} s).\n")
         if plots:
             from .figures import solution_figures  # matplotlib only when figures are wanted
             solution_figures(sol, tmp, worker)

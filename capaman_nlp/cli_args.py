@@ -1,0 +1,101 @@
+"""The command line's arguments: every command, every option with its help and default."""
+from __future__ import annotations
+
+import argparse
+
+DEFAULT_PROBLEM = "capaman_prototype"     # an installed problem: works from any directory
+PROBLEM_HELP = "problem YAML file, or the name of an installed problem (default: %(default)s)"
+MODELS = ("simplified", "complete")
+STARTS = ("initial", "ga", "multistart")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The parser of ``python -m capaman_nlp``."""
+    ap = argparse.ArgumentParser(prog="python -m capaman_nlp",
+                                 description="Optimal trajectory planning for the CaPaMan parallel manipulator.")
+    sub = ap.add_subparsers(dest="command", required=True)
+    ins = sub.add_parser("inspect", help="start/end poses and the initial trajectory's E, J and torques")
+    ins.add_argument("--problem", default=DEFAULT_PROBLEM, help=PROBLEM_HELP)
+    _solve_parser(sub)
+    _study_parsers(sub)
+    _app_parsers(sub)
+    return ap
+
+
+def _quiet(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--quiet", action="store_true", help="print nothing but errors")
+
+
+def _solve_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    sol = sub.add_parser("solve", help="plan the optimal trajectory (eq. 15) and write the results")
+    sol.add_argument("--problem", default=DEFAULT_PROBLEM, help=PROBLEM_HELP)
+    sol.add_argument("--model", choices=MODELS, default="complete",
+                     help="inverse-dynamics model (default: %(default)s)")
+    sol.add_argument("--out", default=None, help="output folder (default: results/<problem>-<model>/)")
+    sol.add_argument("--start", choices=STARTS, default="ga",
+                     help="IPOPT's initial guess: the problem's initial trajectory, the GA's best "
+                          "individual, or the --starts best distinct GA individuals (default: %(default)s)")
+    sol.add_argument("--solver", choices=("ipopt", "ga"), default="ipopt",
+                     help="ipopt, or ga alone (the paper's method) (default: %(default)s)")
+    sol.add_argument("--starts", type=int, default=4, help="multistart: number of starts (default: %(default)s)")
+    sol.add_argument("--rng-seed", type=int, default=0, help="seed of the GA (default: %(default)s)")
+    sol.add_argument("--ga-population", type=int, default=None, help="GA population (default: 80)")
+    sol.add_argument("--ga-generations", type=int, default=None, help="GA generations (default: 100)")
+    sol.add_argument("--ga-option", action="append", default=[], metavar="KEY=VALUE",
+                     help="any GA setting, e.g. selection_q=0.1, arith=3, uniform=2 (repeatable)")
+    sol.add_argument("--hessian", choices=("limited-memory", "exact"), default="limited-memory",
+                     help="IPOPT Hessian (default: %(default)s)")
+    sol.add_argument("--nodes-per-span", type=int, default=None,
+                     help="Gauss-Legendre nodes per knot span (default: the problem's)")
+    sol.add_argument("--rate", type=float, default=1000.0,
+                     help="samples per second of trajectory.csv, rounded so that Tt is a whole number of "
+                          "steps (default: %(default)s)")
+    sol.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
+    _quiet(sol)
+
+
+def _study_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    sw = sub.add_parser("sweep", help="a parameter sweep or epsilon-constraint front from a study file")
+    sw.add_argument("study", help="study YAML (see problems/studies/)")
+    sw.add_argument("--workers", type=int, default=1, help="local processes (default: %(default)s)")
+    sw.add_argument("--out", default=None, help="output folder (default: results/<study name>/)")
+    sw.add_argument("--dask", default=None, metavar="ADDRESS",
+                    help="run the blocks on a Dask cluster (extra 'distributed'; default: local)")
+    sw.add_argument("--worker-timeout", type=float, default=60.0,
+                    help="Dask: give up (exit 3) after this many seconds with no worker (default: %(default)s)")
+    _quiet(sw)
+    se = sub.add_parser("sensitivity", help="binding limits and df*/dp of the optimum")
+    se.add_argument("--problem", default=DEFAULT_PROBLEM, help=PROBLEM_HELP)
+    se.add_argument("--model", choices=MODELS, default="complete",
+                    help="inverse-dynamics model (default: %(default)s)")
+    se.add_argument("--out", default=None, help="output folder (default: results/<problem>-<model>-sensitivity/)")
+    se.add_argument("--start", choices=STARTS, default="ga",
+                    help="IPOPT's initial guess, as for solve (default: %(default)s)")
+    se.add_argument("--rng-seed", type=int, default=0, help="seed of the GA (default: %(default)s)")
+    se.add_argument("--key", action="append", default=None, metavar="DOTTED.KEY",
+                    help="a parameter to differentiate by (repeatable; default: every number of the problem)")
+    _quiet(se)
+
+
+def _app_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    pa = sub.add_parser("paper", help="redo the paper's four cases: report and figures")
+    pa.add_argument("--out", default="results/paper", help="output folder (default: %(default)s)")
+    pa.add_argument("--problems", default=None,
+                    help="folder of the two machines' files (default: the installed problems)")
+    pa.add_argument("--rng-seed", type=int, default=0, help="seed of the GA (default: %(default)s)")
+    _quiet(pa)
+    ex = sub.add_parser("export", help="write a solution as a ROS JointTrajectory (JSON) or CSV")
+    ex.add_argument("result", help="a solve output folder (with solution.json)")
+    ex.add_argument("--format", choices=("joint-trajectory", "csv"), default="joint-trajectory",
+                    help="joint-trajectory: trajectory_msgs/JointTrajectory-shaped JSON; csv (default: %(default)s)")
+    ex.add_argument("--rate", type=float, default=100.0,
+                    help="samples per second, rounded so that Tt is a whole number of steps (default: %(default)s)")
+    ex.add_argument("--out", default=None, help="output folder (default: RESULT/export/)")
+    _quiet(ex)
+    rp = sub.add_parser("replay", help="replay a solution's torques open-loop in MuJoCo (extra 'sim')")
+    rp.add_argument("result", help="a solve output folder (with solution.json)")
+    rp.add_argument("--engine", choices=("mujoco",), default="mujoco", help="physics engine (default: %(default)s)")
+    rp.add_argument("--dt", type=float, default=1e-4, help="time step [s] (default: %(default)s)")
+    rp.add_argument("--out", default=None, help="output folder (default: RESULT/replay/)")
+    rp.add_argument("--force", action="store_true", help="replay a plan whose status is not ok (default: refuse)")
+    _quiet(rp)

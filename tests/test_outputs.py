@@ -1,0 +1,89 @@
+"""Outputs people use: sampling a plan, the CSV grid, export, installed problems, --help."""
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from conftest import ROOT
+
+from capaman_nlp import load_problem, load_solution, save_solution, solve
+from capaman_nlp.reports.export import joint_trajectory
+
+
+@pytest.fixture(scope="module")
+def saved(tmp_path_factory):
+    sol = solve(load_problem("capaman_prototype"), "complete", start="initial")
+    out = tmp_path_factory.mktemp("out") / "run"
+    save_solution(sol, out, plots=False, rate=500.0)
+    return sol, out
+
+
+def _csv(path):
+    head = path.read_text().splitlines()[0].split(",")
+    return {h.split(" [")[0]: k for k, h in enumerate(head)}, np.loadtxt(path, delimiter=",", skiprows=1)
+
+
+def test_the_csv_grid_is_uniform_and_ends_at_tt(saved):
+    sol, out = saved
+    col, data = _csv(out / "trajectory.csv")
+    t = data[:, col["t"]]
+    assert t[0] == 0.0 and t[-1] == sol.travel_time
+    np.testing.assert_allclose(np.diff(t), np.diff(t)[0], rtol=1e-8)
+    assert abs(1.0 / np.diff(t)[0] - 500.0) < 500.0 / (sol.travel_time * 500.0)    # rounded to whole steps
+
+
+def test_sample_at_the_csv_times_equals_the_csv(saved):
+    sol, out = saved
+    col, data = _csv(out / "trajectory.csv")
+    S = load_solution(out).sample(data[:, col["t"]])
+    for name, arr in (("alpha", S.alpha), ("dalpha", S.dalpha), ("tau", S.tau), ("power", S.power)):
+        saved_cols = data[:, [col[f"{name}_{i}"] for i in (1, 2, 3)]].T
+        np.testing.assert_allclose(arr, saved_cols, rtol=1e-8, atol=1e-9 * max(1.0, np.abs(saved_cols).max()))
+
+
+def test_joint_trajectory_export_reads_back_as_the_plan(saved):
+    sol, out = saved
+    r = subprocess.run([sys.executable, "-m", "capaman_nlp", "export", str(out), "--rate", "200"],
+                       capture_output=True, text=True, cwd=ROOT)
+    assert r.returncode == 0, r.stderr
+    data = json.loads((out / "export" / "joint_trajectory.json").read_text())
+    assert data["joint_names"] == ["crank_1", "crank_2", "crank_3"]
+    t = np.array([p["time_from_start"]["sec"] + 1e-9 * p["time_from_start"]["nanosec"] for p in data["points"]])
+    assert t[-1] == pytest.approx(sol.travel_time, abs=1e-9)
+    S = sol.sample(t)
+    for key, arr in (("positions", S.alpha), ("velocities", S.dalpha), ("accelerations", S.ddalpha),
+                     ("effort", S.tau)):
+        # time_from_start carries whole nanoseconds: compare at that resolution
+        np.testing.assert_allclose(np.array([p[key] for p in data["points"]]).T, arr, rtol=1e-7, atol=1e-6)
+    assert joint_trajectory(sol, 200.0)["rate_hz"] == pytest.approx(data["rate_hz"])
+
+
+def test_an_installed_problem_solves_from_any_directory(tmp_path):
+    r = subprocess.run([sys.executable, "-m", "capaman_nlp", "solve", "--problem", "capaman_prototype",
+                        "--start", "initial", "--no-plots", "--quiet"], capture_output=True, text=True, cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert (tmp_path / "results" / "capaman_prototype-complete" / "solution.json").is_file()
+    r = subprocess.run([sys.executable, "-m", "capaman_nlp", "inspect"], capture_output=True, text=True, cwd=tmp_path)
+    assert r.returncode == 0 and "installed problems" in r.stdout and "min_time" in r.stdout
+
+
+def test_every_option_of_every_command_has_help_text():
+    from capaman_nlp.cli_args import build_parser
+    ap = build_parser()
+    sub = next(a for a in ap._actions if isinstance(a, argparse._SubParsersAction))
+    assert set(sub.choices) >= {"inspect", "solve", "sweep", "sensitivity", "paper", "replay", "export"}
+    for name, p in sub.choices.items():
+        text = p.format_help()
+        for action in p._actions:
+            if isinstance(action, argparse._HelpAction):
+                continue
+            assert action.help, f"{name} {action.option_strings or action.dest} has no help text"
+            for opt in action.option_strings:
+                assert opt in text
+            takes_value = action.nargs != 0 and action.option_strings and action.default not in (None, [], False)
+            if takes_value:
+                assert "default" in action.help, f"{name} {action.option_strings} does not say its default"
