@@ -180,15 +180,15 @@ def test_with_fixed_references_a_heavier_payload_costs_more(proto):
 
 
 def test_an_epsilon_point_lists_the_jerk_bound_it_sits_on(proto):
-    """J <= 400 binds and Tt ends below its 0.4 s bound: only the jerk bound is active."""
-    planner = Planner(proto, "complete")
-    problem = proto.replace({"objective.weights": [1.0, 0.0, 0.0], "limits.time.1": 0.4})
-    sol = planner.solve(problem, jerk_max=400.0)
-    assert sol.ok and sol.optimal.J == pytest.approx(400.0, rel=1e-6)
+    """J <= 400 binds and Tt ends at 0.388 s, below its 0.4 s bound (the paper's ends, where
+    main once listed the time limit, multiplier 2e-7, and not the jerk bound)."""
+    paper = proto.replace({"trajectory.boundary": "velocity", "trajectory.control_points": 8})
+    planner = Planner(paper, "complete")
+    sol = planner.solve(paper.replace({"objective.weights": [1.0, 0.0, 0.0], "limits.time.1": 0.4}), jerk_max=400.0)
+    assert sol.ok and sol.optimal.J == pytest.approx(400.0, rel=1e-6) and sol.optimal.Tt < 0.395
     names = [c.name for c in sol.active_constraints]
-    assert "epsilon.jerk" in names
-    if sol.optimal.Tt < 0.4 - 1e-4:
-        assert "limits.time.1" not in names
+    assert names == ["epsilon.jerk"]
+    assert sol.active_constraints[0].df_dlimit < 0          # a looser jerk bound lowers E*
 
 
 def test_a_point_the_problem_rejects_stops_the_study_before_any_solve(proto, tmp_path):
