@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from .cli_args import build_parser
+from .reports.progress import Bar, ga_callback, wanted
 
 if TYPE_CHECKING:
     from .problem import Problem
@@ -62,7 +63,11 @@ def cmd_paper(args: argparse.Namespace) -> int:
     _check_out(args.out, "paper")
     from .problem import installed_problems
     folder = Path(args.problems) if args.problems else installed_problems()["capaman_prototype"].parent
-    out = run_paper(folder, Path(args.out), rng_seed=args.rng_seed)
+    bar = Bar(4, "paper", "case", wanted(args.quiet, args.progress))
+    try:
+        out = run_paper(folder, Path(args.out), rng_seed=args.rng_seed, progress=bar.update_to)
+    finally:
+        bar.close()
     if not args.quiet:
         print((out / "report.md").read_text())
         print(f"results: {out}/")
@@ -80,19 +85,22 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else Path("results") / study["name"]
     _check_out(out, "sweep")
 
-    def progress(done: int, total: int) -> None:
-        if not args.quiet and sys.stderr.isatty():
-            sys.stderr.write(f"\rsweep {study['name']}: {done}/{total} points")
-            sys.stderr.flush()
+    bar = Bar(len(study["points"]), f"sweep {study['name']}", "point", wanted(args.quiet, args.progress))
     t0 = time.perf_counter()
-    rows = sweep(study, workers=args.workers, out=out, dask=args.dask, progress=progress,
-                 worker_timeout=args.worker_timeout)
+    try:
+        rows = sweep(study, workers=args.workers, out=out, dask=args.dask,
+                     progress=lambda done, total: bar.update_to(done), worker_timeout=args.worker_timeout)
+    finally:
+        bar.close()
     wall = time.perf_counter() - t0
     if not args.quiet:
-        if sys.stderr.isatty():
-            sys.stderr.write("\n")
-        ok = sum(r["ok"] for r in rows)
-        print(f"study {study['name']}: {len(rows)} points, {ok} optimal and verified, "
+        statuses: dict[str, int] = {}
+        for r in rows:
+            statuses[r["status"]] = statuses.get(r["status"], 0) + 1
+        counts = ", ".join(f"{v} {k}" for k, v in sorted(statuses.items()))
+        if study["mode"] == "epsilon":
+            print("mode epsilon: each point minimises E [J] (its f column is E/E0) subject to its J and Tt bounds")
+        print(f"study {study['name']}: {len(rows)} points ({counts}; {sum(r['ok'] for r in rows)} verified), "
               f"{sum(r.get('pareto', False) for r in rows)} non-dominated; {wall:.1f} s "
               f"({len(rows) / wall:.2f} points/s)")
         print(f"results: {out}/")
@@ -141,7 +149,6 @@ def cmd_solve(args: argparse.Namespace) -> int:
     from .exceptions import ProblemError
     from .planning.ga import GASettings
     from .planning.options import SolveOptions
-    from .planning.seeding import terminal_progress
     from .planning.strategies import solve
     from .reports.solution_files import ends_line, save_solution, solver_line, stage_table, summary_table
 
@@ -158,25 +165,27 @@ def cmd_solve(args: argparse.Namespace) -> int:
     ga = GASettings.from_strings(args.ga_option, **base)
     options = SolveOptions(start=args.start, solver=args.solver, starts=args.starts, ga=ga,
                            rng_seed=args.rng_seed, hessian=args.hessian, nodes_per_span=args.nodes_per_span)
-    if options.uses_ga and not args.quiet:
-        options = options.replace(progress=terminal_progress())
+    bar = Bar(ga.generations, "GA", "generation", options.uses_ga and wanted(args.quiet, args.progress))
+    options = options.replace(progress=ga_callback(bar))
     worker = None
     if not args.no_plots:
         from .reports.figures import PlotWorker
         worker = PlotWorker()      # imports matplotlib on the other core while we solve
     try:
         sol = solve(problem, args.model, options)
-        save_solution(sol, out, plots=not args.no_plots, worker=worker, rate=args.rate)
+        bar.close()
+        save_solution(sol, out, plots=not args.no_plots, worker=worker, rate=args.rate, animate=args.animate)
     finally:
+        bar.close()
         if worker is not None:
             worker.close()
     wall = time.perf_counter() - t0
     if not args.quiet:
         s = sol.solver
-        print(f"{problem.name}, {sol.model} model, energy = {problem.objective.energy} work")
-        print(summary_table(sol))
+        print(f"{problem.name}, {sol.model} model, energy = {problem.objective.energy} work\n")
+        print(summary_table(sol) + "\n")
         if len(sol.stages) > 1:
-            print(stage_table(sol))
+            print(stage_table(sol) + "\n")
         detail = solver_line(sol).replace("IPOPT: ", "IPOPT ").replace("GA alone: ", "GA alone, ")
         print(f"status: {sol.status} ({detail}; build {s.build_time_s:.2f} s, "
               f"solve {s.solve_time_s:.2f} s, total {wall:.2f} s)")

@@ -22,8 +22,11 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
-def _quiet(p: argparse.ArgumentParser) -> None:
+def _quiet(p: argparse.ArgumentParser, progress: bool = False) -> None:
     p.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    if progress:
+        p.add_argument("--progress", action="store_true",
+                       help="show progress on stderr even when it is not a terminal (default: only on a terminal)")
 
 
 def _solve_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -51,7 +54,9 @@ def _solve_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> N
                      help="samples per second of trajectory.csv, rounded so that Tt is a whole number of "
                           "steps (default: %(default)s)")
     sol.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
-    _quiet(sol)
+    sol.add_argument("--animate", action="store_true", help="also write motion.gif: the mechanism moving, "
+                     "initial and plan side by side")
+    _quiet(sol, progress=True)
 
 
 def _study_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -63,7 +68,7 @@ def _study_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> 
                     help="run the blocks on a Dask cluster (extra 'distributed'; default: local)")
     sw.add_argument("--worker-timeout", type=float, default=60.0,
                     help="Dask: give up (exit 3) after this many seconds with no worker (default: %(default)s)")
-    _quiet(sw)
+    _quiet(sw, progress=True)
     se = sub.add_parser("sensitivity", help="binding limits and df*/dp of the optimum")
     se.add_argument("--problem", default=DEFAULT_PROBLEM, help=PROBLEM_HELP)
     se.add_argument("--model", choices=MODELS, default="complete",
@@ -83,11 +88,12 @@ def _app_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> No
     pa.add_argument("--problems", default=None,
                     help="folder of the two machines' files (default: the installed problems)")
     pa.add_argument("--rng-seed", type=int, default=0, help="seed of the GA (default: %(default)s)")
-    _quiet(pa)
+    _quiet(pa, progress=True)
     ex = sub.add_parser("export", help="write a solution as a ROS JointTrajectory (JSON) or CSV")
     ex.add_argument("result", help="a solve output folder (with solution.json)")
-    ex.add_argument("--format", choices=("joint-trajectory", "csv"), default="joint-trajectory",
-                    help="joint-trajectory: trajectory_msgs/JointTrajectory-shaped JSON; csv (default: %(default)s)")
+    ex.add_argument("--format", choices=("joint-trajectory", "csv", "gif"), default="joint-trajectory",
+                    help="joint-trajectory: trajectory_msgs/JointTrajectory-shaped JSON; csv; gif: the motion "
+                         "(default: %(default)s)")
     ex.add_argument("--rate", type=float, default=100.0,
                     help="samples per second, rounded so that Tt is a whole number of steps (default: %(default)s)")
     ex.add_argument("--out", default=None, help="output folder (default: RESULT/export/)")

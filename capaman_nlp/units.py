@@ -30,3 +30,22 @@ def unit_of(key: str) -> str:
 def quantity_label(name: str, symbol: str | None = None) -> str:
     """Axis or column label with its unit, e.g. ``quantity_label("E")`` -> ``"E [J]"``."""
     return f"{symbol or name} [{QUANTITY_UNITS[name]}]"
+
+
+#: Names people read, for axis labels of swept keys (the dotted key stays beside it).
+KEY_NAMES: dict[str, str] = {
+    "masses.platform": "platform mass", "masses.payload": "payload", "masses.crank": "crank mass",
+    "masses.coupler": "coupler mass", "masses.bar": "bar mass", "geometry.a": "frame link a",
+    "geometry.b": "crank b", "geometry.h": "bar h", "geometry.r_p": "platform radius",
+    "geometry.r_b": "base radius", "gravity": "gravity", "limits.time.0": "lower time limit",
+    "limits.time.1": "upper time limit", "objective.weights.0": "weight K1 (energy)",
+    "objective.weights.1": "weight K2 (time)", "objective.weights.2": "weight K3 (jerk)",
+    "epsilon.jerk": "jerk bound", "epsilon.time": "time bound", "trajectory.initial_time": "T0",
+}
+
+
+def key_label(key: str) -> str:
+    """An axis label for a problem key: its readable name, the key and the unit."""
+    unit = unit_of(key) or "-"
+    name = KEY_NAMES.get(key)
+    return f"{name} ({key}) [{unit}]" if name else f"{key} [{unit}]"

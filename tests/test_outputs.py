@@ -87,3 +87,41 @@ def test_every_option_of_every_command_has_help_text():
             takes_value = action.nargs != 0 and action.option_strings and action.default not in (None, [], False)
             if takes_value:
                 assert "default" in action.help, f"{name} {action.option_strings} does not say its default"
+
+
+def test_the_motion_gif_has_the_expected_frames(saved, tmp_path):
+    from PIL import Image, ImageSequence
+
+    from capaman_nlp.reports.animation import animate, mechanism_points
+    sol, _ = saved
+    path = animate(sol, tmp_path / "m.gif", frames=12)
+    frames = sum(1 for _ in ImageSequence.Iterator(Image.open(path)))
+    assert frames == 12 and path.stat().st_size < 400_000
+    pts = mechanism_points(sol.problem, sol.problem.start_rad)       # the drawing closes the loops
+    np.testing.assert_allclose(np.linalg.norm(pts["At"] - pts["Dt"], axis=1), sol.problem.geometry.a, rtol=1e-12)
+    np.testing.assert_allclose(np.linalg.norm(pts["H"] - pts["foot"], axis=1), sol.problem.geometry.h, rtol=1e-9)
+
+
+def test_sweep_progress_advances_once_per_point(tmp_path):
+    study = tmp_path / "s.yaml"
+    study.write_text("name: s\nproblem: capaman_prototype\nmodel: simplified\nblock: 3\n"
+                     "vary:\n  masses.payload: [0.0, 0.5, 1.0]\n")
+    r = subprocess.run([sys.executable, "-m", "capaman_nlp", "sweep", str(study), "--out", str(tmp_path / "o"),
+                        "--progress"], capture_output=True, text=True, cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    lines = [ln for ln in r.stderr.splitlines() if ln.startswith("sweep s")]
+    assert [ln.split("|")[-1].split()[0] for ln in lines] == ["1/3", "2/3", "3/3"]
+    assert "3 optimal" in r.stdout
+
+
+def test_sweep_rows_give_the_table_csv_columns(tmp_path):
+    import csv
+
+    from capaman_nlp import sweep
+    study = {"problem": load_problem("capaman_prototype"), "model": "simplified",
+             "vary": {"masses.payload": [0.0, 0.5]}}
+    rows = sweep(study, out=tmp_path / "o")
+    with open(tmp_path / "o" / "table.csv") as fh:
+        table = list(csv.DictReader(fh))
+    assert [list(r.to_row()) for r in rows] == [list(t) for t in table]
+    assert rows[1].to_row()["masses.payload"] == 0.5 and float(table[1]["E [J]"]) == pytest.approx(rows[1]["E"])

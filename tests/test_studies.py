@@ -130,7 +130,7 @@ def test_cli_sweep_and_sensitivity(tmp_path):
     r = subprocess.run([sys.executable, "-m", "capaman_nlp", "sweep", str(study), "--out", str(tmp_path / "sw")],
                        capture_output=True, text=True, cwd=ROOT)
     assert r.returncode == 0, r.stderr
-    assert "2 points, 2 optimal" in r.stdout
+    assert "2 points (2 optimal; 2 verified)" in r.stdout
     rows = json.loads((tmp_path / "sw" / "table.json").read_text())
     assert [row["limits.time.1"] for row in rows] == [0.3, 0.5]
     r = subprocess.run([sys.executable, "-m", "capaman_nlp", "sensitivity", "--model", "simplified", "--start",
@@ -181,7 +181,8 @@ def test_with_fixed_references_a_heavier_payload_costs_more(proto):
 
 def test_an_epsilon_point_lists_the_jerk_bound_it_sits_on(proto):
     """J <= 400 binds and Tt ends at 0.388 s, below its 0.4 s bound (the paper's ends, where
-    main once listed the time limit, multiplier 2e-7, and not the jerk bound)."""
+    main once listed the time limit, multiplier 2e-7, and not the jerk bound).
+    """
     paper = proto.replace({"trajectory.boundary": "velocity", "trajectory.control_points": 8})
     planner = Planner(paper, "complete")
     sol = planner.solve(paper.replace({"objective.weights": [1.0, 0.0, 0.0], "limits.time.1": 0.4}), jerk_max=400.0)

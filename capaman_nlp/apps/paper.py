@@ -12,6 +12,7 @@ the same machine reproduces it byte for byte.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -25,7 +26,7 @@ from ..records import Solution
 from ..reports.output import atomic_dir, dump_json
 from ..reports.safety import MARKERS
 from ..reports.solution_files import performance_index, solution_dict, summary_markdown
-from ..reports.style import use_style
+from ..reports.style import DPI, use_style
 from ..studies.study import with_reference
 from .overview import average_abs_torque
 
@@ -49,7 +50,8 @@ PAPER_ENDS = {"trajectory.boundary": "velocity", "trajectory.control_points": 8}
 SMOOTH_ENDS = {"trajectory.boundary": "acceleration", "trajectory.control_points": 10}
 
 
-def run_paper(problems: Path, out: Path, rng_seed: int = 0) -> Path:
+def run_paper(problems: Path, out: Path, rng_seed: int = 0,
+              progress: Callable[[int], None] | None = None) -> Path:
     """Solve the four cases (the paper's ends) and, beside each, the same case with smooth
     ends normalised by the same E0, J0; write the report, figures and per-case solutions.
     """
@@ -64,6 +66,8 @@ def run_paper(problems: Path, out: Path, rng_seed: int = 0) -> Path:
         ref = paper.objective.reference
         smooth[(name, model)] = solve(base.replace({**SMOOTH_ENDS, "objective.reference": ref}), model,
                                       start="ga", rng_seed=rng_seed)
+        if progress is not None:
+            progress(len(sols))
     with atomic_dir(out, MARKERS["paper"]) as tmp:
         (tmp / "report.md").write_text(report(sols) + smooth_section(sols, smooth))
         (tmp / "timings.json").write_text(dump_json(timings))
@@ -223,7 +227,7 @@ def figures(sols: dict[tuple[str, str], Solution], directory: Path) -> None:
         axes[0].set_title(f"Actuator torques, {name} (paper's Fig. {fig_t[-1]})", fontsize=10)
         axes[-1].set_xlabel("t [s]")
         fig.subplots_adjust(left=0.13, right=0.97, top=0.95, bottom=0.07, hspace=0.12)
-        fig.savefig(directory / f"{fig_t}_{name}_torques.png", dpi=90)
+        fig.savefig(directory / f"{fig_t}_{name}_torques.png", dpi=DPI)
 
         fig = Figure(figsize=(6.4, 5.2))
         ax = fig.add_subplot(projection="3d")
@@ -236,4 +240,4 @@ def figures(sols: dict[tuple[str, str], Solution], directory: Path) -> None:
         ax.set_zlabel("z [mm]")
         ax.set_title(f"Path of the platform centre P, {name} (paper's Fig. {fig_p[-1]})", fontsize=9)
         ax.legend(fontsize=7)
-        fig.savefig(directory / f"{fig_p}_{name}_path.png", dpi=90)
+        fig.savefig(directory / f"{fig_p}_{name}_path.png", dpi=DPI)

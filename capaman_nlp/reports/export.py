@@ -17,7 +17,7 @@ from .output import atomic_dir, dump_json
 from .safety import MARKERS
 from .solution_files import trajectory_csv
 
-FORMATS = ("joint-trajectory", "csv")
+FORMATS = ("joint-trajectory", "csv", "gif")
 JOINT_NAMES = ["crank_1", "crank_2", "crank_3"]
 
 
@@ -41,7 +41,11 @@ def export_result(result: Path, fmt: str, rate: float, out: Path | None = None) 
     sol = load_solution(result)
     target = out or result / "export"
     with atomic_dir(target, MARKERS["export"], reading=result) as tmp:
-        if fmt == "joint-trajectory":
+        if fmt == "gif":
+            from .animation import animate  # matplotlib only when a picture is wanted
+            animate(sol, tmp / "motion.gif")
+            used = 0.0
+        elif fmt == "joint-trajectory":
             data = joint_trajectory(sol, rate)
             (tmp / "joint_trajectory.json").write_text(dump_json(data))
             used = data["rate_hz"]

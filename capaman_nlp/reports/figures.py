@@ -18,7 +18,15 @@ import numpy as np
 
 from ..model.sampling import fine_grid, sample
 from ..records import Solution
-from .style import DPI, LEG_COLORS, use_style
+from ..units import quantity_label
+from .style import DPI, LEG_COLORS, LEG_MARKERS, LEG_STYLES, use_style
+
+
+def plan_label(sol: Solution) -> str:
+    """What the plan is, for titles and legends: optimal, GA-only, or its failure status."""
+    if not sol.ok:
+        return f"{sol.status.value.upper().replace('_', ' ')} plan"
+    return "optimal plan" if sol.solver.name == "ipopt" else "GA-only plan (feasible)"
 
 
 def figure_data(sol: Solution) -> dict[str, Any]:
@@ -28,9 +36,11 @@ def figure_data(sol: Solution) -> dict[str, Any]:
     keys = ("t", "tau", "P", "alpha", "jerk")
     ini = sample(pr, model, pr.initial_control_points_rad, T0, fine_grid(T0), pr.trajectory.degree)
     opt = sol.sample()
-    return {"title": f"{pr.name}, {model} model", "initial": {k: getattr(ini, k) for k in keys},
+    return {"title": f"{pr.name}, {model} model", "label": plan_label(sol),
+            "initial": {k: getattr(ini, k) for k in keys},
             "optimal": {k: getattr(opt, k) for k in keys}, "torque_limits": pr.torque_limits,
             "alpha_limits_deg": np.array(pr.limits.alpha_deg, dtype=float), "J": sol.optimal.J,
+            "jerk_limits": pr.kinematic_limits("jerk"),
             "ga_history": sol.ga.history if sol.ga is not None else None}
 
 
@@ -47,68 +57,89 @@ def render(data: dict[str, Any], directory: Path) -> list[Path]:
 
 def _torques(data: dict[str, Any], path: Path) -> Path:
     from matplotlib.figure import Figure
-    ini, opt, title = data["initial"], data["optimal"], data["title"]
+    ini, opt, title, label = data["initial"], data["optimal"], data["title"], data["label"]
     fig = Figure(figsize=(6.4, 7.0))
     axes = fig.subplots(3, 1, sharex=True)
     peak = max(np.abs(ini["tau"]).max(), np.abs(opt["tau"]).max())
     for i, ax in enumerate(axes):
-        ax.plot(ini["t"], ini["tau"][i], "--", color="0.4", label="initial")
-        ax.plot(opt["t"], opt["tau"][i], color=LEG_COLORS[i], label="optimal")
+        ax.plot(ini["t"], ini["tau"][i], LEG_STYLES[1], color="0.45", lw=1.2, label="initial")
+        ax.plot(opt["t"], opt["tau"][i], color=LEG_COLORS[i], lw=1.8, label=label)
+        shown = False
         for v in data["torque_limits"][i]:
             if np.isfinite(v) and abs(v) < 3 * peak:     # show a limit only when it is near
-                ax.axhline(v, color="r", lw=0.8, ls=":")
-        ax.set_ylabel(f"tau_{i + 1} [N m]")
+                ax.axhline(v, color="r", lw=1.0, ls=":", label=None if shown else "torque limit")
+                shown = True
+        ax.set_ylabel(f"{quantity_label('tau', f'tau_{i + 1}')}")
         ax.grid(alpha=0.3)
-    axes[0].legend(loc="best", fontsize=8)
-    axes[0].set_title(f"Actuator torques, {title}", fontsize=10)
-    axes[-1].set_xlabel("t [s]")
-    fig.subplots_adjust(left=0.14, right=0.97, top=0.95, bottom=0.07, hspace=0.12)
+        ax.legend(loc="best")
+    axes[0].set_title(f"Actuator torques, {label}, {title}")
+    axes[-1].set_xlabel(quantity_label("t"))
+    fig.subplots_adjust(left=0.14, right=0.97, top=0.95, bottom=0.07, hspace=0.15)
     return _save(fig, path)
 
 
 def _path(data: dict[str, Any], path: Path) -> Path:
     from matplotlib.figure import Figure
-    ini, opt, title = data["initial"], data["optimal"], data["title"]
-    fig = Figure(figsize=(6.4, 5.2))
+    ini, opt, title, label = data["initial"], data["optimal"], data["title"], data["label"]
+    fig = Figure(figsize=(6.4, 5.6))
     ax = fig.add_subplot(projection="3d")
-    ax.plot(*(1e3 * ini["P"]), "--", color="0.4", label="initial")
-    ax.plot(*(1e3 * opt["P"]), color="tab:blue", label="optimal")
-    ax.scatter(*(1e3 * opt["P"][:, [0, -1]]), color="k", s=12)
-    ax.set_xlabel("x [mm]")
-    ax.set_ylabel("y [mm]")
-    ax.set_zlabel("z [mm]")
-    ax.set_title(f"Path of the platform centre P, {title}", fontsize=9)
-    ax.legend(fontsize=8)
+    P0, P1 = 1e3 * ini["P"], 1e3 * opt["P"]
+    ax.plot(*P0, "--", color="0.45", lw=1.2, label="initial")
+    ax.plot(*P1, color="tab:blue", lw=2.0, label=label)
+    ax.scatter(*P1[:, 0], color="tab:green", s=30, marker="o", label="start")
+    ax.scatter(*P1[:, -1], color="tab:red", s=40, marker="s", label="end")
+    both = np.concatenate([P0, P1], axis=1)
+    lo, hi = both.min(axis=1), both.max(axis=1)
+    pad = 0.08 * max(float((hi - lo).max()), 1e-3)
+    for setter, k in ((ax.set_xlim, 0), (ax.set_ylim, 1), (ax.set_zlim, 2)):   # fitted to the data
+        setter(lo[k] - pad, hi[k] + pad)
+    ax.set_box_aspect(tuple(np.maximum(hi - lo + 2 * pad, 1e-9)))
+    ax.set_xlabel("x_P [mm]")
+    ax.set_ylabel("y_P [mm]")
+    ax.set_zlabel("z_P [mm]")
+    ax.set_title(f"Path of the platform centre P, {label}, {title}")
+    ax.legend(loc="upper left")
+    fig.subplots_adjust(left=0.0, right=0.95, top=0.93, bottom=0.03)
     return _save(fig, path)
 
 
 def _angles(data: dict[str, Any], path: Path) -> Path:
     from matplotlib.figure import Figure
-    ini, opt, title = data["initial"], data["optimal"], data["title"]
-    fig = Figure(figsize=(6.4, 4.2))
+    ini, opt, title, label = data["initial"], data["optimal"], data["title"], data["label"]
+    fig = Figure(figsize=(6.4, 4.6))
     ax = fig.subplots()
     for i in range(3):
-        ax.plot(ini["t"], np.degrees(ini["alpha"][i]), "--", color=LEG_COLORS[i], alpha=0.5)
-        ax.plot(opt["t"], np.degrees(opt["alpha"][i]), color=LEG_COLORS[i], label=f"alpha_{i + 1}")
+        ax.plot(ini["t"], np.degrees(ini["alpha"][i]), LEG_STYLES[1], color=LEG_COLORS[i], lw=1.0, alpha=0.6,
+                label=f"alpha_{i + 1}, initial")
+        ax.plot(opt["t"], np.degrees(opt["alpha"][i]), color=LEG_COLORS[i], lw=1.8, marker=LEG_MARKERS[i],
+                markevery=0.1, label=f"alpha_{i + 1}, {label}")
         for v in data["alpha_limits_deg"][i]:
             ax.axhline(v, color=LEG_COLORS[i], lw=0.8, ls=":")
-    _finish(ax, "crank angle [deg]", f"Crank angles (dashed: initial, dotted: limits), {title}")
+    _finish(ax, "crank angle [deg]", f"Crank angles (dotted: limits), {title}")
     fig.subplots_adjust(left=0.12, right=0.97, top=0.92, bottom=0.12)
     return _save(fig, path)
 
 
 def _jerk(data: dict[str, Any], path: Path) -> Path:
     from matplotlib.figure import Figure
-    ini, opt, title = data["initial"], data["optimal"], data["title"]
-    fig = Figure(figsize=(6.4, 4.2))
-    ax = fig.subplots()
-    for i in range(3):
-        ax.step(ini["t"], ini["jerk"][i], "--", where="post", color=LEG_COLORS[i], alpha=0.5)
-        ax.step(opt["t"], opt["jerk"][i], where="post", color=LEG_COLORS[i], label=f"leg {i + 1}")
-    for v in (data["J"], -data["J"]):
-        ax.axhline(v, color="k", lw=0.8, ls=":")
-    _finish(ax, "jerk [rad/s^3]", f"Jerk (dashed: initial, dotted: +-J optimal), {title}")
-    fig.subplots_adjust(left=0.14, right=0.97, top=0.92, bottom=0.12)
+    ini, opt, title, label = data["initial"], data["optimal"], data["title"], data["label"]
+    fig = Figure(figsize=(6.4, 6.4))
+    axes = fig.subplots(3, 1, sharex=True)           # one panel per leg: no leg hides another
+    for i, ax in enumerate(axes):
+        ax.step(ini["t"], ini["jerk"][i], LEG_STYLES[1], where="post", color="0.45", lw=1.0, label="initial")
+        ax.step(opt["t"], opt["jerk"][i], where="post", color=LEG_COLORS[i], lw=1.8, label=label)
+        ax.axhline(data["J"], color="k", lw=0.8, ls=":", label="+-J of the plan")
+        ax.axhline(-data["J"], color="k", lw=0.8, ls=":")
+        lim = data["jerk_limits"][i]
+        if np.isfinite(lim):
+            ax.axhline(lim, color="r", lw=1.0, ls="-.", label="jerk limit")
+            ax.axhline(-lim, color="r", lw=1.0, ls="-.")
+        ax.set_ylabel(quantity_label("jerk", f"jerk_{i + 1}"))
+        ax.grid(alpha=0.3)
+        ax.legend(loc="best", ncol=2)
+    axes[0].set_title(f"Crank jerks, {label}, {title}")
+    axes[-1].set_xlabel(quantity_label("t"))
+    fig.subplots_adjust(left=0.15, right=0.97, top=0.94, bottom=0.08, hspace=0.15)
     return _save(fig, path)
 
 
@@ -118,12 +149,12 @@ def _ga_history(data: dict[str, Any], path: Path) -> Path:
     fig = Figure(figsize=(6.4, 4.2))
     ax = fig.subplots()
     gens = np.arange(1, len(hist["best_f"]) + 1)
-    ax.plot(gens, hist["best_f"], label="best f")
+    ax.plot(gens, hist["best_f"], lw=1.8, label="best f")
     ax.plot(gens, hist["mean_f"], "--", label="mean f of the feasible individuals")
     ax.set_xlabel("generation [-]")
     ax.set_ylabel("f [-]")
-    ax.set_title(f"GA convergence, {title}", fontsize=9)
-    ax.legend(fontsize=8)
+    ax.set_title(f"GA convergence, {title}")
+    ax.legend()
     ax.grid(alpha=0.3)
     fig.subplots_adjust(left=0.12, right=0.97, top=0.92, bottom=0.12)
     return _save(fig, path)
@@ -132,8 +163,8 @@ def _ga_history(data: dict[str, Any], path: Path) -> Path:
 def _finish(ax: Any, ylabel: str, title: str) -> None:
     ax.set_xlabel("t [s]")
     ax.set_ylabel(ylabel)
-    ax.set_title(title, fontsize=9)
-    ax.legend(fontsize=8)
+    ax.set_title(title)
+    ax.legend(ncol=2)
     ax.grid(alpha=0.3)
 
 

@@ -14,7 +14,7 @@ from ..records import Sensitivity, Solution
 from .output import atomic_dir, dump_json
 from .safety import MARKERS
 from .solution_files import solution_dict
-from .style import use_style
+from .style import DPI, use_style
 
 
 def binding_limits(sens: list[Sensitivity]) -> list[dict[str, Any]]:
@@ -103,4 +103,4 @@ def _bar_chart(sol: Solution, sens: list[Sensitivity], path: Path) -> None:
     axes[-1].set_xlabel("elasticity of f*: (theta / f*) df*/dtheta [-]")
     fig.suptitle(f"Sensitivity of f* = {sol.optimal.f:.4f}, {sol.problem.name}, {sol.model} model", fontsize=10)
     fig.subplots_adjust(left=0.32, right=0.97, top=0.92, bottom=0.08, hspace=0.35)
-    fig.savefig(path, dpi=150)
+    fig.savefig(path, dpi=DPI)

@@ -91,9 +91,9 @@ def summary_table(sol: Solution) -> str:
     a, b, pi = sol.initial, sol.optimal, performance_index(sol)
     rows = ["|  | Multi-objective function f | Energy E [J] | Total traveling time Tt [s] | Jerk J [rad/s^3] |",
             "| :-- | --: | --: | --: | --: |",
-            f"| Initial value | {a.f:.3f} | {a.E:.4g} | {a.Tt:.3f} | {a.J:.1f} |",
-            f"| {final_label(sol)} | {b.f:.3f} | {b.E:.4g} | {b.Tt:.3f} | {b.J:.1f} |",
-            f"| Performance index | {pi['f']:.1f} % | {pi['E']:.1f} % | - | {pi['J']:.1f} % |"]
+            f"| Initial value | {a.f:#.4g} | {a.E:#.4g} | {a.Tt:#.4g} | {a.J:#.4g} |",
+            f"| {final_label(sol)} | {b.f:#.4g} | {b.E:#.4g} | {b.Tt:#.4g} | {b.J:#.4g} |",
+            f"| Performance index | {pi['f']:.1f} % | {pi['E']:.1f} % | {pi['Tt']:.1f} % | {pi['J']:.1f} % |"]
     return "\n".join(rows)
 
 
@@ -102,8 +102,8 @@ def stage_table(sol: Solution) -> str:
     rows = ["| stage | status | f | E [J] | Tt [s] | J [rad/s^3] | time [s] |",
             "| :-- | :-- | --: | --: | --: | --: | --: |"]
     names = {"ga": "GA alone", "ipopt": "GA + IPOPT" if len(sol.stages) > 1 else "IPOPT"}
-    rows += [f"| {names.get(st.stage, st.stage)} | {st.status} | {st.f:.4f} | {st.E:.4g} | "
-             f"{st.Tt:.3f} | {st.J:.1f} | {st.time_s:.3f} |" for st in sol.stages]
+    rows += [f"| {names.get(st.stage, st.stage)} | {st.status} | {st.f:#.4g} | {st.E:#.4g} | "
+             f"{st.Tt:#.4g} | {st.J:#.4g} | {st.time_s:#.4g} |" for st in sol.stages]
     return "\n".join(rows)
 
 
@@ -205,7 +205,7 @@ def trajectory_csv(sol: Solution, path: Path, rate: float = RATE) -> float:
 
 
 def save_solution(sol: Solution, directory: str | Path, plots: bool = True,
-                  worker: PlotWorker | None = None, rate: float = RATE) -> Path:
+                  worker: PlotWorker | None = None, rate: float = RATE, animate: bool = False) -> Path:
     """Write solution.json, trajectory.csv, summary.md and (optionally) the figures,
     rendered by ``worker`` (a :class:`~.figures.PlotWorker`) when given.
     """
@@ -218,4 +218,7 @@ def save_solution(sol: Solution, directory: str | Path, plots: bool = True,
         if plots:
             from .figures import solution_figures  # matplotlib only when figures are wanted
             solution_figures(sol, tmp, worker)
+        if animate:
+            from .animation import animate as write_gif
+            write_gif(sol, tmp / "motion.gif")
     return Path(directory)

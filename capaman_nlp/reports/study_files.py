@@ -10,15 +10,16 @@ from __future__ import annotations
 
 import csv
 import shutil
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from ..units import QUANTITY_UNITS, unit_of
+from ..units import QUANTITY_UNITS, key_label
 from .output import atomic_dir, dump_json
 from .safety import MARKERS
-from .style import use_style
+from .style import DPI, use_style
 
 
 def flat_point(point: dict[str, Any]) -> dict[str, Any]:
@@ -45,18 +46,31 @@ def _fmt(x: Any) -> str:
     return f"{x:.4g}" if isinstance(x, float) else str(x)
 
 
-def table_rows(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+def table_row(r: dict[str, Any]) -> dict[str, Any]:
+    """One point as a row of ``table.csv``: flat, the swept keys as columns, units in the names."""
+    return {"index": r["index"], **flat_point(r["point"]), "status": r["status"], "ok": r["ok"],
+            "f": r["f"], "E [J]": r["E"], "Tt [s]": r["Tt"], "J [rad/s^3]": r["J"],
+            "active": ";".join(r["active"]), "pareto": r.get("pareto", False),
+            "iterations": r["iterations"], "wall_s": r["wall_s"], "start": r["start"]}
+
+
+def table_rows(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
     """The printable table (no control points)."""
-    out = []
-    for r in rows:
-        out.append({"index": r["index"], **flat_point(r["point"]), "status": r["status"], "ok": r["ok"],
-                    "f": r["f"], "E [J]": r["E"], "Tt [s]": r["Tt"], "J [rad/s^3]": r["J"],
-                    "active": ";".join(r["active"]), "pareto": r.get("pareto", False),
-                    "iterations": r["iterations"], "wall_s": r["wall_s"], "start": r["start"]})
-    return out
+    return [table_row(r) for r in rows]
 
 
-def write_study(study: dict[str, Any], rows: list[dict[str, Any]], out: Path, work: Path,
+class StudyRow(dict[str, Any]):
+    """A point of a sweep: the journal record (``point``, ``status``, ``ok``, ``f``, ``E``
+    [J], ``Tt`` [s], ``J`` [rad/s^3], ``active``, ``pareto``, ``control_points_rad``, ...);
+    :meth:`to_row` gives the same flat columns as ``table.csv``.
+    """
+
+    def to_row(self) -> dict[str, Any]:
+        """The ``table.csv`` row of this point (swept keys as dotted-key columns)."""
+        return table_row(self)
+
+
+def write_study(study: dict[str, Any], rows: Sequence[dict[str, Any]], out: Path, work: Path,
                 wall: float) -> Path:
     """Replace ``out`` with the study's table, figures, summary and point records."""
     table = table_rows(rows)
@@ -104,7 +118,7 @@ def _references(study: dict[str, Any]) -> str:
     return "References: each point's own initial trajectory (reference: per-point)."
 
 
-def figures(study: dict[str, Any], rows: list[dict[str, Any]], directory: Path) -> None:
+def figures(study: dict[str, Any], rows: Sequence[dict[str, Any]], directory: Path) -> None:
     """``pareto.png`` (E vs J coloured by Tt) and one ``param_<key>.png`` per swept key."""
     use_style()
     from matplotlib.figure import Figure
@@ -126,7 +140,7 @@ def figures(study: dict[str, Any], rows: list[dict[str, Any]], directory: Path) 
     ax.set_title(f"Trade-off of {study['name']} ({study['model']} model)", fontsize=9)
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
-    fig.savefig(directory / "pareto.png", dpi=100)
+    fig.savefig(directory / "pareto.png", dpi=DPI)
 
     params = sorted({k for r in ok for k in flat_point(r["point"])})
     for key in params:
@@ -138,6 +152,7 @@ def figures(study: dict[str, Any], rows: list[dict[str, Any]], directory: Path) 
             ax.set_ylabel(f"{m}{'*' if m == 'f' else ''} [{QUANTITY_UNITS[m]}]")
             ax.grid(alpha=0.3)
         for ax in axes[2:]:
-            ax.set_xlabel(f"{key} [{unit_of(key) or '-'}]")
-        fig.suptitle(f"{study['name']}: effect of {key}", fontsize=10)
-        fig.savefig(directory / f"param_{key}.png", dpi=90)
+            ax.set_xlabel(key_label(key))
+        fig.suptitle(f"{study['name']}: effect of {key_label(key)}", fontsize=10)
+        fig.tight_layout()
+        fig.savefig(directory / f"param_{key}.png", dpi=DPI)

@@ -2,7 +2,9 @@
 from __future__ import annotations
 
 LEG_COLORS = ("tab:blue", "tab:orange", "tab:green")
-DPI = 100
+LEG_STYLES = ("-", "--", ":")          # solid: the plan, dashed: initial, dotted: limits
+LEG_MARKERS = ("o", "s", "^")          # one per leg, so legs stay apart in greyscale too
+DPI = 150
 
 
 
@@ -10,5 +12,5 @@ def use_style() -> None:
     """Select the non-interactive Agg backend and the project's rc settings (idempotent)."""
     import matplotlib
     matplotlib.use("Agg")
-    # on top of matplotlib's defaults (the figures set their sizes explicitly)
-    matplotlib.rcParams.update({"savefig.dpi": DPI})
+    matplotlib.rcParams.update({"savefig.dpi": DPI, "font.size": 9, "axes.titlesize": 9,
+                                "legend.fontsize": 8, "xtick.labelsize": 8, "ytick.labelsize": 8})

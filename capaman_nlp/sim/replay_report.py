@@ -16,7 +16,7 @@ from ..records import Solution
 from ..reports.loading import load_solution
 from ..reports.output import atomic_dir, dump_json
 from ..reports.safety import MARKERS
-from ..reports.style import use_style
+from ..reports.style import DPI, use_style
 from .replay import ReplayResult, replay
 
 #: Tracking tolerance [deg] of a correct replay (docs/replay.md). We measured 2e-4 deg over 0.3 s
@@ -105,11 +105,11 @@ def _figure(right: ReplayResult, wrong: ReplayResult, path: Path, title: str) ->
         axes[1].semilogy(wrong.t[1:], np.abs(np.degrees(wrong.alpha_sim[i] - wrong.alpha_plan[i]))[1:] + 1e-12,
                          ":", color=colors[i])
     axes[0].set_ylabel("crank angle [deg]")
-    axes[0].legend(fontsize=6, ncol=3)
+    axes[0].legend(fontsize=8, ncol=2)
     axes[0].set_title(f"Open-loop replay in MuJoCo, {title}", fontsize=9)
     axes[1].set_ylabel("abs tracking error [deg]")
     axes[1].set_xlabel("t [s]")
     for ax in axes:
         ax.grid(alpha=0.3, which="both")
     fig.subplots_adjust(left=0.12, right=0.97, top=0.94, bottom=0.08, hspace=0.1)
-    fig.savefig(path, dpi=100)
+    fig.savefig(path, dpi=DPI)

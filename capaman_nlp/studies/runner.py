@@ -34,7 +34,7 @@ import shutil
 import signal
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -46,7 +46,7 @@ from ..planning.strategies import solve_with_planner
 from ..problem import problem_from_dict
 from ..records import IpoptInfo, Solution, Status
 from ..reports.safety import MARKERS, check_target
-from ..reports.study_files import write_study
+from ..reports.study_files import StudyRow, write_study
 from .study import load_study, point_problem, resolve_study
 
 METRICS = ("f", "E", "Tt", "J")
@@ -78,7 +78,7 @@ def _write_json(path: Path, data: Any) -> None:
 
 
 def run_block(study: dict[str, Any], indices: list[int], work: str,
-              guess: Any = None) -> list[dict[str, Any]]:
+              guess: Any = None, on_point: Callable[[], None] | None = None) -> list[dict[str, Any]]:
     """Solve the points ``indices`` of ``study`` in order, each from its predecessor's
     solution; write each finished point to ``work/points/<index>.json`` (skipping those
     already there). Module-level so that process pools and Dask can call it.
@@ -105,6 +105,8 @@ def run_block(study: dict[str, Any], indices: list[int], work: str,
                        "wall_s": time.perf_counter() - t, "start": "-", "error": str(exc)}
             _write_json(path, row)
         rows.append(row)
+        if on_point is not None:
+            on_point()
         if row.get("ok"):
             prev = (np.array(row["control_points_rad"]), row["travel_time"])
     return rows
@@ -119,8 +121,9 @@ def _base_guess(study: dict[str, Any]) -> Any:
 
 def sweep(study: str | Path | dict[str, Any], *, workers: int = 1, out: str | Path | None = None,
           dask: Any = None, progress: Callable[[int, int], None] | None = None,
-          worker_timeout: float = 60.0) -> list[dict[str, Any]]:
-    """Run a study; returns its table (one dict per point, in point order).
+          worker_timeout: float = 60.0) -> list[StudyRow]:
+    """Run a study; returns its points in order (:class:`~capaman_nlp.reports.study_files.StudyRow`:
+    the journal record, and ``.to_row()`` the flat ``table.csv`` row).
 
     Args:
         study: a study file, or a study as data (see module doc).
@@ -147,23 +150,24 @@ def sweep(study: str | Path | dict[str, Any], *, workers: int = 1, out: str | Pa
             client = Client(dask)
         futures = client.map(run_block, [s] * len(blocks), blocks, [str(work)] * len(blocks),
                              [guess] * len(blocks), pure=False)
-        results = gather_or_give_up(client, futures, worker_timeout)
+        tick = (lambda: progress(_count_done(work), n)) if progress else None
+        results = gather_or_give_up(client, futures, worker_timeout, tick=tick)
     elif workers > 1:
         ctx = mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
         with cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=die_with_parent) as pool:
             futs = [pool.submit(run_block, s, blk, str(work), guess) for blk in blocks]
-            results = []
-            for fu in futs:
-                results.append(fu.result())
+            pending = set(futs)
+            while pending:             # per point, from the journal the workers write
+                _, pending = cf.wait(pending, timeout=0.25)
                 if progress:
-                    progress(sum(len(r) for r in results), n)
+                    progress(_count_done(work), n)
+            results = [fu.result() for fu in futs]
     else:
         results = []
+        on_point = (lambda: progress(_count_done(work), n)) if progress else None
         for blk in blocks:
-            results.append(run_block(s, blk, str(work), guess))
-            if progress:
-                progress(sum(len(r) for r in results), n)
-    rows = sorted((r for res in results for r in res), key=lambda r: r["index"])
+            results.append(run_block(s, blk, str(work), guess, on_point=on_point))
+    rows = [StudyRow(r) for r in sorted((r for res in results for r in res), key=lambda r: r["index"])]
     mark_pareto(rows)
     write_study(s, rows, out, work, time.perf_counter() - t0)
     shutil.rmtree(work, ignore_errors=True)
@@ -207,8 +211,12 @@ def die_with_parent() -> None:
         os._exit(1)
 
 
+def _count_done(work: Path) -> int:
+    return sum(1 for _ in (work / "points").glob("*.json"))
+
+
 def gather_or_give_up(client: Any, futures: list[Any], worker_timeout: float,
-                      poll: float = 1.0) -> list[Any]:
+                      poll: float = 1.0, tick: Callable[[], None] | None = None) -> list[Any]:
     """``client.gather(futures)``, but raise :class:`SolverError` ("no_workers") once the
     cluster has had no worker for ``worker_timeout`` seconds while results are pending.
     """
@@ -221,6 +229,8 @@ def gather_or_give_up(client: Any, futures: list[Any], worker_timeout: float,
             return list(client.gather(futures))
         except TimeoutError:               # not all finished within this poll
             pass
+        if tick is not None:
+            tick()
         workers = client.scheduler_info().get("workers", {})
         if workers:
             alone_since = None
@@ -231,7 +241,7 @@ def gather_or_give_up(client: Any, futures: list[Any], worker_timeout: float,
                               f"{sum(f.done() for f in futures)} of {len(futures)} blocks finished (journaled)")
 
 
-def mark_pareto(rows: list[dict[str, Any]]) -> None:
+def mark_pareto(rows: Sequence[dict[str, Any]]) -> None:
     """Set ``pareto`` on every row: True when no other feasible point *of the same machine*
     (same values of every swept key outside ``objective.``, ``epsilon.`` and ``limits.``)
     is at least as good in E, Tt and J and better in one. A heavier payload is another

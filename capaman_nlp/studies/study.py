@@ -73,7 +73,9 @@ def load_study(path: str | Path) -> dict[str, Any]:
     if not isinstance(data, dict):
         raise ProblemError("<file>", str(path), "must hold a mapping")
     if "problem" in data and isinstance(data["problem"], str):
-        data = dict(data, problem=str((path.parent / data["problem"]).resolve()))
+        beside = (path.parent / data["problem"]).resolve()      # relative to the study file,
+        if beside.exists() or "/" in data["problem"]:           # or an installed problem's name
+            data = dict(data, problem=str(beside))
     data.setdefault("name", path.stem)
     return resolve_study(data)
 
