@@ -84,6 +84,8 @@ def test_cli_replay(plan, tmp_path):
     assert d["tracks"] and d["plan"]["max_alpha_error_deg"] < TOLERANCE_DEG
     assert d["wrong_model"]["max_alpha_error_deg"] > 1.0
     assert (tmp_path / "run" / "replay" / "replay_angles.png").exists()
+    xml = (tmp_path / "run" / "replay" / "model.xml").read_text()
+    assert mujoco.MjModel.from_xml_string(xml).nq > 0            # the saved MJCF loads
 
 
 def mujoco_inverse_dynamics(sim, problem, a, da, dda):

@@ -2,7 +2,8 @@
 
 Two replays: the plan's own torques on the mechanism of the plan's model (must track),
 and, as a control, the torques of the other dynamic model on the same mechanism (a wrong
-model: must visibly not track). Writes ``replay.json``, ``replay.md`` and
+model: must visibly not track). Writes ``model.xml`` (the MJCF, for MuJoCo's viewer),
+``replay.json``, ``replay.md`` and
 ``replay_angles.png`` (planned vs simulated crank angles) into ``RESULT/replay/``.
 """
 from __future__ import annotations
@@ -17,7 +18,7 @@ from ..reports.loading import load_solution
 from ..reports.output import atomic_dir, dump_json
 from ..reports.safety import MARKERS
 from ..reports.style import DPI, use_style
-from .replay import ReplayResult, replay
+from .replay import ReplayResult, mjcf, replay
 
 #: Tracking tolerance [deg] of a correct replay (docs/replay.md). We measured 2e-4 deg over 0.3 s
 #: with RK4 at dt = 1e-4 s and stiff constraints; the open-loop error grows with the
@@ -58,6 +59,7 @@ def replay_solution_dir(result: Path, out: Path | None = None, dt: float = 1e-4,
     text = "\n".join(lines) + "\n"
     target = out or result / "replay"
     with atomic_dir(target, MARKERS["replay"], reading=result) as tmp:
+        (tmp / "model.xml").write_text(mjcf(problem, model, dt))    # opens in MuJoCo's viewer
         (tmp / "replay.json").write_text(dump_json({"tolerance_deg": TOLERANCE_DEG, "tracks": ok,
                                                     "plan": right.summary(), "wrong_model": wrong.summary()}))
         (tmp / "replay.md").write_text(text)
