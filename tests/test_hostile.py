@@ -392,6 +392,8 @@ def test_pool_workers_die_with_their_parent(tmp_path):
         time.sleep(0.2)
     alive = [k for k in kids if Path(f"/proc/{k}").exists()
              and "zombie" not in Path(f"/proc/{k}/status").read_text().lower()]
+    for k in alive:                      # never leave a failing run's workers behind
+        os.kill(k, signal.SIGKILL)
     assert alive == []
 
 
