@@ -135,6 +135,21 @@ def _load(path: str) -> Problem:
     return load_problem(path)
 
 
+def cmd_compile(args: argparse.Namespace) -> int:
+    """``compile``: warm the cache of compiled derivatives (once per machine and CasADi version)."""
+    from .transcription.compiled import build_library
+    models = ("simplified", "complete") if args.model == "both" else (args.model,)
+    for model in models:
+        t = time.perf_counter()
+        try:
+            path, built = build_library(model)
+        except OSError as exc:
+            print(f"{model}: no compiled derivatives ({exc}); the interpreted graph will be used", file=sys.stderr)
+            return EXIT_FAILED
+        print(f"{model}: {'built' if built else 'cached'} {path} ({time.perf_counter() - t:.1f} s)")
+    return EXIT_OK
+
+
 def cmd_inspect(args: argparse.Namespace) -> int:
     """``inspect``: poses and the initial trajectory of a problem."""
     from .apps.overview import overview
@@ -212,7 +227,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return {"inspect": cmd_inspect, "solve": cmd_solve, "sweep": cmd_sweep,
                 "sensitivity": cmd_sensitivity, "paper": cmd_paper, "replay": cmd_replay,
-                "export": cmd_export}[args.command](args)
+                "export": cmd_export, "compile": cmd_compile}[args.command](args)
     except ProblemError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_INPUT

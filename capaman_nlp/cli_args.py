@@ -16,6 +16,8 @@ def build_parser() -> argparse.ArgumentParser:
     sub = ap.add_subparsers(dest="command", required=True)
     ins = sub.add_parser("inspect", help="start/end poses and the initial trajectory's E, J and torques")
     ins.add_argument("--problem", default=DEFAULT_PROBLEM, help=PROBLEM_HELP)
+    co = sub.add_parser("compile", help="build (or find) the compiled per-node derivatives in the cache")
+    co.add_argument("--model", choices=MODELS + ("both",), default="both", help="which model (default: %(default)s)")
     _solve_parser(sub)
     _study_parsers(sub)
     _app_parsers(sub)

@@ -135,6 +135,7 @@ class IpoptInfo(SolverInfo):
     fallback_from: str | None = None        # the limited-memory status that led to "exact"
     nodes_per_span: int = 0
     objective_nlp: float = float("nan")
+    compiled: bool = False                  # per-node derivatives as compiled C
 
 
 @dataclass

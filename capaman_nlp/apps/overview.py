@@ -52,4 +52,8 @@ def overview(problem: Problem) -> str:
         m = nlp.metrics(problem.initial_control_points_rad, t.initial_time)
         avg = average_abs_torque(problem, model, problem.initial_control_points_rad, t.initial_time)
         lines.append(f"| {model} | {m.E:.5g} | {m.J:.1f} | {avg[0]:.4f} | {avg[1]:.4f} | {avg[2]:.4f} |")
+    from ..transcription.compiled import compiled_node_function, library_path
+    fast = [m for m in MODELS if compiled_node_function(m) is not None]
+    lines.append("\ncompiled derivatives: " + (f"in use ({', '.join(fast)}; {library_path(fast[0])[0].parent})"
+                                               if fast else "not available: the interpreted graph is used"))
     return "\n".join(lines)

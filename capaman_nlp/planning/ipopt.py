@@ -131,7 +131,7 @@ class Planner:
                          solve_time_s=time.perf_counter() - t_start, success=run.return_status in SUCCESS,
                          iterations=run.iterations, passes=run.passes, hessian=nlp.hessian,
                          fallback_from=fallback, nodes_per_span=len(nlp.nodes) // nlp.spline.spans,
-                         objective_nlp=float(r["f"]))
+                         objective_nlp=float(r["f"]), compiled=nlp.compiled)
         sol = self.solution(problem, run.control_points, run.travel_time, run.status, info, run.verification,
                             active_constraints(nlp, r, run.x, run.bounds, jerk_max))
         sol.kkt = KKTPoint(x=run.x, p=run.p, lam_x=np.array(r["lam_x"]).ravel(),

@@ -40,6 +40,7 @@ from ..model.bspline import ClampedBSpline
 from ..model.dynamics import check_model
 from ..problem import Problem
 from ..records import Metrics
+from .compiled import compiled_map, compiled_node_function
 from .layout import Layout
 from .nodes import node_map
 from .numbers import bounds, check_compatible, parameter_layout, parameter_values
@@ -71,6 +72,7 @@ class NLP:
     scales: dict[str, float]
     hessian: str = "exact"
     funcs: dict[str, ca.Function] = field(default_factory=dict)
+    compiled: bool = False        # the per-node physics runs as compiled C
 
     def nlp_dict(self) -> dict[str, Any]:
         """The ``{x, p, f, g}`` dict that ``casadi.nlpsol`` takes."""
@@ -170,7 +172,7 @@ def kinematic_groups(cp: Any, Tt: Any, A: list[Any], D3: Any, scales: dict[str, 
 
 
 def build_nlp(problem: Problem, model: str = "complete", *, nodes_per_span: int | None = None,
-              hessian: str = "exact") -> NLP:
+              hessian: str = "exact", compiled: bool = True) -> NLP:
     """Build the NLP of ``problem`` (see module doc).
 
     Args:
@@ -209,9 +211,14 @@ def build_nlp(problem: Problem, model: str = "complete", *, nodes_per_span: int 
     K, T0, ce = params.get(p, "K"), params.get(p, "T0"), params.get(p, "energy")
     Tt = blocks.get(x, "Tt")
     cp = ca.horzcat(*[start] * m, blocks.get(x, "cp"), *[end] * m)          # (3, n)
-    A = [ca.DM(spline.basis_matrix(uc, k).T) for k in range(3)]             # (n, Nc)
-    D3 = ca.DM(spline.span_jerk_matrix())                                   # (n-3, n)
-    node = node_map(model, n, [np.array(a) for a in A], custom_jacobian=hessian == "limited-memory")
+    A = [ca.sparsify(ca.DM(spline.basis_matrix(uc, k).T)) for k in range(3)]   # (n, Nc), sparse: the support
+    D3 = ca.sparsify(ca.DM(spline.span_jerk_matrix()))                      # (n-3, n)
+    # compiled per-node derivatives where they serve (first order: the limited-memory NLP)
+    compiled_fun = compiled_node_function(model) if compiled and hessian == "limited-memory" else None
+    if compiled_fun is not None:
+        node = compiled_map(compiled_fun, n, A)
+    else:
+        node = node_map(model, n, [np.array(a) for a in A], custom_jacobian=hessian == "limited-memory")
     wdm = ca.DM(w).T
 
     def power(cpts: Any, T: Any) -> tuple[Any, Any, Any, Any]:
@@ -284,6 +291,6 @@ def build_nlp(problem: Problem, model: str = "complete", *, nodes_per_span: int 
     nlp = NLP(problem=problem, model=model, spline=spline, nodes=u, weights=w, points=uc, x=x, p=p, f=f,
               g=g, blocks=blocks, params=params, groups=groups, lbx=lbx, ubx=ubx, lbg=lbg,
               ubg=ubg, x0=np.zeros(blocks.size), p0=parameter_values(problem, params),
-              scales=scales, hessian=hessian, funcs=funcs)
+              scales=scales, hessian=hessian, funcs=funcs, compiled=compiled_fun is not None)
     nlp.x0 = nlp.pack(problem.initial_control_points_rad, problem.trajectory.initial_time)
     return nlp

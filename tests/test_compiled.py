@@ -1,0 +1,95 @@
+"""Compiled per-node derivatives: the same numbers as the interpreted graph, a cache that
+is reused and rebuilt when the code changes, a fallback without a compiler, no races.
+"""
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+
+import casadi as ca
+import numpy as np
+import pytest
+from conftest import ROOT
+
+from capaman_nlp.transcription import build_nlp
+from capaman_nlp.transcription.compiled import compiled_node_function
+
+pytestmark = pytest.mark.skipif(compiled_node_function("complete") is None, reason="no C compiler here")
+
+
+@pytest.mark.parametrize("model", ["simplified", "complete"])
+def test_compiled_and_interpreted_give_the_same_f_g_and_jacobian(proto, model):
+    rng = np.random.default_rng(3)
+    fast = build_nlp(proto, model, hessian="limited-memory", compiled=True)
+    slow = build_nlp(proto, model, hessian="limited-memory", compiled=False)
+    assert fast.compiled and not slow.compiled
+    funs = [ca.Function("fgj", [n.x, n.p], [n.f, n.g, ca.jacobian(n.g, n.x)]) for n in (fast, slow)]
+    for _ in range(3):
+        x = fast.x0 * (1 + 0.01 * rng.standard_normal(fast.x0.size))
+        a, b = ([np.array(v.full() if hasattr(v, "full") else v) for v in F(x, fast.p0)] for F in funs)
+        for u, v in zip(a, b):
+            assert np.max(np.abs(u - v)) <= 1e-12 * max(1.0, np.max(np.abs(v)))
+
+
+def test_the_node_jacobian_has_the_spline_support(proto):
+    """Each point's torques depend on exactly the degree + 1 control points per leg whose
+    basis functions are non-zero there: the Jacobian keeps the true sparsity.
+    """
+    from capaman_nlp.model.bspline import ClampedBSpline
+    from capaman_nlp.transcription.compiled import compiled_map
+
+    spline = ClampedBSpline(10, 3)
+    u = np.linspace(0.0, 1.0, 23)
+    A = [ca.DM(spline.basis_matrix(u, k).T) for k in range(3)]
+    nodes = compiled_map(compiled_node_function("complete"), spline.n, A)
+    CP, T, P = ca.MX.sym("cp", 3, spline.n), ca.MX.sym("T"), ca.MX.sym("p", 13)
+    tau = nodes(CP, T, P)[1]                                   # (3, N)
+    sp = np.array(ca.DM(ca.jacobian(ca.vec(tau), ca.vec(CP)).sparsity(), 1)).astype(bool)
+    # alpha, alpha', alpha'' at a point: the control points of its knot span (fewer at u = 0, 1)
+    support = np.any([np.abs(spline.basis_matrix(u, k)) > 0 for k in range(3)], axis=0)   # (N, n)
+    for j in range(len(u)):
+        for i in range(3):
+            row = sp[j * 3 + i].reshape(spline.n, 3).T        # vec is column-major: (3, n) of leg k, point l
+            for k in range(3):
+                assert np.array_equal(row[k], support[j]), (j, i, k)
+    assert support.sum(axis=1).max() == spline.degree + 1 and sp.sum() == 3 * 3 * support.sum()
+
+
+def _run(args, env, cwd=ROOT):
+    return subprocess.run([sys.executable, "-m", "capaman_nlp", *args], capture_output=True, text=True,
+                          cwd=cwd, env=env, timeout=300)
+
+
+def test_the_cache_is_reused_and_rebuilt_for_other_code(tmp_path):
+    env = dict(os.environ, CAPAMAN_NLP_CACHE=str(tmp_path / "cache"))
+    first = _run(["compile", "--model", "simplified"], env)
+    second = _run(["compile", "--model", "simplified"], env)
+    assert first.returncode == 0 and "built" in first.stdout
+    assert second.returncode == 0 and "cached" in second.stdout
+    libs = sorted((tmp_path / "cache").glob("*.so"))
+    assert len(libs) == 1 and not [p for p in (tmp_path / "cache").iterdir() if p.name.startswith(".")]
+    code = ("import capaman_nlp.transcription.compiled as c; c.CFLAGS = ('-O0', '-shared', '-fPIC'); "
+            "print(c.build_library('simplified'))")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=300)
+    assert r.returncode == 0 and "True" in r.stdout          # other flags: another library, built
+    assert len(list((tmp_path / "cache").glob("*.so"))) == 2
+
+
+def test_without_a_compiler_the_interpreted_graph_is_used_with_one_notice(tmp_path):
+    env = dict(os.environ, CAPAMAN_NLP_CACHE=str(tmp_path / "empty"), CC="/nonexistent/cc")
+    r = _run(["solve", "--start", "initial", "--no-plots", "--out", str(tmp_path / "o")], env, cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert r.stderr.count("compiled derivatives unavailable") == 1
+    import json
+    assert json.loads((tmp_path / "o" / "solution.json").read_text())["solver"]["compiled"] is False
+
+
+def test_two_processes_warming_the_cache_at_once_both_succeed(tmp_path):
+    env = dict(os.environ, CAPAMAN_NLP_CACHE=str(tmp_path / "cache"))
+    procs = [subprocess.Popen([sys.executable, "-m", "capaman_nlp", "compile", "--model", "complete"], cwd=ROOT,
+                              env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for _ in range(2)]
+    outs = [p.communicate(timeout=300) for p in procs]
+    assert [p.returncode for p in procs] == [0, 0], outs
+    files = list((tmp_path / "cache").iterdir())
+    assert len(files) == 1 and files[0].suffix == ".so"
