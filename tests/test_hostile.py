@@ -166,12 +166,19 @@ def test_check_target_is_an_api_guard_too(tmp_path):
 @pytest.mark.parametrize("sig, code, word", [(signal.SIGINT, 130, "interrupted"), (signal.SIGTERM, 143, "terminated")])
 def test_signals_end_with_one_line_and_no_leftovers(tmp_path, sig, code, word):
     out = tmp_path / "run"
+    # a background job inherits SIGINT as ignored: give the child the default disposition back
     proc = subprocess.Popen([sys.executable, "-m", "capaman_nlp", "solve", "--problem", PROTO, "--out", str(out),
                              "--ga-generations", "100000"], cwd=ROOT, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+                            stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.default_int_handler))
     time.sleep(4.0)                              # inside the GA
     proc.send_signal(sig)
-    _, err = proc.communicate(timeout=60)
+    try:
+        _, err = proc.communicate(timeout=60)
+    except subprocess.TimeoutExpired:
+        proc.kill()                              # never leave a 100000-generation GA behind
+        proc.communicate()
+        raise
     assert proc.returncode == code, err
     assert "Traceback" not in err and word in err and len(err.strip().splitlines()) <= 2
     assert list(tmp_path.iterdir()) == []

@@ -1,0 +1,347 @@
+"""Mutation pass: are the package's checks themselves checked?
+
+Each mutant is a one-line bug, written as ``(file, exact original line, replacement)``.
+The script copies the repository to a temporary folder, applies one mutant at a time to
+that copy (never to this checkout), runs a chosen part of the test suite there with the
+project's interpreter and ``PYTHONPATH`` on the copy, and reports a table: mutant,
+file:line, killed / survived / not applicable, time; then the kill ratio. A mutant whose
+original line is not found exactly once (the code changed) is reported "not
+applicable" rather than silently mutating something else.
+
+Each mutant costs at most one run of the suite (``-x``: a killed one usually stops within
+seconds, a survivor runs it all), after one run of the unmutated copy. Run it from the
+repository root, one at a time (it runs one pytest at a time itself)::
+
+    .venv/bin/python benchmarks/mutation.py                  # every mutant, default suite
+    .venv/bin/python benchmarks/mutation.py --list           # the mutants and where they apply
+    .venv/bin/python benchmarks/mutation.py --only verify-torque-tol-x1000 --only ga-elitism-default-off
+    .venv/bin/python benchmarks/mutation.py --tests tests/test_checks_checked.py
+    .venv/bin/python benchmarks/mutation.py --source head --with tests/test_new.py
+    .venv/bin/python benchmarks/mutation.py --logs /tmp/mutation-logs   # pytest's output per run
+
+``--source worktree`` (the default) copies the working tree as it is; ``--source head``
+copies ``git archive HEAD`` plus the working-tree files named by ``--with`` (a test being
+written is tried against committed code while the package is being edited).
+
+The unmutated copy is run first: if the suite does not pass there, nothing is reported
+(exit 2). Exit status 1 when any applicable mutant survives, else 0.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+PYTHON = ROOT / ".venv" / "bin" / "python"
+TIMEOUT_S = 1200.0       # a mutant that makes the suite hang is killed by the timeout
+
+
+@dataclass(frozen=True)
+class Mutant:
+    """A one-line bug: in ``path``, the line whose stripped text is ``original`` becomes
+    ``replacement`` (indented as the original).
+    """
+
+    name: str
+    path: str
+    original: str
+    replacement: str
+    why: str
+
+
+MUTANTS = [
+    # --- the three that survived the issue's first pass
+    Mutant("verify-torque-tol-x1000", "capaman_nlp/planning/verify.py",
+           'TOL = {"alpha": 1e-9, "stroke": 1e-7, "torque_rel": 1e-6, "end": 1e-9, "rest": 1e-9,',
+           'TOL = {"alpha": 1e-9, "stroke": 1e-7, "torque_rel": 1e-3, "end": 1e-9, "rest": 1e-9,',
+           "fine-grid torque tolerance 1000x looser"),
+    Mutant("payload-nonneg-dropped", "capaman_nlp/problem/sections.py",
+           'object.__setattr__(self, "payload", number("masses.payload", self.payload, nonneg=True,',
+           'object.__setattr__(self, "payload", number("masses.payload", self.payload, nonneg=False,',
+           "a negative payload is accepted"),
+    Mutant("verify-kinematic-tol-x1000", "capaman_nlp/planning/verify.py",
+           '"time": 1e-9, "reach": 0.0, "energy_rel": 0.01, "kinematic_rel": 1e-6}',
+           '"time": 1e-9, "reach": 0.0, "energy_rel": 0.01, "kinematic_rel": 1e-3}',
+           "velocity, acceleration and jerk limits checked 1000x looser"),
+    Mutant("verify-smooth-ends-dropped", "capaman_nlp/planning/verify.py",
+           'checks.append(("smooth_ends", max(steps["acceleration"]), TOL["rest"]))',
+           "pass",
+           "an acceleration step at the ends passes verification of a smooth-ends problem"),
+    Mutant("ga-elitism-default-off", "capaman_nlp/planning/ga.py",
+           "elitism: bool = True", "elitism: bool = False",
+           "GASettings() without elitism"),
+    Mutant("ga-elitism-branch-off", "capaman_nlp/planning/ga.py",
+           "if s.elitism and _better_than(best_f, best_v, f[order[0]], v[order[0]]):",
+           "if False and s.elitism and _better_than(best_f, best_v, f[order[0]], v[order[0]]):",
+           "the elitism step never runs"),
+    # --- planning
+    Mutant("ga-feasibility-first", "capaman_nlp/planning/ga.py",
+           "return v1 <= 0", "return v2 <= 0",
+           "an infeasible individual beats a feasible one (elitism, heuristic crossover)"),
+    Mutant("verify-stroke-dropped", "capaman_nlp/planning/verify.py",
+           'checks = [("alpha", v.alpha_rad, TOL["alpha"]), ("stroke", v.stroke_m, TOL["stroke"]),',
+           'checks = [("alpha", v.alpha_rad, TOL["alpha"]),',
+           "the stroke limit is never checked on the fine grid"),
+    Mutant("verify-time-upper-dropped", "capaman_nlp/planning/verify.py",
+           "time_s=float(max(tmin - travel_time, travel_time - tmax, 0.0)),",
+           "time_s=float(max(tmin - travel_time, 0.0)),",
+           "a travel time above limits.time passes verification"),
+    # --- transcription
+    Mutant("nlp-jerk-epigraph-one-sided", "capaman_nlp/transcription/nlp.py",
+           '"jerk": (2 * 3, n - 3, ca.vertcat(rowmajor(jerk - Jv), rowmajor(-jerk - Jv))),',
+           '"jerk": (2 * 3, n - 3, ca.vertcat(rowmajor(jerk - Jv), rowmajor(jerk - Jv))),',
+           "J bounds only positive jerks (J >= max jerk instead of max |jerk|)"),
+    Mutant("energy-positive-coeffs", "capaman_nlp/transcription/numbers.py",
+           'ENERGY_COEFFS = {"absolute": (1.0, 1.0), "positive": (1.0, 0.0), "signed": (1.0, -1.0)}',
+           'ENERGY_COEFFS = {"absolute": (1.0, 1.0), "positive": (0.0, 1.0), "signed": (1.0, -1.0)}',
+           "energy 'positive' integrates the braking work instead"),
+    Mutant("stroke-node-bounds-dropped", "capaman_nlp/transcription/numbers.py",
+           'lbg[groups.slice("stroke")], ubg[groups.slice("stroke")] = lo, hi',
+           'lbg[groups.slice("stroke")], ubg[groups.slice("stroke")] = -np.inf, np.inf',
+           "the NLP ignores geometry.stroke"),
+    # --- model
+    Mutant("dynamics-gravity-sign", "capaman_nlp/model/dynamics.py",
+           "return ca.mtimes(ca.jacobian(r, q).T, m * (acc + g * ca.DM(E3)))",
+           "return ca.mtimes(ca.jacobian(r, q).T, m * (acc - g * ca.DM(E3)))",
+           "gravity pulls upwards"),
+    Mutant("bspline-span-off-by-one", "capaman_nlp/model/bspline.py",
+           "span = t[off + k + degree + 1] - t[off + k + 1]",
+           "span = t[off + k + degree + 1] - t[off + k]",
+           "derivative map uses the wrong knot span"),
+    Mutant("kinematics-tilt-w2", "capaman_nlp/model/kinematics.py",
+           "w2 = (z[1] - z[2]) / (np.sqrt(3.0) * rp)",
+           "w2 = (z[1] - z[2]) / (np.sqrt(2.0) * rp)",
+           "wrong tilt component of the platform normal"),
+    Mutant("fine-grid-drops-end", "capaman_nlp/model/sampling.py",
+           "return np.append(t, travel_time) if travel_time - t[-1] > 1e-12 else t",
+           "return t",
+           "the verification grid misses t = Tt"),
+    # --- problem
+    Mutant("inertia-triangle-clause", "capaman_nlp/problem/schema.py",
+           "if ixx + iyy < izz or iyy + izz < ixx or izz + ixx < iyy:",
+           "if ixx + iyy < izz or iyy + izz < ixx:",
+           "one triangle inequality of the platform inertia is not checked"),
+    Mutant("interval-allows-lo-equal-hi", "capaman_nlp/problem/checks.py",
+           "if not lo < hi:", "if not lo <= hi:",
+           "an empty interval [x, x] is accepted"),
+    Mutant("control-points-minimum", "capaman_nlp/problem/sections.py",
+           'n = integer("trajectory.control_points", self.control_points, max(2 * m + 1, deg + 1),',
+           'n = integer("trajectory.control_points", self.control_points, max(2 * m + 1, deg),',
+           "degree + 1 control points are not required for degree > 3"),
+    Mutant("weights-all-zero", "capaman_nlp/problem/sections.py",
+           "if sum(w) <= 0.0:", "if sum(w) < 0.0:",
+           "objective.weights [0, 0, 0] is accepted"),
+    Mutant("file-rule-t0-upper", "capaman_nlp/problem/reader.py",
+           "if not tmin <= t0 <= tmax:", "if not tmin <= t0:",
+           "a problem file's T0 above limits.time is accepted"),
+    Mutant("number-low-bound-halved", "capaman_nlp/problem/checks.py",
+           "if low is not None and x < low:", "if low is not None and x < 0.5 * low:",
+           "lengths and masses down to half their physical minimum are accepted"),
+]
+
+
+@dataclass
+class Outcome:
+    """What became of one mutant."""
+
+    mutant: Mutant
+    line: int | None          # 1-based line number in the copy (None: not applicable)
+    result: str               # killed, survived, not applicable
+    time_s: float = 0.0
+    detail: str = ""
+
+
+def locate(tree: Path, m: Mutant) -> tuple[int | None, str]:
+    """(index of the one line of ``m.path`` whose stripped text is ``m.original``, reason)."""
+    path = tree / m.path
+    if not path.is_file():
+        return None, f"{m.path} does not exist"
+    hits = [i for i, line in enumerate(path.read_text().splitlines()) if line.strip() == m.original]
+    if len(hits) != 1:
+        return None, f"original line found {len(hits)} times"
+    return hits[0], ""
+
+
+def apply(tree: Path, m: Mutant, index: int) -> str:
+    """Write the mutant into ``tree``; return the file's original text (to restore)."""
+    path = tree / m.path
+    text = path.read_text()
+    lines = text.splitlines(keepends=True)
+    old = lines[index]
+    indent = old[:len(old) - len(old.lstrip())]
+    ending = old[len(old.rstrip("\r\n")):]
+    lines[index] = indent + m.replacement + ending
+    path.write_text("".join(lines))
+    return text
+
+
+def copy_repo(source: str, dest: Path, extra: list[str] | None = None) -> Path:
+    """A copy of the repository in ``dest``/repo: the working tree, or HEAD plus the
+    working-tree files ``extra`` (paths relative to the repository).
+    """
+    tree = dest / "repo"
+    if source == "worktree":
+        shutil.copytree(ROOT, tree, ignore=shutil.ignore_patterns(
+            ".venv", ".git", "results", "build", "__pycache__", ".pytest_cache", ".mypy_cache",
+            ".ruff_cache", "*.egg-info", "*.partial"))
+        return tree
+    tree.mkdir()
+    archive = subprocess.run(["git", "-C", str(ROOT), "archive", "HEAD"], check=True, capture_output=True)
+    subprocess.run(["tar", "-x", "-C", str(tree)], input=archive.stdout, check=True)
+    for rel in extra or []:
+        (tree / rel).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(ROOT / rel, tree / rel)
+    return tree
+
+
+def forget_bytecode(tree: Path, rel: str) -> None:
+    """Remove the cached byte code of one source file: a mutant and its original can have
+    the same size and time stamp (to the second), and Python would then run a stale .pyc.
+    """
+    src = tree / rel
+    for pyc in (src.parent / "__pycache__").glob(f"{src.stem}.*.pyc"):
+        pyc.unlink()
+
+
+def environment(tree: Path) -> dict[str, str]:
+    """The process environment with the copy first on the import path."""
+    env = dict(os.environ)
+    env["PYTHONPATH"] = str(tree)
+    env.pop("PYTEST_ADDOPTS", None)
+    return env
+
+
+def check_import(python: str, tree: Path, env: dict[str, str]) -> None:
+    """Raise unless ``import capaman_nlp`` in the copy imports the copy."""
+    r = subprocess.run([python, "-c", "import capaman_nlp; print(capaman_nlp.__file__)"],
+                       cwd=tree, env=env, capture_output=True, text=True, check=True)
+    where = Path(r.stdout.strip()).resolve()
+    if tree.resolve() not in where.parents:
+        raise RuntimeError(f"the copy imports capaman_nlp from {where}, not from {tree}")
+
+
+def run_tests(python: str, tree: Path, env: dict[str, str], tests: list[str],
+              log: Path | None = None) -> tuple[bool, float, str]:
+    """(passed, wall time [s], first failure or last line) of ``pytest -x -q`` in the copy;
+    pytest's whole output goes to ``log`` when given.
+    """
+    cmd = [python, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", *tests]
+    t = time.perf_counter()
+    try:
+        r = subprocess.run(cmd, cwd=tree, env=env, capture_output=True, text=True, timeout=TIMEOUT_S)
+    except subprocess.TimeoutExpired:
+        return False, time.perf_counter() - t, f"timeout after {TIMEOUT_S:.0f} s"
+    wall = time.perf_counter() - t
+    if log is not None:
+        log.parent.mkdir(parents=True, exist_ok=True)
+        log.write_text(r.stdout + r.stderr)
+    lines = r.stdout.strip().splitlines()
+    failed = [ln for ln in lines if ln.startswith(("FAILED", "ERROR"))]
+    detail = failed[0] if failed else (lines[-1] if lines else r.stderr.strip()[-200:])
+    return r.returncode == 0, wall, detail
+
+
+def table(outcomes: list[Outcome]) -> str:
+    """The report: one row per mutant, then the kill ratio."""
+    rows = [("mutant", "file:line", "result", "time [s]", "first failing test / note")]
+    for o in outcomes:
+        where = f"{o.mutant.path.removeprefix('capaman_nlp/')}:{o.line if o.line else '?'}"
+        rows.append((o.mutant.name, where, o.result, f"{o.time_s:.1f}" if o.line else "-", o.detail))
+    widths = [max(len(r[i]) for r in rows) for i in range(4)]
+    out = ["  ".join(c.ljust(w) for c, w in zip(r[:4], widths)) + "  " + r[4] for r in rows]
+    applicable = [o for o in outcomes if o.result != "not applicable"]
+    killed = sum(o.result == "killed" for o in applicable)
+    out.append(f"\nkilled {killed} of {len(applicable)} applicable mutants"
+               + (f" ({100.0 * killed / len(applicable):.0f} %)" if applicable else "")
+               + (f"; {len(outcomes) - len(applicable)} not applicable" if len(applicable) < len(outcomes) else ""))
+    return "\n".join(out)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--list", action="store_true", help="list the mutants and where they apply, run nothing")
+    ap.add_argument("--only", action="append", metavar="NAME", help="run only this mutant (repeatable)")
+    ap.add_argument("--tests", nargs="+", default=[], metavar="PATH",
+                    help="test paths or node ids for pytest (default: the whole default suite)")
+    ap.add_argument("--source", choices=("worktree", "head"), default="worktree",
+                    help="what to copy: the working tree (default) or HEAD (see --with)")
+    ap.add_argument("--with", dest="extra", action="append", default=[], metavar="PATH",
+                    help="with --source head: also copy this working-tree file (repeatable)")
+    ap.add_argument("--python", default=str(PYTHON if PYTHON.exists() else sys.executable),
+                    help="interpreter that runs the tests (default: the project's .venv)")
+    ap.add_argument("--keep", action="store_true", help="keep the temporary copy (its path is printed)")
+    ap.add_argument("--logs", type=Path, metavar="DIR", help="write pytest's output of each run to DIR/NAME.txt")
+    args = ap.parse_args(argv)
+    # A job started in the background (``cmd &``, nohup) inherits SIGINT ignored, and so
+    # would every process of the suite: its Ctrl-C test (test_hostile) would then wait
+    # for a solve that ignores the signal. Restored here, exec gives the tests the default.
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+
+    known = {m.name for m in MUTANTS}
+    unknown = [n for n in args.only or [] if n not in known]
+    if unknown:
+        ap.error(f"unknown mutant(s) {unknown}; known: {', '.join(sorted(known))}")
+    mutants = [m for m in MUTANTS if not args.only or m.name in args.only]
+    missing = [p for p in args.extra if not (ROOT / p).is_file()]
+    if missing or (args.extra and args.source != "head"):
+        ap.error(f"--with needs --source head and existing files (not found: {missing})")
+
+    if args.list:
+        for m in mutants:
+            index, why = locate(ROOT, m)
+            where = f"{m.path}:{index + 1}" if index is not None else f"{m.path}: not applicable ({why})"
+            print(f"{m.name:30s} {where}\n{'':30s} {m.why}")
+        return 0
+
+    tmp = Path(tempfile.mkdtemp(prefix="capaman-mutation-"))
+    try:
+        tree = copy_repo(args.source, tmp, args.extra)
+        env = environment(tree)
+        check_import(args.python, tree, env)
+        print(f"copy: {tree} ({args.source}); tests: {' '.join(args.tests) or 'default suite'}", flush=True)
+        logs = args.logs.resolve() if args.logs else None
+        ok, wall, detail = run_tests(args.python, tree, env, args.tests, logs / "unmutated.txt" if logs else None)
+        print(f"unmutated: {'passed' if ok else 'FAILED'} in {wall:.1f} s ({detail})", flush=True)
+        if not ok:
+            print("the suite must pass on the unmutated copy first", file=sys.stderr)
+            return 2
+        outcomes = []
+        for m in mutants:
+            index, why = locate(tree, m)
+            if index is None:
+                outcomes.append(Outcome(m, None, "not applicable", detail=why))
+                print(f"{m.name}: not applicable ({why})", flush=True)
+                continue
+            original = apply(tree, m, index)
+            forget_bytecode(tree, m.path)
+            try:
+                passed, wall, detail = run_tests(args.python, tree, env, args.tests,
+                                                 logs / f"{m.name}.txt" if logs else None)
+            finally:
+                (tree / m.path).write_text(original)
+                forget_bytecode(tree, m.path)
+            outcome = Outcome(m, index + 1, "survived" if passed else "killed", wall,
+                              "" if passed else detail)
+            outcomes.append(outcome)
+            print(f"{m.name}: {outcome.result} in {wall:.1f} s {outcome.detail}", flush=True)
+        print()
+        print(table(outcomes))
+        return 1 if any(o.result == "survived" for o in outcomes) else 0
+    finally:
+        if args.keep:
+            print(f"kept {tmp}")
+        else:
+            shutil.rmtree(tmp, ignore_errors=True)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
