@@ -15,7 +15,9 @@ from conftest import ROOT
 from capaman_nlp.transcription import build_nlp
 from capaman_nlp.transcription.compiled import compiled_node_function
 
-pytestmark = pytest.mark.skipif(compiled_node_function("complete") is None, reason="no C compiler here")
+# build now (a first run elsewhere builds in the background and stays interpreted)
+pytestmark = pytest.mark.skipif(compiled_node_function("complete", wait=True) is None
+                                or compiled_node_function("simplified", wait=True) is None, reason="no C compiler here")
 
 
 @pytest.mark.parametrize("model", ["simplified", "complete"])
@@ -93,3 +95,20 @@ def test_two_processes_warming_the_cache_at_once_both_succeed(tmp_path):
     assert [p.returncode for p in procs] == [0, 0], outs
     files = list((tmp_path / "cache").iterdir())
     assert len(files) == 1 and files[0].suffix == ".so"
+
+
+def test_a_cold_cache_runs_interpreted_and_builds_in_the_background(tmp_path):
+    import json
+    import time
+    env = dict(os.environ, CAPAMAN_NLP_CACHE=str(tmp_path / "cache"))
+    r = _run(["solve", "--start", "initial", "--no-plots", "--out", str(tmp_path / "a")], env, cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert "in the background" in r.stderr
+    assert json.loads((tmp_path / "a" / "solution.json").read_text())["solver"]["compiled"] is False
+    deadline = time.time() + 120
+    while time.time() < deadline and not list((tmp_path / "cache").glob("*.so")):
+        time.sleep(0.5)
+    assert list((tmp_path / "cache").glob("*.so"))
+    r = _run(["solve", "--start", "initial", "--no-plots", "--out", str(tmp_path / "a")], env, cwd=tmp_path)
+    assert r.returncode == 0 and "background" not in r.stderr
+    assert json.loads((tmp_path / "a" / "solution.json").read_text())["solver"]["compiled"] is True

@@ -168,10 +168,13 @@ def test_signals_end_with_one_line_and_no_leftovers(tmp_path, sig, code, word):
     out = tmp_path / "run"
     # a background job inherits SIGINT as ignored: give the child the default disposition back
     proc = subprocess.Popen([sys.executable, "-m", "capaman_nlp", "solve", "--problem", PROTO, "--out", str(out),
-                             "--ga-generations", "100000"], cwd=ROOT, stdout=subprocess.PIPE,
+                             "--ga-generations", "100000", "--progress"], cwd=ROOT, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True,
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.default_int_handler))
-    time.sleep(4.0)                              # inside the GA
+    first = proc.stderr.readline()               # the GA's first progress line: inside the GA now
+    assert first.startswith(("GA", "warning")), first
+    while not first.startswith("GA"):
+        first = proc.stderr.readline()
     proc.send_signal(sig)
     try:
         _, err = proc.communicate(timeout=60)
@@ -180,7 +183,8 @@ def test_signals_end_with_one_line_and_no_leftovers(tmp_path, sig, code, word):
         proc.communicate()
         raise
     assert proc.returncode == code, err
-    assert "Traceback" not in err and word in err and len(err.strip().splitlines()) <= 2
+    tail = [ln for ln in err.strip().splitlines() if not ln.startswith("GA")]   # progress lines aside
+    assert "Traceback" not in err and word in err and len(tail) <= 2
     assert list(tmp_path.iterdir()) == []
 
 

@@ -5,7 +5,8 @@ s [m], reach [-]) depends on the crank states and the machine only, so one compi
 library serves every trajectory size: the NLP chains it to the control points through
 the constant B-spline basis (in MX), and each node's Jacobian keeps the true sparsity.
 CasADi generates C for the function and its Jacobian (common subexpressions eliminated);
-the system C compiler builds a shared library, cached under ``$CAPAMAN_NLP_CACHE`` (default
+the system C compiler builds a shared library (in the background on a first run, which
+uses the interpreted graph meanwhile), cached under ``$CAPAMAN_NLP_CACHE`` (default
 ``~/.cache/capaman_nlp``) by a hash of the generated code and the CasADi version, written
 under a temporary name and renamed into place, so concurrent first runs (a sweep's workers)
 do not race. Without a compiler, or when compiling fails, the interpreted graph is used
@@ -19,9 +20,10 @@ import hashlib
 import os
 import shutil
 import subprocess
+import sys
 import tempfile
+import time
 import warnings
-from functools import cache
 from pathlib import Path
 
 import casadi as ca
@@ -91,25 +93,67 @@ def build_library(model: str) -> tuple[Path, bool]:
             raise OSError(f"{cc} failed: {r.stderr.strip()[-300:]}")
         os.replace(tmp, path)               # atomic: a concurrent builder's copy is identical
     finally:
-        for f in (src, tmp):
+        for f in (src, tmp, path.parent / f".{path.stem}.building"):
             f.unlink(missing_ok=True)
     return path, True
 
 
-@cache
-def compiled_node_function(model: str) -> ca.Function | None:
-    """The compiled per-node function (with its Jacobian) of ``model``, or None (with one
-    :class:`CompileWarning`) when compiling is off or impossible here.
+_LOADED: dict[str, ca.Function] = {}
+_WARNED: set[str] = set()
+
+
+def _notice(key: str, text: str) -> None:
+    if key not in _WARNED:
+        _WARNED.add(key)
+        warnings.warn(text, CompileWarning, stacklevel=3)
+
+
+def compiled_node_function(model: str, wait: bool = False) -> ca.Function | None:
+    """The compiled per-node function (with its Jacobian) of ``model``, or None.
+
+    With the library in the cache it is loaded at once. Without it, ``wait`` builds it
+    now (about 2 s: ``python -m capaman_nlp compile``, the tests); otherwise it is built in
+    a background process and this run uses the interpreted graph, so a first run on an
+    empty cache is no slower than an interpreted one. None, with one
+    :class:`CompileWarning`, when compiling is off or impossible here.
     """
+    if model in _LOADED:
+        return _LOADED[model]
     if os.environ.get("CAPAMAN_NLP_COMPILE", "1") == "0":
         return None
+    cc = os.environ.get("CC") or "cc"
     try:
-        path, _ = build_library(model)
-        return ca.external(node_y_function(model).name(), str(path))
+        path, _ = library_path(model)
+        if not path.is_file():
+            if shutil.which(cc) is None:
+                raise OSError(f"no C compiler ({cc!r} not found)")
+            if not wait:
+                _build_in_background(model, path)
+                return None
+            path, _ = build_library(model)
+        fun = ca.external(node_y_function(model).name(), str(path))
     except (OSError, RuntimeError) as exc:
-        warnings.warn(f"compiled derivatives unavailable ({exc}); using the interpreted graph",
-                      CompileWarning, stacklevel=2)
+        _notice(f"off-{model}", f"compiled derivatives unavailable ({exc}); using the interpreted graph")
         return None
+    _LOADED[model] = fun
+    return fun
+
+
+def _build_in_background(model: str, path: Path) -> None:
+    """Start ``python -m capaman_nlp compile --model MODEL`` detached, once per minute at most."""
+    stamp = path.parent / f".{path.stem}.building"
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        if stamp.exists() and time.time() - stamp.stat().st_mtime < 60:
+            return                              # another process is building it
+        stamp.write_text(str(os.getpid()))
+        subprocess.Popen([sys.executable, "-m", "capaman_nlp", "compile", "--model", model],
+                         stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                         start_new_session=True)
+    except OSError:
+        return
+    _notice(f"bg-{model}", f"compiling the {model} model's derivatives in the background (about 2 s, once); "
+            "this run uses the interpreted graph")
 
 
 def compiled_map(fun: ca.Function, n: int, A: list[ca.DM]) -> ca.Function:
