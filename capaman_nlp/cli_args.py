@@ -31,12 +31,15 @@ def _quiet(p: argparse.ArgumentParser, progress: bool = False) -> None:
                        help="show progress on stderr even when it is not a terminal (default: only on a terminal)")
 
 
+def _problem_model_out(p: argparse.ArgumentParser, out_default: str) -> None:
+    p.add_argument("--problem", default=DEFAULT_PROBLEM, help=PROBLEM_HELP)
+    p.add_argument("--model", choices=MODELS, default="complete", help="inverse-dynamics model (default: %(default)s)")
+    p.add_argument("--out", default=None, help=f"output folder (default: {out_default})")
+
+
 def _solve_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     sol = sub.add_parser("solve", help="plan the optimal trajectory (eq. 15) and write the results")
-    sol.add_argument("--problem", default=DEFAULT_PROBLEM, help=PROBLEM_HELP)
-    sol.add_argument("--model", choices=MODELS, default="complete",
-                     help="inverse-dynamics model (default: %(default)s)")
-    sol.add_argument("--out", default=None, help="output folder (default: results/<problem>-<model>/)")
+    _problem_model_out(sol, "results/<problem>-<model>/")
     sol.add_argument("--start", choices=STARTS, default="ga",
                      help="IPOPT's initial guess: the problem's initial trajectory, the GA's best "
                           "individual, or the --starts best distinct GA individuals (default: %(default)s)")
@@ -72,10 +75,7 @@ def _study_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> 
                     help="Dask: give up (exit 3) after this many seconds with no worker (default: %(default)s)")
     _quiet(sw, progress=True)
     se = sub.add_parser("sensitivity", help="binding limits and df*/dp of the optimum")
-    se.add_argument("--problem", default=DEFAULT_PROBLEM, help=PROBLEM_HELP)
-    se.add_argument("--model", choices=MODELS, default="complete",
-                    help="inverse-dynamics model (default: %(default)s)")
-    se.add_argument("--out", default=None, help="output folder (default: results/<problem>-<model>-sensitivity/)")
+    _problem_model_out(se, "results/<problem>-<model>-sensitivity/")
     se.add_argument("--start", choices=STARTS, default="ga",
                     help="IPOPT's initial guess, as for solve (default: %(default)s)")
     se.add_argument("--rng-seed", type=int, default=0, help="seed of the GA (default: %(default)s)")
