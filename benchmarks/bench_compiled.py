@@ -14,6 +14,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from pathlib import Path
 
 from common import ROOT, timed_process, write_section  # noqa: E402
 
@@ -62,11 +63,14 @@ def cold_cache() -> list[str]:
     with tempfile.TemporaryDirectory() as tmp:
         env = dict(os.environ, CAPAMAN_NLP_CACHE=tmp)
         out = []
-        for label in ("cold cache (compiles)", "warm cache"):
+        for label in ("cold cache (runs interpreted, builds the library in the background)", "warm cache (compiled)"):
             t = time.perf_counter()
             subprocess.run([sys.executable, "-m", "capaman_nlp", "solve", "--start", "initial", "--no-plots", "--quiet",
-                            "--out", f"{tmp}/run"], check=True, env=env, cwd=ROOT)
+                            "--out", f"{tmp}/run"], check=True, env=env, cwd=ROOT, stderr=subprocess.DEVNULL)
             out.append(f"| {label} | {time.perf_counter() - t:.2f} |")
+            deadline = time.time() + 60          # let the background build finish before the warm run
+            while time.time() < deadline and not list(Path(tmp).glob("*.so")):
+                time.sleep(0.2)
     return ["| solve --start initial --no-plots, whole process | wall [s] |", "| :-- | --: |", *out]
 
 
