@@ -88,7 +88,7 @@ def scaling(runs: int) -> list[str]:
     med = statistics.median
     pr = load_problem(ROOT / "problems" / "capaman_prototype.yaml")
     rows = []
-    for n in (6, 8, 10, 12, 16, 20):
+    for n in (7, 8, 10, 12, 16, 20):        # 7: the fewest with smooth ends
         for nps in ((2, 3, 5, 8, 12) if n == 8 else (5,)):
             q = pr.replace({"trajectory.control_points": n, "transcription.nodes_per_span": nps})
             b, s, it, f = [], [], [], None
