@@ -122,6 +122,8 @@ class SolverInfo:
     return_status: str
     build_time_s: float
     solve_time_s: float
+    #: wall time [s] of each stage: build, ga, ipopt (IPOPT itself), verification (1 kHz checks)
+    timings: dict[str, float] = field(default_factory=dict)
 
 
 @dataclass

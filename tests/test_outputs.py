@@ -125,3 +125,13 @@ def test_sweep_rows_give_the_table_csv_columns(tmp_path):
         table = list(csv.DictReader(fh))
     assert [list(r.to_row()) for r in rows] == [list(t) for t in table]
     assert rows[1].to_row()["masses.payload"] == 0.5 and float(table[1]["E [J]"]) == pytest.approx(rows[1]["E"])
+
+
+def test_solution_json_times_every_stage(tmp_path):
+    sol = solve(load_problem("capaman_prototype"), "complete", rng_seed=1)
+    t = sol.solver.timings
+    assert set(t) == {"build", "ga", "ipopt", "verification"} and min(t.values()) > 0
+    assert t["ipopt"] + t["verification"] <= sol.solver.solve_time_s * 1.01 + 1e-3
+    save_solution(sol, tmp_path / "run", plots=False)
+    assert set(json.loads((tmp_path / "run" / "solution.json").read_text())["solver"]["timings"]) == set(t)
+    assert load_solution(tmp_path / "run").solver.timings == pytest.approx(t)

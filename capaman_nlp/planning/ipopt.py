@@ -79,6 +79,7 @@ class Planner:
         self.solver = self._ipopt(self.nlp)
         self.fallback = fallback and hessian == "limited-memory"
         self._exact: tuple[NLP, Any] | None = None
+        self.clock: dict[str, float] = {"ipopt": 0.0, "verification": 0.0}
         self.build_time = time.perf_counter() - t0
 
     def _ipopt(self, nlp: NLP) -> Any:
@@ -120,6 +121,7 @@ class Planner:
         """
         problem = self.nlp.problem if problem is None else problem
         t_start = time.perf_counter()
+        self.clock = {"ipopt": 0.0, "verification": 0.0}
         run = self._run(self.nlp, self.solver, problem, guess, refine, jerk_max)
         fallback = None
         if self.fallback and run.status == Status.FAILED:
@@ -131,7 +133,8 @@ class Planner:
                          solve_time_s=time.perf_counter() - t_start, success=run.return_status in SUCCESS,
                          iterations=run.iterations, passes=run.passes, hessian=nlp.hessian,
                          fallback_from=fallback, nodes_per_span=len(nlp.nodes) // nlp.spline.spans,
-                         objective_nlp=float(r["f"]), compiled=nlp.compiled)
+                         objective_nlp=float(r["f"]), compiled=nlp.compiled,
+                         timings={"build": self.build_time, **self.clock})
         sol = self.solution(problem, run.control_points, run.travel_time, run.status, info, run.verification,
                             active_constraints(nlp, r, run.x, run.bounds, jerk_max))
         sol.kkt = KKTPoint(x=run.x, p=run.p, lam_x=np.array(r["lam_x"]).ravel(),
@@ -152,13 +155,18 @@ class Planner:
             else (np.asarray(guess[0], dtype=float), float(guess[1]))
         x0 = nlp.pack(cp0, T0, p, margin=START_MARGIN)
         passes = [] if passes is None else list(passes)
+        clock = self.clock
         for k in range(refine + 1):
+            t0 = time.perf_counter()
             r = solver(x0=x0, p=p, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+            clock["ipopt"] += time.perf_counter() - t0
             st = solver.stats()
             iters += int(st.get("iter_count", 0))
             x = np.array(r["x"]).ravel()
             cp, Tt = nlp.control_points(x, p), float(x[nlp.blocks.slice("Tt")][0])
+            t0 = time.perf_counter()
             ver = verify(problem, nlp.model, cp, Tt, float(nlp.funcs["metrics"](x, p)[1]))
+            clock["verification"] += time.perf_counter() - t0
             passes.append(IpoptPass(return_status=st["return_status"], iterations=int(st.get("iter_count", 0)),
                                     hessian=nlp.hessian, violated=list(ver.violated)))
             fixable = set(ver.violated) <= {"torque", "stroke", "velocity", "acceleration"}

@@ -56,7 +56,8 @@ def solve_with_planner(problem: Problem, model: str = "complete", options: Solve
     ga_info = GAInfo(name="ga", return_status="feasible" if res.feasible else "no_feasible_individual",
                      build_time_s=planner.build_time, solve_time_s=res.time_s, settings=settings,
                      rng_seed=opts.rng_seed, generations=opts.ga.generations, evaluations=res.evaluations,
-                     best_violation=res.violation, eval_time_s=res.eval_time_s)
+                     best_violation=res.violation, eval_time_s=res.eval_time_s,
+                     timings={"build": planner.build_time, "ga": res.time_s})
     ga_sol = _verified_ga_plan(planner, problem, adapter, res, ga_info)
     ga_time = planner.build_time + (time.perf_counter() - t0)
     ga_stage = ga_sol.stage("ga", ga_time, evaluations=res.evaluations, feasible=res.feasible)
@@ -87,6 +88,7 @@ def solve_with_planner(problem: Problem, model: str = "complete", options: Solve
     if ga_sol.ok and (not best.ok or best.optimal.f > ga_sol.optimal.f):
         kept = ga_sol
     kept.stages.extend([ga_stage, best.stage("ipopt", ipopt_time, start=opts.start, starts=len(zs))])
+    kept.solver.timings = {**kept.solver.timings, "ga": res.time_s}
     kept.ga = ga_record
     kept.kept = "ga" if kept is ga_sol else "ipopt"
     if opts.start == "multistart":
