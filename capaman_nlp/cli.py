@@ -181,7 +181,8 @@ def cmd_solve(args: argparse.Namespace) -> int:
     options = SolveOptions(start=args.start, solver=args.solver, starts=args.starts, ga=ga,
                            rng_seed=args.rng_seed, hessian=args.hessian, nodes_per_span=args.nodes_per_span)
     bar = Bar(ga.generations, "GA", "generation", options.uses_ga and wanted(args.quiet, args.progress))
-    options = options.replace(progress=ga_callback(bar))
+    if bar.enabled:
+        options = options.replace(progress=ga_callback(bar))
     worker = None
     if not args.no_plots:
         from .reports.figures import PlotWorker

@@ -135,3 +135,11 @@ def test_solution_json_times_every_stage(tmp_path):
     save_solution(sol, tmp_path / "run", plots=False)
     assert set(json.loads((tmp_path / "run" / "solution.json").read_text())["solver"]["timings"]) == set(t)
     assert load_solution(tmp_path / "run").solver.timings == pytest.approx(t)
+
+
+def test_quiet_prints_nothing_on_success(tmp_path):
+    import os
+    env = dict(os.environ, CAPAMAN_NLP_COMPILE="0")       # no cache notice either
+    r = subprocess.run([sys.executable, "-m", "capaman_nlp", "solve", "--no-plots", "--quiet", "--ga-generations", "5",
+                        "--out", str(tmp_path / "o")], capture_output=True, text=True, cwd=tmp_path, env=env)
+    assert r.returncode == 0 and r.stdout == "" and r.stderr == ""   # the GA once left a stray newline

@@ -52,8 +52,6 @@ class IpoptRun:
     status: Status
     passes: list[IpoptPass]
     iterations: int
-    lbg: np.ndarray
-    ubg: np.ndarray
     bounds: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]   # (lbx, ubx, lbg, ubg) of the last pass
 
 
@@ -181,7 +179,7 @@ class Planner:
             proven = ret in INFEASIBLE or ends_infeasible(problem)
             status = Status.INFEASIBLE if proven else Status.FAILED
         return IpoptRun(nlp=nlp, result=r, x=x, p=p, control_points=cp, travel_time=Tt, verification=ver,
-                        return_status=ret, status=status, passes=passes, iterations=iters, lbg=lbg, ubg=ubg,
+                        return_status=ret, status=status, passes=passes, iterations=iters,
                         bounds=(lbx, ubx, lbg, ubg))
 
     def solution(self, problem: Problem, control_points: np.ndarray, travel_time: float,

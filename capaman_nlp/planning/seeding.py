@@ -10,7 +10,6 @@ reachability constraints at the nodes, so "feasible" means what it means to IPOP
 from __future__ import annotations
 
 import os
-import sys
 from collections.abc import Callable
 
 import casadi as ca
@@ -76,18 +75,6 @@ class CapamanGA:
         return f.ravel(), viol.ravel()
 
 
-def terminal_progress(label: str = "GA") -> Progress | None:
-    """A live one-line progress report on a terminal (stderr), or None when not a TTY."""
-    if not sys.stderr.isatty():
-        return None
-
-    def report(gen: int, best: float, feasible: float, elapsed: float) -> None:
-        sys.stderr.write(f"\r{label}: generation {gen:4d}  best f {best:.5f}  feasible "
-                         f"{100 * feasible:5.1f} %  {elapsed:6.2f} s ")
-        sys.stderr.flush()
-    return report
-
-
 def run_ga(nlp: NLP, problem: Problem, settings: GASettings | None = None, seed: int = 0,
            progress: Progress | None = None) -> tuple[CapamanGA, GAResult]:
     """Run the GA on ``problem`` (with the NLP's structure); the initial trajectory is one
@@ -96,8 +83,6 @@ def run_ga(nlp: NLP, problem: Problem, settings: GASettings | None = None, seed:
     adapter = CapamanGA(nlp, problem)
     rng = np.random.default_rng(seed)
     result = GeneticAlgorithm(settings).run(adapter, rng, initial=adapter.z0[None, :], progress=progress)
-    if progress is not None:
-        sys.stderr.write("\n")
     return adapter, result
 
 

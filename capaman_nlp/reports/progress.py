@@ -33,6 +33,11 @@ class Bar:
         else:
             self._lines = {"total": total, "desc": desc, "unit": unit, "t0": time.monotonic(), "n": 0}
 
+    @property
+    def enabled(self) -> bool:
+        """Whether the bar shows anything."""
+        return self._bar is not None or self._lines is not None
+
     def update_to(self, done: int, **postfix: Any) -> None:
         """Move the bar to ``done`` steps (and show ``postfix`` values, e.g. best f)."""
         if self._bar is not None:
