@@ -16,7 +16,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from common import ROOT, timed_process, write_section  # noqa: E402
+from common import ROOT, median_time, timed_process, write_section  # noqa: E402
 
 from capaman_nlp import Planner, load_problem  # noqa: E402
 from capaman_nlp.transcription import build_nlp  # noqa: E402
@@ -32,12 +32,8 @@ def solve_times(problem, model: str, compiled: bool, runs: int) -> tuple[float, 
         pl.nlp = build_nlp(problem, model, hessian="limited-memory", compiled=False)
         pl.solver = pl._ipopt(pl.nlp)
     build = time.perf_counter() - t
-    times, sol = [], None
-    for _ in range(runs):
-        t = time.perf_counter()
-        sol = pl.solve()
-        times.append(time.perf_counter() - t)
-    return build, statistics.median(times), sol.solver.iterations, sol.optimal.f
+    t_med, sol = median_time(pl.solve, runs)
+    return build, t_med, sol.solver.iterations, sol.optimal.f
 
 
 def scaling(runs: int) -> list[str]:

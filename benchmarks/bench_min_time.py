@@ -14,11 +14,10 @@ writes the "Minimum time" section of ``results/benchmarks.md`` (the rest of the 
 from __future__ import annotations
 
 import argparse
-import statistics
 import time
 
 import numpy as np
-from common import ROOT, write_section  # noqa: E402
+from common import ROOT, median_time, write_section  # noqa: E402
 
 from capaman_nlp import actuator_torques, load_problem, solve  # noqa: E402
 from capaman_nlp.model.bspline import ClampedBSpline  # noqa: E402
@@ -72,13 +71,9 @@ def kinematic_rows(runs: int) -> list[str]:
             "| :-- | --: | --: | --: | --: |", f"| Ruckig (time-optimal, exact) | - | {T_r:.5f} | 1.0000 | {t_r:.2e} |"]
     for n in (12, 20, 30):
         p = base.replace({"trajectory.control_points": n})
-        times, sol = [], None
-        for _ in range(runs):
-            t = time.perf_counter()
-            sol = solve(p, "complete", start="initial")
-            times.append(time.perf_counter() - t)
+        t_med, sol = median_time(lambda: solve(p, "complete", start="initial"), runs)  # noqa: B023
         rows.append(f"| capaman_nlp, weights (0, 1, 0) | {n} | {sol.travel_time:.5f} | {sol.travel_time / T_r:.4f} | "
-                    f"{statistics.median(times):.3f} ({sol.status}) |")
+                    f"{t_med:.3f} ({sol.status}) |")
     return rows
 
 
@@ -86,14 +81,10 @@ def torque_rows(runs: int) -> list[str]:
     base = load_problem(ROOT / "problems" / "min_time.yaml").replace(
         {"limits.velocity": None, "limits.acceleration": None, "limits.jerk": None,
          "limits.torque": [-TAU, TAU], "trajectory.boundary": "velocity", "trajectory.control_points": 12})
-    times, sol = [], None
-    for _ in range(runs):
-        t = time.perf_counter()
-        sol = solve(base, "complete", start="initial")
-        times.append(time.perf_counter() - t)
+    t_med, sol = median_time(lambda: solve(base, "complete", start="initial"), runs)
     rows = ["| planner | path | Tt [s] | time [s] |", "| :-- | :-- | --: | --: |",
             f"| capaman_nlp, weights (0, 1, 0), v = 0 ends, n = 12 | optimised | {sol.travel_time:.5f} | "
-            f"{statistics.median(times):.3f} ({sol.status}) |"]
+            f"{t_med:.3f} ({sol.status}) |"]
     for label, cp in (("capaman_nlp's path", sol.control_points), ("straight initial path", base.initial_control_points_rad)):
         try:
             T, t = toppra_duration(base, "complete", cp)

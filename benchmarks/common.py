@@ -3,16 +3,21 @@ cases, and timing a whole process.
 """
 from __future__ import annotations
 
+import statistics
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
+from typing import TypeVar
 
 ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 from capaman_nlp.apps.paper import CASES  # noqa: E402,F401  (re-exported)
+
+T = TypeVar("T")
 
 
 def timed_process(cmd: list[str], ok_codes: tuple[int, ...] = (0, 3)) -> tuple[float, str]:
@@ -23,6 +28,16 @@ def timed_process(cmd: list[str], ok_codes: tuple[int, ...] = (0, 3)) -> tuple[f
     if r.returncode not in ok_codes:
         raise RuntimeError(f"{cmd} exited {r.returncode}: {r.stderr[-500:]}")
     return wall, r.stdout
+
+
+def median_time(fn: Callable[[], T], runs: int) -> tuple[float, T]:
+    """(median wall time [s] of ``runs`` calls of ``fn``, the last call's result)."""
+    times, out = [], None
+    for _ in range(max(runs, 1)):
+        t = time.perf_counter()
+        out = fn()
+        times.append(time.perf_counter() - t)
+    return statistics.median(times), out  # type: ignore[return-value]
 
 
 def write_section(path: Path, name: str, text: str) -> None:
