@@ -38,6 +38,29 @@ def base_dict(**over) -> dict:
     return d
 
 
+def set_key(d: dict, dotted: str, value, create: bool = False) -> dict:
+    """Set ``d[a][b][i] = value`` for ``dotted = "a.b.i"`` (``create``: missing dicts made); returns d."""
+    parts = dotted.split(".")
+    node = d
+    for p in parts[:-1]:
+        node = node[int(p)] if isinstance(node, list) else (node.setdefault(p, {}) if create else node[p])
+    if isinstance(node, list):
+        node[int(parts[-1])] = value
+    else:
+        node[parts[-1]] = value
+    return d
+
+
+def del_key(d: dict, dotted: str) -> dict:
+    """Delete ``d[a][b]`` for ``dotted = "a.b"``; returns d."""
+    parts = dotted.split(".")
+    node = d
+    for p in parts[:-1]:
+        node = node[p]
+    del node[parts[-1]]
+    return d
+
+
 def random_machine(seed: int):
     """A machine unlike the paper's two (other sizes, unequal r_p / r_b, heavy legs),
     with a start and end pose drawn until reachable and within its stroke.

@@ -10,7 +10,7 @@ import copy
 import numpy as np
 import pytest
 import yaml
-from conftest import base_dict
+from conftest import base_dict, del_key, set_key
 
 from capaman_nlp import ProblemError, UnreachablePoseError, load_problem, problem_from_dict, solve
 from capaman_nlp.model.sampling import energy, fine_grid, max_jerk, sample
@@ -219,25 +219,14 @@ def _with(changes: dict) -> dict:
     """A valid problem dict (conftest.base_dict) with dotted keys set (dicts made as needed)."""
     d = copy.deepcopy(base_dict())
     for dotted, value in changes.items():
-        parts = dotted.split(".")
-        node = d
-        for p in parts[:-1]:
-            node = node[int(p)] if isinstance(node, list) else node.setdefault(p, {})
-        if isinstance(node, list):
-            node[int(parts[-1])] = value
-        else:
-            node[parts[-1]] = value
+        set_key(d, dotted, value, create=True)
     return d
 
 
 def _without(*dotted: str) -> dict:
     d = copy.deepcopy(base_dict())
     for k in dotted:
-        parts = k.split(".")
-        node = d
-        for p in parts[:-1]:
-            node = node[p]
-        del node[parts[-1]]
+        del_key(d, k)
     return d
 
 

@@ -113,7 +113,7 @@ def test_study_names_with_paths_are_refused(tmp_path):
     study.write_text(f"name: ../escape\nproblem: {PROTO}\nvary:\n  masses.payload: [0.0]\n")
     r = cli("sweep", str(study), cwd=tmp_path)
     one_line_error(r, "study.name")
-    assert sorted(p.name for p in tmp_path.parent.iterdir() if p.name == "escape") == []
+    assert not (tmp_path / "escape").exists() and not (tmp_path / "results").exists()   # results/../escape
 
 
 def test_replacing_a_previous_result_is_allowed_and_atomic(tmp_path):

@@ -7,7 +7,7 @@ import sys
 
 import numpy as np
 import pytest
-from conftest import PROBLEMS, ROOT, base_dict
+from conftest import PROBLEMS, ROOT, base_dict, del_key, set_key
 
 from capaman_nlp import ProblemError, UnreachablePoseError, load_problem, problem_from_dict
 
@@ -55,26 +55,7 @@ def test_round_trip_and_replace(proto):
     assert e.value.key == "masses.nothing"
 
 
-def _set(d, dotted, value):
-    parts = dotted.split(".")
-    node = d
-    for p in parts[:-1]:
-        node = node[int(p)] if isinstance(node, list) else node[p]
-    last = parts[-1]
-    if isinstance(node, list):
-        node[int(last)] = value
-    else:
-        node[last] = value
-    return d
-
-
-def _del(d, dotted):
-    parts = dotted.split(".")
-    node = d
-    for p in parts[:-1]:
-        node = node[p]
-    del node[parts[-1]]
-    return d
+_set, _del = set_key, del_key
 
 
 CASES = [  # (change, expected key)
