@@ -42,6 +42,10 @@ class ProblemError(CapamanError, ValueError):
         self.reason = reason
         super().__init__(f"{key} = {quote(value)}: {reason}")
 
+    def __reduce__(self) -> tuple[Any, ...]:
+        # rebuilt from (key, value, reason), so it crosses process boundaries (sweep workers)
+        return (type(self), (self.key, self.value, self.reason))
+
 
 class OutputError(ProblemError):
     """An output folder that may not be written (it would destroy something else).
@@ -63,4 +67,8 @@ class SolverError(CapamanError, RuntimeError):
 
     def __init__(self, status: str, message: str) -> None:
         self.status = status
+        self.message = message
         super().__init__(f"{status}: {message}")
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        return (type(self), (self.status, self.message))
