@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from .actuators import actuator_parameters_of, motor_quantities, supply_power
 from .bspline import ClampedBSpline, evaluate
 from .dynamics import actuator_torques
 from .kinematics import pose_function
@@ -21,7 +22,9 @@ from .machine import parameters_of
 DENSE = 32            # sub-intervals per knot span for the accurate energy (~1e-6 rel.)
 DENSE_NODES = 6       # Gauss-Legendre nodes per sub-interval
 RATE = 1000.0         # Hz, default verification and output grid
-ENERGY_MODES = ("absolute", "positive", "signed")
+#: absolute / positive / signed: of the crank torques' mechanical power tau alpha';
+#: electrical: of the supply power of the motors (:mod:`.actuators`).
+ENERGY_MODES = ("absolute", "positive", "signed", "electrical")
 
 
 @dataclass(frozen=True)
@@ -33,6 +36,8 @@ class Samples:
         1st-3rd time derivatives [rad/s, rad/s^2, rad/s^3]. tau: actuator torques [N m].
         power: tau_i alpha_i' [W]. P: platform centre [m] (x, y, z rows). s: slider
         strokes [m]. reach: (2, N) existence margins of the pose (> 0 where it exists).
+        actuators: (3, 8) motor parameters or None; motor: with them, the
+        :func:`~capaman_nlp.model.actuators.motor_quantities` (exact Coulomb sign), each (3, N).
     """
 
     t: np.ndarray
@@ -45,23 +50,29 @@ class Samples:
     P: np.ndarray
     s: np.ndarray
     reach: np.ndarray
+    actuators: np.ndarray | None = None
+    motor: dict[str, np.ndarray] | None = None
 
 
 def sample(machine: Any, model: str, control_points: np.ndarray, travel_time: float,
-           t: np.ndarray, degree: int = 3) -> Samples:
+           t: np.ndarray, degree: int = 3, actuators: np.ndarray | None = None) -> Samples:
     """States, torques, power, platform centre and strokes at times ``t`` [s].
 
     Args:
         machine: a problem or its (13,) parameter vector; model: ``simplified`` or
         ``complete``; control_points: (3, n) [rad]; travel_time: Tt [s]; t: (N,) in
-        [0, Tt]; degree: of the clamped B-spline.
+        [0, Tt]; degree: of the clamped B-spline; actuators: (3, 8) motor parameters
+        (default: the machine's ``actuator_parameters``, if any).
     """
     spline = ClampedBSpline(np.asarray(control_points).shape[1], degree)
     a, da, dda, jerk = evaluate(spline, control_points, travel_time, t)
     tau = actuator_torques(machine, a, da, dda, model)
     P, _, s, reach = pose_function()(a, parameters_of(machine))
+    act = actuator_parameters_of(machine) if actuators is None else np.asarray(actuators, dtype=float)
+    motor = None if act is None else motor_quantities(act, tau, da, dda, exact=True)
     return Samples(t=np.asarray(t, dtype=float), alpha=a, dalpha=da, ddalpha=dda, jerk=jerk,
-                   tau=tau, power=tau * da, P=np.array(P), s=np.array(s), reach=np.array(reach))
+                   tau=tau, power=tau * da, P=np.array(P), s=np.array(s), reach=np.array(reach),
+                   actuators=act, motor=motor)
 
 
 def fine_grid(travel_time: float, rate: float = RATE) -> np.ndarray:
@@ -79,21 +90,36 @@ def uniform_grid(travel_time: float, rate: float) -> tuple[np.ndarray, float]:
 
 
 def work_integrand(power: np.ndarray, mode: str) -> np.ndarray:
-    """The integrand of E for an energy mode: |p| (absolute), max(p, 0) (positive) or p (signed) [W]."""
+    """The integrand of E for a mechanical energy mode: |p| (absolute), max(p, 0)
+    (positive) or p (signed) [W].
+    """
     return {"absolute": np.abs(power), "positive": np.maximum(power, 0.0), "signed": power}[mode]
 
 
+def energy_integrand(S: Samples, mode: str) -> np.ndarray:
+    """(3, N) integrand of E [W]: :func:`work_integrand` of the crank power, or for
+    ``electrical`` the supply power max(P, 0) + eta min(P, 0) of the motors.
+    """
+    if mode != "electrical":
+        return work_integrand(S.power, mode)
+    if S.motor is None or S.actuators is None:
+        raise ValueError("the electrical energy needs an actuator model")
+    return supply_power(S.actuators, S.motor["power"])
+
+
 def energy(machine: Any, model: str, control_points: np.ndarray, travel_time: float,
-           mode: str, degree: int = 3) -> float:
-    """Accurate E [J]: the absolute, positive or signed actuator work of a trajectory."""
+           mode: str, degree: int = 3, actuators: np.ndarray | None = None) -> float:
+    """Accurate E [J]: the absolute, positive or signed actuator work of a trajectory, or
+    the electrical energy from the supply (``electrical``; Coulomb friction exact).
+    """
     spline = ClampedBSpline(np.asarray(control_points).shape[1], degree)
     x, w = np.polynomial.legendre.leggauss(DENSE_NODES)
     edges = np.linspace(0.0, 1.0, spline.spans * DENSE + 1)
     h = np.diff(edges)
     u = (edges[:-1, None] + h[:, None] * (x + 1) / 2).ravel()
     wu = (h[:, None] * w / 2).ravel()
-    p = sample(machine, model, control_points, travel_time, u * travel_time, degree).power
-    return float(travel_time * np.sum(work_integrand(p, mode).sum(axis=0) * wu))
+    S = sample(machine, model, control_points, travel_time, u * travel_time, degree, actuators)
+    return float(travel_time * np.sum(energy_integrand(S, mode).sum(axis=0) * wu))
 
 
 def max_jerk(control_points: np.ndarray, travel_time: float, degree: int = 3) -> float:
