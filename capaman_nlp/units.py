@@ -10,6 +10,7 @@ QUANTITY_UNITS: dict[str, str] = {
     "f": "-", "E": "J", "Tt": "s", "J": "rad/s^3", "t": "s",
     "alpha": "rad", "dalpha": "rad/s", "ddalpha": "rad/s^2", "jerk": "rad/s^3",
     "tau": "N m", "power": "W", "P": "m", "s": "m",
+    "tau_m": "N m", "I": "A", "U": "V", "P_el": "W",
 }
 
 #: Unit of each problem key (longest matching dotted prefix wins), as in problem files.
@@ -18,6 +19,10 @@ KEY_UNITS: dict[str, str] = {
     "objective": "1", "limits.time": "s", "limits.alpha_deg": "deg", "limits.torque": "N m",
     "trajectory.initial_time": "s", "trajectory.start_deg": "deg", "trajectory.end_deg": "deg",
     "epsilon.jerk": "rad/s^3", "epsilon.time": "s",
+    "actuators.gear_ratio": "1", "actuators.rotor_inertia": "kg m^2", "actuators.viscous": "N m s/rad",
+    "actuators.coulomb": "N m", "actuators.torque_constant": "N m/A", "actuators.resistance": "Ohm",
+    "actuators.regeneration": "1", "actuators.coulomb_smoothing": "rad/s", "actuators.limits.current": "A",
+    "actuators.limits.voltage": "V", "actuators.limits.motor_torque": "N m",
 }
 
 
@@ -41,6 +46,10 @@ KEY_NAMES: dict[str, str] = {
     "limits.time.1": "upper time limit", "objective.weights.0": "weight K1 (energy)",
     "objective.weights.1": "weight K2 (time)", "objective.weights.2": "weight K3 (jerk)",
     "epsilon.jerk": "jerk bound", "epsilon.time": "time bound", "trajectory.initial_time": "T0",
+    "actuators.gear_ratio": "gear ratio", "actuators.rotor_inertia": "rotor inertia",
+    "actuators.viscous": "viscous friction", "actuators.coulomb": "Coulomb friction",
+    "actuators.torque_constant": "torque constant", "actuators.resistance": "winding resistance",
+    "actuators.regeneration": "regeneration efficiency",
 }
 
 

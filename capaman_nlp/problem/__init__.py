@@ -1,4 +1,5 @@
 """The problem layer: validated problem data, YAML reading and the pose checks."""
+from .actuators import Actuators
 from .poses import pose_check
 from .reader import find_problem, installed_problems, load_problem
 from .schema import (
@@ -13,5 +14,5 @@ from .schema import (
                      problem_from_dict,
 )
 
-__all__ = ["Geometry", "Limits", "Masses", "Objective", "Problem", "TrajectorySpec", "Transcription",
+__all__ = ["Actuators", "Geometry", "Limits", "Masses", "Objective", "Problem", "TrajectorySpec", "Transcription",
            "find_problem", "installed_problems", "load_problem", "pose_check", "plate_inertia", "problem_from_dict"]

@@ -17,6 +17,7 @@ import numpy as np
 
 from ..exceptions import ProblemError
 from ..model.machine import plate_inertia
+from .actuators import Actuators, actuators_from_dict
 from .checks import file_name, mapping, number, set_dotted, vector
 from .poses import pose_check
 from .sections import MAX_GRAVITY, MAX_LENGTH, MAX_MASS, Geometry, Limits, Masses, Objective, TrajectorySpec, Transcription
@@ -35,6 +36,7 @@ class Problem:
     platform_inertia: tuple[float, float, float] | None = None   # kg m^2, MP frame
     gravity: float = 9.81
     transcription: Transcription = field(default_factory=Transcription)
+    actuators: Actuators | None = None                             # geared DC motors, optional
 
     def __post_init__(self) -> None:
         file_name("name", self.name)
@@ -51,6 +53,8 @@ class Problem:
         object.__setattr__(self, "platform_inertia", inertia)
         object.__setattr__(self, "gravity", number("gravity", self.gravity, nonneg=True, high=MAX_GRAVITY,
                                                    unit="m/s^2"))
+        if self.objective.energy == "electrical" and self.actuators is None:
+            raise ProblemError("objective.energy", "electrical", "needs an actuators section (the motor model)")
         self._check_poses()
 
     def _check_poses(self) -> None:
@@ -117,6 +121,15 @@ class Problem:
         return np.full(3, np.inf) if v is None else np.array(v, dtype=float)
 
     @property
+    def actuator_parameters(self) -> np.ndarray | None:
+        """(3, 8) motor parameters (``model.actuators.ACTUATOR_NAMES``), or None without motors."""
+        return None if self.actuators is None else self.actuators.parameters
+
+    def motor_limits(self, kind: str) -> np.ndarray:
+        """(3,) bound on |current| [A], |voltage| [V] or |motor_torque| [N m]; inf where none."""
+        return np.full(3, np.inf) if self.actuators is None else self.actuators.limit(kind)
+
+    @property
     def torque_limits(self) -> np.ndarray:
         """(3, 2) torque limits [N m]; +-inf where the problem sets none."""
         if self.limits.torque is None:
@@ -141,6 +154,10 @@ class Problem:
                 del d["limits"][k]
         if d["objective"]["reference"] is None:
             del d["objective"]["reference"]
+        if d["actuators"] is None:
+            del d["actuators"]
+        elif d["actuators"]["limits"] is None:
+            del d["actuators"]["limits"]
         if d["trajectory"]["initial_control_points_deg"] is None:
             del d["trajectory"]["initial_control_points_deg"]
         return d
@@ -164,7 +181,7 @@ class Problem:
 
 
 _TOP = ("name", "geometry", "masses", "platform_inertia", "gravity", "trajectory",
-        "limits", "objective", "transcription")
+        "limits", "objective", "transcription", "actuators")
 _REQUIRED = ("name", "geometry", "masses", "trajectory", "limits", "objective")
 
 
@@ -188,6 +205,8 @@ def problem_from_dict(data: Any) -> Problem:
     }
     if d.get("transcription") is not None:
         kwargs["transcription"] = _section(Transcription, "transcription", d["transcription"], ())
+    if d.get("actuators") is not None:
+        kwargs["actuators"] = actuators_from_dict(d["actuators"])
     if d.get("platform_inertia") is not None:
         kwargs["platform_inertia"] = d["platform_inertia"]
     if d.get("gravity") is not None:
