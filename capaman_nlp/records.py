@@ -79,6 +79,12 @@ class Verification:
     end_steps: dict[str, list[float]] = field(default_factory=dict)
     violated: list[str] = field(default_factory=list)
     worst: dict[str, list[float]] = field(default_factory=dict)
+    #: with motors: largest excess over actuators.limits (current_A, voltage_V,
+    #: motor_torque_Nm) and where the electrical energy goes [J] (model.actuators.EnergySplit)
+    motors: dict[str, float] = field(default_factory=dict)
+    energy_split: dict[str, float] | None = None
+    #: with motors: the largest |I| [A], |U| [V], |tau_m| [N m] over legs and grid
+    motor_peaks: dict[str, float] = field(default_factory=dict)
 
     @property
     def ok(self) -> bool:

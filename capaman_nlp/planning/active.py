@@ -22,7 +22,13 @@ SLACK_TOL = 1e-6      # scaled distance to the bound within which a constraint i
 _GROUPS = {"torque": ("limits.torque", "torque", "1/(N m)", True), "stroke": ("geometry.stroke", "stroke", "1/m", False),
            "reach": ("reach", "reach", "1", False), "velocity": ("limits.velocity", "velocity", "1/(rad/s)", True),
            "acceleration": ("limits.acceleration", "acceleration", "1/(rad/s^2)", True),
-           "jerk_limit": ("limits.jerk", "jerk", "1/(rad/s^3)", True)}
+           "jerk_limit": ("limits.jerk", "jerk", "1/(rad/s^3)", True),
+           "current": ("actuators.limits.current", "current", "1/A", True),
+           "voltage": ("actuators.limits.voltage", "voltage", "1/V", True),
+           "motor_torque": ("actuators.limits.motor_torque", "motor_torque", "1/(N m)", True)}
+#: Groups bounded by one magnitude, -limit <= g <= limit: relaxing the limit lowers f* on
+#: either side, so df*/d(limit) = -|multiplier| / scale.
+_MAGNITUDES = ("velocity", "acceleration", "jerk_limit", "current", "voltage", "motor_torque")
 
 
 def _side(lam: float) -> str:
@@ -72,6 +78,8 @@ def active_constraints(nlp: NLP, r: dict[str, Any], x: np.ndarray, bounds: tuple
     Tt = float(x[b.slice("Tt")][0])
     timed: list[tuple[float, ActiveConstraint]] = []
     for group, (key, kind, unit, per_leg) in _GROUPS.items():
+        if group not in nlp.groups.entries:        # the motor groups exist only with actuators
+            continue
         gs = nlp.groups.slice(group)
         rows, cols = nlp.groups.entries[group][1]
         scale = nlp.scales.get(group, 1.0)
@@ -86,6 +94,7 @@ def active_constraints(nlp: NLP, r: dict[str, Any], x: np.ndarray, bounds: tuple
             t = (nlp.spline.breakpoints[j] if group == "jerk_limit" else nlp.points[j]) * Tt
             where = f"span {j + 1}" if group == "jerk_limit" else f"t = {t:.4f} s"
             timed.append((t, ActiveConstraint(name=name, kind=kind, leg=i + 1, side=_side(lam), where=where,
-                                              multiplier=lam, df_dlimit=-lam / scale, unit=unit)))
+                                              multiplier=lam, unit=unit,
+                                              df_dlimit=-(abs(lam) if group in _MAGNITUDES else lam) / scale)))
     out += [c for _, c in sorted(timed, key=lambda tc: tc[0])]
     return out

@@ -27,7 +27,7 @@ from ..problem import Problem
 from ..records import ActiveConstraint, IpoptInfo, IpoptPass, KKTPoint, Solution, SolverInfo, Status, Verification
 from ..transcription import NLP, build_nlp, parameter_values
 from .active import active_constraints
-from .verify import verify
+from .verify import UNIT_SUFFIX, verify
 
 SUCCESS = {"Solve_Succeeded": Status.OPTIMAL, "Solved_To_Acceptable_Level": Status.ACCEPTABLE}
 #: IPOPT's own certificate: it converged to a (local) minimiser of the infeasibility. Every
@@ -167,7 +167,7 @@ class Planner:
             clock["verification"] += time.perf_counter() - t0
             passes.append(IpoptPass(return_status=st["return_status"], iterations=int(st.get("iter_count", 0)),
                                     hessian=nlp.hessian, violated=list(ver.violated)))
-            fixable = set(ver.violated) <= {"torque", "stroke", "velocity", "acceleration"}
+            fixable = set(ver.violated) <= {"torque", "stroke", "velocity", "acceleration", *UNIT_SUFFIX}
             if st["return_status"] not in SUCCESS or ver.ok or not fixable or k == refine:
                 break
             _tighten(nlp, ver, lbg, ubg)
@@ -238,12 +238,15 @@ class SignedEnergyWarning(UserWarning):
 
 
 def _tighten(nlp: NLP, ver: Verification, lbg: np.ndarray, ubg: np.ndarray) -> None:
-    """Shrink the node bounds of the legs whose torque/stroke left its limit between nodes."""
+    """Shrink the node bounds of the legs whose torque, stroke, rate, acceleration or motor
+    quantity left its limit between nodes.
+    """
     g = nlp.groups
     for group, key, scale in (("torque", "torque_Nm", nlp.scales["torque"]),
                               ("stroke", "stroke_m", nlp.scales["stroke"]),
                               ("velocity", "velocity_rad_s", nlp.scales["velocity"]),
-                              ("acceleration", "acceleration_rad_s2", nlp.scales["acceleration"])):
+                              ("acceleration", "acceleration_rad_s2", nlp.scales["acceleration"]),
+                              *[(k, f"{k}_{u}", nlp.scales[k]) for k, u in UNIT_SUFFIX.items() if k in g.entries]):
         excess = np.asarray(ver.worst[key]) / scale
         sl = g.slice(group)
         N = g.entries[group][1][1]

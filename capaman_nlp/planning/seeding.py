@@ -35,7 +35,7 @@ class CapamanGA:
         b, g = nlp.blocks, nlp.groups
         self.lower = np.append(lbx[b.slice("cp")], lbx[b.slice("Tt")])
         self.upper = np.append(ubx[b.slice("cp")], ubx[b.slice("Tt")])
-        rows = slice(g.slice("torque").start, g.slice("jerk_limit").stop)   # the "path" rows of terms
+        rows = slice(g.slice("torque").start, g.size)   # the "path" rows of terms: torque to the end
         self.lbg, self.ubg = lbg[rows], ubg[rows]
         _, _, _, _, E0, J0 = (float(v) for v in nlp.funcs["metrics"](x0, p))
         self.E0, self.J0 = E0, J0

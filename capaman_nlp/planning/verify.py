@@ -7,17 +7,21 @@ against the NLP's quadrature, and the grid's jerk against the reported J.
 """
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
+from ..model.actuators import energy_split
 from ..model.bspline import ClampedBSpline
 from ..model.dynamics import actuator_torques
-from ..model.sampling import RATE, fine_grid, max_jerk, sample, work_integrand
+from ..model.sampling import RATE, Samples, energy_integrand, fine_grid, max_jerk, sample
 from ..problem import Problem
 from ..records import Verification
 
 #: Tolerances of the verification (SI units).
 TOL = {"alpha": 1e-9, "stroke": 1e-7, "torque_rel": 1e-6, "end": 1e-9, "rest": 1e-9,
        "time": 1e-9, "reach": 0.0, "energy_rel": 0.01, "kinematic_rel": 1e-6}
+UNIT_SUFFIX = {"current": "A", "voltage": "V", "motor_torque": "Nm"}
 
 
 def _finite_max(problem: Problem, kind: str) -> float:
@@ -29,6 +33,42 @@ def _finite_max(problem: Problem, kind: str) -> float:
 def _excess(v: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     """(3,) largest amount by which each row of v leaves [lo, hi] (0 inside)."""
     return np.maximum(np.max(v - hi[:, None], axis=1), np.max(lo[:, None] - v, axis=1)).clip(min=0)
+
+
+def _motors(problem: Problem, S: Samples) -> tuple[dict[str, np.ndarray], list[tuple[str, float, float]]]:
+    """Per-leg excesses of |I| [A], |U| [V], |tau_m| [N m] over the motor limits (exact
+    Coulomb sign) and their checks (relative tolerance like the torques).
+    """
+    if S.motor is None:
+        return {}, []
+    excess, checks = {}, []
+    for kind in ("current", "voltage", "motor_torque"):
+        lim = problem.motor_limits(kind)
+        excess[kind] = _excess(np.abs(S.motor[kind]), np.zeros(3), lim)
+        finite = lim[np.isfinite(lim)]
+        checks.append((kind, float(excess[kind].max()), TOL["torque_rel"] * (finite.max() if finite.size else 1.0)))
+    return excess, checks
+
+
+def _motor_record(S: Samples, excess: dict[str, np.ndarray]) -> dict[str, Any]:
+    """The motor fields of :class:`~capaman_nlp.records.Verification` (empty without motors)."""
+    if S.motor is None or S.actuators is None:
+        return {}
+    return {"motors": {f"{k}_{UNIT_SUFFIX[k]}": float(v.max()) for k, v in excess.items()},
+            "energy_split": energy_split(S.actuators, S.motor, S.t).to_dict(),
+            "motor_peaks": {f"{k}_{UNIT_SUFFIX[k]}": float(np.abs(S.motor[k]).max()) for k in UNIT_SUFFIX}}
+
+
+def _kinematic_excess(problem: Problem, S: Samples, control_points: np.ndarray,
+                      travel_time: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(3,) excesses of the crank rates [rad/s] and accelerations [rad/s^2] on the grid,
+    and of the exact per-span jerks [rad/s^3], over the kinematic limits (magnitudes).
+    """
+    ex_v = _excess(np.abs(S.dalpha), np.zeros(3), problem.kinematic_limits("velocity"))
+    ex_acc = _excess(np.abs(S.ddalpha), np.zeros(3), problem.kinematic_limits("acceleration"))
+    d3 = ClampedBSpline(np.asarray(control_points).shape[1], problem.trajectory.degree).span_jerk_matrix()
+    span_jerk = np.abs(np.asarray(control_points) @ d3.T) / travel_time ** 3     # exact per span
+    return ex_v, ex_acc, _excess(span_jerk, np.zeros(3), problem.kinematic_limits("jerk"))
 
 
 def verify(problem: Problem, model: str, control_points: np.ndarray, travel_time: float,
@@ -46,15 +86,12 @@ def verify(problem: Problem, model: str, control_points: np.ndarray, travel_time
     ex_t = _excess(S.tau, tl[:, 0], tl[:, 1])
     tmin, tmax = problem.limits.time
     mode = problem.objective.energy
-    e_fine = float(np.trapezoid(work_integrand(S.power, mode).sum(axis=0), S.t))
+    e_fine = float(np.trapezoid(energy_integrand(S, mode).sum(axis=0), S.t))
+    motor_excess, motor_checks = _motors(problem, S)
     scale = max(abs(e_fine), abs(energy_quadrature), 1e-300)
     jerk_fine = float(np.abs(S.jerk).max())
     jerk_rep = max_jerk(control_points, travel_time, problem.trajectory.degree)
-    ex_v = _excess(np.abs(S.dalpha), np.zeros(3), problem.kinematic_limits("velocity"))
-    ex_acc = _excess(np.abs(S.ddalpha), np.zeros(3), problem.kinematic_limits("acceleration"))
-    d3 = ClampedBSpline(np.asarray(control_points).shape[1], problem.trajectory.degree).span_jerk_matrix()
-    span_jerk = np.abs(np.asarray(control_points) @ d3.T) / travel_time ** 3     # exact per span
-    ex_j = _excess(span_jerk, np.zeros(3), problem.kinematic_limits("jerk"))
+    ex_v, ex_acc, ex_j = _kinematic_excess(problem, S, control_points, travel_time)
     held = actuator_torques(problem, np.stack([problem.start_rad, problem.end_rad], axis=1),
                             np.zeros((3, 2)), np.zeros((3, 2)), model)       # static holding torques
     steps = {"acceleration": [float(np.abs(S.ddalpha[:, 0]).max()), float(np.abs(S.ddalpha[:, -1]).max())],
@@ -73,7 +110,9 @@ def verify(problem: Problem, model: str, control_points: np.ndarray, travel_time
         grid_points=len(S.t), velocity_rad_s=float(ex_v.max()), acceleration_rad_s2=float(ex_acc.max()),
         jerk_limit_rad_s3=float(ex_j.max()), end_steps=steps,
         worst={"alpha_rad": ex_a.tolist(), "stroke_m": ex_s.tolist(), "torque_Nm": ex_t.tolist(),
-               "velocity_rad_s": ex_v.tolist(), "acceleration_rad_s2": ex_acc.tolist()})
+               "velocity_rad_s": ex_v.tolist(), "acceleration_rad_s2": ex_acc.tolist(),
+               **{f"{k}_{UNIT_SUFFIX[k]}": v.tolist() for k, v in motor_excess.items()}},
+        **_motor_record(S, motor_excess))
     finite = np.abs(tl[np.isfinite(tl)])
     torque_tol = TOL["torque_rel"] * (finite.max() if finite.size else 1.0)
     checks = [("alpha", v.alpha_rad, TOL["alpha"]), ("stroke", v.stroke_m, TOL["stroke"]),
@@ -86,7 +125,8 @@ def verify(problem: Problem, model: str, control_points: np.ndarray, travel_time
               ("jerk", (jerk_fine - jerk_rep) / max(jerk_rep, 1e-300), 1e-9),
               ("velocity", v.velocity_rad_s, TOL["kinematic_rel"] * _finite_max(problem, "velocity")),
               ("acceleration", v.acceleration_rad_s2, TOL["kinematic_rel"] * _finite_max(problem, "acceleration")),
-              ("jerk_limit", v.jerk_limit_rad_s3, TOL["kinematic_rel"] * _finite_max(problem, "jerk"))]
+              ("jerk_limit", v.jerk_limit_rad_s3, TOL["kinematic_rel"] * _finite_max(problem, "jerk")),
+              *motor_checks]
     if problem.trajectory.boundary == "acceleration":     # smooth ends: no step at all
         checks.append(("smooth_ends", max(steps["acceleration"]), TOL["rest"]))
     v.violated = [name for name, val, tol in checks if not val <= tol]

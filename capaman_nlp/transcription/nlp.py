@@ -42,6 +42,7 @@ from ..problem import Problem
 from ..records import Metrics
 from .compiled import compiled_map, compiled_node_function
 from .layout import Layout
+from .motors import leg_weighted, motor_scales, motor_terms
 from .nodes import node_map
 from .numbers import bounds, check_compatible, parameter_layout, parameter_values
 
@@ -143,7 +144,8 @@ class NLP:
     def with_problem(self, problem: Problem) -> tuple[np.ndarray, np.ndarray, np.ndarray,
                                                          np.ndarray, np.ndarray, np.ndarray]:
         """(p, lbx, ubx, lbg, ubg, x0) of another problem with the same structure."""
-        check_compatible(self.spline, len(self.nodes), problem, self.problem.trajectory.boundary)
+        check_compatible(self.spline, len(self.nodes), problem, self.problem.trajectory.boundary,
+                         self.problem.actuators)
         p = parameter_values(problem, self.params)
         lbx, ubx, lbg, ubg = bounds(problem, self.blocks, self.groups, self.scales)
         x0 = self.pack(problem.initial_control_points_rad, problem.trajectory.initial_time, p)
@@ -155,6 +157,21 @@ def kinematic_scale(problem: Problem, kind: str) -> float:
     lim = problem.kinematic_limits("jerk" if kind == "jerk_limit" else kind)
     finite = lim[np.isfinite(lim)]
     return float(finite.max()) if finite.size else 1.0
+
+
+def _scales(problem: Problem) -> dict[str, float]:
+    """Scales that make every constraint O(1) for IPOPT: torque by the problem's limits (or
+    the gravity torque of the platform), strokes by the stroke range, the kinematic and
+    motor groups by their limits.
+    """
+    geo, mas = problem.geometry, problem.masses
+    tl = problem.torque_limits
+    finite = np.abs(tl[np.isfinite(tl)])
+    tau_scale = float(finite.max()) if finite.size else float(
+        (mas.platform + 6 * mas.crank + 3 * mas.coupler + 3 * mas.bar) * problem.gravity * geo.b)
+    return {"torque": tau_scale, "stroke": float(max(abs(geo.stroke[0]), abs(geo.stroke[1]))),
+            **{k: kinematic_scale(problem, k) for k in ("velocity", "acceleration", "jerk_limit")},
+            **(motor_scales(problem) if problem.actuators is not None else {})}
 
 
 def kinematic_groups(cp: Any, Tt: Any, A: list[Any], D3: Any, scales: dict[str, float],
@@ -220,38 +237,39 @@ def build_nlp(problem: Problem, model: str = "complete", *, nodes_per_span: int 
     else:
         node = node_map(model, n, [np.array(a) for a in A], custom_jacobian=hessian == "limited-memory")
     wdm = ca.DM(w).T
+    scales = _scales(problem)
+    act, electric = params.get(p, "act"), params.get(p, "electric")
 
-    def power(cpts: Any, T: Any) -> tuple[Any, Any, Any, Any]:
-        """Power tau_i alpha_i' [W] at the N quadrature nodes (3, N); torques, strokes
-        (3, Nc) and reach (2, Nc) at the Nc constraint points.
+    def power(cpts: Any, T: Any) -> tuple[Any, Any, Any, Any, dict[str, Any]]:
+        """Power of the energy term [W] at the N quadrature nodes (3, N): tau_i alpha_i', or
+        with motors the mode's p_E; torques, strokes (3, Nc), reach (2, Nc) and the scaled
+        motor groups (3, Nc each, none without motors) at the Nc constraint points.
         """
         pw_, tau_, s_, reach_ = node(cpts, T, pm_)
-        return pw_[:, :N], tau_, s_, reach_
+        if problem.actuators is None:
+            return pw_[:, :N], tau_, s_, reach_, {}
+        pe, motor = motor_terms(act, electric, cpts, T, A, tau_, pw_, scales)
+        return pe[:, :N], tau_, s_, reach_, motor
+
+    def work(pw_: Any) -> Any:
+        """Sum over legs and nodes of w_k (c+ max(p, 0) + c- max(-p, 0)): E / Tt [W]."""
+        return ca.sum2(wdm * ca.sum1(leg_weighted(ce, ca.fmax(pw_, 0), ca.fmax(-pw_, 0))))
 
     cp0 = params.get(p, "cp0")
-    pw0, _, _, _ = power(cp0, T0)
-    E0 = T0 * ca.sum2(wdm * ca.sum1(ce[0] * ca.fmax(pw0, 0) + ce[1] * ca.fmax(-pw0, 0)))
+    pw0 = power(cp0, T0)[0]
+    E0 = T0 * work(pw0)
     J0 = ca.mmax(ca.fabs(ca.mtimes(cp0, D3.T))) / T0 ** 3
     ref = params.get(p, "ref")                       # objective.reference, 0 where not given
     E0 = ca.if_else(ref[0] > 0, ref[0], E0)
     J0 = ca.if_else(ref[1] > 0, ref[1], J0)
-    pw, tau, s, reach = power(cp, Tt)
+    pw, tau, s, reach, motor = power(cp, Tt)
     pp, pmn = blocks.get(x, "pp"), blocks.get(x, "pm")
-    e_norm = Tt / T0 * ca.sum2(wdm * ca.sum1(ce[0] * pp + ce[1] * pmn))
+    e_norm = Tt / T0 * ca.sum2(wdm * ca.sum1(leg_weighted(ce, pp, pmn)))
     jerk = ca.mtimes(cp, D3.T) / (Tt ** 3 * J0)                             # (3, n-3), J/J0
     Jv = blocks.get(x, "J")
     f = K[0] * e_norm + K[1] * Tt / T0 + K[2] * Jv
 
-    # Scales make every constraint O(1) for IPOPT: torque by the problem's limits (or the
-    # gravity torque of the platform), strokes by the stroke range.
-    geo, mas = problem.geometry, problem.masses
-    tl = problem.torque_limits
-    finite = np.abs(tl[np.isfinite(tl)])
-    tau_scale = float(finite.max()) if finite.size else float(
-        (mas.platform + 6 * mas.crank + 3 * mas.coupler + 3 * mas.bar) * problem.gravity * geo.b)
-    s_scale = float(max(abs(geo.stroke[0]), abs(geo.stroke[1])))
-    scales = {"torque": tau_scale, "stroke": s_scale,
-              **{k: kinematic_scale(problem, k) for k in ("velocity", "acceleration", "jerk_limit")}}
+    tau_scale, s_scale = scales["torque"], scales["stroke"]
 
     def rowmajor(m: Any) -> Any:
         return ca.vec(m.T)
@@ -263,24 +281,24 @@ def build_nlp(problem: Problem, model: str = "complete", *, nodes_per_span: int 
         "stroke": (3, Nc, rowmajor(s / s_scale)),
         "reach": (2, Nc, rowmajor(reach)),
         **kinematic_groups(cp, Tt, A, D3, scales, rowmajor),
+        **{k: (3, Nc, rowmajor(v)) for k, v in motor.items()},
     }
     groups = Layout.of({k: (r, c) for k, (r, c, _) in g_parts.items()})
     g = ca.vertcat(*[e for _, _, e in g_parts.values()])
     lbx, ubx, lbg, ubg = bounds(problem, blocks, groups, scales)
     # E by the quadrature of the node power itself (not of the split, which is only tight
     # at an optimum with K1 > 0), for reporting and the quadrature-vs-fine-grid check.
-    e_quad = Tt * ca.sum2(wdm * ca.sum1(ce[0] * ca.fmax(pw, 0) + ce[1] * ca.fmax(-pw, 0)))
+    e_quad = Tt * work(pw)
     # The reduced problem of the GA and the baselines: z = (free control points, Tt) ->
     # E (node quadrature), Tt, J and the path constraints in the rows (and scaling) of
     # the torque, stroke and reach groups. No E0 inside: it is constant per problem.
     z = ca.MX.sym("z", 3 * nf + 1)
     cpz = ca.horzcat(*[start] * m, ca.reshape(z[:-1], nf, 3).T, *[end] * m)
-    pwz, tauz, sz, reachz = power(cpz, z[-1])
+    pwz, tauz, sz, reachz, motorz = power(cpz, z[-1])
     kin = kinematic_groups(cpz, z[-1], A, D3, scales, rowmajor)
-    terms = [z[-1] * ca.sum2(wdm * ca.sum1(ce[0] * ca.fmax(pwz, 0) + ce[1] * ca.fmax(-pwz, 0))),
-             z[-1], ca.mmax(ca.fabs(ca.mtimes(cpz, D3.T))) / z[-1] ** 3,
+    terms = [z[-1] * work(pwz), z[-1], ca.mmax(ca.fabs(ca.mtimes(cpz, D3.T))) / z[-1] ** 3,
              ca.vertcat(rowmajor(tauz / tau_scale), rowmajor(sz / s_scale), rowmajor(reachz),
-                        *[e for _, _, e in kin.values()])]
+                        *[e for _, _, e in kin.values()], *[rowmajor(v) for v in motorz.values()])]
     funcs = {
         "terms": ca.Function("terms", [z, p], terms, ["z", "p"], ["E", "Tt", "J", "path"]),
         "control_points": ca.Function("control_points", [x, p], [cp]),

@@ -10,23 +10,33 @@ from __future__ import annotations
 import numpy as np
 
 from ..exceptions import ProblemError
+from ..model.actuators import N_ACTUATOR
 from ..model.bspline import ClampedBSpline
 from ..model.machine import N_PARAM
 from ..problem import Problem
 from .layout import Layout
 
+#: (c+, c-) of the mechanical energy modes; ``electrical`` has (1, -eta) per leg.
 ENERGY_COEFFS = {"absolute": (1.0, 1.0), "positive": (1.0, 0.0), "signed": (1.0, -1.0)}
+#: Constraint groups of the motor limits (present when the problem has actuators).
+MOTOR_GROUPS = ("current", "voltage", "motor_torque")
 REACH_MARGIN = 1e-6   # the poses must exist with a little room: sqrt(0) has no derivative
 
 
-def check_compatible(spline: ClampedBSpline, nodes: int, problem: Problem, boundary: str) -> None:
-    """Raise unless ``problem`` has the structure (spline, number of nodes) an NLP was built for."""
+def check_compatible(spline: ClampedBSpline, nodes: int, problem: Problem, boundary: str,
+                     actuators: object = None) -> None:
+    """Raise unless ``problem`` has the structure an NLP was built for: the spline, the number
+    of nodes, the boundary and whether there are actuators (``actuators``: the built NLP's, or None).
+    """
     t = problem.trajectory
     if (t.control_points, t.degree) != (spline.n, spline.degree):
         raise ProblemError("trajectory.control_points", t.control_points,
                            f"the NLP was built for n={spline.n}, degree={spline.degree}")
     if problem.trajectory.boundary != boundary:
         raise ProblemError("trajectory.boundary", problem.trajectory.boundary, f"the NLP was built for {boundary}")
+    if (problem.actuators is None) != (actuators is None):
+        raise ProblemError("actuators", "present" if problem.actuators is not None else None,
+                           f"the NLP was built {'without' if actuators is None else 'with'} an actuator model")
     if problem.transcription.nodes_per_span * spline.spans != nodes:
         raise ProblemError("transcription.nodes_per_span", problem.transcription.nodes_per_span,
                            "differs from the built NLP")
@@ -35,8 +45,19 @@ def check_compatible(spline: ClampedBSpline, nodes: int, problem: Problem, bound
 def parameter_layout(n: int) -> Layout:
     """Layout of the parameter vector for ``n`` control points per leg."""
     return Layout.of({"model": (1, N_PARAM), "start": (1, 3), "end": (1, 3), "K": (1, 3),
-                      "T0": (1, 1), "energy": (1, 2), "cp0": (3, n),
-                      "ref": (1, 2)})
+                      "T0": (1, 1), "energy": (3, 2), "cp0": (3, n),
+                      "ref": (1, 2), "act": (3, N_ACTUATOR), "electric": (1, 1)})
+
+
+def energy_coefficients(problem: Problem) -> np.ndarray:
+    """(3, 2) (c+, c-) per leg: E = integral of sum_i c+_i max(p_i, 0) + c-_i max(-p_i, 0)
+    (see :mod:`.nlp`); for ``electrical`` (1, -eta_i), eta the regeneration efficiency.
+    """
+    mode = problem.objective.energy
+    if mode == "electrical":
+        assert problem.actuators is not None            # the schema requires them
+        return np.stack([np.ones(3), -problem.actuators.efficiency], axis=1)
+    return np.tile(ENERGY_COEFFS[mode], (3, 1))
 
 
 def parameter_values(problem: Problem, layout: Layout) -> np.ndarray:
@@ -47,10 +68,13 @@ def parameter_values(problem: Problem, layout: Layout) -> np.ndarray:
     p[layout.slice("end")] = problem.end_rad
     p[layout.slice("K")] = problem.objective.weights
     p[layout.slice("T0")] = problem.trajectory.initial_time
-    p[layout.slice("energy")] = ENERGY_COEFFS[problem.objective.energy]
+    p[layout.slice("energy")] = energy_coefficients(problem).ravel()
     p[layout.slice("cp0")] = problem.initial_control_points_rad.ravel()
     ref = problem.objective.reference or {}
     p[layout.slice("ref")] = [ref.get("energy", 0.0), ref.get("jerk", 0.0)]
+    if problem.actuators is not None:
+        p[layout.slice("act")] = problem.actuators.parameters.ravel()
+        p[layout.slice("electric")] = float(problem.objective.energy == "electrical")
     return p
 
 
@@ -79,4 +103,9 @@ def bounds(problem: Problem, blocks: Layout, groups: Layout,
         cols = groups.entries[group][1][1]
         lim = np.repeat(problem.kinematic_limits(kind) / scales[group], cols)
         lbg[groups.slice(group)], ubg[groups.slice(group)] = -lim, lim
+    for group in MOTOR_GROUPS:
+        if group in groups.entries:
+            cols = groups.entries[group][1][1]
+            lim = np.repeat(problem.motor_limits(group) / scales[group], cols)
+            lbg[groups.slice(group)], ubg[groups.slice(group)] = -lim, lim
     return lbx, ubx, lbg, ubg

@@ -1,0 +1,57 @@
+"""The motors in the NLP: electrical power at the quadrature nodes and the current,
+voltage and motor-torque groups at the constraint points.
+
+At the constraint points (columns of the basis matrices A[k]) the crank rates and
+accelerations are alpha' = cp A1 / Tt and alpha'' = cp A2 / Tt^2; with the crank torques
+of the node map, :func:`capaman_nlp.model.actuators.motor_quantities` (smoothed Coulomb
+sign) gives tau_m, I, U and P per leg. Whether E integrates the mechanical or the
+electrical power is the parameter ``electric`` (0 or 1), so one built NLP serves both:
+
+    p_E = (1 - electric) tau alpha' + electric P,
+
+split into pp - pm as the mechanical power is (:mod:`.nlp`), with (c+, c-) = (1, -eta)
+per leg for the electrical energy.
+"""
+from __future__ import annotations
+
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from ..model.actuators import motor_quantities
+from ..problem import Problem
+from .numbers import MOTOR_GROUPS
+
+
+def leg_weighted(ce: Any, pos: Any, neg: Any) -> Any:
+    """(3, N) c+_i pos + c-_i neg, with ``ce`` (3, 2) the per-leg (c+, c-)."""
+    N = pos.shape[1]
+    return ca.repmat(ce[:, 0], 1, N) * pos + ca.repmat(ce[:, 1], 1, N) * neg
+
+
+def motor_scales(problem: Problem) -> dict[str, float]:
+    """Scale of each motor group: its largest finite limit (1 where there is none)."""
+    out = {}
+    for group in MOTOR_GROUPS:
+        lim = problem.motor_limits(group)
+        finite = lim[np.isfinite(lim)]
+        out[group] = float(finite.max()) if finite.size else 1.0
+    return out
+
+
+def motor_terms(act: Any, electric: Any, cp: Any, Tt: Any, A: list[Any], tau: Any,
+                power: Any, scales: dict[str, float]) -> tuple[Any, dict[str, Any]]:
+    """Energy power p_E (3, Nc) [W] and the scaled motor groups, each (3, Nc).
+
+    Args:
+        act: (3, 8) actuator parameters; electric: 0 (mechanical energy) or 1 (electrical);
+        cp: (3, n) control points [rad]; Tt: [s]; A: basis matrices (n, Nc) of the 0th-2nd
+        u-derivatives at the constraint points; tau, power: (3, Nc) crank torques [N m]
+        and mechanical power [W] there; scales: of the groups.
+    """
+    dal = ca.mtimes(cp, A[1]) / Tt
+    ddal = ca.mtimes(cp, A[2]) / Tt ** 2
+    q = motor_quantities(act, tau, dal, ddal)
+    p_energy = power + electric * (q["power"] - power)
+    return p_energy, {g: q[g] / scales[g] for g in MOTOR_GROUPS}
