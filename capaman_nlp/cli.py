@@ -165,7 +165,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
     from .planning.ga import GASettings
     from .planning.options import SolveOptions
     from .planning.strategies import solve
-    from .reports.solution_files import ends_line, save_solution, solver_line, stage_table, summary_table
+    from .reports.solution_files import ends_line, energy_words, save_solution, solver_line, stage_table, summary_table
 
     t0 = time.perf_counter()
     problem = _load(args.problem)
@@ -198,7 +198,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
     wall = time.perf_counter() - t0
     if not args.quiet:
         s = sol.solver
-        print(f"{problem.name}, {sol.model} model, energy = {problem.objective.energy} work\n")
+        print(f"{problem.name}, {sol.model} model, E = {energy_words(sol)}\n")
         print(summary_table(sol) + "\n")
         if len(sol.stages) > 1:
             print(stage_table(sol) + "\n")

@@ -41,6 +41,7 @@ def figure_data(sol: Solution) -> dict[str, Any]:
             "optimal": {k: getattr(opt, k) for k in keys}, "torque_limits": pr.torque_limits,
             "alpha_limits_deg": np.array(pr.limits.alpha_deg, dtype=float), "J": sol.optimal.J,
             "jerk_limits": pr.kinematic_limits("jerk"),
+            "motor": opt.motor, "motor_limits": {k: pr.motor_limits(k) for k in ("current", "voltage")},
             "ga_history": sol.ga.history if sol.ga is not None else None}
 
 
@@ -52,6 +53,9 @@ def render(data: dict[str, Any], directory: Path) -> list[Path]:
            _angles(data, directory / "angles.png"), _jerk(data, directory / "jerk.png")]
     if data.get("ga_history"):
         out.append(_ga_history(data, directory / "ga_history.png"))
+    if data.get("motor") is not None:
+        from .motor_files import motor_figure
+        out.append(motor_figure(data, directory / "motors.png"))
     return out
 
 

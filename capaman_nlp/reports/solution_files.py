@@ -18,6 +18,7 @@ import numpy as np
 from ..model.sampling import RATE, uniform_grid
 from ..records import GAInfo, IpoptInfo, Metrics, Solution
 from ..units import QUANTITY_UNITS
+from .motor_files import energy_split_lines, motor_check_rows, motor_columns
 from .output import atomic_dir, dump_json
 
 if TYPE_CHECKING:
@@ -114,7 +115,7 @@ def summary_markdown(sol: Solution) -> str:
              f"Status: **{sol.status}** ({solver_line(sol)}, build {s.build_time_s:.3f} s, "
              f"solve {s.solve_time_s:.3f} s)", "",
              summary_table(sol), "",
-             f"Energy: {sol.problem.objective.energy} actuator work; weights K = "
+             f"Energy: {energy_words(sol)}; weights K = "
              f"{list(sol.problem.objective.weights)}; T0 = {sol.problem.trajectory.initial_time} s.", ""]
     if sol.stages:
         lines += ["## Stages", "", stage_table(sol), ""]
@@ -135,8 +136,10 @@ def summary_markdown(sol: Solution) -> str:
               f"| max abs jerk on the grid / J [rad/s^3] | {v.jerk_fine_grid_rad_s3:.4g} / {v.jerk_reported_rad_s3:.4g} |",
               f"| velocity / acceleration / jerk limits [rad/s, rad/s^2, rad/s^3] | {v.velocity_rad_s:.3g} / "
               f"{v.acceleration_rad_s2:.3g} / {v.jerk_limit_rad_s3:.3g} |",
+              *motor_check_rows(v),
               "",
               "Violated: " + (", ".join(v.violated) if v.violated else "none"), "",
+              *energy_split_lines(sol),
               ends_line(sol), "", references_line(sol), "",
               "## Active constraints", ""]
     if sol.active_constraints:
@@ -146,6 +149,14 @@ def summary_markdown(sol: Solution) -> str:
     else:
         lines.append("none")
     return "\n".join(lines) + "\n"
+
+
+def energy_words(sol: Solution) -> str:
+    """What E is, in words."""
+    mode = sol.problem.objective.energy
+    if mode == "electrical":
+        return "electrical energy from the supply (geared DC motors, actuators section)"
+    return f"{mode} actuator work"
 
 
 def solver_line(sol: Solution) -> str:
@@ -199,6 +210,9 @@ def trajectory_csv(sol: Solution, path: Path, rate: float = RATE) -> float:
     for i in range(3):
         cols.append(S.s[i])
         names.append(f"s_{i + 1} [{QUANTITY_UNITS['s']}]")
+    motor_cols, motor_names = motor_columns(S)
+    cols += motor_cols
+    names += motor_names
     np.savetxt(path, np.column_stack(cols), delimiter=",", header=",".join(names), comments="",
                fmt="%.17g")           # round-trips every double: the last row is Tt exactly
     return used

@@ -46,10 +46,16 @@ def _fmt(x: Any) -> str:
     return f"{x:.4g}" if isinstance(x, float) else str(x)
 
 
+#: Columns of plans with motors (:func:`capaman_nlp.studies.runner`): net supply energy,
+#: absolute mechanical work, peak current.
+MOTOR_ROW_UNITS = {"E_supply": "J", "E_mech_abs": "J", "I_peak": "A"}
+
+
 def table_row(r: dict[str, Any]) -> dict[str, Any]:
     """One point as a row of ``table.csv``: flat, the swept keys as columns, units in the names."""
     return {"index": r["index"], **flat_point(r["point"]), "status": r["status"], "ok": r["ok"],
             "f": r["f"], "E [J]": r["E"], "Tt [s]": r["Tt"], "J [rad/s^3]": r["J"],
+            **{f"{k} [{u}]": r[k] for k, u in MOTOR_ROW_UNITS.items() if k in r},
             "active": ";".join(r["active"]), "pareto": r.get("pareto", False),
             "iterations": r["iterations"], "wall_s": r["wall_s"], "start": r["start"]}
 

@@ -59,7 +59,19 @@ def _row(index: int, point: dict[str, Any], sol: Solution, wall: float, guess: s
     return {"index": index, "point": point, "status": sol.status.value, "ok": sol.ok,
             "f": m.f, "E": m.E, "Tt": m.Tt, "J": m.J, "iterations": iters,
             "active": sorted({c.name for c in sol.active_constraints}), "wall_s": wall, "start": guess,
-            "control_points_rad": np.asarray(sol.control_points).tolist(), "travel_time": sol.travel_time}
+            "control_points_rad": np.asarray(sol.control_points).tolist(), "travel_time": sol.travel_time,
+            **_motor_columns(sol)}
+
+
+def _motor_columns(sol: Solution) -> dict[str, float]:
+    """With motors: the plan's net supply energy [J], its absolute mechanical work [J] and peak
+    current [A], whatever E the objective counted (so plans for different E compare).
+    """
+    split, peaks = sol.verification.energy_split, sol.verification.motor_peaks
+    if split is None:
+        return {}
+    return {"E_supply": split["supply"], "E_mech_abs": split["mechanical_absolute"],
+            "I_peak": peaks.get("current_A", float("nan"))}
 
 
 def _read_json(path: Path) -> dict[str, Any]:

@@ -55,7 +55,21 @@ def default_keys(problem: Problem) -> list[str]:
     keys += [f"limits.alpha_deg.{i}.{j}" for i in range(3) for j in range(2)]
     if problem.limits.torque is not None:
         keys += [f"limits.torque.{i}.{j}" for i in range(3) for j in range(2)]
-    return keys
+    return keys + actuator_keys(problem)
+
+
+def actuator_keys(problem: Problem) -> list[str]:
+    """Every number of the motors, per leg: gear ratio, rotor inertia, friction, torque
+    constant, resistance, the regeneration efficiency (when one is given) and the limits.
+    """
+    act = problem.actuators
+    if act is None:
+        return []
+    names = ["gear_ratio", "rotor_inertia", "viscous", "coulomb", "torque_constant", "resistance"]
+    if act.regeneration != "none":
+        names.append("regeneration")
+    names += [f"limits.{k}" for k in (act.limits or {})]
+    return [f"actuators.{k}.{i}" for k in names for i in range(3)]
 
 
 class SensitivityModel:
@@ -135,7 +149,10 @@ class SensitivityModel:
         g = self.planner.nlp.groups
         lam_x = np.where(np.abs(lam_x) > ACTIVE_TOL, lam_x, 0.0)
         lam_g = lam_g.copy()
-        for group in ("jerk", "torque", "stroke", "reach", "velocity", "acceleration", "jerk_limit"):
+        for group in ("jerk", "torque", "stroke", "reach", "velocity", "acceleration", "jerk_limit",
+                      "current", "voltage", "motor_torque"):
+            if group not in g.entries:
+                continue
             sl = g.slice(group)
             lam_g[sl] = np.where(np.abs(lam_g[sl]) > ACTIVE_TOL, lam_g[sl], 0.0)
         return lam_x, lam_g
