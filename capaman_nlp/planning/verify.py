@@ -50,6 +50,19 @@ def _motors(problem: Problem, S: Samples) -> tuple[dict[str, np.ndarray], list[t
     return excess, checks
 
 
+def _energy_check(S: Samples, mode: str, energy_quadrature: float) -> tuple[float, float]:
+    """(E on the grid [J], its difference from the NLP's quadrature relative to the energy
+    that flows, the integral of |p|): a net energy (signed work, a supply energy with
+    regeneration) can be near zero while the quadrature error of its kinked integrand
+    scales with the flow.
+    """
+    e_fine = float(np.trapezoid(energy_integrand(S, mode).sum(axis=0), S.t))
+    raw = S.motor["power"] if mode == "electrical" and S.motor is not None else S.power
+    flow = float(np.trapezoid(np.abs(raw).sum(axis=0), S.t))
+    scale = max(abs(e_fine), abs(energy_quadrature), flow, 1e-300)
+    return e_fine, float(abs(e_fine - energy_quadrature) / scale)
+
+
 def _motor_record(S: Samples, excess: dict[str, np.ndarray]) -> dict[str, Any]:
     """The motor fields of :class:`~capaman_nlp.records.Verification` (empty without motors)."""
     if S.motor is None or S.actuators is None:
@@ -74,7 +87,8 @@ def _kinematic_excess(problem: Problem, S: Samples, control_points: np.ndarray,
 def verify(problem: Problem, model: str, control_points: np.ndarray, travel_time: float,
            energy_quadrature: float, rate: float = RATE) -> Verification:
     """Check every limit and end condition on a ``rate`` grid; compare E there to the
-    NLP's quadrature value (relative difference must be within ``TOL['energy_rel']``).
+    NLP's quadrature value (the difference, relative to the energy that flows, the integral
+    of |p|, must be within ``TOL['energy_rel']``).
     """
     S = sample(problem, model, control_points, travel_time, fine_grid(travel_time, rate),
                problem.trajectory.degree)
@@ -85,10 +99,8 @@ def verify(problem: Problem, model: str, control_points: np.ndarray, travel_time
     tl = problem.torque_limits
     ex_t = _excess(S.tau, tl[:, 0], tl[:, 1])
     tmin, tmax = problem.limits.time
-    mode = problem.objective.energy
-    e_fine = float(np.trapezoid(energy_integrand(S, mode).sum(axis=0), S.t))
+    e_fine, e_rel = _energy_check(S, problem.objective.energy, energy_quadrature)
     motor_excess, motor_checks = _motors(problem, S)
-    scale = max(abs(e_fine), abs(energy_quadrature), 1e-300)
     jerk_fine = float(np.abs(S.jerk).max())
     jerk_rep = max_jerk(control_points, travel_time, problem.trajectory.degree)
     ex_v, ex_acc, ex_j = _kinematic_excess(problem, S, control_points, travel_time)
@@ -105,7 +117,7 @@ def verify(problem: Problem, model: str, control_points: np.ndarray, travel_time
         rest_start_rad_s=float(np.abs(S.dalpha[:, 0]).max()),
         rest_end_rad_s=float(np.abs(S.dalpha[:, -1]).max()),
         energy_fine_grid_J=e_fine, energy_quadrature_J=float(energy_quadrature),
-        energy_rel_diff=float(abs(e_fine - energy_quadrature) / scale),
+        energy_rel_diff=e_rel,
         jerk_fine_grid_rad_s3=jerk_fine, jerk_reported_rad_s3=jerk_rep,
         grid_points=len(S.t), velocity_rad_s=float(ex_v.max()), acceleration_rad_s2=float(ex_acc.max()),
         jerk_limit_rad_s3=float(ex_j.max()), end_steps=steps,

@@ -132,7 +132,7 @@ def summary_markdown(sol: Solution) -> str:
               f"| torques [N m] | {v.torque_Nm:.3g} |", f"| travel time [s] | {v.time_s:.3g} |",
               f"| start / end pose [rad] | {max(v.start_rad, v.end_rad):.3g} |",
               f"| rest at start / end [rad/s] | {max(v.rest_start_rad_s, v.rest_end_rad_s):.3g} |",
-              f"| E: fine grid vs quadrature (rel.) | {v.energy_rel_diff:.3g} |",
+              f"| E: fine grid vs quadrature (rel. to the integral of abs power) | {v.energy_rel_diff:.3g} |",
               f"| max abs jerk on the grid / J [rad/s^3] | {v.jerk_fine_grid_rad_s3:.4g} / {v.jerk_reported_rad_s3:.4g} |",
               f"| velocity / acceleration / jerk limits [rad/s, rad/s^2, rad/s^3] | {v.velocity_rad_s:.3g} / "
               f"{v.acceleration_rad_s2:.3g} / {v.jerk_limit_rad_s3:.3g} |",

@@ -14,9 +14,13 @@ Objective, eq. (15) with the energy integral by quadrature on u = t / Tt:
 
     f = K1 E/E0 + K2 Tt/T0 + K3 J/J0,   E/E0 = Tt/T0 sum_k w_k sum_i (c+ pp_ik + c- pm_ik),
 
-(c+, c-) = (1, 1) absolute work, (1, 0) motoring work, (1, -1) signed work (eq. 17).
-E0, J0 are computed *inside the graph* from the initial control points and T0, so
-f(initial) = 1 exactly and parametric sensitivities see their dependence on masses.
+(c+, c-) = (1, 1) absolute work, (1, 0) motoring work, (1, -1) signed work (eq. 17),
+(1, -eta) per leg the electrical energy from the supply (p then is the motors' electrical
+power, :mod:`.motors`). E0, J0 are computed *inside the graph* from the initial control
+points and T0, so f(initial) = 1 exactly and parametric sensitivities see their
+dependence on masses. E0 is the magnitude: a signed energy (signed work, or a supply
+energy with regeneration, of a lowering move) can be negative, and dividing by it would
+turn minimising E into maximising it.
 
 Constraints g (named groups, see :attr:`NLP.groups`): the power split (equalities),
 the jerk epigraph +-D3 p / (Tt^3 J0) <= J per span and leg, torques / tau_scale,
@@ -129,7 +133,7 @@ class NLP:
         T0 = float(p[self.params.slice("T0")][0])
         E0, _, J0, _ = self.funcs["terms"](np.append(self.free(cp0), T0), p)
         ref = p[self.params.slice("ref")]
-        return (float(ref[0]) if ref[0] > 0 else float(E0)), (float(ref[1]) if ref[1] > 0 else float(J0))
+        return (float(ref[0]) if ref[0] > 0 else abs(float(E0))), (float(ref[1]) if ref[1] > 0 else float(J0))
 
     def free(self, control_points: np.ndarray) -> np.ndarray:
         """The free control points (row-major) of full (3, n) control points [rad]."""
@@ -257,7 +261,7 @@ def build_nlp(problem: Problem, model: str = "complete", *, nodes_per_span: int 
 
     cp0 = params.get(p, "cp0")
     pw0 = power(cp0, T0)[0]
-    E0 = T0 * work(pw0)
+    E0 = ca.fabs(T0 * work(pw0))                     # the magnitude (module doc)
     J0 = ca.mmax(ca.fabs(ca.mtimes(cp0, D3.T))) / T0 ** 3
     ref = params.get(p, "ref")                       # objective.reference, 0 where not given
     E0 = ca.if_else(ref[0] > 0, ref[0], E0)
