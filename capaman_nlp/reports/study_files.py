@@ -19,6 +19,7 @@ import numpy as np
 from ..units import QUANTITY_UNITS, key_label
 from .output import atomic_dir, dump_json
 from .safety import MARKERS
+from .study_compare import plans_compared
 from .style import DPI, use_style
 
 
@@ -89,7 +90,8 @@ def write_study(study: dict[str, Any], rows: Sequence[dict[str, Any]], out: Path
         spec = {k: v for k, v in study.items() if k != "points"}
         (tmp / "study.json").write_text(dump_json({**spec, "points": study["points"]}))
         shutil.copytree(work / "points", tmp / "points")
-        (tmp / "summary.md").write_text(summary(study, table, wall))
+        degree = int(study["problem"]["trajectory"].get("degree", 3))
+        (tmp / "summary.md").write_text(summary(study, table, wall) + "\n" + "\n".join(plans_compared(rows, degree)))
         figures(study, rows, tmp)
     return out
 
