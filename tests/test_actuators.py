@@ -112,7 +112,8 @@ def test_electrical_plan_verified_against_the_exact_coulomb_model(motors):
 def test_current_and_voltage_limits_bind_and_hold(motors):
     free = Planner(motors, "complete").solve(motors)
     peak_i = free.verification.motor_peaks["current_A"]
-    for key, kind, factor in (("actuators.limits.current", "current_A", 0.85), ("actuators.limits.voltage", "voltage_V", 0.8)):
+    for key, kind, factor in (("actuators.limits.current", "current_A", 0.85), ("actuators.limits.voltage", "voltage_V", 0.8),
+                              ("actuators.limits.motor_torque", "motor_torque_Nm", 0.85)):
         limit = factor * free.verification.motor_peaks[kind]
         tight = motors.replace({key: limit})
         sol = Planner(tight, "complete").solve(tight)
