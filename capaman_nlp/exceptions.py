@@ -54,6 +54,31 @@ class UnreachablePoseError(ProblemError):
     """Crank angles for which the direct kinematics has no real solution."""
 
 
+class InverseKinematicsError(UnreachablePoseError):
+    """A platform target P [m] that no admissible crank angles reach (model/inverse.py).
+
+    The model layer knows no problem keys, so ``key`` is ``"P"``; the problem layer
+    re-raises with the dotted key of the target (``problem/targets.py``).
+
+    Attributes:
+        target: the target P (3,) [m] as a list.
+        kind: ``"height"`` (above the reachable height b + h), ``"unreachable"`` (no real
+            solution found), ``"alpha_limits"`` or ``"stroke"`` (a solution exists but
+            leaves that limit).
+        alpha: the solution found [rad] for the two limit kinds, else None.
+    """
+
+    def __init__(self, target: Any, reason: str, kind: str, alpha: Any = None) -> None:
+        self.target = [float(x) for x in target]
+        self.kind = kind
+        self.alpha = None if alpha is None else [float(x) for x in alpha]
+        super().__init__("P", self.target, reason)
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        """Pickle by the constructor's arguments (worker processes send it back)."""
+        return (type(self), (self.target, self.reason, self.kind, self.alpha))
+
+
 class SolverError(CapamanError, RuntimeError):
     """The solver could not be run at all (not raised for a merely infeasible problem).
 
