@@ -17,10 +17,12 @@ import numpy as np
 
 from ..exceptions import ProblemError
 from ..model.machine import plate_inertia
+from ..model.path import Path
 from .actuators import Actuators, actuators_from_dict
 from .checks import file_name, mapping, number, set_dotted, vector
 from .poses import pose_check
 from .sections import MAX_GRAVITY, MAX_LENGTH, MAX_MASS, Geometry, Limits, Masses, Objective, TrajectorySpec, Transcription
+from .task import TaskPoint, initial_control_points, initial_segment_times, resolve_end, resolve_points, segment_ends
 
 
 @dataclass(frozen=True)
@@ -55,12 +57,37 @@ class Problem:
                                                    unit="m/s^2"))
         if self.objective.energy == "electrical" and self.actuators is None:
             raise ProblemError("objective.energy", "electrical", "needs an actuators section (the motor model)")
+        self._resolve_ends()
         self._check_poses()
+        object.__setattr__(self, "_points", resolve_points(self))
+        n = self.trajectory.control_points
+        for k, (left, right) in enumerate(segment_ends(self.task_points, self.trajectory.fixed_ends)):
+            if n < left + right + 1:
+                raise ProblemError("trajectory.control_points", n, f"segment {k + 1} fixes {left} + {right} "
+                                   f"control points at its ends: needs at least {left + right + 1}")
+
+    def _resolve_ends(self) -> None:
+        """Crank angles of a start / end given in platform space, and a cycle's end (its
+        start). Set on the freshly built trajectory section, so the rest of the code reads
+        ``start_deg`` / ``end_deg`` as for any problem; ``to_dict`` writes what was given.
+        """
+        t = self.trajectory
+        for end in ("start", "end"):
+            if getattr(t, f"{end}_m") is not None:
+                if getattr(t, f"{end}_deg") is not None and not getattr(t, f"_{end}_resolved", False):
+                    raise ProblemError(f"trajectory.{end}_deg", list(getattr(t, f"{end}_deg")),
+                                       f"give one of {end}_deg and {end}_m")
+                deg = tuple(float(v) for v in np.degrees(resolve_end(self, end)))
+                object.__setattr__(t, f"{end}_deg", deg)
+                object.__setattr__(t, f"_{end}_resolved", True)
+        if t.cycle:
+            object.__setattr__(t, "end_deg", t.start_deg)
 
     def _check_poses(self) -> None:
         box = self.limits.alpha_deg
-        for key, pose in (("trajectory.start_deg", self.trajectory.start_deg),
-                          ("trajectory.end_deg", self.trajectory.end_deg)):
+        for key, given in (("trajectory.start_deg", self.trajectory.start_deg),
+                           ("trajectory.end_deg", self.trajectory.end_deg)):
+            pose = tuple(given or ())                # resolved by now (_resolve_ends)
             for i, (v, (lo, hi)) in enumerate(zip(pose, box)):
                 if not lo <= v <= hi:
                     raise ProblemError(f"{key}.{i}", v, f"outside limits.alpha_deg.{i} = [{lo}, {hi}]")
@@ -72,6 +99,43 @@ class Problem:
                 if min(row) < lo or max(row) > hi:
                     raise ProblemError(f"trajectory.initial_control_points_deg.{i}", list(row),
                                        f"outside limits.alpha_deg.{i} = [{lo}, {hi}]")
+
+    # ----------------------------------------------------------------- the task
+    @property
+    def task_points(self) -> tuple[TaskPoint, ...]:
+        """The S + 1 points of the task (:mod:`.task`): start, waypoints, end; 2 for a single move."""
+        points: tuple[TaskPoint, ...] = self.__dict__["_points"]
+        return points
+
+    @property
+    def segments(self) -> int:
+        """Number of segments S (1 for a single move)."""
+        return len(self.task_points) - 1
+
+    @property
+    def dwell_time(self) -> float:
+        """Total rest time at the stops [s]."""
+        return float(sum(p.dwell for p in self.task_points))
+
+    @property
+    def initial_segment_times(self) -> np.ndarray:
+        """(S,) segment times [s] of the initial task (``initial_time`` split by crank distance)."""
+        return initial_segment_times(self.task_points, self.trajectory.initial_time)
+
+    @property
+    def initial_task_control_points(self) -> np.ndarray:
+        """(S, 3, n) control points [rad] of the initial task (for S = 1: the initial trajectory)."""
+        if self.segments == 1 and not self.trajectory.cycle:
+            return self.initial_control_points_rad[None]
+        return initial_control_points(self.task_points, self.trajectory.control_points, self.trajectory.fixed_ends)
+
+    @property
+    def initial_path(self) -> Path:
+        """The initial trajectory or task on one time axis (with the dwells)."""
+        if self.segments == 1 and not self.trajectory.cycle:
+            return Path.of(self.initial_control_points_rad, self.trajectory.initial_time, self.trajectory.degree)
+        return Path.of(self.initial_task_control_points, self.initial_segment_times, self.trajectory.degree,
+                       np.array([pt.dwell for pt in self.task_points]))
 
     # ----------------------------------------------------------------- derived data
     @property
@@ -158,6 +222,7 @@ class Problem:
             del d["actuators"]
         elif d["actuators"]["limits"] is None:
             del d["actuators"]["limits"]
+        _task_dict(self.trajectory, d["trajectory"])
         if d["trajectory"]["initial_control_points_deg"] is None:
             del d["trajectory"]["initial_control_points_deg"]
         return d
@@ -180,6 +245,23 @@ class Problem:
         return self.platform_inertia == plate_inertia(m, r)
 
 
+def _task_dict(t: TrajectorySpec, d: dict[str, Any]) -> None:
+    """The task keys of ``to_dict`` as given: platform-space ends instead of their resolved
+    crank angles, a cycle without an end, waypoints in their own words, defaults left out.
+    """
+    d["waypoints"] = [w.to_dict() for w in t.waypoints]
+    for end in ("start", "end"):
+        if d[f"{end}_m"] is not None:
+            d.pop(f"{end}_deg", None)
+        else:
+            del d[f"{end}_m"]
+    if t.cycle:
+        d.pop("end_deg", None)
+    for k, default in (("waypoints", []), ("cycle", False), ("rest_at_start", True)):
+        if d[k] == default:
+            del d[k]
+
+
 _TOP = ("name", "geometry", "masses", "platform_inertia", "gravity", "trajectory",
         "limits", "objective", "transcription", "actuators")
 _REQUIRED = ("name", "geometry", "masses", "trajectory", "limits", "objective")
@@ -199,7 +281,7 @@ def problem_from_dict(data: Any) -> Problem:
         "geometry": _section(Geometry, "geometry", d["geometry"], ("a", "b", "h", "r_p", "r_b", "stroke")),
         "masses": _section(Masses, "masses", d["masses"], ("platform", "crank", "coupler", "bar")),
         "trajectory": _section(TrajectorySpec, "trajectory", d["trajectory"],
-                               ("control_points", "start_deg", "end_deg", "initial_time")),
+                               ("control_points", "initial_time")),
         "limits": _section(Limits, "limits", d["limits"], ("alpha_deg", "time")),
         "objective": _section(Objective, "objective", d["objective"], ("weights",)),
     }

@@ -12,6 +12,7 @@ from typing import Any
 from ..exceptions import ProblemError
 from ..model.sampling import ENERGY_MODES
 from .checks import integer, interval, number, vector
+from .waypoints import Waypoint, waypoints_from_data
 
 BOUNDARIES = ("acceleration", "velocity")
 
@@ -73,15 +74,26 @@ class TrajectorySpec:
     acceleration, hence the torque, steps at both ends.
     ``initial_control_points_deg`` (3 x n, deg) the initial trajectory, by default the
     fixed end points and the others evenly spaced between.
+
+    A task (:mod:`.task`): ``waypoints`` between start and end, ``cycle`` (the task ends
+    where it starts; no ``end_*``), ``rest_at_start`` (a cycle rests at its start, else it
+    flies through it across the wrap); ``start_m`` / ``end_m`` [m] give the start / end
+    as platform-centre points instead of crank angles. With waypoints, ``control_points``
+    and ``initial_time`` are per segment and for the whole task's motion.
     """
 
     control_points: int
-    start_deg: tuple[float, float, float]
-    end_deg: tuple[float, float, float]
     initial_time: float
+    start_deg: tuple[float, float, float] | None = None
+    end_deg: tuple[float, float, float] | None = None
     degree: int = 3
     initial_control_points_deg: tuple[tuple[float, ...], ...] | None = None
     boundary: str = "acceleration"
+    start_m: tuple[float, float, float] | None = None
+    end_m: tuple[float, float, float] | None = None
+    waypoints: tuple[Waypoint, ...] = ()
+    cycle: bool = False
+    rest_at_start: bool = True
 
     @property
     def fixed_ends(self) -> int:
@@ -97,14 +109,15 @@ class TrajectorySpec:
                     MAX_CONTROL_POINTS)
         object.__setattr__(self, "degree", deg)
         object.__setattr__(self, "control_points", n)
-        object.__setattr__(self, "start_deg", vector("trajectory.start_deg", self.start_deg, 3))
-        object.__setattr__(self, "end_deg", vector("trajectory.end_deg", self.end_deg, 3))
+        self._check_task()
         object.__setattr__(self, "initial_time",
                            number("trajectory.initial_time", self.initial_time, positive=True,
                                   low=MIN_TIME, high=MAX_TIME, unit="s"))
         key = "trajectory.initial_control_points_deg"
         cp = self.initial_control_points_deg
         if cp is not None:
+            if self.start_deg is None or self.end_deg is None:
+                raise ProblemError(key, "<given>", "needs start_deg and end_deg (crank angles) to match")
             if not isinstance(cp, (list, tuple)) or len(cp) != 3:
                 raise ProblemError(key, cp, f"must be 3 rows of {n} numbers")
             rows = tuple(vector(f"{key}.{i}", r, n) for i, r in enumerate(cp))
@@ -115,6 +128,39 @@ class TrajectorySpec:
                     raise ProblemError(f"{key}.{i}", list(r), f"must start with start_deg {m} times and end "
                                        f"with end_deg {m} times (trajectory.boundary = {self.boundary})")
             object.__setattr__(self, "initial_control_points_deg", rows)
+
+
+    def _check_task(self) -> None:
+        """Start and end given once each (crank or platform space); the task's keys."""
+        for flag in ("cycle", "rest_at_start"):
+            if not isinstance(getattr(self, flag), bool):
+                raise ProblemError(f"trajectory.{flag}", getattr(self, flag), "must be true or false")
+        object.__setattr__(self, "waypoints", waypoints_from_data(
+            list(self.waypoints) if isinstance(self.waypoints, list) else self.waypoints))
+        ends = ("start",) if self.cycle else ("start", "end")
+        if self.cycle:
+            given = [k for k in ("end_deg", "end_m") if getattr(self, k) is not None]
+            if given:
+                raise ProblemError(f"trajectory.{given[0]}", getattr(self, given[0]),
+                                   "a cycle ends where it starts (trajectory.cycle: true): give no end")
+            if not self.waypoints:
+                raise ProblemError("trajectory.waypoints", [], "a cycle needs at least one waypoint")
+        for end in ends:
+            deg, m = getattr(self, f"{end}_deg"), getattr(self, f"{end}_m")
+            if deg is None and m is None:
+                raise ProblemError(f"trajectory.{end}_deg", None, "missing required key")
+            if m is not None:
+                object.__setattr__(self, f"{end}_m", vector(f"trajectory.{end}_m", m, 3, unit="m"))
+            if deg is not None:
+                object.__setattr__(self, f"{end}_deg", vector(f"trajectory.{end}_deg", deg, 3))
+        if self.is_task and self.initial_control_points_deg is not None:
+            raise ProblemError("trajectory.initial_control_points_deg", "<given>",
+                               "is for single moves; a task starts from its straight interpolation")
+
+    @property
+    def is_task(self) -> bool:
+        """More than one segment (waypoints) or a cycle."""
+        return bool(self.waypoints) or self.cycle
 
 
 def magnitudes(key: str, value: Any, unit: str) -> tuple[float, float, float] | None:

@@ -1,0 +1,121 @@
+"""A task: the start, the waypoints and the end (or the start again, for a cycle) as
+crank poses, and what the motion does at each of them.
+
+Points 0 .. S bound the S segments of the task. Each point is a *rest* (the task stops:
+v = 0, a = 0 with ``trajectory.boundary: acceleration``; the start and end of an open
+task, every ``stop: true`` waypoint, the start of a cycle unless ``rest_at_start: false``)
+or a *fly-through* point (rate and acceleration continuous). Platform-space points
+(``start_m``, ``end_m``, ``platform_m``) become crank angles by inverse kinematics, from
+the points before them (the nearest known poses), then from seeds spread over the crank
+box; an unreachable one raises a ProblemError naming it.
+
+Initial task (what f is normalised by, and the default start of the solve): straight
+lines between consecutive points, at rest at every point, the segment times
+``trajectory.initial_time`` split in proportion to each segment's crank distance
+max_i |alpha_i(k+1) - alpha_i(k)|.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..exceptions import ProblemError
+from .poses import pose_check
+from .targets import resolve_platform_target
+
+#: Control points a fly-through end of a segment fixes: the point and the two that carry
+#: the junction's rate and acceleration.
+FLY_FIXED = 3
+
+
+@dataclass(frozen=True)
+class TaskPoint:
+    """A resolved point of a task: crank angles ``alpha`` (3,) [rad], ``rest`` or fly
+    through, ``dwell`` [s] at a rest, the passage-time ``window`` [s] ((-inf, inf) when
+    free), the platform target ``target_m`` (3,) [m] if given that way, and its ``key``.
+    """
+
+    alpha: np.ndarray
+    rest: bool
+    dwell: float
+    window: tuple[float, float]
+    target_m: np.ndarray | None
+    key: str
+
+
+def _resolved(problem: Any, key: str, deg: Any, target: Any, seeds: list[np.ndarray]) -> np.ndarray:
+    if target is None:
+        return np.radians(np.asarray(deg, dtype=float))
+    return resolve_platform_target(problem, key, target, np.array(seeds) if seeds else None)
+
+
+def resolve_points(problem: Any) -> tuple[TaskPoint, ...]:
+    """The task's points (module doc), every pose checked; the problem's ``start_deg`` and
+    ``end_deg`` must already be resolved (:meth:`Problem.__post_init__` does it).
+    """
+    t = problem.trajectory
+    free = (-np.inf, np.inf)
+    points = [TaskPoint(problem.start_rad, not t.cycle or t.rest_at_start, 0.0, free,
+                        None if t.start_m is None else np.array(t.start_m), "trajectory.start_deg")]
+    seeds = [problem.start_rad]
+    for w in t.waypoints:
+        key = f"{w.key}.{'platform_m' if w.alpha_deg is None else 'alpha_deg'}"
+        alpha = _resolved(problem, key, w.alpha_deg, w.platform_m, list(reversed(seeds)))
+        check_point(problem, key, alpha)
+        seeds.append(alpha)
+        points.append(TaskPoint(alpha, w.stop, w.dwell_s, w.time_s or free,
+                                None if w.platform_m is None else np.array(w.platform_m), key))
+    end_rest = points[0].rest if t.cycle else True
+    points.append(TaskPoint(problem.end_rad, end_rest, 0.0, free,
+                            None if (t.end_m if not t.cycle else t.start_m) is None else
+                            np.array(t.end_m if not t.cycle else t.start_m), "trajectory.end_deg"))
+    for a, b in zip(points[:-1], points[1:]):
+        if np.max(np.abs(b.alpha - a.alpha)) < 1e-9:
+            raise ProblemError(b.key, np.degrees(b.alpha).round(6).tolist(),
+                               "equals the point before it: a segment must move")
+    return tuple(points)
+
+
+def resolve_end(problem: Any, end: str) -> np.ndarray:
+    """Crank angles [rad] of ``start`` or ``end`` given in platform space (``start_m``, ``end_m``)."""
+    t = problem.trajectory
+    seeds = [] if end == "start" or t.start_deg is None else [np.radians(np.asarray(t.start_deg, dtype=float))]
+    return resolve_platform_target(problem, f"trajectory.{end}_m", getattr(t, f"{end}_m"),
+                                   np.array(seeds) if seeds else None)
+
+
+def check_point(problem: Any, key: str, alpha: np.ndarray) -> None:
+    """A waypoint's crank angles lie in the box and its pose exists."""
+    box = problem.limits.alpha_deg
+    for i, (v, (lo, hi)) in enumerate(zip(np.degrees(alpha), box)):
+        if not lo - 1e-9 <= v <= hi + 1e-9:
+            raise ProblemError(f"{key}.{i}", float(v), f"outside limits.alpha_deg.{i} = [{lo}, {hi}]")
+    pose_check(problem, alpha, key, strokes=False)
+
+
+def segment_ends(points: tuple[TaskPoint, ...], rest_fixed: int) -> list[tuple[int, int]]:
+    """(left, right) control points fixed by each segment's two ends: ``rest_fixed`` (3 for
+    v = a = 0, 2 for v = 0) at a rest, :data:`FLY_FIXED` at a fly-through point.
+    """
+    fixed = [rest_fixed if p.rest else FLY_FIXED for p in points]
+    return [(fixed[k], fixed[k + 1]) for k in range(len(points) - 1)]
+
+
+def initial_segment_times(points: tuple[TaskPoint, ...], total: float) -> np.ndarray:
+    """(S,) initial segment times [s]: ``total`` split by crank distance (module doc)."""
+    d = np.array([np.max(np.abs(b.alpha - a.alpha)) for a, b in zip(points[:-1], points[1:])])
+    return total * d / d.sum()
+
+
+def initial_control_points(points: tuple[TaskPoint, ...], n: int, rest_fixed: int) -> np.ndarray:
+    """(S, 3, n) control points [rad] of the initial task: straight lines, each end held
+    (its fixed control points at the point), the free ones evenly spaced between.
+    """
+    out = []
+    for (left, right), a, b in zip(segment_ends(points, rest_fixed), points[:-1], points[1:]):
+        inner = np.linspace(0.0, 1.0, n - (left - 1) - (right - 1))[:, None]
+        pts = a.alpha + inner * (b.alpha - a.alpha)
+        out.append(np.vstack([a.alpha] * (left - 1) + [pts] + [b.alpha] * (right - 1)).T)
+    return np.array(out)
