@@ -14,10 +14,11 @@ from typing import Any
 import numpy as np
 
 from .actuators import actuator_parameters_of, motor_quantities, supply_power
-from .bspline import ClampedBSpline, evaluate
+from .bspline import ClampedBSpline
 from .dynamics import actuator_torques
 from .kinematics import pose_function
 from .machine import parameters_of
+from .path import Path
 
 DENSE = 32            # sub-intervals per knot span for the accurate energy (~1e-6 rel.)
 DENSE_NODES = 6       # Gauss-Legendre nodes per sub-interval
@@ -64,8 +65,13 @@ def sample(machine: Any, model: str, control_points: np.ndarray, travel_time: fl
         [0, Tt]; degree: of the clamped B-spline; actuators: (3, 8) motor parameters
         (default: the machine's ``actuator_parameters``, if any).
     """
-    spline = ClampedBSpline(np.asarray(control_points).shape[1], degree)
-    a, da, dda, jerk = evaluate(spline, control_points, travel_time, t)
+    return sample_path(machine, model, Path.of(control_points, travel_time, degree), t, actuators)
+
+
+def sample_path(machine: Any, model: str, path: Path, t: np.ndarray,
+                actuators: np.ndarray | None = None) -> Samples:
+    """:func:`sample` of a task's :class:`~.path.Path` (segments and dwells) at times ``t`` [s]."""
+    a, da, dda, jerk = path.states(t)
     tau = actuator_torques(machine, a, da, dda, model)
     P, _, s, reach = pose_function()(a, parameters_of(machine))
     act = actuator_parameters_of(machine) if actuators is None else np.asarray(actuators, dtype=float)
