@@ -23,7 +23,7 @@ _LAZY = {
     "SolveOptions": "planning.options", "solve": "planning.strategies", "Planner": "planning.ipopt",
     "Solution": "records", "Status": "records", "Metrics": "records", "Verification": "records",
     "Sensitivity": "records", "sensitivity": "studies.sensitivities", "sweep": "studies.runner",
-    "build_nlp": "transcription.nlp", "save_solution": "reports.solution_files",
+    "build_nlp": "transcription.build", "save_solution": "reports.solution_files",
     "solution_dict": "reports.solution_files", "load_solution": "reports.loading",
 }
 

@@ -24,7 +24,7 @@ MOVED: dict[str, tuple[str, ...]] = {
     "kinematics": ("model.kinematics", "model.machine", "problem.poses"),
     "dynamics": ("model.dynamics",),
     "nodes": ("transcription.nodes",),
-    "nlp": ("transcription.nlp", "transcription.numbers", "transcription.layout"),
+    "nlp": ("transcription.nlp", "transcription.build", "transcription.numbers", "transcription.layout"),
     "solver": ("planning.ipopt", "records", "planning.active"),
     "verify": ("planning.verify", "model.sampling", "records"),
     "ga": ("planning.ga",),

@@ -1,6 +1,7 @@
 """The transcription layer: the planning problem as a symbolic CasADi NLP (build only)."""
+from .build import build_nlp
 from .layout import Layout
-from .nlp import NLP, build_nlp
+from .nlp import NLP
 from .numbers import ENERGY_COEFFS, bounds, check_compatible, parameter_layout, parameter_values
 
 __all__ = ["Layout", "NLP", "build_nlp", "ENERGY_COEFFS", "bounds", "check_compatible",

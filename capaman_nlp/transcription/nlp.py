@@ -22,6 +22,12 @@ dependence on masses. E0 is the magnitude: a signed energy (signed work, or a su
 energy with regeneration, of a lowering move) can be negative, and dividing by it would
 turn minimising E into maximising it.
 
+A task (waypoints, stops, a cycle; :mod:`.segments`, built by :mod:`.build`) has S
+segments: ``cp`` holds every segment's free control points, ``Tt`` the S segment times,
+``va`` the rate and acceleration at each fly-through point, ``pp``/``pm`` (3, S N); each
+group below is concatenated over the segments, and ``hull``, ``window`` and ``task_time``
+are added. A single move is the case S = 1 with the blocks above.
+
 Constraints g (named groups, see :attr:`NLP.groups`): the power split (equalities),
 the jerk epigraph +-D3 p / (Tt^3 J0) <= J per span and leg, torques / tau_scale,
 strokes / s_scale and the reachability margins (1 - w1^2 - w2^2, 1 - sin^2 theta) at
@@ -39,16 +45,16 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from ..exceptions import ProblemError
 from ..model.bspline import ClampedBSpline
-from ..model.dynamics import check_model
 from ..problem import Problem
 from ..records import Metrics
-from .compiled import compiled_map, compiled_node_function
 from .layout import Layout
-from .motors import leg_weighted, motor_scales, motor_terms
-from .nodes import node_map
-from .numbers import bounds, check_compatible, parameter_layout, parameter_values
+from .numbers import bounds, check_compatible, parameter_values
+from .segments import SegmentLayout
+
+#: A plan: full control points (3, n) and Tt [s] of a single move, or (S, 3, n) and the
+#: segment times (S,) [s] of a task.
+Plan = tuple[np.ndarray, "float | np.ndarray"]
 
 
 @dataclass
@@ -78,6 +84,12 @@ class NLP:
     hessian: str = "exact"
     funcs: dict[str, ca.Function] = field(default_factory=dict)
     compiled: bool = False        # the per-node physics runs as compiled C
+    segments: SegmentLayout | None = None   # how the task's segments sit in x
+
+    @property
+    def task(self) -> bool:
+        """A task (several segments or a cycle) rather than a single move."""
+        return "T0s" in self.params.entries
 
     def nlp_dict(self) -> dict[str, Any]:
         """The ``{x, p, f, g}`` dict that ``casadi.nlpsol`` takes."""
@@ -85,234 +97,116 @@ class NLP:
 
     # -------------------------------------------------------------- numeric helpers
     def control_points(self, x: np.ndarray, p: np.ndarray | None = None) -> np.ndarray:
-        """(3, n) full control points [rad] of a decision vector."""
+        """Full control points [rad] of a decision vector: (3, n), or (S, 3, n) for a task."""
         p = self.p0 if p is None else p
-        return np.array(self.funcs["control_points"](x, p))
+        cp = np.array(self.funcs["control_points"](x, p))
+        if not self.task:
+            return cp
+        n = self.spline.n
+        return np.stack([cp[:, k * n:(k + 1) * n] for k in range(cp.shape[1] // n)])
 
-    def pack(self, control_points: np.ndarray, travel_time: float,
-             p: np.ndarray | None = None, margin: float = 0.0) -> np.ndarray:
-        """Decision vector of a trajectory (full (3, n) control points [rad], Tt [s]): the
-        jerk epigraph at its tightest value and the power split exact (pp - pm = p, one of
-        them zero), so the NLP's f there is the trajectory's f. With ``margin`` > 0 both
-        halves of the split get ``margin`` mean |p| more (still feasible): what an
-        interior-point start wants (from the exact split, warm starts took up to 20x
-        more IPOPT iterations here).
+    def plan_of(self, x: np.ndarray, p: np.ndarray | None = None) -> Plan:
+        """(control points, Tt [s] or segment times (S,) [s]) of a decision vector."""
+        T = np.asarray(x[self.blocks.slice("Tt")], dtype=float)
+        return self.control_points(x, p), (T.copy() if self.task else float(T[0]))
+
+    def initial_plan(self, problem: Problem) -> Plan:
+        """The problem's initial trajectory (single move) or initial task."""
+        if self.task:
+            return problem.initial_task_control_points, problem.initial_segment_times
+        return problem.initial_control_points_rad, problem.trajectory.initial_time
+
+    def to_z(self, control_points: np.ndarray, travel_time: float | np.ndarray) -> np.ndarray:
+        """The reduced vector z (free control points, junction states, segment times) of a
+        plan: the GA's individual and the argument of ``funcs['terms']``.
+        """
+        if not self.task:
+            return np.append(self.free(control_points), travel_time)
+        assert self.segments is not None
+        cp, T = np.asarray(control_points), np.asarray(travel_time, dtype=float)
+        states = self.segments.junction_states(self.spline, cp, T)
+        return np.concatenate([self.segments.free_of(cp).ravel(), states.ravel(), T])
+
+    def pack_z(self, z: np.ndarray, p: np.ndarray | None = None, margin: float = 0.0) -> np.ndarray:
+        """Decision vector of a reduced vector z: the jerk epigraph at its tightest value and
+        the power split exact (pp - pm = p, one of them zero), so the NLP's f there is the
+        plan's f. With ``margin`` > 0 both halves of the split get ``margin`` mean |p| more
+        (still feasible): what an interior-point start wants (from the exact split, warm
+        starts took up to 20x more IPOPT iterations here).
         """
         p = self.p0 if p is None else p
-        x = np.zeros(self.blocks.size)
-        x[self.blocks.slice("cp")] = self.free(control_points)
-        x[self.blocks.slice("Tt")] = travel_time
+        b = self.blocks
+        x = np.zeros(b.size)
+        ncp = b.slice("cp").stop - b.slice("cp").start
+        S = b.slice("Tt").stop - b.slice("Tt").start
+        x[b.slice("cp")] = z[:ncp]
+        if "va" in b.entries:
+            x[b.slice("va")] = z[ncp:len(z) - S]
+        x[b.slice("Tt")] = z[len(z) - S:]
         jerk, power = (np.array(v).ravel() for v in self.funcs["lifted"](x, p))
         margin = margin * float(np.mean(np.abs(power))) if np.all(np.isfinite(power)) else 0.0
-        x[self.blocks.slice("J")] = jerk[0]
-        x[self.blocks.slice("pp")] = np.maximum(power, 0.0) + margin
-        x[self.blocks.slice("pm")] = np.maximum(-power, 0.0) + margin
+        x[b.slice("J")] = jerk[0]
+        x[b.slice("pp")] = np.maximum(power, 0.0) + margin
+        x[b.slice("pm")] = np.maximum(-power, 0.0) + margin
         return x
 
-    def metrics(self, control_points: np.ndarray, travel_time: float,
+    def pack(self, control_points: np.ndarray, travel_time: float | np.ndarray,
+             p: np.ndarray | None = None, margin: float = 0.0) -> np.ndarray:
+        """Decision vector of a plan (see :meth:`pack_z`)."""
+        return self.pack_z(self.to_z(control_points, travel_time), p, margin)
+
+    def metrics(self, control_points: np.ndarray, travel_time: float | np.ndarray,
                 p: np.ndarray | None = None) -> Metrics:
-        """f, E, Tt, J of a trajectory as the NLP sees them: E by the node quadrature, J
-        exact, f = K1 E/E0 + K2 Tt/T0 + K3 J/J0 with E0, J0 of the initial trajectory by the
-        same quadrature (so f(initial) = K1 + K2 + K3 exactly, and df*/dtheta of these
-        numbers is what :mod:`capaman_nlp.sensitivities` computes).
+        """f, E, Tt, J of a plan as the NLP sees them: E by the node quadrature (dwell at
+        the stops included), Tt the whole time, J exact, f = K1 E/E0 + K2 Tt/T0 + K3 J/J0
+        with E0, J0 of the initial plan by the same quadrature (so f(initial) = K1 + K2 + K3
+        exactly, and df*/dtheta of these numbers is what :mod:`capaman_nlp.sensitivities`
+        computes); T0 includes the dwell.
         """
         p = self.p0 if p is None else p
-        z = np.append(self.free(control_points), travel_time)
-        E, Tt, J = (float(v) for v in self.funcs["terms"](z, p)[:3])
+        E, Tt, J = (float(v) for v in self.funcs["terms"](self.to_z(control_points, travel_time), p)[:3])
         K = p[self.params.slice("K")]
-        T0 = float(p[self.params.slice("T0")][0])
+        T0 = float(p[self.params.slice("T0")][0]) + (float(np.sum(p[self.params.slice("dwell")]))
+                                                     if self.task else 0.0)
         E0, J0 = self.reference(p)
         return Metrics(f=float(K[0] * E / E0 + K[1] * Tt / T0 + K[2] * J / J0), E=E, Tt=Tt, J=J)
 
     def reference(self, p: np.ndarray | None = None) -> tuple[float, float]:
         """(E0 [J], J0 [rad/s^3]) that normalise f: ``objective.reference`` where given,
-        else those of the initial trajectory at T0, by the NLP's quadrature.
+        else those of the initial plan, by the NLP's quadrature.
         """
         p = self.p0 if p is None else p
         cp0 = p[self.params.slice("cp0")].reshape(3, -1)
-        T0 = float(p[self.params.slice("T0")][0])
-        E0, _, J0, _ = self.funcs["terms"](np.append(self.free(cp0), T0), p)
+        plan0: tuple[np.ndarray, Any]
+        if self.task:
+            n = self.spline.n
+            plan0 = (np.stack([cp0[:, k * n:(k + 1) * n] for k in range(cp0.shape[1] // n)]),
+                     p[self.params.slice("T0s")])
+        else:
+            plan0 = (cp0, float(p[self.params.slice("T0")][0]))
+        E0, _, J0, _ = self.funcs["terms"](self.to_z(*plan0), p)
         ref = p[self.params.slice("ref")]
         return (float(ref[0]) if ref[0] > 0 else abs(float(E0))), (float(ref[1]) if ref[1] > 0 else float(J0))
 
     def free(self, control_points: np.ndarray) -> np.ndarray:
-        """The free control points (row-major) of full (3, n) control points [rad]."""
+        """The free control points (row-major) of full control points [rad]."""
+        if self.task:
+            assert self.segments is not None
+            return self.segments.free_of(control_points).ravel()
         m = self.fixed_ends
         return np.asarray(control_points)[:, m:-m].ravel()
 
     @property
     def fixed_ends(self) -> int:
-        """Control points fixed at each end (3: v = a = 0; 2: v = 0)."""
+        """Control points fixed at each end of a single move (3: v = a = 0; 2: v = 0)."""
         return (self.spline.n - self.blocks.entries["cp"][1][1]) // 2
 
     def with_problem(self, problem: Problem) -> tuple[np.ndarray, np.ndarray, np.ndarray,
                                                          np.ndarray, np.ndarray, np.ndarray]:
         """(p, lbx, ubx, lbg, ubg, x0) of another problem with the same structure."""
         check_compatible(self.spline, len(self.nodes), problem, self.problem.trajectory.boundary,
-                         self.problem.actuators)
+                         self.problem.actuators, self.problem)
         p = parameter_values(problem, self.params)
         lbx, ubx, lbg, ubg = bounds(problem, self.blocks, self.groups, self.scales)
-        x0 = self.pack(problem.initial_control_points_rad, problem.trajectory.initial_time, p)
+        x0 = self.pack(*self.initial_plan(problem), p)
         return p, lbx, ubx, lbg, ubg, x0
-
-
-def kinematic_scale(problem: Problem, kind: str) -> float:
-    """Scale of a kinematic-limit group: its largest finite limit (1 when there is none)."""
-    lim = problem.kinematic_limits("jerk" if kind == "jerk_limit" else kind)
-    finite = lim[np.isfinite(lim)]
-    return float(finite.max()) if finite.size else 1.0
-
-
-def _scales(problem: Problem) -> dict[str, float]:
-    """Scales that make every constraint O(1) for IPOPT: torque by the problem's limits (or
-    the gravity torque of the platform), strokes by the stroke range, the kinematic and
-    motor groups by their limits.
-    """
-    geo, mas = problem.geometry, problem.masses
-    tl = problem.torque_limits
-    finite = np.abs(tl[np.isfinite(tl)])
-    tau_scale = float(finite.max()) if finite.size else float(
-        (mas.platform + 6 * mas.crank + 3 * mas.coupler + 3 * mas.bar) * problem.gravity * geo.b)
-    return {"torque": tau_scale, "stroke": float(max(abs(geo.stroke[0]), abs(geo.stroke[1]))),
-            **{k: kinematic_scale(problem, k) for k in ("velocity", "acceleration", "jerk_limit")},
-            **(motor_scales(problem) if problem.actuators is not None else {})}
-
-
-def kinematic_groups(cp: Any, Tt: Any, A: list[Any], D3: Any, scales: dict[str, float],
-                     rowmajor: Any) -> dict[str, tuple[int, int, Any]]:
-    """Crank rates [rad/s] and accelerations [rad/s^2] at the constraint points (columns of
-    A[1], A[2]) and the exact per-span jerks [rad/s^3] (D3), each divided by its scale:
-    linear in the control points for a given Tt.
-    """
-    vel = ca.mtimes(cp, A[1]) / Tt
-    acc = ca.mtimes(cp, A[2]) / Tt ** 2
-    jrk = ca.mtimes(cp, D3.T) / Tt ** 3
-    return {"velocity": (3, vel.shape[1], rowmajor(vel / scales["velocity"])),
-            "acceleration": (3, acc.shape[1], rowmajor(acc / scales["acceleration"])),
-            "jerk_limit": (3, jrk.shape[1], rowmajor(jrk / scales["jerk_limit"]))}
-
-
-def build_nlp(problem: Problem, model: str = "complete", *, nodes_per_span: int | None = None,
-              hessian: str = "exact", compiled: bool = True) -> NLP:
-    """Build the NLP of ``problem`` (see module doc).
-
-    Args:
-        problem: validated problem; model: ``"simplified"`` or ``"complete"``;
-        nodes_per_span: Gauss-Legendre nodes per knot span (default from the problem);
-        hessian: ``"exact"`` or ``"limited-memory"`` (stored for the solver).
-
-    Returns:
-        :class:`NLP` with symbols, bounds, parameters and the initial guess.
-
-    Long because the graph is one derivation, top to bottom, in the order of the module
-    doc: nodes, E0 and J0, the objective, the scaled constraint groups, the GA's reduced
-    problem; split, its pieces would pass a dozen symbols each.
-    """
-    check_model(model)
-    if hessian not in ("exact", "limited-memory"):
-        raise ProblemError("hessian", hessian, "must be 'exact' or 'limited-memory'")
-    nps = problem.transcription.nodes_per_span if nodes_per_span is None else nodes_per_span
-    if nodes_per_span is not None:
-        problem = problem.replace({"transcription.nodes_per_span": nps})
-    spline = ClampedBSpline(problem.trajectory.control_points, problem.trajectory.degree)
-    n = spline.n
-    u, w = spline.gauss_nodes(nps)
-    N = len(u)
-    # Path constraints hold at the quadrature nodes and at the knots, t = 0 and t = Tt
-    # included: the accelerations, hence the torques, peak at the ends of the motion,
-    # which Gauss nodes never touch.
-    uc = np.concatenate([u, spline.breakpoints])
-    Nc = len(uc)
-    m = problem.trajectory.fixed_ends                    # 3: v = a = 0 at the ends; 2: v = 0
-    nf = n - 2 * m
-    blocks = Layout.of({"cp": (3, nf), "Tt": (1, 1), "J": (1, 1), "pp": (3, N), "pm": (3, N)})
-    params = parameter_layout(n)
-    x, p = ca.MX.sym("x", blocks.size), ca.MX.sym("p", params.size)
-    pm_, start, end = params.get(p, "model").T, params.get(p, "start").T, params.get(p, "end").T
-    K, T0, ce = params.get(p, "K"), params.get(p, "T0"), params.get(p, "energy")
-    Tt = blocks.get(x, "Tt")
-    cp = ca.horzcat(*[start] * m, blocks.get(x, "cp"), *[end] * m)          # (3, n)
-    A = [ca.sparsify(ca.DM(spline.basis_matrix(uc, k).T)) for k in range(3)]   # (n, Nc), sparse: the support
-    D3 = ca.sparsify(ca.DM(spline.span_jerk_matrix()))                      # (n-3, n)
-    # compiled per-node derivatives where they serve (first order: the limited-memory NLP)
-    compiled_fun = compiled_node_function(model) if compiled and hessian == "limited-memory" else None
-    if compiled_fun is not None:
-        node = compiled_map(compiled_fun, n, A)
-    else:
-        node = node_map(model, n, [np.array(a) for a in A], custom_jacobian=hessian == "limited-memory")
-    wdm = ca.DM(w).T
-    scales = _scales(problem)
-    act, electric = params.get(p, "act"), params.get(p, "electric")
-
-    def power(cpts: Any, T: Any) -> tuple[Any, Any, Any, Any, dict[str, Any]]:
-        """Power of the energy term [W] at the N quadrature nodes (3, N): tau_i alpha_i', or
-        with motors the mode's p_E; torques, strokes (3, Nc), reach (2, Nc) and the scaled
-        motor groups (3, Nc each, none without motors) at the Nc constraint points.
-        """
-        pw_, tau_, s_, reach_ = node(cpts, T, pm_)
-        if problem.actuators is None:
-            return pw_[:, :N], tau_, s_, reach_, {}
-        pe, motor = motor_terms(act, electric, cpts, T, A, tau_, pw_, scales)
-        return pe[:, :N], tau_, s_, reach_, motor
-
-    def work(pw_: Any) -> Any:
-        """Sum over legs and nodes of w_k (c+ max(p, 0) + c- max(-p, 0)): E / Tt [W]."""
-        return ca.sum2(wdm * ca.sum1(leg_weighted(ce, ca.fmax(pw_, 0), ca.fmax(-pw_, 0))))
-
-    cp0 = params.get(p, "cp0")
-    pw0 = power(cp0, T0)[0]
-    E0 = ca.fabs(T0 * work(pw0))                     # the magnitude (module doc)
-    J0 = ca.mmax(ca.fabs(ca.mtimes(cp0, D3.T))) / T0 ** 3
-    ref = params.get(p, "ref")                       # objective.reference, 0 where not given
-    E0 = ca.if_else(ref[0] > 0, ref[0], E0)
-    J0 = ca.if_else(ref[1] > 0, ref[1], J0)
-    pw, tau, s, reach, motor = power(cp, Tt)
-    pp, pmn = blocks.get(x, "pp"), blocks.get(x, "pm")
-    e_norm = Tt / T0 * ca.sum2(wdm * ca.sum1(leg_weighted(ce, pp, pmn)))
-    jerk = ca.mtimes(cp, D3.T) / (Tt ** 3 * J0)                             # (3, n-3), J/J0
-    Jv = blocks.get(x, "J")
-    f = K[0] * e_norm + K[1] * Tt / T0 + K[2] * Jv
-
-    tau_scale, s_scale = scales["torque"], scales["stroke"]
-
-    def rowmajor(m: Any) -> Any:
-        return ca.vec(m.T)
-
-    g_parts = {
-        "power": (3, N, rowmajor(pp - pmn - pw * T0 / E0)),
-        "jerk": (2 * 3, n - 3, ca.vertcat(rowmajor(jerk - Jv), rowmajor(-jerk - Jv))),
-        "torque": (3, Nc, rowmajor(tau / tau_scale)),
-        "stroke": (3, Nc, rowmajor(s / s_scale)),
-        "reach": (2, Nc, rowmajor(reach)),
-        **kinematic_groups(cp, Tt, A, D3, scales, rowmajor),
-        **{k: (3, Nc, rowmajor(v)) for k, v in motor.items()},
-    }
-    groups = Layout.of({k: (r, c) for k, (r, c, _) in g_parts.items()})
-    g = ca.vertcat(*[e for _, _, e in g_parts.values()])
-    lbx, ubx, lbg, ubg = bounds(problem, blocks, groups, scales)
-    # E by the quadrature of the node power itself (not of the split, which is only tight
-    # at an optimum with K1 > 0), for reporting and the quadrature-vs-fine-grid check.
-    e_quad = Tt * work(pw)
-    # The reduced problem of the GA and the baselines: z = (free control points, Tt) ->
-    # E (node quadrature), Tt, J and the path constraints in the rows (and scaling) of
-    # the torque, stroke and reach groups. No E0 inside: it is constant per problem.
-    z = ca.MX.sym("z", 3 * nf + 1)
-    cpz = ca.horzcat(*[start] * m, ca.reshape(z[:-1], nf, 3).T, *[end] * m)
-    pwz, tauz, sz, reachz, motorz = power(cpz, z[-1])
-    kin = kinematic_groups(cpz, z[-1], A, D3, scales, rowmajor)
-    terms = [z[-1] * work(pwz), z[-1], ca.mmax(ca.fabs(ca.mtimes(cpz, D3.T))) / z[-1] ** 3,
-             ca.vertcat(rowmajor(tauz / tau_scale), rowmajor(sz / s_scale), rowmajor(reachz),
-                        *[e for _, _, e in kin.values()], *[rowmajor(v) for v in motorz.values()])]
-    funcs = {
-        "terms": ca.Function("terms", [z, p], terms, ["z", "p"], ["E", "Tt", "J", "path"]),
-        "control_points": ca.Function("control_points", [x, p], [cp]),
-        "lifted": ca.Function("lifted", [x, p], [ca.mmax(ca.fabs(jerk)), rowmajor(pw * T0 / E0)]),
-        "metrics": ca.Function("metrics", [x, p], [f, e_quad, Tt, ca.mmax(ca.fabs(jerk)) * J0, E0, J0],
-                               ["x", "p"], ["f", "E", "Tt", "J", "E0", "J0"]),
-    }
-    nlp = NLP(problem=problem, model=model, spline=spline, nodes=u, weights=w, points=uc, x=x, p=p, f=f,
-              g=g, blocks=blocks, params=params, groups=groups, lbx=lbx, ubx=ubx, lbg=lbg,
-              ubg=ubg, x0=np.zeros(blocks.size), p0=parameter_values(problem, params),
-              scales=scales, hessian=hessian, funcs=funcs, compiled=compiled_fun is not None)
-    nlp.x0 = nlp.pack(problem.initial_control_points_rad, problem.trajectory.initial_time)
-    return nlp

@@ -20,11 +20,19 @@ from .layout import Layout
 ENERGY_COEFFS = {"absolute": (1.0, 1.0), "positive": (1.0, 0.0), "signed": (1.0, -1.0)}
 #: Constraint groups of the motor limits (present when the problem has actuators).
 MOTOR_GROUPS = ("current", "voltage", "motor_torque")
+MIN_SEGMENT_TIME = 1e-3   # s, the shortest segment of a task
 REACH_MARGIN = 1e-6   # the poses must exist with a little room: sqrt(0) has no derivative
 
 
+def task_structure(problem: Problem) -> tuple[int, tuple[bool, ...], bool]:
+    """(segments, rest flags of the points, cycle): what fixes the shape of a task's NLP.
+    A single move is ``(1, (True, True), False)``.
+    """
+    return problem.segments, tuple(pt.rest for pt in problem.task_points), problem.trajectory.cycle
+
+
 def check_compatible(spline: ClampedBSpline, nodes: int, problem: Problem, boundary: str,
-                     actuators: object = None) -> None:
+                     actuators: object = None, built: Problem | None = None) -> None:
     """Raise unless ``problem`` has the structure an NLP was built for: the spline, the number
     of nodes, the boundary and whether there are actuators (``actuators``: the built NLP's, or None).
     """
@@ -37,16 +45,23 @@ def check_compatible(spline: ClampedBSpline, nodes: int, problem: Problem, bound
     if (problem.actuators is None) != (actuators is None):
         raise ProblemError("actuators", "present" if problem.actuators is not None else None,
                            f"the NLP was built {'without' if actuators is None else 'with'} an actuator model")
+    if built is not None and task_structure(problem) != task_structure(built):
+        raise ProblemError("trajectory.waypoints", [w.to_dict() for w in problem.trajectory.waypoints],
+                           "the NLP was built for another task structure (segments, stops, cycle)")
     if problem.transcription.nodes_per_span * spline.spans != nodes:
         raise ProblemError("transcription.nodes_per_span", problem.transcription.nodes_per_span,
                            "differs from the built NLP")
 
 
-def parameter_layout(n: int) -> Layout:
-    """Layout of the parameter vector for ``n`` control points per leg."""
+def parameter_layout(n: int, segments: int = 1) -> Layout:
+    """Layout of the parameter vector for ``n`` control points per leg and segment; a task
+    (``segments`` > 1, or a cycle, which passes its count) adds its inner points ``via``
+    (S - 1, 3) [rad], the initial segment times ``T0s`` [s] and the ``dwell`` at each point [s].
+    """
+    task = {"via": (segments - 1, 3), "T0s": (1, segments), "dwell": (1, segments + 1)} if segments > 1 else {}
     return Layout.of({"model": (1, N_PARAM), "start": (1, 3), "end": (1, 3), "K": (1, 3),
-                      "T0": (1, 1), "energy": (3, 2), "cp0": (3, n),
-                      "ref": (1, 2), "act": (3, N_ACTUATOR), "electric": (1, 1)})
+                      "T0": (1, 1), "energy": (3, 2), "cp0": (3, segments * n),
+                      "ref": (1, 2), "act": (3, N_ACTUATOR), "electric": (1, 1), **task})
 
 
 def energy_coefficients(problem: Problem) -> np.ndarray:
@@ -69,7 +84,14 @@ def parameter_values(problem: Problem, layout: Layout) -> np.ndarray:
     p[layout.slice("K")] = problem.objective.weights
     p[layout.slice("T0")] = problem.trajectory.initial_time
     p[layout.slice("energy")] = energy_coefficients(problem).ravel()
-    p[layout.slice("cp0")] = problem.initial_control_points_rad.ravel()
+    if "T0s" in layout.entries:
+        pts = problem.task_points
+        p[layout.slice("via")] = np.array([pt.alpha for pt in pts[1:-1]]).ravel()
+        p[layout.slice("T0s")] = problem.initial_segment_times
+        p[layout.slice("dwell")] = [pt.dwell for pt in pts]
+        p[layout.slice("cp0")] = np.hstack(list(problem.initial_task_control_points)).ravel()
+    else:
+        p[layout.slice("cp0")] = problem.initial_control_points_rad.ravel()
     ref = problem.objective.reference or {}
     p[layout.slice("ref")] = [ref.get("energy", 0.0), ref.get("jerk", 0.0)]
     if problem.actuators is not None:
@@ -83,14 +105,24 @@ def bounds(problem: Problem, blocks: Layout, groups: Layout,
     """(lbx, ubx, lbg, ubg) of ``problem``: every limit enters here, never in the graph."""
     inf = np.inf
     lbx, ubx = np.full(blocks.size, -inf), np.full(blocks.size, inf)
+    lbg, ubg = np.zeros(groups.size), np.zeros(groups.size)
     lim = problem.alpha_limits_rad
     nfree = blocks.entries["cp"][1][1]
     lbx[blocks.slice("cp")] = np.repeat(lim[:, 0], nfree)
     ubx[blocks.slice("cp")] = np.repeat(lim[:, 1], nfree)
-    lbx[blocks.slice("Tt")], ubx[blocks.slice("Tt")] = problem.limits.time
+    if "task_time" in groups.entries:            # a task: each segment at least 1 ms, the whole within limits.time
+        lbx[blocks.slice("Tt")], ubx[blocks.slice("Tt")] = MIN_SEGMENT_TIME, problem.limits.time[1]
+        lbg[groups.slice("task_time")], ubg[groups.slice("task_time")] = problem.limits.time
+        pts = problem.task_points[1:-1]
+        lbg[groups.slice("window")] = [pt.window[0] for pt in pts]
+        ubg[groups.slice("window")] = [pt.window[1] for pt in pts]
+        cols = groups.entries["hull"][1][1]
+        lbg[groups.slice("hull")] = np.repeat(lim[:, 0], cols)
+        ubg[groups.slice("hull")] = np.repeat(lim[:, 1], cols)
+    else:
+        lbx[blocks.slice("Tt")], ubx[blocks.slice("Tt")] = problem.limits.time
     for name in ("J", "pp", "pm"):
         lbx[blocks.slice(name)] = 0.0
-    lbg, ubg = np.zeros(groups.size), np.zeros(groups.size)
     lbg[groups.slice("jerk")] = -inf                  # +-D3 p / (Tt^3 J0) - J <= 0
     N = groups.entries["torque"][1][1]
     tq = problem.torque_limits / scales["torque"]

@@ -1,0 +1,254 @@
+"""Building the NLP's graph (:func:`build_nlp`); the NLP itself and the maths are in :mod:`.nlp`.
+
+A single move is one segment; a task has S segments (:mod:`.segments`), each with its
+own time T_k, evaluated by the same per-node map. Every per-segment quantity is
+concatenated along columns, segment after segment, so each constraint group keeps one
+row per leg.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from ..exceptions import ProblemError
+from ..model.bspline import ClampedBSpline
+from ..model.dynamics import check_model
+from ..problem import Problem
+from .compiled import compiled_map, compiled_node_function
+from .layout import Layout
+from .motors import leg_weighted, motor_scales, motor_terms
+from .nlp import NLP
+from .nodes import node_map
+from .numbers import bounds, parameter_layout, parameter_values, task_structure
+from .segments import SegmentLayout, assemble, derived_points
+
+
+def kinematic_scale(problem: Problem, kind: str) -> float:
+    """Scale of a kinematic-limit group: its largest finite limit (1 when there is none)."""
+    lim = problem.kinematic_limits("jerk" if kind == "jerk_limit" else kind)
+    finite = lim[np.isfinite(lim)]
+    return float(finite.max()) if finite.size else 1.0
+
+
+def _scales(problem: Problem) -> dict[str, float]:
+    """Scales that make every constraint O(1) for IPOPT: torque by the problem's limits (or
+    the gravity torque of the platform), strokes by the stroke range, the kinematic and
+    motor groups by their limits.
+    """
+    geo, mas = problem.geometry, problem.masses
+    tl = problem.torque_limits
+    finite = np.abs(tl[np.isfinite(tl)])
+    tau_scale = float(finite.max()) if finite.size else float(
+        (mas.platform + 6 * mas.crank + 3 * mas.coupler + 3 * mas.bar) * problem.gravity * geo.b)
+    return {"torque": tau_scale, "stroke": float(max(abs(geo.stroke[0]), abs(geo.stroke[1]))),
+            **{k: kinematic_scale(problem, k) for k in ("velocity", "acceleration", "jerk_limit")},
+            **(motor_scales(problem) if problem.actuators is not None else {})}
+
+
+def rowmajor(m: Any) -> Any:
+    """A matrix as one column, row after row (leg after leg)."""
+    return ca.vec(m.T)
+
+
+@dataclass
+class _Graph:
+    """The pieces every evaluation of a plan shares (symbols, basis data, node map)."""
+
+    problem: Problem
+    node: Any
+    A: list[Any]
+    D3: Any
+    wdm: Any
+    N: int
+    pm: Any
+    ce: Any
+    act: Any
+    electric: Any
+    scales: dict[str, float]
+
+    def work(self, pw: Any) -> Any:
+        """Sum over legs and nodes of w_k (c+ max(p, 0) + c- max(-p, 0)): E_k / T_k [W]."""
+        return ca.sum2(self.wdm * ca.sum1(leg_weighted(self.ce, ca.fmax(pw, 0), ca.fmax(-pw, 0))))
+
+    def segment(self, cp: Any, T: Any) -> dict[str, Any]:
+        """Outputs of one segment: energy power at the N nodes, torques, strokes, reach and
+        the scaled motor and kinematic groups at the constraint points, jerks per span.
+        """
+        pw, tau, s, reach = self.node(cp, T, self.pm)
+        out = {"pw": pw[:, :self.N], "tau": tau, "s": s, "reach": reach,
+               "jerk": ca.mtimes(cp, self.D3.T) / T ** 3}
+        if self.problem.actuators is not None:
+            pe, motor = motor_terms(self.act, self.electric, cp, T, self.A, tau, pw, self.scales)
+            out["pw"] = pe[:, :self.N]
+            out.update(motor)
+        sc = self.scales
+        out["velocity"] = ca.mtimes(cp, self.A[1]) / T / sc["velocity"]
+        out["acceleration"] = ca.mtimes(cp, self.A[2]) / T ** 2 / sc["acceleration"]
+        out["jerk_limit"] = out["jerk"] / sc["jerk_limit"]
+        out["work"] = T * self.work(out["pw"])
+        return out
+
+    def hold(self, poses: list[Any], dwell: Any, n: int) -> Any:
+        """Energy [J] of resting at the task's points for their dwell times: the supply
+        power of holding each pose (the motors' copper loss; 0 for a mechanical energy).
+        """
+        total = 0.0
+        for j, P in enumerate(poses):
+            pw = self.segment(ca.repmat(P, 1, n), 1.0)["pw"]       # at rest: every node alike
+            total = total + dwell[j] * ca.sum1(pw[:, 0])
+        return total
+
+    def plan(self, full: list[Any], times: list[Any]) -> dict[str, Any]:
+        """Every segment's outputs, concatenated along columns; ``E`` the summed work [J]."""
+        parts = [self.segment(cp, T) for cp, T in zip(full, times)]
+        out = {k: ca.horzcat(*[q[k] for q in parts]) for k in parts[0] if k != "work"}
+        out["E"] = sum(q["work"] for q in parts[1:]) + parts[0]["work"]
+        return out
+
+    def path(self, o: dict[str, Any]) -> list[Any]:
+        """The path-constraint groups of a plan's outputs, scaled (order of :data:`PATH`)."""
+        sc = self.scales
+        rows = [rowmajor(o["tau"] / sc["torque"]), rowmajor(o["s"] / sc["stroke"]), rowmajor(o["reach"]),
+                rowmajor(o["velocity"]), rowmajor(o["acceleration"]), rowmajor(o["jerk_limit"])]
+        return rows + [rowmajor(o[k]) for k in ("current", "voltage", "motor_torque") if k in o]
+
+
+def _node(model: str, n: int, A: list[Any], hessian: str, compiled: bool) -> tuple[Any, bool]:
+    """The per-node map: compiled where it serves (first order: the limited-memory NLP)."""
+    fun = compiled_node_function(model) if compiled and hessian == "limited-memory" else None
+    if fun is not None:
+        return compiled_map(fun, n, A), True
+    return node_map(model, n, [np.array(a) for a in A], custom_jacobian=hessian == "limited-memory"), False
+
+
+def _task_rows(seg: SegmentLayout, full: list[Any], times: list[Any], dwell: Any) -> dict[str, Any]:
+    """Task-only groups: derived control points in the crank box [rad], the passage time of
+    every inner point [s] (segment times and earlier dwells), the task's total time [s].
+    """
+    S = seg.segments
+    hull = derived_points(seg, full)
+    passage = [sum(times[:j]) + ca.sum2(dwell[:, :j]) for j in range(1, S)]
+    return {"hull": (3, hull.shape[1], rowmajor(hull)),
+            "window": (1, S - 1, ca.vertcat(*passage) if passage else ca.MX(0, 1)),
+            "task_time": (1, 1, sum(times[1:]) + times[0] + ca.sum2(dwell))}
+
+
+def build_nlp(problem: Problem, model: str = "complete", *, nodes_per_span: int | None = None,
+              hessian: str = "exact", compiled: bool = True) -> NLP:
+    """Build the NLP of ``problem`` (see :mod:`.nlp`).
+
+    Args:
+        problem: validated problem; model: ``"simplified"`` or ``"complete"``;
+        nodes_per_span: Gauss-Legendre nodes per knot span (default from the problem);
+        hessian: ``"exact"`` or ``"limited-memory"`` (stored for the solver).
+
+    Returns:
+        :class:`NLP` with symbols, bounds, parameters and the initial guess.
+
+    Long because the graph is one derivation, top to bottom, in the order of the module
+    doc of :mod:`.nlp`: nodes, E0 and J0, the objective, the scaled constraint groups,
+    the GA's reduced problem; split, its pieces would pass a dozen symbols each.
+    """
+    check_model(model)
+    if hessian not in ("exact", "limited-memory"):
+        raise ProblemError("hessian", hessian, "must be 'exact' or 'limited-memory'")
+    nps = problem.transcription.nodes_per_span if nodes_per_span is None else nodes_per_span
+    if nodes_per_span is not None:
+        problem = problem.replace({"transcription.nodes_per_span": nps})
+    spline = ClampedBSpline(problem.trajectory.control_points, problem.trajectory.degree)
+    n = spline.n
+    u, w = spline.gauss_nodes(nps)
+    N = len(u)
+    # Path constraints hold at the quadrature nodes and at the knots, t = 0 and t = T_k
+    # included: the accelerations, hence the torques, peak at the ends of a motion.
+    uc = np.concatenate([u, spline.breakpoints])
+    seg = SegmentLayout.of(n, [pt.rest for pt in problem.task_points], problem.trajectory.fixed_ends,
+                           problem.trajectory.cycle)
+    S, F, task = seg.segments, seg.junctions, task_structure(problem) != (1, (True, True), False)
+    shapes = {"cp": (3, sum(seg.free)), "Tt": (1, S), "J": (1, 1), "pp": (3, S * N), "pm": (3, S * N)}
+    blocks = Layout.of({**shapes, **({"va": (3, 2 * F)} if F else {})})
+    params = parameter_layout(n, S if task else 1)
+    x, p = ca.MX.sym("x", blocks.size), ca.MX.sym("p", params.size)
+    start, end = params.get(p, "start").T, params.get(p, "end").T
+    poses = [start] + ([params.get(p, "via")[k, :].T for k in range(S - 1)] if task else []) + [end]
+    K, T0 = params.get(p, "K"), params.get(p, "T0")
+    dwell = params.get(p, "dwell") if task else ca.MX(1, 1)
+    A = [ca.sparsify(ca.DM(spline.basis_matrix(uc, k).T)) for k in range(3)]   # (n, Nc), sparse: the support
+    node, is_compiled = _node(model, n, A, hessian, compiled)
+    G = _Graph(problem=problem, node=node, A=A, D3=ca.sparsify(ca.DM(spline.span_jerk_matrix())),
+               wdm=ca.DM(w).T, N=N, pm=params.get(p, "model").T, ce=params.get(p, "energy"),
+               act=params.get(p, "act"), electric=params.get(p, "electric"), scales=_scales(problem))
+    va = blocks.get(x, "va") if F else None
+    Tv = blocks.get(x, "Tt")
+    times = [Tv[k] for k in range(S)]
+    full = assemble(seg, spline, blocks.get(x, "cp"), va, poses, times)
+
+    # E0, J0 of the initial plan (control points and segment times are parameters).
+    cp0 = params.get(p, "cp0")
+    T0s = params.get(p, "T0s") if task else T0
+    o0 = G.plan([cp0[:, k * n:(k + 1) * n] for k in range(S)], [T0s[k] for k in range(S)])
+    hold = G.hold(poses, dwell, n) if task and problem.actuators is not None else 0.0
+    ref = params.get(p, "ref")                       # objective.reference, 0 where not given
+    E0 = ca.if_else(ref[0] > 0, ref[0], ca.fabs(o0["E"] + hold))     # the magnitude (.nlp)
+    J0 = ca.if_else(ref[1] > 0, ref[1], ca.mmax(ca.fabs(o0["jerk"])))
+    T0_all = T0 + ca.sum2(dwell) if task else T0
+    o = G.plan(full, times)
+    pp, pmn = blocks.get(x, "pp"), blocks.get(x, "pm")
+    # E/E0 from the split: pp - pm = p T0 / E0 at the nodes of each segment (module .nlp)
+    e_norm = hold / E0 + sum(times[k] / T0 * ca.sum2(G.wdm * ca.sum1(leg_weighted(
+        G.ce, pp[:, k * N:(k + 1) * N], pmn[:, k * N:(k + 1) * N]))) for k in range(S))
+    Jv = blocks.get(x, "J")
+    t_all = sum(times[1:]) + times[0] + (ca.sum2(dwell) if task else 0.0)
+    f = K[0] * e_norm + K[1] * t_all / T0_all + K[2] * Jv
+    jerk = o["jerk"] / J0
+    g_parts = {
+        "power": (3, S * N, rowmajor(pp - pmn - o["pw"] * T0 / E0)),
+        "jerk": (2 * 3, S * (n - 3), ca.vertcat(rowmajor(jerk - Jv), rowmajor(-jerk - Jv))),
+        **dict(zip(PATH, [(r, S * c, e) for (r, c), e in zip(_path_shapes(problem, len(uc), n), G.path(o))])),
+        **(_task_rows(seg, full, times, dwell) if task else {}),
+    }
+    groups = Layout.of({k: (r, c) for k, (r, c, _) in g_parts.items()})
+    g = ca.vertcat(*[e for _, _, e in g_parts.values()])
+    scales = G.scales
+    lbx, ubx, lbg, ubg = bounds(problem, blocks, groups, scales)
+    # The reduced problem of the GA and the baselines: z = (free control points, junction
+    # states, segment times) -> E (node quadrature), Tt, J and the path (and task) groups.
+    nz = 3 * sum(seg.free) + 6 * F + S
+    z = ca.MX.sym("z", nz)
+    zf = ca.reshape(z[:3 * sum(seg.free)], sum(seg.free), 3).T
+    zva = ca.reshape(z[3 * sum(seg.free):nz - S], 2 * F, 3).T if F else None
+    zt = [z[nz - S + k] for k in range(S)]
+    fz = assemble(seg, spline, zf, zva, poses, zt)
+    oz = G.plan(fz, zt)
+    tz = sum(zt[1:]) + zt[0] + (ca.sum2(dwell) if task else 0.0)
+    task_z = [e for _, _, e in _task_rows(seg, fz, zt, dwell).values()] if task else []
+    terms = [oz["E"] + hold, tz, ca.mmax(ca.fabs(oz["jerk"])), ca.vertcat(*G.path(oz), *task_z)]
+    cps = ca.horzcat(*full)
+    funcs = {
+        "terms": ca.Function("terms", [z, p], terms, ["z", "p"], ["E", "Tt", "J", "path"]),
+        "control_points": ca.Function("control_points", [x, p], [cps]),
+        "lifted": ca.Function("lifted", [x, p], [ca.mmax(ca.fabs(jerk)), rowmajor(o["pw"] * T0 / E0)]),
+        "metrics": ca.Function("metrics", [x, p], [f, o["E"] + hold, t_all, ca.mmax(ca.fabs(jerk)) * J0, E0, J0],
+                               ["x", "p"], ["f", "E", "Tt", "J", "E0", "J0"]),
+        "z_of_x": ca.Function("z_of_x", [x], [ca.vertcat(rowmajor(blocks.get(x, "cp")),
+                                                          rowmajor(va) if F else ca.MX(0, 1), Tv.T)]),
+    }
+    nlp = NLP(problem=problem, model=model, spline=spline, nodes=u, weights=w, points=uc, x=x, p=p, f=f,
+              g=g, blocks=blocks, params=params, groups=groups, lbx=lbx, ubx=ubx, lbg=lbg,
+              ubg=ubg, x0=np.zeros(blocks.size), p0=parameter_values(problem, params),
+              scales=scales, hessian=hessian, funcs=funcs, compiled=is_compiled, segments=seg)
+    nlp.x0 = nlp.pack(*nlp.initial_plan(problem))
+    return nlp
+
+
+#: The path-constraint groups, in the order of :meth:`_Graph.path`.
+PATH = ("torque", "stroke", "reach", "velocity", "acceleration", "jerk_limit", "current", "voltage", "motor_torque")
+
+
+def _path_shapes(problem: Problem, Nc: int, n: int) -> list[tuple[int, int]]:
+    """(rows, columns per segment) of each path group that exists."""
+    shapes = [(3, Nc), (3, Nc), (2, Nc), (3, Nc), (3, Nc), (3, n - 3)]
+    return shapes + ([(3, Nc)] * 3 if problem.actuators is not None else [])
