@@ -12,7 +12,8 @@ from typing import Any
 
 import numpy as np
 
-from .model.sampling import RATE, Samples, fine_grid, sample
+from .model.path import Path
+from .model.sampling import RATE, Samples, fine_grid, sample_path
 from .problem import Problem
 
 
@@ -85,6 +86,9 @@ class Verification:
     energy_split: dict[str, float] | None = None
     #: with motors: the largest |I| [A], |U| [V], |tau_m| [N m] over legs and grid
     motor_peaks: dict[str, float] = field(default_factory=dict)
+    #: a task's checks (planning/verify_task.py): waypoints_rad, waypoints_m, continuity,
+    #: stops, windows_s, cycle_wrap (largest deviations); empty for a single move
+    task: dict[str, float] = field(default_factory=dict)
 
     @property
     def ok(self) -> bool:
@@ -241,6 +245,22 @@ class Solution:
     kept: str | None = None                  # "ga" or "ipopt", when the GA seeded IPOPT
     multistart: list[StartRecord] | None = None
     kkt: KKTPoint | None = field(default=None, repr=False)
+    #: a task: ``control_points`` is (S, 3, n), ``travel_time`` the whole time [s], dwells
+    #: included, and these the segment times (S,) [s]
+    segment_times: np.ndarray | None = None
+
+    @property
+    def path(self) -> Path:
+        """The plan on one time axis (segments and the dwells at the stops)."""
+        if self.segment_times is None:
+            return Path.of(self.control_points, self.travel_time, self.degree)
+        dwells = np.array([pt.dwell for pt in self.problem.task_points])
+        return Path.of(self.control_points, self.segment_times, self.degree, dwells)
+
+    @property
+    def waypoint_times(self) -> list[float]:
+        """Times [s] at which the plan reaches each point of its task (start 0, end last)."""
+        return [float(t) for t in self.path.arrivals]
 
     @property
     def ok(self) -> bool:
@@ -255,7 +275,7 @@ class Solution:
     def sample(self, t: np.ndarray | None = None, *, rate: float = RATE) -> Samples:
         """The plan at times ``t`` [s] (default: 0, 1/rate, ..., Tt), see :class:`Samples`."""
         times = fine_grid(self.travel_time, rate) if t is None else np.asarray(t, dtype=float)
-        return sample(self.problem, self.model, self.control_points, self.travel_time, times, self.degree)
+        return sample_path(self.problem, self.model, self.path, times)
 
 
 @dataclass(frozen=True)

@@ -31,6 +31,37 @@ _GROUPS = {"torque": ("limits.torque", "torque", "1/(N m)", True), "stroke": ("g
 _MAGNITUDES = ("velocity", "acceleration", "jerk_limit", "current", "voltage", "motor_torque")
 
 
+def _task_active(nlp: NLP, r: dict[str, Any], bounds: tuple[np.ndarray, ...],
+                 starts: np.ndarray) -> list[tuple[float, ActiveConstraint]]:
+    """A task's binding passage-time windows [s], total time [s] and crank box of derived
+    control points [rad] (df*/d(limit) as for the other groups).
+    """
+    if not nlp.task:
+        return []
+    _, _, lbg, ubg = bounds
+    lam_g, g = np.array(r["lam_g"]).ravel(), np.array(r["g"]).ravel()
+    pts, out = nlp.problem.task_points, []
+    for group in ("window", "task_time", "hull"):
+        gs = nlp.groups.slice(group)
+        cols = nlp.groups.entries[group][1][1]
+        for idx in range(gs.start, gs.stop):
+            lam = float(lam_g[idx])
+            if abs(lam) <= ACTIVE_TOL or not _at_bound(g[idx], lbg[idx], ubg[idx], lam):
+                continue
+            hi, (i, j) = ("1" if lam > 0 else "0"), divmod(idx - gs.start, max(cols, 1))
+            if group == "window":
+                name, where, unit, t = (f"{pts[j + 1].key.rsplit('.', 1)[0]}.time_s.{hi}", pts[j + 1].key, "1/s",
+                                        float(g[idx]))
+            elif group == "task_time":
+                name, where, unit, t = f"limits.time.{hi}", "the whole task", "1/s", float(g[idx])
+            else:
+                name, where, unit, t = f"limits.alpha_deg.{i}.{hi}", "a control point next to a waypoint", "1/rad", 0.0
+            out.append((t, ActiveConstraint(name=name, kind=group, leg=i + 1 if group == "hull" else None,
+                                            side=_side(lam), where=where, multiplier=lam, df_dlimit=-lam,
+                                            unit=unit)))
+    return out
+
+
 def _side(lam: float) -> str:
     return "hi" if lam > 0 else "lo"
 
@@ -40,19 +71,12 @@ def _at_bound(value: float, lo: float, hi: float, lam: float, scale: float = 1.0
     return bool(np.isfinite(bound) and abs(value - bound) <= SLACK_TOL * max(1.0, abs(bound) * scale))
 
 
-def active_constraints(nlp: NLP, r: dict[str, Any], x: np.ndarray, bounds: tuple[np.ndarray, ...],
-                       jerk_max: float | None = None) -> list[ActiveConstraint]:
-    """Limits binding at the solution with df*/d(limit) in SI units (-multiplier / scale).
-
-    ``bounds`` = (lbx, ubx, lbg, ubg) of the solve; ``jerk_max`` the epsilon bound on J, if
-    any. A positive ``df_dlimit`` means raising that limit raises f* (typical of a lower
-    bound); relaxing an upper bound by one unit lowers f* by ``-df_dlimit``. Path limits
-    are listed in time order.
+def _variable_active(nlp: NLP, lam_x: np.ndarray, x: np.ndarray, lbx: np.ndarray, ubx: np.ndarray,
+                     jerk_max: float | None) -> list[ActiveConstraint]:
+    """Binding bounds on the decision variables: crank limits of free control points [rad],
+    the travel time of a single move [s], the epsilon bound on J.
     """
-    lbx, ubx, lbg, ubg = bounds
     out: list[ActiveConstraint] = []
-    lam_x, lam_g = np.array(r["lam_x"]).ravel(), np.array(r["lam_g"]).ravel()
-    g = np.array(r["g"]).ravel()
     b = nlp.blocks
     sl = b.slice("cp")
     nfree, m = b.entries["cp"][1][1], nlp.fixed_ends
@@ -66,7 +90,7 @@ def active_constraints(nlp: NLP, r: dict[str, Any], x: np.ndarray, bounds: tuple
                 unit="1/rad"))
     k = b.slice("Tt").start
     lam = float(lam_x[k])
-    if abs(lam) > ACTIVE_TOL and _at_bound(x[k], lbx[k], ubx[k], lam):
+    if not nlp.task and abs(lam) > ACTIVE_TOL and _at_bound(x[k], lbx[k], ubx[k], lam):
         out.append(ActiveConstraint(name=f"limits.time.{'1' if lam > 0 else '0'}", kind="time", leg=None,
                                     side=_side(lam), where="Tt", multiplier=lam, df_dlimit=-lam, unit="1/s"))
     k = b.slice("J").start
@@ -75,8 +99,37 @@ def active_constraints(nlp: NLP, r: dict[str, Any], x: np.ndarray, bounds: tuple
         J0 = jerk_max / ubx[k]                    # the bound is jerk_max / J0 on J / J0
         out.append(ActiveConstraint(name="epsilon.jerk", kind="jerk", leg=None, side="hi", where="max over spans",
                                     multiplier=lam, df_dlimit=-lam / J0, unit="1/(rad/s^3)"))
-    Tt = float(x[b.slice("Tt")][0])
-    timed: list[tuple[float, ActiveConstraint]] = []
+    return out
+
+
+def active_constraints(nlp: NLP, r: dict[str, Any], x: np.ndarray, bounds: tuple[np.ndarray, ...],
+                       jerk_max: float | None = None) -> list[ActiveConstraint]:
+    """Limits binding at the solution with df*/d(limit) in SI units (-multiplier / scale).
+
+    ``bounds`` = (lbx, ubx, lbg, ubg) of the solve; ``jerk_max`` the epsilon bound on J, if
+    any. A positive ``df_dlimit`` means raising that limit raises f* (typical of a lower
+    bound); relaxing an upper bound by one unit lowers f* by ``-df_dlimit``. Path limits
+    are listed in time order.
+    """
+    lbx, ubx, lbg, ubg = bounds
+    lam_x, lam_g = np.array(r["lam_x"]).ravel(), np.array(r["lam_g"]).ravel()
+    g = np.array(r["g"]).ravel()
+    b = nlp.blocks
+    out = _variable_active(nlp, lam_x, x, lbx, ubx, jerk_max)
+    times = np.asarray(x[b.slice("Tt")], dtype=float)
+    dwell = [pt.dwell for pt in nlp.problem.task_points]
+    starts = np.concatenate([[0.0], np.cumsum(times + dwell[:-1])])[:-1] + dwell[:-1]   # segment k starts
+
+    def when(group: str, j: int) -> tuple[float, str]:
+        """Time [s] and description of column j of a path group (segment after segment)."""
+        per = nlp.spline.n - 3 if group == "jerk_limit" else len(nlp.points)
+        k, jj = divmod(j, per)
+        u = nlp.spline.breakpoints[jj] if group == "jerk_limit" else nlp.points[jj]
+        t = float(starts[k] + u * times[k])
+        seg = f"segment {k + 1}, " if nlp.task else ""
+        return t, (f"{seg}span {jj + 1}" if group == "jerk_limit" else f"{seg}t = {t:.4f} s")
+
+    timed: list[tuple[float, ActiveConstraint]] = _task_active(nlp, r, bounds, starts)
     for group, (key, kind, unit, per_leg) in _GROUPS.items():
         if group not in nlp.groups.entries:        # the motor groups exist only with actuators
             continue
@@ -91,8 +144,7 @@ def active_constraints(nlp: NLP, r: dict[str, Any], x: np.ndarray, bounds: tuple
             hi = "1" if lam > 0 else "0"
             name = (f"{key}.{i}.{hi}" if group == "torque" else f"{key}.{hi}" if group == "stroke"
                     else f"{key}.{i}" if per_leg else key)
-            t = (nlp.spline.breakpoints[j] if group == "jerk_limit" else nlp.points[j]) * Tt
-            where = f"span {j + 1}" if group == "jerk_limit" else f"t = {t:.4f} s"
+            t, where = when(group, j)
             timed.append((t, ActiveConstraint(name=name, kind=kind, leg=i + 1, side=_side(lam), where=where,
                                               multiplier=lam, unit=unit,
                                               df_dlimit=-(abs(lam) if group in _MAGNITUDES else lam) / scale)))

@@ -46,7 +46,7 @@ class IpoptRun:
     x: np.ndarray
     p: np.ndarray
     control_points: np.ndarray    # (3, n) rad
-    travel_time: float            # s
+    travel_time: Any              # s, or the segment times (S,) [s] of a task
     verification: Verification
     return_status: str
     status: Status
@@ -149,8 +149,7 @@ class Planner:
         check_reference(problem, nlp.reference(p))
         if jerk_max is not None:
             ubx[nlp.blocks.slice("J")] = jerk_max / nlp.reference(p)[1]
-        cp0, T0 = (problem.initial_control_points_rad, problem.trajectory.initial_time) if guess is None \
-            else (np.asarray(guess[0], dtype=float), float(guess[1]))
+        cp0, T0 = nlp.initial_plan(problem) if guess is None else (np.asarray(guess[0], dtype=float), guess[1])
         x0 = nlp.pack(cp0, T0, p, margin=START_MARGIN)
         passes = [] if passes is None else list(passes)
         clock = self.clock
@@ -161,7 +160,7 @@ class Planner:
             st = solver.stats()
             iters += int(st.get("iter_count", 0))
             x = np.array(r["x"]).ravel()
-            cp, Tt = nlp.control_points(x, p), float(x[nlp.blocks.slice("Tt")][0])
+            cp, Tt = nlp.plan_of(x, p)
             t0 = time.perf_counter()
             ver = verify(problem, nlp.model, cp, Tt, float(nlp.funcs["metrics"](x, p)[1]))
             clock["verification"] += time.perf_counter() - t0
@@ -182,7 +181,7 @@ class Planner:
                         return_status=ret, status=status, passes=passes, iterations=iters,
                         bounds=(lbx, ubx, lbg, ubg))
 
-    def solution(self, problem: Problem, control_points: np.ndarray, travel_time: float,
+    def solution(self, problem: Problem, control_points: np.ndarray, travel_time: Any,
                  status: Status, solver_info: SolverInfo, verification: Verification | None = None,
                  active: list[ActiveConstraint] | None = None) -> Solution:
         """A :class:`~capaman_nlp.records.Solution` for any trajectory of this NLP's
@@ -194,10 +193,12 @@ class Planner:
             e_quad = float(nlp.funcs["metrics"](x, parameter_values(problem, nlp.params))[1])
             verification = verify(problem, nlp.model, control_points, travel_time, e_quad)
         p = parameter_values(problem, nlp.params)
-        init = nlp.metrics(problem.initial_control_points_rad, problem.trajectory.initial_time, p)
+        init = nlp.metrics(*nlp.initial_plan(problem), p)
         opt = nlp.metrics(control_points, travel_time, p)
-        return Solution(problem=problem, model=nlp.model, status=status, solver=solver_info,
-                        control_points=np.asarray(control_points), travel_time=float(travel_time),
+        seg = np.asarray(travel_time, dtype=float) if nlp.task else None
+        total = float(seg.sum()) + problem.dwell_time if seg is not None else float(travel_time)
+        return Solution(problem=problem, model=nlp.model, status=status, solver=solver_info, segment_times=seg,
+                        control_points=np.asarray(control_points), travel_time=total,
                         knots=nlp.spline.knots.copy(), degree=nlp.spline.degree, initial=init,
                         optimal=opt, verification=verification, active_constraints=active or [])
 
@@ -224,7 +225,7 @@ def check_reference(problem: Problem, reference: tuple[float, float]) -> None:
                       SignedEnergyWarning, stacklevel=4)
     if not J0 > 1e-9:                    # rad/s^3; round-off of D3 p on a still trajectory
         if problem.trajectory.start_deg == problem.trajectory.end_deg:
-            raise ProblemError("trajectory.end_deg", list(problem.trajectory.end_deg),
+            raise ProblemError("trajectory.end_deg", list(problem.trajectory.end_deg or ()),
                                "equals start_deg: the initial trajectory does not move (J0 = 0)")
         raise ProblemError("trajectory.initial_control_points_deg", None,
                            "the initial trajectory has no jerk (J0 = 0): J/J0 is undefined")

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Callable
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -33,15 +34,16 @@ class CapamanGA:
         p, lbx, ubx, lbg, ubg, x0 = nlp.with_problem(problem)
         self.p = p
         b, g = nlp.blocks, nlp.groups
-        self.lower = np.append(lbx[b.slice("cp")], lbx[b.slice("Tt")])
-        self.upper = np.append(ubx[b.slice("cp")], ubx[b.slice("Tt")])
+        va_lo, va_hi = junction_bounds(nlp, problem)
+        self.lower = np.concatenate([lbx[b.slice("cp")], va_lo, lbx[b.slice("Tt")]])
+        self.upper = np.concatenate([ubx[b.slice("cp")], va_hi, ubx[b.slice("Tt")]])
         rows = slice(g.slice("torque").start, g.size)   # the "path" rows of terms: torque to the end
         self.lbg, self.ubg = lbg[rows], ubg[rows]
         _, _, _, _, E0, J0 = (float(v) for v in nlp.funcs["metrics"](x0, p))
         self.E0, self.J0 = E0, J0
         self.K = np.array(problem.objective.weights)
-        self.T0 = problem.trajectory.initial_time
-        self.z0 = self.to_z(problem.initial_control_points_rad, self.T0)
+        self.T0 = problem.trajectory.initial_time + problem.dwell_time
+        self.z0 = nlp.to_z(*nlp.initial_plan(problem))
         self.threads = max(1, min(2, os.cpu_count() or 1))
         self._maps: dict[int, ca.Function] = {}
 
@@ -52,15 +54,15 @@ class CapamanGA:
             self._maps[k] = terms.map(k, "thread", self.threads) if self.threads > 1 and k > 1 else terms.map(k)
         return self._maps[k]
 
-    def to_z(self, control_points: np.ndarray, travel_time: float) -> np.ndarray:
-        """The GA's design vector (free control points [rad], Tt [s]) of a trajectory."""
-        return np.append(self.nlp.free(control_points), travel_time)
+    def to_z(self, control_points: np.ndarray, travel_time: Any) -> np.ndarray:
+        """The GA's design vector (free control points [rad], junction states, segment
+        times [s]) of a plan.
+        """
+        return self.nlp.to_z(control_points, travel_time)
 
-    def to_guess(self, z: np.ndarray) -> tuple[np.ndarray, float]:
-        """(full control points (3, n) [rad], Tt [s]) of an individual."""
-        x = self.nlp.pack(np.zeros((3, self.nlp.spline.n)), float(z[-1]), self.p)
-        x[self.nlp.blocks.slice("cp")] = z[:-1]
-        return self.nlp.control_points(x, self.p), float(z[-1])
+    def to_guess(self, z: np.ndarray) -> tuple[np.ndarray, Any]:
+        """The plan (full control points [rad], Tt or segment times [s]) of an individual."""
+        return self.nlp.plan_of(self.nlp.pack_z(z, self.p), self.p)
 
     def evaluate(self, Z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(k, nz) -> f (k,), violation (k,): one batched call of the NLP's graph."""
@@ -73,6 +75,23 @@ class CapamanGA:
         viol = excess.sum(axis=0)
         viol[~np.isfinite(path).all(axis=0)] = np.inf          # a node pose does not exist
         return f.ravel(), viol.ravel()
+
+
+def junction_bounds(nlp: NLP, problem: Problem) -> tuple[np.ndarray, np.ndarray]:
+    """GA bounds of the junction states (row-major (3, 2F): v [rad/s], a [rad/s^2] per
+    junction): the kinematic limits where given, else 4x the fastest straight crank rate
+    of the initial task and 4x that over its shortest segment time.
+    """
+    if "va" not in nlp.blocks.entries:
+        return np.zeros(0), np.zeros(0)
+    F = nlp.blocks.entries["va"][1][1] // 2
+    pts, T0s = problem.task_points, problem.initial_segment_times
+    rate = 4.0 * max(float(np.max(np.abs(b.alpha - a.alpha))) / T for a, b, T in zip(pts[:-1], pts[1:], T0s))
+    v = np.where(np.isfinite(problem.kinematic_limits("velocity")), problem.kinematic_limits("velocity"), rate)
+    a = np.where(np.isfinite(problem.kinematic_limits("acceleration")), problem.kinematic_limits("acceleration"),
+                 rate / float(np.min(T0s)))
+    hi = np.stack([np.tile([vi, ai], F) for vi, ai in zip(v, a)]).ravel()
+    return -hi, hi
 
 
 def run_ga(nlp: NLP, problem: Problem, settings: GASettings | None = None, seed: int = 0,

@@ -12,11 +12,12 @@ from typing import Any
 import numpy as np
 
 from ..model.actuators import energy_split
-from ..model.bspline import ClampedBSpline
 from ..model.dynamics import actuator_torques
-from ..model.sampling import RATE, Samples, energy_integrand, fine_grid, max_jerk, sample
+from ..model.path import Path
+from ..model.sampling import RATE, Samples, energy_integrand, fine_grid, sample_path
 from ..problem import Problem
 from ..records import Verification
+from .verify_task import task_checks
 
 #: Tolerances of the verification (SI units).
 TOL = {"alpha": 1e-9, "stroke": 1e-7, "torque_rel": 1e-6, "end": 1e-9, "rest": 1e-9,
@@ -72,26 +73,62 @@ def _motor_record(S: Samples, excess: dict[str, np.ndarray]) -> dict[str, Any]:
             "motor_peaks": {f"{k}_{UNIT_SUFFIX[k]}": float(np.abs(S.motor[k]).max()) for k in UNIT_SUFFIX}}
 
 
-def _kinematic_excess(problem: Problem, S: Samples, control_points: np.ndarray,
-                      travel_time: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _kinematic_excess(problem: Problem, S: Samples, path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(3,) excesses of the crank rates [rad/s] and accelerations [rad/s^2] on the grid,
     and of the exact per-span jerks [rad/s^3], over the kinematic limits (magnitudes).
     """
     ex_v = _excess(np.abs(S.dalpha), np.zeros(3), problem.kinematic_limits("velocity"))
     ex_acc = _excess(np.abs(S.ddalpha), np.zeros(3), problem.kinematic_limits("acceleration"))
-    d3 = ClampedBSpline(np.asarray(control_points).shape[1], problem.trajectory.degree).span_jerk_matrix()
-    span_jerk = np.abs(np.asarray(control_points) @ d3.T) / travel_time ** 3     # exact per span
-    return ex_v, ex_acc, _excess(span_jerk, np.zeros(3), problem.kinematic_limits("jerk"))
+    return ex_v, ex_acc, _excess(span_jerks(path), np.zeros(3), problem.kinematic_limits("jerk"))
 
 
-def verify(problem: Problem, model: str, control_points: np.ndarray, travel_time: float,
+def span_jerks(path: Path) -> np.ndarray:
+    """(3, S (n - 3)) exact |jerk| of every knot span of every segment [rad/s^3]."""
+    d3 = path.spline.span_jerk_matrix()
+    return np.hstack([np.abs(cp @ d3.T) / T ** 3 for cp, T in zip(path.control_points, path.times)])
+
+
+def _end_steps(problem: Problem, model: str, S: Samples) -> dict[str, list[float]]:
+    """Largest jump over the legs at [start, end]: of the acceleration [rad/s^2] from rest
+    and of the torque from the static holding torque [N m].
+    """
+    held = actuator_torques(problem, np.stack([problem.start_rad, problem.end_rad], axis=1),
+                            np.zeros((3, 2)), np.zeros((3, 2)), model)
+    return {"acceleration": [float(np.abs(S.ddalpha[:, 0]).max()), float(np.abs(S.ddalpha[:, -1]).max())],
+            "torque": [float(np.abs(S.tau[:, 0] - held[:, 0]).max()), float(np.abs(S.tau[:, -1] - held[:, 1]).max())]}
+
+
+def _end_checks(problem: Problem, checks: list[tuple[str, float, float]],
+                steps: dict[str, list[float]]) -> list[tuple[str, float, float]]:
+    """Rest at the start and end only where the task rests there (a cycle may fly through
+    its start); smooth ends (no acceleration step) at those rests with v = a = 0 ends.
+    """
+    rests = (problem.task_points[0].rest, problem.task_points[-1].rest)
+    out = [c for c in checks if (c[0] != "rest_start" or rests[0]) and (c[0] != "rest_end" or rests[1])]
+    if problem.trajectory.boundary == "acceleration":
+        steps_at_rest = [a for a, r in zip(steps["acceleration"], rests) if r]
+        out.append(("smooth_ends", max(steps_at_rest, default=0.0), TOL["rest"]))
+    return out
+
+
+def plan_path(problem: Problem, control_points: np.ndarray, travel_time: Any) -> Path:
+    """The :class:`~capaman_nlp.model.path.Path` of a single move (3, n), Tt or a task's
+    segments (S, 3, n), times (S,), with the dwells of its stops.
+    """
+    task = np.asarray(control_points).ndim == 3
+    dwells = np.array([pt.dwell for pt in problem.task_points]) if task else None
+    return Path.of(control_points, travel_time, problem.trajectory.degree, dwells)
+
+
+def verify(problem: Problem, model: str, control_points: np.ndarray, travel_time: Any,
            energy_quadrature: float, rate: float = RATE) -> Verification:
     """Check every limit and end condition on a ``rate`` grid; compare E there to the
     NLP's quadrature value (the difference, relative to the energy that flows, the integral
     of |p|, must be within ``TOL['energy_rel']``).
     """
-    S = sample(problem, model, control_points, travel_time, fine_grid(travel_time, rate),
-               problem.trajectory.degree)
+    path = plan_path(problem, control_points, travel_time)
+    travel_time = path.total
+    S = sample_path(problem, model, path, fine_grid(travel_time, rate))
     lim = problem.alpha_limits_rad
     ex_a = _excess(S.alpha, lim[:, 0], lim[:, 1])
     lo, hi = problem.geometry.stroke
@@ -102,12 +139,9 @@ def verify(problem: Problem, model: str, control_points: np.ndarray, travel_time
     e_fine, e_rel = _energy_check(S, problem.objective.energy, energy_quadrature)
     motor_excess, motor_checks = _motors(problem, S)
     jerk_fine = float(np.abs(S.jerk).max())
-    jerk_rep = max_jerk(control_points, travel_time, problem.trajectory.degree)
-    ex_v, ex_acc, ex_j = _kinematic_excess(problem, S, control_points, travel_time)
-    held = actuator_torques(problem, np.stack([problem.start_rad, problem.end_rad], axis=1),
-                            np.zeros((3, 2)), np.zeros((3, 2)), model)       # static holding torques
-    steps = {"acceleration": [float(np.abs(S.ddalpha[:, 0]).max()), float(np.abs(S.ddalpha[:, -1]).max())],
-             "torque": [float(np.abs(S.tau[:, 0] - held[:, 0]).max()), float(np.abs(S.tau[:, -1] - held[:, 1]).max())]}
+    jerk_rep = float(span_jerks(path).max())
+    ex_v, ex_acc, ex_j = _kinematic_excess(problem, S, path)
+    steps = _end_steps(problem, model, S)
     v = Verification(
         alpha_rad=float(ex_a.max()), stroke_m=float(ex_s.max()), torque_Nm=float(ex_t.max()),
         reach=float(max(0.0, -S.reach.min())),
@@ -125,6 +159,9 @@ def verify(problem: Problem, model: str, control_points: np.ndarray, travel_time
                "velocity_rad_s": ex_v.tolist(), "acceleration_rad_s2": ex_acc.tolist(),
                **{f"{k}_{UNIT_SUFFIX[k]}": v.tolist() for k, v in motor_excess.items()}},
         **_motor_record(S, motor_excess))
+    task_fields, task_list = task_checks(problem, path) if path.times.size > 1 or problem.trajectory.cycle \
+        else ({}, [])
+    v.task = task_fields
     finite = np.abs(tl[np.isfinite(tl)])
     torque_tol = TOL["torque_rel"] * (finite.max() if finite.size else 1.0)
     checks = [("alpha", v.alpha_rad, TOL["alpha"]), ("stroke", v.stroke_m, TOL["stroke"]),
@@ -138,8 +175,7 @@ def verify(problem: Problem, model: str, control_points: np.ndarray, travel_time
               ("velocity", v.velocity_rad_s, TOL["kinematic_rel"] * _finite_max(problem, "velocity")),
               ("acceleration", v.acceleration_rad_s2, TOL["kinematic_rel"] * _finite_max(problem, "acceleration")),
               ("jerk_limit", v.jerk_limit_rad_s3, TOL["kinematic_rel"] * _finite_max(problem, "jerk")),
-              *motor_checks]
-    if problem.trajectory.boundary == "acceleration":     # smooth ends: no step at all
-        checks.append(("smooth_ends", max(steps["acceleration"]), TOL["rest"]))
+              *motor_checks, *task_list]
+    checks = _end_checks(problem, checks, steps)
     v.violated = [name for name, val, tol in checks if not val <= tol]
     return v
