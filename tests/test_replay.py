@@ -15,6 +15,7 @@ mujoco = pytest.importorskip("mujoco")
 from conftest import ROOT, random_machine, reachable_angles  # noqa: E402
 
 from capaman_nlp import actuator_torques, platform_pose, save_solution, solve  # noqa: E402
+from capaman_nlp.problem import load_problem  # noqa: E402
 from capaman_nlp.sim.replay import Replay, replay  # noqa: E402
 from capaman_nlp.sim.replay_report import TOLERANCE_DEG  # noqa: E402
 
@@ -134,3 +135,14 @@ def test_torques_match_mujoco_inverse_dynamics(machine, request):
         theirs = mujoco_inverse_dynamics(sim, problem, a, da, dda)
         # 4e-11 measured; the 1e-13 kg m^2 axial inertia of the MJCF rods is the residue
         assert np.abs(ours - theirs).max() <= 1e-9 * max(1.0, np.abs(ours).max())
+
+
+def test_multi_segment_task_replays(tmp_path):
+    """A cycle with a fly-through waypoint and a stop with dwell, replayed open loop end to end."""
+    from capaman_nlp.planning.ipopt import Planner
+    task = load_problem("pick_and_place")
+    sol = Planner(task, "complete").solve(task)
+    assert sol.ok
+    r = replay(task, sol.control_points, sol.travel_time, "complete", path=sol.path)
+    assert r.t[-1] == pytest.approx(sol.travel_time, rel=1e-12)       # the whole task, dwell included
+    assert max(r.alpha_error_deg) < TOLERANCE_DEG and r.closure_residual_m < 1e-8

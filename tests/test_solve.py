@@ -215,7 +215,6 @@ def test_failed_runs_write_strict_json(proto, tmp_path):
 
 def test_motionless_problem_is_an_input_error(proto):
     from capaman_nlp import ProblemError
-    still = proto.replace({"trajectory.end_deg": list(proto.trajectory.start_deg)})
-    with pytest.raises(ProblemError) as e:
-        solve(still, "simplified", start="initial")
-    assert e.value.key == "trajectory.end_deg"
+    with pytest.raises(ProblemError) as e:        # refused when the problem is built, before any solve
+        proto.replace({"trajectory.end_deg": list(proto.trajectory.start_deg)})
+    assert e.value.key == "trajectory.end_deg" and "must move" in e.value.reason

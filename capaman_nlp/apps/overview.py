@@ -2,23 +2,27 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
 from ..model.dynamics import MODELS
 from ..model.kinematics import platform_pose
-from ..model.sampling import fine_grid, sample
+from ..model.sampling import fine_grid, sample_path
 from ..planning.ipopt import check_reference
+from ..planning.verify import plan_path
 from ..problem import Problem
 from ..transcription import build_nlp
 
 
 def average_abs_torque(problem: Problem, model: str, control_points: np.ndarray,
-                       travel_time: float) -> np.ndarray:
-    """(3,) time average of |tau_i| [N m] over the motion (paper's Table 7)."""
-    S = sample(problem, model, control_points, travel_time, fine_grid(travel_time, 10000.0),
-               problem.trajectory.degree)
-    return np.asarray(np.trapezoid(np.abs(S.tau), S.t, axis=1) / travel_time)
+                       travel_time: Any) -> np.ndarray:
+    """(3,) time average of |tau_i| [N m] over the motion (paper's Table 7); a task's
+    segments (S, 3, n) and times (S,) with its dwells.
+    """
+    path = plan_path(problem, control_points, travel_time)
+    S = sample_path(problem, model, path, fine_grid(path.total, 10000.0))
+    return np.asarray(np.trapezoid(np.abs(S.tau), S.t, axis=1) / path.total)
 
 
 def pose_lines(problem: Problem, label: str, alpha_deg: Sequence[float]) -> list[str]:
@@ -41,16 +45,19 @@ def overview(problem: Problem) -> str:
     t = problem.trajectory
     lines = [f"problem {problem.name}: {t.control_points} control points, degree {t.degree}, "
              f"T0 = {t.initial_time} s, energy = {problem.objective.energy} work"]
-    lines += pose_lines(problem, "start", t.start_deg)
-    lines += pose_lines(problem, "end  ", t.end_deg)
+    lines += pose_lines(problem, "start", [round(float(a), 6) for a in np.degrees(problem.start_rad)])
+    lines += pose_lines(problem, "end  ", [round(float(a), 6) for a in np.degrees(problem.end_rad)])
+    for pt in problem.task_points[1:-1]:
+        kind = (f"stop, dwell {pt.dwell:g} s" if pt.dwell else "stop") if pt.rest else "fly-through"
+        lines += pose_lines(problem, f"{pt.key} ({kind})", [round(float(a), 6) for a in np.degrees(pt.alpha)])
     lines += ["", "initial trajectory (E by the NLP's quadrature, as solve reports it):",
               "| model | E [J] | J [rad/s^3] | avg abs tau_1 [N m] | avg abs tau_2 [N m] | avg abs tau_3 [N m] |",
               "| :-- | --: | --: | --: | --: | --: |"]
     for model in MODELS:
         nlp = build_nlp(problem, model, hessian="limited-memory")
         check_reference(problem, nlp.reference())          # the checks solve makes first
-        m = nlp.metrics(problem.initial_control_points_rad, t.initial_time)
-        avg = average_abs_torque(problem, model, problem.initial_control_points_rad, t.initial_time)
+        m = nlp.metrics(*nlp.initial_plan(problem))
+        avg = average_abs_torque(problem, model, *nlp.initial_plan(problem))
         lines.append(f"| {model} | {m.E:.5g} | {m.J:.1f} | {avg[0]:.4f} | {avg[1]:.4f} | {avg[2]:.4f} |")
     from ..transcription.compiled import compiled_node_function, library_path
     fast = [m for m in MODELS if compiled_node_function(m) is not None]

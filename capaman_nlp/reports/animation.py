@@ -14,8 +14,8 @@ from typing import Any
 
 import numpy as np
 
-from ..model.bspline import ClampedBSpline, evaluate
 from ..model.kinematics import E3, N_AXES, T_AXES, U_AXES, platform_pose
+from ..model.path import Path as PlanPath
 from ..records import Solution
 from .style import LEG_COLORS, use_style
 
@@ -41,9 +41,8 @@ def mechanism_points(problem: Any, alpha: np.ndarray) -> dict[str, np.ndarray]:
     return {k: np.array(v) for k, v in out.items()} | {"P": P}
 
 
-def _states(problem: Any, cp: np.ndarray, T: float, degree: int, frames: int) -> list[dict[str, np.ndarray]]:
-    t = np.linspace(0.0, T, frames)
-    alpha = evaluate(ClampedBSpline(cp.shape[1], degree), cp, T, t)[0]
+def _states(problem: Any, plan: PlanPath, frames: int) -> list[dict[str, np.ndarray]]:
+    alpha = plan.states(np.linspace(0.0, plan.total, frames))[0]
     return [mechanism_points(problem, alpha[:, k]) for k in range(frames)]
 
 
@@ -54,9 +53,8 @@ def animate(sol: Solution, path: Path, frames: int = 30, fps: int = 12) -> Path:
     from matplotlib.figure import Figure
 
     pr = sol.problem
-    runs = [("initial", _states(pr, pr.initial_control_points_rad, pr.trajectory.initial_time, sol.degree, frames),
-             pr.trajectory.initial_time),
-            ("plan", _states(pr, sol.control_points, sol.travel_time, sol.degree, frames), sol.travel_time)]
+    runs = [("initial", _states(pr, pr.initial_path, frames), pr.initial_path.total),
+            ("plan", _states(pr, sol.path, frames), sol.travel_time)]
     fig = Figure(figsize=(7.2, 3.8))
     axes = [fig.add_subplot(1, 2, k + 1, projection="3d") for k in range(2)]
     allp = np.concatenate([np.vstack([st[k] for k in ("O", "A", "D", "At", "Dt", "foot", "H")])

@@ -16,7 +16,8 @@ from typing import Any
 
 import numpy as np
 
-from ..model.sampling import fine_grid, sample
+from ..model.kinematics import platform_pose
+from ..model.sampling import fine_grid, sample_path
 from ..records import Solution
 from ..units import quantity_label
 from .style import DPI, LEG_COLORS, LEG_MARKERS, LEG_STYLES, use_style
@@ -32,15 +33,17 @@ def plan_label(sol: Solution) -> str:
 def figure_data(sol: Solution) -> dict[str, Any]:
     """Everything the figures show, as numpy arrays and plain values (picklable)."""
     pr, model = sol.problem, sol.model
-    T0 = pr.trajectory.initial_time
     keys = ("t", "tau", "P", "alpha", "jerk")
-    ini = sample(pr, model, pr.initial_control_points_rad, T0, fine_grid(T0), pr.trajectory.degree)
+    path0 = pr.initial_path
+    ini = sample_path(pr, model, path0, fine_grid(path0.total))
     opt = sol.sample()
     return {"title": f"{pr.name}, {model} model", "label": plan_label(sol),
             "initial": {k: getattr(ini, k) for k in keys},
             "optimal": {k: getattr(opt, k) for k in keys}, "torque_limits": pr.torque_limits,
             "alpha_limits_deg": np.array(pr.limits.alpha_deg, dtype=float), "J": sol.optimal.J,
             "jerk_limits": pr.kinematic_limits("jerk"),
+            "marks": sol.waypoint_times[1:-1] if pr.segments > 1 else [],
+            "points_P": np.array([platform_pose(pr, pt.alpha)[0] for pt in pr.task_points[1:-1]]).reshape(-1, 3),
             "motor": opt.motor, "motor_limits": {k: pr.motor_limits(k) for k in ("current", "voltage")},
             "ga_history": sol.ga.history if sol.ga is not None else None}
 
@@ -74,6 +77,7 @@ def _torques(data: dict[str, Any], path: Path) -> Path:
                 ax.axhline(v, color="r", lw=1.0, ls=":", label=None if shown else "torque limit")
                 shown = True
         ax.set_ylabel(f"{quantity_label('tau', f'tau_{i + 1}')}")
+        _marks(ax, data)
         ax.grid(alpha=0.3)
         ax.legend(loc="best")
     axes[0].set_title(f"Actuator torques, {label}, {title}")
@@ -92,6 +96,8 @@ def _path(data: dict[str, Any], path: Path) -> Path:
     ax.plot(*P1, color="tab:blue", lw=2.0, label=label)
     ax.scatter(*P1[:, 0], color="tab:green", s=30, marker="o", label="start")
     ax.scatter(*P1[:, -1], color="tab:red", s=40, marker="s", label="end")
+    if len(data.get("points_P", [])):
+        ax.scatter(*(1e3 * data["points_P"].T), color="k", s=45, marker="^", label="waypoints")
     both = np.concatenate([P0, P1], axis=1)
     lo, hi = both.min(axis=1), both.max(axis=1)
     pad = 0.08 * max(float((hi - lo).max()), 1e-3)
@@ -119,6 +125,7 @@ def _angles(data: dict[str, Any], path: Path) -> Path:
                 markevery=0.1, label=f"alpha_{i + 1}, {label}")
         for v in data["alpha_limits_deg"][i]:
             ax.axhline(v, color=LEG_COLORS[i], lw=0.8, ls=":")
+    _marks(ax, data)
     _finish(ax, "crank angle [deg]", f"Crank angles (dotted: limits), {title}")
     fig.subplots_adjust(left=0.12, right=0.97, top=0.92, bottom=0.12)
     return _save(fig, path)
@@ -162,6 +169,12 @@ def _ga_history(data: dict[str, Any], path: Path) -> Path:
     ax.grid(alpha=0.3)
     fig.subplots_adjust(left=0.12, right=0.97, top=0.92, bottom=0.12)
     return _save(fig, path)
+
+
+def _marks(ax: Any, data: dict[str, Any]) -> None:
+    """Vertical lines at the times the plan reaches its waypoints."""
+    for k, t in enumerate(data.get("marks", [])):
+        ax.axvline(t, color="0.3", lw=0.8, ls="--", label="waypoint" if k == 0 else None)
 
 
 def _finish(ax: Any, ylabel: str, title: str) -> None:

@@ -22,7 +22,7 @@ from ..records import ActiveConstraint, GAInfo, GARecord, IpoptInfo, IpoptPass, 
 
 MAX_SOLUTION_BYTES = 64 << 20
 R = TypeVar("R")
-REQUIRED = ("problem", "model", "status", "solver", "control_points_rad", "knots", "degree", "travel_time",
+REQUIRED = ("problem", "model", "status", "solver", "knots", "degree", "travel_time",
             "initial", "optimal", "verification", "active_constraints")
 
 
@@ -126,7 +126,7 @@ def load_solution(path: str | Path) -> Solution:
     n, deg = problem.trajectory.control_points, problem.trajectory.degree
     if d["degree"] != deg:
         raise ProblemError("degree", d["degree"], f"must equal problem.trajectory.degree = {deg}")
-    cp = _matrix("control_points_rad", d["control_points_rad"], 3, n)
+    cp, seg_times = _plan(problem, d, n)
     knots = _matrix("knots", [d["knots"]], 1, n + deg + 1)[0]
     Tt = _num("travel_time", d["travel_time"])
     if not 0 < Tt <= MAX_TIME:
@@ -144,5 +144,28 @@ def load_solution(path: str | Path) -> Solution:
         active_constraints=[_record(ActiveConstraint, f"active_constraints.{i}", x)
                             for i, x in enumerate(_list("active_constraints", d["active_constraints"]))],
         stages=stages, ga=_record(GARecord, "ga", d["ga"]) if "ga" in d else None,
-        kept=d.get("kept"), multistart=multistart)
+        kept=d.get("kept"), multistart=multistart, segment_times=seg_times)
+
+
+def _plan(problem: Any, d: dict[str, Any], n: int) -> tuple[np.ndarray, np.ndarray | None]:
+    """(control points, segment times or None): a single move's top-level
+    ``control_points_rad`` (3, n), or a task's ``segments`` (S of them, each (3, n) and a time).
+    """
+    if problem.segments == 1 and not problem.trajectory.cycle:
+        if "control_points_rad" not in d:
+            raise ProblemError("control_points_rad", None, "missing required key")
+        return _matrix("control_points_rad", d["control_points_rad"], 3, n), None
+    segs = _list("segments", d.get("segments"))
+    if len(segs) != problem.segments:
+        raise ProblemError("segments", f"<{len(segs)} segments>", f"the task has {problem.segments}")
+    cps, times = [], []
+    for k, s in enumerate(segs):
+        if not isinstance(s, dict):
+            raise ProblemError(f"segments.{k}", s, "must be a mapping")
+        cps.append(_matrix(f"segments.{k}.control_points_rad", s.get("control_points_rad"), 3, n))
+        T = _num(f"segments.{k}.travel_time", s.get("travel_time"))
+        if not 0 < T <= MAX_TIME:
+            raise ProblemError(f"segments.{k}.travel_time", T, f"must be in (0, {MAX_TIME:g}] s")
+        times.append(T)
+    return np.array(cps), np.array(times)
 

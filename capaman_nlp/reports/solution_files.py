@@ -20,6 +20,7 @@ from ..records import GAInfo, IpoptInfo, Metrics, Solution
 from ..units import QUANTITY_UNITS
 from .motor_files import energy_split_lines, motor_check_rows, motor_columns
 from .output import atomic_dir, dump_json
+from .task_files import segments_dict, task_lines
 
 if TYPE_CHECKING:
     from .figures import PlotWorker
@@ -52,16 +53,21 @@ def solution_dict(sol: Solution) -> dict[str, Any]:
         extra["kept"] = sol.kept
     if sol.multistart is not None:
         extra["multistart"] = [asdict(r) for r in sol.multistart]
+    task = sol.segment_times is not None
+    top = {} if task else {"control_points_rad": np.asarray(sol.control_points).tolist()}
     return {
         "problem": sol.problem.to_dict(),
         "model": sol.model,
         "status": sol.status.value,
         "ok": sol.ok,
         "solver": solver_dict(sol),
-        "control_points_rad": np.asarray(sol.control_points).tolist(),
+        **top,
         "knots": np.asarray(sol.knots).tolist(),
         "degree": sol.degree,
         "travel_time": sol.travel_time,
+        "segments": segments_dict(sol),
+        "waypoint_times": sol.waypoint_times,
+        "cycle": sol.problem.trajectory.cycle,
         "initial": _metrics_dict(sol.initial),
         "optimal": _metrics_dict(sol.optimal),
         "performance_index_pct": performance_index(sol),
@@ -141,6 +147,7 @@ def summary_markdown(sol: Solution) -> str:
               "Violated: " + (", ".join(v.violated) if v.violated else "none"), "",
               *energy_split_lines(sol),
               ends_line(sol), "", references_line(sol), "",
+              *task_lines(sol),
               "## Active constraints", ""]
     if sol.active_constraints:
         lines += ["| limit | where | df*/d(limit) | unit |", "| :-- | :-- | --: | :-- |"]

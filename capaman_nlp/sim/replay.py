@@ -19,9 +19,9 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import ProblemError
-from ..model.bspline import ClampedBSpline, evaluate
 from ..model.dynamics import actuator_torques
 from ..model.kinematics import E3, N_AXES, T_AXES, U_AXES, platform_motion, platform_pose
+from ..model.path import Path
 from ..problem import Problem
 
 TINY_MASS = 1e-3      # kg: the "massless" leg bodies of the simplified model's mechanism.
@@ -200,21 +200,29 @@ def legs_torques(problem: Problem, a: np.ndarray, da: np.ndarray, dda: np.ndarra
 
 
 def replay(problem: Problem, control_points: np.ndarray, travel_time: float, model: str = "complete",
-           torque_model: str | None = None, dt: float = 1e-4, record_every: int = 10) -> ReplayResult:
+           torque_model: str | None = None, dt: float = 1e-4, record_every: int = 10,
+           path: Path | None = None) -> ReplayResult:
     """Apply the planned torques open-loop to the MuJoCo model of ``model`` and compare.
 
     Args:
         torque_model: the dynamic model whose torques are applied (default ``model``);
             pass ``"simplified"`` with ``model="complete"`` to replay a wrong model.
         dt: time step [s]; the torque of each step is the plan's at the step's mid-point.
+        path: a task's plan (segments and dwells, :class:`~capaman_nlp.model.path.Path`);
+            default: the single move of ``control_points`` (3, n) and ``travel_time`` [s].
+            A task is replayed open loop segment by segment (and dwell by dwell), each from
+            the plan's state where it starts: the mechanism's free motion is unstable (a
+            round-off error doubles about every 50 ms on the prototype), so one open-loop run
+            over a whole cycle would measure that growth, not the plan.
     """
     mujoco = _mujoco()
     torque_model = torque_model or model
     sim = Replay(problem, model, dt)
-    spline = ClampedBSpline(problem.trajectory.control_points, problem.trajectory.degree)
+    path = path or Path.of(control_points, travel_time, problem.trajectory.degree)
+    travel_time = path.total
     steps = int(round(travel_time / dt))
     mid = (np.arange(steps) + 0.5) * travel_time / steps
-    a, da, dda, _ = evaluate(spline, control_points, travel_time, mid)
+    a, da, dda, _ = path.states(mid)
     tau = actuator_torques(problem, a, da, dda, torque_model)            # (3, steps), N m
     if model == "simplified":
         tau = tau + legs_torques(problem, a, da, dda)
@@ -223,13 +231,18 @@ def replay(problem: Problem, control_points: np.ndarray, travel_time: float, mod
     if rec[-1] != steps:
         rec = np.append(rec, steps)
     t_rec = rec * travel_time / steps
-    plan = evaluate(spline, control_points, travel_time, t_rec)[0]
+    plan = path.states(t_rec)[0]
     P_plan = np.array([platform_pose(problem, plan[:, k])[0] for k in range(len(t_rec))])
-    a0 = evaluate(spline, control_points, travel_time, np.array([0.0]))
+    a0 = path.states(np.array([0.0]))
     sim.set_state(a0[0][:, 0], a0[1][:, 0])
     sim_alpha, sim_P, closure = [sim.alpha()], [sim.platform_position()], sim.closure_residual()
     k_rec = 1
+    starts = np.concatenate([path.arrivals, path.arrivals[:-1] + path.dwells[:-1]])
+    anchors = {int(round(t / travel_time * steps)) for t in starts} - {0, steps}
     for k in range(steps):
+        if k in anchors:                     # a segment or dwell starts: from the plan's state
+            st = path.states(np.array([k * travel_time / steps]))
+            sim.set_state(st[0][:, 0], st[1][:, 0])
         sim.data.ctrl[:] = tau[:, k]
         mujoco.mj_step(sim.model, sim.data)
         closure = max(closure, sim.closure_residual()) if (k + 1) % record_every == 0 else closure

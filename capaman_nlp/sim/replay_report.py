@@ -42,8 +42,8 @@ def replay_solution_dir(result: Path, out: Path | None = None, dt: float = 1e-4,
     check_against_csv(sol, result / "trajectory.csv")
     problem, cp, Tt, model = sol.problem, sol.control_points, sol.travel_time, sol.model
     other = "simplified" if model == "complete" else "complete"
-    right = replay(problem, cp, Tt, model=model, dt=dt)
-    wrong = replay(problem, cp, Tt, model=model, torque_model=other, dt=dt)
+    right = replay(problem, cp, Tt, model=model, dt=dt, path=sol.path)
+    wrong = replay(problem, cp, Tt, model=model, torque_model=other, dt=dt, path=sol.path)
     ok = max(right.alpha_error_deg) <= TOLERANCE_DEG
     lines = [f"# MuJoCo replay of {problem.name}, {model} model", "",
              f"Open loop, RK4, dt = {right.dt:.3g} s, {right.steps} steps over Tt = {Tt:.4f} s; torques evaluated "

@@ -1,0 +1,149 @@
+"""Tasks: waypoints (crank and platform space), stops with dwell, passage windows and
+cycles; continuity, waypoints and rest checked on the plan's own splines and 1 kHz grid.
+"""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from capaman_nlp.cli import main
+from capaman_nlp.exceptions import ProblemError
+from capaman_nlp.model.kinematics import platform_pose
+from capaman_nlp.planning.ipopt import Planner
+from capaman_nlp.planning.strategies import solve
+from capaman_nlp.problem import load_problem
+from capaman_nlp.reports.loading import load_solution
+from capaman_nlp.reports.solution_files import save_solution
+
+
+@pytest.fixture(scope="module")
+def task():
+    return load_problem("pick_and_place")
+
+
+@pytest.fixture(scope="module")
+def planned(task):
+    return Planner(task, "complete").solve(task)
+
+
+def test_fly_through_the_moves_own_midpoint_costs_at_most_one_percent(proto):
+    """A waypoint at the optimal move's mid-time pose, its time free, the move's E0 and J0
+    held: two segments can represent nearly the same motion, so f rises by at most 1 %.
+    """
+    move = Planner(proto, "complete").solve(proto)
+    E0, J0 = Planner(proto, "complete").nlp.reference()
+    mid = move.sample(np.array([move.travel_time / 2])).alpha[:, 0]
+    via = proto.replace({"trajectory.waypoints": [{"alpha_deg": np.degrees(mid).tolist()}],
+                         "objective.reference": {"energy": E0, "jerk": J0}})
+    two = Planner(via, "complete").solve(via)
+    assert move.ok and two.ok, (two.status, two.verification.violated)
+    assert two.optimal.f <= 1.01 * move.optimal.f
+    assert two.verification.task["continuity"] < 1e-9
+
+
+def test_waypoints_stops_and_the_cycle_hold_on_the_plan(task, planned):
+    v, path = planned.verification, planned.path
+    assert planned.ok, (planned.status, v.violated)
+    pts = task.task_points
+    # the splines' own end states at every junction, independently of verify_task
+    for k in range(1, len(pts) - 1):
+        left, right = path.ends(k - 1)[1], path.ends(k)[0]
+        assert np.abs(left[0] - pts[k].alpha).max() < 1e-12 and np.abs(right[0] - pts[k].alpha).max() < 1e-12
+        if pts[k].rest:
+            assert np.abs(left[1]).max() < 1e-9 and np.abs(left[2]).max() < 1e-9     # v = a = 0 at a stop
+        else:
+            assert np.abs(left[1] - right[1]).max() < 1e-9 and np.abs(left[2] - right[2]).max() < 1e-9
+            assert np.abs(left[1]).max() > 0.1                                    # it really flies through
+    target = pts[2].target_m
+    assert np.abs(platform_pose(task, path.ends(1)[1][0])[0] - target).max() < 1e-6
+    first, last = path.ends(0)[0], path.ends(len(pts) - 2)[1]
+    for d in range(3):                                                           # cycle: start = end state
+        assert np.abs(first[d] - last[d]).max() < 1e-9
+    lo, hi = pts[2].window
+    assert lo <= planned.waypoint_times[2] <= hi
+    # the dwell: 0.2 s at rest at the place point on the 1 kHz grid
+    t = planned.waypoint_times[2] + np.linspace(0.0, 0.2, 21)
+    S = planned.sample(t)
+    assert np.abs(S.dalpha).max() < 1e-12 and np.abs(S.alpha - pts[2].alpha[:, None]).max() < 1e-12
+    assert planned.travel_time == pytest.approx(planned.segment_times.sum() + 0.2, rel=1e-12)
+
+
+def test_moving_a_waypoint_reuses_the_built_nlp(task):
+    pl = Planner(task, "complete")
+    nlp = pl.nlp
+    moved = task.replace({"trajectory.waypoints.0.alpha_deg.0": 82.0,
+                          "trajectory.waypoints.1.platform_m.2": 0.1950})
+    s = pl.solve(moved)
+    assert pl.nlp is nlp and s.ok, s.verification.violated
+    assert np.degrees(s.path.ends(0)[1][0][0]) == pytest.approx(82.0, abs=1e-9)
+    P = platform_pose(moved, s.path.ends(1)[1][0])[0]
+    assert P[2] == pytest.approx(0.1950, abs=1e-6)
+    with pytest.raises(ProblemError, match="task structure"):
+        pl.solve(task.replace({"trajectory.waypoints.0.stop": True}))
+
+
+def test_a_passage_window_binds(task):
+    tight = task.replace({"trajectory.waypoints.1.time_s": [0.0, 0.35]})
+    s = Planner(tight, "complete").solve(tight)
+    assert s.ok and s.waypoint_times[2] <= 0.35 + 1e-6         # within the NLP's tolerance on a time
+    assert any(c.name == "trajectory.waypoints.1.time_s.1" for c in s.active_constraints)
+
+
+def test_ga_alone_plans_a_task(task):
+    from capaman_nlp.planning.ga import GASettings
+    s = solve(task, "simplified", solver="ga", ga=GASettings(population=30, generations=6))
+    assert s.status in ("feasible", "infeasible") and s.segment_times is not None
+    assert s.verification.task["continuity"] < 1e-9           # C2 by construction, for any individual
+
+
+def test_outputs_of_a_task(planned, tmp_path):
+    out = save_solution(planned, tmp_path / "run", plots=False)
+    d = json.loads((out / "solution.json").read_text())
+    assert len(d["segments"]) == 3 and d["cycle"] is True and len(d["waypoint_times"]) == 4
+    assert "control_points_rad" not in d
+    data = np.loadtxt(out / "trajectory.csv", delimiter=",", skiprows=1)
+    assert data[-1, 0] == planned.travel_time and data[0, 0] == 0.0           # one time axis, the whole task
+    summary = (out / "summary.md").read_text()
+    assert "cycles per hour" in summary and "| segment |" in summary
+    back = load_solution(out)
+    assert np.array_equal(back.control_points, planned.control_points)
+    assert np.array_equal(back.segment_times, planned.segment_times)
+
+
+def test_platform_space_start_resolves_to_the_same_angles(proto):
+    P = platform_pose(proto, proto.start_rad)[0]
+    d = proto.to_dict()
+    del d["trajectory"]["start_deg"]
+    d["trajectory"]["start_m"] = P.tolist()
+    from capaman_nlp.problem import problem_from_dict
+    p = problem_from_dict(d)
+    assert np.abs(p.start_rad - proto.start_rad).max() < 1e-9
+    assert "start_deg" not in p.to_dict()["trajectory"] and p.replace({}).start_rad == pytest.approx(p.start_rad)
+
+
+@pytest.mark.parametrize("changes, key", [
+    ({"trajectory.waypoints.1.platform_m": [0.0, 0.0, 0.5]}, "trajectory.waypoints.1.platform_m"),
+    ({"trajectory.waypoints.0.alpha_deg": [80.0, 72.0, 120.0]}, "trajectory.waypoints.0.alpha_deg.2"),
+    ({"trajectory.waypoints.0.dwell_s": 0.1}, "trajectory.waypoints.0.dwell_s"),
+    ({"trajectory.waypoints.0.platform_m": [0.0, 0.0, 0.19]}, "trajectory.waypoints.0"),
+    ({"trajectory.end_deg": [80.0, 70.0, 90.0]}, "trajectory.end_deg"),
+    ({"trajectory.waypoints": []}, "trajectory.waypoints"),
+    ({"trajectory.waypoints.1.time_s": [0.5, 0.1]}, "trajectory.waypoints.1.time_s"),
+])
+def test_bad_tasks_name_the_key(task, changes, key):
+    with pytest.raises(ProblemError) as e:
+        task.replace(changes)
+    assert e.value.key == key, str(e.value)
+
+
+def test_unreachable_platform_target_exits_2(tmp_path, capsys):
+    import yaml
+    d = load_problem("pick_and_place").to_dict()
+    d["trajectory"]["waypoints"][1]["platform_m"] = [0.0, 0.0, 0.5]        # above the reachable height
+    path = tmp_path / "bad.yaml"
+    path.write_text(yaml.safe_dump(d))
+    assert main(["solve", "--problem", str(path), "--out", str(tmp_path / "out"), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "trajectory.waypoints.1.platform_m" in err and not (tmp_path / "out").exists()
