@@ -16,8 +16,9 @@ from capaman_nlp.transcription import build_nlp
 from capaman_nlp.transcription.compiled import compiled_node_function
 
 # build now (a first run elsewhere builds in the background and stays interpreted)
-pytestmark = pytest.mark.skipif(compiled_node_function("complete", wait=True) is None
-                                or compiled_node_function("simplified", wait=True) is None, reason="no C compiler here")
+pytestmark = pytest.mark.skipif(any(compiled_node_function(m, wait=True, second_order=h) is None
+                                    for m in ("simplified", "complete") for h in (False, True)),
+                                reason="no C compiler here")
 
 
 @pytest.mark.parametrize("model", ["simplified", "complete"])
@@ -32,6 +33,31 @@ def test_compiled_and_interpreted_give_the_same_f_g_and_jacobian(proto, model):
         a, b = ([np.array(v.full() if hasattr(v, "full") else v) for v in F(x, fast.p0)] for F in funs)
         for u, v in zip(a, b):
             assert np.max(np.abs(u - v)) <= 1e-12 * max(1.0, np.max(np.abs(v)))
+
+
+@pytest.mark.parametrize("model", ["simplified", "complete"])
+def test_compiled_and_interpreted_give_the_same_hessian_of_the_lagrangian(proto, model):
+    """The exact-Hessian NLP runs the compiled Hessian of the weighted node outputs,
+    chained through the basis: the Hessian of sigma f + lambda^T g equals the interpreted
+    one, and so does the gradient of the Lagrangian in p (what sensitivities use).
+    """
+    rng = np.random.default_rng(5)
+    fast = build_nlp(proto, model, hessian="exact", compiled=True)
+    slow = build_nlp(proto, model, hessian="exact", compiled=False)
+    assert fast.compiled and not slow.compiled
+
+    def lagrangian(n):
+        lam, sigma = ca.MX.sym("lam", n.g.shape[0]), ca.MX.sym("sigma")
+        lag = sigma * n.f + ca.dot(lam, n.g)
+        return ca.Function("lagrangian_derivatives", [n.x, n.p, sigma, lam], [ca.hessian(lag, n.x)[0], ca.gradient(lag, n.p)])
+    funs = [lagrangian(n) for n in (fast, slow)]
+    for _ in range(3):
+        x = fast.x0 * (1 + 0.01 * rng.standard_normal(fast.x0.size))
+        lam, sigma = rng.standard_normal(fast.g.shape[0]), rng.uniform(0.5, 2.0)
+        (ha, ga), (hb, gb) = ([np.array(ca.DM(v)) for v in F(x, fast.p0, sigma, lam)] for F in funs)
+        assert np.max(np.abs(hb)) > 1.0 and np.count_nonzero(hb) > x.size      # a real, non-trivial Hessian
+        assert np.max(np.abs(ha - hb)) <= 1e-12 * np.max(np.abs(hb))
+        assert np.max(np.abs(ga - gb)) <= 1e-12 * np.max(np.abs(gb))
 
 
 def test_the_node_jacobian_has_the_spline_support(proto):
@@ -69,13 +95,14 @@ def test_the_cache_is_reused_and_rebuilt_for_other_code(tmp_path):
     second = _run(["compile", "--model", "simplified"], env)
     assert first.returncode == 0 and "built" in first.stdout
     assert second.returncode == 0 and "cached" in second.stdout
-    libs = sorted((tmp_path / "cache").glob("*.so"))
-    assert len(libs) == 1 and not [p for p in (tmp_path / "cache").iterdir() if p.name.startswith(".")]
+    libs = sorted((tmp_path / "cache").glob("*.so"))                 # first order; with the Hessian
+    assert len(libs) == 2 and sum("-hess-" in p.name for p in libs) == 1
+    assert not [p for p in (tmp_path / "cache").iterdir() if p.name.startswith(".")]
     code = ("import capaman_nlp.transcription.compiled as c; c.CFLAGS = ('-O0', '-shared', '-fPIC'); "
-            "print(c.build_library('simplified'))")
+            "print(c.build_library('simplified', False))")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=300)
     assert r.returncode == 0 and "True" in r.stdout          # other flags: another library, built
-    assert len(list((tmp_path / "cache").glob("*.so"))) == 2
+    assert len(list((tmp_path / "cache").glob("*.so"))) == 3
 
 
 def test_without_a_compiler_the_interpreted_graph_is_used_with_one_notice(tmp_path):
@@ -94,7 +121,7 @@ def test_two_processes_warming_the_cache_at_once_both_succeed(tmp_path):
     outs = [p.communicate(timeout=300) for p in procs]
     assert [p.returncode for p in procs] == [0, 0], outs
     files = list((tmp_path / "cache").iterdir())
-    assert len(files) == 1 and files[0].suffix == ".so"
+    assert len(files) == 2 and all(f.suffix == ".so" for f in files)
 
 
 def test_a_cold_cache_runs_interpreted_and_builds_in_the_background(tmp_path):
@@ -112,3 +139,11 @@ def test_a_cold_cache_runs_interpreted_and_builds_in_the_background(tmp_path):
     r = _run(["solve", "--start", "initial", "--no-plots", "--out", str(tmp_path / "a")], env, cwd=tmp_path)
     assert r.returncode == 0 and "background" not in r.stderr
     assert json.loads((tmp_path / "a" / "solution.json").read_text())["solver"]["compiled"] is True
+
+
+def test_the_exact_hessian_planner_runs_compiled(proto):
+    from capaman_nlp import Planner
+    sol = Planner(proto, "complete", hessian="exact", fallback=False).solve()
+    assert sol.ok and sol.solver.compiled and sol.solver.hessian == "exact"
+    lbfgs = Planner(proto, "complete").solve()
+    assert abs(sol.optimal.f - lbfgs.optimal.f) <= 1e-5 * lbfgs.optimal.f

@@ -12,7 +12,16 @@ under a temporary name and renamed into place, so concurrent first runs (a sweep
 do not race. Without a compiler, or when compiling fails, the interpreted graph is used
 and one warning says so. ``CAPAMAN_NLP_COMPILE=0`` turns compiling off.
 
-Second derivatives are not compiled: the exact-Hessian NLP uses the interpreted graph.
+Second derivatives (the exact-Hessian NLP) come from a second library that holds, besides
+y and its Jacobian, the reverse-mode function ``adj1`` (lambda^T dy/d(alpha, alpha',
+alpha'', p)) and *its* Jacobian, i.e. the Hessian of the weighted outputs lambda^T y.
+CasADi's external loads derivatives by name (``jac_F``, ``adj1_F``, ``jac_adj1_F``), so
+the MX graph of the NLP, differentiated twice, runs that compiled Hessian at every node
+and chains it through the constant basis. That unit is compiled at ``HESSIAN_CFLAGS``
+(-O0: gcc takes ~30 s over the 85k-instruction function at -O1, register allocation
+mostly, against ~3 s at -O0), the first-order unit at ``CFLAGS``, and both are linked
+into one library. Its name carries the hash of the first-order code (which fixes the
+graph, hence its derivatives for one CasADi version) and both sets of flags.
 """
 from __future__ import annotations
 
@@ -31,7 +40,8 @@ import casadi as ca
 from ..model.machine import N_PARAM
 from .nodes import node_function
 
-CFLAGS = ("-O1", "-shared", "-fPIC")
+CFLAGS: tuple[str, ...] = ("-O1", "-shared", "-fPIC")
+HESSIAN_CFLAGS: tuple[str, ...] = ("-O0",)         # the second-order unit (see module doc)
 
 
 class CompileWarning(UserWarning):
@@ -53,52 +63,102 @@ def node_y_function(model: str) -> ca.Function:
                        ["alpha", "dalpha", "ddalpha", "p"], ["y"], {"cse": True})
 
 
-def _source(fun: ca.Function) -> str:
+def _source(name: str, funs: list[ca.Function]) -> str:
     with tempfile.TemporaryDirectory() as tmp:
         cwd = os.getcwd()
         os.chdir(tmp)                       # CasADi's generator writes into the working directory
         try:
-            cg = ca.CodeGenerator(f"{fun.name()}.c", {"with_header": False})
-            cg.add(fun)
-            cg.add(fun.jacobian())
+            cg = ca.CodeGenerator(f"{name}.c", {"with_header": False})
+            for f in funs:
+                cg.add(f)
             cg.generate()
-            return Path(f"{fun.name()}.c").read_text()
+            return Path(f"{name}.c").read_text()
         finally:
             os.chdir(cwd)
 
 
-def library_path(model: str) -> tuple[Path, str]:
-    """(cache path of the library, C source) for ``model``; the name carries the code hash."""
+def _second_order(fun: ca.Function) -> list[ca.Function]:
+    """``adj1_F`` (reverse mode, one direction) and ``jac_adj1_F``: the names CasADi's
+    external looks up for the reverse derivative of F and for the derivative of that.
+    """
+    adj = fun.reverse(1)
+    return [adj, adj.jacobian()]
+
+
+def library_path(model: str, second_order: bool = False) -> tuple[Path, str]:
+    """(cache path of the library, first-order C source) for ``model``; the name carries
+    the code hash (and, for the second-order library, the flags of both units).
+    """
     fun = node_y_function(model)
-    code = _source(fun)
-    key = hashlib.sha256("\n".join([code, ca.CasadiMeta.version(), " ".join(CFLAGS)]).encode()).hexdigest()[:16]
-    return cache_dir() / f"{fun.name()}-{key}.so", code
+    code = _source(fun.name(), [fun, fun.jacobian()])
+    parts = [code, ca.CasadiMeta.version(), " ".join(CFLAGS)]
+    if second_order:
+        parts += ["adj1, jac_adj1", " ".join(HESSIAN_CFLAGS)]
+    key = hashlib.sha256("\n".join(parts).encode()).hexdigest()[:16]
+    return cache_dir() / f"{fun.name()}{'-hess' if second_order else ''}-{key}.so", code
 
 
-def build_library(model: str) -> tuple[Path, bool]:
-    """The compiled library of ``model``, built if missing; (path, built now)."""
-    path, code = library_path(model)
+def _compile(cc: str, units: list[tuple[str, tuple[str, ...]]], tag: Path, out: Path) -> None:
+    """Build the shared library ``out`` from C ``units`` [(source, flags)], each compiled
+    on its own (concurrently) with its flags, then linked; files are named after ``tag``.
+    """
+    if len(units) == 1:
+        src = Path(f"{tag}.c")
+        src.write_text(units[0][0])
+        jobs = [([cc, *units[0][1], str(src), "-o", str(out), "-lm"], src)]
+    else:
+        jobs = []
+        for k, (code, flags) in enumerate(units):
+            src = Path(f"{tag}.{k}.c")
+            src.write_text(code)
+            jobs.append(([cc, *[f for f in flags if f != "-shared"], "-fPIC", "-c", str(src), "-o",
+                          f"{tag}.{k}.o"], src))
+    procs = [subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for cmd, _ in jobs]
+    errors = [p.communicate()[1] for p in procs]
+    failed = [e for p, e in zip(procs, errors) if p.returncode != 0]
+    if not failed and len(units) > 1:
+        r = subprocess.run([cc, "-shared", *[f"{tag}.{k}.o" for k in range(len(jobs))], "-o", str(out), "-lm"],
+                           capture_output=True, text=True)
+        failed = [r.stderr] if r.returncode != 0 else []
+    if failed:
+        raise OSError(f"{cc} failed: {failed[0].strip()[-300:]}")
+
+
+def build_library(model: str, second_order: bool | None = None) -> tuple[Path, bool]:
+    """The compiled library of ``model``, built if missing; (path, built now). With
+    ``second_order`` None (``python -m capaman_nlp compile``) both libraries are built and
+    the first-order one is returned.
+    """
+    if second_order is None:
+        try:
+            first = build_library(model, False)
+            second = build_library(model, True)
+        finally:
+            _stamp(model).unlink(missing_ok=True)
+        return first[0], first[1] or second[1]
+    path, code = library_path(model, second_order)
     if path.is_file():
         return path, False
     cc = os.environ.get("CC") or "cc"
     if shutil.which(cc) is None:
         raise OSError(f"no C compiler ({cc!r} not found)")
     path.parent.mkdir(parents=True, exist_ok=True)
-    tag = f".{path.stem}.{os.getpid()}"
-    src, tmp = path.parent / f"{tag}.c", path.parent / f"{tag}.so"
+    tag = path.parent / f".{path.stem}.{os.getpid()}"
+    tmp = Path(f"{tag}.so")
+    units: list[tuple[str, tuple[str, ...]]] = [(code, CFLAGS)]
+    if second_order:
+        fun = node_y_function(model)
+        units.append((_source(f"hess_{fun.name()}", _second_order(fun)), HESSIAN_CFLAGS))
     try:
-        src.write_text(code)
-        r = subprocess.run([cc, *CFLAGS, str(src), "-o", str(tmp), "-lm"], capture_output=True, text=True)
-        if r.returncode != 0:
-            raise OSError(f"{cc} failed: {r.stderr.strip()[-300:]}")
+        _compile(cc, units, tag, tmp)
         os.replace(tmp, path)               # atomic: a concurrent builder's copy is identical
     finally:
-        for f in (src, tmp, path.parent / f".{path.stem}.building"):
+        for f in path.parent.glob(f"{tag.name}.*"):
             f.unlink(missing_ok=True)
     return path, True
 
 
-_LOADED: dict[str, ca.Function] = {}
+_LOADED: dict[tuple[str, bool], ca.Function] = {}
 _WARNED: set[str] = set()
 
 
@@ -108,40 +168,48 @@ def _notice(key: str, text: str) -> None:
         warnings.warn(text, CompileWarning, stacklevel=3)
 
 
-def compiled_node_function(model: str, wait: bool = False) -> ca.Function | None:
-    """The compiled per-node function (with its Jacobian) of ``model``, or None.
+def compiled_node_function(model: str, wait: bool = False, second_order: bool = False) -> ca.Function | None:
+    """The compiled per-node function (with its Jacobian; with ``second_order``, also the
+    Hessian of its weighted outputs) of ``model``, or None.
 
     With the library in the cache it is loaded at once. Without it, ``wait`` builds it
-    now (about 2 s: ``python -m capaman_nlp compile``, the tests); otherwise it is built in
-    a background process and this run uses the interpreted graph, so a first run on an
-    empty cache is no slower than an interpreted one. None, with one
-    :class:`CompileWarning`, when compiling is off or impossible here.
+    now (about 2 s, 5 s with second order: ``python -m capaman_nlp compile``, the tests);
+    otherwise both libraries are built in a background process and this run uses the
+    interpreted graph, so a first run on an empty cache is no slower than an interpreted
+    one. None, with one :class:`CompileWarning`, when compiling is off or impossible here.
     """
-    if model in _LOADED:
-        return _LOADED[model]
+    if (model, second_order) in _LOADED:
+        return _LOADED[(model, second_order)]
     if os.environ.get("CAPAMAN_NLP_COMPILE", "1") == "0":
         return None
     cc = os.environ.get("CC") or "cc"
     try:
-        path, _ = library_path(model)
+        path, _ = library_path(model, second_order)
         if not path.is_file():
             if shutil.which(cc) is None:
                 raise OSError(f"no C compiler ({cc!r} not found)")
             if not wait:
                 _build_in_background(model, path)
                 return None
-            path, _ = build_library(model)
+            path, _ = build_library(model, second_order)
         fun = ca.external(node_y_function(model).name(), str(path))
     except (OSError, RuntimeError) as exc:
         _notice(f"off-{model}", f"compiled derivatives unavailable ({exc}); using the interpreted graph")
         return None
-    _LOADED[model] = fun
+    _LOADED[(model, second_order)] = fun
     return fun
 
 
+def _stamp(model: str) -> Path:
+    """Marker of a background build of ``model``'s libraries (both orders) under way."""
+    return cache_dir() / f".capaman_node_{model}.building"
+
+
 def _build_in_background(model: str, path: Path) -> None:
-    """Start ``python -m capaman_nlp compile --model MODEL`` detached, once per minute at most."""
-    stamp = path.parent / f".{path.stem}.building"
+    """Start ``python -m capaman_nlp compile --model MODEL`` detached (it builds both
+    libraries), once per minute at most.
+    """
+    stamp = _stamp(model)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         if stamp.exists() and time.time() - stamp.stat().st_mtime < 60:
@@ -152,7 +220,7 @@ def _build_in_background(model: str, path: Path) -> None:
                          start_new_session=True)
     except OSError:
         return
-    _notice(f"bg-{model}", f"compiling the {model} model's derivatives in the background (about 2 s, once); "
+    _notice(f"bg-{model}", f"compiling the {model} model's derivatives in the background (about 5 s, once); "
             "this run uses the interpreted graph")
 
 

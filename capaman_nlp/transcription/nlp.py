@@ -213,8 +213,8 @@ def build_nlp(problem: Problem, model: str = "complete", *, nodes_per_span: int 
     cp = ca.horzcat(*[start] * m, blocks.get(x, "cp"), *[end] * m)          # (3, n)
     A = [ca.sparsify(ca.DM(spline.basis_matrix(uc, k).T)) for k in range(3)]   # (n, Nc), sparse: the support
     D3 = ca.sparsify(ca.DM(spline.span_jerk_matrix()))                      # (n-3, n)
-    # compiled per-node derivatives where they serve (first order: the limited-memory NLP)
-    compiled_fun = compiled_node_function(model) if compiled and hessian == "limited-memory" else None
+    # compiled per-node derivatives (with the Hessian of the weighted outputs for the exact NLP)
+    compiled_fun = compiled_node_function(model, second_order=hessian == "exact") if compiled else None
     if compiled_fun is not None:
         node = compiled_map(compiled_fun, n, A)
     else:
