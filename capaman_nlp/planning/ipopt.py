@@ -10,6 +10,11 @@ limit between those points, the bounds of that leg are tightened by the excess (
 margin) and IPOPT is warm-started again, up to ``refine`` times: the bounds change, never
 the graph. A limited-memory solve that fails (not: is infeasible) is repeated with the
 exact Hessian.
+
+IPOPT sees only the rows of g with a finite bound (absent kinematic limits are +-inf rows,
+a third of g and ~40 % of an iteration); their multipliers are 0. A re-solve from this
+planner's previous solution (a sweep's neighbour, a re-plan) starts IPOPT from its x and
+multipliers with a small barrier parameter (:data:`WARM_START`), and cold if that fails.
 """
 from __future__ import annotations
 
@@ -35,6 +40,18 @@ SUCCESS = {"Solve_Succeeded": Status.OPTIMAL, "Solved_To_Acceptable_Level": Stat
 #: time limits, ...) is a breakdown of the solver, not a proof, and is reported "failed".
 INFEASIBLE = {"Infeasible_Problem_Detected"}
 START_MARGIN = 0.01   # power split of IPOPT's start, inside its bounds (see NLP.pack)
+#: IPOPT options of a warm re-solve from the previous solution and its multipliers (a
+#: warm start that needs more than max_iter iterations is repeated cold).
+WARM_START = {"warm_start_init_point": "yes", "mu_init": 1e-4, "warm_start_bound_push": 1e-6,
+              "warm_start_mult_bound_push": 1e-6, "warm_start_slack_bound_push": 1e-6, "max_iter": 30}
+
+
+Start = tuple[np.ndarray, np.ndarray, np.ndarray]      # (x, lam_x, lam_g) of a warm re-solve
+
+
+def finite_rows(lbg: np.ndarray, ubg: np.ndarray) -> np.ndarray:
+    """Boolean mask of the constraint rows with at least one finite bound."""
+    return np.isfinite(lbg) | np.isfinite(ubg)
 
 
 @dataclass
@@ -74,34 +91,46 @@ class Planner:
         t0 = time.perf_counter()
         self._args: tuple[str, int | None, dict[str, Any]] = (model, nodes_per_span, dict(ipopt or {}))
         self.nlp: NLP = build_nlp(problem, model, nodes_per_span=nodes_per_span, hessian=hessian)
-        self.solver = self._ipopt(self.nlp)
+        self._rows = finite_rows(self.nlp.lbg, self.nlp.ubg)
+        self._solvers: dict[tuple[int, bool, bytes], tuple[NLP, Any]] = {}   # NLP held: unique ids
+        self._g: dict[int, ca.Function] = {}
+        self._last: tuple[NLP, np.ndarray, float, dict[str, Any]] | None = None
+        self._exact: NLP | None = None
+        self.solver = self._solver(self.nlp, self._rows, warm=False)
         self.fallback = fallback and hessian == "limited-memory"
-        self._exact: tuple[NLP, Any] | None = None
         self.clock: dict[str, float] = {"ipopt": 0.0, "verification": 0.0}
         self.build_time = time.perf_counter() - t0
 
-    def _ipopt(self, nlp: NLP) -> Any:
-        opts: dict[str, Any] = {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes",
-                                "ipopt.tol": 1e-8,
-                                # limited memory: converges in <= 60 iterations or needs the
-                                # exact Hessian (see fallback); exact: a generous cap
+    def _solver(self, nlp: NLP, rows: np.ndarray, warm: bool) -> Any:
+        """The IPOPT instance of ``nlp`` over the constraint ``rows`` (cold or warm), cached."""
+        key = (id(nlp), warm, rows.tobytes())
+        if key not in self._solvers:
+            self._solvers[key] = (nlp, self._ipopt(nlp, rows, warm))
+        return self._solvers[key][1]
+
+    def _ipopt(self, nlp: NLP, rows: np.ndarray | None = None, warm: bool = False) -> Any:
+        rows = finite_rows(nlp.lbg, nlp.ubg) if rows is None else rows
+        opts: dict[str, Any] = {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes", "ipopt.tol": 1e-8,
+                                # limited memory: converges or needs the exact Hessian (fallback)
                                 "ipopt.max_iter": 150 if nlp.hessian == "limited-memory" else 500,
                                 # IPOPT relaxes bounds by 1e-8 internally; hand back x inside them
                                 "ipopt.honor_original_bounds": "yes"}
+        if nlp is self._exact:          # the retry of a flat problem: x* is fixed to ~tol / multiplier
+            opts["ipopt.tol"] = 1e-10
         if nlp.hessian == "limited-memory":
             opts["ipopt.hessian_approximation"] = "limited-memory"
-        for k, v in self._args[2].items():
+            opts["ipopt.mumps_permuting_scaling"] = 0   # MC64: 30 % of a solve here, same iterations
+        for k, v in {**(WARM_START if warm else {}), **self._args[2]}.items():
             opts[f"ipopt.{k}"] = v
+        d = {**nlp.nlp_dict(), "g": nlp.g[np.flatnonzero(rows).tolist()]}      # the rows IPOPT sees
         try:
-            return ca.nlpsol("capaman", "ipopt", nlp.nlp_dict(), opts)
+            return ca.nlpsol("capaman", "ipopt", d, opts)
         except RuntimeError as exc:
             raise SolverError("build_failed", str(exc).splitlines()[-1]) from None
 
-    def _exact_solver(self) -> tuple[NLP, Any]:
+    def _exact_nlp(self) -> NLP:
         if self._exact is None:
-            model, nps, _ = self._args
-            nlp = build_nlp(self.nlp.problem, model, nodes_per_span=nps, hessian="exact")
-            self._exact = (nlp, self._ipopt(nlp))
+            self._exact = build_nlp(self.nlp.problem, self._args[0], nodes_per_span=self._args[1], hessian="exact")
         return self._exact
 
     @property
@@ -120,13 +149,14 @@ class Planner:
         problem = self.nlp.problem if problem is None else problem
         t_start = time.perf_counter()
         self.clock = {"ipopt": 0.0, "verification": 0.0}
-        run = self._run(self.nlp, self.solver, problem, guess, refine, jerk_max)
+        run = self._run(self.nlp, problem, guess, refine, jerk_max)
         fallback = None
         if self.fallback and run.status == Status.FAILED:
             fallback = run.return_status
-            nlp, solver = self._exact_solver()
-            run = self._run(nlp, solver, problem, guess, refine, jerk_max, run.passes, run.iterations)
+            run = self._run(self._exact_nlp(), problem, guess, refine, jerk_max, run.passes, run.iterations)
         nlp, r = run.nlp, run.result
+        if run.status in (Status.OPTIMAL, Status.ACCEPTABLE, Status.LIMIT_VIOLATED):
+            self._last = (nlp, run.control_points, run.travel_time, r)
         info = IpoptInfo(name="ipopt", return_status=run.return_status, build_time_s=self.build_time,
                          solve_time_s=time.perf_counter() - t_start, success=run.return_status in SUCCESS,
                          iterations=run.iterations, passes=run.passes, hessian=nlp.hessian,
@@ -139,7 +169,7 @@ class Planner:
                            lam_g=np.array(r["lam_g"]).ravel(), f=float(r["f"]), hessian=nlp.hessian)
         return sol
 
-    def _run(self, nlp: NLP, solver: Any, problem: Problem, guess: tuple[np.ndarray, float] | None,
+    def _run(self, nlp: NLP, problem: Problem, guess: tuple[np.ndarray, float] | None,
              refine: int, jerk_max: float | None, passes: list[IpoptPass] | None = None,
              iters: int = 0) -> IpoptRun:
         """IPOPT, then the fine-grid check, tightening node bounds and warm-starting again
@@ -152,19 +182,23 @@ class Planner:
         cp0, T0 = (problem.initial_control_points_rad, problem.trajectory.initial_time) if guess is None \
             else (np.asarray(guess[0], dtype=float), float(guess[1]))
         x0 = nlp.pack(cp0, T0, p, margin=START_MARGIN)
+        need = finite_rows(lbg, ubg)
+        rows = self._rows if not np.any(need & ~self._rows) else need | self._rows
+        start = self._warm_start(nlp, guess)
         passes = [] if passes is None else list(passes)
-        clock = self.clock
         for k in range(refine + 1):
-            t0 = time.perf_counter()
-            r = solver(x0=x0, p=p, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
-            clock["ipopt"] += time.perf_counter() - t0
-            st = solver.stats()
-            iters += int(st.get("iter_count", 0))
-            x = np.array(r["x"]).ravel()
+            while True:                    # a failed warm start is repeated cold (and recorded)
+                r, st = self._pass(nlp, rows, start, x0, p, (lbx, ubx, lbg, ubg))
+                iters += int(st.get("iter_count", 0))
+                if start is None or st["return_status"] in SUCCESS:
+                    break
+                passes.append(IpoptPass(st["return_status"], int(st.get("iter_count", 0)), nlp.hessian, []))
+                start = None
+            x = r["x"]
             cp, Tt = nlp.control_points(x, p), float(x[nlp.blocks.slice("Tt")][0])
             t0 = time.perf_counter()
             ver = verify(problem, nlp.model, cp, Tt, float(nlp.funcs["metrics"](x, p)[1]))
-            clock["verification"] += time.perf_counter() - t0
+            self.clock["verification"] += time.perf_counter() - t0
             passes.append(IpoptPass(return_status=st["return_status"], iterations=int(st.get("iter_count", 0)),
                                     hessian=nlp.hessian, violated=list(ver.violated)))
             fixable = set(ver.violated) <= {"torque", "stroke", "velocity", "acceleration"}
@@ -172,6 +206,7 @@ class Planner:
                 break
             _tighten(nlp, ver, lbg, ubg)
             x0 = x
+            start = None if start is None else (x, r["lam_x"], r["lam_g"])
         ret = st["return_status"]
         if ret in SUCCESS:
             status = SUCCESS[ret] if ver.ok else Status.LIMIT_VIOLATED
@@ -181,6 +216,36 @@ class Planner:
         return IpoptRun(nlp=nlp, result=r, x=x, p=p, control_points=cp, travel_time=Tt, verification=ver,
                         return_status=ret, status=status, passes=passes, iterations=iters,
                         bounds=(lbx, ubx, lbg, ubg))
+
+    def _warm_start(self, nlp: NLP, guess: tuple[np.ndarray, float] | None) -> Start | None:
+        """(x, lam_x, lam_g) of this planner's last solution when ``guess`` is that solution."""
+        last = self._last
+        if guess is None or last is None or last[0] is not nlp or float(guess[1]) != last[2] \
+                or not np.array_equal(np.asarray(guess[0], dtype=float), last[1]):
+            return None
+        return last[3]["x"], last[3]["lam_x"], last[3]["lam_g"]
+
+    def _pass(self, nlp: NLP, rows: np.ndarray, start: Start | None, x0: np.ndarray, p: np.ndarray,
+              bounds: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]) -> tuple[dict[str, Any], dict[str, Any]]:
+        """One IPOPT run over ``rows`` of g (cold, or warm from ``start``); g, lam_g over all rows."""
+        lbx, ubx, lbg, ubg = bounds
+        solver = self._solver(nlp, rows, warm=start is not None)
+        args: dict[str, Any] = {"x0": x0, "p": p, "lbx": lbx, "ubx": ubx, "lbg": lbg[rows], "ubg": ubg[rows]}
+        if start is not None:
+            args.update(x0=start[0], lam_x0=start[1], lam_g0=start[2][rows])
+        t0 = time.perf_counter()
+        out = solver(**args)
+        self.clock["ipopt"] += time.perf_counter() - t0
+        r: dict[str, Any] = {k: np.array(v).ravel() for k, v in out.items()}
+        r["f"] = float(r["f"][0])
+        if not rows.all():
+            if id(nlp) not in self._g:
+                self._g[id(nlp)] = ca.Function("g", [nlp.x, nlp.p], [nlp.g])
+            gfun = self._g[id(nlp)]
+            lam_g = np.zeros(rows.size)
+            lam_g[rows] = r["lam_g"]
+            r["lam_g"], r["g"] = lam_g, np.array(gfun(r["x"], p)).ravel()
+        return r, solver.stats()
 
     def solution(self, problem: Problem, control_points: np.ndarray, travel_time: float,
                  status: Status, solver_info: SolverInfo, verification: Verification | None = None,
