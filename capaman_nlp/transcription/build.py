@@ -117,8 +117,10 @@ class _Graph:
 
 
 def _node(model: str, n: int, A: list[Any], hessian: str, compiled: bool) -> tuple[Any, bool]:
-    """The per-node map: compiled where it serves (first order: the limited-memory NLP)."""
-    fun = compiled_node_function(model) if compiled and hessian == "limited-memory" else None
+    """The per-node map: compiled (with second derivatives for the exact Hessian) unless
+    compiling is off or unavailable.
+    """
+    fun = compiled_node_function(model, second_order=hessian == "exact") if compiled else None
     if fun is not None:
         return compiled_map(fun, n, A), True
     return node_map(model, n, [np.array(a) for a in A], custom_jacobian=hessian == "limited-memory"), False

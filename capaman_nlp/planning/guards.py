@@ -1,0 +1,76 @@
+"""Checks around a solve: the references that normalise f must exist before it, an
+infeasible end pose can be proven without it, and node bounds are tightened after it
+where the fine grid found a limit left between constraint points.
+"""
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+
+from ..exceptions import ProblemError
+from ..model.kinematics import platform_pose
+from ..problem import Problem
+from ..records import Verification
+from ..transcription import NLP
+from .verify import UNIT_SUFFIX
+
+__all__ = ["SignedEnergyWarning", "check_reference", "ends_infeasible", "tighten"]
+
+
+def ends_infeasible(problem: Problem) -> bool:
+    """A proof of infeasibility: a pose every plan passes (the start, the end, each
+    waypoint) leaves ``geometry.stroke``.
+    """
+    lo, hi = problem.geometry.stroke
+    for pose in (pt.alpha for pt in problem.task_points):
+        _, _, s = platform_pose(problem, pose)
+        if np.any(s < lo) or np.any(s > hi):
+            return True
+    return False
+
+
+def check_reference(problem: Problem, reference: tuple[float, float]) -> None:
+    """E0 and J0 normalise f: they must not vanish. Warn about the signed energy, whose
+    integral is the potential-energy change for every rest-to-rest motion.
+    """
+    E0, J0 = reference
+    mode = problem.objective.energy
+    if mode == "signed":
+        warnings.warn("objective.energy = 'signed' (the paper's eq. 17 as printed) does not depend on the "
+                      "trajectory for a rest-to-rest motion: it equals the potential-energy change",
+                      SignedEnergyWarning, stacklevel=4)
+    if not J0 > 1e-9:                    # rad/s^3; round-off of D3 p on a still trajectory
+        if problem.trajectory.start_deg == problem.trajectory.end_deg:
+            raise ProblemError("trajectory.end_deg", list(problem.trajectory.end_deg or ()),
+                               "equals start_deg: the initial trajectory does not move (J0 = 0)")
+        raise ProblemError("trajectory.initial_control_points_deg", None,
+                           "the initial trajectory has no jerk (J0 = 0): J/J0 is undefined")
+    if problem.objective.weights[0] > 0 and not abs(E0) > 1e-12:
+        raise ProblemError("objective.energy", mode, f"E0 of the initial trajectory is {E0:.3g} J: "
+                           "E/E0 is undefined (start and end at one height with signed energy?)")
+
+
+class SignedEnergyWarning(UserWarning):
+    """The signed actuator work is trajectory-independent for rest-to-rest motions."""
+
+
+def tighten(nlp: NLP, ver: Verification, lbg: np.ndarray, ubg: np.ndarray) -> None:
+    """Shrink the node bounds of the legs whose torque, stroke, rate, acceleration or motor
+    quantity left its limit between nodes.
+    """
+    g = nlp.groups
+    for group, key, scale in (("torque", "torque_Nm", nlp.scales["torque"]),
+                              ("stroke", "stroke_m", nlp.scales["stroke"]),
+                              ("velocity", "velocity_rad_s", nlp.scales["velocity"]),
+                              ("acceleration", "acceleration_rad_s2", nlp.scales["acceleration"]),
+                              *[(k, f"{k}_{u}", nlp.scales[k]) for k, u in UNIT_SUFFIX.items() if k in g.entries]):
+        excess = np.asarray(ver.worst[key]) / scale
+        sl = g.slice(group)
+        N = g.entries[group][1][1]
+        for i in range(3):
+            if excess[i] > 0:
+                d = 1.5 * excess[i] + 1e-6
+                rows = slice(sl.start + i * N, sl.start + (i + 1) * N)
+                lbg[rows] = np.where(np.isfinite(lbg[rows]), lbg[rows] + d, lbg[rows])
+                ubg[rows] = np.where(np.isfinite(ubg[rows]), ubg[rows] - d, ubg[rows])
