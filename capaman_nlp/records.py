@@ -258,6 +258,11 @@ class Solution:
         return Path.of(self.control_points, self.segment_times, self.degree, dwells)
 
     @property
+    def plan(self) -> tuple[np.ndarray, Any]:
+        """(control points, Tt [s] or a task's segment times (S,) [s]): a planner's ``guess``."""
+        return self.control_points, (self.travel_time if self.segment_times is None else self.segment_times)
+
+    @property
     def waypoint_times(self) -> list[float]:
         """Times [s] at which the plan reaches each point of its task (start 0, end last)."""
         return [float(t) for t in self.path.arrivals]

@@ -18,6 +18,7 @@ KEY_UNITS: dict[str, str] = {
     "masses": "kg", "geometry": "m", "platform_inertia": "kg m^2", "gravity": "m/s^2",
     "objective": "1", "limits.time": "s", "limits.alpha_deg": "deg", "limits.torque": "N m",
     "trajectory.initial_time": "s", "trajectory.start_deg": "deg", "trajectory.end_deg": "deg",
+    "trajectory.start_m": "m", "trajectory.end_m": "m",
     "epsilon.jerk": "rad/s^3", "epsilon.time": "s",
     "actuators.gear_ratio": "1", "actuators.rotor_inertia": "kg m^2", "actuators.viscous": "N m s/rad",
     "actuators.coulomb": "N m", "actuators.torque_constant": "N m/A", "actuators.resistance": "Ohm",
@@ -26,8 +27,15 @@ KEY_UNITS: dict[str, str] = {
 }
 
 
+#: Units of a waypoint's keys (``trajectory.waypoints.<i>.<field>``).
+WAYPOINT_UNITS = {"alpha_deg": "deg", "platform_m": "m", "dwell_s": "s", "time_s": "s"}
+
+
 def unit_of(key: str) -> str:
     """Unit of a dotted problem key, e.g. ``"limits.torque.0.1"`` -> ``"N m"`` ('' if none)."""
+    parts = key.split(".")
+    if parts[:2] == ["trajectory", "waypoints"] and len(parts) > 3:
+        return WAYPOINT_UNITS.get(parts[3], "")
     best = max((k for k in KEY_UNITS if key == k or key.startswith(k + ".")), key=len, default="")
     return KEY_UNITS.get(best, "")
 

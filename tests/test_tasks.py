@@ -147,3 +147,19 @@ def test_unreachable_platform_target_exits_2(tmp_path, capsys):
     assert main(["solve", "--problem", str(path), "--out", str(tmp_path / "out"), "--quiet"]) == 2
     err = capsys.readouterr().err
     assert "trajectory.waypoints.1.platform_m" in err and not (tmp_path / "out").exists()
+
+
+def test_a_sweep_and_a_sensitivity_move_a_waypoint(tmp_path):
+    from capaman_nlp.studies.runner import sweep
+    from capaman_nlp.studies.sensitivities import sensitivity, waypoint_keys
+    study = {"name": "lift", "problem": "pick_and_place", "model": "simplified",
+             "vary": {"trajectory.waypoints.0.alpha_deg.1": [70.0, 74.0]}}
+    rows = sweep(study, out=tmp_path / "lift")
+    assert [r["ok"] for r in rows] == [True, True] and rows[1]["start"] == "neighbour"
+    assert len(rows[0]["segment_times"]) == 3
+    task = load_problem("pick_and_place")
+    key = "trajectory.waypoints.1.dwell_s"
+    assert key in waypoint_keys(task) and "trajectory.waypoints.1.platform_m.2" in waypoint_keys(task)
+    _, (s,) = sensitivity(task, "simplified", keys=[key])
+    # a longer dwell: Tt grows by it at least (T0 includes the dwell, so time gets cheaper and the motion slower)
+    assert s.unit == "s" and 0.99 < s.dTt_dp < 2.0 and np.isfinite(s.df_dp)

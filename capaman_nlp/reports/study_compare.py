@@ -19,8 +19,13 @@ SAMPLES = 201
 
 
 def _angles(row: dict[str, Any], u: np.ndarray, degree: int) -> np.ndarray:
+    """(3, len(u)) crank angles [rad] at normalised times u; a task's segments one after
+    another, each at its own u.
+    """
     cp = np.asarray(row["control_points_rad"], dtype=float)
-    return cp @ ClampedBSpline(cp.shape[1], degree).basis_matrix(u).T          # (3, len(u)) [rad]
+    segments = cp if cp.ndim == 3 else cp[None]
+    basis = ClampedBSpline(segments.shape[2], degree).basis_matrix(u).T
+    return np.hstack([c @ basis for c in segments])
 
 
 def _move(row: dict[str, Any]) -> str:

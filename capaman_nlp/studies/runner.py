@@ -60,6 +60,7 @@ def _row(index: int, point: dict[str, Any], sol: Solution, wall: float, guess: s
             "f": m.f, "E": m.E, "Tt": m.Tt, "J": m.J, "iterations": iters,
             "active": sorted({c.name for c in sol.active_constraints}), "wall_s": wall, "start": guess,
             "control_points_rad": np.asarray(sol.control_points).tolist(), "travel_time": sol.travel_time,
+            **({} if sol.segment_times is None else {"segment_times": sol.segment_times.tolist()}),
             **_motor_columns(sol)}
 
 
@@ -120,7 +121,7 @@ def run_block(study: dict[str, Any], indices: list[int], work: str,
         if on_point is not None:
             on_point()
         if row.get("ok"):
-            prev = (np.array(row["control_points_rad"]), row["travel_time"])
+            prev = (np.array(row["control_points_rad"]), _times(row))
     return rows
 
 
@@ -128,7 +129,13 @@ def _base_guess(study: dict[str, Any]) -> Any:
     if study["start"] != "ga":
         return None
     _, sol = solve_with_planner(problem_from_dict(study["problem"]), study["model"], solver="ga")
-    return (np.asarray(sol.control_points).tolist(), sol.travel_time)
+    times = sol.travel_time if sol.segment_times is None else sol.segment_times.tolist()
+    return (np.asarray(sol.control_points).tolist(), times)
+
+
+def _times(row: dict[str, Any]) -> Any:
+    """A journal row's plan times: Tt [s] of a move, the segment times (S,) [s] of a task."""
+    return np.array(row["segment_times"]) if "segment_times" in row else row["travel_time"]
 
 
 def sweep(study: str | Path | dict[str, Any], *, workers: int = 1, out: str | Path | None = None,

@@ -55,7 +55,18 @@ def default_keys(problem: Problem) -> list[str]:
     keys += [f"limits.alpha_deg.{i}.{j}" for i in range(3) for j in range(2)]
     if problem.limits.torque is not None:
         keys += [f"limits.torque.{i}.{j}" for i in range(3) for j in range(2)]
-    return keys + actuator_keys(problem)
+    return keys + actuator_keys(problem) + waypoint_keys(problem)
+
+
+def waypoint_keys(problem: Problem) -> list[str]:
+    """A task's waypoint coordinates (crank angles [deg] or platform point [m]) and dwells [s]."""
+    keys = []
+    for i, w in enumerate(problem.trajectory.waypoints):
+        kind = "alpha_deg" if w.alpha_deg is not None else "platform_m"
+        keys += [f"trajectory.waypoints.{i}.{kind}.{j}" for j in range(3)]
+        if w.stop:
+            keys.append(f"trajectory.waypoints.{i}.dwell_s")
+    return keys
 
 
 def actuator_keys(problem: Problem) -> list[str]:
@@ -123,7 +134,7 @@ class SensitivityModel:
         where one side is not a valid problem; nan where a re-solve fails).
         """
         h = 1e-4 * max(abs(v), 1e-2)
-        guess = (sol.control_points, sol.travel_time)
+        guess = sol.plan
         ends = []
         for x in (v + h, v - h):
             try:
@@ -194,5 +205,5 @@ def sensitivity(problem: Problem, model: str = "complete", keys: list[str] | Non
         problem = with_reference(problem, model)
     planner, sol = solve_with_planner(problem, model, **solve_kw)
     if sol.kkt is None:          # the GA's plan was kept: take IPOPT's KKT point from there
-        sol = planner.solve(sol.problem, guess=(sol.control_points, sol.travel_time))
+        sol = planner.solve(sol.problem, guess=sol.plan)
     return sol, SensitivityModel(planner).of(sol, keys, metrics=metrics)
