@@ -16,7 +16,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from common import ROOT, median_time, timed_process, write_section  # noqa: E402
+from common import ROOT, median_time, publish, timed_process  # noqa: E402
 
 from capaman_nlp import Planner, load_problem  # noqa: E402
 from capaman_nlp.transcription import build_nlp  # noqa: E402
@@ -94,8 +94,7 @@ def main() -> None:
                       f"Produced by `python benchmarks/bench_compiled.py --runs {args.runs}` (2 cores). In-process "
                       "IPOPT solves from the initial trajectory (limited-memory Hessian), prototype problem:", "",
                       *scaling(args.runs), "", *cold_cache(), "", *against_slsqp(args.runs), ""])
-    write_section(ROOT / "results" / "benchmarks.md", "compiled", text)
-    print(text)
+    publish("compiled", text)
 
 
 if __name__ == "__main__":

@@ -10,7 +10,7 @@ from __future__ import annotations
 import argparse
 import time
 
-from common import CASES, ROOT, median_time, write_section  # noqa: E402
+from common import CASES, median_time, publish  # noqa: E402
 
 from capaman_nlp import Planner, load_problem  # noqa: E402
 from capaman_nlp.planning.verify import verify  # noqa: E402
@@ -85,14 +85,12 @@ def main() -> None:
     head = f"Produced by `python benchmarks/bench_hessian.py --runs {args.runs}` (2 cores, in-process)."
     hess = "\n".join(["## Exact (compiled) against limited-memory Hessian", "", head + " IPOPT from the initial "
                       "trajectory, no fallback, both with compiled per-node derivatives:", "", *hessian_table(args.runs)])
-    write_section(ROOT / "results" / "benchmarks.md", "hessian", hess)
-    print(hess)
+    publish("hessian", hess)
     warm = "\n".join(["## Warm re-solve", "", head + " A built planner re-solves the prototype for new weights: "
                       "cold (from the initial trajectory) and warm (from its previous optimum, with its "
                       "multipliers), against one verification of a plan on the 1 kHz grid:", "",
                       *warm_table(args.runs)])
-    write_section(ROOT / "results" / "benchmarks.md", "warm", warm)
-    print(warm)
+    publish("warm", warm)
 
 
 if __name__ == "__main__":

@@ -17,7 +17,7 @@ import argparse
 import time
 
 import numpy as np
-from common import ROOT, median_time, write_section  # noqa: E402
+from common import ROOT, median_time, publish  # noqa: E402
 
 from capaman_nlp import actuator_torques, load_problem, solve  # noqa: E402
 from capaman_nlp.model.bspline import ClampedBSpline  # noqa: E402
@@ -107,8 +107,7 @@ def main() -> None:
                       "(its ends may step in acceleration, as ours with v = 0 ends may); ours also chooses the "
                       "path, so it may end below toppra on the straight path but not below toppra on its own:", "",
                       *torque_rows(args.runs), ""])
-    write_section(ROOT / "results" / "benchmarks.md", "min-time", text)
-    print(text)
+    publish("min-time", text)
 
 
 if __name__ == "__main__":

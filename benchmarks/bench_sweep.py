@@ -15,7 +15,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from common import CASES, ROOT, timed_process, write_section  # noqa: E402,F401
+from common import CASES, ROOT, publish, timed_process  # noqa: E402
 
 import capaman_nlp.studies.runner as runner  # noqa: E402
 from capaman_nlp.planning.ipopt import Planner  # noqa: E402
@@ -86,8 +86,7 @@ def main() -> None:
         m = statistics.median(walls[w])
         lines.append(f"| {w} | {m:.1f} | {n / m:.2f} | {m / base:.2f} | {BEFORE[w]} | {BEFORE[w] / m:.1f}x |")
     text = "\n".join([*lines, "", *parts])
-    write_section(ROOT / "results" / "benchmarks.md", "sweep", text)
-    print(text)
+    publish("sweep", text)
 
 
 if __name__ == "__main__":

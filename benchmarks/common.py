@@ -55,6 +55,12 @@ def write_section(path: Path, name: str, text: str) -> None:
     path.write_text(new)
 
 
+def publish(name: str, text: str) -> None:
+    """Write ``text`` as the section ``name`` of results/benchmarks.md and print it."""
+    write_section(ROOT / "results" / "benchmarks.md", name, text)
+    print(text)
+
+
 def kept_sections(path: Path, owner: str) -> str:
     """The marked sections of ``path`` that another script wrote (to keep on rewriting)."""
     import re
