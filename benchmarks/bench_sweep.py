@@ -15,7 +15,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from common import CASES, ROOT, publish, timed_process  # noqa: E402
+from common import ROOT, publish  # noqa: E402
 
 import capaman_nlp.studies.runner as runner  # noqa: E402
 from capaman_nlp.planning.ipopt import Planner  # noqa: E402
