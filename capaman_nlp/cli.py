@@ -28,7 +28,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
     from .exceptions import ProblemError
     from .sim.replay_report import replay_solution_dir
 
-    if not 0 < args.dt <= 1e-2:
+    if args.dt is not None and not 0 < args.dt <= 1e-2:
         raise ProblemError("--dt", args.dt, "must be in (0, 0.01] s")
     result = Path(args.result)
     out = Path(args.out) if args.out else result / "replay"

@@ -103,7 +103,8 @@ def _app_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> No
     rp = sub.add_parser("replay", help="replay a solution's torques open-loop in MuJoCo (extra 'sim')")
     rp.add_argument("result", help="a solve output folder (with solution.json)")
     rp.add_argument("--engine", choices=("mujoco",), default="mujoco", help="physics engine (default: %(default)s)")
-    rp.add_argument("--dt", type=float, default=1e-4, help="time step [s] (default: %(default)s)")
+    rp.add_argument("--dt", type=float, default=None,
+                    help="time step [s] (default: 1e-4 for the complete model, 5e-5 for the simplified)")
     rp.add_argument("--out", default=None, help="output folder (default: RESULT/replay/)")
     rp.add_argument("--force", action="store_true", help="replay a plan whose status is not ok (default: refuse)")
     _quiet(rp)

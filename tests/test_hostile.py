@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 from conftest import PROBLEMS, ROOT
 
-from capaman_nlp.exceptions import OutputError
+from capaman_nlp.exceptions import OutputError, ProblemError
 from capaman_nlp.reports.output import atomic_dir
 from capaman_nlp.reports.safety import check_target, clean_stale
 
@@ -424,3 +424,12 @@ def test_a_dask_sweep_without_workers_gives_up(proto, tmp_path):
             sweep(study, out=tmp_path / "o", dask=client, worker_timeout=2.0)
     assert err.value.status == "no_workers" and time.perf_counter() - t < 30
     assert (tmp_path / "o.partial" / "points").is_dir() and not (tmp_path / "o").exists()
+
+
+def test_a_huge_integer_in_yaml_is_one_clear_error(tmp_path):
+    from capaman_nlp.problem import load_problem as load
+    path = tmp_path / "big.yaml"
+    path.write_text("name: x\ngravity: " + "9" * 5000 + "\n")
+    with pytest.raises(ProblemError) as e:
+        load(path)
+    assert e.value.key == "<file>" and "cannot read" in e.value.reason

@@ -163,3 +163,39 @@ def test_a_sweep_and_a_sensitivity_move_a_waypoint(tmp_path):
     _, (s,) = sensitivity(task, "simplified", keys=[key])
     # a longer dwell: Tt grows by it at least (T0 includes the dwell, so time gets cheaper and the motion slower)
     assert s.unit == "s" and 0.99 < s.dTt_dp < 2.0 and np.isfinite(s.df_dp)
+
+
+def test_a_sweep_mixing_one_value_and_three_per_leg_writes_every_column(tmp_path):
+    from capaman_nlp.studies.runner import sweep
+    study = {"name": "mixed", "problem": "capaman_prototype_motors", "model": "simplified",
+             "vary": {"actuators.gear_ratio": [66, [60, 66, 70]]}}
+    rows = sweep(study, out=tmp_path / "mixed")
+    header = (tmp_path / "mixed" / "table.csv").read_text().splitlines()[0].split(",")
+    assert "actuators.gear_ratio" in header and "actuators.gear_ratio.2" in header and len(rows) == 2
+
+
+def test_an_edited_task_solution_is_refused(planned, tmp_path):
+    from capaman_nlp.reports.export import export_result
+    out = save_solution(planned, tmp_path / "run", plots=False)
+    d = json.loads((out / "solution.json").read_text())
+    bad = json.loads(json.dumps(d))
+    bad["travel_time"] = 5.0
+    (out / "solution.json").write_text(json.dumps(bad))
+    with pytest.raises(ProblemError, match="travel_time"):
+        load_solution(out)
+    bad = json.loads(json.dumps(d))
+    bad["segments"][1]["control_points_rad"] = (np.array(bad["segments"][1]["control_points_rad"]) + 0.3).tolist()
+    (out / "solution.json").write_text(json.dumps(bad))
+    with pytest.raises(ProblemError, match="trajectory.csv"):
+        export_result(out, "joint-trajectory", 1000.0, tmp_path / "exp")
+    assert not (tmp_path / "exp").exists()
+
+
+def test_near_duplicate_points_and_open_task_flags_are_refused(task):
+    P = platform_pose(task, task.start_rad)[0].round(6).tolist()         # the start, rounded to a micrometre
+    with pytest.raises(ProblemError, match="must move"):
+        task.replace({"trajectory.waypoints": [{"platform_m": P}, {"alpha_deg": [80.0, 72.0, 92.0]}]})
+    d = load_problem("capaman_prototype")
+    with pytest.raises(ProblemError) as e:
+        d.replace({"trajectory.rest_at_start": False})
+    assert e.value.key == "trajectory.rest_at_start"

@@ -138,6 +138,9 @@ class TrajectorySpec:
         object.__setattr__(self, "waypoints", waypoints_from_data(
             list(self.waypoints) if isinstance(self.waypoints, list) else self.waypoints))
         ends = ("start",) if self.cycle else ("start", "end")
+        if not self.rest_at_start and not self.cycle:
+            raise ProblemError("trajectory.rest_at_start", False, "is for a cycle (trajectory.cycle: true); "
+                               "an open task always rests at its start")
         if self.cycle:
             given = [k for k in ("end_deg", "end_m") if getattr(self, k) is not None]
             if given:

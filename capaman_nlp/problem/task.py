@@ -28,6 +28,9 @@ from .targets import resolve_platform_target
 #: Control points a fly-through end of a segment fixes: the point and the two that carry
 #: the junction's rate and acceleration.
 FLY_FIXED = 3
+#: Least crank travel of a segment [rad] (0.057 deg): a shorter one would get a vanishing
+#: initial time (the split is by crank distance) and a jerk reference J0 that means nothing.
+MIN_MOVE = 1e-3
 
 
 @dataclass(frozen=True)
@@ -72,9 +75,9 @@ def resolve_points(problem: Any) -> tuple[TaskPoint, ...]:
                             None if (t.end_m if not t.cycle else t.start_m) is None else
                             np.array(t.end_m if not t.cycle else t.start_m), "trajectory.end_deg"))
     for a, b in zip(points[:-1], points[1:]):
-        if np.max(np.abs(b.alpha - a.alpha)) < 1e-9:
+        if np.max(np.abs(b.alpha - a.alpha)) < MIN_MOVE:
             raise ProblemError(b.key, np.degrees(b.alpha).round(6).tolist(),
-                               "equals the point before it: a segment must move")
+                               f"is within {np.degrees(MIN_MOVE):.2g} deg of the point before it: a segment must move")
     return tuple(points)
 
 

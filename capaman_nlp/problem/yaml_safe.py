@@ -91,5 +91,9 @@ def read_yaml(path: str | Path) -> Any:
         raise ProblemError("<file>", str(p), f"is not valid YAML{where}") from None
     except RecursionError:
         raise ProblemError("<file>", str(p), f"nests deeper than {MAX_DEPTH} levels") from None
+    except ProblemError:                  # the loader's own refusals (a ValueError too)
+        raise
+    except ValueError as exc:             # e.g. an integer of more than 4300 digits
+        raise ProblemError("<file>", str(p), f"holds a value Python cannot read ({str(exc)[:80]})") from None
     finally:
         loader.dispose()

@@ -12,7 +12,7 @@ from typing import Any
 
 from ..model.sampling import uniform_grid
 from ..records import Solution
-from .loading import load_solution
+from .loading import check_against_csv, load_solution
 from .output import atomic_dir, dump_json
 from .safety import MARKERS
 from .solution_files import trajectory_csv
@@ -39,6 +39,7 @@ def joint_trajectory(sol: Solution, rate: float = 100.0) -> dict[str, Any]:
 def export_result(result: Path, fmt: str, rate: float, out: Path | None = None) -> Path:
     """Write ``result``'s plan as ``fmt`` into ``out`` (default ``RESULT/export/``)."""
     sol = load_solution(result)
+    check_against_csv(sol, result / "trajectory.csv")      # an edited solution.json is refused
     target = out or result / "export"
     with atomic_dir(target, MARKERS["export"], reading=result) as tmp:
         if fmt == "gif":

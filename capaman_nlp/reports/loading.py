@@ -158,14 +158,45 @@ def _plan(problem: Any, d: dict[str, Any], n: int) -> tuple[np.ndarray, np.ndarr
     segs = _list("segments", d.get("segments"))
     if len(segs) != problem.segments:
         raise ProblemError("segments", f"<{len(segs)} segments>", f"the task has {problem.segments}")
+    if "control_points_rad" in d:
+        raise ProblemError("control_points_rad", "<given>", "a task's control points are in segments")
     cps, times = [], []
     for k, s in enumerate(segs):
-        if not isinstance(s, dict):
-            raise ProblemError(f"segments.{k}", s, "must be a mapping")
+        if not isinstance(s, dict) or set(s) != {"control_points_rad", "knots", "degree", "travel_time"}:
+            raise ProblemError(f"segments.{k}", s, "must be a mapping of control_points_rad, knots, degree, travel_time")
+        if s["degree"] != d["degree"] or s["knots"] != d["knots"]:
+            raise ProblemError(f"segments.{k}.knots", s["knots"], "must equal the plan's knots and degree")
         cps.append(_matrix(f"segments.{k}.control_points_rad", s.get("control_points_rad"), 3, n))
         T = _num(f"segments.{k}.travel_time", s.get("travel_time"))
         if not 0 < T <= MAX_TIME:
             raise ProblemError(f"segments.{k}.travel_time", T, f"must be in (0, {MAX_TIME:g}] s")
         times.append(T)
+    total = sum(times) + problem.dwell_time
+    if abs(total - _num("travel_time", d["travel_time"])) > 1e-9 * max(total, 1.0):
+        raise ProblemError("travel_time", d["travel_time"], f"must be the segments' times plus the dwells, {total:.12g} s")
+    if "cycle" in d and d["cycle"] is not problem.trajectory.cycle:
+        raise ProblemError("cycle", d["cycle"], f"must be {problem.trajectory.cycle} (the problem's trajectory.cycle)")
     return np.array(cps), np.array(times)
 
+
+def check_against_csv(sol: Solution, csv_path: Path, rel: float = 1e-6) -> None:
+    """Raise unless the plan's control points reproduce the angles and torques it saved."""
+    if not csv_path.is_file():
+        return
+    try:
+        with open(csv_path) as fh:
+            header = fh.readline().strip().split(",")
+        data = np.loadtxt(csv_path, delimiter=",", skiprows=1, ndmin=2)
+    except (OSError, ValueError):
+        raise ProblemError("<file>", str(csv_path), "is not a readable trajectory.csv") from None
+    cols = {name.split(" [")[0]: k for k, name in enumerate(header)}
+    need = ["t"] + [f"alpha_{i}" for i in (1, 2, 3)] + [f"tau_{i}" for i in (1, 2, 3)]
+    if any(c not in cols for c in need) or data.shape[1] != len(header):
+        raise ProblemError("<file>", str(csv_path), "lacks the t, alpha_i and tau_i columns")
+    S = sol.sample(data[:, cols["t"]])
+    for name, arr in (("alpha", S.alpha), ("tau", S.tau)):
+        saved = data[:, [cols[f"{name}_{i}"] for i in (1, 2, 3)]].T
+        scale = max(float(np.abs(saved).max()), 1e-12)
+        if not np.all(np.abs(arr - saved) <= rel * scale + 1e-9):
+            raise ProblemError("control_points_rad", "(from solution.json)", f"do not reproduce the {name} "
+                               "columns of trajectory.csv: the solution was edited or belongs elsewhere")

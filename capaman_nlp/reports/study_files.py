@@ -83,7 +83,9 @@ def write_study(study: dict[str, Any], rows: Sequence[dict[str, Any]], out: Path
     table = table_rows(rows)
     with atomic_dir(out, MARKERS["sweep"]) as tmp:
         with open(tmp / "table.csv", "w", newline="") as fh:
-            w = csv.DictWriter(fh, fieldnames=list(table[0]))
+            # every row's columns, in order of first appearance: a point may set a list
+            # (key.0, key.1, ...) where another sets one value
+            w = csv.DictWriter(fh, fieldnames=list(dict.fromkeys(k for row in table for k in row)))
             w.writeheader()
             w.writerows(table)
         (tmp / "table.json").write_text(dump_json(table))
@@ -101,8 +103,9 @@ def summary(study: dict[str, Any], table: list[dict[str, Any]], wall: float) -> 
     statuses: dict[str, int] = {}
     for r in table:
         statuses[r["status"]] = statuses.get(r["status"], 0) + 1
-    keys = [k for k in table[0] if k not in ("index", "status", "ok", "f", "E [J]", "Tt [s]", "J [rad/s^3]",
-                                              "active", "pareto", "iterations", "wall_s", "start")]
+    fixed = ("index", "status", "ok", "f", "E [J]", "Tt [s]", "J [rad/s^3]", "active", "pareto", "iterations",
+             "wall_s", "start")
+    keys = [k for k in dict.fromkeys(c for row in table for c in row) if k not in fixed]
     lines = [f"# Study {study['name']}", "",
              f"{len(table)} points, {study['model']} model, mode {study['mode']}, "
              f"{wall:.1f} s wall ({len(table) / max(wall, 1e-9):.2f} points/s).", "",
@@ -111,7 +114,7 @@ def summary(study: dict[str, Any], table: list[dict[str, Any]], wall: float) -> 
              "| # | " + " | ".join(keys) + " | status | f | E [J] | Tt [s] | J [rad/s^3] | Pareto | active |",
              "| " + " | ".join(["--:"] * (len(keys) + 1)) + " | :-- | --: | --: | --: | --: | :-: | :-- |"]
     for r in table:
-        vals = " | ".join(_fmt(r[k]) for k in keys)
+        vals = " | ".join(_fmt(r.get(k, "")) for k in keys)
         lines.append(f"| {r['index']} | {vals} | {r['status']} | {r['f']:.4f} | {r['E [J]']:.4g} | "
                      f"{r['Tt [s]']:.3f} | {r['J [rad/s^3]']:.1f} | {'x' if r['pareto'] else ''} | {r['active']} |")
     return "\n".join(lines) + "\n"
@@ -152,11 +155,12 @@ def figures(study: dict[str, Any], rows: Sequence[dict[str, Any]], directory: Pa
 
     params = sorted({k for r in ok for k in flat_point(r["point"])})
     for key in params:
-        x = np.array([flat_point(r["point"])[key] for r in ok])
+        have = [r for r in ok if key in flat_point(r["point"])]     # a key only some points set
+        x = np.array([flat_point(r["point"])[key] for r in have])
         fig = Figure(figsize=(8.0, 5.6))
         axes = fig.subplots(2, 2, sharex=True).ravel()
         for ax, m in zip(axes, ("f", "E", "Tt", "J")):
-            ax.plot(x, [r[m] for r in ok], "o", ms=4)
+            ax.plot(x, [r[m] for r in have], "o", ms=4)
             ax.set_ylabel(f"{m}{'*' if m == 'f' else ''} [{QUANTITY_UNITS[m]}]")
             ax.grid(alpha=0.3)
         for ax in axes[2:]:

@@ -13,8 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from ..exceptions import ProblemError
-from ..records import Solution
-from ..reports.loading import load_solution
+from ..reports.loading import check_against_csv, load_solution
 from ..reports.output import atomic_dir, dump_json
 from ..reports.safety import MARKERS
 from ..reports.style import DPI, use_style
@@ -25,9 +24,12 @@ from .replay import ReplayResult, mjcf, replay
 #: torque error (1e-4 N m bias -> 0.16 deg), so 0.01 deg leaves room for longer and
 #: faster plans while staying 10x under the issue's 0.1 deg.
 TOLERANCE_DEG = 0.01
+#: Default RK4 step [s] per model: the simplified mechanism's 1 g legs are stiff, and its
+#: error falls as dt^2 (1.3e-2 deg at 1e-4 s, 3.3e-3 deg at 5e-5 s on the default plan).
+DEFAULT_DT = {"complete": 1e-4, "simplified": 5e-5}
 
 
-def replay_solution_dir(result: Path, out: Path | None = None, dt: float = 1e-4,
+def replay_solution_dir(result: Path, out: Path | None = None, dt: float | None = None,
                         force: bool = False) -> tuple[str, bool]:
     """Replay ``result``'s plan (and the wrong model's torques); write the verdict.
 
@@ -41,6 +43,7 @@ def replay_solution_dir(result: Path, out: Path | None = None, dt: float = 1e-4,
                            "(replay it anyway with --force)")
     check_against_csv(sol, result / "trajectory.csv")
     problem, cp, Tt, model = sol.problem, sol.control_points, sol.travel_time, sol.model
+    dt = DEFAULT_DT[model] if dt is None else dt
     other = "simplified" if model == "complete" else "complete"
     right = replay(problem, cp, Tt, model=model, dt=dt, path=sol.path)
     wrong = replay(problem, cp, Tt, model=model, torque_model=other, dt=dt, path=sol.path)
@@ -65,29 +68,6 @@ def replay_solution_dir(result: Path, out: Path | None = None, dt: float = 1e-4,
         (tmp / "replay.md").write_text(text)
         _figure(right, wrong, tmp / "replay_angles.png", f"{problem.name}, {model} model")
     return text, ok
-
-
-def check_against_csv(sol: Solution, csv_path: Path, rel: float = 1e-6) -> None:
-    """Raise unless the plan's control points reproduce the angles and torques it saved."""
-    if not csv_path.is_file():
-        return
-    try:
-        with open(csv_path) as fh:
-            header = fh.readline().strip().split(",")
-        data = np.loadtxt(csv_path, delimiter=",", skiprows=1, ndmin=2)
-    except (OSError, ValueError):
-        raise ProblemError("<file>", str(csv_path), "is not a readable trajectory.csv") from None
-    cols = {name.split(" [")[0]: k for k, name in enumerate(header)}
-    need = ["t"] + [f"alpha_{i}" for i in (1, 2, 3)] + [f"tau_{i}" for i in (1, 2, 3)]
-    if any(c not in cols for c in need) or data.shape[1] != len(header):
-        raise ProblemError("<file>", str(csv_path), "lacks the t, alpha_i and tau_i columns")
-    S = sol.sample(data[:, cols["t"]])
-    for name, arr in (("alpha", S.alpha), ("tau", S.tau)):
-        saved = data[:, [cols[f"{name}_{i}"] for i in (1, 2, 3)]].T
-        scale = max(float(np.abs(saved).max()), 1e-12)
-        if not np.all(np.abs(arr - saved) <= rel * scale + 1e-9):
-            raise ProblemError("control_points_rad", "(from solution.json)", f"do not reproduce the {name} "
-                               "columns of trajectory.csv: the solution was edited or belongs elsewhere")
 
 
 def _figure(right: ReplayResult, wrong: ReplayResult, path: Path, title: str) -> None:
