@@ -44,8 +44,11 @@ def _values(key: str, spec: Any) -> list[Any]:
             m = int(round(1.0 / arg))
             if abs(m * arg - 1.0) > 1e-9:
                 raise ProblemError(where, spec, "the simplex step must divide 1")
+            # row by row, every other row backwards: consecutive points are neighbours on the
+            # simplex (one step apart), so each point starts warm from the one before it
             return [[round(i / m, 12), round(j / m, 12), round((m - i - j) / m, 12)]
-                    for i in range(m + 1) for j in range(m + 1 - i)]
+                    for i in range(m + 1)
+                    for j in (range(m + 1 - i) if i % 2 == 0 else reversed(range(m + 1 - i)))]
         if kind == "range":
             ok = (isinstance(arg, list) and len(arg) == 3 and all(
                 not isinstance(v, bool) and isinstance(v, (int, float)) and np.isfinite(v) for v in arg)
