@@ -147,3 +147,26 @@ def test_the_exact_hessian_planner_runs_compiled(proto):
     assert sol.ok and sol.solver.compiled and sol.solver.hessian == "exact"
     lbfgs = Planner(proto, "complete").solve()
     assert abs(sol.optimal.f - lbfgs.optimal.f) <= 1e-5 * lbfgs.optimal.f
+
+
+def test_a_warm_cache_loads_without_generating_c_again(tmp_path):
+    """The index (keyed by the graph's source, CasADi and flags) finds the library: no codegen."""
+    env = dict(os.environ, CAPAMAN_NLP_CACHE=str(tmp_path / "cache"))
+    assert _run(["compile", "--model", "simplified"], env).returncode == 0
+    load = "import capaman_nlp.transcription.compiled as c; print(c.compiled_node_function('simplified') is not None)"
+    first = subprocess.run([sys.executable, "-c", load], capture_output=True, text=True, env=env, timeout=300)
+    assert first.stdout.strip() == "True" and list((tmp_path / "cache").glob("*.index-*"))
+    no_codegen = ("import capaman_nlp.transcription.compiled as c\n"
+                  "def boom(*a, **k): raise AssertionError('generated C again')\n"
+                  "c.library_path = boom\n" + load.split("; ", 1)[1])
+    second = subprocess.run([sys.executable, "-c", no_codegen], capture_output=True, text=True, env=env, timeout=300)
+    assert second.returncode == 0 and second.stdout.strip() == "True", second.stderr
+
+
+def test_the_index_key_follows_flags_and_source(monkeypatch):
+    import capaman_nlp.transcription.compiled as c
+    a = c._index("simplified", False)
+    monkeypatch.setattr(c, "CFLAGS", ("-O0", "-shared", "-fPIC"))
+    assert c._index("simplified", False) != a
+    monkeypatch.setattr(c, "GRAPH_SOURCES", c.GRAPH_SOURCES[:-1])
+    assert c._index("simplified", False) not in (a,)

@@ -9,8 +9,10 @@ the system C compiler builds a shared library (in the background on a first run,
 uses the interpreted graph meanwhile), cached under ``$CAPAMAN_NLP_CACHE`` (default
 ``~/.cache/capaman_nlp``) by a hash of the generated code and the CasADi version, written
 under a temporary name and renamed into place, so concurrent first runs (a sweep's workers)
-do not race. Without a compiler, or when compiling fails, the interpreted graph is used
-and one warning says so. ``CAPAMAN_NLP_COMPILE=0`` turns compiling off.
+do not race. An index file, keyed by the text of the modules that define the graph, the
+CasADi version and the flags, names the library of the current code, so later runs load
+it without generating C again (0.08 s a process). Without a compiler, or when compiling
+fails, the interpreted graph is used and one warning says so. ``CAPAMAN_NLP_COMPILE=0`` turns compiling off.
 
 Second derivatives (the exact-Hessian NLP) come from a second library that holds, besides
 y and its Jacobian, the reverse-mode function ``adj1`` (lambda^T dy/d(alpha, alpha',
@@ -96,6 +98,41 @@ def library_path(model: str, second_order: bool = False) -> tuple[Path, str]:
         parts += ["adj1, jac_adj1", " ".join(HESSIAN_CFLAGS)]
     key = hashlib.sha256("\n".join(parts).encode()).hexdigest()[:16]
     return cache_dir() / f"{fun.name()}{'-hess' if second_order else ''}-{key}.so", code
+
+
+#: Modules whose text fixes the per-node graph: an index keyed by their hash finds the
+#: library without generating C again (0.08 s of every run).
+GRAPH_SOURCES = ("model/machine.py", "model/kinematics.py", "model/dynamics.py", "transcription/nodes.py",
+                 "transcription/compiled.py")
+
+
+def _index(model: str, second_order: bool) -> Path:
+    """Where the cache remembers which library the current source of the graph compiles to."""
+    root = Path(__file__).resolve().parents[1]
+    h = hashlib.sha256("\n".join([ca.CasadiMeta.version(), " ".join(CFLAGS), " ".join(HESSIAN_CFLAGS)]).encode())
+    for rel in GRAPH_SOURCES:
+        h.update((root / rel).read_bytes())
+    return cache_dir() / f"capaman_node_{model}{'-hess' if second_order else ''}.index-{h.hexdigest()[:16]}"
+
+
+def cached_library(model: str, second_order: bool) -> Path | None:
+    """The library of the current source from the index, without generating C; None if unknown."""
+    try:
+        path = cache_dir() / _index(model, second_order).read_text().strip()
+    except OSError:
+        return None
+    return path if path.is_file() and path.suffix == ".so" else None
+
+
+def _remember(model: str, second_order: bool, path: Path) -> None:
+    """Write the index entry of ``path`` (atomically; losing the race is harmless)."""
+    index = _index(model, second_order)
+    tmp = index.with_name(f".{index.name}.{os.getpid()}")
+    try:
+        tmp.write_text(path.name)
+        os.replace(tmp, index)
+    except OSError:
+        tmp.unlink(missing_ok=True)
 
 
 def _compile(cc: str, units: list[tuple[str, tuple[str, ...]]], tag: Path, out: Path) -> None:
@@ -184,7 +221,8 @@ def compiled_node_function(model: str, wait: bool = False, second_order: bool = 
         return None
     cc = os.environ.get("CC") or "cc"
     try:
-        path, _ = library_path(model, second_order)
+        known = cached_library(model, second_order)
+        path = known or library_path(model, second_order)[0]
         if not path.is_file():
             if shutil.which(cc) is None:
                 raise OSError(f"no C compiler ({cc!r} not found)")
@@ -192,7 +230,9 @@ def compiled_node_function(model: str, wait: bool = False, second_order: bool = 
                 _build_in_background(model, path)
                 return None
             path, _ = build_library(model, second_order)
-        fun = ca.external(node_y_function(model).name(), str(path))
+        fun = ca.external(f"capaman_node_{model}", str(path))
+        if known is None:
+            _remember(model, second_order, path)
     except (OSError, RuntimeError) as exc:
         _notice(f"off-{model}", f"compiled derivatives unavailable ({exc}); using the interpreted graph")
         return None
