@@ -11,6 +11,7 @@ matplotlib (about 0.4 s here) overlaps the solve on the second core.
 from __future__ import annotations
 
 import multiprocessing as mp
+import os
 from pathlib import Path
 from typing import Any
 
@@ -48,18 +49,44 @@ def figure_data(sol: Solution) -> dict[str, Any]:
             "ga_history": sol.ga.history if sol.ga is not None else None}
 
 
-def render(data: dict[str, Any], directory: Path) -> list[Path]:
-    """Write the figures of ``data`` (see :func:`figure_data`) into ``directory``."""
-    use_style()
-    directory = Path(directory)
-    out = [_torques(data, directory / "torques.png"), _path(data, directory / "path.png"),
-           _angles(data, directory / "angles.png"), _jerk(data, directory / "jerk.png")]
+def _jobs(data: dict[str, Any]) -> list[tuple[Any, str]]:
+    """(renderer, file name) of every figure ``data`` has."""
+    jobs: list[tuple[Any, str]] = [(_torques, "torques.png"), (_path, "path.png"), (_angles, "angles.png"),
+                                   (_jerk, "jerk.png")]
     if data.get("ga_history"):
-        out.append(_ga_history(data, directory / "ga_history.png"))
+        jobs.append((_ga_history, "ga_history.png"))
     if data.get("motor") is not None:
         from .motor_files import motor_figure
-        out.append(motor_figure(data, directory / "motors.png"))
-    return out
+        jobs.append((motor_figure, "motors.png"))
+    return jobs
+
+
+def render(data: dict[str, Any], directory: Path, processes: int = 1) -> list[Path]:
+    """Write the figures of ``data`` (see :func:`figure_data`) into ``directory``; with
+    ``processes`` = 2 (and ``fork``), a forked copy of this process draws every other one.
+    """
+    use_style()
+    directory = Path(directory)
+    jobs = _jobs(data)
+    child = 0
+    if processes > 1 and len(jobs) > 1 and hasattr(os, "fork"):
+        child = os.fork()
+        if child == 0:                      # the copy: the odd figures, then leave at once
+            code = 0
+            try:
+                for fn, name in jobs[1::2]:
+                    fn(data, directory / name)
+            except BaseException:
+                code = 1
+            os._exit(code)
+        mine = jobs[0::2]
+    else:
+        mine = jobs
+    for fn, name in mine:
+        fn(data, directory / name)
+    if child and os.waitpid(child, 0)[1] != 0:
+        raise RuntimeError("a figure failed to render in the forked copy")
+    return [directory / name for _, name in jobs]
 
 
 def _torques(data: dict[str, Any], path: Path) -> Path:
@@ -218,7 +245,7 @@ def _serve(conn: Any) -> None:
     if job is None:
         return
     try:
-        render(*job)
+        render(job[0], job[1], processes=2)   # two cores: the solve is over by now
         conn.send(None)
     except BaseException as exc:            # reported to the parent, which re-raises
         conn.send(repr(exc))
