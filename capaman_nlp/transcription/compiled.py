@@ -245,6 +245,13 @@ def _stamp(model: str) -> Path:
     return cache_dir() / f".capaman_node_{model}.building"
 
 
+def _background_priority() -> None:
+    """In the forked child before exec: lowest CPU priority, so that the build (and the C
+    compilers it starts) yields the cores to the foreground solve of a first run.
+    """
+    os.nice(19)
+
+
 def _build_in_background(model: str, path: Path) -> None:
     """Start ``python -m capaman_nlp compile --model MODEL`` detached (it builds both
     libraries), once per minute at most.
@@ -257,7 +264,7 @@ def _build_in_background(model: str, path: Path) -> None:
         stamp.write_text(str(os.getpid()))
         subprocess.Popen([sys.executable, "-m", "capaman_nlp", "compile", "--model", model],
                          stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                         start_new_session=True)
+                         start_new_session=True, preexec_fn=_background_priority)
     except OSError:
         return
     _notice(f"bg-{model}", f"compiling the {model} model's derivatives in the background (about 5 s, once); "
