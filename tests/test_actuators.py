@@ -46,6 +46,15 @@ def test_constant_velocity_segment_by_hand():
     assert q["power"][0, 0] == pytest.approx(0.4 * 2 + 0.01 * 4 + 0.03 * 2 + 1.5 * current ** 2, rel=1e-14)
 
 
+def test_accelerating_the_rotor_by_hand():
+    """No load, at rest, alpha'' = 10 rad/s^2: the joint torque is the reflected J_r N^2 alpha''."""
+    act = _act(tc=0.0)
+    q = motor_quantities(act, np.zeros((3, 1)), np.zeros((3, 1)), np.full((3, 1), 10.0), exact=True)
+    assert q["joint_torque"][0, 0] == pytest.approx(2e-6 * 50 ** 2 * 10.0, rel=1e-14)       # 0.05 N m
+    assert q["current"][0, 0] == pytest.approx(0.05 / (50 * 0.02), rel=1e-14)
+    assert q["power"][0, 0] == pytest.approx(1.5 * (0.05 / (50 * 0.02)) ** 2, rel=1e-14)    # copper only at v = 0
+
+
 def test_hold_against_gravity_draws_only_copper_loss(motors):
     """At rest P = R (tau / (k_t N))^2: the whole electrical energy is copper loss."""
     a = motors.start_rad

@@ -89,6 +89,10 @@ def test_a_passage_window_binds(task):
     s = Planner(tight, "complete").solve(tight)
     assert s.ok and s.waypoint_times[2] <= 0.35 + 1e-6         # within the NLP's tolerance on a time
     assert any(c.name == "trajectory.waypoints.1.time_s.1" for c in s.active_constraints)
+    late = task.replace({"trajectory.waypoints.1.time_s": [0.45, 1.0]})      # the free plan arrives at 0.41 s
+    s = Planner(late, "complete").solve(late)
+    assert s.ok and s.waypoint_times[2] >= 0.45 - 1e-6
+    assert any(c.name == "trajectory.waypoints.1.time_s.0" for c in s.active_constraints)
 
 
 def test_ga_alone_plans_a_task(task):
