@@ -203,3 +203,14 @@ def test_near_duplicate_points_and_open_task_flags_are_refused(task):
     with pytest.raises(ProblemError) as e:
         d.replace({"trajectory.rest_at_start": False})
     assert e.value.key == "trajectory.rest_at_start"
+
+
+def test_a_cycle_with_the_papers_ends_still_wraps_smoothly(task):
+    """boundary: velocity lets stops step in acceleration, but not the wrap of a cycle."""
+    p = task.replace({"trajectory.boundary": "velocity"})
+    s = Planner(p, "simplified").solve(p)
+    assert s.ok, s.verification.violated
+    first, last = s.path.ends(0)[0], s.path.ends(p.segments - 1)[1]
+    assert np.abs(first[2]).max() < 1e-9 and np.abs(last[2]).max() < 1e-9
+    mid = s.path.ends(1)[1]                          # the place stop: v = 0, its acceleration may step
+    assert np.abs(mid[1]).max() < 1e-9

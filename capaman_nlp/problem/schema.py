@@ -61,7 +61,8 @@ class Problem:
         self._check_poses()
         object.__setattr__(self, "_points", resolve_points(self))
         n = self.trajectory.control_points
-        for k, (left, right) in enumerate(segment_ends(self.task_points, self.trajectory.fixed_ends)):
+        for k, (left, right) in enumerate(segment_ends(self.task_points, self.trajectory.fixed_ends,
+                                                        self.trajectory.cycle)):
             if n < left + right + 1:
                 raise ProblemError("trajectory.control_points", n, f"segment {k + 1} fixes {left} + {right} "
                                    f"control points at its ends: needs at least {left + right + 1}")
@@ -127,7 +128,8 @@ class Problem:
         """(S, 3, n) control points [rad] of the initial task (for S = 1: the initial trajectory)."""
         if self.segments == 1 and not self.trajectory.cycle:
             return self.initial_control_points_rad[None]
-        return initial_control_points(self.task_points, self.trajectory.control_points, self.trajectory.fixed_ends)
+        t = self.trajectory
+        return initial_control_points(self.task_points, t.control_points, t.fixed_ends, t.cycle)
 
     @property
     def initial_path(self) -> Path:

@@ -98,11 +98,18 @@ def check_point(problem: Any, key: str, alpha: np.ndarray) -> None:
     pose_check(problem, alpha, key, strokes=False)
 
 
-def segment_ends(points: tuple[TaskPoint, ...], rest_fixed: int) -> list[tuple[int, int]]:
-    """(left, right) control points fixed by each segment's two ends: ``rest_fixed`` (3 for
-    v = a = 0, 2 for v = 0) at a rest, :data:`FLY_FIXED` at a fly-through point.
+def fixed_counts(rests: list[bool], rest_fixed: int, cycle: bool) -> list[int]:
+    """Control points each point fixes on its side of a segment: ``rest_fixed`` (3 for
+    v = a = 0, 2 for v = 0) at a rest, :data:`FLY_FIXED` at a fly-through point, and 3 at
+    the rest where a cycle wraps, whose acceleration must be continuous (0 on both sides).
     """
-    fixed = [rest_fixed if p.rest else FLY_FIXED for p in points]
+    last = len(rests) - 1
+    return [FLY_FIXED if not r else 3 if cycle and k in (0, last) else rest_fixed for k, r in enumerate(rests)]
+
+
+def segment_ends(points: tuple[TaskPoint, ...], rest_fixed: int, cycle: bool = False) -> list[tuple[int, int]]:
+    """(left, right) control points fixed by each segment's two ends (:func:`fixed_counts`)."""
+    fixed = fixed_counts([p.rest for p in points], rest_fixed, cycle)
     return [(fixed[k], fixed[k + 1]) for k in range(len(points) - 1)]
 
 
@@ -112,12 +119,13 @@ def initial_segment_times(points: tuple[TaskPoint, ...], total: float) -> np.nda
     return total * d / d.sum()
 
 
-def initial_control_points(points: tuple[TaskPoint, ...], n: int, rest_fixed: int) -> np.ndarray:
+def initial_control_points(points: tuple[TaskPoint, ...], n: int, rest_fixed: int,
+                           cycle: bool = False) -> np.ndarray:
     """(S, 3, n) control points [rad] of the initial task: straight lines, each end held
     (its fixed control points at the point), the free ones evenly spaced between.
     """
     out = []
-    for (left, right), a, b in zip(segment_ends(points, rest_fixed), points[:-1], points[1:]):
+    for (left, right), a, b in zip(segment_ends(points, rest_fixed, cycle), points[:-1], points[1:]):
         inner = np.linspace(0.0, 1.0, n - (left - 1) - (right - 1))[:, None]
         pts = a.alpha + inner * (b.alpha - a.alpha)
         out.append(np.vstack([a.alpha] * (left - 1) + [pts] + [b.alpha] * (right - 1)).T)

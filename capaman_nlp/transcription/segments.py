@@ -24,6 +24,7 @@ import casadi as ca
 import numpy as np
 
 from ..model.bspline import ClampedBSpline
+from ..problem.task import fixed_counts
 
 
 @dataclass(frozen=True)
@@ -44,7 +45,7 @@ class SegmentLayout:
     @classmethod
     def of(cls, n: int, rest: list[bool], rest_fixed: int, cycle: bool) -> SegmentLayout:
         """From the rest flags of the task's S + 1 points."""
-        fixed = [rest_fixed if r else 3 for r in rest]
+        fixed = fixed_counts(rest, rest_fixed, cycle)
         junction, count = [], 0
         for k, r in enumerate(rest):
             if r:
