@@ -254,8 +254,7 @@ class Solution:
         """The plan on one time axis (segments and the dwells at the stops)."""
         if self.segment_times is None:
             return Path.of(self.control_points, self.travel_time, self.degree)
-        dwells = np.array([pt.dwell for pt in self.problem.task_points])
-        return Path.of(self.control_points, self.segment_times, self.degree, dwells)
+        return Path.of(self.control_points, self.segment_times, self.degree, self.problem.dwells)
 
     @property
     def plan(self) -> tuple[np.ndarray, Any]:

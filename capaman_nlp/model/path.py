@@ -14,6 +14,14 @@ import numpy as np
 from .bspline import ClampedBSpline, evaluate
 
 
+def segment_starts(times: np.ndarray, dwells: np.ndarray) -> np.ndarray:
+    """(S,) start times [s] of segments of ``times`` (S,) [s] with ``dwells`` (S + 1,) [s]
+    at the points: a_k + w_k, a_k = sum_{j<k} (T_j + w_j) (module doc).
+    """
+    times, dwells = np.asarray(times, dtype=float), np.asarray(dwells, dtype=float)
+    return np.concatenate([[0.0], np.cumsum(times + dwells[:-1])])[:-1] + dwells[:-1]
+
+
 @dataclass(frozen=True)
 class Path:
     """Segments (S, 3, n) [rad] with times (S,) [s] and dwells (S + 1,) [s] at the points."""
@@ -45,6 +53,11 @@ class Path:
         return np.concatenate([[0.0], np.cumsum(self.times + self.dwells[:-1])])
 
     @property
+    def starts(self) -> np.ndarray:
+        """(S,) times [s] at which the segments start (after the dwell at their first point)."""
+        return segment_starts(self.times, self.dwells)
+
+    @property
     def total(self) -> float:
         """The whole time [s]: motion and dwells."""
         return float(self.times.sum() + self.dwells.sum())
@@ -57,8 +70,7 @@ class Path:
         out = [np.zeros((3, len(t))) for _ in range(4)]
         arr, spline = self.arrivals, self.spline
         done = np.zeros(len(t), dtype=bool)
-        for k, T in enumerate(self.times):
-            t0 = arr[k] + self.dwells[k]
+        for k, (T, t0) in enumerate(zip(self.times, self.starts)):
             mask = ~done & (t <= t0 + T) & (t >= t0 - 1e-12 * max(1.0, t0))
             if k == 0:
                 mask |= ~done & (t < t0)

@@ -12,6 +12,7 @@ from typing import Any
 
 import numpy as np
 
+from ..model.path import segment_starts
 from ..records import ActiveConstraint
 from ..transcription import NLP
 
@@ -117,8 +118,7 @@ def active_constraints(nlp: NLP, r: dict[str, Any], x: np.ndarray, bounds: tuple
     b = nlp.blocks
     out = _variable_active(nlp, lam_x, x, lbx, ubx, jerk_max)
     times = np.asarray(x[b.slice("Tt")], dtype=float)
-    dwell = [pt.dwell for pt in nlp.problem.task_points]
-    starts = np.concatenate([[0.0], np.cumsum(times + dwell[:-1])])[:-1] + dwell[:-1]   # segment k starts
+    starts = segment_starts(times, nlp.problem.dwells)
 
     def when(group: str, j: int) -> tuple[float, str]:
         """Time [s] and description of column j of a path group (segment after segment)."""

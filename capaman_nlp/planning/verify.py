@@ -116,7 +116,7 @@ def plan_path(problem: Problem, control_points: np.ndarray, travel_time: Any) ->
     segments (S, 3, n), times (S,), with the dwells of its stops.
     """
     task = np.asarray(control_points).ndim == 3
-    dwells = np.array([pt.dwell for pt in problem.task_points]) if task else None
+    dwells = problem.dwells if task else None
     return Path.of(control_points, travel_time, problem.trajectory.degree, dwells)
 
 
@@ -159,8 +159,7 @@ def verify(problem: Problem, model: str, control_points: np.ndarray, travel_time
                "velocity_rad_s": ex_v.tolist(), "acceleration_rad_s2": ex_acc.tolist(),
                **{f"{k}_{UNIT_SUFFIX[k]}": v.tolist() for k, v in motor_excess.items()}},
         **_motor_record(S, motor_excess))
-    task_fields, task_list = task_checks(problem, path) if path.times.size > 1 or problem.trajectory.cycle \
-        else ({}, [])
+    task_fields, task_list = task_checks(problem, path) if problem.is_task else ({}, [])
     v.task = task_fields
     finite = np.abs(tl[np.isfinite(tl)])
     torque_tol = TOL["torque_rel"] * (finite.max() if finite.size else 1.0)

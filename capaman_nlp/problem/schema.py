@@ -114,9 +114,19 @@ class Problem:
         return len(self.task_points) - 1
 
     @property
+    def is_task(self) -> bool:
+        """Waypoints or a cycle: more than a single rest-to-rest move."""
+        return self.trajectory.is_task
+
+    @property
+    def dwells(self) -> np.ndarray:
+        """(S + 1,) rest time [s] at each point of the task (0 but at the stops)."""
+        return np.array([p.dwell for p in self.task_points])
+
+    @property
     def dwell_time(self) -> float:
         """Total rest time at the stops [s]."""
-        return float(sum(p.dwell for p in self.task_points))
+        return float(self.dwells.sum())
 
     @property
     def initial_segment_times(self) -> np.ndarray:
@@ -126,7 +136,7 @@ class Problem:
     @property
     def initial_task_control_points(self) -> np.ndarray:
         """(S, 3, n) control points [rad] of the initial task (for S = 1: the initial trajectory)."""
-        if self.segments == 1 and not self.trajectory.cycle:
+        if not self.is_task:
             return self.initial_control_points_rad[None]
         t = self.trajectory
         return initial_control_points(self.task_points, t.control_points, t.fixed_ends, t.cycle)
@@ -134,10 +144,10 @@ class Problem:
     @property
     def initial_path(self) -> Path:
         """The initial trajectory or task on one time axis (with the dwells)."""
-        if self.segments == 1 and not self.trajectory.cycle:
+        if not self.is_task:
             return Path.of(self.initial_control_points_rad, self.trajectory.initial_time, self.trajectory.degree)
         return Path.of(self.initial_task_control_points, self.initial_segment_times, self.trajectory.degree,
-                       np.array([pt.dwell for pt in self.task_points]))
+                       self.dwells)
 
     # ----------------------------------------------------------------- derived data
     @property

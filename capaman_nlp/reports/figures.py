@@ -43,7 +43,7 @@ def figure_data(sol: Solution) -> dict[str, Any]:
             "optimal": {k: getattr(opt, k) for k in keys}, "torque_limits": pr.torque_limits,
             "alpha_limits_deg": np.array(pr.limits.alpha_deg, dtype=float), "J": sol.optimal.J,
             "jerk_limits": pr.kinematic_limits("jerk"),
-            "marks": sol.waypoint_times[1:-1] if pr.segments > 1 else [],
+            "marks": sol.waypoint_times[1:-1] if pr.is_task else [],
             "points_P": np.array([platform_pose(pr, pt.alpha)[0] for pt in pr.task_points[1:-1]]).reshape(-1, 3),
             "motor": opt.motor, "motor_limits": {k: pr.motor_limits(k) for k in ("current", "voltage")},
             "ga_history": sol.ga.history if sol.ga is not None else None}

@@ -151,7 +151,7 @@ def _plan(problem: Any, d: dict[str, Any], n: int) -> tuple[np.ndarray, np.ndarr
     """(control points, segment times or None): a single move's top-level
     ``control_points_rad`` (3, n), or a task's ``segments`` (S of them, each (3, n) and a time).
     """
-    if problem.segments == 1 and not problem.trajectory.cycle:
+    if not problem.is_task:
         if "control_points_rad" not in d:
             raise ProblemError("control_points_rad", None, "missing required key")
         return _matrix("control_points_rad", d["control_points_rad"], 3, n), None

@@ -27,9 +27,8 @@ def segment_rows(sol: Solution) -> list[dict[str, float]]:
     path, S = sol.path, sol.sample()
     mode = sol.problem.objective.energy
     p = energy_integrand(S, mode).sum(axis=0)
-    arrive, rows = path.arrivals, []
-    for k, T in enumerate(path.times):
-        t0 = arrive[k] + path.dwells[k]
+    rows = []
+    for k, (T, t0) in enumerate(zip(path.times, path.starts)):
         m = (S.t >= t0 - 1e-12) & (S.t <= t0 + T + 1e-12)
         rows.append({"segment": k + 1, "start": float(t0), "duration": float(T),
                      "E": float(np.trapezoid(p[m], S.t[m])), "tau": float(np.abs(S.tau[:, m]).max()),
@@ -40,7 +39,7 @@ def segment_rows(sol: Solution) -> list[dict[str, float]]:
 def task_lines(sol: Solution) -> list[str]:
     """summary.md's task section: the points reached, the segments, a cycle's rate."""
     pr = sol.problem
-    if pr.segments == 1 and not pr.trajectory.cycle:
+    if not pr.is_task:
         return []
     pts = pr.task_points
     lines = ["## Task", "", "| point | reached at [s] | crank angles [deg] | kind |", "| :-- | --: | :-- | :-- |"]

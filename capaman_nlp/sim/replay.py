@@ -237,7 +237,7 @@ def replay(problem: Problem, control_points: np.ndarray, travel_time: float, mod
     sim.set_state(a0[0][:, 0], a0[1][:, 0])
     sim_alpha, sim_P, closure = [sim.alpha()], [sim.platform_position()], sim.closure_residual()
     k_rec = 1
-    starts = np.concatenate([path.arrivals, path.arrivals[:-1] + path.dwells[:-1]])
+    starts = np.concatenate([path.arrivals, path.starts])
     anchors = {int(round(t / travel_time * steps)) for t in starts} - {0, steps}
     for k in range(steps):
         if k in anchors:                     # a segment or dwell starts: from the plan's state

@@ -22,7 +22,7 @@ from .layout import Layout
 from .motors import leg_weighted, motor_scales, motor_terms
 from .nlp import NLP
 from .nodes import node_map
-from .numbers import bounds, parameter_layout, parameter_values, task_structure
+from .numbers import bounds, parameter_layout, parameter_values
 from .segments import SegmentLayout, assemble, derived_points
 
 
@@ -169,7 +169,7 @@ def build_nlp(problem: Problem, model: str = "complete", *, nodes_per_span: int 
     uc = np.concatenate([u, spline.breakpoints])
     seg = SegmentLayout.of(n, [pt.rest for pt in problem.task_points], problem.trajectory.fixed_ends,
                            problem.trajectory.cycle)
-    S, F, task = seg.segments, seg.junctions, task_structure(problem) != (1, (True, True), False)
+    S, F, task = seg.segments, seg.junctions, problem.is_task
     shapes = {"cp": (3, sum(seg.free)), "Tt": (1, S), "J": (1, 1), "pp": (3, S * N), "pm": (3, S * N)}
     blocks = Layout.of({**shapes, **({"va": (3, 2 * F)} if F else {})})
     params = parameter_layout(n, S if task else 1)

@@ -88,7 +88,7 @@ def parameter_values(problem: Problem, layout: Layout) -> np.ndarray:
         pts = problem.task_points
         p[layout.slice("via")] = np.array([pt.alpha for pt in pts[1:-1]]).ravel()
         p[layout.slice("T0s")] = problem.initial_segment_times
-        p[layout.slice("dwell")] = [pt.dwell for pt in pts]
+        p[layout.slice("dwell")] = problem.dwells
         p[layout.slice("cp0")] = np.hstack(list(problem.initial_task_control_points)).ravel()
     else:
         p[layout.slice("cp0")] = problem.initial_control_points_rad.ravel()
