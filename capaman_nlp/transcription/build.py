@@ -80,13 +80,14 @@ class _Graph:
         pw, tau, s, reach = self.node(cp, T, self.pm)
         out = {"pw": pw[:, :self.N], "tau": tau, "s": s, "reach": reach,
                "jerk": ca.mtimes(cp, self.D3.T) / T ** 3}
+        dal, ddal = ca.mtimes(cp, self.A[1]) / T, ca.mtimes(cp, self.A[2]) / T ** 2   # at the constraint points
         if self.problem.actuators is not None:
-            pe, motor = motor_terms(self.act, self.electric, cp, T, self.A, tau, pw, self.scales)
+            pe, motor = motor_terms(self.act, self.electric, dal, ddal, tau, pw, self.scales)
             out["pw"] = pe[:, :self.N]
             out.update(motor)
         sc = self.scales
-        out["velocity"] = ca.mtimes(cp, self.A[1]) / T / sc["velocity"]
-        out["acceleration"] = ca.mtimes(cp, self.A[2]) / T ** 2 / sc["acceleration"]
+        out["velocity"] = dal / sc["velocity"]
+        out["acceleration"] = ddal / sc["acceleration"]
         out["jerk_limit"] = out["jerk"] / sc["jerk_limit"]
         out["work"] = T * self.work(out["pw"])
         return out
@@ -134,8 +135,13 @@ def _task_rows(seg: SegmentLayout, full: list[Any], times: list[Any], dwell: Any
     hull = derived_points(seg, full)
     passage = [sum(times[:j]) + ca.sum2(dwell[:, :j]) for j in range(1, S)]
     return {"hull": (3, hull.shape[1], rowmajor(hull)),
-            "window": (1, S - 1, ca.vertcat(*passage) if passage else ca.MX(0, 1)),
-            "task_time": (1, 1, sum(times[1:]) + times[0] + ca.sum2(dwell))}
+            "window": (1, S - 1, ca.vertcat(*passage)),        # a task has S >= 2
+            "task_time": (1, 1, _total(times, dwell))}
+
+
+def _total(times: list[Any], dwell: Any) -> Any:
+    """The whole time [s]: the segment times and every dwell (none for a single move)."""
+    return sum(times[1:], times[0]) + ca.sum2(dwell)
 
 
 def build_nlp(problem: Problem, model: str = "complete", *, nodes_per_span: int | None = None,
@@ -177,7 +183,7 @@ def build_nlp(problem: Problem, model: str = "complete", *, nodes_per_span: int 
     start, end = params.get(p, "start").T, params.get(p, "end").T
     poses = [start] + ([params.get(p, "via")[k, :].T for k in range(S - 1)] if task else []) + [end]
     K, T0 = params.get(p, "K"), params.get(p, "T0")
-    dwell = params.get(p, "dwell") if task else ca.MX(1, 1)
+    dwell = params.get(p, "dwell") if task else ca.MX(1, 1)      # a single move: no dwell (0)
     A = [ca.sparsify(ca.DM(spline.basis_matrix(uc, k).T)) for k in range(3)]   # (n, Nc), sparse: the support
     node, is_compiled = _node(model, n, A, hessian, compiled)
     G = _Graph(problem=problem, node=node, A=A, D3=ca.sparsify(ca.DM(spline.span_jerk_matrix())),
@@ -196,14 +202,14 @@ def build_nlp(problem: Problem, model: str = "complete", *, nodes_per_span: int 
     ref = params.get(p, "ref")                       # objective.reference, 0 where not given
     E0 = ca.if_else(ref[0] > 0, ref[0], ca.fabs(o0["E"] + hold))     # the magnitude (.nlp)
     J0 = ca.if_else(ref[1] > 0, ref[1], ca.mmax(ca.fabs(o0["jerk"])))
-    T0_all = T0 + ca.sum2(dwell) if task else T0
+    T0_all = T0 + ca.sum2(dwell)
     o = G.plan(full, times)
     pp, pmn = blocks.get(x, "pp"), blocks.get(x, "pm")
     # E/E0 from the split: pp - pm = p T0 / E0 at the nodes of each segment (module .nlp)
     e_norm = hold / E0 + sum(times[k] / T0 * ca.sum2(G.wdm * ca.sum1(leg_weighted(
         G.ce, pp[:, k * N:(k + 1) * N], pmn[:, k * N:(k + 1) * N]))) for k in range(S))
     Jv = blocks.get(x, "J")
-    t_all = sum(times[1:]) + times[0] + (ca.sum2(dwell) if task else 0.0)
+    t_all = _total(times, dwell)
     f = K[0] * e_norm + K[1] * t_all / T0_all + K[2] * Jv
     jerk = o["jerk"] / J0
     g_parts = {
@@ -225,7 +231,7 @@ def build_nlp(problem: Problem, model: str = "complete", *, nodes_per_span: int 
     zt = [z[nz - S + k] for k in range(S)]
     fz = assemble(seg, spline, zf, zva, poses, zt)
     oz = G.plan(fz, zt)
-    tz = sum(zt[1:]) + zt[0] + (ca.sum2(dwell) if task else 0.0)
+    tz = _total(zt, dwell)
     task_z = [e for _, _, e in _task_rows(seg, fz, zt, dwell).values()] if task else []
     terms = [oz["E"] + hold, tz, ca.mmax(ca.fabs(oz["jerk"])), ca.vertcat(*G.path(oz), *task_z)]
     cps = ca.horzcat(*full)

@@ -40,18 +40,16 @@ def motor_scales(problem: Problem) -> dict[str, float]:
     return out
 
 
-def motor_terms(act: Any, electric: Any, cp: Any, Tt: Any, A: list[Any], tau: Any,
+def motor_terms(act: Any, electric: Any, dalpha: Any, ddalpha: Any, tau: Any,
                 power: Any, scales: dict[str, float]) -> tuple[Any, dict[str, Any]]:
     """Energy power p_E (3, Nc) [W] and the scaled motor groups, each (3, Nc).
 
     Args:
         act: (3, 8) actuator parameters; electric: 0 (mechanical energy) or 1 (electrical);
-        cp: (3, n) control points [rad]; Tt: [s]; A: basis matrices (n, Nc) of the 0th-2nd
-        u-derivatives at the constraint points; tau, power: (3, Nc) crank torques [N m]
-        and mechanical power [W] there; scales: of the groups.
+        dalpha, ddalpha: (3, Nc) crank rates [rad/s] and accelerations [rad/s^2] at the
+        constraint points; tau, power: (3, Nc) crank torques [N m] and mechanical power [W]
+        there; scales: of the groups.
     """
-    dal = ca.mtimes(cp, A[1]) / Tt
-    ddal = ca.mtimes(cp, A[2]) / Tt ** 2
-    q = motor_quantities(act, tau, dal, ddal)
+    q = motor_quantities(act, tau, dalpha, ddalpha)
     p_energy = power + electric * (q["power"] - power)
     return p_energy, {g: q[g] / scales[g] for g in MOTOR_GROUPS}

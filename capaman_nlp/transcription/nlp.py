@@ -204,8 +204,7 @@ class NLP:
     def with_problem(self, problem: Problem) -> tuple[np.ndarray, np.ndarray, np.ndarray,
                                                          np.ndarray, np.ndarray, np.ndarray]:
         """(p, lbx, ubx, lbg, ubg, x0) of another problem with the same structure."""
-        check_compatible(self.spline, len(self.nodes), problem, self.problem.trajectory.boundary,
-                         self.problem.actuators, self.problem)
+        check_compatible(problem, self.problem)
         p = parameter_values(problem, self.params)
         lbx, ubx, lbg, ubg = bounds(problem, self.blocks, self.groups, self.scales)
         x0 = self.pack(*self.initial_plan(problem), p)

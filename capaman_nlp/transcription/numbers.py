@@ -11,7 +11,6 @@ import numpy as np
 
 from ..exceptions import ProblemError
 from ..model.actuators import N_ACTUATOR
-from ..model.bspline import ClampedBSpline
 from ..model.machine import N_PARAM
 from ..problem import Problem
 from .layout import Layout
@@ -31,24 +30,23 @@ def task_structure(problem: Problem) -> tuple[int, tuple[bool, ...], bool]:
     return problem.segments, tuple(pt.rest for pt in problem.task_points), problem.trajectory.cycle
 
 
-def check_compatible(spline: ClampedBSpline, nodes: int, problem: Problem, boundary: str,
-                     actuators: object = None, built: Problem | None = None) -> None:
-    """Raise unless ``problem`` has the structure an NLP was built for: the spline, the number
-    of nodes, the boundary and whether there are actuators (``actuators``: the built NLP's, or None).
+def check_compatible(problem: Problem, built: Problem) -> None:
+    """Raise unless ``problem`` has the structure of ``built``, the problem an NLP was built
+    for: the spline, the boundary, the motors or none, the task structure, the nodes.
     """
-    t = problem.trajectory
-    if (t.control_points, t.degree) != (spline.n, spline.degree):
+    t, b = problem.trajectory, built.trajectory
+    if (t.control_points, t.degree) != (b.control_points, b.degree):
         raise ProblemError("trajectory.control_points", t.control_points,
-                           f"the NLP was built for n={spline.n}, degree={spline.degree}")
-    if problem.trajectory.boundary != boundary:
-        raise ProblemError("trajectory.boundary", problem.trajectory.boundary, f"the NLP was built for {boundary}")
-    if (problem.actuators is None) != (actuators is None):
+                           f"the NLP was built for n={b.control_points}, degree={b.degree}")
+    if t.boundary != b.boundary:
+        raise ProblemError("trajectory.boundary", t.boundary, f"the NLP was built for {b.boundary}")
+    if (problem.actuators is None) != (built.actuators is None):
         raise ProblemError("actuators", "present" if problem.actuators is not None else None,
-                           f"the NLP was built {'without' if actuators is None else 'with'} an actuator model")
-    if built is not None and task_structure(problem) != task_structure(built):
-        raise ProblemError("trajectory.waypoints", [w.to_dict() for w in problem.trajectory.waypoints],
+                           f"the NLP was built {'without' if built.actuators is None else 'with'} an actuator model")
+    if task_structure(problem) != task_structure(built):
+        raise ProblemError("trajectory.waypoints", [w.to_dict() for w in t.waypoints],
                            "the NLP was built for another task structure (segments, stops, cycle)")
-    if problem.transcription.nodes_per_span * spline.spans != nodes:
+    if problem.transcription.nodes_per_span != built.transcription.nodes_per_span:
         raise ProblemError("transcription.nodes_per_span", problem.transcription.nodes_per_span,
                            "differs from the built NLP")
 
