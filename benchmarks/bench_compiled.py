@@ -7,7 +7,6 @@ Prototype problem, GA-free (IPOPT from the initial trajectory, limited-memory He
 """
 from __future__ import annotations
 
-import argparse
 import os
 import statistics
 import subprocess
@@ -16,7 +15,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from common import ROOT, median_time, publish, timed_process  # noqa: E402
+from common import ROOT, median_time, publish, runs_argument, timed_process  # noqa: E402
 
 from capaman_nlp import Planner, load_problem  # noqa: E402
 from capaman_nlp.transcription import build_nlp  # noqa: E402
@@ -87,13 +86,11 @@ def against_slsqp(runs: int) -> list[str]:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--runs", type=int, default=3, help="runs per measurement, median reported (default: %(default)s)")
-    args = ap.parse_args()
+    runs = runs_argument(__doc__)
     text = "\n".join(["## Compiled derivatives", "",
-                      f"Produced by `python benchmarks/bench_compiled.py --runs {args.runs}` (2 cores). In-process "
+                      f"Produced by `python benchmarks/bench_compiled.py --runs {runs}` (2 cores). In-process "
                       "IPOPT solves from the initial trajectory (limited-memory Hessian), prototype problem:", "",
-                      *scaling(args.runs), "", *cold_cache(), "", *against_slsqp(args.runs), ""])
+                      *scaling(runs), "", *cold_cache(), "", *against_slsqp(runs), ""])
     publish("compiled", text)
 
 

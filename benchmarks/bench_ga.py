@@ -7,10 +7,9 @@ IPOPT reaches from its best individual.
 """
 from __future__ import annotations
 
-import argparse
 import statistics
 
-from common import CASES, ROOT, timed_process  # noqa: E402,F401
+from common import CASES, ROOT, runs_argument, timed_process  # noqa: E402,F401
 
 from capaman_nlp import GASettings, load_problem  # noqa: E402
 from capaman_nlp.planning import Planner  # noqa: E402
@@ -18,9 +17,7 @@ from capaman_nlp.planning.seeding import run_ga  # noqa: E402
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--runs", type=int, default=3)
-    args = ap.parse_args()
+    runs = runs_argument(__doc__)
     s = GASettings()
     med = statistics.median
     print(f"GA: population {s.population}, {s.generations} generations (GAOT defaults)\n")
@@ -30,7 +27,7 @@ def main() -> None:
         pr = load_problem(ROOT / "problems" / f"{name}.yaml")
         planner = Planner(pr, model)
         walls, shares, fs, fi = [], [], [], []
-        for seed in range(args.runs):
+        for seed in range(runs):
             adapter, res = run_ga(planner.nlp, pr, s, seed)
             walls.append(res.time_s)
             shares.append(100 * res.eval_time_s / res.time_s)

@@ -7,10 +7,9 @@ fallback (each Hessian on its own), n = 8 and 20 control points; times are media
 """
 from __future__ import annotations
 
-import argparse
 import time
 
-from common import CASES, median_time, publish  # noqa: E402
+from common import CASES, median_time, publish, runs_argument  # noqa: E402
 
 from capaman_nlp import Planner, load_problem  # noqa: E402
 from capaman_nlp.planning.verify import verify  # noqa: E402
@@ -79,17 +78,15 @@ def warm_table(runs: int) -> list[str]:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--runs", type=int, default=3, help="runs per measurement, median reported (default: %(default)s)")
-    args = ap.parse_args()
-    head = f"Produced by `python benchmarks/bench_hessian.py --runs {args.runs}` (2 cores, in-process)."
+    runs = runs_argument(__doc__)
+    head = f"Produced by `python benchmarks/bench_hessian.py --runs {runs}` (2 cores, in-process)."
     hess = "\n".join(["## Exact (compiled) against limited-memory Hessian", "", head + " IPOPT from the initial "
-                      "trajectory, no fallback, both with compiled per-node derivatives:", "", *hessian_table(args.runs)])
+                      "trajectory, no fallback, both with compiled per-node derivatives:", "", *hessian_table(runs)])
     publish("hessian", hess)
     warm = "\n".join(["## Warm re-solve", "", head + " A built planner re-solves the prototype for new weights: "
                       "cold (from the initial trajectory) and warm (from its previous optimum, with its "
                       "multipliers), against one verification of a plan on the 1 kHz grid:", "",
-                      *warm_table(args.runs)])
+                      *warm_table(runs)])
     publish("warm", warm)
 
 

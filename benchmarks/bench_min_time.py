@@ -13,11 +13,10 @@ writes the "Minimum time" section of ``results/benchmarks.md`` (the rest of the 
 """
 from __future__ import annotations
 
-import argparse
 import time
 
 import numpy as np
-from common import ROOT, median_time, publish  # noqa: E402
+from common import ROOT, median_time, publish, runs_argument  # noqa: E402
 
 from capaman_nlp import actuator_torques, load_problem, solve  # noqa: E402
 from capaman_nlp.model.bspline import ClampedBSpline  # noqa: E402
@@ -95,18 +94,16 @@ def torque_rows(runs: int) -> list[str]:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--runs", type=int, default=3, help="runs per solve, median reported (default: %(default)s)")
-    args = ap.parse_args()
+    runs = runs_argument(__doc__)
     text = "\n".join(["## Minimum time against Ruckig and toppra", "",
-                      f"Produced by `python benchmarks/bench_min_time.py --runs {args.runs}`. Prototype, "
+                      f"Produced by `python benchmarks/bench_min_time.py --runs {runs}`. Prototype, "
                       "complete model, problems/min_time.yaml.", "",
                       f"Kinematic limits |v| <= {V} rad/s, |a| <= {A} rad/s^2, |j| <= {J} rad/s^3, rest to rest "
-                      "with zero end accelerations (torque limits lifted):", "", *kinematic_rows(args.runs), "",
+                      "with zero end accelerations (torque limits lifted):", "", *kinematic_rows(runs), "",
                       f"Torque limits |tau_i| <= {TAU} N m (complete model). toppra re-times a given path "
                       "(its ends may step in acceleration, as ours with v = 0 ends may); ours also chooses the "
                       "path, so it may end below toppra on the straight path but not below toppra on its own:", "",
-                      *torque_rows(args.runs), ""])
+                      *torque_rows(runs), ""])
     publish("min-time", text)
 
 

@@ -9,7 +9,6 @@ constraints (``slsqp_cli.py``), with their ratio. Needs the ``bench`` extra (Sci
 """
 from __future__ import annotations
 
-import argparse
 import json
 import statistics
 import sys
@@ -17,23 +16,21 @@ import tempfile
 import time
 from pathlib import Path
 
-from common import CASES, ROOT, timed_process  # noqa: E402,F401
+from common import CASES, ROOT, runs_argument, timed_process  # noqa: E402,F401
 
 from capaman_nlp import load_problem  # noqa: E402
 from capaman_nlp.planning import Planner  # noqa: E402
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--runs", type=int, default=5)
-    args = ap.parse_args()
+    runs = runs_argument(__doc__, 5)
     med = statistics.median
     print("| case | build [s] | solve [s] | iterations | f* | re-solve, new weights [s] | warm re-solve [s] |")
     print("| :-- | --: | --: | --: | --: | --: | --: |")
     for name, model in CASES:
         pr = load_problem(ROOT / "problems" / f"{name}.yaml")
         builds, solves, iters, resolves, warm = [], [], [], [], []
-        for _ in range(args.runs):
+        for _ in range(runs):
             pl = Planner(pr, model)
             s = pl.solve()
             builds.append(pl.build_time)
@@ -51,7 +48,7 @@ def main() -> None:
     problem = str(ROOT / "problems" / "capaman_prototype.yaml")
     ours, theirs, f_ours, f_slsqp = [], [], None, None
     with tempfile.TemporaryDirectory() as tmp:
-        for _ in range(args.runs):
+        for _ in range(runs):
             t, _ = timed_process([sys.executable, "-m", "capaman_nlp", "solve", "--model", "complete",
                                   "--start", "initial", "--quiet", "--out", f"{tmp}/run"])
             ours.append(t)

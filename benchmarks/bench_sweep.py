@@ -8,14 +8,13 @@ the table and figures). Writes the "sweep" section of ``results/benchmarks.md``.
 """
 from __future__ import annotations
 
-import argparse
 import shutil
 import statistics
 import tempfile
 import time
 from pathlib import Path
 
-from common import ROOT, publish  # noqa: E402
+from common import ROOT, publish, runs_argument  # noqa: E402
 
 import capaman_nlp.studies.runner as runner  # noqa: E402
 from capaman_nlp.planning.ipopt import Planner  # noqa: E402
@@ -61,14 +60,12 @@ def breakdown(study: dict, tmp: Path) -> list[str]:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--runs", type=int, default=3)
-    args = ap.parse_args()
+    runs = runs_argument(__doc__)
     study = load_study(ROOT / "problems" / "studies" / "weights_simplex.yaml")
     n = len(study["points"])
     walls: dict[int, list[float]] = {1: [], 2: []}
     with tempfile.TemporaryDirectory() as tmp:
-        for _ in range(args.runs):
+        for _ in range(runs):
             for w in (1, 2):
                 out = Path(tmp) / f"w{w}"
                 shutil.rmtree(out, ignore_errors=True)
@@ -77,8 +74,8 @@ def main() -> None:
                 walls[w].append(time.perf_counter() - t)
                 assert len(rows) == n and all(r["ok"] for r in rows)
         parts = breakdown(study, Path(tmp))
-    lines = ["## Weight sweep", "", f"Produced by `python benchmarks/bench_sweep.py --runs {args.runs}` (2 cores). "
-             f"The {n}-point weight sweep, prototype, simplified model, median of {args.runs} runs:", "",
+    lines = ["## Weight sweep", "", f"Produced by `python benchmarks/bench_sweep.py --runs {runs}` (2 cores). "
+             f"The {n}-point weight sweep, prototype, simplified model, median of {runs} runs:", "",
              "| workers | median wall [s] | points/s | ratio to 1 worker | the issue's number [s] | speed-up |",
              "| --: | --: | --: | --: | --: | --: |"]
     base = statistics.median(walls[1])

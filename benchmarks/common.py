@@ -3,6 +3,7 @@ cases, and timing a whole process.
 """
 from __future__ import annotations
 
+import argparse
 import statistics
 import subprocess
 import sys
@@ -53,6 +54,14 @@ def write_section(path: Path, name: str, text: str) -> None:
     else:
         new = old.rstrip() + "\n\n" + block if old else block
     path.write_text(new)
+
+
+def runs_argument(doc: str | None, default: int = 3) -> int:
+    """The ``--runs`` of a benchmark script's command line (runs per measurement; medians)."""
+    ap = argparse.ArgumentParser(description=(doc or "").splitlines()[0] if doc else None)
+    ap.add_argument("--runs", type=int, default=default,
+                    help="runs per measurement, median reported (default: %(default)s)")
+    return int(ap.parse_args().runs)
 
 
 def publish(name: str, text: str) -> None:

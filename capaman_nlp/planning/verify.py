@@ -17,6 +17,7 @@ from ..model.path import Path
 from ..model.sampling import RATE, Samples, energy_integrand, fine_grid, sample_path
 from ..problem import Problem
 from ..records import Verification
+from ..transcription import MOTOR_GROUPS
 from .verify_task import task_checks
 
 #: Tolerances of the verification (SI units).
@@ -43,7 +44,7 @@ def _motors(problem: Problem, S: Samples) -> tuple[dict[str, np.ndarray], list[t
     if S.motor is None:
         return {}, []
     excess, checks = {}, []
-    for kind in ("current", "voltage", "motor_torque"):
+    for kind in MOTOR_GROUPS:
         lim = problem.motor_limits(kind)
         excess[kind] = _excess(np.abs(S.motor[kind]), np.zeros(3), lim)
         finite = lim[np.isfinite(lim)]

@@ -28,7 +28,7 @@ from ..planning.ipopt import Planner
 from ..planning.strategies import solve_with_planner
 from ..problem import Problem
 from ..records import Sensitivity, Solution
-from ..transcription import bounds, parameter_values
+from ..transcription import MOTOR_GROUPS, bounds, parameter_values
 from ..units import unit_of
 from .study import with_reference
 
@@ -161,7 +161,7 @@ class SensitivityModel:
         lam_x = np.where(np.abs(lam_x) > ACTIVE_TOL, lam_x, 0.0)
         lam_g = lam_g.copy()
         for group in ("jerk", "torque", "stroke", "reach", "velocity", "acceleration", "jerk_limit",
-                      "current", "voltage", "motor_torque"):
+                      *MOTOR_GROUPS):
             if group not in g.entries:
                 continue
             sl = g.slice(group)

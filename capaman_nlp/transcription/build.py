@@ -22,7 +22,7 @@ from .layout import Layout
 from .motors import leg_weighted, motor_scales, motor_terms
 from .nlp import NLP
 from .nodes import node_map
-from .numbers import bounds, parameter_layout, parameter_values
+from .numbers import MOTOR_GROUPS, bounds, parameter_layout, parameter_values
 from .segments import SegmentLayout, assemble, derived_points
 
 
@@ -114,7 +114,7 @@ class _Graph:
         sc = self.scales
         rows = [rowmajor(o["tau"] / sc["torque"]), rowmajor(o["s"] / sc["stroke"]), rowmajor(o["reach"]),
                 rowmajor(o["velocity"]), rowmajor(o["acceleration"]), rowmajor(o["jerk_limit"])]
-        return rows + [rowmajor(o[k]) for k in ("current", "voltage", "motor_torque") if k in o]
+        return rows + [rowmajor(o[k]) for k in MOTOR_GROUPS if k in o]
 
 
 def _node(model: str, n: int, A: list[Any], hessian: str, compiled: bool) -> tuple[Any, bool]:
@@ -253,7 +253,7 @@ def build_nlp(problem: Problem, model: str = "complete", *, nodes_per_span: int 
 
 
 #: The path-constraint groups, in the order of :meth:`_Graph.path`.
-PATH = ("torque", "stroke", "reach", "velocity", "acceleration", "jerk_limit", "current", "voltage", "motor_torque")
+PATH = ("torque", "stroke", "reach", "velocity", "acceleration", "jerk_limit", *MOTOR_GROUPS)
 
 
 def _path_shapes(problem: Problem, Nc: int, n: int) -> list[tuple[int, int]]:
