@@ -16,6 +16,7 @@ max_i |alpha_i(k+1) - alpha_i(k)|.
 """
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
@@ -48,6 +49,11 @@ class TaskPoint:
     key: str
 
 
+def _target(platform_m: Any) -> np.ndarray | None:
+    """A platform-space target [m] as an array, or None for a point given in crank angles."""
+    return None if platform_m is None else np.array(platform_m, dtype=float)
+
+
 def _resolved(problem: Any, key: str, deg: Any, target: Any, seeds: list[np.ndarray]) -> np.ndarray:
     if target is None:
         return np.radians(np.asarray(deg, dtype=float))
@@ -60,20 +66,19 @@ def resolve_points(problem: Any) -> tuple[TaskPoint, ...]:
     """
     t = problem.trajectory
     free = (-np.inf, np.inf)
-    points = [TaskPoint(problem.start_rad, not t.cycle or t.rest_at_start, 0.0, free,
-                        None if t.start_m is None else np.array(t.start_m), "trajectory.start_deg")]
+    points = [TaskPoint(problem.start_rad, not t.cycle or t.rest_at_start, 0.0, free, _target(t.start_m),
+                        "trajectory.start_deg")]
     seeds = [problem.start_rad]
     for w in t.waypoints:
         key = f"{w.key}.{'platform_m' if w.alpha_deg is None else 'alpha_deg'}"
         alpha = _resolved(problem, key, w.alpha_deg, w.platform_m, list(reversed(seeds)))
         check_point(problem, key, alpha)
         seeds.append(alpha)
-        points.append(TaskPoint(alpha, w.stop, w.dwell_s, w.time_s or free,
-                                None if w.platform_m is None else np.array(w.platform_m), key))
-    end_rest = points[0].rest if t.cycle else True
-    points.append(TaskPoint(problem.end_rad, end_rest, 0.0, free,
-                            None if (t.end_m if not t.cycle else t.start_m) is None else
-                            np.array(t.end_m if not t.cycle else t.start_m), "trajectory.end_deg"))
+        points.append(TaskPoint(alpha, w.stop, w.dwell_s, w.time_s or free, _target(w.platform_m), key))
+    if t.cycle:                                        # the end is the start again
+        points.append(dataclasses.replace(points[0], key="trajectory.end_deg"))
+    else:
+        points.append(TaskPoint(problem.end_rad, True, 0.0, free, _target(t.end_m), "trajectory.end_deg"))
     for a, b in zip(points[:-1], points[1:]):
         if np.max(np.abs(b.alpha - a.alpha)) < MIN_MOVE:
             raise ProblemError(b.key, np.degrees(b.alpha).round(6).tolist(),
