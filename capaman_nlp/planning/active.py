@@ -32,8 +32,7 @@ _GROUPS = {"torque": ("limits.torque", "torque", "1/(N m)", True), "stroke": ("g
 _MAGNITUDES = ("velocity", "acceleration", "jerk_limit", "current", "voltage", "motor_torque")
 
 
-def _task_active(nlp: NLP, r: dict[str, Any], bounds: tuple[np.ndarray, ...],
-                 starts: np.ndarray) -> list[tuple[float, ActiveConstraint]]:
+def _task_active(nlp: NLP, r: dict[str, Any], bounds: tuple[np.ndarray, ...]) -> list[tuple[float, ActiveConstraint]]:
     """A task's binding passage-time windows [s], total time [s] and crank box of derived
     control points [rad] (df*/d(limit) as for the other groups).
     """
@@ -67,9 +66,20 @@ def _side(lam: float) -> str:
     return "hi" if lam > 0 else "lo"
 
 
-def _at_bound(value: float, lo: float, hi: float, lam: float, scale: float = 1.0) -> bool:
+def _at_bound(value: float, lo: float, hi: float, lam: float) -> bool:
     bound = hi if lam > 0 else lo
-    return bool(np.isfinite(bound) and abs(value - bound) <= SLACK_TOL * max(1.0, abs(bound) * scale))
+    return bool(np.isfinite(bound) and abs(value - bound) <= SLACK_TOL * max(1.0, abs(bound)))
+
+
+def _control_point(nlp: NLP, j: int) -> str:
+    """Where free control point j (of all segments, in order) sits: its index in its spline."""
+    if not nlp.task or nlp.segments is None:
+        return f"control point {j + nlp.fixed_ends}"
+    for k, ((left, _), nf) in enumerate(zip(nlp.segments.ends, nlp.segments.free)):
+        if j < nf:
+            return f"segment {k + 1}, control point {left + j}"
+        j -= nf
+    raise IndexError(j)
 
 
 def _variable_active(nlp: NLP, lam_x: np.ndarray, x: np.ndarray, lbx: np.ndarray, ubx: np.ndarray,
@@ -80,14 +90,14 @@ def _variable_active(nlp: NLP, lam_x: np.ndarray, x: np.ndarray, lbx: np.ndarray
     out: list[ActiveConstraint] = []
     b = nlp.blocks
     sl = b.slice("cp")
-    nfree, m = b.entries["cp"][1][1], nlp.fixed_ends
+    nfree = b.entries["cp"][1][1]
     for k in range(sl.start, sl.stop):
         lam = lam_x[k]
         if abs(lam) > ACTIVE_TOL and _at_bound(x[k], lbx[k], ubx[k], lam):
             i, j = divmod(k - sl.start, nfree)
             out.append(ActiveConstraint(
                 name=f"limits.alpha_deg.{i}.{'1' if lam > 0 else '0'}", kind="crank_angle", leg=i + 1,
-                side=_side(lam), where=f"control point {j + m}", multiplier=float(lam), df_dlimit=float(-lam),
+                side=_side(lam), where=_control_point(nlp, j), multiplier=float(lam), df_dlimit=float(-lam),
                 unit="1/rad"))
     k = b.slice("Tt").start
     lam = float(lam_x[k])
@@ -104,13 +114,14 @@ def _variable_active(nlp: NLP, lam_x: np.ndarray, x: np.ndarray, lbx: np.ndarray
 
 
 def active_constraints(nlp: NLP, r: dict[str, Any], x: np.ndarray, bounds: tuple[np.ndarray, ...],
-                       jerk_max: float | None = None) -> list[ActiveConstraint]:
+                       jerk_max: float | None = None, dwells: np.ndarray | None = None) -> list[ActiveConstraint]:
     """Limits binding at the solution with df*/d(limit) in SI units (-multiplier / scale).
 
     ``bounds`` = (lbx, ubx, lbg, ubg) of the solve; ``jerk_max`` the epsilon bound on J, if
     any. A positive ``df_dlimit`` means raising that limit raises f* (typical of a lower
     bound); relaxing an upper bound by one unit lowers f* by ``-df_dlimit``. Path limits
-    are listed in time order.
+    are listed in time order; ``dwells`` [s] are those of the problem solved (a parameter,
+    so they may differ from the built problem's), for the times of a task's limits.
     """
     lbx, ubx, lbg, ubg = bounds
     lam_x, lam_g = np.array(r["lam_x"]).ravel(), np.array(r["lam_g"]).ravel()
@@ -118,7 +129,7 @@ def active_constraints(nlp: NLP, r: dict[str, Any], x: np.ndarray, bounds: tuple
     b = nlp.blocks
     out = _variable_active(nlp, lam_x, x, lbx, ubx, jerk_max)
     times = np.asarray(x[b.slice("Tt")], dtype=float)
-    starts = segment_starts(times, nlp.problem.dwells)
+    starts = segment_starts(times, nlp.problem.dwells if dwells is None else dwells)
 
     def when(group: str, j: int) -> tuple[float, str]:
         """Time [s] and description of column j of a path group (segment after segment)."""
@@ -129,12 +140,12 @@ def active_constraints(nlp: NLP, r: dict[str, Any], x: np.ndarray, bounds: tuple
         seg = f"segment {k + 1}, " if nlp.task else ""
         return t, (f"{seg}span {jj + 1}" if group == "jerk_limit" else f"{seg}t = {t:.4f} s")
 
-    timed: list[tuple[float, ActiveConstraint]] = _task_active(nlp, r, bounds, starts)
+    timed: list[tuple[float, ActiveConstraint]] = _task_active(nlp, r, bounds)
     for group, (key, kind, unit, per_leg) in _GROUPS.items():
         if group not in nlp.groups.entries:        # the motor groups exist only with actuators
             continue
         gs = nlp.groups.slice(group)
-        rows, cols = nlp.groups.entries[group][1]
+        cols = nlp.groups.entries[group][1][1]
         scale = nlp.scales.get(group, 1.0)
         for idx in range(gs.start, gs.stop):
             lam = float(lam_g[idx])

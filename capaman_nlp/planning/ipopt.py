@@ -166,7 +166,7 @@ class Planner:
                          objective_nlp=float(r["f"]), compiled=nlp.compiled,
                          timings={"build": self.build_time, **self.clock})
         sol = self.solution(problem, run.control_points, run.travel_time, run.status, info, run.verification,
-                            active_constraints(nlp, r, run.x, run.bounds, jerk_max))
+                            active_constraints(nlp, r, run.x, run.bounds, jerk_max, problem.dwells))
         sol.kkt = KKTPoint(x=run.x, p=run.p, lam_x=np.array(r["lam_x"]).ravel(),
                            lam_g=np.array(r["lam_g"]).ravel(), f=float(r["f"]), hessian=nlp.hessian)
         return sol

@@ -199,7 +199,7 @@ class NLP:
     @property
     def fixed_ends(self) -> int:
         """Control points fixed at each end of a single move (3: v = a = 0; 2: v = 0)."""
-        return (self.spline.n - self.blocks.entries["cp"][1][1]) // 2
+        return self.problem.trajectory.fixed_ends
 
     def with_problem(self, problem: Problem) -> tuple[np.ndarray, np.ndarray, np.ndarray,
                                                          np.ndarray, np.ndarray, np.ndarray]:
