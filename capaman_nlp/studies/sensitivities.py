@@ -28,7 +28,7 @@ from ..planning.ipopt import Planner
 from ..planning.strategies import solve_with_planner
 from ..problem import Problem
 from ..records import Sensitivity, Solution
-from ..transcription import MOTOR_GROUPS, bounds, parameter_values
+from ..transcription import bounds, parameter_values
 from ..units import unit_of
 from .study import with_reference
 
@@ -157,15 +157,10 @@ class SensitivityModel:
         """Multipliers with the interior-point residue of inactive inequalities (|lambda|
         ~ mu / slack, about 1e-10 here) set to exactly zero; equality rows untouched.
         """
-        g = self.planner.nlp.groups
+        nlp = self.planner.nlp
         lam_x = np.where(np.abs(lam_x) > ACTIVE_TOL, lam_x, 0.0)
-        lam_g = lam_g.copy()
-        for group in ("jerk", "torque", "stroke", "reach", "velocity", "acceleration", "jerk_limit",
-                      *MOTOR_GROUPS):
-            if group not in g.entries:
-                continue
-            sl = g.slice(group)
-            lam_g[sl] = np.where(np.abs(lam_g[sl]) > ACTIVE_TOL, lam_g[sl], 0.0)
+        inequality = nlp.lbg != nlp.ubg               # every group but the power split
+        lam_g = np.where(inequality & (np.abs(lam_g) <= ACTIVE_TOL), 0.0, lam_g)
         return lam_x, lam_g
 
     def _shifted(self, problem: Problem, key: str, v: float,
