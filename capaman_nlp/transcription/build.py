@@ -15,7 +15,7 @@ import numpy as np
 
 from ..exceptions import ProblemError
 from ..model.bspline import ClampedBSpline
-from ..model.dynamics import check_model
+from ..model.dynamics import check_model, torque_function
 from ..problem import Problem
 from .compiled import compiled_map, compiled_node_function
 from .layout import Layout
@@ -58,6 +58,7 @@ class _Graph:
     """The pieces every evaluation of a plan shares (symbols, basis data, node map)."""
 
     problem: Problem
+    model: str
     node: Any
     A: list[Any]
     D3: Any
@@ -92,14 +93,17 @@ class _Graph:
         out["work"] = T * self.work(out["pw"])
         return out
 
-    def hold(self, poses: list[Any], dwell: Any, n: int) -> Any:
+    def hold(self, poses: list[Any], dwell: Any) -> Any:
         """Energy [J] of resting at the task's points for their dwell times: the supply
-        power of holding each pose (the motors' copper loss; 0 for a mechanical energy).
+        power of holding each pose (the motors' copper loss; 0 for a mechanical energy),
+        from the static torque at that one pose.
         """
+        rest = ca.DM.zeros(3, 1)
         total = 0.0
         for j, P in enumerate(poses):
-            pw = self.segment(ca.repmat(P, 1, n), 1.0)["pw"]       # at rest: every node alike
-            total = total + dwell[j] * ca.sum1(pw[:, 0])
+            tau = torque_function(self.model)(P, rest, rest, self.pm)
+            pe, _ = motor_terms(self.act, self.electric, rest, rest, tau, rest, self.scales)
+            total = total + dwell[j] * ca.sum1(pe)
         return total
 
     def plan(self, full: list[Any], times: list[Any]) -> dict[str, Any]:
@@ -186,7 +190,7 @@ def build_nlp(problem: Problem, model: str = "complete", *, nodes_per_span: int 
     dwell = params.get(p, "dwell") if task else ca.MX(1, 1)      # a single move: no dwell (0)
     A = [ca.sparsify(ca.DM(spline.basis_matrix(uc, k).T)) for k in range(3)]   # (n, Nc), sparse: the support
     node, is_compiled = _node(model, n, A, hessian, compiled)
-    G = _Graph(problem=problem, node=node, A=A, D3=ca.sparsify(ca.DM(spline.span_jerk_matrix())),
+    G = _Graph(problem=problem, model=model, node=node, A=A, D3=ca.sparsify(ca.DM(spline.span_jerk_matrix())),
                wdm=ca.DM(w).T, N=N, pm=params.get(p, "model").T, ce=params.get(p, "energy"),
                act=params.get(p, "act"), electric=params.get(p, "electric"), scales=_scales(problem))
     va = blocks.get(x, "va") if F else None
@@ -198,7 +202,7 @@ def build_nlp(problem: Problem, model: str = "complete", *, nodes_per_span: int 
     cp0 = params.get(p, "cp0")
     T0s = params.get(p, "T0s") if task else T0
     o0 = G.plan([cp0[:, k * n:(k + 1) * n] for k in range(S)], [T0s[k] for k in range(S)])
-    hold = G.hold(poses, dwell, n) if task and problem.actuators is not None else 0.0
+    hold = G.hold(poses, dwell) if task and problem.actuators is not None else 0.0
     ref = params.get(p, "ref")                       # objective.reference, 0 where not given
     E0 = ca.if_else(ref[0] > 0, ref[0], ca.fabs(o0["E"] + hold))     # the magnitude (.nlp)
     J0 = ca.if_else(ref[1] > 0, ref[1], ca.mmax(ca.fabs(o0["jerk"])))
