@@ -15,7 +15,12 @@ from ..records import Verification
 from ..transcription import NLP
 from .verify import UNIT_SUFFIX
 
-__all__ = ["SignedEnergyWarning", "check_reference", "ends_infeasible", "tighten"]
+__all__ = ["TIGHTENED", "SignedEnergyWarning", "check_reference", "ends_infeasible", "tighten"]
+
+#: The checks that tightening node bounds can fix: constraint group -> its key in
+#: ``Verification.worst`` (per-leg excess, SI units).
+TIGHTENED = {"torque": "torque_Nm", "stroke": "stroke_m", "velocity": "velocity_rad_s",
+             "acceleration": "acceleration_rad_s2", **{k: f"{k}_{u}" for k, u in UNIT_SUFFIX.items()}}
 
 
 def ends_infeasible(problem: Problem) -> bool:
@@ -60,12 +65,10 @@ def tighten(nlp: NLP, ver: Verification, lbg: np.ndarray, ubg: np.ndarray) -> No
     quantity left its limit between nodes.
     """
     g = nlp.groups
-    for group, key, scale in (("torque", "torque_Nm", nlp.scales["torque"]),
-                              ("stroke", "stroke_m", nlp.scales["stroke"]),
-                              ("velocity", "velocity_rad_s", nlp.scales["velocity"]),
-                              ("acceleration", "acceleration_rad_s2", nlp.scales["acceleration"]),
-                              *[(k, f"{k}_{u}", nlp.scales[k]) for k, u in UNIT_SUFFIX.items() if k in g.entries]):
-        excess = np.asarray(ver.worst[key]) / scale
+    for group, key in TIGHTENED.items():
+        if group not in g.entries:                    # motor groups exist only with actuators
+            continue
+        excess = np.asarray(ver.worst[key]) / nlp.scales[group]
         sl = g.slice(group)
         N = g.entries[group][1][1]
         for i in range(3):

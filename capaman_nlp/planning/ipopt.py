@@ -30,11 +30,11 @@ from ..problem import Problem
 from ..records import ActiveConstraint, IpoptInfo, IpoptPass, KKTPoint, Solution, SolverInfo, Status, Verification
 from ..transcription import NLP, build_nlp, parameter_values
 from .active import active_constraints
-from .guards import SignedEnergyWarning, check_reference, ends_infeasible, tighten
+from .guards import TIGHTENED, SignedEnergyWarning, check_reference, ends_infeasible, tighten
 
 __all__ = ["Planner", "IpoptRun", "SUCCESS", "INFEASIBLE", "SignedEnergyWarning", "check_reference",
            "ends_infeasible", "finite_rows"]
-from .verify import UNIT_SUFFIX, verify
+from .verify import verify
 
 SUCCESS = {"Solve_Succeeded": Status.OPTIMAL, "Solved_To_Acceptable_Level": Status.ACCEPTABLE}
 #: IPOPT's own certificate: it converged to a (local) minimiser of the infeasibility. Every
@@ -110,8 +110,7 @@ class Planner:
             self._solvers[key] = (nlp, self._ipopt(nlp, rows, warm))
         return self._solvers[key][1]
 
-    def _ipopt(self, nlp: NLP, rows: np.ndarray | None = None, warm: bool = False) -> Any:
-        rows = finite_rows(nlp.lbg, nlp.ubg) if rows is None else rows
+    def _ipopt(self, nlp: NLP, rows: np.ndarray, warm: bool = False) -> Any:
         opts: dict[str, Any] = {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes", "ipopt.tol": 1e-8,
                                 # limited memory: converges or needs the exact Hessian (fallback)
                                 "ipopt.max_iter": 150 if nlp.hessian == "limited-memory" else 500,
@@ -184,7 +183,7 @@ class Planner:
         cp0, T0 = nlp.initial_plan(problem) if guess is None else (np.asarray(guess[0], dtype=float), guess[1])
         x0 = nlp.pack(cp0, T0, p, margin=START_MARGIN)
         need = finite_rows(lbg, ubg)
-        rows = self._rows if not np.any(need & ~self._rows) else need | self._rows
+        rows = need | self._rows           # the built rows, and any the problem newly bounds
         start = self._warm_start(nlp, guess)
         passes = [] if passes is None else list(passes)
         for k in range(refine + 1):
@@ -202,7 +201,7 @@ class Planner:
             self.clock["verification"] += time.perf_counter() - t0
             passes.append(IpoptPass(return_status=st["return_status"], iterations=int(st.get("iter_count", 0)),
                                     hessian=nlp.hessian, violated=list(ver.violated)))
-            fixable = set(ver.violated) <= {"torque", "stroke", "velocity", "acceleration", *UNIT_SUFFIX}
+            fixable = set(ver.violated) <= set(TIGHTENED)
             if st["return_status"] not in SUCCESS or ver.ok or not fixable or k == refine:
                 break
             tighten(nlp, ver, lbg, ubg)

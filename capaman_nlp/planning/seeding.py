@@ -54,12 +54,6 @@ class CapamanGA:
             self._maps[k] = terms.map(k, "thread", self.threads) if self.threads > 1 and k > 1 else terms.map(k)
         return self._maps[k]
 
-    def to_z(self, control_points: np.ndarray, travel_time: Any) -> np.ndarray:
-        """The GA's design vector (free control points [rad], junction states, segment
-        times [s]) of a plan.
-        """
-        return self.nlp.to_z(control_points, travel_time)
-
     def to_guess(self, z: np.ndarray) -> tuple[np.ndarray, Any]:
         """The plan (full control points [rad], Tt or segment times [s]) of an individual."""
         return self.nlp.plan_of(self.nlp.pack_z(z, self.p), self.p)

@@ -74,13 +74,13 @@ def _motor_record(S: Samples, excess: dict[str, np.ndarray]) -> dict[str, Any]:
             "motor_peaks": {f"{k}_{UNIT_SUFFIX[k]}": float(np.abs(S.motor[k]).max()) for k in UNIT_SUFFIX}}
 
 
-def _kinematic_excess(problem: Problem, S: Samples, path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _kinematic_excess(problem: Problem, S: Samples, jerks: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(3,) excesses of the crank rates [rad/s] and accelerations [rad/s^2] on the grid,
-    and of the exact per-span jerks [rad/s^3], over the kinematic limits (magnitudes).
+    and of the exact per-span jerks ``jerks`` [rad/s^3], over the kinematic limits (magnitudes).
     """
     ex_v = _excess(np.abs(S.dalpha), np.zeros(3), problem.kinematic_limits("velocity"))
     ex_acc = _excess(np.abs(S.ddalpha), np.zeros(3), problem.kinematic_limits("acceleration"))
-    return ex_v, ex_acc, _excess(span_jerks(path), np.zeros(3), problem.kinematic_limits("jerk"))
+    return ex_v, ex_acc, _excess(jerks, np.zeros(3), problem.kinematic_limits("jerk"))
 
 
 def span_jerks(path: Path) -> np.ndarray:
@@ -140,8 +140,9 @@ def verify(problem: Problem, model: str, control_points: np.ndarray, travel_time
     e_fine, e_rel = _energy_check(S, problem.objective.energy, energy_quadrature)
     motor_excess, motor_checks = _motors(problem, S)
     jerk_fine = float(np.abs(S.jerk).max())
-    jerk_rep = float(span_jerks(path).max())
-    ex_v, ex_acc, ex_j = _kinematic_excess(problem, S, path)
+    jerks = span_jerks(path)
+    jerk_rep = float(jerks.max())
+    ex_v, ex_acc, ex_j = _kinematic_excess(problem, S, jerks)
     steps = _end_steps(problem, model, S)
     v = Verification(
         alpha_rad=float(ex_a.max()), stroke_m=float(ex_s.max()), torque_Nm=float(ex_t.max()),

@@ -31,7 +31,7 @@ def task_checks(problem: Problem, path: Path) -> tuple[dict[str, float], list[tu
         if pt.target_m is not None:
             way_m = max(way_m, float(np.abs(platform_pose(problem, left[0])[0] - pt.target_m).max()))
         if pt.rest:
-            need = 3 if problem.trajectory.boundary == "acceleration" else 2
+            need = problem.trajectory.fixed_ends      # 3: v = a = 0, 2: v = 0
             stop = max(stop, *(float(np.abs(s[d]).max()) for s in (left, right) for d in range(1, need)))
         else:
             cont = max(cont, *(float(np.abs(left[d] - right[d]).max() / max(1.0, float(np.abs(left[d]).max())))

@@ -129,8 +129,8 @@ def _base_guess(study: dict[str, Any]) -> Any:
     if study["start"] != "ga":
         return None
     _, sol = solve_with_planner(problem_from_dict(study["problem"]), study["model"], solver="ga")
-    times = sol.travel_time if sol.segment_times is None else sol.segment_times.tolist()
-    return (np.asarray(sol.control_points).tolist(), times)
+    cp, times = sol.plan
+    return (np.asarray(cp).tolist(), np.asarray(times).tolist())
 
 
 def _times(row: dict[str, Any]) -> Any:
