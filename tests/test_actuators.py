@@ -120,7 +120,6 @@ def test_electrical_plan_verified_against_the_exact_coulomb_model(motors):
 
 def test_current_and_voltage_limits_bind_and_hold(motors):
     free = Planner(motors, "complete").solve(motors)
-    peak_i = free.verification.motor_peaks["current_A"]
     for key, kind, factor in (("actuators.limits.current", "current_A", 0.85), ("actuators.limits.voltage", "voltage_V", 0.8),
                               ("actuators.limits.motor_torque", "motor_torque_Nm", 0.85)):
         limit = factor * free.verification.motor_peaks[kind]
@@ -132,7 +131,6 @@ def test_current_and_voltage_limits_bind_and_hold(motors):
         active = [c for c in sol.active_constraints if c.name.startswith(key)]
         assert active and all(c.df_dlimit < 0 for c in active)                # looser: lower f*
         assert sol.optimal.f > free.optimal.f
-    assert peak_i > 0
 
 
 def test_one_built_nlp_serves_every_actuator_value(motors):

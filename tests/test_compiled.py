@@ -167,6 +167,7 @@ def test_the_index_key_follows_flags_and_source(monkeypatch):
     import capaman_nlp.transcription.compiled as c
     a = c._index("simplified", False)
     monkeypatch.setattr(c, "CFLAGS", ("-O0", "-shared", "-fPIC"))
-    assert c._index("simplified", False) != a
+    b = c._index("simplified", False)
+    assert b != a                                               # other flags: another key
     monkeypatch.setattr(c, "GRAPH_SOURCES", c.GRAPH_SOURCES[:-1])
-    assert c._index("simplified", False) not in (a,)
+    assert c._index("simplified", False) != b                   # other source text: another key

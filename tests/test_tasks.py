@@ -67,7 +67,7 @@ def test_waypoints_stops_and_the_cycle_hold_on_the_plan(task, planned):
     t = planned.waypoint_times[2] + np.linspace(0.0, 0.2, 21)
     S = planned.sample(t)
     assert np.abs(S.dalpha).max() < 1e-12 and np.abs(S.alpha - pts[2].alpha[:, None]).max() < 1e-12
-    assert planned.travel_time == pytest.approx(planned.segment_times.sum() + 0.2, rel=1e-12)
+    assert planned.travel_time == pytest.approx(planned.optimal.Tt, rel=1e-12)        # the graph's Tt: dwell in
 
 
 def test_moving_a_waypoint_reuses_the_built_nlp(task):
@@ -98,8 +98,9 @@ def test_a_passage_window_binds(task):
 def test_ga_alone_plans_a_task(task):
     from capaman_nlp.planning.ga import GASettings
     s = solve(task, "simplified", solver="ga", ga=GASettings(population=30, generations=6))
-    assert s.status in ("feasible", "infeasible") and s.segment_times is not None
+    assert s.solver.name == "ga" and s.segment_times is not None and len(s.segment_times) == 3
     assert s.verification.task["continuity"] < 1e-9           # C2 by construction, for any individual
+    assert s.verification.task["waypoints_rad"] < 1e-9 and s.verification.task["cycle_wrap"] < 1e-9
 
 
 def test_outputs_of_a_task(planned, tmp_path):
