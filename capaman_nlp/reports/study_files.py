@@ -103,9 +103,7 @@ def summary(study: dict[str, Any], table: list[dict[str, Any]], wall: float) -> 
     statuses: dict[str, int] = {}
     for r in table:
         statuses[r["status"]] = statuses.get(r["status"], 0) + 1
-    fixed = ("index", "status", "ok", "f", "E [J]", "Tt [s]", "J [rad/s^3]", "active", "pareto", "iterations",
-             "wall_s", "start")
-    keys = [k for k in dict.fromkeys(c for row in table for c in row) if k not in fixed]
+    keys = list(dict.fromkeys(k for point in study["points"] for k in flat_point(point)))   # the swept keys
     lines = [f"# Study {study['name']}", "",
              f"{len(table)} points, {study['model']} model, mode {study['mode']}, "
              f"{wall:.1f} s wall ({len(table) / max(wall, 1e-9):.2f} points/s).", "",
