@@ -99,13 +99,12 @@ def scaling(runs: int) -> list[str]:
                 s.append(sol.solver.solve_time_s)
                 it.append(sol.solver.iterations)
                 f = sol.optimal.f
-            rows.append((n, nps, med(b), med(s), med(it), f, sol.status))
+            rows.append((n, nps, pl.nlp.x.shape[0], med(b), med(s), med(it), f, sol.status))
     lines = ["## Scaling (prototype, complete model, from the initial trajectory, in-process, "
              f"median of {runs})", "",
              "| control points n | nodes per span | variables | build [s] | solve [s] | iterations | f* | status |",
              "| --: | --: | --: | --: | --: | --: | --: | :-- |"]
-    for n, nps, b, s, it, f, st in rows:
-        nvar = 3 * (n - 4) + 2 + 6 * nps * (n - 3)
+    for n, nps, nvar, b, s, it, f, st in rows:
         lines.append(f"| {n} | {nps} | {nvar} | {b:.3f} | {s:.3f} | {it:.0f} | {f:.4f} | {st} |")
     import matplotlib
     matplotlib.use("Agg")
@@ -113,9 +112,9 @@ def scaling(runs: int) -> list[str]:
     fig = Figure(figsize=(6.4, 4.2))
     ax = fig.subplots()
     cp = [r for r in rows if r[1] == 5]
-    ax.loglog([r[0] for r in cp], [r[3] for r in cp], "o-", label="vs control points (5 nodes per span)")
+    ax.loglog([r[0] for r in cp], [r[4] for r in cp], "o-", label="vs control points (5 nodes per span)")
     nd = [r for r in rows if r[0] == 8]
-    ax.loglog([r[1] * (r[0] - 3) for r in nd], [r[3] for r in nd], "s--", label="vs quadrature nodes (n = 8)")
+    ax.loglog([r[1] * (r[0] - 3) for r in nd], [r[4] for r in nd], "s--", label="vs quadrature nodes (n = 8)")
     ax.set_xlabel("control points per angle, or quadrature nodes in all [-]")
     ax.set_ylabel("IPOPT solve time [s]")
     ax.set_title("Solve time, prototype, complete model", fontsize=9)

@@ -7,6 +7,7 @@ fallback (each Hessian on its own), n = 8 and 20 control points; times are media
 """
 from __future__ import annotations
 
+import statistics
 import time
 
 from common import CASES, median_time, publish, runs_argument  # noqa: E402
@@ -36,14 +37,14 @@ def hessian_table(runs: int) -> list[str]:
             rows.append(f"| {case} | {model} | {n} | {' | '.join(cells)} | {times[1] / times[0]:.2f} |")
     wins = sum(r < 1 for r in ratios)
     rows.append(f"\nMedian exact / L-BFGS time ratio over the {len(ratios)} rows: "
-                f"{sorted(ratios)[len(ratios) // 2]:.2f} (Hessian unit compiled at {' '.join(HESSIAN_CFLAGS)}); "
+                f"{_median(ratios):.2f} (Hessian unit compiled at {' '.join(HESSIAN_CFLAGS)}); "
                 f"the exact Hessian is faster in {wins} of {len(ratios)}, so the default (planning/options.py) "
                 f"{'should be exact' if wins > len(ratios) // 2 else 'stays limited-memory'}.")
     return rows
 
 
 def _median(values: list[float]) -> float:
-    return sorted(values)[len(values) // 2]
+    return float(statistics.median(values))
 
 
 def warm_table(runs: int) -> list[str]:
