@@ -29,6 +29,7 @@ from ..exceptions import SolverError
 from ..problem import Problem
 from ..records import ActiveConstraint, IpoptInfo, IpoptPass, KKTPoint, Solution, SolverInfo, Status, Verification
 from ..transcription import NLP, build_nlp, parameter_values
+from ..transcription.lifts import Pins
 from .active import active_constraints
 from .guards import TIGHTENED, SignedEnergyWarning, check_reference, ends_infeasible, tighten
 
@@ -180,11 +181,17 @@ class Planner:
         check_reference(problem, nlp.reference(p))
         if jerk_max is not None:
             ubx[nlp.blocks.slice("J")] = jerk_max / nlp.reference(p)[1]
+        pins = Pins.of(problem, jerk_bounded=jerk_max is not None)
+        pins.apply(nlp.blocks, nlp.groups, lbx, ubx, lbg, ubg)
         cp0, T0 = nlp.initial_plan(problem) if guess is None else (np.asarray(guess[0], dtype=float), guess[1])
         x0 = nlp.pack(cp0, T0, p, margin=START_MARGIN)
+        pins.settle(nlp.blocks, x0, float(x0[nlp.blocks.slice("J")][0]))
         need = finite_rows(lbg, ubg)
         rows = need | self._rows           # the built rows, and any the problem newly bounds
         start = self._warm_start(nlp, guess)
+        if start is not None:              # the previous point may have been pinned otherwise
+            start = (start[0].copy(), start[1].copy(), start[2])
+            pins.settle(nlp.blocks, start[0], float(nlp.funcs["lifted"](start[0], p)[0]), start[1])
         passes = [] if passes is None else list(passes)
         for k in range(refine + 1):
             while True:                    # a failed warm start is repeated cold (and recorded)
