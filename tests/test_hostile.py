@@ -408,6 +408,31 @@ def test_pool_workers_die_with_their_parent(tmp_path):
     assert alive == []
 
 
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_the_plot_worker_ends_with_a_killed_solve(tmp_path):
+    """The figures' process waits for its job on a pipe: a killed parent must end it (it
+    held its own copy of the parent's end, so it waited for ever).
+    """
+    proc = subprocess.Popen([sys.executable, "-m", "capaman_nlp", "solve", "--problem", str(PROTO),
+                             "--ga-generations", "2000", "--out", str(tmp_path / "o"), "--quiet"], cwd=ROOT,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 30
+    while time.time() < deadline and not _children(proc.pid):
+        time.sleep(0.1)
+    kids = _children(proc.pid)
+    assert kids
+    proc.kill()
+    proc.wait()
+    deadline = time.time() + 15
+    while time.time() < deadline and any(Path(f"/proc/{k}").exists() for k in kids):
+        time.sleep(0.1)
+    alive = [k for k in kids if Path(f"/proc/{k}").exists()
+             and "zombie" not in Path(f"/proc/{k}/status").read_text().lower()]
+    for k in alive:
+        os.kill(k, signal.SIGKILL)
+    assert alive == []
+
+
 def test_a_dask_sweep_without_workers_gives_up(proto, tmp_path):
     import threading
 

@@ -65,9 +65,15 @@ def render(data: dict[str, Any], directory: Path, processes: int = 1) -> list[Pa
     """Write the figures of ``data`` (see :func:`figure_data`) into ``directory``; with
     ``processes`` = 2 (and ``fork``), a forked copy of this process draws every other one.
     """
+    return draw(_jobs(data), data, directory, processes)
+
+
+def draw(jobs: list[tuple[Any, str]], data: Any, directory: Path, processes: int = 1) -> list[Path]:
+    """Call ``fn(data, directory / name)`` for every (fn, name) of ``jobs``; with
+    ``processes`` = 2 (and ``fork``), a forked copy of this process draws every other one.
+    """
     use_style()
     directory = Path(directory)
-    jobs = _jobs(data)
     child = 0
     if processes > 1 and len(jobs) > 1 and hasattr(os, "fork"):
         child = os.fork()
@@ -226,11 +232,12 @@ def solution_figures(sol: Solution, directory: Path, worker: PlotWorker | None =
         worker.render(data, directory)
 
 
-def _serve(conn: Any) -> None:
+def _serve(conn: Any, parent_end: Any) -> None:
     import io
     import signal
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)   # Ctrl-C is the parent's to handle
+    parent_end.close()        # our copy of it: the parent's death must reach recv() as EOF
 
     use_style()                # the point of the worker: pay for the matplotlib import early
     from matplotlib.figure import Figure
@@ -241,18 +248,23 @@ def _serve(conn: Any) -> None:
     ax.set_xlabel("x [mm]")
     ax.legend()
     fig.savefig(io.BytesIO(), format="png", dpi=DPI)
-    job = conn.recv()
+    try:
+        job = conn.recv()
+    except EOFError:          # the parent died (or was killed) before it sent a job
+        return
     if job is None:
         return
     try:
-        render(job[0], job[1], processes=2)   # two cores: the solve is over by now
+        job[0](job[1], job[2], processes=2)   # two cores: the solve is over by now
         conn.send(None)
     except BaseException as exc:            # reported to the parent, which re-raises
         conn.send(repr(exc))
 
 
 class PlotWorker:
-    """A forked helper process that imports matplotlib at once and renders one job.
+    """A forked helper process that imports matplotlib at once and renders one job: a
+    solution's figures (:func:`render`) or any ``renderer(data, directory, processes)``
+    of the same form, such as a study's.
 
     Falls back to rendering in-process where ``fork`` is unavailable.
     """
@@ -262,15 +274,18 @@ class PlotWorker:
         if "fork" in mp.get_all_start_methods():
             ctx = mp.get_context("fork")
             self._conn, child = ctx.Pipe()
-            self._proc = ctx.Process(target=_serve, args=(child,), daemon=True)
+            self._proc = ctx.Process(target=_serve, args=(child, self._conn), daemon=True)
             self._proc.start()
+            child.close()
 
-    def render(self, data: dict[str, Any], directory: Path) -> None:
-        """Render ``data`` into ``directory`` in the worker (or here); raise its error."""
+    def render(self, data: Any, directory: Path, renderer: Any = render) -> None:
+        """``renderer(data, directory)`` in the worker (or here); raise its error.
+        ``renderer`` is a module-level function (it is sent by name).
+        """
         if self._proc is None:
-            render(data, directory)
+            renderer(data, directory)
             return
-        self._conn.send((data, Path(directory)))
+        self._conn.send((renderer, data, Path(directory)))
         err = self._conn.recv()
         self._proc.join()
         self._proc = None
