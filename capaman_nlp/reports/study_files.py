@@ -11,16 +11,18 @@ from __future__ import annotations
 import csv
 import shutil
 from collections.abc import Sequence
+from functools import partial
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from ..units import QUANTITY_UNITS, key_label
+from .figures import PlotWorker, draw
 from .output import atomic_dir, dump_json
 from .safety import MARKERS
 from .study_compare import plans_compared
-from .style import DPI, use_style
+from .style import DPI
 
 
 def flat_point(point: dict[str, Any]) -> dict[str, Any]:
@@ -78,8 +80,10 @@ class StudyRow(dict[str, Any]):
 
 
 def write_study(study: dict[str, Any], rows: Sequence[dict[str, Any]], out: Path, work: Path,
-                wall: float) -> Path:
-    """Replace ``out`` with the study's table, figures, summary and point records."""
+                wall: float, worker: PlotWorker | None = None, plots: bool = True) -> Path:
+    """Replace ``out`` with the study's table, figures (if ``plots``), summary and point
+    records; the figures are drawn by ``worker`` (a :class:`~.figures.PlotWorker`) when given.
+    """
     table = table_rows(rows)
     with atomic_dir(out, MARKERS["sweep"]) as tmp:
         with open(tmp / "table.csv", "w", newline="") as fh:
@@ -94,7 +98,13 @@ def write_study(study: dict[str, Any], rows: Sequence[dict[str, Any]], out: Path
         shutil.copytree(work / "points", tmp / "points")
         degree = int(study["problem"]["trajectory"].get("degree", 3))
         (tmp / "summary.md").write_text(summary(study, table, wall) + "\n" + "\n".join(plans_compared(rows, degree)))
-        figures(study, rows, tmp)
+        data = {"study": {k: study[k] for k in ("name", "model")}, "rows": [dict(r) for r in rows if r.get("ok")]}
+        if not plots:
+            pass
+        elif worker is None:
+            render_study(data, tmp)
+        else:
+            worker.render(data, tmp, renderer=render_study)
     return out
 
 
@@ -127,14 +137,22 @@ def _references(study: dict[str, Any]) -> str:
     return "References: each point's own initial trajectory (reference: per-point)."
 
 
-def figures(study: dict[str, Any], rows: Sequence[dict[str, Any]], directory: Path) -> None:
-    """``pareto.png`` (E vs J coloured by Tt) and one ``param_<key>.png`` per swept key."""
-    use_style()
+def render_study(data: dict[str, Any], directory: Path, processes: int = 1) -> list[Path]:
+    """``pareto.png`` (E vs J coloured by Tt) and one ``param_<key>.png`` per swept key, of
+    ``data`` = {"study": {name, model}, "rows": the feasible points}; with ``processes`` = 2
+    a forked copy draws every other figure (see :func:`~.figures.draw`).
+    """
+    if not data["rows"]:
+        return []
+    params = sorted({k for r in data["rows"] for k in flat_point(r["point"])})
+    jobs = [(_pareto, "pareto.png")] + [(partial(_param, key=key), f"param_{key}.png") for key in params]
+    return draw(jobs, data, directory, processes)
+
+
+def _pareto(data: dict[str, Any], path: Path) -> None:
     from matplotlib.figure import Figure
 
-    ok = [r for r in rows if r.get("ok")]
-    if not ok:
-        return
+    study, ok = data["study"], data["rows"]
     E, J, T = (np.array([r[k] for r in ok]) for k in ("E", "J", "Tt"))
     front = np.array([r.get("pareto", False) for r in ok])
     fig = Figure(figsize=(6.4, 4.8))
@@ -149,20 +167,23 @@ def figures(study: dict[str, Any], rows: Sequence[dict[str, Any]], directory: Pa
     ax.set_title(f"Trade-off of {study['name']} ({study['model']} model)", fontsize=9)
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
-    fig.savefig(directory / "pareto.png", dpi=DPI)
+    fig.savefig(path, dpi=DPI)
 
-    params = sorted({k for r in ok for k in flat_point(r["point"])})
-    for key in params:
-        have = [r for r in ok if key in flat_point(r["point"])]     # a key only some points set
-        x = np.array([flat_point(r["point"])[key] for r in have])
-        fig = Figure(figsize=(8.0, 5.6))
-        axes = fig.subplots(2, 2, sharex=True).ravel()
-        for ax, m in zip(axes, ("f", "E", "Tt", "J")):
-            ax.plot(x, [r[m] for r in have], "o", ms=4)
-            ax.set_ylabel(f"{m}{'*' if m == 'f' else ''} [{QUANTITY_UNITS[m]}]")
-            ax.grid(alpha=0.3)
-        for ax in axes[2:]:
-            ax.set_xlabel(key_label(key))
-        fig.suptitle(f"{study['name']}: effect of {key_label(key)}", fontsize=10)
-        fig.tight_layout()
-        fig.savefig(directory / f"param_{key}.png", dpi=DPI)
+
+def _param(data: dict[str, Any], path: Path, key: str) -> None:
+    from matplotlib.figure import Figure
+
+    have = [r for r in data["rows"] if key in flat_point(r["point"])]     # a key only some points set
+    x = np.array([flat_point(r["point"])[key] for r in have])
+    fig = Figure(figsize=(8.0, 5.6))
+    axes = fig.subplots(2, 2, sharex=True).ravel()
+    for ax, m in zip(axes, ("f", "E", "Tt", "J")):
+        ax.plot(x, [r[m] for r in have], "o", ms=4)
+        ax.set_ylabel(f"{m}{'*' if m == 'f' else ''} [{QUANTITY_UNITS[m]}]")
+        ax.grid(alpha=0.3)
+    for ax in axes[2:]:
+        ax.set_xlabel(key_label(key))
+    fig.suptitle(f"{data['study']['name']}: effect of {key_label(key)}", fontsize=10)
+    # fixed margins: tight_layout measured every tick label, 0.15 s of each figure
+    fig.subplots_adjust(left=0.09, right=0.98, top=0.93, bottom=0.1, wspace=0.25, hspace=0.12)
+    fig.savefig(path, dpi=DPI)

@@ -45,6 +45,7 @@ from ..planning.ipopt import Planner
 from ..planning.strategies import solve_with_planner
 from ..problem import problem_from_dict
 from ..records import IpoptInfo, Solution, Status
+from ..reports.figures import PlotWorker
 from ..reports.safety import MARKERS, check_target
 from ..reports.study_files import StudyRow, write_study
 from .study import load_study, point_problem, resolve_study
@@ -140,7 +141,7 @@ def _times(row: dict[str, Any]) -> Any:
 
 def sweep(study: str | Path | dict[str, Any], *, workers: int = 1, out: str | Path | None = None,
           dask: Any = None, progress: Callable[[int, int], None] | None = None,
-          worker_timeout: float = 60.0) -> list[StudyRow]:
+          worker_timeout: float = 60.0, plots: bool = True) -> list[StudyRow]:
     """Run a study; returns its points in order (:class:`~capaman_nlp.reports.study_files.StudyRow`:
     the journal record, and ``.to_row()`` the flat ``table.csv`` row).
 
@@ -150,6 +151,8 @@ def sweep(study: str | Path | dict[str, Any], *, workers: int = 1, out: str | Pa
         out: result folder (default ``results/<study name>/``); resumable while running.
         worker_timeout: [s] how long a Dask sweep waits with no worker at all before it
             gives up (SolverError "no_workers"; the finished points stay journaled).
+        plots: draw the figures, in a forked process that imports matplotlib meanwhile
+            (local sweeps; a Dask sweep draws them here at the end).
     """
     if isinstance(study, (str, Path)):
         s = load_study(study)
@@ -162,6 +165,24 @@ def sweep(study: str | Path | dict[str, Any], *, workers: int = 1, out: str | Pa
     blocks = [list(range(k, min(k + b, n))) for k in range(0, n, b)]
     guess = _base_guess(s) if any(not (work / "points" / f"{i:05d}.json").exists() for i in range(n)) else None
     t0 = time.perf_counter()
+    # the figures' process imports matplotlib while the points solve (not beside a Dask client's threads)
+    worker = PlotWorker() if plots and dask is None else None
+    try:
+        results = _run_blocks(s, blocks, work, guess, workers, dask, progress, worker_timeout)
+        rows = [StudyRow(r) for r in sorted((r for res in results for r in res), key=lambda r: r["index"])]
+        mark_pareto(rows)
+        write_study(s, rows, out, work, time.perf_counter() - t0, worker=worker, plots=plots)
+    finally:
+        if worker is not None:
+            worker.close()
+    shutil.rmtree(work, ignore_errors=True)
+    return rows
+
+
+def _run_blocks(s: dict[str, Any], blocks: list[list[int]], work: Path, guess: Any, workers: int, dask: Any,
+                progress: Callable[[int, int], None] | None, worker_timeout: float) -> list[list[dict[str, Any]]]:
+    """The journal rows of every block: on a Dask cluster, local processes or here."""
+    n = len(s["points"])
     if dask is not None:
         client = dask
         if isinstance(dask, str):
@@ -186,11 +207,7 @@ def sweep(study: str | Path | dict[str, Any], *, workers: int = 1, out: str | Pa
         on_point = (lambda: progress(_count_done(work), n)) if progress else None
         for blk in blocks:
             results.append(run_block(s, blk, str(work), guess, on_point=on_point))
-    rows = [StudyRow(r) for r in sorted((r for res in results for r in res), key=lambda r: r["index"])]
-    mark_pareto(rows)
-    write_study(s, rows, out, work, time.perf_counter() - t0)
-    shutil.rmtree(work, ignore_errors=True)
-    return rows
+    return results
 
 
 def _journal(s: dict[str, Any], out: Path) -> Path:
