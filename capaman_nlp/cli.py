@@ -89,7 +89,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     try:
         rows = sweep(study, workers=args.workers, out=out, dask=args.dask,
-                     progress=lambda done, total: bar.update_to(done), worker_timeout=args.worker_timeout)
+                     progress=lambda done, total: bar.update_to(done), worker_timeout=args.worker_timeout,
+                     plots=not args.no_plots)
     finally:
         bar.close()
     wall = time.perf_counter() - t0

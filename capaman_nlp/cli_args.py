@@ -73,6 +73,7 @@ def _study_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> 
                     help="run the blocks on a Dask cluster (extra 'distributed'; default: local)")
     sw.add_argument("--worker-timeout", type=float, default=60.0,
                     help="Dask: give up (exit 3) after this many seconds with no worker (default: %(default)s)")
+    sw.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
     _quiet(sw, progress=True)
     se = sub.add_parser("sensitivity", help="binding limits and df*/dp of the optimum")
     _problem_model_out(se, "results/<problem>-<model>-sensitivity/")

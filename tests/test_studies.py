@@ -68,7 +68,11 @@ def test_one_and_two_workers_give_the_same_table(proto, tmp_path):
     assert strip(a) == strip(b)
     assert json.loads((tmp_path / "a" / "table.json").read_text())[0]["f"] == a[0]["f"]
     assert not (tmp_path / "a.partial").exists()
-    assert (tmp_path / "a" / "pareto.png").exists() and (tmp_path / "a" / "param_limits.time.1.png").exists()
+    for name in ("pareto.png", "param_limits.time.1.png"):      # drawn by the plot worker, in two processes
+        assert (tmp_path / "a" / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+        assert (tmp_path / "b" / name).exists()
+    c = sweep(small(proto), workers=1, out=tmp_path / "c", plots=False)
+    assert strip(c) == strip(a) and not list((tmp_path / "c").glob("*.png"))
 
 
 def test_resume_does_not_recompute_finished_points(proto, tmp_path):
