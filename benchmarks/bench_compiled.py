@@ -28,8 +28,7 @@ def solve_times(problem, model: str, compiled: bool, runs: int) -> tuple[float, 
     t = time.perf_counter()
     pl = Planner(problem, model, fallback=False)
     if not compiled:
-        pl.nlp = build_nlp(problem, model, hessian="limited-memory", compiled=False)
-        pl.solver = pl._ipopt(pl.nlp)
+        pl.nlp = build_nlp(problem, model, hessian="limited-memory", compiled=False)   # solve() makes its IPOPT
     build = time.perf_counter() - t
     t_med, sol = median_time(pl.solve, runs)
     return build, t_med, sol.solver.iterations, sol.optimal.f
@@ -63,8 +62,10 @@ def cold_cache() -> list[str]:
             subprocess.run([sys.executable, "-m", "capaman_nlp", "solve", "--start", "initial", "--no-plots", "--quiet",
                             "--out", f"{tmp}/run"], check=True, env=env, cwd=ROOT, stderr=subprocess.DEVNULL)
             out.append(f"| {label} | {time.perf_counter() - t:.2f} |")
-            deadline = time.time() + 60          # let the background build finish before the warm run
-            while time.time() < deadline and not list(Path(tmp).glob("*.so")):
+            # let the background build finish (both libraries: its marker goes) before the next run; it
+            # went on compiling the Hessian library beside the SLSQP runs, which took 1.7 s for 0.9 s
+            deadline = time.time() + 120
+            while time.time() < deadline and (list(Path(tmp).glob(".*.building")) or not list(Path(tmp).glob("*.so"))):
                 time.sleep(0.2)
     return ["| solve --start initial --no-plots, whole process | wall [s] |", "| :-- | --: |", *out]
 
@@ -82,6 +83,16 @@ def against_slsqp(runs: int) -> list[str]:
             rows.append(f"| {label} | {statistics.median(ours):.2f} | "
                         f"{statistics.median(ours) / statistics.median(theirs):.2f} |")
     rows.append(f"| SciPy SLSQP, FD gradients (slsqp_cli.py) | {statistics.median(theirs):.2f} | 1.00 |")
+    # the peer as the issue timed it (1.92 s then): its objective interpreted, not our compiled one
+    env = dict(os.environ, CAPAMAN_NLP_COMPILE="0")
+    slow = []
+    for _ in range(runs):
+        t = time.perf_counter()
+        subprocess.run([sys.executable, str(ROOT / "benchmarks" / "slsqp_cli.py"), problem, "complete"], check=True,
+                       env=env, cwd=ROOT, capture_output=True)
+        slow.append(time.perf_counter() - t)
+    rows.append(f"| SciPy SLSQP, FD gradients, interpreted objective (CAPAMAN_NLP_COMPILE=0) | "
+                f"{statistics.median(slow):.2f} | {statistics.median(slow) / statistics.median(theirs):.2f} |")
     return rows
 
 
