@@ -384,43 +384,16 @@ def _children(pid: int) -> list[int]:
     return out
 
 
-@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="PR_SET_PDEATHSIG is Linux's")
-def test_pool_workers_die_with_their_parent(tmp_path):
-    study = _write(tmp_path, "s.yaml", f"problem: {PROTO}\nmodel: simplified\nblock: 1\n"
-                   "vary:\n  masses.payload: {range: [0.0, 5.0, 200]}\n")
-    proc = subprocess.Popen([sys.executable, "-m", "capaman_nlp", "sweep", study, "--workers", "2",
-                             "--out", str(tmp_path / "o"), "--quiet"], cwd=ROOT,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    deadline = time.time() + 30
-    while time.time() < deadline and len(_children(proc.pid)) < 2:
-        time.sleep(0.2)
-    kids = _children(proc.pid)
-    assert len(kids) >= 2
-    proc.kill()
-    proc.wait()
-    deadline = time.time() + 15
-    while time.time() < deadline and any(Path(f"/proc/{k}").exists() for k in kids):
-        time.sleep(0.2)
-    alive = [k for k in kids if Path(f"/proc/{k}").exists()
-             and "zombie" not in Path(f"/proc/{k}/status").read_text().lower()]
-    for k in alive:                      # never leave a failing run's workers behind
-        os.kill(k, signal.SIGKILL)
-    assert alive == []
-
-
-@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
-def test_the_plot_worker_ends_with_a_killed_solve(tmp_path):
-    """The figures' process waits for its job on a pipe: a killed parent must end it (it
-    held its own copy of the parent's end, so it waited for ever).
+def _children_outlive_a_kill(cmd: list[str], at_least: int) -> list[int]:
+    """Start ``cmd``, wait for ``at_least`` child processes, SIGKILL it; the children still
+    alive (not zombies) 15 s later, killed so that a failing run leaves none behind.
     """
-    proc = subprocess.Popen([sys.executable, "-m", "capaman_nlp", "solve", "--problem", str(PROTO),
-                             "--ga-generations", "2000", "--out", str(tmp_path / "o"), "--quiet"], cwd=ROOT,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.time() + 30
-    while time.time() < deadline and not _children(proc.pid):
+    while time.time() < deadline and len(_children(proc.pid)) < at_least:
         time.sleep(0.1)
     kids = _children(proc.pid)
-    assert kids
+    assert len(kids) >= at_least
     proc.kill()
     proc.wait()
     deadline = time.time() + 15
@@ -430,7 +403,25 @@ def test_the_plot_worker_ends_with_a_killed_solve(tmp_path):
              and "zombie" not in Path(f"/proc/{k}/status").read_text().lower()]
     for k in alive:
         os.kill(k, signal.SIGKILL)
-    assert alive == []
+    return alive
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="PR_SET_PDEATHSIG is Linux's")
+def test_pool_workers_die_with_their_parent(tmp_path):
+    study = _write(tmp_path, "s.yaml", f"problem: {PROTO}\nmodel: simplified\nblock: 1\n"
+                   "vary:\n  masses.payload: {range: [0.0, 5.0, 200]}\n")
+    assert _children_outlive_a_kill([sys.executable, "-m", "capaman_nlp", "sweep", study, "--workers", "2",
+                                     "--out", str(tmp_path / "o"), "--quiet"], at_least=2) == []
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_the_plot_worker_ends_with_a_killed_solve(tmp_path):
+    """The figures' process waits for its job on a pipe: a killed parent must end it (it
+    held its own copy of the parent's end, so it waited for ever).
+    """
+    assert _children_outlive_a_kill([sys.executable, "-m", "capaman_nlp", "solve", "--problem", str(PROTO),
+                                     "--ga-generations", "2000", "--out", str(tmp_path / "o"), "--quiet"],
+                                    at_least=1) == []
 
 
 def test_a_dask_sweep_without_workers_gives_up(proto, tmp_path):
