@@ -97,8 +97,7 @@ def run_block(study: dict[str, Any], indices: list[int], work: str,
     solution; write each finished point to ``work/points/<index>.json`` (skipping those
     already there). Module-level so that process pools and Dask can call it.
     """
-    base = problem_from_dict(study["problem"])
-    planner = Planner(base, study["model"])
+    base, planner = _planner(study)
     folder = Path(work) / "points"
     rows, prev = [], guess
     for i in indices:
@@ -124,6 +123,22 @@ def run_block(study: dict[str, Any], indices: list[int], work: str,
         if row.get("ok"):
             prev = (np.array(row["control_points_rad"]), _times(row))
     return rows
+
+
+_PLANNERS: dict[str, tuple[Any, Planner]] = {}
+
+
+def _planner(study: dict[str, Any]) -> tuple[Any, Planner]:
+    """(base problem, planner) of ``study``, built once per process: the blocks that one
+    process (a pool or Dask worker, or this one) runs share it. A block's first point starts
+    from the base guess, never from the planner's last solution, so sharing changes no number.
+    """
+    key = f"{study['hash']}/{study['model']}"
+    if key not in _PLANNERS:
+        _PLANNERS.clear()                      # one study at a time: do not hold old NLPs
+        base = problem_from_dict(study["problem"])
+        _PLANNERS[key] = (base, Planner(base, study["model"]))
+    return _PLANNERS[key]
 
 
 def _base_guess(study: dict[str, Any]) -> Any:
