@@ -95,3 +95,35 @@ def test_ideal_regeneration_pins_the_split_and_keeps_the_optimum(motors, monkeyp
     # the same optimum; the unpinned one stops 1e-8 above it, its split never quite exact
     assert free.ok and sol.optimal.f == pytest.approx(free.optimal.f, rel=1e-7)
     assert sol.optimal.f <= free.optimal.f
+
+
+def test_sensitivities_at_a_pinned_point_see_the_plans_lifts(proto):
+    """df*/dK3 at K3 = 0 is J*/J0 (the envelope theorem, from the right): the pinned J = 0
+    must not leak into dL/dp.
+    """
+    from capaman_nlp.studies.sensitivities import sensitivity
+
+    p = proto.replace({"objective.weights": [0.6, 0.4, 0.0]})
+    sol, sens = sensitivity(p, "simplified", keys=["objective.weights.2", "objective.weights.0"],
+                            start="initial", metrics=False)
+    ref = sol.problem.objective.reference           # held fixed by sensitivity()
+    E0, J0 = ref["energy"], ref["jerk"]
+    d = {s.key: s.df_dp for s in sens}
+    assert d["objective.weights.2"] == pytest.approx(sol.optimal.J / J0, rel=1e-6)
+    assert d["objective.weights.0"] == pytest.approx(sol.optimal.E / E0, rel=1e-6)
+
+
+def test_regeneration_sensitivity_at_eta_one_matches_a_re_solve(motors):
+    """df*/d eta_1 at eta = 1 (pm pinned at 0) against the one-sided difference of re-solves,
+    on the lowering move (the legs brake, so eta matters).
+    """
+    from capaman_nlp.studies.sensitivities import sensitivity
+
+    lowering = _ideal_regeneration(motors).replace({"trajectory.start_deg": [85.0, 75.0, 95.0],
+                                                    "trajectory.end_deg": [70.0, 60.0, 85.0]})
+    sol, sens = sensitivity(lowering, "complete", keys=["actuators.regeneration.0"], start="initial", metrics=False)
+    lower = sol.problem.replace({"actuators.regeneration": [0.99, 1.0, 1.0]})
+    f_lower = Planner(lower, "complete").solve(lower).optimal.f
+    slope = (sol.optimal.f - f_lower) / 0.01
+    assert slope < 0.0                                    # returning more braking energy lowers f*
+    assert sens[0].df_dp == pytest.approx(slope, rel=0.02)

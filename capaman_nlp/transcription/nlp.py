@@ -150,6 +150,14 @@ class NLP:
         x[b.slice("pm")] = np.maximum(-power, 0.0) + margin
         return x
 
+    def tight(self, x: np.ndarray, p: np.ndarray | None = None) -> np.ndarray:
+        """``x`` with its lifted variables at their exact values: J = max |jerk| / J0, the
+        power split exact. A solve may leave them elsewhere where they cost nothing (the
+        pins of :mod:`.lifts`: J = 0 at K3 = 0, pm = 0 at eta = 1); derivatives in the
+        parameters (K3, eta) need their values of the plan.
+        """
+        return self.pack_z(np.array(self.funcs["z_of_x"](x)).ravel(), p)
+
     def pack(self, control_points: np.ndarray, travel_time: float | np.ndarray,
              p: np.ndarray | None = None, margin: float = 0.0) -> np.ndarray:
         """Decision vector of a plan (see :meth:`pack_z`)."""
