@@ -89,9 +89,12 @@ def test_resume_does_not_recompute_finished_points(proto, tmp_path):
 
 
 def test_dask_matches_serial(proto, tmp_path):
+    """Two threads in one worker run the two blocks at once: each needs a planner of its own
+    (one shared planner corrupted CasADi's memory and crashed).
+    """
     distributed = pytest.importorskip("distributed")
     serial = sweep(small(proto), out=tmp_path / "s")
-    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False,
                                   dashboard_address=None) as cluster, distributed.Client(cluster) as client:
         rows = sweep(small(proto), out=tmp_path / "d", dask=client)
     assert strip(rows) == strip(serial)

@@ -33,6 +33,7 @@ import os
 import shutil
 import signal
 import sys
+import threading
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -125,20 +126,22 @@ def run_block(study: dict[str, Any], indices: list[int], work: str,
     return rows
 
 
-_PLANNERS: dict[str, tuple[Any, Planner]] = {}
+_PLANNERS = threading.local()
 
 
 def _planner(study: dict[str, Any]) -> tuple[Any, Planner]:
-    """(base problem, planner) of ``study``, built once per process: the blocks that one
-    process (a pool or Dask worker, or this one) runs share it. A block's first point starts
-    from the base guess, never from the planner's last solution, so sharing changes no number.
+    """(base problem, planner) of ``study``, built once per thread: the blocks that one
+    thread (of a pool process, a Dask worker or this process) runs one after another share
+    it. A block's first point starts from the base guess, never from the planner's last
+    solution, so sharing changes no number. Per thread, because a threaded Dask worker runs
+    blocks at once, and one planner's CasADi memory and warm start are not for two callers.
     """
     key = f"{study['hash']}/{study['model']}"
-    if key not in _PLANNERS:
-        _PLANNERS.clear()                      # one study at a time: do not hold old NLPs
+    held = getattr(_PLANNERS, "held", None)
+    if held is None or held[0] != key:          # one study at a time: do not hold old NLPs
         base = problem_from_dict(study["problem"])
-        _PLANNERS[key] = (base, Planner(base, study["model"]))
-    return _PLANNERS[key]
+        _PLANNERS.held = held = (key, base, Planner(base, study["model"]))
+    return held[1], held[2]
 
 
 def _base_guess(study: dict[str, Any]) -> Any:
@@ -190,6 +193,7 @@ def sweep(study: str | Path | dict[str, Any], *, workers: int = 1, out: str | Pa
     finally:
         if worker is not None:
             worker.close()
+        _PLANNERS.held = None                  # this thread's planner, kept for the blocks only
     shutil.rmtree(work, ignore_errors=True)
     return rows
 
