@@ -67,17 +67,23 @@ def _solve_unpinned(monkeypatch, problem, model, **kw):
 
 
 def test_zero_jerk_weight_pins_j_and_keeps_the_optimum(proto, monkeypatch):
-    p = proto.replace({"objective.weights": [0.6, 0.4, 0.0]})
-    pl = Planner(p, "simplified")
+    # a case where both paths end at the same local optimum (they need not: the simplified
+    # model at (0.6, 0.4, 0) has two, 0.76781 pinned and 0.76679 unpinned)
+    p = proto.replace({"objective.weights": [0.5, 0.5, 0.0]})
+    pl = Planner(p, "complete")
     sol = pl.solve(p)
     assert sol.ok and sol.solver.passes[0].return_status == "Solve_Succeeded"
     assert sol.kkt.x[pl.nlp.blocks.slice("J")][0] == 0.0                 # was 1e5: the barrier's drift
     assert sol.optimal.J > 0.0                                            # the plan's jerk, as reported
     # the NLP's f is the plan's f: to IPOPT's bound relaxation (1e-8), as without pins (3e-8)
     assert sol.solver.objective_nlp == pytest.approx(sol.optimal.f, rel=1e-7)
-    free = _solve_unpinned(monkeypatch, p, "simplified")
+    free = _solve_unpinned(monkeypatch, p, "complete")
     assert free.ok and sol.optimal.f == pytest.approx(free.optimal.f, rel=1e-8)
     assert sol.solver.iterations < free.solver.iterations
+    # the freed jerk rows left IPOPT's problem (kept as (-inf, inf) rows they cost iterations)
+    jerk_rows = pl.nlp.groups.slice("jerk").stop - pl.nlp.groups.slice("jerk").start
+    sizes = {solver.size1_in("lbg") for _, solver in pl._solvers.values()}
+    assert int(pl._rows.sum()) - jerk_rows in sizes
 
 
 def test_ideal_regeneration_pins_the_split_and_keeps_the_optimum(motors, monkeypatch):

@@ -190,7 +190,7 @@ class Planner:
         x0 = nlp.pack(cp0, T0, p, margin=START_MARGIN)
         pins.settle(nlp.blocks, x0, float(x0[nlp.blocks.slice("J")][0]))
         need = finite_rows(lbg, ubg)
-        rows = need | self._rows           # the built rows, and any the problem newly bounds
+        rows = (need | self._rows) & ~pins.freed_rows(nlp.groups)   # the built rows, any newly bounded
         start = self._warm_start(nlp, guess)
         if start is not None:              # the previous point may have been pinned otherwise
             start = (start[0].copy(), start[1].copy(), start[2])

@@ -12,7 +12,9 @@ direction pp_i = pm_i + s costs nothing. Along such a ray the log-barrier decrea
 bound, so IPOPT drifts: J reached 1e5 at K3 = 0 in the weight sweep, at 3-7x the
 iterations of a neighbouring point, and eta = 1 needed the exact-Hessian fallback.
 
-Pinning is exact, the plan's optimum does not move:
+Pinning changes none of the problem's optima (IPOPT's path changes, though, so on this
+non-convex problem it may end at another local optimum: at weights (0.5, 0.5, 0) 0.70950
+against 0.70878 unpinned, at (0.7, 0.3, 0) 0.82152 against 0.82259):
 
 - K3 = 0: J fixed at 0, the ``jerk`` rows free (-inf, inf): J enters nothing else;
 - K1 (c+_i + c-_i) = 0: pm_i fixed at 0 and pp_i free in sign, so pp_i = p_i T0 / E0; its
@@ -61,6 +63,16 @@ class Pins:
             pp, pm = _leg(blocks, "pp", leg), _leg(blocks, "pm", leg)
             lbx[pp], ubx[pp] = -np.inf, np.inf
             lbx[pm] = ubx[pm] = 0.0
+
+    def freed_rows(self, groups: Layout) -> np.ndarray:
+        """Boolean mask of the rows of g these pins free (the ``jerk`` rows when J is pinned):
+        they leave IPOPT's problem (kept with (-inf, inf) bounds they cost 44 iterations
+        against 30 at weights (0.5, 0.5, 0)).
+        """
+        mask = np.zeros(groups.size, dtype=bool)
+        if self.jerk:
+            mask[groups.slice("jerk")] = True
+        return mask
 
     def settle(self, blocks: Layout, x: np.ndarray, jerk: float, lam_x: np.ndarray | None = None) -> None:
         """Make a start ``x`` (and its bound multipliers ``lam_x``) fit these pins, in place,
