@@ -242,8 +242,29 @@ def main(argv: Sequence[str] | None = None) -> int:
     except _Terminated:
         print("terminated: nothing was written", file=sys.stderr)
         return EXIT_TERMINATED
+    except SystemError as exc:            # a signal inside a CasADi call, e.g. DM.__array__
+        cause = _signal_cause(exc)
+        if cause is None:
+            raise
+        word, code = ("interrupted", EXIT_INTERRUPTED) if isinstance(cause, KeyboardInterrupt) else \
+            ("terminated", EXIT_TERMINATED)
+        print(f"{word}: nothing was written", file=sys.stderr)
+        return code
     finally:
         signal.signal(signal.SIGTERM, previous)
+
+
+def _signal_cause(exc: BaseException) -> BaseException | None:
+    """The KeyboardInterrupt or SIGTERM behind ``exc``: a signal that lands inside a CasADi
+    call made from C (numpy calling DM.__array__) comes out as "SystemError: ... returned a
+    result with an exception set", chained from it.
+    """
+    seen: BaseException | None = exc
+    while seen is not None:
+        if isinstance(seen, (KeyboardInterrupt, _Terminated)):
+            return seen
+        seen = seen.__cause__ or seen.__context__
+    return None
 
 
 class _Terminated(BaseException):

@@ -15,6 +15,7 @@ from pathlib import Path
 import pytest
 from conftest import PROBLEMS, ROOT
 
+import capaman_nlp.cli as cli_module
 from capaman_nlp.exceptions import OutputError, ProblemError
 from capaman_nlp.reports.output import atomic_dir
 from capaman_nlp.reports.safety import check_target, clean_stale
@@ -184,8 +185,34 @@ def test_signals_end_with_one_line_and_no_leftovers(tmp_path, sig, code, word):
         raise
     assert proc.returncode == code, err
     tail = [ln for ln in err.strip().splitlines() if not ln.startswith("GA")]   # progress lines aside
-    assert "Traceback" not in err and word in err and len(tail) <= 2
-    assert list(tmp_path.iterdir()) == []
+    assert "Traceback" not in err and word in err and len(tail) <= 2, err
+    assert list(tmp_path.iterdir()) == [], err
+
+
+def _chained(cause: BaseException) -> None:
+    try:
+        raise cause
+    except BaseException as exc:
+        raise SystemError("<function DM.__array__> returned a result with an exception set") from exc
+
+
+@pytest.mark.parametrize("cause, code, word", [(KeyboardInterrupt(), 130, "interrupted"),
+                                               (cli_module._Terminated(), 143, "terminated")])
+def test_a_signal_inside_a_casadi_call_is_one_line(monkeypatch, capsys, cause, code, word):
+    """Ctrl-C that lands in DM.__array__ (numpy calling it from C, the GA's hot loop) comes
+    out of CPython as a SystemError chained from the KeyboardInterrupt: it printed a
+    traceback and exit 1 (once in a while in the signals test above). Deterministic here.
+    """
+    monkeypatch.setattr(cli_module, "cmd_inspect", lambda args: _chained(cause))
+    assert cli_module.main(["inspect"]) == code
+    err = capsys.readouterr().err
+    assert err.strip() == f"{word}: nothing was written"
+
+
+def test_other_system_errors_are_not_taken_for_signals(monkeypatch):
+    monkeypatch.setattr(cli_module, "cmd_inspect", lambda args: _chained(ValueError("x")))
+    with pytest.raises(SystemError):
+        cli_module.main(["inspect"])
 
 
 # ------------------------------------------------------------------ input files
@@ -422,6 +449,23 @@ def test_the_plot_worker_ends_with_a_killed_solve(tmp_path):
     assert _children_outlive_a_kill([sys.executable, "-m", "capaman_nlp", "solve", "--problem", str(PROTO),
                                      "--ga-generations", "2000", "--out", str(tmp_path / "o"), "--quiet"],
                                     at_least=1) == []
+
+
+def test_a_dead_plot_worker_is_one_clear_error(tmp_path):
+    """Killed (say, out of memory) before it drew: one RuntimeError that says so, and close()
+    after it raises nothing (it used to hide the first error behind a BrokenPipeError).
+    """
+    from capaman_nlp.reports.figures import PlotWorker
+    from capaman_nlp.reports.study_files import render_study
+
+    worker = PlotWorker()
+    if worker._proc is None:
+        pytest.skip("no fork here: the figures are drawn in-process")
+    os.kill(worker._proc.pid, signal.SIGKILL)
+    worker._proc.join()
+    with pytest.raises(RuntimeError, match="died"):
+        worker.render({"study": {"name": "s", "model": "simplified"}, "rows": []}, tmp_path, renderer=render_study)
+    worker.close()
 
 
 def test_a_dask_sweep_without_workers_gives_up(proto, tmp_path):

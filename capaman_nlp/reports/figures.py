@@ -285,8 +285,13 @@ class PlotWorker:
         if self._proc is None:
             renderer(data, directory)
             return
-        self._conn.send((renderer, data, Path(directory)))
-        err = self._conn.recv()
+        try:
+            self._conn.send((renderer, data, Path(directory)))
+            err = self._conn.recv()
+        except (OSError, EOFError) as exc:      # it died (killed, out of memory) before replying
+            self._proc.join(timeout=5)
+            code, self._proc = self._proc.exitcode, None
+            raise RuntimeError(f"plot worker died before drawing the figures (exit code {code})") from exc
         self._proc.join()
         self._proc = None
         if err is not None:
@@ -295,6 +300,9 @@ class PlotWorker:
     def close(self) -> None:
         """Stop the worker if it was never given a job."""
         if self._proc is not None:
-            self._conn.send(None)
+            try:
+                self._conn.send(None)
+            except OSError:                     # it is gone already
+                pass
             self._proc.join(timeout=5)
             self._proc = None
