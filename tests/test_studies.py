@@ -84,8 +84,12 @@ def test_resume_does_not_recompute_finished_points(proto, tmp_path):
     first = run_block(study, [0, 1], str(work))                 # "interrupted" after one block
     rows = sweep(study, out=out)
     assert [r["wall_s"] for r in rows[:2]] == [r["wall_s"] for r in first]
+    assert "2 solved in this run" in (out / "summary.md").read_text()      # the rate is over those two
     again = sweep(study, out=out)                               # finished: nothing recomputed
     assert [r["wall_s"] for r in again] == [r["wall_s"] for r in rows]
+    # it used to report "0.0 s wall (180 points/s)" as if it had solved them all
+    assert "0 solved in this run" in (out / "summary.md").read_text()
+    assert "4 taken from the journal of an earlier run" in (out / "summary.md").read_text()
 
 
 def test_dask_matches_serial(proto, tmp_path):

@@ -80,9 +80,10 @@ class StudyRow(dict[str, Any]):
 
 
 def write_study(study: dict[str, Any], rows: Sequence[dict[str, Any]], out: Path, work: Path,
-                wall: float, worker: PlotWorker | None = None, plots: bool = True) -> Path:
+                wall: float, worker: PlotWorker | None = None, plots: bool = True, reused: int = 0) -> Path:
     """Replace ``out`` with the study's table, figures (if ``plots``), summary and point
     records; the figures are drawn by ``worker`` (a :class:`~.figures.PlotWorker`) when given.
+    ``reused``: points taken from the journal of an earlier run (``wall`` [s] is this run's).
     """
     table = table_rows(rows)
     with atomic_dir(out, MARKERS["sweep"]) as tmp:
@@ -97,7 +98,7 @@ def write_study(study: dict[str, Any], rows: Sequence[dict[str, Any]], out: Path
         (tmp / "study.json").write_text(dump_json({**spec, "points": study["points"]}))
         shutil.copytree(work / "points", tmp / "points")
         degree = int(study["problem"]["trajectory"].get("degree", 3))
-        (tmp / "summary.md").write_text(summary(study, table, wall) + "\n" + "\n".join(plans_compared(rows, degree)))
+        (tmp / "summary.md").write_text(summary(study, table, wall, reused) + "\n" + "\n".join(plans_compared(rows, degree)))
         data = {"study": {k: study[k] for k in ("name", "model")}, "rows": [dict(r) for r in rows if r.get("ok")]}
         if not plots:
             pass
@@ -108,15 +109,17 @@ def write_study(study: dict[str, Any], rows: Sequence[dict[str, Any]], out: Path
     return out
 
 
-def summary(study: dict[str, Any], table: list[dict[str, Any]], wall: float) -> str:
-    """``summary.md`` of a study: statuses and the table in Markdown."""
+def summary(study: dict[str, Any], table: list[dict[str, Any]], wall: float, reused: int = 0) -> str:
+    """``summary.md`` of a study: statuses and the table in Markdown; ``reused`` points came
+    from an earlier run's journal, so the rate is over the points solved in this one.
+    """
     statuses: dict[str, int] = {}
     for r in table:
         statuses[r["status"]] = statuses.get(r["status"], 0) + 1
     keys = list(dict.fromkeys(k for point in study["points"] for k in flat_point(point)))   # the swept keys
     lines = [f"# Study {study['name']}", "",
-             f"{len(table)} points, {study['model']} model, mode {study['mode']}, "
-             f"{wall:.1f} s wall ({len(table) / max(wall, 1e-9):.2f} points/s).", "",
+             f"{len(table)} points, {study['model']} model, mode {study['mode']}, " + _timing(len(table), wall, reused),
+             "",
              "Status: " + ", ".join(f"{k} {v}" for k, v in sorted(statuses.items())), "",
              _references(study), "",
              "| # | " + " | ".join(keys) + " | status | f | E [J] | Tt [s] | J [rad/s^3] | Pareto | active |",
@@ -126,6 +129,16 @@ def summary(study: dict[str, Any], table: list[dict[str, Any]], wall: float) -> 
         lines.append(f"| {r['index']} | {vals} | {r['status']} | {r['f']:.4f} | {r['E [J]']:.4g} | "
                      f"{r['Tt [s]']:.3f} | {r['J [rad/s^3]']:.1f} | {'x' if r['pareto'] else ''} | {r['active']} |")
     return "\n".join(lines) + "\n"
+
+
+def _timing(n: int, wall: float, reused: int) -> str:
+    """This run's wall time [s] and rate, over the points it solved (not those it reused)."""
+    solved = n - reused
+    rate = f" ({solved / max(wall, 1e-9):.2f} points/s)" if solved else ""
+    if reused == 0:
+        return f"{wall:.1f} s wall{rate}."
+    return (f"{solved} solved in this run, {wall:.1f} s wall{rate}; {reused} taken from the journal of an "
+            "earlier run of this study.")
 
 
 def _references(study: dict[str, Any]) -> str:

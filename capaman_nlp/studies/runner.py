@@ -181,7 +181,8 @@ def sweep(study: str | Path | dict[str, Any], *, workers: int = 1, out: str | Pa
     work = _journal(s, out)
     n, b = len(s["points"]), s["block"]
     blocks = [list(range(k, min(k + b, n))) for k in range(0, n, b)]
-    guess = _base_guess(s) if any(not (work / "points" / f"{i:05d}.json").exists() for i in range(n)) else None
+    reused = sum((work / "points" / f"{i:05d}.json").exists() for i in range(n))   # journaled by an earlier run
+    guess = _base_guess(s) if reused < n else None
     t0 = time.perf_counter()
     # the figures' process imports matplotlib while the points solve (not beside a Dask client's threads)
     worker = PlotWorker() if plots and dask is None else None
@@ -189,7 +190,7 @@ def sweep(study: str | Path | dict[str, Any], *, workers: int = 1, out: str | Pa
         results = _run_blocks(s, blocks, work, guess, workers, dask, progress, worker_timeout)
         rows = [StudyRow(r) for r in sorted((r for res in results for r in res), key=lambda r: r["index"])]
         mark_pareto(rows)
-        write_study(s, rows, out, work, time.perf_counter() - t0, worker=worker, plots=plots)
+        write_study(s, rows, out, work, time.perf_counter() - t0, worker=worker, plots=plots, reused=reused)
     finally:
         if worker is not None:
             worker.close()
