@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import os
 import statistics
-import subprocess
 import sys
 import tempfile
 import time
@@ -58,10 +57,9 @@ def cold_cache() -> list[str]:
         env = dict(os.environ, CAPAMAN_NLP_CACHE=tmp)
         out = []
         for label in ("cold cache (runs interpreted, builds the library in the background)", "warm cache (compiled)"):
-            t = time.perf_counter()
-            subprocess.run([sys.executable, "-m", "capaman_nlp", "solve", "--start", "initial", "--no-plots", "--quiet",
-                            "--out", f"{tmp}/run"], check=True, env=env, cwd=ROOT, stderr=subprocess.DEVNULL)
-            out.append(f"| {label} | {time.perf_counter() - t:.2f} |")
+            wall, _ = timed_process([sys.executable, "-m", "capaman_nlp", "solve", "--start", "initial", "--no-plots",
+                                     "--quiet", "--out", f"{tmp}/run"], ok_codes=(0,), env=env)
+            out.append(f"| {label} | {wall:.2f} |")
             # let the background build finish (both libraries: its marker goes) before the next run; it
             # went on compiling the Hessian library beside the SLSQP runs, which took 1.7 s for 0.9 s
             deadline = time.time() + 120
@@ -85,12 +83,8 @@ def against_slsqp(runs: int) -> list[str]:
     rows.append(f"| SciPy SLSQP, FD gradients (slsqp_cli.py) | {statistics.median(theirs):.2f} | 1.00 |")
     # the peer as the issue timed it (1.92 s then): its objective interpreted, not our compiled one
     env = dict(os.environ, CAPAMAN_NLP_COMPILE="0")
-    slow = []
-    for _ in range(runs):
-        t = time.perf_counter()
-        subprocess.run([sys.executable, str(ROOT / "benchmarks" / "slsqp_cli.py"), problem, "complete"], check=True,
-                       env=env, cwd=ROOT, capture_output=True)
-        slow.append(time.perf_counter() - t)
+    slow = [timed_process([sys.executable, str(ROOT / "benchmarks" / "slsqp_cli.py"), problem, "complete"],
+                          ok_codes=(0,), env=env)[0] for _ in range(runs)]
     rows.append(f"| SciPy SLSQP, FD gradients, interpreted objective (CAPAMAN_NLP_COMPILE=0) | "
                 f"{statistics.median(slow):.2f} | {statistics.median(slow) / statistics.median(theirs):.2f} |")
     return rows

@@ -21,10 +21,13 @@ from capaman_nlp.apps.paper import CASES  # noqa: E402,F401  (re-exported)
 T = TypeVar("T")
 
 
-def timed_process(cmd: list[str], ok_codes: tuple[int, ...] = (0, 3)) -> tuple[float, str]:
-    """(wall time [s], stdout) of a whole process run from the repository root."""
+def timed_process(cmd: list[str], ok_codes: tuple[int, ...] = (0, 3),
+                  env: dict[str, str] | None = None) -> tuple[float, str]:
+    """(wall time [s], stdout) of a whole process run from the repository root (``env``:
+    its environment, default this one's).
+    """
     t = time.perf_counter()
-    r = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT)
+    r = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, env=env)
     wall = time.perf_counter() - t
     if r.returncode not in ok_codes:
         raise RuntimeError(f"{cmd} exited {r.returncode}: {r.stderr[-500:]}")
