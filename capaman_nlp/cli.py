@@ -236,13 +236,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SolverError as exc:
         print(f"solver error: {exc}", file=sys.stderr)
         return EXIT_FAILED
-    except KeyboardInterrupt:             # temporary folders are removed on the way out
-        print("interrupted: nothing was written", file=sys.stderr)
-        return EXIT_INTERRUPTED
-    except _Terminated:
-        print("terminated: nothing was written", file=sys.stderr)
-        return EXIT_TERMINATED
-    except SystemError as exc:            # a signal inside a CasADi call, e.g. DM.__array__
+    # Ctrl-C or SIGTERM (temporary folders are removed on the way out), also when it landed
+    # inside a CasADi call made from C and came out as a SystemError
+    except (KeyboardInterrupt, _Terminated, SystemError) as exc:
         cause = _signal_cause(exc)
         if cause is None:
             raise

@@ -99,13 +99,12 @@ def write_study(study: dict[str, Any], rows: Sequence[dict[str, Any]], out: Path
         shutil.copytree(work / "points", tmp / "points")
         degree = int(study["problem"]["trajectory"].get("degree", 3))
         (tmp / "summary.md").write_text(summary(study, table, wall, reused) + "\n" + "\n".join(plans_compared(rows, degree)))
-        data = {"study": {k: study[k] for k in ("name", "model")}, "rows": [dict(r) for r in rows if r.get("ok")]}
-        if not plots:
-            pass
-        elif worker is None:
-            render_study(data, tmp)
-        else:
-            worker.render(data, tmp, renderer=render_study)
+        if plots:
+            data = {"study": {k: study[k] for k in ("name", "model")}, "rows": [dict(r) for r in rows if r.get("ok")]}
+            if worker is None:
+                render_study(data, tmp)
+            else:
+                worker.render(data, tmp, renderer=render_study)
     return out
 
 

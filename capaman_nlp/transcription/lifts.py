@@ -13,8 +13,8 @@ bound, so IPOPT drifts: J reached 1e5 at K3 = 0 in the weight sweep, at 3-7x the
 iterations of a neighbouring point, and eta = 1 needed the exact-Hessian fallback.
 
 Pinning changes none of the problem's optima (IPOPT's path changes, though, so on this
-non-convex problem it may end at another local optimum: at weights (0.5, 0.5, 0) 0.70950
-against 0.70878 unpinned, at (0.7, 0.3, 0) 0.82152 against 0.82259):
+non-convex problem it may end at another local optimum: prototype, simplified model, at
+weights (0.5, 0.5, 0) 0.70950 against 0.70878 unpinned, at (0.7, 0.3, 0) 0.82152 against 0.82259):
 
 - K3 = 0: J fixed at 0, the ``jerk`` rows free (-inf, inf): J enters nothing else;
 - K1 (c+_i + c-_i) = 0: pm_i fixed at 0 and pp_i free in sign, so pp_i = p_i T0 / E0; its
@@ -47,11 +47,6 @@ class Pins:
         c = energy_coefficients(problem)
         free = K[0] * (c[:, 0] + c[:, 1]) == 0.0
         return cls(jerk=K[2] == 0.0 and not jerk_bounded, split=tuple(bool(v) for v in free))  # type: ignore[arg-type]
-
-    @property
-    def any(self) -> bool:
-        """Whether anything is pinned."""
-        return self.jerk or any(self.split)
 
     def apply(self, blocks: Layout, groups: Layout, lbx: np.ndarray, ubx: np.ndarray,
               lbg: np.ndarray, ubg: np.ndarray) -> None:
