@@ -15,7 +15,7 @@ from conftest import base_dict, del_key, set_key
 from capaman_nlp import ProblemError, UnreachablePoseError, load_problem, problem_from_dict, solve
 from capaman_nlp.model.sampling import energy, fine_grid, max_jerk, sample
 from capaman_nlp.planning.ga import GASettings, GeneticAlgorithm, _better_than
-from capaman_nlp.planning.verify import TOL, verify
+from capaman_nlp.planning.verify import LIMIT_REL, TOL, verify
 from capaman_nlp.problem.sections import (
     MAX_CONTROL_POINTS,
     MAX_DEGREE,
@@ -60,7 +60,7 @@ def test_the_plan_passes_its_own_problem(plan, proto):
 
 def test_torque_limit_just_inside_the_plan_is_flagged(plan, proto):
     """Margins 1e-4 and 1e-5 of max|tau| are 100x and 10x the tolerance (1e-6 of the
-    largest limit): a 10x looser tolerance already misses the second one.
+    bound): a 10x looser tolerance already misses the second one.
     """
     peak = float(np.abs(plan.sample().tau).max())
     assert 0.5 < peak < 1.0                                 # leg 2's, far below the 5 N m limit
@@ -71,7 +71,7 @@ def test_torque_limit_just_inside_the_plan_is_flagged(plan, proto):
         assert v.torque_Nm == pytest.approx(peak * margin, rel=1e-6)
         assert v.worst["torque_Nm"][1] == pytest.approx(peak * margin, rel=1e-6)
     # within the tolerance: excess 0.5e-6 of the limit is not a violation
-    lim = peak * (1 - 0.5 * TOL["torque_rel"])
+    lim = peak * (1 - 0.5 * LIMIT_REL)
     v = _verify(plan, proto.replace({"limits.torque": [[-lim, lim]] * 3}))
     assert v.violated == [] and v.torque_Nm == pytest.approx(0.5e-6 * peak, rel=1e-6)
 
@@ -349,11 +349,12 @@ INVALID = [  # (changes, key the error must name)
     ({"limits.torque": [[-1, 1], [-1, 1], [1, 1]]}, "limits.torque.2"),
     ({"limits.torque": [[-1, 1], [-1, 1]]}, "limits.torque"),
     ({"limits.torque": 5.0}, "limits.torque"),
-    ({"limits.torque": [-5, float("inf")]}, "limits.torque.0.1"),
+    ({"limits.torque": [-5, float("-inf")]}, "limits.torque.0.1"),      # +inf (or null) is an open side
+    ({"limits.torque": [float("inf"), 5]}, "limits.torque.0.0"),
     # kinematic limits: one magnitude > 0 for all legs, or three
     *[({f"limits.{k}": v}, f"limits.{k}{sub}") for k in ("velocity", "acceleration", "jerk")
       for v, sub in ((0.0, ""), (-1e-9, ""), ([1.0, 2.0], ""), ([1.0, 0.0, 1.0], ".1"), ("fast", ""),
-                     (True, ""), (float("inf"), ""))],
+                     (True, ""), (float("-inf"), ""), (float("nan"), ""))],
     # objective: three weights >= 0, not all zero; a known energy mode
     ({"objective.weights": [0, 0, 0]}, "objective.weights"),
     ({"objective.weights": [0.5, -1e-9, 0.6]}, "objective.weights.1"),

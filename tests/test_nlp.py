@@ -25,7 +25,7 @@ def test_blocks_and_bounds(built, proto):
     np.testing.assert_array_equal(b.get(built.lbx, "cp"), np.repeat(lim[:, :1], n - 2 * m, 1))
     np.testing.assert_array_equal(b.get(built.ubx, "cp"), np.repeat(lim[:, 1:], n - 2 * m, 1))
     assert (built.lbx[b.slice("Tt")][0], built.ubx[b.slice("Tt")][0]) == proto.limits.time
-    tq = built.groups.get(built.ubg, "torque") * built.scales["torque"]
+    tq = built.groups.get(built.ubg, "torque") * built.scales["torque"][:, None]   # per leg
     np.testing.assert_allclose(tq, 5.0)
 
 

@@ -146,7 +146,7 @@ def active_constraints(nlp: NLP, r: dict[str, Any], x: np.ndarray, bounds: tuple
             continue
         gs = nlp.groups.slice(group)
         cols = nlp.groups.entries[group][1][1]
-        scale = nlp.scales.get(group, 1.0)
+        scale = nlp.scales.get(group, np.ones(3))
         for idx in range(gs.start, gs.stop):
             lam = float(lam_g[idx])
             if abs(lam) <= ACTIVE_TOL or not _at_bound(g[idx], lbg[idx], ubg[idx], lam):
@@ -158,6 +158,6 @@ def active_constraints(nlp: NLP, r: dict[str, Any], x: np.ndarray, bounds: tuple
             t, where = when(group, j)
             timed.append((t, ActiveConstraint(name=name, kind=kind, leg=i + 1, side=_side(lam), where=where,
                                               multiplier=lam, unit=unit,
-                                              df_dlimit=-(abs(lam) if group in _MAGNITUDES else lam) / scale)))
+                                              df_dlimit=-(abs(lam) if group in _MAGNITUDES else lam) / scale[i])))
     out += [c for _, c in sorted(timed, key=lambda tc: tc[0])]
     return out

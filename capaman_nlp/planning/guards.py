@@ -62,7 +62,8 @@ class SignedEnergyWarning(UserWarning):
 
 def tighten(nlp: NLP, ver: Verification, lbg: np.ndarray, ubg: np.ndarray) -> None:
     """Shrink the node bounds of the legs whose torque, stroke, rate, acceleration or motor
-    quantity left its limit between nodes.
+    quantity left its limit between nodes, by 1.5 times the excess plus 1e-6 of that leg's
+    own scale (:mod:`~capaman_nlp.transcription.scaling`).
     """
     g = nlp.groups
     for group, key in TIGHTENED.items():

@@ -20,16 +20,14 @@ from ..records import Verification
 from ..transcription import MOTOR_GROUPS
 from .verify_task import task_checks
 
-#: Tolerances of the verification (SI units).
-TOL = {"alpha": 1e-9, "stroke": 1e-7, "torque_rel": 1e-6, "end": 1e-9, "rest": 1e-9,
-       "time": 1e-9, "reach": 0.0, "energy_rel": 0.01, "kinematic_rel": 1e-6}
+#: Tolerances of the verification (SI units). A limit's check is per leg and per bound:
+#: a quantity may pass a bound b by ``max(LIMIT_REL |b|, LIMIT_FLOOR)`` in b's own unit
+#: (:func:`limit_excess`), never by a share of another leg's limit.
+TOL = {"alpha": 1e-9, "stroke": 1e-7, "end": 1e-9, "rest": 1e-9, "time": 1e-9, "reach": 0.0,
+       "energy_rel": 0.01}
+LIMIT_REL = 1e-6
+LIMIT_FLOOR = 1e-9
 UNIT_SUFFIX = {"current": "A", "voltage": "V", "motor_torque": "Nm"}
-
-
-def _finite_max(problem: Problem, kind: str) -> float:
-    lim = problem.kinematic_limits(kind)
-    finite = lim[np.isfinite(lim)]
-    return float(finite.max()) if finite.size else 1.0
 
 
 def _excess(v: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
@@ -37,18 +35,37 @@ def _excess(v: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     return np.maximum(np.max(v - hi[:, None], axis=1), np.max(lo[:, None] - v, axis=1)).clip(min=0)
 
 
+def limit_excess(v: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, float]:
+    """(3,) excess of each leg's row of ``v`` (3, N) over [lo_i, hi_i] in the quantity's unit,
+    and the largest excess over the legs and bounds in units of that bound's tolerance
+    ``max(LIMIT_REL |b|, LIMIT_FLOOR)``: the check passes when it is at most 1. Infinite
+    bounds are no limit.
+    """
+    def ratio(over: np.ndarray, bound: np.ndarray) -> np.ndarray:
+        tol = np.maximum(LIMIT_REL * np.abs(np.where(np.isfinite(bound), bound, 0.0)), LIMIT_FLOOR)
+        return over.clip(min=0) / tol
+
+    over_hi, over_lo = np.max(v - hi[:, None], axis=1), np.max(lo[:, None] - v, axis=1)
+    worst = np.maximum(ratio(over_hi, hi), ratio(over_lo, lo))
+    worst = np.where(np.isnan(worst), np.inf, worst)          # a NaN on the grid breaks every limit
+    return np.maximum(over_hi, over_lo).clip(min=0), float(worst.max())
+
+
+def _magnitude_excess(v: np.ndarray, lim: np.ndarray) -> tuple[np.ndarray, float]:
+    """:func:`limit_excess` of |v| under the per-leg magnitude limits ``lim`` (3,)."""
+    return limit_excess(np.abs(v), np.full(3, -np.inf), lim)
+
+
 def _motors(problem: Problem, S: Samples) -> tuple[dict[str, np.ndarray], list[tuple[str, float, float]]]:
     """Per-leg excesses of |I| [A], |U| [V], |tau_m| [N m] over the motor limits (exact
-    Coulomb sign) and their checks (relative tolerance like the torques).
+    Coulomb sign) and their checks (per leg and bound, like the torques).
     """
     if S.motor is None:
         return {}, []
     excess, checks = {}, []
     for kind in MOTOR_GROUPS:
-        lim = problem.motor_limits(kind)
-        excess[kind] = _excess(np.abs(S.motor[kind]), np.zeros(3), lim)
-        finite = lim[np.isfinite(lim)]
-        checks.append((kind, float(excess[kind].max()), TOL["torque_rel"] * (finite.max() if finite.size else 1.0)))
+        excess[kind], ratio = _magnitude_excess(S.motor[kind], problem.motor_limits(kind))
+        checks.append((kind, ratio, 1.0))
     return excess, checks
 
 
@@ -74,13 +91,15 @@ def _motor_record(S: Samples, excess: dict[str, np.ndarray]) -> dict[str, Any]:
             "motor_peaks": {f"{k}_{UNIT_SUFFIX[k]}": float(np.abs(S.motor[k]).max()) for k in UNIT_SUFFIX}}
 
 
-def _kinematic_excess(problem: Problem, S: Samples, jerks: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(3,) excesses of the crank rates [rad/s] and accelerations [rad/s^2] on the grid,
-    and of the exact per-span jerks ``jerks`` [rad/s^3], over the kinematic limits (magnitudes).
+def _kinematic_excess(problem: Problem, S: Samples,
+                      jerks: np.ndarray) -> list[tuple[str, np.ndarray, float]]:
+    """(check name, (3,) excess, ratio to tolerance) of the crank rates [rad/s] and
+    accelerations [rad/s^2] on the grid and of the exact per-span jerks ``jerks``
+    [rad/s^3] over the kinematic limits (magnitudes, :func:`limit_excess`).
     """
-    ex_v = _excess(np.abs(S.dalpha), np.zeros(3), problem.kinematic_limits("velocity"))
-    ex_acc = _excess(np.abs(S.ddalpha), np.zeros(3), problem.kinematic_limits("acceleration"))
-    return ex_v, ex_acc, _excess(jerks, np.zeros(3), problem.kinematic_limits("jerk"))
+    quantities = {"velocity": S.dalpha, "acceleration": S.ddalpha, "jerk": jerks}
+    return [("jerk_limit" if kind == "jerk" else kind, *_magnitude_excess(q, problem.kinematic_limits(kind)))
+            for kind, q in quantities.items()]
 
 
 def span_jerks(path: Path) -> np.ndarray:
@@ -135,14 +154,14 @@ def verify(problem: Problem, model: str, control_points: np.ndarray, travel_time
     lo, hi = problem.geometry.stroke
     ex_s = _excess(S.s, np.full(3, lo), np.full(3, hi))
     tl = problem.torque_limits
-    ex_t = _excess(S.tau, tl[:, 0], tl[:, 1])
+    ex_t, torque_ratio = limit_excess(S.tau, tl[:, 0], tl[:, 1])
     tmin, tmax = problem.limits.time
     e_fine, e_rel = _energy_check(S, problem.objective.energy, energy_quadrature)
     motor_excess, motor_checks = _motors(problem, S)
     jerk_fine = float(np.abs(S.jerk).max())
     jerks = span_jerks(path)
     jerk_rep = float(jerks.max())
-    ex_v, ex_acc, ex_j = _kinematic_excess(problem, S, jerks)
+    (_, ex_v, r_v), (_, ex_acc, r_acc), (_, ex_j, r_j) = _kinematic_excess(problem, S, jerks)
     steps = _end_steps(problem, model, S)
     v = Verification(
         alpha_rad=float(ex_a.max()), stroke_m=float(ex_s.max()), torque_Nm=float(ex_t.max()),
@@ -159,23 +178,21 @@ def verify(problem: Problem, model: str, control_points: np.ndarray, travel_time
         jerk_limit_rad_s3=float(ex_j.max()), end_steps=steps,
         worst={"alpha_rad": ex_a.tolist(), "stroke_m": ex_s.tolist(), "torque_Nm": ex_t.tolist(),
                "velocity_rad_s": ex_v.tolist(), "acceleration_rad_s2": ex_acc.tolist(),
+               "jerk_limit_rad_s3": ex_j.tolist(),
                **{f"{k}_{UNIT_SUFFIX[k]}": v.tolist() for k, v in motor_excess.items()}},
         **_motor_record(S, motor_excess))
     task_fields, task_list = task_checks(problem, path) if problem.is_task else ({}, [])
     v.task = task_fields
-    finite = np.abs(tl[np.isfinite(tl)])
-    torque_tol = TOL["torque_rel"] * (finite.max() if finite.size else 1.0)
+    # the limits' checks compare the excess in units of each bound's own tolerance with 1
     checks = [("alpha", v.alpha_rad, TOL["alpha"]), ("stroke", v.stroke_m, TOL["stroke"]),
-              ("torque", v.torque_Nm, torque_tol), ("reach", v.reach, TOL["reach"]),
+              ("torque", torque_ratio, 1.0), ("reach", v.reach, TOL["reach"]),
               ("time", v.time_s, TOL["time"]), ("start", v.start_rad, TOL["end"]),
               ("end", v.end_rad, TOL["end"]), ("rest_start", v.rest_start_rad_s, TOL["rest"]),
               ("rest_end", v.rest_end_rad_s, TOL["rest"]),
               ("energy_quadrature", v.energy_rel_diff, TOL["energy_rel"]),
               # J is exact for cubics and a control-polygon bound above: never below the grid
               ("jerk", (jerk_fine - jerk_rep) / max(jerk_rep, 1e-300), 1e-9),
-              ("velocity", v.velocity_rad_s, TOL["kinematic_rel"] * _finite_max(problem, "velocity")),
-              ("acceleration", v.acceleration_rad_s2, TOL["kinematic_rel"] * _finite_max(problem, "acceleration")),
-              ("jerk_limit", v.jerk_limit_rad_s3, TOL["kinematic_rel"] * _finite_max(problem, "jerk")),
+              ("velocity", r_v, 1.0), ("acceleration", r_acc, 1.0), ("jerk_limit", r_j, 1.0),
               *motor_checks, *task_list]
     checks = _end_checks(problem, checks, steps)
     v.violated = [name for name, val, tol in checks if not val <= tol]

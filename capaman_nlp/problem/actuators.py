@@ -29,7 +29,7 @@ import numpy as np
 
 from ..exceptions import ProblemError
 from ..model.actuators import ACTUATOR_NAMES
-from .checks import mapping, number, vector
+from .checks import magnitudes, mapping, number, vector
 
 #: Physical ranges (SI): gear ratios up to 10 000, rotor inertia up to 1 kg m^2,
 #: friction up to 1000 N m (s/rad), torque constants 1e-4 .. 100 N m/A, resistance up to 1 kOhm.
@@ -73,7 +73,7 @@ class Actuators:
     coulomb: tuple[float, float, float] = (0.0, 0.0, 0.0)
     regeneration: tuple[float, float, float] | str = "none"
     coulomb_smoothing: tuple[float, float, float] = (DEFAULT_SMOOTHING,) * 3
-    limits: dict[str, tuple[float, float, float]] | None = None
+    limits: dict[str, tuple[float, float, float] | None] | None = None
 
     def __post_init__(self) -> None:
         for k, (low, high, unit, positive) in RANGES.items():
@@ -82,7 +82,7 @@ class Actuators:
         if self.limits is not None:
             lim = mapping("actuators.limits", self.limits, tuple(LIMIT_UNITS), ())
             object.__setattr__(self, "limits", {
-                k: per_leg(f"actuators.limits.{k}", v, 0.0, 1e6, LIMIT_UNITS[k], True) for k, v in lim.items()})
+                k: magnitudes(f"actuators.limits.{k}", v, LIMIT_UNITS[k], high=1e6) for k, v in lim.items()})
 
     @property
     def efficiency(self) -> np.ndarray:
@@ -98,7 +98,7 @@ class Actuators:
 
     def limit(self, kind: str) -> np.ndarray:
         """(3,) bound on |current| [A], |voltage| [V] or |motor_torque| [N m]; inf where none."""
-        v = (self.limits or {}).get(kind)
+        v = (self.limits or {}).get(kind)           # null: that limit is open
         return np.full(3, np.inf) if v is None else np.array(v, dtype=float)
 
 

@@ -60,6 +60,45 @@ def interval(key: str, value: Any, **kw: Any) -> tuple[float, float]:
     return lo, hi
 
 
+def bound(key: str, value: Any, *, side: int, **kw: Any) -> float:
+    """One bound of a limit: ``None`` (YAML ``null``) or an infinity of the bound's own side
+    (``.inf`` above, ``-.inf`` below, ``side`` = +1 or -1) leaves it open and gives that
+    infinity; anything else is checked as :func:`number` with ``kw``.
+    """
+    if value is None or (isinstance(value, float) and math.isinf(value) and value * side > 0):
+        return side * math.inf
+    return number(key, value, **kw)
+
+
+def interval_bounds(key: str, value: Any, **kw: Any) -> tuple[float, float]:
+    """A pair [lo, hi] with lo < hi whose sides may be open (:func:`bound`); ``None`` for
+    the whole pair opens both.
+    """
+    if value is None:
+        return -math.inf, math.inf
+    if not isinstance(value, (list, tuple)) or len(value) != 2:
+        raise ProblemError(key, value, "must be a pair [lo, hi] (null or .inf for an open side)")
+    lo, hi = (bound(f"{key}.{i}", v, side=2 * i - 1, **kw) for i, v in enumerate(value))
+    if not lo < hi:
+        raise ProblemError(key, value, "must satisfy lo < hi")
+    return lo, hi
+
+
+def magnitudes(key: str, value: Any, unit: str, **kw: Any) -> tuple[float, float, float] | None:
+    """An optional positive limit, for all legs (a number) or per leg (three numbers, each
+    ``null`` or ``.inf`` to leave that leg unlimited); ``kw`` as for :func:`number`.
+    """
+    if value is None:
+        return None
+    if isinstance(value, (list, tuple)):
+        if len(value) != 3:
+            raise ProblemError(key, value, f"must be one number or three (one per leg) in {unit}")
+        v = tuple(bound(f"{key}.{i}", x, side=1, positive=True, unit=unit, **kw) for i, x in enumerate(value))
+        return (v[0], v[1], v[2])
+    x = bound(key, value, side=1, positive=True, unit=unit, **kw)
+    return (x, x, x)
+
+
 def mapping(key: str, value: Any, allowed: Sequence[str], required: Sequence[str]) -> dict[str, Any]:
     """A mapping with only ``allowed`` keys and every ``required`` one."""
     if not isinstance(value, Mapping):

@@ -7,11 +7,10 @@ the dotted key and the value.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
 
 from ..exceptions import ProblemError
 from ..model.sampling import ENERGY_MODES
-from .checks import integer, interval, number, vector
+from .checks import integer, interval, interval_bounds, magnitudes, number, vector
 from .waypoints import Waypoint, waypoints_from_data
 
 BOUNDARIES = ("acceleration", "velocity")
@@ -166,19 +165,6 @@ class TrajectorySpec:
         return bool(self.waypoints) or self.cycle
 
 
-def magnitudes(key: str, value: Any, unit: str) -> tuple[float, float, float] | None:
-    """An optional positive limit, for all legs (a number) or per leg (three numbers)."""
-    if value is None:
-        return None
-    if isinstance(value, (list, tuple)):
-        if len(value) != 3:
-            raise ProblemError(key, value, f"must be one number or three (one per leg) in {unit}")
-        v = vector(key, value, 3, positive=True, unit=unit)
-        return (v[0], v[1], v[2])
-    x = number(key, value, positive=True, unit=unit)
-    return (x, x, x)
-
-
 @dataclass(frozen=True)
 class Limits:
     """Crank-angle box [deg] (3 pairs), travel-time range [s], optional torque range [N m],
@@ -212,7 +198,7 @@ class Limits:
                 raise ProblemError("limits.torque", self.torque,
                                    "must be [lo, hi] or three pairs [lo, hi] in N m")
             object.__setattr__(self, "torque",
-                               tuple(interval(f"limits.torque.{i}", p) for i, p in enumerate(tq)))
+                               tuple(interval_bounds(f"limits.torque.{i}", p) for i, p in enumerate(tq)))
 
 
 @dataclass(frozen=True)

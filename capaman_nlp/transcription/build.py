@@ -19,33 +19,12 @@ from ..model.dynamics import check_model, torque_function
 from ..problem import Problem
 from .compiled import compiled_map, compiled_node_function
 from .layout import Layout
-from .motors import leg_weighted, motor_scales, motor_terms
+from .motors import leg_weighted, motor_terms
 from .nlp import NLP
 from .nodes import node_map
 from .numbers import MOTOR_GROUPS, bounds, parameter_layout, parameter_values
+from .scaling import per_leg, scales
 from .segments import SegmentLayout, assemble, derived_points
-
-
-def kinematic_scale(problem: Problem, kind: str) -> float:
-    """Scale of a kinematic-limit group: its largest finite limit (1 when there is none)."""
-    lim = problem.kinematic_limits("jerk" if kind == "jerk_limit" else kind)
-    finite = lim[np.isfinite(lim)]
-    return float(finite.max()) if finite.size else 1.0
-
-
-def _scales(problem: Problem) -> dict[str, float]:
-    """Scales that make every constraint O(1) for IPOPT: torque by the problem's limits (or
-    the gravity torque of the platform), strokes by the stroke range, the kinematic and
-    motor groups by their limits.
-    """
-    geo, mas = problem.geometry, problem.masses
-    tl = problem.torque_limits
-    finite = np.abs(tl[np.isfinite(tl)])
-    tau_scale = float(finite.max()) if finite.size else float(
-        (mas.platform + 6 * mas.crank + 3 * mas.coupler + 3 * mas.bar) * problem.gravity * geo.b)
-    return {"torque": tau_scale, "stroke": float(max(abs(geo.stroke[0]), abs(geo.stroke[1]))),
-            **{k: kinematic_scale(problem, k) for k in ("velocity", "acceleration", "jerk_limit")},
-            **(motor_scales(problem) if problem.actuators is not None else {})}
 
 
 def rowmajor(m: Any) -> Any:
@@ -68,7 +47,7 @@ class _Graph:
     ce: Any
     act: Any
     electric: Any
-    scales: dict[str, float]
+    scales: dict[str, np.ndarray]
 
     def work(self, pw: Any) -> Any:
         """Sum over legs and nodes of w_k (c+ max(p, 0) + c- max(-p, 0)): E_k / T_k [W]."""
@@ -87,9 +66,9 @@ class _Graph:
             out["pw"] = pe[:, :self.N]
             out.update(motor)
         sc = self.scales
-        out["velocity"] = dal / sc["velocity"]
-        out["acceleration"] = ddal / sc["acceleration"]
-        out["jerk_limit"] = out["jerk"] / sc["jerk_limit"]
+        out["velocity"] = per_leg(dal, sc["velocity"])
+        out["acceleration"] = per_leg(ddal, sc["acceleration"])
+        out["jerk_limit"] = per_leg(out["jerk"], sc["jerk_limit"])
         out["work"] = T * self.work(out["pw"])
         return out
 
@@ -116,7 +95,7 @@ class _Graph:
     def path(self, o: dict[str, Any]) -> list[Any]:
         """The path-constraint groups of a plan's outputs, scaled (order of :data:`PATH`)."""
         sc = self.scales
-        rows = [rowmajor(o["tau"] / sc["torque"]), rowmajor(o["s"] / sc["stroke"]), rowmajor(o["reach"]),
+        rows = [rowmajor(per_leg(o["tau"], sc["torque"])), rowmajor(per_leg(o["s"], sc["stroke"])), rowmajor(o["reach"]),
                 rowmajor(o["velocity"]), rowmajor(o["acceleration"]), rowmajor(o["jerk_limit"])]
         return rows + [rowmajor(o[k]) for k in MOTOR_GROUPS if k in o]
 
@@ -192,7 +171,7 @@ def build_nlp(problem: Problem, model: str = "complete", *, nodes_per_span: int 
     node, is_compiled = _node(model, n, A, hessian, compiled)
     G = _Graph(problem=problem, model=model, node=node, A=A, D3=ca.sparsify(ca.DM(spline.span_jerk_matrix())),
                wdm=ca.DM(w).T, N=N, pm=params.get(p, "model").T, ce=params.get(p, "energy"),
-               act=params.get(p, "act"), electric=params.get(p, "electric"), scales=_scales(problem))
+               act=params.get(p, "act"), electric=params.get(p, "electric"), scales=scales(problem))
     va = blocks.get(x, "va") if F else None
     Tv = blocks.get(x, "Tt")
     times = [Tv[k] for k in range(S)]
@@ -224,8 +203,7 @@ def build_nlp(problem: Problem, model: str = "complete", *, nodes_per_span: int 
     }
     groups = Layout.of({k: (r, c) for k, (r, c, _) in g_parts.items()})
     g = ca.vertcat(*[e for _, _, e in g_parts.values()])
-    scales = G.scales
-    lbx, ubx, lbg, ubg = bounds(problem, blocks, groups, scales)
+    lbx, ubx, lbg, ubg = bounds(problem, blocks, groups, G.scales)
     # The reduced problem of the GA and the baselines: z = (free control points, junction
     # states, segment times) -> E (node quadrature), Tt, J and the path (and task) groups.
     nz = 3 * sum(seg.free) + 6 * F + S
@@ -251,7 +229,7 @@ def build_nlp(problem: Problem, model: str = "complete", *, nodes_per_span: int 
     nlp = NLP(problem=problem, model=model, spline=spline, nodes=u, weights=w, points=uc, x=x, p=p, f=f,
               g=g, blocks=blocks, params=params, groups=groups, lbx=lbx, ubx=ubx, lbg=lbg,
               ubg=ubg, x0=np.zeros(blocks.size), p0=parameter_values(problem, params),
-              scales=scales, hessian=hessian, funcs=funcs, compiled=is_compiled, segments=seg)
+              scales=G.scales, hessian=hessian, funcs=funcs, compiled=is_compiled, segments=seg)
     nlp.x0 = nlp.pack(*nlp.initial_plan(problem))
     return nlp
 

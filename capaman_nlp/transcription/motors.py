@@ -20,8 +20,8 @@ import casadi as ca
 import numpy as np
 
 from ..model.actuators import motor_quantities
-from ..problem import Problem
 from .numbers import MOTOR_GROUPS
+from .scaling import per_leg
 
 
 def leg_weighted(ce: Any, pos: Any, neg: Any) -> Any:
@@ -30,26 +30,16 @@ def leg_weighted(ce: Any, pos: Any, neg: Any) -> Any:
     return ca.repmat(ce[:, 0], 1, N) * pos + ca.repmat(ce[:, 1], 1, N) * neg
 
 
-def motor_scales(problem: Problem) -> dict[str, float]:
-    """Scale of each motor group: its largest finite limit (1 where there is none)."""
-    out = {}
-    for group in MOTOR_GROUPS:
-        lim = problem.motor_limits(group)
-        finite = lim[np.isfinite(lim)]
-        out[group] = float(finite.max()) if finite.size else 1.0
-    return out
-
-
 def motor_terms(act: Any, electric: Any, dalpha: Any, ddalpha: Any, tau: Any,
-                power: Any, scales: dict[str, float]) -> tuple[Any, dict[str, Any]]:
+                power: Any, scales: dict[str, np.ndarray]) -> tuple[Any, dict[str, Any]]:
     """Energy power p_E (3, Nc) [W] and the scaled motor groups, each (3, Nc).
 
     Args:
         act: (3, 8) actuator parameters; electric: 0 (mechanical energy) or 1 (electrical);
         dalpha, ddalpha: (3, Nc) crank rates [rad/s] and accelerations [rad/s^2] at the
         constraint points; tau, power: (3, Nc) crank torques [N m] and mechanical power [W]
-        there; scales: of the groups.
+        there; scales: (3,) per leg of each group (:mod:`.scaling`).
     """
     q = motor_quantities(act, tau, dalpha, ddalpha)
     p_energy = power + electric * (q["power"] - power)
-    return p_energy, {g: q[g] / scales[g] for g in MOTOR_GROUPS}
+    return p_energy, {g: per_leg(q[g], scales[g]) for g in MOTOR_GROUPS}

@@ -80,7 +80,7 @@ class NLP:
     ubg: np.ndarray
     x0: np.ndarray
     p0: np.ndarray
-    scales: dict[str, float]
+    scales: dict[str, np.ndarray]   # (3,) per leg of each scaled path group (.scaling)
     hessian: str = "exact"
     funcs: dict[str, ca.Function] = field(default_factory=dict)
     compiled: bool = False        # the per-node physics runs as compiled C

@@ -99,7 +99,7 @@ def parameter_values(problem: Problem, layout: Layout) -> np.ndarray:
 
 
 def bounds(problem: Problem, blocks: Layout, groups: Layout,
-           scales: dict[str, float]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+           scales: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """(lbx, ubx, lbg, ubg) of ``problem``: every limit enters here, never in the graph."""
     inf = np.inf
     lbx, ubx = np.full(blocks.size, -inf), np.full(blocks.size, inf)
@@ -123,11 +123,12 @@ def bounds(problem: Problem, blocks: Layout, groups: Layout,
         lbx[blocks.slice(name)] = 0.0
     lbg[groups.slice("jerk")] = -inf                  # +-D3 p / (Tt^3 J0) - J <= 0
     N = groups.entries["torque"][1][1]
-    tq = problem.torque_limits / scales["torque"]
+    tq = problem.torque_limits / scales["torque"][:, None]
     lbg[groups.slice("torque")] = np.repeat(tq[:, 0], N)
     ubg[groups.slice("torque")] = np.repeat(tq[:, 1], N)
-    lo, hi = np.array(problem.geometry.stroke) / scales["stroke"]
-    lbg[groups.slice("stroke")], ubg[groups.slice("stroke")] = lo, hi
+    N = groups.entries["stroke"][1][1]
+    lbg[groups.slice("stroke")] = np.repeat(problem.geometry.stroke[0] / scales["stroke"], N)
+    ubg[groups.slice("stroke")] = np.repeat(problem.geometry.stroke[1] / scales["stroke"], N)
     lbg[groups.slice("reach")], ubg[groups.slice("reach")] = REACH_MARGIN, inf
     for group, kind in (("velocity", "velocity"), ("acceleration", "acceleration"), ("jerk_limit", "jerk")):
         cols = groups.entries[group][1][1]
