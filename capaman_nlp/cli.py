@@ -50,7 +50,7 @@ def cmd_export(args: argparse.Namespace) -> int:
     result = Path(args.result)
     out = Path(args.out) if args.out else result / "export"
     _check_out(out, "export", reading=result)
-    path = export_result(result, args.format, args.rate, out)
+    path = export_result(result, args.format, args.rate, out, force=args.force)
     if not args.quiet:
         print(f"results: {path}/")
     return EXIT_OK

@@ -100,6 +100,7 @@ def _app_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> No
     ex.add_argument("--rate", type=float, default=100.0,
                     help="samples per second, rounded so that Tt is a whole number of steps (default: %(default)s)")
     ex.add_argument("--out", default=None, help="output folder (default: RESULT/export/)")
+    ex.add_argument("--force", action="store_true", help="export a plan whose status is not ok (default: refuse)")
     _quiet(ex)
     rp = sub.add_parser("replay", help="replay a solution's torques open-loop in MuJoCo (extra 'sim')")
     rp.add_argument("result", help="a solve output folder (with solution.json)")

@@ -17,6 +17,7 @@ from conftest import PROBLEMS, ROOT
 
 import capaman_nlp.cli as cli_module
 from capaman_nlp.exceptions import OutputError, ProblemError
+from capaman_nlp.reports.digest import content_digest
 from capaman_nlp.reports.output import atomic_dir
 from capaman_nlp.reports.safety import check_target, clean_stale
 
@@ -374,8 +375,10 @@ TAMPERED = {
     "active_not_list": (lambda d: d.update(active_constraints=5), "active_constraints"),
     "metrics_string": (lambda d: d["optimal"].update(f="low"), "optimal.f"),
     "edited_cp": (lambda d: d["control_points_rad"][0].__setitem__(3, d["control_points_rad"][0][3] + 0.01),
-                  "trajectory.csv"),
-    "failed_status": (lambda d: d.update(status="failed"), "--force"),
+                  "digest"),
+    # a plan written with a failed status (its digest recomputed: not an edit)
+    "failed_status": (lambda d: d.update(status="failed", ok=False, digest=content_digest({**d, "status": "failed",
+                                                                                           "ok": False})), "--force"),
 }
 
 

@@ -191,7 +191,7 @@ def test_an_edited_task_solution_is_refused(planned, tmp_path):
     bad = json.loads(json.dumps(d))
     bad["segments"][1]["control_points_rad"] = (np.array(bad["segments"][1]["control_points_rad"]) + 0.3).tolist()
     (out / "solution.json").write_text(json.dumps(bad))
-    with pytest.raises(ProblemError, match="trajectory.csv"):
+    with pytest.raises(ProblemError, match="digest"):
         export_result(out, "joint-trajectory", 1000.0, tmp_path / "exp")
     assert not (tmp_path / "exp").exists()
 

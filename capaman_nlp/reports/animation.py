@@ -82,7 +82,7 @@ def animate(sol: Solution, path: Path, frames: int = 30, fps: int = 12) -> Path:
             ax.set_axis_off()
         return []
 
-    fig.suptitle(f"{pr.name}, {sol.model} model: initial trajectory and plan")
+    fig.suptitle(f"{pr.name}, {sol.model} model ({sol.status.value}): initial trajectory and plan")
     anim = FuncAnimation(fig, draw, frames=frames, blit=False)
     anim.save(str(path), writer=PillowWriter(fps=fps), dpi=80)
     return path

@@ -2,7 +2,9 @@
 
 The file is treated like a problem file: every key is checked and a tampered or broken
 file raises one :class:`~capaman_nlp.exceptions.ProblemError` naming the key (``replay``
-turns it into one exit-2 line). ``solution_dict(load_solution(d))`` equals the saved
+turns it into one exit-2 line). A file whose content no longer matches the ``digest``
+written into it (:mod:`.digest`) was edited after it was written and is refused the same
+way, after every key has been checked. ``solution_dict(load_solution(d))`` equals the saved
 ``solution.json``.
 """
 from __future__ import annotations
@@ -15,15 +17,17 @@ from typing import Any, TypeVar
 import numpy as np
 
 from ..exceptions import ProblemError
+from ..model.bspline import ClampedBSpline
 from ..model.dynamics import MODELS
 from ..problem import problem_from_dict
 from ..problem.sections import MAX_TIME
 from ..records import ActiveConstraint, GAInfo, GARecord, IpoptInfo, IpoptPass, Metrics, Solution, Stage, StartRecord, Status, Verification
+from .digest import KEY, content_digest
 
 MAX_SOLUTION_BYTES = 64 << 20
 R = TypeVar("R")
 REQUIRED = ("problem", "model", "status", "solver", "knots", "degree", "travel_time",
-            "initial", "optimal", "verification", "active_constraints")
+            "initial", "optimal", "verification", "active_constraints", KEY)
 
 
 def _num(key: str, v: Any) -> float:
@@ -128,6 +132,8 @@ def load_solution(path: str | Path) -> Solution:
         raise ProblemError("degree", d["degree"], f"must equal problem.trajectory.degree = {deg}")
     cp, seg_times = _plan(problem, d, n)
     knots = _matrix("knots", [d["knots"]], 1, n + deg + 1)[0]
+    if not np.allclose(knots, ClampedBSpline(n, deg).knots, rtol=0.0, atol=1e-12):
+        raise ProblemError("knots", d["knots"], f"must be the clamped uniform knots of n = {n}, degree = {deg}")
     Tt = _num("travel_time", d["travel_time"])
     if not 0 < Tt <= MAX_TIME:
         raise ProblemError("travel_time", d["travel_time"], f"must be in (0, {MAX_TIME:g}] s")
@@ -136,7 +142,7 @@ def load_solution(path: str | Path) -> Solution:
     if "multistart" in d:
         multistart = [_record(StartRecord, f"multistart.{i}", x, {"status": _status})
                       for i, x in enumerate(_list("multistart", d["multistart"]))]
-    return Solution(
+    sol = Solution(
         problem=problem, model=d["model"], status=_status("status", d["status"]),
         solver=_solver("solver", d["solver"]), control_points=cp, travel_time=Tt, knots=knots, degree=deg,
         initial=_metrics("initial", d["initial"]), optimal=_metrics("optimal", d["optimal"]),
@@ -145,6 +151,10 @@ def load_solution(path: str | Path) -> Solution:
                             for i, x in enumerate(_list("active_constraints", d["active_constraints"]))],
         stages=stages, ga=_record(GARecord, "ga", d["ga"]) if "ga" in d else None,
         kept=d.get("kept"), multistart=multistart, segment_times=seg_times)
+    if d[KEY] != content_digest(d):
+        raise ProblemError(KEY, d[KEY], f"does not match the content of {p}: the file was edited after "
+                           "it was written (solve again, or undo the edit)")
+    return sol
 
 
 def _plan(problem: Any, d: dict[str, Any], n: int) -> tuple[np.ndarray, np.ndarray | None]:
@@ -177,26 +187,3 @@ def _plan(problem: Any, d: dict[str, Any], n: int) -> tuple[np.ndarray, np.ndarr
     if "cycle" in d and d["cycle"] is not problem.trajectory.cycle:
         raise ProblemError("cycle", d["cycle"], f"must be {problem.trajectory.cycle} (the problem's trajectory.cycle)")
     return np.array(cps), np.array(times)
-
-
-def check_against_csv(sol: Solution, csv_path: Path, rel: float = 1e-6) -> None:
-    """Raise unless the plan's control points reproduce the angles and torques it saved."""
-    if not csv_path.is_file():
-        return
-    try:
-        with open(csv_path) as fh:
-            header = fh.readline().strip().split(",")
-        data = np.loadtxt(csv_path, delimiter=",", skiprows=1, ndmin=2)
-    except (OSError, ValueError):
-        raise ProblemError("<file>", str(csv_path), "is not a readable trajectory.csv") from None
-    cols = {name.split(" [")[0]: k for k, name in enumerate(header)}
-    need = ["t"] + [f"alpha_{i}" for i in (1, 2, 3)] + [f"tau_{i}" for i in (1, 2, 3)]
-    if any(c not in cols for c in need) or data.shape[1] != len(header):
-        raise ProblemError("<file>", str(csv_path), "lacks the t, alpha_i and tau_i columns")
-    S = sol.sample(data[:, cols["t"]])
-    for name, arr in (("alpha", S.alpha), ("tau", S.tau)):
-        saved = data[:, [cols[f"{name}_{i}"] for i in (1, 2, 3)]].T
-        scale = max(float(np.abs(saved).max()), 1e-12)
-        if not np.all(np.abs(arr - saved) <= rel * scale + 1e-9):
-            raise ProblemError("control_points_rad", "(from solution.json)", f"do not reproduce the {name} "
-                               "columns of trajectory.csv: the solution was edited or belongs elsewhere")

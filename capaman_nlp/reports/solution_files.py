@@ -18,6 +18,7 @@ import numpy as np
 from ..model.sampling import RATE, uniform_grid
 from ..records import GAInfo, IpoptInfo, Metrics, Solution
 from ..units import QUANTITY_UNITS
+from .digest import with_digest
 from .motor_files import energy_split_lines, motor_check_rows, motor_columns
 from .output import atomic_dir, dump_json
 from .task_files import segments_dict, task_lines
@@ -45,7 +46,9 @@ def solver_dict(sol: Solution) -> dict[str, Any]:
 
 
 def solution_dict(sol: Solution) -> dict[str, Any]:
-    """Plain-data view of a solution (the ``solution.json`` content)."""
+    """Plain-data view of a solution (the ``solution.json`` content), ending in the
+    ``digest`` of the rest (:mod:`.digest`).
+    """
     extra: dict[str, Any] = {}
     if sol.ga is not None:
         extra["ga"] = asdict(sol.ga)
@@ -55,7 +58,7 @@ def solution_dict(sol: Solution) -> dict[str, Any]:
         extra["multistart"] = [asdict(r) for r in sol.multistart]
     task = sol.segment_times is not None
     top = {} if task else {"control_points_rad": np.asarray(sol.control_points).tolist()}
-    return {
+    return with_digest({
         "problem": sol.problem.to_dict(),
         "model": sol.model,
         "status": sol.status.value,
@@ -77,7 +80,7 @@ def solution_dict(sol: Solution) -> dict[str, Any]:
         **extra,
         "units": {"E": "J", "Tt": "s", "J": "rad/s^3", "f": "1", "control_points_rad": "rad",
                   "df_dlimit": "change of f* per unit of the limit, SI"},
-    }
+    })
 
 
 def performance_index(sol: Solution) -> dict[str, float]:
@@ -200,9 +203,11 @@ def references_line(sol: Solution) -> str:
             f"rad/s^3 ({src}), T0 = {T0:g} s; f = K1 E/E0 + K2 Tt/T0 + K3 J/J0.")
 
 
-def trajectory_csv(sol: Solution, path: Path, rate: float = RATE) -> float:
+def trajectory_csv(sol: Solution, path: Path, rate: float = RATE, status_line: bool = False) -> float:
     """Samples of the plan on a uniform grid ending exactly at Tt (``rate`` [Hz] rounded so
-    that Tt is a whole number of steps), units in the header; returns the rate used.
+    that Tt is a whole number of steps), units in the header; returns the rate used. With
+    ``status_line`` (a file that travels alone, an export) a first ``#`` line names the
+    problem, the model and the plan's status.
     """
     t, used = uniform_grid(sol.travel_time, rate)
     S = sol.sample(t)
@@ -220,7 +225,8 @@ def trajectory_csv(sol: Solution, path: Path, rate: float = RATE) -> float:
     motor_cols, motor_names = motor_columns(S)
     cols += motor_cols
     names += motor_names
-    np.savetxt(path, np.column_stack(cols), delimiter=",", header=",".join(names), comments="",
+    first = f"# {sol.problem.name}, {sol.model} model, status: {sol.status.value}\n" if status_line else ""
+    np.savetxt(path, np.column_stack(cols), delimiter=",", header=first + ",".join(names), comments="",
                fmt="%.17g")           # round-trips every double: the last row is Tt exactly
     return used
 

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from ..exceptions import ProblemError
-from ..reports.loading import check_against_csv, load_solution
+from ..reports.loading import load_solution
 from ..reports.output import atomic_dir, dump_json
 from ..reports.safety import MARKERS
 from ..reports.style import DPI, use_style
@@ -34,14 +34,13 @@ def replay_solution_dir(result: Path, out: Path | None = None, dt: float | None 
     """Replay ``result``'s plan (and the wrong model's torques); write the verdict.
 
     The solution is validated like a problem file; a plan whose status is not ok is
-    refused unless ``force``; a plan whose control points no longer reproduce its own
-    ``trajectory.csv`` (an edited file) is refused. Returns (text, tracks).
+    refused unless ``force``; an edited ``solution.json`` fails its digest
+    (:mod:`capaman_nlp.reports.digest`). Returns (text, tracks).
     """
     sol = load_solution(result)
     if not sol.ok and not force:
         raise ProblemError("status", sol.status.value, "the plan is not a verified plan "
                            "(replay it anyway with --force)")
-    check_against_csv(sol, result / "trajectory.csv")
     problem, cp, Tt, model = sol.problem, sol.control_points, sol.travel_time, sol.model
     dt = DEFAULT_DT[model] if dt is None else dt
     other = "simplified" if model == "complete" else "complete"
