@@ -369,6 +369,8 @@ INVALID = [  # (changes, key the error must name)
     ({"objective.reference": [1.0, 2.0]}, "objective.reference"),
     ({"objective.reference": {"energy": 0.0}}, "objective.reference.energy"),
     ({"objective.reference": {"energy": 1.0, "jerk": -1e-9}}, "objective.reference.jerk"),
+    ({"objective.reference": {"jerk": 1e-6 * (1 - JUST)}}, "objective.reference.jerk"),
+    ({"objective.reference": {"energy": 1e-9 * (1 - JUST)}}, "objective.reference.energy"),
     # platform inertia: three moments > 0, each triangle inequality, at most MAX_MASS MAX_LENGTH^2
     ({"platform_inertia": [1.0, 1.0, 2.0 * (1 + JUST)]}, "platform_inertia"),
     ({"platform_inertia": [2.0 * (1 + JUST), 1.0, 1.0]}, "platform_inertia"),
@@ -425,7 +427,8 @@ VALID = [  # just inside each edge of INVALID: (changes, check of the loaded pro
     ({"name": "x" * 200}, lambda p: len(p.name) == 200),
     ({"limits.velocity": 1e-9}, lambda p: p.limits.velocity == (1e-9,) * 3),
     ({"limits.jerk": [1.0, 2.0, 3.0]}, lambda p: p.limits.jerk == (1.0, 2.0, 3.0)),
-    ({"objective.reference": {"jerk": 1e-9}}, lambda p: p.objective.reference == {"jerk": 1e-9}),
+    ({"objective.reference": {"jerk": 1e-6}}, lambda p: p.objective.reference == {"jerk": 1e-6}),
+    ({"objective.reference": {"energy": 1e-9}}, lambda p: p.objective.reference == {"energy": 1e-9}),
 ]
 
 

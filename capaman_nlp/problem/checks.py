@@ -122,12 +122,18 @@ def set_dotted(data: dict[str, Any], dotted: str, value: Any) -> None:
     """
     parts = dotted.split(".")
     node: Any = data
+
+    def index(p: str) -> int:
+        if not p.isdigit():                # "-1" would count from the end of the list
+            raise ValueError(p)
+        return int(p)
+
     try:
         for p in parts[:-1]:
-            node = node[int(p)] if isinstance(node, list) else node[p]
+            node = node[index(p)] if isinstance(node, list) else node[p]
         last = parts[-1]
         if isinstance(node, list):
-            node[int(last)] = value
+            node[index(last)] = value
         elif isinstance(node, dict):
             node[last] = value
         else:

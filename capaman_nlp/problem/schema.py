@@ -22,7 +22,16 @@ from .actuators import Actuators, actuators_from_dict
 from .checks import file_name, mapping, number, set_dotted, vector
 from .poses import pose_check
 from .sections import MAX_GRAVITY, MAX_LENGTH, MAX_MASS, Geometry, Limits, Masses, Objective, TrajectorySpec, Transcription
-from .task import TaskPoint, initial_control_points, initial_segment_times, resolve_end, resolve_points, segment_ends
+from .task import (
+    MIN_SEGMENT_TIME,
+    TaskPoint,
+    check_times,
+    initial_control_points,
+    initial_segment_times,
+    resolve_end,
+    resolve_points,
+    segment_ends,
+)
 
 
 @dataclass(frozen=True)
@@ -60,6 +69,7 @@ class Problem:
         self._resolve_ends()
         self._check_poses()
         object.__setattr__(self, "_points", resolve_points(self))
+        check_times(self.task_points, self.limits.time, MIN_SEGMENT_TIME)
         n = self.trajectory.control_points
         for k, (left, right) in enumerate(segment_ends(self.task_points, self.trajectory.fixed_ends,
                                                         self.trajectory.cycle)):

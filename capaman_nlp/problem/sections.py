@@ -201,6 +201,12 @@ class Limits:
                                tuple(interval_bounds(f"limits.torque.{i}", p) for i, p in enumerate(tq)))
 
 
+#: objective.reference: E0 [J] and J0 [rad/s^3] that mean a motion (f divides by them).
+REFERENCE_RANGE = {"energy": (1e-9, 1e9, "J"), "jerk": (1e-6, 1e12, "rad/s^3")}
+#: The largest weight: f is a relative sum, and 1e300 overflowed the NLP to NaN.
+MAX_WEIGHT = 1e6
+
+
 @dataclass(frozen=True)
 class Objective:
     """Weights (K1 energy, K2 time, K3 jerk) of eq. (15) and the energy definition."""
@@ -214,9 +220,11 @@ class Objective:
         if ref is not None:
             if not isinstance(ref, dict) or not ref or any(k not in ("energy", "jerk") for k in ref):
                 raise ProblemError("objective.reference", ref, "must be a mapping with energy [J] and/or jerk [rad/s^3]")
-            object.__setattr__(self, "reference", {k: number(f"objective.reference.{k}", v, positive=True)
+            object.__setattr__(self, "reference", {k: number(f"objective.reference.{k}", v, positive=True,
+                                                             low=REFERENCE_RANGE[k][0], high=REFERENCE_RANGE[k][1],
+                                                             unit=REFERENCE_RANGE[k][2])
                                                    for k, v in ref.items()})
-        w = vector("objective.weights", self.weights, 3, nonneg=True)
+        w = vector("objective.weights", self.weights, 3, nonneg=True, high=MAX_WEIGHT)
         if sum(w) <= 0.0:
             raise ProblemError("objective.weights", list(w), "must not all be zero")
         object.__setattr__(self, "weights", w)

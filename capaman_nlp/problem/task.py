@@ -32,6 +32,8 @@ FLY_FIXED = 3
 #: Least crank travel of a segment [rad] (0.057 deg): a shorter one would get a vanishing
 #: initial time (the split is by crank distance) and a jerk reference J0 that means nothing.
 MIN_MOVE = 1e-3
+#: The shortest segment of a task [s] (a bound of the NLP, and of what time windows can ask).
+MIN_SEGMENT_TIME = 1e-3
 
 
 @dataclass(frozen=True)
@@ -84,6 +86,30 @@ def resolve_points(problem: Any) -> tuple[TaskPoint, ...]:
             raise ProblemError(b.key, np.degrees(b.alpha).round(6).tolist(),
                                f"is within {np.degrees(MIN_MOVE):.2g} deg of the point before it: a segment must move")
     return tuple(points)
+
+
+def check_times(points: tuple[TaskPoint, ...], time_limits: tuple[float, float], least: float) -> None:
+    """Refuse passage windows and dwells no plan can meet, before any solve.
+
+    The task reaches point j at t_j = t_(j-1) + dwell_(j-1) + T_j with every segment time
+    T_j >= ``least`` [s], so the earliest arrival is E_j = max(E_(j-1) + dwell_(j-1) +
+    least, lo_j) from E_0 = 0; a window whose hi is below E_j, or an end (with its dwell)
+    later than ``limits.time``'s upper bound, cannot be met.
+
+    Raises:
+        ProblemError: naming the window (``trajectory.waypoints.K.time_s``) or ``limits.time``.
+    """
+    earliest = 0.0
+    for prev, pt in zip(points[:-1], points[1:]):
+        earliest = max(earliest + prev.dwell + least, pt.window[0])
+        if earliest > pt.window[1]:
+            key = pt.key.rsplit(".", 1)[0] + ".time_s"
+            raise ProblemError(key, list(pt.window), f"cannot be met: the task reaches this point at {earliest:.6g} s "
+                               "at the earliest (the windows and dwells before it)")
+    end = earliest + points[-1].dwell
+    if end > time_limits[1]:
+        raise ProblemError("limits.time", list(time_limits), f"cannot be met: the task's windows and dwells "
+                           f"end it at {end:.6g} s at the earliest")
 
 
 def resolve_end(problem: Any, end: str) -> np.ndarray:

@@ -13,13 +13,13 @@ from ..exceptions import ProblemError
 from ..model.actuators import N_ACTUATOR
 from ..model.machine import N_PARAM
 from ..problem import Problem
+from ..problem.task import MIN_SEGMENT_TIME
 from .layout import Layout
 
 #: (c+, c-) of the mechanical energy modes; ``electrical`` has (1, -eta) per leg.
 ENERGY_COEFFS = {"absolute": (1.0, 1.0), "positive": (1.0, 0.0), "signed": (1.0, -1.0)}
 #: Constraint groups of the motor limits (present when the problem has actuators).
 MOTOR_GROUPS = ("current", "voltage", "motor_torque")
-MIN_SEGMENT_TIME = 1e-3   # s, the shortest segment of a task
 REACH_MARGIN = 1e-6   # the poses must exist with a little room: sqrt(0) has no derivative
 
 
