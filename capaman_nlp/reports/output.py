@@ -1,4 +1,4 @@
-"""Writing result folders: strict JSON and atomic replacement of a folder."""
+"""Writing result folders: strict JSON, the manifest and atomic replacement of a folder."""
 from __future__ import annotations
 
 import json
@@ -13,7 +13,10 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import OutputError
-from .safety import MARKERS, check_target, clean_stale
+from .safety import MANIFEST, MANIFEST_FORMAT, MARKERS, check_target, clean_stale
+
+#: Kind of result (command) of each marker file.
+KINDS = {marker: kind for kind, marker in MARKERS.items()}
 
 
 def finite_or_none(obj: Any) -> Any:
@@ -36,14 +39,50 @@ def dump_json(data: Any) -> str:
     return json.dumps(finite_or_none(data), indent=1, allow_nan=False) + "\n"
 
 
+def listing(folder: Path) -> tuple[list[str], list[str]]:
+    """The files and the folders under ``folder``, as sorted relative POSIX paths, its
+    manifest left out.
+
+    Raises:
+        RuntimeError: it holds something else (a symbolic link, a pipe): a result folder never does.
+    """
+    files: list[str] = []
+    folders: list[str] = []
+    for path in sorted(folder.rglob("*")):
+        rel = path.relative_to(folder).as_posix()
+        if path.is_symlink() or not (path.is_dir() or path.is_file()):
+            raise RuntimeError(f"a result folder holds only files and folders, not {rel}")
+        if rel != MANIFEST:
+            (folders if path.is_dir() else files).append(rel)
+    return files, folders
+
+
+def write_manifest(folder: Path, marker: str) -> None:
+    """Write ``folder``'s manifest (:data:`~.safety.MANIFEST`): the kind of result, its
+    ``marker`` file, the program's version and every file and folder it holds, so that a
+    later run replaces it only if nothing else was put there (:func:`~.safety.check_target`).
+    """
+    from importlib.metadata import PackageNotFoundError, version
+    try:
+        program = f"capaman_nlp {version('capaman_nlp')}"
+    except PackageNotFoundError:      # run from a source tree that is not installed
+        program = "capaman_nlp"
+    files, folders = listing(folder)
+    (folder / MANIFEST).write_text(dump_json({"format": MANIFEST_FORMAT, "version": 1, "kind": KINDS.get(marker),
+                                              "marker": marker, "program": program,
+                                              "files": files, "folders": folders}))
+
+
 @contextmanager
 def atomic_dir(target: str | Path, marker: str = MARKERS["solve"], *,
                reading: str | Path | None = None) -> Iterator[Path]:
     """Yield a fresh temporary folder that replaces ``target`` when the block succeeds.
 
     ``target`` must pass :func:`~.safety.check_target` for a result folder whose
-    ``marker`` file the block writes. On an exception (a signal included, once it is
-    turned into one) the temporary folder is removed and ``target`` is left untouched.
+    ``marker`` file the block writes; the folder's manifest is written last, and
+    ``target`` is checked again just before it is replaced. On an exception (a signal
+    included, once it is turned into one) the temporary folder is removed and ``target``
+    is left untouched.
     """
     raw = str(target)
     target = check_target(target, marker, reading=reading)
@@ -60,7 +99,9 @@ def atomic_dir(target: str | Path, marker: str = MARKERS["solve"], *,
         yield tmp
         if not (tmp / marker).is_file():
             raise RuntimeError(f"a result folder must hold {marker}")
-        if target.exists():
+        write_manifest(tmp, marker)
+        if target.exists() or target.is_symlink():
+            check_target(target, marker, reading=reading)    # nothing of anyone else's put there meanwhile
             old = Path(tempfile.mkdtemp(prefix=f".{target.name}.old-{pid}-", dir=target.parent))
             os.rename(target, old / "d")
         os.rename(tmp, target)
