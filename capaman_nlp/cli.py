@@ -206,13 +206,14 @@ def cmd_solve(args: argparse.Namespace) -> int:
         detail = solver_line(sol).replace("IPOPT: ", "IPOPT ").replace("GA alone: ", "GA alone, ")
         print(f"status: {sol.status} ({detail}; build {s.build_time_s:.2f} s, "
               f"solve {s.solve_time_s:.2f} s, total {wall:.2f} s)")
-        if sol.verification.violated:
+        if sol.verification.violated and s.name != "precheck":
             print("violated on the 1 kHz grid: " + ", ".join(sol.verification.violated))
         if max(sum(sol.verification.end_steps.values(), [0.0])) > 1e-9:
             print(ends_line(sol))
         print(f"results: {out}/")
     if not sol.ok and args.quiet:
-        print(f"status: {sol.status}", file=sys.stderr)
+        why = f" ({solver_line(sol)})" if sol.solver.name == "precheck" else ""
+        print(f"status: {sol.status}{why}", file=sys.stderr)
     return EXIT_OK if sol.ok else EXIT_FAILED
 
 

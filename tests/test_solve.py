@@ -13,6 +13,7 @@ import pytest
 from conftest import PROBLEMS, ROOT
 
 from capaman_nlp import Planner, save_solution, solution_dict, solve
+from capaman_nlp.exceptions import OutputError
 from capaman_nlp.model.sampling import fine_grid, sample
 
 
@@ -102,11 +103,15 @@ def test_solution_files(paper_solution, tmp_path):
     assert len(header) == 1 + 6 * 3 + 3 + 3
     assert all("[" in h for h in header)
     assert float(rows[-1][0]) == pytest.approx(d["travel_time"])
-    # a rerun replaces the folder whole: a stray file from before is gone
+    # a rerun replaces only what this program wrote: a file of the user's there is refused, and kept
     (out / "stale.txt").write_text("old")
+    with pytest.raises(OutputError, match="stale.txt"):
+        save_solution(paper_solution, out, plots=False)
+    assert (out / "stale.txt").read_text() == "old"
+    (out / "stale.txt").unlink()
     save_solution(paper_solution, out, plots=False)
-    assert not (out / "stale.txt").exists()
-    assert sorted(p.name for p in out.iterdir()) == ["solution.json", "summary.md", "trajectory.csv"]
+    assert sorted(p.name for p in out.iterdir()) == [".capaman-manifest.json", "solution.json", "summary.md",
+                                                     "trajectory.csv"]
 
 
 def test_failed_save_leaves_the_old_folder(paper_solution, tmp_path, monkeypatch):
@@ -172,7 +177,8 @@ def test_start_outside_the_stroke_is_reported_infeasible(proto):
 
 def test_ga_without_feasible_individual_is_honest(proto):
     from capaman_nlp import GASettings
-    tight = proto.replace({"limits.torque": [-0.05, 0.05]})
+    # 0.39 N m holds every pose (leg 2 needs 0.381 at the start) but hardly leaves room to move
+    tight = proto.replace({"limits.torque": [-0.39, 0.39]})
     s = solve(tight, "simplified", solver="ga", ga=GASettings(population=30, generations=5))
     assert s.status == "infeasible" and not s.ok
     assert s.solver.return_status == "no_feasible_individual"

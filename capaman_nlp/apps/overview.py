@@ -9,6 +9,7 @@ import numpy as np
 from ..model.dynamics import MODELS
 from ..model.kinematics import platform_pose
 from ..model.sampling import fine_grid, sample_path
+from ..planning.guards import holding_violations
 from ..planning.ipopt import check_reference
 from ..planning.verify import plan_path
 from ..problem import Problem
@@ -59,6 +60,9 @@ def overview(problem: Problem) -> str:
         m = nlp.metrics(*nlp.initial_plan(problem))
         avg = average_abs_torque(problem, model, *nlp.initial_plan(problem))
         lines.append(f"| {model} | {m.E:.5g} | {m.J:.1f} | {avg[0]:.4f} | {avg[1]:.4f} | {avg[2]:.4f} |")
+    held = [line for model in MODELS for line in holding_violations(problem, model)]
+    if held:
+        lines += ["", "INFEASIBLE: no plan can rest where the task rests:", *[f"- {line}" for line in held]]
     from ..transcription.compiled import compiled_node_function, library_path
     fast = [m for m in MODELS if compiled_node_function(m) is not None]
     lines.append("\ncompiled derivatives: " + (f"in use ({', '.join(fast)}; {library_path(fast[0])[0].parent})"

@@ -9,13 +9,16 @@ import warnings
 import numpy as np
 
 from ..exceptions import ProblemError
+from ..model.actuators import motor_quantities
+from ..model.dynamics import actuator_torques
 from ..model.kinematics import platform_pose
 from ..problem import Problem
 from ..records import Verification
 from ..transcription import NLP
-from .verify import UNIT_SUFFIX
+from .verify import UNIT_SUFFIX, limit_excess
 
-__all__ = ["TIGHTENED", "SignedEnergyWarning", "check_reference", "ends_infeasible", "tighten"]
+__all__ = ["TIGHTENED", "SignedEnergyWarning", "check_reference", "ends_infeasible", "holding_violations",
+           "tighten"]
 
 #: The checks that tightening node bounds can fix: constraint group -> its key in
 #: ``Verification.worst`` (per-leg excess, SI units).
@@ -33,6 +36,36 @@ def ends_infeasible(problem: Problem) -> bool:
         if np.any(s < lo) or np.any(s > hi):
             return True
     return False
+
+
+def holding_violations(problem: Problem, model: str) -> list[str]:
+    """A proof of infeasibility in words: every point where the task rests (the start, the
+    end, each stop) must be held by a static torque tau = G(alpha) within the torque
+    limits, and with motors within the current, voltage (R I) and motor-torque limits;
+    one sentence per leg and point that cannot be (leg, pose, the torque, the limit).
+    """
+    out = []
+    units = {"current": "A", "voltage": "V", "motor_torque": "N m"}
+    for pt in (p for p in problem.task_points if p.rest):
+        tau = np.asarray(actuator_torques(problem, pt.alpha[:, None], np.zeros((3, 1)), np.zeros((3, 1)), model))
+        pose = f"{pt.key.removesuffix('_deg').removesuffix('.alpha_deg')} {np.degrees(pt.alpha).round(3).tolist()} deg"
+        tl = problem.torque_limits
+        quantities = [("torque", "limits.torque", tau, tl[:, 0], tl[:, 1], "N m")]
+        if problem.actuators is not None:
+            q = motor_quantities(problem.actuators.parameters, tau, np.zeros((3, 1)), np.zeros((3, 1)), exact=True)
+            quantities += [(k, f"actuators.limits.{k}", np.abs(q[k]), np.full(3, -np.inf),
+                            problem.motor_limits(k), units[k]) for k in units]
+        for name, key, v, lo, hi, unit in quantities:
+            _, ratio = limit_excess(v, lo, hi)
+            for i in np.flatnonzero(ratio > 1.0):
+                what = "a static torque" if name == "torque" else f"|{name}|"
+                out.append(f"leg {i + 1} needs {what} of {float(v[i, 0]):.4g} {unit} to hold {pose} ({model} "
+                           f"model), beyond {key}.{i} = {_bounds(lo[i], hi[i], name == 'torque')}")
+    return out
+
+
+def _bounds(lo: float, hi: float, pair: bool) -> str:
+    return f"[{lo:.4g}, {hi:.4g}]" if pair else f"{hi:.4g}"
 
 
 def check_reference(problem: Problem, reference: tuple[float, float]) -> None:

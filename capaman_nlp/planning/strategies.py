@@ -13,8 +13,9 @@ import time
 from typing import Any
 
 from ..problem import Problem
-from ..records import GAInfo, GARecord, IpoptInfo, Solution, StartRecord, Status
+from ..records import GAInfo, GARecord, IpoptInfo, Solution, SolverInfo, StartRecord, Status
 from .ga import GAResult
+from .guards import holding_violations
 from .ipopt import Planner
 from .options import SolveOptions
 from .seeding import CapamanGA, distinct_starts, run_ga
@@ -44,6 +45,12 @@ def solve_with_planner(problem: Problem, model: str = "complete", options: Solve
     planner = Planner(problem, model, hessian=opts.hessian, nodes_per_span=opts.nodes_per_span,
                       ipopt=opts.ipopt)
     problem = planner.problem
+    held = holding_violations(problem, model)
+    if held:                        # proven infeasible: no solve can hold these poses
+        info = SolverInfo(name="precheck", return_status="; ".join(held), build_time_s=planner.build_time,
+                          solve_time_s=0.0)
+        return planner, planner.solution(problem, *planner.nlp.initial_plan(problem), status=Status.INFEASIBLE,
+                                         solver_info=info)
     if not opts.uses_ga:
         sol = planner.solve(guess=opts.guess, refine=opts.refine)
         sol.stages.append(sol.stage("ipopt", planner.build_time + sol.solver.solve_time_s,

@@ -35,11 +35,11 @@ def _excess(v: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     return np.maximum(np.max(v - hi[:, None], axis=1), np.max(lo[:, None] - v, axis=1)).clip(min=0)
 
 
-def limit_excess(v: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, float]:
+def limit_excess(v: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(3,) excess of each leg's row of ``v`` (3, N) over [lo_i, hi_i] in the quantity's unit,
-    and the largest excess over the legs and bounds in units of that bound's tolerance
-    ``max(LIMIT_REL |b|, LIMIT_FLOOR)``: the check passes when it is at most 1. Infinite
-    bounds are no limit.
+    and (3,) each leg's largest excess over its two bounds in units of that bound's
+    tolerance ``max(LIMIT_REL |b|, LIMIT_FLOOR)``: a leg passes when it is at most 1.
+    Infinite bounds are no limit.
     """
     def ratio(over: np.ndarray, bound: np.ndarray) -> np.ndarray:
         tol = np.maximum(LIMIT_REL * np.abs(np.where(np.isfinite(bound), bound, 0.0)), LIMIT_FLOOR)
@@ -48,12 +48,15 @@ def limit_excess(v: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndar
     over_hi, over_lo = np.max(v - hi[:, None], axis=1), np.max(lo[:, None] - v, axis=1)
     worst = np.maximum(ratio(over_hi, hi), ratio(over_lo, lo))
     worst = np.where(np.isnan(worst), np.inf, worst)          # a NaN on the grid breaks every limit
-    return np.maximum(over_hi, over_lo).clip(min=0), float(worst.max())
+    return np.maximum(over_hi, over_lo).clip(min=0), worst
 
 
 def _magnitude_excess(v: np.ndarray, lim: np.ndarray) -> tuple[np.ndarray, float]:
-    """:func:`limit_excess` of |v| under the per-leg magnitude limits ``lim`` (3,)."""
-    return limit_excess(np.abs(v), np.full(3, -np.inf), lim)
+    """(3,) excess of |v| over the per-leg magnitude limits ``lim`` (3,) and the largest
+    ratio to the tolerance over the legs (:func:`limit_excess`).
+    """
+    excess, ratio = limit_excess(np.abs(v), np.full(3, -np.inf), lim)
+    return excess, float(ratio.max())
 
 
 def _motors(problem: Problem, S: Samples) -> tuple[dict[str, np.ndarray], list[tuple[str, float, float]]]:
@@ -154,7 +157,8 @@ def verify(problem: Problem, model: str, control_points: np.ndarray, travel_time
     lo, hi = problem.geometry.stroke
     ex_s = _excess(S.s, np.full(3, lo), np.full(3, hi))
     tl = problem.torque_limits
-    ex_t, torque_ratio = limit_excess(S.tau, tl[:, 0], tl[:, 1])
+    ex_t, torque_ratios = limit_excess(S.tau, tl[:, 0], tl[:, 1])
+    torque_ratio = float(torque_ratios.max())
     tmin, tmax = problem.limits.time
     e_fine, e_rel = _energy_check(S, problem.objective.energy, energy_quadrature)
     motor_excess, motor_checks = _motors(problem, S)
@@ -184,16 +188,17 @@ def verify(problem: Problem, model: str, control_points: np.ndarray, travel_time
     task_fields, task_list = task_checks(problem, path) if problem.is_task else ({}, [])
     v.task = task_fields
     # the limits' checks compare the excess in units of each bound's own tolerance with 1
-    checks = [("alpha", v.alpha_rad, TOL["alpha"]), ("stroke", v.stroke_m, TOL["stroke"]),
-              ("torque", torque_ratio, 1.0), ("reach", v.reach, TOL["reach"]),
-              ("time", v.time_s, TOL["time"]), ("start", v.start_rad, TOL["end"]),
-              ("end", v.end_rad, TOL["end"]), ("rest_start", v.rest_start_rad_s, TOL["rest"]),
-              ("rest_end", v.rest_end_rad_s, TOL["rest"]),
-              ("energy_quadrature", v.energy_rel_diff, TOL["energy_rel"]),
-              # J is exact for cubics and a control-polygon bound above: never below the grid
-              ("jerk", (jerk_fine - jerk_rep) / max(jerk_rep, 1e-300), 1e-9),
-              ("velocity", r_v, 1.0), ("acceleration", r_acc, 1.0), ("jerk_limit", r_j, 1.0),
-              *motor_checks, *task_list]
+    checks: list[tuple[str, float, float]] = [
+        ("alpha", v.alpha_rad, TOL["alpha"]), ("stroke", v.stroke_m, TOL["stroke"]),
+        ("torque", torque_ratio, 1.0), ("reach", v.reach, TOL["reach"]),
+        ("time", v.time_s, TOL["time"]), ("start", v.start_rad, TOL["end"]),
+        ("end", v.end_rad, TOL["end"]), ("rest_start", v.rest_start_rad_s, TOL["rest"]),
+        ("rest_end", v.rest_end_rad_s, TOL["rest"]),
+        ("energy_quadrature", v.energy_rel_diff, TOL["energy_rel"]),
+        # J is exact for cubics and a control-polygon bound above: never below the grid
+        ("jerk", (jerk_fine - jerk_rep) / max(jerk_rep, 1e-300), 1e-9),
+        ("velocity", r_v, 1.0), ("acceleration", r_acc, 1.0), ("jerk_limit", r_j, 1.0),
+        *motor_checks, *task_list]
     checks = _end_checks(problem, checks, steps)
     v.violated = [name for name, val, tol in checks if not val <= tol]
     return v

@@ -21,7 +21,20 @@ from ..model.bspline import ClampedBSpline
 from ..model.dynamics import MODELS
 from ..problem import problem_from_dict
 from ..problem.sections import MAX_TIME
-from ..records import ActiveConstraint, GAInfo, GARecord, IpoptInfo, IpoptPass, Metrics, Solution, Stage, StartRecord, Status, Verification
+from ..records import (
+    ActiveConstraint,
+    GAInfo,
+    GARecord,
+    IpoptInfo,
+    IpoptPass,
+    Metrics,
+    Solution,
+    SolverInfo,
+    Stage,
+    StartRecord,
+    Status,
+    Verification,
+)
 from .digest import KEY, content_digest
 
 MAX_SOLUTION_BYTES = 64 << 20
@@ -82,14 +95,16 @@ def _metrics(key: str, v: Any) -> Metrics:
     return _record(Metrics, key, v, {k: _num for k in ("f", "E", "Tt", "J")})
 
 
-def _solver(key: str, v: Any) -> IpoptInfo | GAInfo:
+def _solver(key: str, v: Any) -> SolverInfo:
     name = v.get("name") if isinstance(v, dict) else None
     if name == "ipopt":
         passes = lambda k, p: [_record(IpoptPass, f"{k}.{i}", x) for i, x in enumerate(_list(k, p))]  # noqa: E731
         return _record(IpoptInfo, key, v, {"passes": passes, "objective_nlp": _num})
     if name == "ga":
         return _record(GAInfo, key, v, {"best_violation": _num})
-    raise ProblemError(f"{key}.name", name, "must be 'ipopt' or 'ga'")
+    if name == "precheck":                 # proven infeasible before any solve
+        return _record(SolverInfo, key, v)
+    raise ProblemError(f"{key}.name", name, "must be 'ipopt', 'ga' or 'precheck'")
 
 
 def _list(key: str, v: Any) -> list[Any]:

@@ -176,6 +176,8 @@ def solver_line(sol: Solution) -> str:
         return f"IPOPT: {s.return_status}, {s.iterations} iterations"
     if isinstance(s, GAInfo):
         return f"GA alone: {s.generations} generations, {s.evaluations} evaluations"
+    if s.name == "precheck":
+        return f"proven before any solve: {s.return_status}; the initial trajectory is written"
     return f"{s.name}: {s.return_status}"
 
 
