@@ -17,7 +17,7 @@ from pathlib import Path
 from common import ROOT, publish, runs_argument  # noqa: E402
 
 import capaman_nlp.studies.runner as runner  # noqa: E402
-from capaman_nlp.planning.ipopt import Planner  # noqa: E402
+from capaman_nlp.planning.planner import Planner  # noqa: E402
 from capaman_nlp.studies import load_study, sweep  # noqa: E402
 
 BEFORE = {1: 18.7, 2: 11.1}       # s, the numbers (another run, not this one)

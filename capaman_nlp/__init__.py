@@ -12,7 +12,6 @@ from __future__ import annotations
 from importlib import import_module
 from typing import Any
 
-from . import _compat
 from .exceptions import CapamanError, ProblemError, SolverError, UnreachablePoseError
 
 _LAZY = {
@@ -20,7 +19,7 @@ _LAZY = {
     "ClampedBSpline": "model.bspline", "platform_pose": "model.kinematics",
     "platform_motion": "model.kinematics", "actuator_torques": "model.dynamics",
     "newton_euler_torques": "model.dynamics", "GASettings": "planning.ga",
-    "SolveOptions": "planning.options", "solve": "planning.strategies", "Planner": "planning.ipopt",
+    "SolveOptions": "planning.options", "solve": "planning.solving", "Planner": "planning.planner",
     "Solution": "records", "Status": "records", "Metrics": "records", "Verification": "records",
     "Sensitivity": "records", "sensitivity": "studies.sensitivities", "sweep": "studies.runner",
     "build_nlp": "transcription.build", "save_solution": "reports.solution_files",
@@ -29,8 +28,6 @@ _LAZY = {
 
 __all__ = ["CapamanError", "ProblemError", "SolverError", "UnreachablePoseError", *_LAZY]
 __version__ = "0.1.0"
-
-_compat.install()
 
 
 def __getattr__(name: str) -> Any:

@@ -153,7 +153,7 @@ def cmd_compile(args: argparse.Namespace) -> int:
 
 def cmd_inspect(args: argparse.Namespace) -> int:
     """``inspect``: poses and the initial trajectory of a problem."""
-    from .apps.overview import overview
+    from .apps.inspect import overview
     from .problem import installed_problems
     print(overview(_load(args.problem)))
     print("\ninstalled problems (--problem NAME): " + ", ".join(installed_problems()))
@@ -165,7 +165,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
     from .exceptions import ProblemError
     from .planning.ga import GASettings
     from .planning.options import SolveOptions
-    from .planning.strategies import solve
+    from .planning.solving import solve
     from .reports.solution_files import ends_line, energy_words, save_solution, solver_line, stage_table, summary_table
 
     t0 = time.perf_counter()

@@ -13,7 +13,7 @@ from capaman_nlp.exceptions import ProblemError
 from capaman_nlp.model.actuators import energy_split, friction_sign, motor_quantities, supply_power
 from capaman_nlp.model.dynamics import actuator_torques, potential_energy
 from capaman_nlp.model.sampling import energy, sample
-from capaman_nlp.planning.ipopt import Planner
+from capaman_nlp.planning.planner import Planner
 from capaman_nlp.problem import load_problem
 
 MOTOR = {"gear_ratio": 66, "torque_constant": 0.0234, "resistance": 2.18, "rotor_inertia": 1.05e-6,

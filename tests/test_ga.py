@@ -153,11 +153,11 @@ def test_ga_plan_falls_back_to_a_verified_individual():
     """If the best individual fails the fine-grid check, the best verified one is reported."""
     from types import SimpleNamespace
 
-    from capaman_nlp.planning.strategies import _verified_ga_plan
+    from capaman_nlp.planning.solving import _verified_ga_plan
     from capaman_nlp.records import GAInfo
 
     class FakePlanner:
-        def solution(self, problem, cp, Tt, status, solver_info):
+        def as_solution(self, problem, cp, Tt, status, solver_info):
             return SimpleNamespace(ok=cp[0] >= 2, cp=cp, solver=solver_info, status=status)
 
     class FakeAdapter:

@@ -6,8 +6,8 @@ from __future__ import annotations
 import pytest
 
 from capaman_nlp import load_problem, load_solution, save_solution, solve
-from capaman_nlp.apps.overview import overview
-from capaman_nlp.planning.guards import holding_violations
+from capaman_nlp.apps.inspect import overview
+from capaman_nlp.planning.prechecks import holding_violations
 from capaman_nlp.records import IpoptInfo, Status
 
 HELD = {"limits.torque": [[-1e12, 1e12], [-0.6, 0.6], [-1e12, 1e12]]}   # leg 2 holds the start at 0.675 N m

@@ -1,5 +1,6 @@
 """The package's architecture, checked: imports go down the layers, never up, no cycles;
-modules and functions stay small enough to read, or say why not.
+functions stay short enough to follow in one sitting, or say why not. Module size follows
+the concept a module holds, not a number.
 """
 from __future__ import annotations
 
@@ -13,9 +14,9 @@ PKG = Path(__file__).resolve().parents[1] / "capaman_nlp"
 #: Layer of each top-level module or subpackage (lower imports nothing higher).
 LAYERS = {"exceptions": 0, "units": 0, "model": 1, "problem": 2, "records": 3, "reports": 4,
           "transcription": 5, "planning": 6, "studies": 7, "apps": 8, "sim": 8}
-#: The entry points and the deprecation shims sit above everything.
-EXEMPT = {"cli", "cli_args", "__main__", "__init__", "_compat"}
-MAX_MODULE_LINES = 320
+#: The entry points sit above everything.
+EXEMPT = {"cli", "cli_args", "__main__", "__init__"}
+#: A function a reader follows in one sitting: about a screen.
 MAX_FUNCTION_LINES = 60
 
 
@@ -106,17 +107,13 @@ def test_the_checker_sees_a_violation():
     """The parser resolves relative and deferred imports (so the tests above can fail)."""
     assert "capaman_nlp.model.kinematics" in GRAPH["capaman_nlp.problem.poses"]
     assert "capaman_nlp.reports.figures" in GRAPH["capaman_nlp.reports.solution_files"]   # deferred
-    assert layer("capaman_nlp.planning.ipopt") > layer("capaman_nlp.records")
+    assert layer("capaman_nlp.planning.planner") > layer("capaman_nlp.records")
 
 
 @pytest.mark.parametrize("name", sorted(MODULES))
-def test_modules_and_functions_are_small(name):
-    """A long module or function says why in its docstring ("Long because ...")."""
-    path = MODULES[name]
-    tree = ast.parse(path.read_text())
-    doc = ast.get_docstring(tree) or ""
-    lines = len(path.read_text().splitlines())
-    assert lines <= MAX_MODULE_LINES or "Long because" in doc, f"{name}: {lines} lines"
+def test_functions_are_short(name):
+    """A long function says why in its docstring ("Long because ...")."""
+    tree = ast.parse(MODULES[name].read_text())
     for node in ast.walk(tree):
         if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
             length = node.end_lineno - node.lineno + 1

@@ -125,7 +125,7 @@ def test_unreachable_pose_is_rejected():
 
 def test_pose_outside_the_stroke_loads_but_is_flagged():
     """The pose exists, so the file is valid; inspect warns and no plan can be feasible."""
-    from capaman_nlp.apps.overview import overview
+    from capaman_nlp.apps.inspect import overview
     from capaman_nlp.problem import pose_check
 
     d = base_dict()

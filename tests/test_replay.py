@@ -139,7 +139,7 @@ def test_torques_match_mujoco_inverse_dynamics(machine, request):
 
 def test_multi_segment_task_replays(tmp_path):
     """A cycle with a fly-through waypoint and a stop with dwell, replayed open loop end to end."""
-    from capaman_nlp.planning.ipopt import Planner
+    from capaman_nlp.planning.planner import Planner
     task = load_problem("pick_and_place")
     sol = Planner(task, "complete").solve(task)
     assert sol.ok

@@ -185,7 +185,7 @@ def test_ga_without_feasible_individual_is_honest(proto):
 
 
 def test_signed_energy_warns_and_is_trajectory_independent(proto):
-    from capaman_nlp.planning.ipopt import SignedEnergyWarning
+    from capaman_nlp.planning.planner import SignedEnergyWarning
     signed = proto.replace({"objective.energy": "signed", "objective.weights": [1.0, 0.0, 0.0]})
     pl = Planner(signed, "simplified")
     with pytest.warns(SignedEnergyWarning):

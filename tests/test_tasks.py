@@ -11,8 +11,8 @@ import pytest
 from capaman_nlp.cli import main
 from capaman_nlp.exceptions import ProblemError
 from capaman_nlp.model.kinematics import platform_pose
-from capaman_nlp.planning.ipopt import Planner
-from capaman_nlp.planning.strategies import solve
+from capaman_nlp.planning.planner import Planner
+from capaman_nlp.planning.solving import solve
 from capaman_nlp.problem import load_problem
 from capaman_nlp.reports.loading import load_solution
 from capaman_nlp.reports.solution_files import save_solution

@@ -20,7 +20,7 @@ import numpy as np
 
 from ..model.dynamics import potential_energy
 from ..model.sampling import fine_grid, sample
-from ..planning.strategies import solve
+from ..planning.solving import solve
 from ..problem import load_problem
 from ..records import Solution
 from ..reports.output import atomic_dir, dump_json
@@ -28,7 +28,7 @@ from ..reports.safety import MARKERS
 from ..reports.solution_files import performance_index, solution_dict, summary_markdown
 from ..reports.style import DPI, use_style
 from ..studies.study import with_reference
-from .overview import average_abs_torque
+from .inspect import average_abs_torque
 
 CASES = (("capaman_prototype", "simplified"), ("capaman_prototype", "complete"),
          ("robust_hypothetical", "simplified"), ("robust_hypothetical", "complete"))

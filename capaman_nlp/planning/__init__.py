@@ -2,9 +2,9 @@
 strategies behind ``solve``.
 """
 from .ga import GASettings, GeneticAlgorithm
-from .ipopt import Planner
 from .options import SolveOptions
-from .strategies import solve, solve_with_planner
+from .planner import Planner
+from .solving import solve, solve_with_planner
 from .verify import verify
 
 __all__ = ["GASettings", "GeneticAlgorithm", "Planner", "SolveOptions", "solve", "solve_with_planner",

@@ -42,8 +42,8 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import OutputError, ProblemError, SolverError
-from ..planning.ipopt import Planner
-from ..planning.strategies import solve_with_planner
+from ..planning.planner import Planner
+from ..planning.solving import solve_with_planner
 from ..problem import problem_from_dict
 from ..records import IpoptInfo, Solution, Status
 from ..reports.figures import PlotWorker

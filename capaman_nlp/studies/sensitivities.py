@@ -24,8 +24,8 @@ import numpy as np
 
 from ..exceptions import ProblemError
 from ..planning.active import ACTIVE_TOL
-from ..planning.ipopt import Planner
-from ..planning.strategies import solve_with_planner
+from ..planning.planner import Planner
+from ..planning.solving import solve_with_planner
 from ..problem import Problem
 from ..records import Sensitivity, Solution
 from ..transcription import bounds, parameter_values

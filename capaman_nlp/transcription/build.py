@@ -22,7 +22,7 @@ from .layout import Layout
 from .motors import leg_weighted, motor_terms
 from .nlp import NLP
 from .nodes import node_map
-from .numbers import MOTOR_GROUPS, bounds, parameter_layout, parameter_values
+from .parameters import MOTOR_GROUPS, bounds, parameter_layout, parameter_values
 from .scaling import per_leg, scales
 from .segments import SegmentLayout, assemble, derived_points
 

@@ -20,7 +20,7 @@ import casadi as ca
 import numpy as np
 
 from ..model.actuators import motor_quantities
-from .numbers import MOTOR_GROUPS
+from .parameters import MOTOR_GROUPS
 from .scaling import per_leg
 
 

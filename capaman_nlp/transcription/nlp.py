@@ -49,7 +49,7 @@ from ..model.bspline import ClampedBSpline
 from ..problem import Problem
 from ..records import Metrics
 from .layout import Layout
-from .numbers import bounds, check_compatible, parameter_values
+from .parameters import bounds, check_compatible, parameter_values
 from .segments import SegmentLayout
 
 #: A plan: full control points (3, n) and Tt [s] of a single move, or (S, 3, n) and the
@@ -153,7 +153,7 @@ class NLP:
     def tight(self, x: np.ndarray, p: np.ndarray | None = None) -> np.ndarray:
         """``x`` with its lifted variables at their exact values: J = max |jerk| / J0, the
         power split exact. A solve may leave them elsewhere where they cost nothing (the
-        pins of :mod:`.lifts`: J = 0 at K3 = 0, pm = 0 at eta = 1); derivatives in the
+        pins of :mod:`.lift_pins`: J = 0 at K3 = 0, pm = 0 at eta = 1); derivatives in the
         parameters (K3, eta) need their values of the plan.
         """
         return self.pack_z(np.array(self.funcs["z_of_x"](x)).ravel(), p)

@@ -19,7 +19,7 @@ import casadi as ca
 import numpy as np
 
 from ..problem import Problem
-from .numbers import MOTOR_GROUPS
+from .parameters import MOTOR_GROUPS
 
 #: The groups scaled per leg by their limits, and the problem's limits of each.
 KINEMATIC = {"velocity": "velocity", "acceleration": "acceleration", "jerk_limit": "jerk"}

@@ -9,8 +9,8 @@ import numpy as np
 from ..model.dynamics import MODELS
 from ..model.kinematics import platform_pose
 from ..model.sampling import fine_grid, sample_path
-from ..planning.guards import holding_violations
-from ..planning.ipopt import check_reference
+from ..planning.planner import check_reference
+from ..planning.prechecks import holding_violations
 from ..planning.verify import plan_path
 from ..problem import Problem
 from ..transcription import build_nlp

@@ -10,12 +10,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-import capaman_nlp.planning.ipopt as ipopt_module
-from capaman_nlp.planning.ipopt import Planner
+import capaman_nlp.planning.planner as ipopt_module
+from capaman_nlp.planning.planner import Planner
 from capaman_nlp.problem import load_problem
-from capaman_nlp.transcription.lifts import Pins
+from capaman_nlp.transcription.lift_pins import LiftPins
 
-NONE = Pins(jerk=False, split=(False, False, False))
+NONE = LiftPins(jerk=False, split=(False, False, False))
 
 
 @pytest.fixture(scope="module")
@@ -28,16 +28,16 @@ def _ideal_regeneration(motors):
 
 
 def test_what_is_pinned(proto, motors):
-    assert Pins.of(proto) == NONE                                     # paper weights, absolute work
-    assert Pins.of(proto.replace({"objective.weights": [0.6, 0.4, 0.0]})).jerk
-    assert not Pins.of(proto.replace({"objective.weights": [0.6, 0.4, 0.0]}), jerk_bounded=True).jerk
-    assert Pins.of(proto.replace({"objective.weights": [0.0, 0.5, 0.5]})).split == (True, True, True)
-    assert Pins.of(proto.replace({"objective.energy": "signed"})).split == (True, True, True)   # c- = -c+
-    assert Pins.of(proto.replace({"objective.energy": "positive"})) == NONE     # c+ + c- = 1: pp + pm costs
-    assert Pins.of(_ideal_regeneration(motors)).split == (True, True, True)
+    assert LiftPins.of(proto) == NONE                                     # paper weights, absolute work
+    assert LiftPins.of(proto.replace({"objective.weights": [0.6, 0.4, 0.0]})).jerk
+    assert not LiftPins.of(proto.replace({"objective.weights": [0.6, 0.4, 0.0]}), jerk_bounded=True).jerk
+    assert LiftPins.of(proto.replace({"objective.weights": [0.0, 0.5, 0.5]})).split == (True, True, True)
+    assert LiftPins.of(proto.replace({"objective.energy": "signed"})).split == (True, True, True)   # c- = -c+
+    assert LiftPins.of(proto.replace({"objective.energy": "positive"})) == NONE     # c+ + c- = 1: pp + pm costs
+    assert LiftPins.of(_ideal_regeneration(motors)).split == (True, True, True)
     per_leg = motors.replace({"objective.energy": "electrical", "actuators.regeneration": [1.0, 0.6, 1.0]})
-    assert Pins.of(per_leg).split == (True, False, True)
-    assert Pins.of(motors.replace({"objective.energy": "electrical", "actuators.regeneration": 0.6})) == NONE
+    assert LiftPins.of(per_leg).split == (True, False, True)
+    assert LiftPins.of(motors.replace({"objective.energy": "electrical", "actuators.regeneration": 0.6})) == NONE
 
 
 def test_settle_keeps_the_power_and_lifts_j(proto):
@@ -46,7 +46,7 @@ def test_settle_keeps_the_power_and_lifts_j(proto):
     x = nlp.pack(proto.initial_control_points_rad, proto.trajectory.initial_time, margin=0.01)
     power = x[b.slice("pp")] - x[b.slice("pm")]
     jerk = float(x[b.slice("J")][0])
-    pinned = Pins(jerk=True, split=(True, False, True))
+    pinned = LiftPins(jerk=True, split=(True, False, True))
     lam = np.ones(b.size)
     pinned.settle(b, x, jerk, lam)
     assert x[b.slice("pp")] - x[b.slice("pm")] == pytest.approx(power, abs=1e-15)
@@ -62,7 +62,7 @@ def test_settle_keeps_the_power_and_lifts_j(proto):
 
 def _solve_unpinned(monkeypatch, problem, model, **kw):
     with monkeypatch.context() as m:
-        m.setattr(ipopt_module.Pins, "of", classmethod(lambda cls, *a, **k: NONE))
+        m.setattr(ipopt_module.LiftPins, "of", classmethod(lambda cls, *a, **k: NONE))
         return Planner(problem, model, **kw).solve(problem)
 
 

@@ -1,6 +1,6 @@
-"""Checks around a solve: the references that normalise f must exist before it, an
-infeasible end pose can be proven without it, and node bounds are tightened after it
-where the fine grid found a limit left between constraint points.
+"""Checks before a solve: the references that normalise f must exist, and a problem
+whose rest poses leave the stroke range or cannot be held within the limits is proven
+infeasible without one.
 """
 from __future__ import annotations
 
@@ -13,18 +13,9 @@ from ..model.actuators import motor_quantities
 from ..model.dynamics import actuator_torques
 from ..model.kinematics import platform_pose
 from ..problem import Problem
-from ..records import Verification
-from ..transcription import NLP
-from .verify import UNIT_SUFFIX, limit_excess
+from .verify import limit_excess
 
-__all__ = ["TIGHTENED", "SignedEnergyWarning", "check_reference", "ends_infeasible", "holding_violations",
-           "tighten"]
-
-#: The checks that tightening node bounds can fix: constraint group -> its key in
-#: ``Verification.worst`` (per-leg excess, SI units).
-TIGHTENED = {"torque": "torque_Nm", "stroke": "stroke_m", "velocity": "velocity_rad_s",
-             "acceleration": "acceleration_rad_s2", **{k: f"{k}_{u}" for k, u in UNIT_SUFFIX.items()}}
-
+__all__ = ["SignedEnergyWarning", "check_reference", "ends_infeasible", "holding_violations"]
 
 def ends_infeasible(problem: Problem) -> bool:
     """A proof of infeasibility: a pose every plan passes (the start, the end, each
@@ -91,23 +82,3 @@ def check_reference(problem: Problem, reference: tuple[float, float]) -> None:
 
 class SignedEnergyWarning(UserWarning):
     """The signed actuator work is trajectory-independent for rest-to-rest motions."""
-
-
-def tighten(nlp: NLP, ver: Verification, lbg: np.ndarray, ubg: np.ndarray) -> None:
-    """Shrink the node bounds of the legs whose torque, stroke, rate, acceleration or motor
-    quantity left its limit between nodes, by 1.5 times the excess plus 1e-6 of that leg's
-    own scale (:mod:`~capaman_nlp.transcription.scaling`).
-    """
-    g = nlp.groups
-    for group, key in TIGHTENED.items():
-        if group not in g.entries:                    # motor groups exist only with actuators
-            continue
-        excess = np.asarray(ver.worst[key]) / nlp.scales[group]
-        sl = g.slice(group)
-        N = g.entries[group][1][1]
-        for i in range(3):
-            if excess[i] > 0:
-                d = 1.5 * excess[i] + 1e-6
-                rows = slice(sl.start + i * N, sl.start + (i + 1) * N)
-                lbg[rows] = np.where(np.isfinite(lbg[rows]), lbg[rows] + d, lbg[rows])
-                ubg[rows] = np.where(np.isfinite(ubg[rows]), ubg[rows] - d, ubg[rows])

@@ -30,18 +30,18 @@ import numpy as np
 
 from ..problem import Problem
 from .layout import Layout
-from .numbers import energy_coefficients
+from .parameters import energy_coefficients
 
 
 @dataclass(frozen=True)
-class Pins:
+class LiftPins:
     """Which lifted variables ``problem`` leaves free: J, and the split of each leg (3,)."""
 
     jerk: bool
     split: tuple[bool, bool, bool]
 
     @classmethod
-    def of(cls, problem: Problem, jerk_bounded: bool = False) -> Pins:
+    def of(cls, problem: Problem, jerk_bounded: bool = False) -> LiftPins:
         """The pins of ``problem``; ``jerk_bounded``: an epsilon bound holds J (keep it)."""
         K = problem.objective.weights
         c = energy_coefficients(problem)

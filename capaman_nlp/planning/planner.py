@@ -29,9 +29,10 @@ from ..exceptions import SolverError
 from ..problem import Problem
 from ..records import ActiveConstraint, IpoptInfo, IpoptPass, KKTPoint, Solution, SolverInfo, Status, Verification
 from ..transcription import NLP, build_nlp, parameter_values
-from ..transcription.lifts import Pins
+from ..transcription.lift_pins import LiftPins
 from .active import active_constraints
-from .guards import TIGHTENED, SignedEnergyWarning, check_reference, ends_infeasible, tighten
+from .prechecks import SignedEnergyWarning, check_reference, ends_infeasible
+from .tightening import TIGHTENED, tighten
 
 __all__ = ["Planner", "IpoptRun", "SUCCESS", "INFEASIBLE", "SignedEnergyWarning", "check_reference",
            "ends_infeasible", "finite_rows"]
@@ -168,7 +169,7 @@ class Planner:
                          fallback_from=fallback, nodes_per_span=len(nlp.nodes) // nlp.spline.spans,
                          objective_nlp=float(r["f"]), compiled=nlp.compiled,
                          timings={"build": self.build_time, **self.clock})
-        sol = self.solution(problem, run.control_points, run.travel_time, run.status, info, run.verification,
+        sol = self.as_solution(problem, run.control_points, run.travel_time, run.status, info, run.verification,
                             active_constraints(nlp, r, run.x, run.bounds, jerk_max, problem.dwells))
         sol.kkt = KKTPoint(x=run.x, p=run.p, lam_x=np.array(r["lam_x"]).ravel(),
                            lam_g=np.array(r["lam_g"]).ravel(), f=float(r["f"]), hessian=nlp.hessian)
@@ -184,7 +185,7 @@ class Planner:
         check_reference(problem, nlp.reference(p))
         if jerk_max is not None:
             ubx[nlp.blocks.slice("J")] = jerk_max / nlp.reference(p)[1]
-        pins = Pins.of(problem, jerk_bounded=jerk_max is not None)
+        pins = LiftPins.of(problem, jerk_bounded=jerk_max is not None)
         pins.apply(nlp.blocks, nlp.groups, lbx, ubx, lbg, ubg)
         cp0, T0 = nlp.initial_plan(problem) if guess is None else (np.asarray(guess[0], dtype=float), guess[1])
         x0 = nlp.pack(cp0, T0, p, margin=START_MARGIN)
@@ -258,7 +259,7 @@ class Planner:
             r["lam_g"], r["g"] = lam_g, np.array(gfun(r["x"], p)).ravel()
         return r, solver.stats()
 
-    def solution(self, problem: Problem, control_points: np.ndarray, travel_time: Any,
+    def as_solution(self, problem: Problem, control_points: np.ndarray, travel_time: Any,
                  status: Status, solver_info: SolverInfo, verification: Verification | None = None,
                  active: list[ActiveConstraint] | None = None) -> Solution:
         """A :class:`~capaman_nlp.records.Solution` for any trajectory of this NLP's
