@@ -84,6 +84,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         raise ProblemError("--workers", args.workers, "must be >= 1")
     out = Path(args.out) if args.out else Path("results") / study["name"]
     _check_out(out, "sweep")
+    args.kept_on_signal = (f"the points finished so far are kept in {out.parent / (out.name + '.partial')}/ "
+                           "(the same command resumes there); nothing else was written")
 
     bar = Bar(len(study["points"]), f"sweep {study['name']}", "point", wanted(args.quiet, args.progress))
     t0 = time.perf_counter()
@@ -245,7 +247,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise
         word, code = ("interrupted", EXIT_INTERRUPTED) if isinstance(cause, KeyboardInterrupt) else \
             ("terminated", EXIT_TERMINATED)
-        print(f"{word}: nothing was written", file=sys.stderr)
+        print(f"{word}: {getattr(args, 'kept_on_signal', 'nothing was written')}", file=sys.stderr)
         return code
     finally:
         signal.signal(signal.SIGTERM, previous)

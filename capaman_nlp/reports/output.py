@@ -114,3 +114,35 @@ def atomic_dir(target: str | Path, marker: str = MARKERS["solve"], *,
         raise
     if old is not None:
         shutil.rmtree(old, ignore_errors=True)
+
+
+@contextmanager
+def output_lock(target: Path, key: str = "--out") -> Iterator[None]:
+    """Hold ``target``'s lock (``.NAME.lock`` beside it, an advisory ``flock``) while a long
+    writer (a sweep) works: a second writer of the same folder is refused at once, naming
+    the process that holds it, instead of finding its journal removed under it. The kernel
+    releases the lock when the holder dies, so a stale lock file never blocks anyone.
+
+    Raises:
+        OutputError: naming ``key`` and the folder, when another process holds the lock.
+    """
+    import fcntl
+
+    target.parent.mkdir(parents=True, exist_ok=True)
+    path = target.parent / f".{target.name}.lock"
+    fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            holder = os.pread(fd, 32, 0).decode(errors="replace").strip() or "?"
+            raise OutputError(key, str(target), f"is being written by another run (process {holder}); "
+                              "wait for it to finish or choose another folder") from None
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+        try:
+            yield
+        finally:
+            os.unlink(path)                    # still ours: we hold the lock
+    finally:
+        os.close(fd)

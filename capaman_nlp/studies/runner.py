@@ -35,6 +35,7 @@ import signal
 import sys
 import threading
 import time
+import warnings
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
@@ -47,6 +48,7 @@ from ..planning.solving import solve_with_planner
 from ..problem import problem_from_dict
 from ..records import IpoptInfo, Solution, Status
 from ..reports.figures import PlotWorker
+from ..reports.output import output_lock
 from ..reports.safety import MARKERS, check_target
 from ..reports.study_files import StudyRow, write_study
 from .study import load_study, point_problem, resolve_study
@@ -77,6 +79,34 @@ def _motor_columns(sol: Solution) -> dict[str, float]:
             "I_peak": peaks.get("current_A", float("nan"))}
 
 
+class JournalWarning(UserWarning):
+    """A journaled point could not be read back and is solved again."""
+
+
+#: What every journal row holds, and what a row that solved holds besides.
+ROW_KEYS = ("index", "point", "status", "ok", *METRICS, "iterations", "active", "wall_s", "start")
+OK_KEYS = ("control_points_rad", "travel_time")
+
+
+def journaled(path: Path, index: int, point: dict[str, Any]) -> dict[str, Any] | None:
+    """The journal row of point ``index`` at ``path``, or None (with a
+    :class:`JournalWarning`) when it is unreadable or not that point's: truncated JSON, a
+    missing field, another point's values. The caller then solves the point again.
+    """
+    row = _read_json(path)
+    if _is_row_of(row, index, point):
+        return row
+    warnings.warn(f"the journal of point {index} ({path}) is damaged or not this point's: solving it again",
+                  JournalWarning, stacklevel=2)
+    return None
+
+
+def _is_row_of(row: dict[str, Any], index: int, point: dict[str, Any]) -> bool:
+    keys = ROW_KEYS + (OK_KEYS if row.get("ok") else ())
+    return (bool(row) and all(k in row for k in keys) and row["index"] == index
+            and row["point"] == json.loads(json.dumps(point)))
+
+
 def _read_json(path: Path) -> dict[str, Any]:
     """A journal or study record; an unreadable one counts as another study's."""
     try:
@@ -103,9 +133,8 @@ def run_block(study: dict[str, Any], indices: list[int], work: str,
     rows, prev = [], guess
     for i in indices:
         path = folder / f"{i:05d}.json"
-        if path.exists():
-            row = json.loads(path.read_text())
-        else:
+        row = journaled(path, i, study["points"][i]) if path.exists() else None
+        if row is None:
             t = time.perf_counter()
             try:
                 problem, jerk = point_problem(base, study, study["points"][i])
@@ -178,10 +207,18 @@ def sweep(study: str | Path | dict[str, Any], *, workers: int = 1, out: str | Pa
         s = study if "hash" in study else resolve_study(study)    # resolved already, or data
     # absolute: Dask workers may run in another directory
     out = check_target(Path(out) if out else Path("results") / s["name"], MARKERS["sweep"])
+    with output_lock(out):
+        return _sweep_into(s, out, workers, dask, progress, worker_timeout, plots)
+
+
+def _sweep_into(s: dict[str, Any], out: Path, workers: int, dask: Any, progress: Callable[[int, int], None] | None,
+                worker_timeout: float, plots: bool) -> list[StudyRow]:
+    """:func:`sweep` of the resolved study ``s`` into ``out``, whose lock this process holds."""
     work = _journal(s, out)
     n, b = len(s["points"]), s["block"]
     blocks = [list(range(k, min(k + b, n))) for k in range(0, n, b)]
-    reused = sum((work / "points" / f"{i:05d}.json").exists() for i in range(n))   # journaled by an earlier run
+    reused = sum(_is_row_of(_read_json(work / "points" / f"{i:05d}.json"), i, s["points"][i])
+                 for i in range(n))                                  # journaled by an earlier run
     guess = _base_guess(s) if reused < n else None
     t0 = time.perf_counter()
     # the figures' process imports matplotlib while the points solve (not beside a Dask client's threads)

@@ -123,15 +123,39 @@ def resolve_study(data: dict[str, Any]) -> dict[str, Any]:
     if s["reference"] == "base":          # every point is normalised by the base problem's E0, J0
         base = with_reference(base, s["model"])
         s["problem"] = base.to_dict()
-    for i, point in enumerate(s["points"]):     # every value checked before any solve
-        try:
-            point_problem(base, s, point)
-        except ProblemError as exc:
-            raise ProblemError(exc.key, exc.value, f"{exc.reason} (study point {i})") from None
+    _check_values(base, s, axes)
     s["hash"] = hashlib.sha256(json.dumps({k: s[k] for k in ("problem", "model", "mode", "start", "points",
                                                                 "reference")},
                                           sort_keys=True).encode()).hexdigest()[:16]
     return s
+
+
+def _check_values(base: Problem, s: dict[str, Any], axes: dict[str, list[Any]]) -> None:
+    """Check every swept value before any solve, each once: a value is set alone on the
+    base problem (a 100 x 100 grid builds 200 problems, not 10 000). A value refused alone
+    may still be valid beside the other keys of its points (``limits.time.0`` raised with
+    ``limits.time.1``): only then are those points checked whole, and the first that fails
+    is the error. A combination of values each valid alone that is invalid together is an
+    ``invalid`` row of the table, found when its point is solved.
+
+    Raises:
+        ProblemError: naming the key, the value and the study point.
+    """
+    refused = set()
+    for key, values in axes.items():
+        for v in {json.dumps(v, sort_keys=True): v for v in values}.values():
+            try:
+                point_problem(base, s, {key: v})
+            except ProblemError:
+                refused.add((key, json.dumps(v, sort_keys=True)))
+    if not refused:
+        return
+    for i, point in enumerate(s["points"]):
+        if any((k, json.dumps(v, sort_keys=True)) in refused for k, v in point.items()):
+            try:
+                point_problem(base, s, point)
+            except ProblemError as exc:
+                raise ProblemError(exc.key, exc.value, f"{exc.reason} (study point {i})") from None
 
 
 def _axes(s: dict[str, Any]) -> dict[str, list[Any]]:
