@@ -18,7 +18,8 @@ import time
 import numpy as np
 from common import ROOT, median_time, publish, runs_argument  # noqa: E402
 
-from capaman_nlp import actuator_torques, load_problem, solve  # noqa: E402
+from capaman_nlp import load_problem, solve  # noqa: E402
+from capaman_nlp.model import actuator_torques  # noqa: E402
 from capaman_nlp.model.bspline import ClampedBSpline  # noqa: E402
 
 V, A, J, TAU = 1.5, 25.0, 600.0, 1.0

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from conftest import reachable_angles
 
-from capaman_nlp import actuator_torques, newton_euler_torques, platform_motion
+from capaman_nlp.model import actuator_torques, newton_euler_torques, platform_motion
 from capaman_nlp.model.bspline import ClampedBSpline, evaluate
 from capaman_nlp.model.dynamics import potential_energy
 from capaman_nlp.model.sampling import energy

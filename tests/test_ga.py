@@ -11,9 +11,10 @@ import numpy as np
 import pytest
 from conftest import ROOT
 
-from capaman_nlp import GASettings, ProblemError, solution_dict, solve
+from capaman_nlp import GASettings, ProblemError, solve
 from capaman_nlp.planning.ga import GeneticAlgorithm, rank_order
 from capaman_nlp.planning.seeding import CapamanGA, distinct_starts, run_ga
+from capaman_nlp.reports.solution_files import solution_dict
 from capaman_nlp.transcription import build_nlp
 
 SMALL = GASettings(population=40, generations=25)

@@ -8,7 +8,7 @@ from conftest import random_machine, reachable_angles
 from scipy.optimize import fsolve
 from scipy.spatial.transform import Rotation
 
-from capaman_nlp import platform_motion, platform_pose
+from capaman_nlp.model import platform_motion, platform_pose
 from capaman_nlp.model.kinematics import E3, N_AXES, T_AXES, U_AXES
 
 

@@ -14,7 +14,8 @@ mujoco = pytest.importorskip("mujoco")
 
 from conftest import ROOT, random_machine, reachable_angles  # noqa: E402
 
-from capaman_nlp import actuator_torques, platform_pose, save_solution, solve  # noqa: E402
+from capaman_nlp import save_solution, solve  # noqa: E402
+from capaman_nlp.model import actuator_torques, platform_pose  # noqa: E402
 from capaman_nlp.problem import load_problem  # noqa: E402
 from capaman_nlp.sim.replay import Replay, replay  # noqa: E402
 from capaman_nlp.sim.replay_report import TOLERANCE_DEG  # noqa: E402

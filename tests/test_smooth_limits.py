@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 from conftest import PROBLEMS, base_dict
 
-from capaman_nlp import ProblemError, actuator_torques, problem_from_dict, save_solution, solve
+from capaman_nlp import ProblemError, problem_from_dict, save_solution, solve
+from capaman_nlp.model import actuator_torques
 
 MIN_TIME = {"objective.weights": [0.0, 1.0, 0.0]}
 

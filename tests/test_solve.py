@@ -12,9 +12,10 @@ import numpy as np
 import pytest
 from conftest import PROBLEMS, ROOT
 
-from capaman_nlp import Planner, save_solution, solution_dict, solve
+from capaman_nlp import Planner, save_solution, solve
 from capaman_nlp.exceptions import OutputError
 from capaman_nlp.model.sampling import fine_grid, sample
+from capaman_nlp.reports.solution_files import solution_dict
 
 
 @pytest.fixture(scope="module")
