@@ -276,10 +276,22 @@ class Solution:
         m = self.optimal
         return Stage(stage=name, status=self.status, f=m.f, E=m.E, Tt=m.Tt, J=m.J, time_s=time_s, **more)
 
-    def sample(self, t: np.ndarray | None = None, *, rate: float = RATE) -> Samples:
-        """The plan at times ``t`` [s] (default: 0, 1/rate, ..., Tt), see :class:`Samples`."""
-        times = fine_grid(self.travel_time, rate) if t is None else np.asarray(t, dtype=float)
-        return sample_path(self.problem, self.model, self.path, times)
+    def sample(self, t: Any = None, *, rate: float = RATE, hold: bool = False) -> Samples:
+        """The plan at times ``t`` [s] (default: 0, 1/rate, ..., Tt), see :class:`Samples`.
+
+        ``t``: one time, giving the state at that time (every array without its time
+        axis: ``alpha`` (3,), ``reach`` (2,)), or a list or 1-D array of N >= 1 times, giving
+        (3, N) arrays. Times must be finite and in [0, Tt] (1e-9 max(1, Tt) s of rounding
+        allowed) unless ``hold=True``, which holds the plan's end states outside: the pose
+        at 0 before 0 and the final pose after Tt, at rest (rates, accelerations and jerks
+        zero, torques the static holding torques, power zero).
+
+        Raises:
+            ValueError: naming ``t`` for an empty, non-finite, out-of-range or 2-D ``t``,
+                or naming ``rate`` for one that is not finite and > 0 [Hz].
+        """
+        times = fine_grid(self.travel_time, rate) if t is None else t
+        return sample_path(self.problem, self.model, self.path, times, hold=hold)
 
 
 @dataclass(frozen=True)

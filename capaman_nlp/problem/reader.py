@@ -1,8 +1,9 @@
 """Reading problems: plain data or a YAML file mapped onto a validated :class:`Problem`.
 
 A problem file (see ``problems/*.yaml`` and the README's reference) is read with
-``yaml.safe_load`` and mapped onto the dataclasses of :mod:`.schema`; unknown keys are
-errors.
+:func:`.yaml_safe.read_yaml` (``yaml.safe_load`` within limits: 256 KiB, 20 000 values,
+32 aliases, 24 levels, no key twice in a mapping) and mapped onto the dataclasses of
+:mod:`.schema`; unknown keys are errors.
 """
 from __future__ import annotations
 
@@ -39,7 +40,8 @@ def load_problem(path: str | Path) -> Problem:
 
     Raises:
         ProblemError: with ``key="<file>"`` for a missing, empty, oversized, non-regular
-            or non-YAML file or one that is not a mapping; otherwise with the offending
+            or non-YAML file or one that is not a mapping; with the dotted key (and the
+            file as the value) for a key given twice; otherwise with the offending
             dotted key and value.
     """
     p = find_problem(path)
