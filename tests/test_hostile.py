@@ -237,7 +237,7 @@ HOSTILE_FILES = {
     "deep_nesting": ("[" * 10000 + "]" * 10000 + "\n", "nests deeper"),
     "duplicate_limits": (PROTO_TEXT + "\nlimits:\n  alpha_deg: [[60, 90], [50, 120], [80, 100]]\n  time: [0.1, 0.5]\n",
                          "given twice"),
-    "huge_list": ("name: x\ngeometry: [" + ",".join(["1"] * 200000) + "]\n", "missing required key"),
+    "huge_list": ("name: x\ngeometry: [" + ",".join(["1"] * 200000) + "]\n", "input files are at most"),
     "huge_time": (PROTO_TEXT.replace("initial_time: 0.3", "initial_time: 1e308"), "trajectory.initial_time"),
     "time_1e4": (PROTO_TEXT.replace("initial_time: 0.3", "initial_time: 1e4"), "trajectory.initial_time"),
     "t0_outside_limits": (PROTO_TEXT.replace("initial_time: 0.3", "initial_time: 0.0001"), "trajectory.initial_time"),
