@@ -10,7 +10,7 @@ import sys
 import casadi as ca
 import numpy as np
 import pytest
-from conftest import ROOT
+from helpers import ROOT
 
 from capaman_nlp.transcription import build_nlp
 from capaman_nlp.transcription.compiled import compiled_node_function
@@ -120,8 +120,9 @@ def test_two_processes_warming_the_cache_at_once_both_succeed(tmp_path):
                               env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for _ in range(2)]
     outs = [p.communicate(timeout=300) for p in procs]
     assert [p.returncode for p in procs] == [0, 0], outs
-    files = list((tmp_path / "cache").iterdir())
-    assert len(files) == 2 and all(f.suffix == ".so" for f in files)
+    files = sorted(f.name for f in (tmp_path / "cache").iterdir())
+    libs = [f for f in files if f.endswith(".so")]                   # each with its record (size, SHA-256)
+    assert len(libs) == 2 and files == sorted(libs + [f"{lib}.json" for lib in libs])
 
 
 def test_a_cold_cache_runs_interpreted_and_builds_in_the_background(tmp_path):

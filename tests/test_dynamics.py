@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import reachable_angles
+from helpers import reachable_angles
 
 from capaman_nlp.model import actuator_torques, newton_euler_torques, platform_motion
 from capaman_nlp.model.bspline import ClampedBSpline, evaluate

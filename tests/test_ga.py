@@ -9,10 +9,10 @@ import sys
 import casadi as ca
 import numpy as np
 import pytest
-from conftest import ROOT
+from helpers import ROOT
 
 from capaman_nlp import GASettings, ProblemError, solve
-from capaman_nlp.planning.ga import GeneticAlgorithm, rank_order
+from capaman_nlp.planning.ga import GeneticAlgorithm, _better_than, rank_order
 from capaman_nlp.planning.seeding import CapamanGA, distinct_starts, run_ga
 from capaman_nlp.reports.solution_files import solution_dict
 from capaman_nlp.transcription import build_nlp
@@ -173,3 +173,83 @@ def test_ga_plan_falls_back_to_a_verified_individual():
     res.pop_violation = np.array([0.0, 0.0, 1.0, 1.0])        # no verified feasible one: keep the best
     sol = _verified_ga_plan(FakePlanner(), None, FakeAdapter(), res, info)
     assert not sol.ok and sol.cp[0] == 1.0
+
+
+# ----------------------------------------------------------------------------- the GA
+
+
+class RastriginBox:
+    """f(z) = 10 d + sum(z^2 - 10 cos(2 pi z)) on [-5.12, 5.12]^d, unconstrained."""
+
+    def __init__(self, d: int = 4) -> None:
+        self.lower, self.upper = np.full(d, -5.12), np.full(d, 5.12)
+
+    def evaluate(self, Z):
+        return 10 * Z.shape[1] + np.sum(Z ** 2 - 10 * np.cos(2 * np.pi * Z), axis=1), np.zeros(len(Z))
+
+
+class Pinhole:
+    """f(z) = sum z, feasible only within 1e-9 of c (violation: the distance beyond that).
+
+    Seeded with c, the GA keeps a feasible best only if elitism puts it back whenever
+    selection or the operators lose it: nothing else is ever feasible.
+    """
+
+    c = np.array([0.3, -0.2, 0.1])
+
+    def __init__(self) -> None:
+        self.lower, self.upper = np.full(3, -1.0), np.full(3, 1.0)
+
+    def evaluate(self, Z):
+        return np.sum(Z, axis=1), np.maximum(np.abs(Z - self.c).max(axis=1) - 1e-9, 0.0)
+
+
+ELITISM_RUN = {"population": 40, "generations": 30}
+
+
+def _rises(history):
+    return sum(b > a for a, b in zip(history, history[1:]))
+
+
+def test_elitism_is_the_default():
+    assert GASettings().elitism is True and GASettings(**ELITISM_RUN).elitism is True
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_best_so_far_never_rises_with_elitism(seed):
+    res = GeneticAlgorithm(GASettings(**ELITISM_RUN)).run(RastriginBox(), np.random.default_rng(seed))
+    h = res.history["best_f"]
+    assert len(h) == ELITISM_RUN["generations"] and _rises(h) == 0
+    assert res.f == h[-1] == min(h) and res.pop_f[0] == res.f
+
+
+def test_without_elitism_the_best_is_lost_on_the_same_problem():
+    """What the test above would see with elitism off (same seed): the best rises."""
+    res = GeneticAlgorithm(GASettings(**ELITISM_RUN, elitism=False)).run(RastriginBox(), np.random.default_rng(0))
+    assert _rises(res.history["best_f"]) >= 1
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_elitism_keeps_the_only_feasible_individual(seed):
+    p = Pinhole()
+    res = GeneticAlgorithm(GASettings(**ELITISM_RUN)).run(p, np.random.default_rng(seed), initial=p.c[None, :])
+    assert res.history["best_violation"] == [0.0] * ELITISM_RUN["generations"]
+    assert res.history["best_f"] == [pytest.approx(0.2, abs=1e-12)] * ELITISM_RUN["generations"]
+    assert res.feasible and np.array_equal(res.best, p.c)
+
+
+def test_without_elitism_the_only_feasible_individual_is_lost():
+    p = Pinhole()
+    res = GeneticAlgorithm(GASettings(**ELITISM_RUN, elitism=False)).run(p, np.random.default_rng(0), initial=p.c[None, :])
+    assert max(res.history["best_violation"]) > 0.0
+
+
+def test_feasibility_first_comparison():
+    """Feasible beats infeasible whatever f; feasible ones by f, infeasible ones by
+    violation; ties are not "better".
+    """
+    assert _better_than(10.0, 0.0, -10.0, 1e-12) and not _better_than(-10.0, 1e-12, 10.0, 0.0)
+    assert _better_than(1.0, 0.0, 2.0, 0.0) and not _better_than(2.0, 0.0, 1.0, 0.0)
+    assert _better_than(9.0, 0.1, 1.0, 0.2) and not _better_than(1.0, 0.2, 9.0, 0.1)
+    assert not _better_than(1.0, 0.0, 1.0, 0.0) and not _better_than(1.0, 0.3, 2.0, 0.3)
+    assert _better_than(1.0, -0.0, 5.0, np.inf) and not _better_than(5.0, np.inf, 1.0, 0.0)

@@ -4,7 +4,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 import pytest
-from conftest import random_machine, reachable_angles
+from helpers import random_machine, reachable_angles
 from scipy.optimize import fsolve
 from scipy.spatial.transform import Rotation
 

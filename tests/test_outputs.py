@@ -8,7 +8,7 @@ import sys
 
 import numpy as np
 import pytest
-from conftest import ROOT
+from helpers import ROOT
 
 from capaman_nlp import load_problem, load_solution, save_solution, solve
 from capaman_nlp.reports.export import joint_trajectory

@@ -7,7 +7,7 @@ import sys
 
 import numpy as np
 import pytest
-from conftest import PROBLEMS, ROOT, base_dict, del_key, set_key
+from helpers import PROBLEMS, ROOT, base_dict, del_key, set_key
 
 from capaman_nlp import ProblemError, UnreachablePoseError, load_problem, problem_from_dict
 

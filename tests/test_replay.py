@@ -12,7 +12,7 @@ import pytest
 
 mujoco = pytest.importorskip("mujoco")
 
-from conftest import ROOT, random_machine, reachable_angles  # noqa: E402
+from helpers import ROOT, random_machine, reachable_angles  # noqa: E402
 
 from capaman_nlp import save_solution, solve  # noqa: E402
 from capaman_nlp.model import actuator_torques, platform_pose  # noqa: E402

@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 import pytest
-from conftest import PROBLEMS
+from helpers import PROBLEMS
 
 from capaman_nlp import load_problem, sensitivity, solve
 from capaman_nlp.apps.paper import CASES

@@ -5,7 +5,7 @@ import csv
 
 import numpy as np
 import pytest
-from conftest import PROBLEMS, base_dict
+from helpers import PROBLEMS, base_dict
 
 from capaman_nlp import ProblemError, problem_from_dict, save_solution, solve
 from capaman_nlp.model import actuator_torques

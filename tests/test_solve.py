@@ -10,7 +10,7 @@ import sys
 
 import numpy as np
 import pytest
-from conftest import PROBLEMS, ROOT
+from helpers import PROBLEMS, ROOT
 
 from capaman_nlp import Planner, save_solution, solve
 from capaman_nlp.exceptions import OutputError

@@ -4,8 +4,12 @@ resume, Dask), epsilon-constraint fronts and study-file validation.
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
+import time
 
 import pytest
+from helpers import PROTO, ROOT, cli, one_line_error, write_file
 
 from capaman_nlp import ProblemError, sensitivity, sweep
 from capaman_nlp.planning import Planner
@@ -131,10 +135,7 @@ def test_bad_studies_name_the_key(proto, change, key):
 
 
 def test_cli_sweep_and_sensitivity(tmp_path):
-    import subprocess
-    import sys
 
-    from conftest import ROOT
     study = tmp_path / "s.yaml"
     study.write_text(f"problem: {ROOT / 'problems' / 'capaman_prototype.yaml'}\nmodel: simplified\n"
                      "vary:\n  limits.time.1: [0.3, 0.5]\n")
@@ -234,3 +235,38 @@ def test_a_point_that_raises_while_solving_is_a_row(proto, tmp_path, monkeypatch
     assert table[1]["f"] is None                       # strict JSON: NaN is written as null
 
 
+# ----------------------------------------------------------------------- studies
+MALFORMED_STUDIES = {
+    "vary_a_list": ("vary: [1, 2]\n", "study.vary"),
+    "vary_a_string": ("vary: payload\n", "study.vary"),
+    "bad_value_in_list": ("vary:\n  masses.payload: [0.0, abc, 1.0]\n", "masses.payload"),
+    "negative_in_list": ("vary:\n  masses.payload: [0.0, -1.0]\n", "masses.payload"),
+    "range_huge": ("vary:\n  masses.payload: {range: [0, 1, 100000000]}\n", "study.vary.masses.payload"),
+    "range_strings": ("vary:\n  masses.payload: {range: [a, b, 3]}\n", "study.vary.masses.payload"),
+    "simplex_tiny": ("vary:\n  objective.weights: {simplex: 0.0001}\n", "study.vary.objective.weights"),
+    "product_too_big": ("vary:\n  masses.payload: {range: [0, 1, 1000]}\n  masses.bar: {range: [0.1, 1, 1000]}\n",
+                        "study.vary"),
+    "block_zero": ("block: 0\nvary:\n  masses.payload: [0.0]\n", "study.block"),
+    "model_list": ("model: [complete]\nvary:\n  masses.payload: [0.0]\n", "study.model"),
+    "epsilon_not_mapping": ("mode: epsilon\nepsilon: [1, 2]\n", "study.epsilon"),
+    "epsilon_negative_jerk": ("mode: epsilon\nepsilon:\n  jerk: [-5]\n", "study.epsilon.jerk"),
+    "epsilon_in_weighted": ("epsilon:\n  jerk: [100]\nvary:\n  masses.payload: [0.0]\n", "study.epsilon"),
+    "unknown_key": ("colour: red\nvary:\n  masses.payload: [0.0]\n", "study.colour"),
+    "not_a_mapping": ("- 1\n- 2\n", "mapping"),
+    "problem_missing": ("problem: nowhere.yaml\nvary:\n  masses.payload: [0.0]\n", "<file>"),
+    "name_path": ("name: ../../x\nvary:\n  masses.payload: [0.0]\n", "study.name"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(MALFORMED_STUDIES))
+def test_malformed_studies_exit_2_before_any_solve(tmp_path, case):
+    body, word = MALFORMED_STUDIES[case]
+    head = "" if "problem:" in body or case == "not_a_mapping" else f"problem: {PROTO}\n"
+    if case != "not_a_mapping" and "model:" not in body:
+        head += "model: simplified\n"
+    path = write_file(tmp_path, "s.yaml", head + body)
+    t = time.perf_counter()
+    r = cli("sweep", path, "--out", str(tmp_path / "o"), cwd=tmp_path, timeout=60)
+    one_line_error(r, word)
+    assert time.perf_counter() - t < 20
+    assert not (tmp_path / "o").exists() and not (tmp_path / "o.partial").exists()
