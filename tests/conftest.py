@@ -4,7 +4,7 @@ helper functions are in helpers.py).
 from __future__ import annotations
 
 import pytest
-from helpers import PROBLEMS, ROOT, random_machine  # noqa: F401 (ROOT: until every test imports helpers)
+from helpers import PROBLEMS, random_machine
 
 from capaman_nlp import load_problem
 

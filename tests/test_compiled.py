@@ -4,6 +4,7 @@ is reused and rebuilt when the code changes, a fallback without a compiler, no r
 from __future__ import annotations
 
 import os
+import shutil
 import subprocess
 import sys
 
@@ -89,11 +90,25 @@ def _run(args, env, cwd=ROOT):
                           cwd=cwd, env=env, timeout=300)
 
 
-def test_the_cache_is_reused_and_rebuilt_for_other_code(tmp_path):
-    env = dict(os.environ, CAPAMAN_NLP_CACHE=str(tmp_path / "cache"))
-    first = _run(["compile", "--model", "simplified"], env)
+@pytest.fixture(scope="module")
+def built_cache(tmp_path_factory):
+    """A cache with the simplified model's two libraries, built once for the module (the
+    tests below copy it instead of compiling into fresh caches).
+    """
+    cache = tmp_path_factory.mktemp("built") / "cache"
+    first = _run(["compile", "--model", "simplified"], dict(os.environ, CAPAMAN_NLP_CACHE=str(cache)))
+    assert first.returncode == 0 and "built" in first.stdout, first.stderr
+    return cache
+
+
+def _copy_of(built_cache, tmp_path):
+    shutil.copytree(built_cache, tmp_path / "cache")
+    return dict(os.environ, CAPAMAN_NLP_CACHE=str(tmp_path / "cache"))
+
+
+def test_the_cache_is_reused_and_rebuilt_for_other_code(built_cache, tmp_path):
+    env = _copy_of(built_cache, tmp_path)
     second = _run(["compile", "--model", "simplified"], env)
-    assert first.returncode == 0 and "built" in first.stdout
     assert second.returncode == 0 and "cached" in second.stdout
     libs = sorted((tmp_path / "cache").glob("*.so"))                 # first order; with the Hessian
     assert len(libs) == 2 and sum("-hess-" in p.name for p in libs) == 1
@@ -114,6 +129,7 @@ def test_without_a_compiler_the_interpreted_graph_is_used_with_one_notice(tmp_pa
     assert json.loads((tmp_path / "o" / "solution.json").read_text())["solver"]["compiled"] is False
 
 
+@pytest.mark.slow            # two cold builds of the complete model at once (~40 s on 2 cores)
 def test_two_processes_warming_the_cache_at_once_both_succeed(tmp_path):
     env = dict(os.environ, CAPAMAN_NLP_CACHE=str(tmp_path / "cache"))
     procs = [subprocess.Popen([sys.executable, "-m", "capaman_nlp", "compile", "--model", "complete"], cwd=ROOT,
@@ -125,6 +141,7 @@ def test_two_processes_warming_the_cache_at_once_both_succeed(tmp_path):
     assert len(libs) == 2 and files == sorted(libs + [f"{lib}.json" for lib in libs])
 
 
+@pytest.mark.slow            # the one test that builds from cold, in the background of a solve
 def test_a_cold_cache_runs_interpreted_and_builds_in_the_background(tmp_path):
     import json
     import time
@@ -150,10 +167,9 @@ def test_the_exact_hessian_planner_runs_compiled(proto):
     assert abs(sol.optimal.f - lbfgs.optimal.f) <= 1e-5 * lbfgs.optimal.f
 
 
-def test_a_warm_cache_loads_without_generating_c_again(tmp_path):
+def test_a_warm_cache_loads_without_generating_c_again(built_cache, tmp_path):
     """The index (keyed by the graph's source, CasADi and flags) finds the library: no codegen."""
-    env = dict(os.environ, CAPAMAN_NLP_CACHE=str(tmp_path / "cache"))
-    assert _run(["compile", "--model", "simplified"], env).returncode == 0
+    env = _copy_of(built_cache, tmp_path)
     load = "import capaman_nlp.transcription.compiled as c; print(c.compiled_node_function('simplified') is not None)"
     first = subprocess.run([sys.executable, "-c", load], capture_output=True, text=True, env=env, timeout=300)
     assert first.stdout.strip() == "True" and list((tmp_path / "cache").glob("*.index-*"))
