@@ -3,13 +3,10 @@ multi-modal test function where the GA seed finds the global minimum.
 """
 from __future__ import annotations
 
-import subprocess
-import sys
-
 import casadi as ca
 import numpy as np
 import pytest
-from helpers import ROOT
+from helpers import ROOT, cli
 
 from capaman_nlp import GASettings, ProblemError, solve
 from capaman_nlp.planning.ga import GeneticAlgorithm, _better_than, rank_order
@@ -145,8 +142,7 @@ def test_settings_are_validated():
 
 
 def test_cli_bad_ga_option_exit_2(tmp_path):
-    r = subprocess.run([sys.executable, "-m", "capaman_nlp", "solve", "--ga-option", "arith=two",
-                        "--out", str(tmp_path / "o")], capture_output=True, text=True, cwd=ROOT)
+    r = cli("solve", "--ga-option", "arith=two", "--out", str(tmp_path / "o"), cwd=ROOT)
     assert r.returncode == 2 and "ga.arith" in r.stderr and not (tmp_path / "o").exists()
 
 

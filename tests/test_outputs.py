@@ -3,12 +3,10 @@ from __future__ import annotations
 
 import argparse
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
-from helpers import ROOT
+from helpers import ROOT, cli
 
 from capaman_nlp import load_problem, load_solution, save_solution, solve
 from capaman_nlp.reports.export import joint_trajectory
@@ -47,8 +45,7 @@ def test_sample_at_the_csv_times_equals_the_csv(saved):
 
 def test_joint_trajectory_export_reads_back_as_the_plan(saved):
     sol, out = saved
-    r = subprocess.run([sys.executable, "-m", "capaman_nlp", "export", str(out), "--rate", "200"],
-                       capture_output=True, text=True, cwd=ROOT)
+    r = cli("export", str(out), "--rate", "200", cwd=ROOT)
     assert r.returncode == 0, r.stderr
     data = json.loads((out / "export" / "joint_trajectory.json").read_text())
     assert data["joint_names"] == ["crank_1", "crank_2", "crank_3"]
@@ -63,11 +60,10 @@ def test_joint_trajectory_export_reads_back_as_the_plan(saved):
 
 
 def test_an_installed_problem_solves_from_any_directory(tmp_path):
-    r = subprocess.run([sys.executable, "-m", "capaman_nlp", "solve", "--problem", "capaman_prototype",
-                        "--start", "initial", "--no-plots", "--quiet"], capture_output=True, text=True, cwd=tmp_path)
+    r = cli("solve", "--problem", "capaman_prototype", "--start", "initial", "--no-plots", "--quiet", cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     assert (tmp_path / "results" / "capaman_prototype-complete" / "solution.json").is_file()
-    r = subprocess.run([sys.executable, "-m", "capaman_nlp", "inspect"], capture_output=True, text=True, cwd=tmp_path)
+    r = cli("inspect", cwd=tmp_path)
     assert r.returncode == 0 and "installed problems" in r.stdout and "min_time" in r.stdout
 
 
@@ -106,8 +102,7 @@ def test_sweep_progress_advances_once_per_point(tmp_path):
     study = tmp_path / "s.yaml"
     study.write_text("name: s\nproblem: capaman_prototype\nmodel: simplified\nblock: 3\n"
                      "vary:\n  masses.payload: [0.0, 0.5, 1.0]\n")
-    r = subprocess.run([sys.executable, "-m", "capaman_nlp", "sweep", str(study), "--out", str(tmp_path / "o"),
-                        "--progress"], capture_output=True, text=True, cwd=tmp_path)
+    r = cli("sweep", str(study), "--out", str(tmp_path / "o"), "--progress", cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     lines = [ln for ln in r.stderr.splitlines() if ln.startswith("sweep s")]
     assert [ln.split("|")[-1].split()[0] for ln in lines] == ["1/3", "2/3", "3/3"]
@@ -140,6 +135,5 @@ def test_solution_json_times_every_stage(tmp_path):
 def test_quiet_prints_nothing_on_success(tmp_path):
     import os
     env = dict(os.environ, CAPAMAN_NLP_COMPILE="0")       # no cache notice either
-    r = subprocess.run([sys.executable, "-m", "capaman_nlp", "solve", "--no-plots", "--quiet", "--ga-generations", "5",
-                        "--out", str(tmp_path / "o")], capture_output=True, text=True, cwd=tmp_path, env=env)
+    r = cli("solve", "--no-plots", "--quiet", "--ga-generations", "5", "--out", str(tmp_path / "o"), cwd=tmp_path, env=env)
     assert r.returncode == 0 and r.stdout == "" and r.stderr == ""   # the GA once left a stray newline

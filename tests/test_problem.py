@@ -2,12 +2,10 @@
 from __future__ import annotations
 
 import copy
-import subprocess
-import sys
 
 import numpy as np
 import pytest
-from helpers import PROBLEMS, ROOT, base_dict, del_key, set_key
+from helpers import PROBLEMS, ROOT, base_dict, cli, del_key, set_key
 
 from capaman_nlp import ProblemError, UnreachablePoseError, load_problem, problem_from_dict
 
@@ -155,7 +153,7 @@ def test_cli_reports_one_line_and_exit_2(tmp_path):
     bad.write_text((PROBLEMS / "capaman_prototype.yaml").read_text().replace("b: 0.080", "b: -0.080"))
     out = tmp_path / "out"
     for cmd in (["inspect", "--problem", str(bad)], ["solve", "--problem", str(bad), "--out", str(out)]):
-        r = subprocess.run([sys.executable, "-m", "capaman_nlp", *cmd], capture_output=True, text=True, cwd=ROOT)
+        r = cli(*cmd, cwd=ROOT)
         assert r.returncode == 2
         assert r.stderr.strip().count("\n") == 0 and "geometry.b" in r.stderr and "-0.08" in r.stderr
         assert "Traceback" not in r.stderr

@@ -4,15 +4,13 @@ hold stays put, the complete-model plan tracks, the wrong model does not.
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 
 mujoco = pytest.importorskip("mujoco")
 
-from helpers import ROOT, random_machine, reachable_angles  # noqa: E402
+from helpers import ROOT, cli, random_machine, reachable_angles  # noqa: E402
 
 from capaman_nlp import save_solution, solve  # noqa: E402
 from capaman_nlp.model import actuator_torques, platform_pose  # noqa: E402
@@ -79,8 +77,7 @@ def test_simplified_plan_tracks_on_the_platform_only_mechanism(robust):
 
 def test_cli_replay(plan, tmp_path):
     save_solution(plan, tmp_path / "run", plots=False)
-    r = subprocess.run([sys.executable, "-m", "capaman_nlp", "replay", str(tmp_path / "run")],
-                       capture_output=True, text=True, cwd=ROOT)
+    r = cli("replay", str(tmp_path / "run"), cwd=ROOT)
     assert r.returncode == 0, r.stderr
     d = json.loads((tmp_path / "run" / "replay" / "replay.json").read_text())
     assert d["tracks"] and d["plan"]["max_alpha_error_deg"] < TOLERANCE_DEG

@@ -10,7 +10,7 @@ import sys
 
 import numpy as np
 import pytest
-from helpers import PROBLEMS, ROOT
+from helpers import PROBLEMS, ROOT, cli
 
 from capaman_nlp import Planner, save_solution, solve
 from capaman_nlp.exceptions import OutputError
@@ -135,9 +135,7 @@ def test_cli_solve_infeasible_exit_3(tmp_path):
     bad.write_text((PROBLEMS / "capaman_prototype.yaml").read_text()
                    .replace("torque: [-5.0, 5.0]", "torque: [-0.05, 0.05]"))
     out = tmp_path / "out"
-    r = subprocess.run([sys.executable, "-m", "capaman_nlp", "solve", "--problem", str(bad), "--out", str(out),
-                        "--model", "simplified", "--no-plots", "--start", "initial"],
-                       capture_output=True, text=True, cwd=ROOT)
+    r = cli("solve", "--problem", str(bad), "--out", str(out), "--model", "simplified", "--no-plots", "--start", "initial", cwd=ROOT)
     assert r.returncode == 3, r.stderr
     assert "status: infeasible" in r.stdout and "Final value, INFEASIBLE" in r.stdout
     assert "Optimal value" not in r.stdout

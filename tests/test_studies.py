@@ -4,8 +4,6 @@ resume, Dask), epsilon-constraint fronts and study-file validation.
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 import time
 
 import pytest
@@ -139,21 +137,18 @@ def test_cli_sweep_and_sensitivity(tmp_path):
     study = tmp_path / "s.yaml"
     study.write_text(f"problem: {ROOT / 'problems' / 'capaman_prototype.yaml'}\nmodel: simplified\n"
                      "vary:\n  limits.time.1: [0.3, 0.5]\n")
-    r = subprocess.run([sys.executable, "-m", "capaman_nlp", "sweep", str(study), "--out", str(tmp_path / "sw")],
-                       capture_output=True, text=True, cwd=ROOT)
+    r = cli("sweep", str(study), "--out", str(tmp_path / "sw"), cwd=ROOT)
     assert r.returncode == 0, r.stderr
     assert "2 points (2 optimal; 2 verified)" in r.stdout
     rows = json.loads((tmp_path / "sw" / "table.json").read_text())
     assert [row["limits.time.1"] for row in rows] == [0.3, 0.5]
-    r = subprocess.run([sys.executable, "-m", "capaman_nlp", "sensitivity", "--model", "simplified", "--start",
-                        "initial", "--key", "masses.platform", "--key", "limits.time.1", "--out", str(tmp_path / "se")],
-                       capture_output=True, text=True, cwd=ROOT)
+    r = cli("sensitivity", "--model", "simplified", "--start", "initial", "--key", "masses.platform",
+            "--key", "limits.time.1", "--out", str(tmp_path / "se"), cwd=ROOT)
     assert r.returncode == 0, r.stderr
     d = json.loads((tmp_path / "se" / "sensitivity.json").read_text())
     assert set(d["parameters"]) == {"masses.platform", "limits.time.1"}
     assert d["parameters"]["masses.platform"]["unit"] == "kg"
-    bad = subprocess.run([sys.executable, "-m", "capaman_nlp", "sensitivity", "--key", "masses.nothing",
-                          "--start", "initial", "--out", str(tmp_path / "bad")], capture_output=True, text=True, cwd=ROOT)
+    bad = cli("sensitivity", "--key", "masses.nothing", "--start", "initial", "--out", str(tmp_path / "bad"), cwd=ROOT)
     assert bad.returncode == 2 and "masses.nothing" in bad.stderr and not (tmp_path / "bad").exists()
 
 
