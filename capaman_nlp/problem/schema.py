@@ -139,6 +139,13 @@ class Problem:
         return float(self.dwells.sum())
 
     @property
+    def reference_time(self) -> float:
+        """T0 of eq. (15) [s]: the initial trajectory's motion (``trajectory.initial_time``)
+        plus the task's dwells, so that Tt/T0 = 1 for the initial task.
+        """
+        return float(self.trajectory.initial_time) + self.dwell_time
+
+    @property
     def initial_segment_times(self) -> np.ndarray:
         """(S,) segment times [s] of the initial task (``initial_time`` split by crank distance)."""
         return initial_segment_times(self.task_points, self.trajectory.initial_time)

@@ -13,7 +13,7 @@ from typing import Any
 from ..records import Sensitivity, Solution
 from .output import atomic_dir, dump_json
 from .safety import MARKERS
-from .solution_files import solution_dict
+from .solution_files import solution_dict, time_reference_words
 from .style import DPI, use_style
 
 
@@ -40,7 +40,7 @@ def sensitivity_markdown(sol: Solution, sens: list[Sensitivity]) -> str:
     lines += [f"- {b['reading']}" for b in bind] or ["- none: no limit binds at this optimum"]
     ref = sol.problem.objective.reference or {}
     lines += ["", f"References held fixed for every perturbation: E0 = {ref.get('energy', float('nan')):.6g} J, "
-              f"J0 = {ref.get('jerk', float('nan')):.6g} rad/s^3, T0 = {sol.problem.trajectory.initial_time:g} s "
+              f"J0 = {ref.get('jerk', float('nan')):.6g} rad/s^3, {time_reference_words(sol.problem)} "
               "(objective.reference).", "",
               "## Sensitivities", "",
               "| parameter | value | unit | df*/dtheta [1/unit] | elasticity [-] | dE*/dtheta [J/unit] "

@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..model.sampling import RATE, uniform_grid
+from ..problem import Problem
 from ..records import GAInfo, IpoptInfo, Metrics, Solution
 from ..units import QUANTITY_UNITS
 from .digest import with_digest
@@ -125,7 +126,7 @@ def summary_markdown(sol: Solution) -> str:
              f"solve {s.solve_time_s:.3f} s)", "",
              summary_table(sol), "",
              f"Energy: {energy_words(sol)}; weights K = "
-             f"{list(sol.problem.objective.weights)}; T0 = {sol.problem.trajectory.initial_time} s.", ""]
+             f"{list(sol.problem.objective.weights)}; {time_reference_words(sol.problem)}.", ""]
     if sol.stages:
         lines += ["## Stages", "", stage_table(sol), ""]
         if sol.kept == "ga":
@@ -196,13 +197,20 @@ def ends_line(sol: Solution) -> str:
             "'acceleration' makes the ends smooth).")
 
 
+def time_reference_words(problem: Problem) -> str:
+    """T0 [s] in words: the initial motion's time, plus the dwells of a task that has them."""
+    T0, dwell = problem.trajectory.initial_time, problem.dwell_time
+    return f"T0 = {T0:g} s of motion + {dwell:g} s of dwells = {problem.reference_time:g} s" if dwell \
+        else f"T0 = {T0:g} s"
+
+
 def references_line(sol: Solution) -> str:
-    """Which E0, J0, T0 normalise f."""
+    """Which E0, J0, T0 normalise f: the printed numbers reproduce the printed f."""
     ref = sol.problem.objective.reference or {}
-    T0 = sol.problem.trajectory.initial_time
     src = "objective.reference" if ref else "the initial trajectory"
-    return (f"References: E0 = {ref.get('energy', sol.initial.E):.6g} J, J0 = {ref.get('jerk', sol.initial.J):.6g} "
-            f"rad/s^3 ({src}), T0 = {T0:g} s; f = K1 E/E0 + K2 Tt/T0 + K3 J/J0.")
+    E0 = ref.get("energy", abs(sol.initial.E))          # the magnitude: a signed work may be negative
+    return (f"References: E0 = {E0:.6g} J, J0 = {ref.get('jerk', sol.initial.J):.6g} "
+            f"rad/s^3 ({src}), {time_reference_words(sol.problem)}; f = K1 E/E0 + K2 Tt/T0 + K3 J/J0.")
 
 
 def trajectory_csv(sol: Solution, path: Path, rate: float = RATE, status_line: bool = False) -> float:

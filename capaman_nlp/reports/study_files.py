@@ -17,10 +17,12 @@ from typing import Any
 
 import numpy as np
 
+from ..problem import problem_from_dict
 from ..units import QUANTITY_UNITS, key_label
 from .figures import PlotWorker, draw
 from .output import atomic_dir, dump_json
 from .safety import MARKERS
+from .solution_files import time_reference_words
 from .study_compare import plans_compared
 from .style import DPI
 
@@ -144,7 +146,7 @@ def _references(study: dict[str, Any]) -> str:
     ref = study["problem"]["objective"].get("reference") or {}
     if study.get("reference", "base") == "base" and ref:
         return (f"References: E0 = {ref['energy']:.6g} J, J0 = {ref['jerk']:.6g} rad/s^3, "
-                f"T0 = {study['problem']['trajectory']['initial_time']:g} s, the base problem's, held fixed for every "
+                f"{time_reference_words(problem_from_dict(study['problem']))}, the base problem's, held fixed for every "
                 "point (f* compares machines); Pareto flags compare points of one machine only.")
     return "References: each point's own initial trajectory (reference: per-point)."
 
