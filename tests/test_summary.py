@@ -42,3 +42,16 @@ def test_a_task_with_dwells_prints_the_dwells_in_T0():
     text = summary_markdown(sol)
     assert "T0 = 0.9 s of motion + 0.2 s of dwells = 1.1 s" in text
     assert printed(text)["T0"] == pytest.approx(1.1)
+
+
+def test_a_cycle_that_flies_through_its_start_is_described_as_it_is():
+    """The plan is periodic: it starts moving. The summary says so, lists no violation of a
+    rest that is not required, and does not advise the boundary it already has.
+    """
+    p = load_problem("pick_and_place").replace({"trajectory.rest_at_start": False})
+    sol = solve(p, "complete", start="initial")
+    text = summary_markdown(sol)
+    assert sol.verification.rest_start_rad_s > 0.01 and sol.ok
+    assert "flies through its start" in text and "cannot start from rest" in text
+    assert "'acceleration' makes the ends smooth" not in text
+    assert "| rest at start / end [rad/s] | not required" in text

@@ -141,7 +141,7 @@ def summary_markdown(sol: Solution) -> str:
               f"| crank angles [rad] | {v.alpha_rad:.3g} |", f"| slider strokes [m] | {v.stroke_m:.3g} |",
               f"| torques [N m] | {v.torque_Nm:.3g} |", f"| travel time [s] | {v.time_s:.3g} |",
               f"| start / end pose [rad] | {max(v.start_rad, v.end_rad):.3g} |",
-              f"| rest at start / end [rad/s] | {max(v.rest_start_rad_s, v.rest_end_rad_s):.3g} |",
+              rest_row(sol),
               f"| E: fine grid vs quadrature (rel. to the integral of abs power) | {v.energy_rel_diff:.3g} |",
               f"| max abs jerk on the grid / J [rad/s^3] | {v.jerk_fine_grid_rad_s3:.4g} / {v.jerk_reported_rad_s3:.4g} |",
               f"| velocity / acceleration / jerk limits [rad/s, rad/s^2, rad/s^3] | {v.velocity_rad_s:.3g} / "
@@ -183,18 +183,36 @@ def solver_line(sol: Solution) -> str:
 
 
 def ends_line(sol: Solution) -> str:
-    """The plan's end steps in one sentence (what the jerk score never counts)."""
-    st = sol.verification.end_steps
+    """The plan's ends in one sentence: the steps the jerk score never counts, or, for a
+    cycle that flies through its start, the motion it starts and ends with.
+    """
+    st, v = sol.verification.end_steps, sol.verification
     if not st:
         return "End steps: not measured."
     a, t = st.get("acceleration", [0.0, 0.0]), st.get("torque", [0.0, 0.0])
     b = sol.problem.trajectory.boundary
+    if not sol.problem.task_points[0].rest:
+        return (f"Ends: the cycle flies through its start (trajectory.rest_at_start: false), so the plan is "
+                f"periodic: at t = 0 and Tt the cranks move at up to {max(v.rest_start_rad_s, v.rest_end_rad_s):.4g} "
+                f"rad/s and accelerate at up to {max(a):.4g} rad/s^2. The first period cannot start from rest: start "
+                "it from that moving state, or set trajectory.rest_at_start: true.")
     if max(a + t) <= 1e-9:
         return (f"End steps: none (trajectory.boundary: {b}: v = a = 0 at both ends; the torques start and end "
                 "at the static holding torques).")
+    cure = ("'acceleration' makes the ends smooth" if b == "velocity"
+            else "which holds a = 0 there: this plan breaks it, see Violated")
     return (f"End steps: the acceleration jumps by {a[0]:.4g} / {a[1]:.4g} rad/s^2 and the torque by "
             f"{t[0]:.4g} / {t[1]:.4g} N m from the holding torque at start / end (trajectory.boundary: {b}; "
-            "'acceleration' makes the ends smooth).")
+            f"{cure}).")
+
+
+def rest_row(sol: Solution) -> str:
+    """The verification table's row of the rests at the ends, over the ends that rest."""
+    v, pts = sol.verification, sol.problem.task_points
+    values = [x for x, rests in ((v.rest_start_rad_s, pts[0].rest), (v.rest_end_rad_s, pts[-1].rest)) if rests]
+    if not values:
+        return "| rest at start / end [rad/s] | not required: the cycle flies through its start |"
+    return f"| rest at start / end [rad/s] | {max(values):.3g} |"
 
 
 def time_reference_words(problem: Problem) -> str:
