@@ -6,6 +6,7 @@ Thin by design: parse, call the library, print, map outcomes to exit codes
 from __future__ import annotations
 
 import argparse
+import os
 import signal
 import sys
 import time
@@ -92,7 +93,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     try:
         rows = sweep(study, workers=args.workers, out=out, dask=args.dask,
                      progress=lambda done, total: bar.update_to(done), worker_timeout=args.worker_timeout,
-                     plots=not args.no_plots)
+                     plots=not args.no_plots, fresh=args.fresh)
     finally:
         bar.close()
     wall = time.perf_counter() - t0
@@ -103,9 +104,13 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         counts = ", ".join(f"{v} {k}" for k, v in sorted(statuses.items()))
         if study["mode"] == "epsilon":
             print("mode epsilon: each point minimises E [J] (its f column is E/E0) subject to its J and Tt bounds")
+        reused = sum(r.journaled for r in rows)
         print(f"study {study['name']}: {len(rows)} points ({counts}; {sum(r['ok'] for r in rows)} verified), "
               f"{sum(r.get('pareto', False) for r in rows)} non-dominated; {wall:.1f} s "
-              f"({len(rows) / wall:.2f} points/s)")
+              f"({(len(rows) - reused) / wall:.2f} points/s solved here)")
+        if reused:
+            print(f"{reused} of {len(rows)} points were taken from the journal of an earlier run, not solved "
+                  "again (--fresh solves every point)")
         print(f"results: {out}/")
     # a point that fails is a row of the table; the sweep itself failed only if none solved
     return EXIT_OK if any(r["ok"] for r in rows) else EXIT_FAILED
@@ -276,4 +281,18 @@ def _terminate(signum: int, frame: object) -> None:
 
 def main_entry() -> None:
     """Console-script entry point."""
-    sys.exit(main())
+    sys.exit(run())
+
+
+def run(argv: Sequence[str] | None = None) -> int:
+    """:func:`main`, ending quietly when the reader of stdout goes away (``inspect | head``),
+    as other command-line tools do: no BrokenPipeError traceback.
+    """
+    try:
+        code = main(argv)
+        sys.stdout.flush()
+    except BrokenPipeError:
+        # Python flushes stdout again at exit; point it at devnull so that flush cannot fail
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 1
+    return code

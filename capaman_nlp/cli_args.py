@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import argparse
 
+from . import __version__
+
 DEFAULT_PROBLEM = "capaman_prototype"     # an installed problem: works from any directory
 PROBLEM_HELP = "problem YAML file, or the name of an installed problem (default: %(default)s)"
 MODELS = ("simplified", "complete")
@@ -13,6 +15,7 @@ def build_parser() -> argparse.ArgumentParser:
     """The parser of ``python -m capaman_nlp``."""
     ap = argparse.ArgumentParser(prog="python -m capaman_nlp",
                                  description="Optimal trajectory planning for the CaPaMan parallel manipulator.")
+    ap.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = ap.add_subparsers(dest="command", required=True)
     ins = sub.add_parser("inspect", help="start/end poses and the initial trajectory's E, J and torques")
     ins.add_argument("--problem", default=DEFAULT_PROBLEM, help=PROBLEM_HELP)
@@ -74,6 +77,8 @@ def _study_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> 
     sw.add_argument("--worker-timeout", type=float, default=60.0,
                     help="Dask: give up (exit 3) after this many seconds with no worker (default: %(default)s)")
     sw.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
+    sw.add_argument("--fresh", action="store_true",
+                    help="solve every point again: ignore the journal and the points of an earlier run")
     _quiet(sw, progress=True)
     se = sub.add_parser("sensitivity", help="binding limits and df*/dp of the optimum")
     _problem_model_out(se, "results/<problem>-<model>-sensitivity/")

@@ -73,8 +73,11 @@ def table_rows(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
 class StudyRow(dict[str, Any]):
     """A point of a sweep: the journal record (``point``, ``status``, ``ok``, ``f``, ``E``
     [J], ``Tt`` [s], ``J`` [rad/s^3], ``active``, ``pareto``, ``control_points_rad``, ...);
-    :meth:`to_row` gives the same flat columns as ``table.csv``.
+    :meth:`to_row` gives the same flat columns as ``table.csv``. ``journaled``: taken from
+    the journal of an earlier run rather than solved by this one.
     """
+
+    journaled: bool = False
 
     def to_row(self) -> dict[str, Any]:
         """The ``table.csv`` row of this point (swept keys as dotted-key columns)."""

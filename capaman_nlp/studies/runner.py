@@ -188,7 +188,7 @@ def _times(row: dict[str, Any]) -> Any:
 
 def sweep(study: str | Path | dict[str, Any], *, workers: int = 1, out: str | Path | None = None,
           dask: Any = None, progress: Callable[[int, int], None] | None = None,
-          worker_timeout: float = 60.0, plots: bool = True) -> list[StudyRow]:
+          worker_timeout: float = 60.0, plots: bool = True, fresh: bool = False) -> list[StudyRow]:
     """Run a study; returns its points in order (:class:`~capaman_nlp.reports.study_files.StudyRow`:
     the journal record, and ``.to_row()`` the flat ``table.csv`` row).
 
@@ -200,6 +200,8 @@ def sweep(study: str | Path | dict[str, Any], *, workers: int = 1, out: str | Pa
             gives up (SolverError "no_workers"; the finished points stay journaled).
         plots: draw the figures, in a forked process that imports matplotlib meanwhile
             (local sweeps; a Dask sweep draws them here at the end).
+        fresh: solve every point: drop this study's journal and ignore the points of an
+            earlier run in ``out`` (by default both are reused, and the summary counts them).
     """
     if isinstance(study, (str, Path)):
         s = load_study(study)
@@ -208,17 +210,20 @@ def sweep(study: str | Path | dict[str, Any], *, workers: int = 1, out: str | Pa
     # absolute: Dask workers may run in another directory
     out = check_target(Path(out) if out else Path("results") / s["name"], MARKERS["sweep"])
     with output_lock(out):
-        return _sweep_into(s, out, workers, dask, progress, worker_timeout, plots)
+        if fresh:
+            shutil.rmtree(out.parent / f"{out.name}.partial", ignore_errors=True)
+        return _sweep_into(s, out, workers, dask, progress, worker_timeout, plots, fresh)
 
 
 def _sweep_into(s: dict[str, Any], out: Path, workers: int, dask: Any, progress: Callable[[int, int], None] | None,
-                worker_timeout: float, plots: bool) -> list[StudyRow]:
+                worker_timeout: float, plots: bool, fresh: bool = False) -> list[StudyRow]:
     """:func:`sweep` of the resolved study ``s`` into ``out``, whose lock this process holds."""
-    work = _journal(s, out)
+    work = _journal(s, out, reuse_finished=not fresh)
     n, b = len(s["points"]), s["block"]
     blocks = [list(range(k, min(k + b, n))) for k in range(0, n, b)]
-    reused = sum(_is_row_of(_read_json(work / "points" / f"{i:05d}.json"), i, s["points"][i])
-                 for i in range(n))                                  # journaled by an earlier run
+    journaled = {i for i in range(n)                                  # by an earlier run
+                 if _is_row_of(_read_json(work / "points" / f"{i:05d}.json"), i, s["points"][i])}
+    reused = len(journaled)
     guess = _base_guess(s) if reused < n else None
     t0 = time.perf_counter()
     # the figures' process imports matplotlib while the points solve (not beside a Dask client's threads)
@@ -226,6 +231,8 @@ def _sweep_into(s: dict[str, Any], out: Path, workers: int, dask: Any, progress:
     try:
         results = _run_blocks(s, blocks, work, guess, workers, dask, progress, worker_timeout)
         rows = [StudyRow(r) for r in sorted((r for res in results for r in res), key=lambda r: r["index"])]
+        for row in rows:
+            row.journaled = row["index"] in journaled
         mark_pareto(rows)
         write_study(s, rows, out, work, time.perf_counter() - t0, worker=worker, plots=plots, reused=reused)
     finally:
@@ -267,9 +274,10 @@ def _run_blocks(s: dict[str, Any], blocks: list[list[int]], work: Path, guess: A
     return results
 
 
-def _journal(s: dict[str, Any], out: Path) -> Path:
+def _journal(s: dict[str, Any], out: Path, reuse_finished: bool = True) -> Path:
     """The journal folder ``<out>.partial`` of this study: kept when it is this study's,
-    started afresh (with the points of a finished run of the same study) otherwise.
+    started afresh otherwise (with the points of a finished run of the same study in
+    ``out``, unless not ``reuse_finished``).
     """
     work = out.parent / f"{out.name}.partial"
     stamp = work / "study.json"
@@ -280,7 +288,7 @@ def _journal(s: dict[str, Any], out: Path) -> Path:
         (work / "points").mkdir(parents=True)
         _write_json(stamp, {"hash": s["hash"], "name": s["name"]})
         done = out / "points"                        # a finished run of this same study
-        if (out / "study.json").exists() and _read_json(out / "study.json").get("hash") == s["hash"]:
+        if reuse_finished and (out / "study.json").exists() and _read_json(out / "study.json").get("hash") == s["hash"]:
             for f in done.glob("*.json"):
                 shutil.copy2(f, work / "points" / f.name)
     return work
