@@ -93,6 +93,13 @@ def test_the_motion_gif_has_the_expected_frames(saved, tmp_path):
     path = animate(sol, tmp_path / "m.gif", frames=12)
     frames = sum(1 for _ in ImageSequence.Iterator(Image.open(path)))
     assert frames == 12 and path.stat().st_size < 400_000
+    # by default the whole of the longer motion, played at the stated slow motion
+    from capaman_nlp.reports.animation import FPS, slow_motion
+    T = max(sol.problem.initial_path.total, sol.travel_time)
+    gif = Image.open(animate(sol, tmp_path / "d.gif"))
+    playback = gif.n_frames * gif.info["duration"] / 1000
+    assert gif.info["duration"] == round(1000 / FPS)
+    assert playback == pytest.approx(slow_motion(T) * T, abs=2 / FPS)
     pts = mechanism_points(sol.problem, sol.problem.start_rad)       # the drawing closes the loops
     np.testing.assert_allclose(np.linalg.norm(pts["At"] - pts["Dt"], axis=1), sol.problem.geometry.a, rtol=1e-12)
     np.testing.assert_allclose(np.linalg.norm(pts["H"] - pts["foot"], axis=1), sol.problem.geometry.h, rtol=1e-9)
