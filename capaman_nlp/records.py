@@ -182,7 +182,7 @@ class Stage:
 
 
 @dataclass(frozen=True)
-class GARecord:
+class GAHistory:
     """The GA run behind a plan: per-generation history and totals."""
 
     history: dict[str, list[float]]
@@ -241,7 +241,7 @@ class Solution:
     verification: Verification
     active_constraints: list[ActiveConstraint]
     stages: list[Stage] = field(default_factory=list)
-    ga: GARecord | None = None
+    ga: GAHistory | None = None
     kept: str | None = None                  # "ga" or "ipopt", when the GA seeded IPOPT
     multistart: list[StartRecord] | None = None
     kkt: KKTPoint | None = field(default=None, repr=False)

@@ -112,7 +112,7 @@ class GASettings:
 
 
 @dataclass
-class GAResult:
+class GARun:
     """Best individual, final population (ranked) and the history of the run."""
 
     best: np.ndarray              # (nz,)
@@ -156,7 +156,7 @@ class GeneticAlgorithm:
 
     def run(self, problem: BatchProblem, rng: np.random.Generator,
             initial: np.ndarray | None = None,
-            progress: Callable[[int, float, float, float], None] | None = None) -> GAResult:
+            progress: Callable[[int, float, float, float], None] | None = None) -> GARun:
         """Minimise ``problem``; ``initial`` (k, nz) individuals are put in the first
         population (the rest uniform in the bounds).
 
@@ -231,7 +231,7 @@ class GeneticAlgorithm:
             if progress is not None:
                 progress(gen, float(best_f), float(feas.mean()), time.perf_counter() - t_start)
         order = rank_order(f, v)
-        return GAResult(best=best_z, f=float(best_f), violation=float(best_v), population=pop[order],
+        return GARun(best=best_z, f=float(best_f), violation=float(best_v), population=pop[order],
                         pop_f=f[order], pop_violation=v[order], history=hist, evaluations=n_evals[0],
                         time_s=time.perf_counter() - t_start, eval_time_s=eval_time[0])
 

@@ -18,7 +18,7 @@ import numpy as np
 
 from ..problem import Problem
 from ..transcription import NLP
-from .ga import GAResult, GASettings, GeneticAlgorithm
+from .ga import GARun, GASettings, GeneticAlgorithm
 
 #: ``progress(generation, best f, feasible share, elapsed s)``, called once per generation.
 Progress = Callable[[int, float, float, float], None]
@@ -89,7 +89,7 @@ def junction_bounds(nlp: NLP, problem: Problem) -> tuple[np.ndarray, np.ndarray]
 
 
 def run_ga(nlp: NLP, problem: Problem, settings: GASettings | None = None, seed: int = 0,
-           progress: Progress | None = None) -> tuple[CapamanGA, GAResult]:
+           progress: Progress | None = None) -> tuple[CapamanGA, GARun]:
     """Run the GA on ``problem`` (with the NLP's structure); the initial trajectory is one
     member of the first population. Bit-for-bit repeatable for a given ``seed``.
     """
@@ -99,7 +99,7 @@ def run_ga(nlp: NLP, problem: Problem, settings: GASettings | None = None, seed:
     return adapter, result
 
 
-def distinct_starts(adapter: CapamanGA, result: GAResult, count: int, tol: float = 1e-3) -> list[np.ndarray]:
+def distinct_starts(adapter: CapamanGA, result: GARun, count: int, tol: float = 1e-3) -> list[np.ndarray]:
     """Up to ``count`` individuals of the final population, best first, each at least
     ``tol`` (in bound-normalised units, infinity norm) from those already taken.
     """

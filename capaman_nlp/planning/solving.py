@@ -13,8 +13,8 @@ import time
 from typing import Any
 
 from ..problem import Problem
-from ..records import GAInfo, GARecord, IpoptInfo, Solution, SolverInfo, Stage, StartRecord, Status
-from .ga import GAResult
+from ..records import GAHistory, GAInfo, IpoptInfo, Solution, SolverInfo, Stage, StartRecord, Status
+from .ga import GARun
 from .options import SolveOptions
 from .planner import Planner
 from .prechecks import holding_violations
@@ -79,9 +79,9 @@ class _GAStage:
 
     solution: Solution
     stage: Stage
-    record: GARecord
+    record: GAHistory
     adapter: CapamanGA
-    run: GAResult
+    run: GARun
 
 
 def _ga_stage(planner: Planner, problem: Problem, opts: SolveOptions) -> _GAStage:
@@ -97,7 +97,7 @@ def _ga_stage(planner: Planner, problem: Problem, opts: SolveOptions) -> _GAStag
     sol = _verified_ga_plan(planner, problem, adapter, res, info)
     stage = sol.stage("ga", planner.build_time + (time.perf_counter() - t0), evaluations=res.evaluations,
                       feasible=res.feasible)
-    record = GARecord(history=res.history, settings=settings, rng_seed=opts.rng_seed,
+    record = GAHistory(history=res.history, settings=settings, rng_seed=opts.rng_seed,
                       evaluations=res.evaluations, time_s=res.time_s, eval_time_s=res.eval_time_s,
                       feasible=res.feasible, f=res.f)
     return _GAStage(sol, stage, record, adapter, res)
@@ -136,7 +136,7 @@ def _ipopt_from_ga(planner: Planner, opts: SolveOptions, ga: _GAStage) -> Soluti
 GA_VERIFY_CANDIDATES = 20
 
 
-def _verified_ga_plan(planner: Planner, problem: Problem, adapter: CapamanGA, res: GAResult,
+def _verified_ga_plan(planner: Planner, problem: Problem, adapter: CapamanGA, res: GARun,
                       info: GAInfo) -> Solution:
     """The GA's plan: its best individual, or, when that one leaves a torque or stroke
     limit between the constraint points (the GA sees the limits only there), the best of

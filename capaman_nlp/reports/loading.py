@@ -23,8 +23,8 @@ from ..problem import problem_from_dict
 from ..problem.sections import MAX_TIME
 from ..records import (
     ActiveConstraint,
+    GAHistory,
     GAInfo,
-    GARecord,
     IpoptInfo,
     IpoptPass,
     Metrics,
@@ -164,7 +164,7 @@ def load_solution(path: str | Path) -> Solution:
         verification=_record(Verification, "verification", d["verification"]),
         active_constraints=[_record(ActiveConstraint, f"active_constraints.{i}", x)
                             for i, x in enumerate(_list("active_constraints", d["active_constraints"]))],
-        stages=stages, ga=_record(GARecord, "ga", d["ga"]) if "ga" in d else None,
+        stages=stages, ga=_record(GAHistory, "ga", d["ga"]) if "ga" in d else None,
         kept=d.get("kept"), multistart=multistart, segment_times=seg_times)
     if d[KEY] != content_digest(d):
         raise ProblemError(KEY, d[KEY], f"does not match the content of {p}: the file was edited after "
