@@ -12,7 +12,7 @@ trajectory:
   degree: 3                            # cubic (paper)
   # Assumption: start/end not given. Chosen inside the paper's angle box, strokes
   # within 23 mm along the initial path, leg 2 moving most (as Table 7 suggests). The
-  # 15 deg travel of leg 2 gives J0 = 848 rad/s^3 on the default initial trajectory,
+  # 15 deg travel of leg 2 gives J0 = 848 rad/s^3 on the paper's initial trajectory (8 points, v = 0 ends; 665 with these 10 and smooth ends),
   # close to the paper's 826-827 rad/s^3.
   start_deg: [70.0, 60.0, 85.0]
   end_deg: [85.0, 75.0, 95.0]

@@ -2,7 +2,7 @@
 from .actuators import Actuators
 from .poses import pose_check
 from .reader import find_problem, installed_problems, load_problem
-from .schema import (
+from .problem import (
                      Geometry,
                      Limits,
                      Masses,

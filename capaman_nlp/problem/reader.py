@@ -1,16 +1,16 @@
 """Reading problems: plain data or a YAML file mapped onto a validated :class:`Problem`.
 
-A problem file (see ``problems/*.yaml`` and the README's reference) is read with
+A problem file (see ``problems/*.yaml`` and docs/problem-files.md) is read with
 :func:`.yaml_safe.read_yaml` (``yaml.safe_load`` within limits: 256 KiB, 20 000 values,
 32 aliases, 24 levels, no key twice in a mapping) and mapped onto the dataclasses of
-:mod:`.schema`; unknown keys are errors.
+:mod:`.problem`; unknown keys are errors.
 """
 from __future__ import annotations
 
 from pathlib import Path
 
 from ..exceptions import ProblemError
-from .schema import Problem, problem_from_dict
+from .problem import Problem, problem_from_dict
 from .yaml_safe import read_yaml
 
 
