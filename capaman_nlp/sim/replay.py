@@ -29,6 +29,7 @@ TINY_MASS = 1e-3      # kg: the "massless" leg bodies of the simplified model's 
                       # replay drifted 22 deg, at 1e-4 kg 0.019 deg, at 1e-3 kg 0.0018 deg.
                       # Their own small torques are added to the applied ones
                       # (legs_torques), so the mechanism is still exactly the model.
+SOLIMP = "0.9999 0.9999 0.001 0.5 2"   # stiff equality (and friction) constraints, docs/replay.md
 AXIAL = 1e-13         # kg m^2 about a slender rod's own axis, about which it never turns
                       # (MuJoCo wants every principal moment above 1e-15)
 
@@ -51,8 +52,27 @@ def _rod(mass: float, length: float, axis: np.ndarray) -> str:
     return _v([I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]])
 
 
-def mjcf(problem: Problem, model: str = "complete", dt: float = 1e-4) -> str:
-    """MJCF text of the whole CaPaMan; qpos0 (all zeros) is alpha = 0, not a closed pose."""
+def _drive(drives: np.ndarray | None, i: int, ref: str) -> str:
+    """Joint attributes of crank i's geared motor: the reflected rotor inertia J_r N^2
+    (``armature``), viscous (``damping``) and Coulomb friction (``frictionloss``, a friction
+    constraint as stiff as the loops: with MuJoCo's default softness the prototype's motor
+    plan drifted 0.13 deg open loop, with this 1.1e-5 deg); empty without a motor model.
+    """
+    if drives is None:
+        return ""
+    N, Jr, bv, tc = (float(drives[i, k]) for k in range(4))
+    out = f' armature="{Jr * N * N!r}" damping="{bv!r}"'
+    if tc > 0:
+        out += f' frictionloss="{tc!r}" solreffriction="{ref}" solimpfriction="{SOLIMP}"'
+    return out
+
+
+def mjcf(problem: Problem, model: str = "complete", dt: float = 1e-4, drives: np.ndarray | None = None) -> str:
+    """MJCF text of the whole CaPaMan; qpos0 (all zeros) is alpha = 0, not a closed pose.
+
+    ``drives``: (3, 8) motor parameters (``model.actuators.ACTUATOR_NAMES``) whose rotor
+    inertia and friction act on the crank hinges (closed-loop execution); default none.
+    """
     g, m = problem.geometry, problem.masses
     legs = model == "complete"
     mb, mc, mh = (m.crank, m.coupler, m.bar) if legs else (TINY_MASS,) * 3
@@ -65,7 +85,7 @@ def mjcf(problem: Problem, model: str = "complete", dt: float = 1e-4) -> str:
         A, D = o - g.a / 2 * t, o + g.a / 2 * t
         bodies.append(f"""
     <body name="crank{i}" pos="{_v(A)}">
-      <joint name="alpha{i}" type="hinge" axis="{_v(n)}"/>
+      <joint name="alpha{i}" type="hinge" axis="{_v(n)}"{_drive(drives, i, ref)}/>
       <inertial pos="{_v(g.b / 2 * t)}" mass="{mb!r}" fullinertia="{_rod(mb, g.b, t)}"/>
       <body name="coupler{i}" pos="{_v(g.b * t)}">
         <joint name="coupler{i}" type="hinge" axis="{_v(n)}"/>
@@ -83,8 +103,8 @@ def mjcf(problem: Problem, model: str = "complete", dt: float = 1e-4) -> str:
       <inertial pos="{_v(g.b / 2 * t)}" mass="{mb!r}" fullinertia="{_rod(mb, g.b, t)}"/>
       <site name="dtip{i}" pos="{_v(g.b * t)}"/>
     </body>""")
-        eqs.append(f'    <connect site1="dtip{i}" site2="cend{i}" solref="{ref}" solimp="0.9999 0.9999 0.001 0.5 2"/>')
-        eqs.append(f'    <connect site1="Hp{i}" site2="H{i}" solref="{ref}" solimp="0.9999 0.9999 0.001 0.5 2"/>')
+        eqs.append(f'    <connect site1="dtip{i}" site2="cend{i}" solref="{ref}" solimp="{SOLIMP}"/>')
+        eqs.append(f'    <connect site1="Hp{i}" site2="H{i}" solref="{ref}" solimp="{SOLIMP}"/>')
         acts.append(f'    <motor name="tau{i}" joint="alpha{i}" gear="1"/>')
     sites = "\n".join(f'      <site name="Hp{i}" pos="{_v(g.r_p * U_AXES[:, i])}"/>' for i in range(3))
     Ixx, Iyy, Izz = problem.inertia
@@ -119,10 +139,11 @@ def _quat(R: np.ndarray) -> np.ndarray:
 class Replay:
     """A MuJoCo model of one problem, with helpers to pose it and read it back."""
 
-    def __init__(self, problem: Problem, model: str = "complete", dt: float = 1e-4) -> None:
+    def __init__(self, problem: Problem, model: str = "complete", dt: float = 1e-4,
+                 drives: np.ndarray | None = None) -> None:
         mujoco = _mujoco()
         self.problem, self.model_name, self.dt = problem, model, dt
-        self.xml = mjcf(problem, model, dt)
+        self.xml = mjcf(problem, model, dt, drives)
         self.model = mujoco.MjModel.from_xml_string(self.xml)
         self.data = mujoco.MjData(self.model)
         jid = lambda name: self.model.joint(name).qposadr[0]     # noqa: E731

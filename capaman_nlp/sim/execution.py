@@ -1,0 +1,449 @@
+"""Run a plan as a robot would: closed-loop execution in MuJoCo, with model error.
+
+``execute(solution, control=..., perturb=...)`` drives the MuJoCo mechanism
+(:mod:`.replay`), built from the perturbed problem (:mod:`.perturb`), with the crank
+controller of :mod:`.control`, continuously over the whole plan (a task's segments and
+dwells, ``cycles`` times round a cycle) and a settle window after it that holds the end
+pose; the plan and the feedforward stay the nominal ones. It returns an
+:class:`Execution`: tracking errors, torques, feedback effort, energies, saturation,
+residual motion and the errors at a task's points (docs/execution.md).
+"""
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..exceptions import ProblemError
+from ..model.actuators import motor_quantities
+from ..model.dynamics import actuator_torques
+from ..model.kinematics import pose_function
+from ..model.machine import parameters_of
+from ..model.path import Path
+from ..problem import Problem
+from ..records import Solution
+from .control import Controller, Gains, Saturation, gains
+from .perturb import Change, perturbed
+from .replay import Replay, _mujoco, legs_torques
+
+DEFAULT_DT = {"complete": 1e-4, "simplified": 5e-5}   # s, as the open-loop replay (docs/replay.md)
+DEFAULT_SETTLE = 0.5        # s held at the end pose after the motion
+SETTLE_MM = 0.1             # mm: the platform has settled within this of its end position
+CLOSURE_EVERY = 10          # steps between two loop-closure readings
+
+
+@dataclass(frozen=True)
+class PointError:
+    """Tracking at a point of the plan (a task's start, waypoint, stop or end) in one cycle."""
+
+    point: int
+    cycle: int
+    t: float
+    alpha_error_deg: tuple[float, float, float]
+    platform_error_mm: float
+
+
+@dataclass(frozen=True)
+class DwellError:
+    """Tracking during a dwell at point ``point`` of cycle ``cycle``, from ``start`` to ``end`` [s]."""
+
+    point: int
+    cycle: int
+    start: float
+    end: float
+    alpha_max_deg: tuple[float, float, float]
+    platform_max_mm: float
+    platform_end_mm: float
+
+
+@dataclass(frozen=True)
+class Series:
+    """The run, step by step: ``t`` (K + 1,) [s]; states (3, K + 1) [rad, rad/s]; platform
+    errors (K + 1,) [mm, deg]; torques of each step (3, K) [N m]: ``plan`` the plan's
+    (feedforward or gravity compensation), ``applied`` after saturation, ``feedback`` the
+    feedback command.
+    """
+
+    t: np.ndarray
+    alpha: np.ndarray
+    alpha_ref: np.ndarray
+    dalpha: np.ndarray
+    platform_error_mm: np.ndarray
+    tilt_error_deg: np.ndarray
+    plan: np.ndarray
+    applied: np.ndarray
+    feedback: np.ndarray
+    motion_steps: int
+
+
+Leg = tuple[float, float, float]
+
+
+def _leg(x: Any) -> Leg:
+    v = [float(a) for a in np.ravel(x)]
+    return (v[0], v[1], v[2])
+
+
+@dataclass(frozen=True)
+class Execution:
+    """Metrics of one execution (docs/execution.md#metrics); per-leg tuples are legs 1, 2, 3.
+
+    Over the motion [0, ``motion_time``]: crank errors [deg], platform position [mm] and
+    tilt [deg] errors, peak applied and feedback torques [N m], the feedback effort
+    (integral of u^2 [N^2 m^2 s]) and its share of the integral of the applied torque
+    squared, the energies [J] beside the plan's. Over the whole run: saturation (time [s],
+    largest excess [N m], the binding limits) and the loop-closure residual [m]. After the
+    motion: the time to settle within 0.1 mm (None: not within the window) and the peak
+    errors in the settle window. ``diverged_s``: when MuJoCo found the motion unbounded and
+    stopped (the metrics then hold the last state before it); None for a run to the end.
+    """
+
+    control: str
+    mechanism: str
+    plan_model: str
+    dt: float
+    steps: int
+    motion_time: float
+    settle_window: float
+    cycles: int
+    control_rate: float
+    bandwidth: float | None
+    damping: float | None
+    kp: Leg
+    kd: Leg
+    crank_inertia: Leg
+    noise_deg: float
+    seed: int
+    perturbed: tuple[Change, ...]
+    alpha_rms_deg: Leg
+    alpha_max_deg: Leg
+    alpha_rms_total_deg: float
+    alpha_max_total_deg: float
+    platform_rms_mm: float
+    platform_max_mm: float
+    tilt_rms_deg: float
+    tilt_max_deg: float
+    peak_torque: Leg
+    peak_feedback: Leg
+    feedback_effort: Leg
+    feedback_effort_total: float
+    feedback_share: Leg
+    feedback_share_total: float
+    mechanical_energy: Leg
+    mechanical_energy_plan: Leg
+    electrical_energy: Leg | None
+    electrical_energy_plan: Leg | None
+    saturated_s: Leg
+    saturation_max: Leg
+    saturation_limits: tuple[tuple[str, ...], tuple[str, ...], tuple[str, ...]]
+    settle_s: float | None
+    settle_peak_mm: float
+    settle_peak_deg: float
+    settle_final_mm: float
+    closure_residual_m: float
+    diverged_s: float | None = None
+    waypoints: tuple[PointError, ...] = ()
+    dwells: tuple[DwellError, ...] = ()
+    series: Series | None = field(default=None, repr=False, compare=False)
+
+    def summary(self) -> dict[str, Any]:
+        """Plain data of the metrics (no time series): ``replay.json``'s ``execution``."""
+        d = {k: v for k, v in asdict(self).items() if k not in ("series", "perturbed")}
+        d["perturbed"] = {c.key: c.to_dict() for c in self.perturbed}
+        return d
+
+
+def _check_run(settle: Any, cycles: Any, path: Path, dt: Any) -> None:
+    if isinstance(settle, bool) or not isinstance(settle, (int, float)) or not 0 <= settle <= 60:
+        raise ProblemError("settle", settle, "must be in [0, 60] s")
+    if isinstance(cycles, bool) or not isinstance(cycles, int) or not 1 <= cycles <= 1000:
+        raise ProblemError("cycles", cycles, "must be an integer in [1, 1000]")
+    if cycles > 1:
+        a0, a1 = path.states(np.array([0.0, path.total]))[0].T
+        if np.abs(a0 - a1).max() > 1e-9:
+            raise ProblemError("cycles", cycles, "repeats only a cycle (a task that ends where it starts)")
+    if dt is not None and (isinstance(dt, bool) or not isinstance(dt, (int, float)) or not 0 < dt <= 1e-2):
+        raise ProblemError("dt", dt, "must be in (0, 0.01] s")
+
+
+def _timeline(path: Path, cycles: int, settle: float, dt: float) -> tuple[np.ndarray, int]:
+    """Step times (K + 1,) [s] and the number of motion steps: the motion's step is adjusted
+    to land on its end exactly; the settle window uses the same step.
+    """
+    motion = cycles * path.total
+    n = max(1, int(round(motion / dt)))
+    return np.arange(n + int(round(settle / (motion / n))) + 1) * motion / n, n     # as replay()'s times
+
+
+def _reference(path: Path, t: np.ndarray, motion: float) -> list[np.ndarray]:
+    """[alpha, alpha', alpha''] (3, len(t)) of the plan repeated up to ``motion`` [s], then
+    held at rest at its end pose.
+    """
+    total = path.total
+    c = np.clip(t, 0.0, motion)
+    turns = np.floor(c / total * (1 - 1e-15))
+    local = np.clip(c - turns * total, 0.0, total)
+    a, da, dda, _ = path.states(local)
+    after = t > motion * (1 + 1e-14)
+    da[:, after], dda[:, after] = 0.0, 0.0
+    return [a, da, dda]
+
+
+def _model_torques(problem: Problem, model: str, mechanism: str, a: np.ndarray, da: np.ndarray,
+                   dda: np.ndarray) -> np.ndarray:
+    """Joint torques [N m] the controller's ``model`` says states need: inverse dynamics (+ the
+    simplified mechanism's small leg bodies), and with motors the rotor and friction terms.
+    """
+    tau = actuator_torques(problem, a, da, dda, model)
+    if mechanism == "simplified":
+        tau = tau + legs_torques(problem, a, da, dda)
+    act = problem.actuator_parameters
+    if act is not None:
+        tau = motor_quantities(act, tau, da, dda, exact=True)["joint_torque"]
+    return np.asarray(tau)
+
+
+def _platform(problem: Problem, alpha: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(P (3, N) [m], the platform normal R e3 (3, N)) at crank angles (3, N), vectorised."""
+    P, R, _, _ = pose_function()(alpha, parameters_of(problem))
+    return np.array(P), np.array(R)[:, 2::3]
+
+
+@dataclass
+class _Raw:
+    """What the stepping loop records (see :class:`Series`); ``diverged``: the time [s] at
+    which MuJoCo found the accelerations unbounded and reset its state (None: never); the
+    rows after it repeat the last state before it.
+    """
+
+    alpha: np.ndarray
+    dalpha: np.ndarray
+    P: np.ndarray
+    normal: np.ndarray
+    applied: np.ndarray
+    feedback: np.ndarray
+    saturated: np.ndarray
+    excess: np.ndarray
+    limits: list[set[str]]
+    closure: float
+    diverged: float | None = None
+
+
+def _simulate(sim: Replay, base: np.ndarray, ref: list[np.ndarray], ctrl: Controller, g: Gains,
+              sat: Saturation, drive_gain: np.ndarray, h: float) -> _Raw:
+    """Step the mechanism through K steps. Long because the loop is one piece: feedback
+    sampled every ``m`` steps from the measured cranks (plus noise) and held, added to the
+    step's ``base`` torque (feedforward or gravity compensation, (3, K)), scaled by the
+    drive's gain, saturated, applied for one step; then the state is read back.
+    """
+    mujoco = _mujoco()
+    m_, d = sim.model, sim.data
+    K = base.shape[1]
+    m = max(1, int(round(1.0 / (ctrl.control_rate * h))))
+    qa, va = np.array(sim.q_alpha), np.array(sim.v_alpha)
+    body, bad = m_.body("platform").id, d.warning[mujoco.mjtWarning.mjWARN_BADQACC]
+    rng = np.random.default_rng(ctrl.seed)
+    noise = np.radians(ctrl.noise_deg) * rng.standard_normal((K // m + 1, 3)) if ctrl.noise_deg > 0 else None
+    qpos, qvel, xmat = np.empty((K + 1, m_.nq)), np.empty((K + 1, m_.nv)), np.empty((K + 1, 9))
+    applied, feedback = np.empty((K, 3)), np.zeros((K, 3))
+    saturated, excess = np.zeros(3), np.zeros(3)
+    limits: list[set[str]] = [set(), set(), set()]
+    closure, diverged, resets = sim.closure_residual(), None, bad.number
+    qpos[0], qvel[0], xmat[0] = d.qpos, d.qvel, d.xmat[body]
+    u = np.zeros(3)
+    a_ref, da_ref, base_t = ref[0].T, ref[1].T, base.T
+    for k in range(K):
+        rate = qvel[k, va]
+        if ctrl.feedback and k % m == 0:
+            y = qpos[k, qa] if noise is None else qpos[k, qa] + noise[k // m]
+            u = g.kp * (a_ref[k] - y) + g.kd * (da_ref[k] - rate)
+        cmd = (base_t[k] + u) * drive_gain
+        lo, hi = sat.bounds(rate)
+        tau = np.minimum(np.maximum(cmd, lo), hi)
+        over = np.abs(cmd - tau)
+        if over.any():
+            for i in np.nonzero(over)[0]:
+                saturated[i] += h
+                excess[i] = max(excess[i], over[i])
+                limits[i].add(sat.binding(rate, int(i), bool(cmd[i] > tau[i])))
+        applied[k], feedback[k] = tau, u
+        d.ctrl[:] = tau
+        mujoco.mj_step(m_, d)
+        if bad.number != resets:              # MuJoCo reset a diverged state: stop, hold the last one
+            diverged = (k + 1) * h
+            qpos[k + 1:], qvel[k + 1:], xmat[k + 1:] = qpos[k], 0.0, xmat[k]
+            applied[k:], feedback[k:] = 0.0, 0.0
+            break
+        qpos[k + 1], qvel[k + 1], xmat[k + 1] = d.qpos, d.qvel, d.xmat[body]
+        if (k + 1) % CLOSURE_EVERY == 0 or k + 1 == K:
+            closure = max(closure, sim.closure_residual())
+    qf = sim.q_free
+    return _Raw(alpha=qpos[:, qa].T, dalpha=qvel[:, va].T, P=qpos[:, qf:qf + 3].T, normal=xmat[:, 2::3].T,
+                applied=applied.T, feedback=feedback.T, saturated=saturated, excess=excess, limits=limits,
+                closure=closure, diverged=diverged)
+
+
+def _rms(x: np.ndarray, axis: int | None = None) -> Any:
+    return np.sqrt(np.mean(np.square(x), axis=axis))
+
+
+def _angle_deg(n: np.ndarray, m: np.ndarray) -> np.ndarray:
+    """Angle [deg] between unit vectors, columns of (3, N) each (atan2: exact near 0)."""
+    return np.degrees(np.arctan2(np.linalg.norm(np.cross(n.T, m.T), axis=1), np.sum(n * m, axis=0)))
+
+
+def _energies(applied: np.ndarray, alpha: np.ndarray, h: float, act: np.ndarray | None) -> tuple[Leg, Leg | None]:
+    """Absolute mechanical work sum_k |tau_k (alpha_k+1 - alpha_k)| per leg [J] (exact for a
+    torque held over each step) and, with motors, the supply energy: per step P = tau
+    alpha' + R I^2, I = tau / (N k_t), drawn where P > 0, a fraction eta returned where P < 0.
+    """
+    work = applied * np.diff(alpha, axis=1)
+    mech = _leg(np.abs(work).sum(axis=1))
+    if act is None:
+        return mech, None
+    current = applied / (act[:, 0:1] * act[:, 4:5])
+    P = work / h + act[:, 5:6] * current ** 2
+    supply = np.maximum(P, 0.0) + act[:, 6:7] * np.minimum(P, 0.0)
+    return mech, _leg(supply.sum(axis=1) * h)
+
+
+def _points(path: Path, cycles: int, h: float, err_deg: np.ndarray, err_mm: np.ndarray
+            ) -> tuple[tuple[PointError, ...], tuple[DwellError, ...]]:
+    """The errors at each point of the plan reached in each cycle (the step nearest to it)
+    and over each dwell.
+    """
+    points, dwells = [], []
+    for c in range(cycles):
+        for j, (arrive, w) in enumerate(zip(path.arrivals, path.dwells)):
+            t = c * path.total + float(arrive)
+            k = int(round(t / h))
+            if c == 0 or j > 0:
+                points.append(PointError(point=j, cycle=c + 1, t=t, alpha_error_deg=_leg(np.abs(err_deg[:, k])),
+                                         platform_error_mm=float(err_mm[k])))
+            if w > 0:
+                k1 = int(round((t + w) / h))
+                dwells.append(DwellError(point=j, cycle=c + 1, start=t, end=t + float(w),
+                                         alpha_max_deg=_leg(np.abs(err_deg[:, k:k1 + 1]).max(axis=1)),
+                                         platform_max_mm=float(err_mm[k:k1 + 1].max()),
+                                         platform_end_mm=float(err_mm[k1])))
+    return tuple(points), tuple(dwells)
+
+
+def _settle(t: np.ndarray, n: int, err_mm: np.ndarray) -> float | None:
+    """Time [s] after the motion's end (step n) from which the platform stays within
+    SETTLE_MM of its end position; None when it is still outside at the window's end.
+    """
+    out = np.nonzero(err_mm[n:] > SETTLE_MM)[0]
+    if len(out) == 0:
+        return 0.0
+    if out[-1] == len(err_mm) - n - 1:
+        return None
+    return float(t[n + out[-1] + 1] - t[n])
+
+
+def execute(solution: Solution, control: str = "computed-torque",
+            perturb: Mapping[str, Any] | Sequence[str] | None = None, *, mechanism: str = "complete",
+            bandwidth: float = Controller.bandwidth, damping: float = Controller.damping,
+            kp: Any = None, kd: Any = None, control_rate: float = Controller.control_rate,
+            noise_deg: float = 0.0, seed: int = 0, dt: float | None = None, settle: float = DEFAULT_SETTLE,
+            cycles: int = 1, keep_series: bool = True) -> Execution:
+    """Execute ``solution``'s plan on the MuJoCo mechanism under a crank controller.
+
+    Args:
+        control: ``open-loop`` (the plan's torques alone), ``computed-torque`` (the plan's
+            torques plus PD feedback) or ``pd`` (PD feedback plus the static torque of the
+            planned pose); see :mod:`.control`.
+        perturb: model error, {dotted machine key: value} or ``["KEY=VALUE", ...]`` in the
+            forms of :mod:`.perturb`: the simulated mechanism is built from the perturbed
+            problem, the plan and feedforward stay nominal.
+        mechanism: ``complete`` (every body: the robot) or ``simplified`` (the platform
+            alone, legs of 1 g whose torques the controller adds).
+        bandwidth [Hz], damping [-]: the gains Kp = M_ii w^2, Kd = 2 zeta M_ii w, M_ii of the
+            nominal ``mechanism`` model at the start pose; or explicit ``kp`` [N m/rad], ``kd``
+            [N m s/rad], one number or three.
+        control_rate [Hz]: the feedback's sampling rate (zero-order hold between samples).
+        noise_deg, seed: white noise [deg] on the measured crank angles, and its seed.
+        dt: step [s] (default 1e-4 for the complete mechanism, 5e-5 for the simplified).
+        settle: window [s] after the motion holding the end pose; cycles: times round a cycle.
+        keep_series: keep the step-by-step :class:`Series` (figures) in the result.
+
+    Raises:
+        ProblemError: naming the argument or the ``--perturb`` key that is invalid.
+    """
+    ctrl = Controller(control=control, bandwidth=bandwidth, damping=damping, kp=kp, kd=kd,
+                      control_rate=control_rate, noise_deg=noise_deg, seed=seed)
+    if mechanism not in DEFAULT_DT:
+        raise ProblemError("mechanism", mechanism, f"must be one of {', '.join(DEFAULT_DT)}")
+    nominal, path = solution.problem, solution.path
+    _check_run(settle, cycles, path, dt)
+    real, changes = perturbed(nominal, perturb)
+    step = DEFAULT_DT[mechanism] if dt is None else dt
+    t, n = _timeline(path, cycles, float(settle), step)
+    h = float(t[1] - t[0])
+    motion = float(t[n])
+    ref = _reference(path, t, motion)
+    mid = _reference(path, (np.arange(len(t) - 1) + 0.5) * motion / n, motion)      # as replay()'s torques
+    if ctrl.control == "pd":
+        z = np.zeros_like(mid[0])
+        base = _model_torques(nominal, mechanism, mechanism, mid[0], z, z)
+    else:
+        base = _model_torques(nominal, solution.model, mechanism, *mid)
+    g = gains(ctrl, nominal, ref[0][:, 0], mechanism)
+    drives = real.actuator_parameters
+    sim = Replay(real, mechanism, step, drives)             # constraint softness from dt, as the replay
+    sim.model.opt.timestep = h
+    sim.set_state(ref[0][:, 0], ref[1][:, 0])
+    nom_act = nominal.actuator_parameters
+    drive_gain = np.ones(3) if drives is None or nom_act is None else \
+        (drives[:, 0] * drives[:, 4]) / (nom_act[:, 0] * nom_act[:, 4])
+    raw = _simulate(sim, base, ref, ctrl, g, Saturation(real), drive_gain, h)
+    plan_ff = base if ctrl.control != "pd" else _model_torques(nominal, solution.model, mechanism, *mid)
+    return _metrics(solution, ctrl, g, changes, mechanism, t, n, h, ref, raw, plan_ff, cycles, float(settle),
+                    real, keep_series)
+
+
+def _metrics(solution: Solution, ctrl: Controller, g: Gains, changes: list[Change], mechanism: str,
+             t: np.ndarray, n: int, h: float, ref: list[np.ndarray], raw: _Raw, plan: np.ndarray, cycles: int,
+             settle: float, real: Problem, keep: bool) -> Execution:
+    """The :class:`Execution` of a run (definitions in the class doc and docs/execution.md)."""
+    nominal = solution.problem
+    P_ref, n_ref = _platform(nominal, ref[0])
+    err = np.degrees(raw.alpha - ref[0])
+    err_mm = 1e3 * np.linalg.norm(raw.P - P_ref, axis=0)
+    tilt = _angle_deg(raw.normal, n_ref)
+    mo = slice(0, n + 1)
+    fb, app = raw.feedback[:, :n], raw.applied[:, :n]
+    effort = (fb ** 2).sum(axis=1) * h
+    total = (app ** 2).sum(axis=1) * h
+    mech, elec = _energies(app, raw.alpha[:, mo], h, real.actuator_parameters)
+    mech_plan, elec_plan = _energies(plan[:, :n], ref[0][:, mo], h, nominal.actuator_parameters)
+    points, dwells = _points(solution.path, cycles, h, err, err_mm)
+    explicit = ctrl.kp is not None or ctrl.kd is not None
+    series = Series(t=t, alpha=raw.alpha, alpha_ref=ref[0], dalpha=raw.dalpha, platform_error_mm=err_mm,
+                    tilt_error_deg=tilt, plan=plan, applied=raw.applied, feedback=raw.feedback,
+                    motion_steps=n) if keep else None
+    after = slice(n, None)
+    return Execution(
+        control=ctrl.control, mechanism=mechanism, plan_model=solution.model, dt=h, steps=len(t) - 1,
+        motion_time=float(t[n]), settle_window=settle, cycles=cycles,
+        control_rate=1.0 / (h * max(1, int(round(1.0 / (ctrl.control_rate * h))))),
+        bandwidth=None if explicit or not ctrl.feedback else ctrl.bandwidth,
+        damping=None if explicit or not ctrl.feedback else ctrl.damping,
+        kp=_leg(g.kp), kd=_leg(g.kd), crank_inertia=_leg(g.inertia), noise_deg=float(ctrl.noise_deg),
+        seed=ctrl.seed, perturbed=tuple(changes),
+        alpha_rms_deg=_leg(_rms(err[:, mo], axis=1)), alpha_max_deg=_leg(np.abs(err[:, mo]).max(axis=1)),
+        alpha_rms_total_deg=float(_rms(err[:, mo])), alpha_max_total_deg=float(np.abs(err[:, mo]).max()),
+        platform_rms_mm=float(_rms(err_mm[mo])), platform_max_mm=float(err_mm[mo].max()),
+        tilt_rms_deg=float(_rms(tilt[mo])), tilt_max_deg=float(tilt[mo].max()),
+        peak_torque=_leg(np.abs(app).max(axis=1)), peak_feedback=_leg(np.abs(fb).max(axis=1)),
+        feedback_effort=_leg(effort), feedback_effort_total=float(effort.sum()),
+        feedback_share=_leg(effort / np.where(total > 0, total, 1.0)),
+        feedback_share_total=float(effort.sum() / max(total.sum(), 1e-300)),
+        mechanical_energy=mech, mechanical_energy_plan=mech_plan, electrical_energy=elec,
+        electrical_energy_plan=elec_plan, saturated_s=_leg(raw.saturated), saturation_max=_leg(raw.excess),
+        saturation_limits=(tuple(sorted(raw.limits[0])), tuple(sorted(raw.limits[1])), tuple(sorted(raw.limits[2]))),
+        settle_s=_settle(t, n, err_mm), settle_peak_mm=float(err_mm[after].max()),
+        settle_peak_deg=float(np.abs(err[:, after]).max()), settle_final_mm=float(err_mm[-1]),
+        closure_residual_m=raw.closure, diverged_s=raw.diverged, waypoints=points, dwells=dwells, series=series)
