@@ -25,7 +25,7 @@ EXIT_INTERRUPTED, EXIT_TERMINATED = 130, 143   # 128 + SIGINT, 128 + SIGTERM, as
 
 
 def cmd_replay(args: argparse.Namespace) -> int:
-    """``replay``: replay a solution folder in MuJoCo; exit 0 when it tracks."""
+    """``replay``: replay a solution folder in MuJoCo and execute it; exit 0 when the open-loop replay tracks."""
     from .exceptions import ProblemError
     from .sim.replay_report import replay_solution_dir
 
@@ -34,7 +34,16 @@ def cmd_replay(args: argparse.Namespace) -> int:
     result = Path(args.result)
     out = Path(args.out) if args.out else result / "replay"
     _check_out(out, "replay", reading=result)
-    text, ok = replay_solution_dir(result, out=out, dt=args.dt, force=args.force)
+    settings = {"control": args.control, "perturb": args.perturb, "mechanism": args.mechanism,
+                "bandwidth": args.bandwidth, "damping": args.damping, "kp": args.kp, "kd": args.kd,
+                "control_rate": args.control_rate, "noise_deg": args.noise_deg, "seed": args.seed,
+                "settle": args.settle, "cycles": args.cycles}
+    try:
+        text, ok = replay_solution_dir(result, out=out, dt=args.dt, force=args.force, execution=settings)
+    except ProblemError as exc:                  # an execution setting: name its option
+        if exc.key not in settings:
+            raise
+        raise ProblemError("--" + exc.key.replace("_", "-"), exc.value, exc.reason) from None
     if not args.quiet:
         print(text)
         print(f"results: {out}/")
@@ -65,8 +74,12 @@ def cmd_paper(args: argparse.Namespace) -> int:
     from .problem import installed_problems
     folder = Path(args.problems) if args.problems else installed_problems()["capaman_prototype"].parent
     bar = Bar(4, "paper", "case", wanted(args.quiet, args.progress))
+    execute = None
+    if args.execute:                   # the plans executed closed loop in MuJoCo (extra 'sim')
+        from .sim.paper_execution import execute_paper
+        execute = execute_paper
     try:
-        out = run_paper(folder, Path(args.out), rng_seed=args.rng_seed, progress=bar.update_to)
+        out = run_paper(folder, Path(args.out), rng_seed=args.rng_seed, progress=bar.update_to, execute=execute)
     finally:
         bar.close()
     if not args.quiet:

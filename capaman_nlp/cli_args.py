@@ -63,7 +63,7 @@ def _solve_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> N
                           "steps (default: %(default)s)")
     sol.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
     sol.add_argument("--animate", action="store_true", help="also write motion.gif: the mechanism moving, "
-                     "initial and plan side by side")
+                     "the plan over its initial trajectory, slow motion stated")
     _quiet(sol, progress=True)
 
 
@@ -96,6 +96,8 @@ def _app_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> No
     pa.add_argument("--problems", default=None,
                     help="folder of the two machines' files (default: the installed problems)")
     pa.add_argument("--rng-seed", type=int, default=0, help="seed of the GA (default: %(default)s)")
+    pa.add_argument("--execute", action="store_true", help="also execute each plan closed loop in MuJoCo, nominal "
+                    "and with mass errors: execution.md, execution.png (extra 'sim'; docs/execution.md)")
     _quiet(pa, progress=True)
     ex = sub.add_parser("export", help="write a solution as a ROS JointTrajectory (JSON) or CSV")
     ex.add_argument("result", help="a solve output folder (with solution.json)")
@@ -107,11 +109,40 @@ def _app_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> No
     ex.add_argument("--out", default=None, help="output folder (default: RESULT/export/)")
     ex.add_argument("--force", action="store_true", help="export a plan whose status is not ok (default: refuse)")
     _quiet(ex)
-    rp = sub.add_parser("replay", help="replay a solution's torques open-loop in MuJoCo (extra 'sim')")
+    _replay_parser(sub)
+
+
+def _replay_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    rp = sub.add_parser("replay", help="replay a solution's torques open-loop in MuJoCo, then execute it "
+                        "closed loop, with model error if asked (extra 'sim')")
     rp.add_argument("result", help="a solve output folder (with solution.json)")
     rp.add_argument("--engine", choices=("mujoco",), default="mujoco", help="physics engine (default: %(default)s)")
     rp.add_argument("--dt", type=float, default=None,
                     help="time step [s] (default: 1e-4 for the complete model, 5e-5 for the simplified)")
     rp.add_argument("--out", default=None, help="output folder (default: RESULT/replay/)")
     rp.add_argument("--force", action="store_true", help="replay a plan whose status is not ok (default: refuse)")
+    ex = rp.add_argument_group("execution (docs/execution.md)")
+    ex.add_argument("--control", choices=("open-loop", "computed-torque", "pd"), default="computed-torque",
+                    help="the plan's torques alone, plus PD feedback, or PD feedback plus gravity compensation "
+                         "(default: %(default)s)")
+    ex.add_argument("--mechanism", choices=MODELS, default="complete",
+                    help="the mechanism executed: every body (the robot) or the platform alone (default: %(default)s)")
+    ex.add_argument("--bandwidth", type=float, default=10.0, metavar="HZ",
+                    help="closed-loop bandwidth: Kp = M_ii w^2, Kd = 2 zeta M_ii w (default: %(default)s)")
+    ex.add_argument("--damping", type=float, default=1.0, help="closed-loop damping zeta (default: %(default)s)")
+    ex.add_argument("--kp", type=float, nargs="+", default=None, metavar="N_M_PER_RAD",
+                    help="explicit Kp, one value or three (one per leg), instead of the bandwidth's")
+    ex.add_argument("--kd", type=float, nargs="+", default=None, metavar="N_M_S_PER_RAD",
+                    help="explicit Kd, one value or three (one per leg), instead of the bandwidth's")
+    ex.add_argument("--control-rate", type=float, default=1000.0, metavar="HZ",
+                    help="feedback sampling rate, zero-order hold in between (default: %(default)s)")
+    ex.add_argument("--noise-deg", type=float, default=0.0,
+                    help="white noise on the measured crank angles, standard deviation [deg] (default: %(default)s)")
+    ex.add_argument("--seed", type=int, default=0, help="seed of the sensor noise (default: %(default)s)")
+    ex.add_argument("--perturb", action="append", default=[], metavar="KEY=VALUE",
+                    help="model error: a machine key of the simulated mechanism, e.g. masses.payload=0.5, "
+                         "masses.platform=+10%%, geometry.h=+0.002 (repeatable; the plan stays nominal)")
+    ex.add_argument("--settle", type=float, default=0.5, metavar="S",
+                    help="time held at the end pose after the motion (default: %(default)s)")
+    ex.add_argument("--cycles", type=int, default=1, help="times round a cycle task (default: %(default)s)")
     _quiet(rp)

@@ -2,13 +2,17 @@
 
 Two replays: the plan's own torques on the mechanism of the plan's model (must track),
 and, as a control, the torques of the other dynamic model on the same mechanism (a wrong
-model: must visibly not track). Writes ``model.xml`` (the MJCF, for MuJoCo's viewer),
-``replay.json``, ``replay.md`` and
-``replay_angles.png`` (planned vs simulated crank angles) into ``RESULT/replay/``.
+model: must visibly not track). Then the plan is executed as a robot would run it
+(:mod:`.execution`: a controller, the whole task continuously, model error if asked).
+Writes ``model.xml`` (the MJCF, for MuJoCo's viewer), ``replay.json``, ``replay.md``,
+``replay_angles.png`` (planned vs simulated crank angles) and ``execution.png``
+(tracking error and torques of the execution) into ``RESULT/replay/``.
 """
 from __future__ import annotations
 
+from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -17,6 +21,8 @@ from ..reports.loading import load_solution
 from ..reports.output import atomic_dir, dump_json
 from ..reports.safety import MARKERS
 from ..reports.style import DPI, use_style
+from . import execution_report
+from .execution import execute
 from .replay import ReplayResult, mjcf, replay
 
 #: Tracking tolerance [deg] of a correct replay (docs/replay.md). We measured 2e-4 deg over 0.3 s
@@ -30,17 +36,21 @@ DEFAULT_DT = {"complete": 1e-4, "simplified": 5e-5}
 
 
 def replay_solution_dir(result: Path, out: Path | None = None, dt: float | None = None,
-                        force: bool = False) -> tuple[str, bool]:
-    """Replay ``result``'s plan (and the wrong model's torques); write the verdict.
+                        force: bool = False, execution: Mapping[str, Any] | None = None) -> tuple[str, bool]:
+    """Replay ``result``'s plan (and the wrong model's torques); execute it; write the verdict.
 
     The solution is validated like a problem file; a plan whose status is not ok is
     refused unless ``force``; an edited ``solution.json`` fails its digest
-    (:mod:`capaman_nlp.reports.digest`). Returns (text, tracks).
+    (:mod:`capaman_nlp.reports.digest`). ``execution``: keyword arguments of
+    :func:`~.execution.execute` (default: computed torque on the nominal complete
+    mechanism); ``dt`` applies to both. Returns (text, tracks): the verdict is the
+    open-loop replay's.
     """
     sol = load_solution(result)
     if not sol.ok and not force:
         raise ProblemError("status", sol.status.value, "the plan is not a verified plan "
                            "(replay it anyway with --force)")
+    ex = execute(sol, **{"dt": dt, **(execution or {})})     # first: a bad option stops it at once
     problem, cp, Tt, model = sol.problem, sol.control_points, sol.travel_time, sol.model
     dt = DEFAULT_DT[model] if dt is None else dt
     other = "simplified" if model == "complete" else "complete"
@@ -58,14 +68,16 @@ def replay_solution_dir(result: Path, out: Path | None = None, dt: float | None 
                      f"{r.closure_residual_m:.2e} |")
     lines += ["", f"Tolerance {TOLERANCE_DEG} deg: the plan {'tracks' if ok else 'does NOT track'}; "
               f"the wrong model is off by up to {max(wrong.alpha_error_deg):.3g} deg."]
-    text = "\n".join(lines) + "\n"
+    text = "\n".join(lines) + "\n\n" + execution_report.markdown(ex)
     target = out or result / "replay"
     with atomic_dir(target, MARKERS["replay"], reading=result) as tmp:
         (tmp / "model.xml").write_text(mjcf(problem, model, dt))    # opens in MuJoCo's viewer
         (tmp / "replay.json").write_text(dump_json({"tolerance_deg": TOLERANCE_DEG, "tracks": ok,
-                                                    "plan": right.summary(), "wrong_model": wrong.summary()}))
+                                                    "plan": right.summary(), "wrong_model": wrong.summary(),
+                                                    "execution": ex.summary()}))
         (tmp / "replay.md").write_text(text)
         _figure(right, wrong, tmp / "replay_angles.png", f"{problem.name}, {model} model")
+        execution_report.figure(ex, tmp / "execution.png", f"{problem.name}, {model} plan")
     return text, ok
 
 
