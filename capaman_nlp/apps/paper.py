@@ -50,10 +50,17 @@ PAPER_ENDS = {"trajectory.boundary": "velocity", "trajectory.control_points": 8}
 SMOOTH_ENDS = {"trajectory.boundary": "acceleration", "trajectory.control_points": 10}
 
 
+#: ``--execute``: runs the solved cases (each plan) and writes into the output folder;
+#: returns the section ``report.md`` ends with (the CLI passes sim.paper_execution.execute_paper:
+#: apps and sim are one layer and stay apart).
+Executor = Callable[[dict[tuple[str, str], Solution], Path], str]
+
+
 def run_paper(problems: Path, out: Path, rng_seed: int = 0,
-              progress: Callable[[int], None] | None = None) -> Path:
+              progress: Callable[[int], None] | None = None, execute: Executor | None = None) -> Path:
     """Solve the four cases (the paper's ends) and, beside each, the same case with smooth
-    ends normalised by the same E0, J0; write the report, figures and per-case solutions.
+    ends normalised by the same E0, J0; write the report, figures and per-case solutions;
+    with ``execute``, also the plans executed closed loop (``paper --execute``).
     """
     sols, smooth, timings = {}, {}, {}
     for name, model in CASES:
@@ -69,7 +76,8 @@ def run_paper(problems: Path, out: Path, rng_seed: int = 0,
         if progress is not None:
             progress(len(sols))
     with atomic_dir(out, MARKERS["paper"]) as tmp:
-        (tmp / "report.md").write_text(report(sols) + smooth_section(sols, smooth))
+        executed = "" if execute is None else execute(sols, tmp)
+        (tmp / "report.md").write_text(report(sols) + smooth_section(sols, smooth) + executed)
         (tmp / "timings.json").write_text(dump_json(timings))
         for (name, model), sol in sols.items():
             case = tmp / f"{name}-{model}"
