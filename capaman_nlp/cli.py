@@ -53,14 +53,14 @@ def cmd_replay(args: argparse.Namespace) -> int:
 def cmd_export(args: argparse.Namespace) -> int:
     """``export``: a solution folder as a controller's input (JointTrajectory JSON or CSV)."""
     from .exceptions import ProblemError
-    from .reports.export import export_result
+    from .reports.export import default_folder, export_result
 
     if not 1.0 <= args.rate <= 1e5:
         raise ProblemError("--rate", args.rate, "must be in [1, 100000] Hz")
     result = Path(args.result)
-    out = Path(args.out) if args.out else result / "export"
+    out = Path(args.out) if args.out else default_folder(result, args.format)
     _check_out(out, "export", reading=result)
-    path = export_result(result, args.format, args.rate, out, force=args.force)
+    path = export_result(result, args.format, args.rate, out, force=args.force, exact_end_rate=args.exact_end_rate)
     if not args.quiet:
         print(f"results: {path}/")
     return EXIT_OK

@@ -105,8 +105,11 @@ def _app_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> No
                     help="joint-trajectory: trajectory_msgs/JointTrajectory-shaped JSON; csv; gif: the motion "
                          "(default: %(default)s)")
     ex.add_argument("--rate", type=float, default=100.0,
-                    help="samples per second, rounded so that Tt is a whole number of steps (default: %(default)s)")
-    ex.add_argument("--out", default=None, help="output folder (default: RESULT/export/)")
+                    help="samples per second: every step is 1/rate but the last, which ends at Tt "
+                         "(default: %(default)s)")
+    ex.add_argument("--exact-end-rate", action="store_true",
+                    help="round the rate so that Tt is a whole number of equal steps instead")
+    ex.add_argument("--out", default=None, help="output folder (default: RESULT/export-FORMAT/)")
     ex.add_argument("--force", action="store_true", help="export a plan whose status is not ok (default: refuse)")
     _quiet(ex)
     _replay_parser(sub)

@@ -98,3 +98,13 @@ def test_the_number_of_exported_samples_is_bounded(saved, tmp_path):
         export_result(saved, "joint-trajectory", rate, tmp_path / "exp")
     assert err.value.key == "--rate" and str(MAX_SAMPLES) in str(err.value)
     assert not (tmp_path / "exp").exists()
+
+
+def test_each_format_has_its_own_folder_and_one_export_never_removes_another(saved):
+    """``export R`` then ``export R --format csv`` deleted the first export."""
+    from capaman_nlp.reports.export import default_folder
+    first = export_result(saved, "joint-trajectory", 100.0)
+    second = export_result(saved, "csv", 100.0)
+    assert first == default_folder(saved, "joint-trajectory") != second == default_folder(saved, "csv")
+    assert (first / "joint_trajectory.json").is_file() and (second / "trajectory.csv").is_file()
+    assert (first / "spline.json").is_file() and (second / "spline.json").is_file()

@@ -253,8 +253,8 @@ def test_a_solve_reruns_into_its_folder_and_its_replay_or_export(tmp_path, capsy
     assert main([*SOLVE, "--out", str(run)]) == 0
     first = json.loads((run / MANIFEST).read_text())
     assert set(first["files"]) == {"solution.json", "summary.md", "trajectory.csv"}
-    assert main(["export", str(run)]) == 0 and (run / "export" / MANIFEST).is_file()
-    assert check_target(run / "export", MARKERS["export"], reading=run)
+    assert main(["export", str(run)]) == 0 and (run / "export-joint-trajectory" / MANIFEST).is_file()
+    assert check_target(run / "export-joint-trajectory", MARKERS["export"], reading=run)
     assert main([*SOLVE, "--out", str(run)]) == 0, capsys.readouterr().err   # its export is its own
     assert sorted(snapshot(run)) == sorted([MANIFEST, *first["files"]])
     assert leftovers(tmp_path) == []

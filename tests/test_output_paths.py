@@ -55,7 +55,7 @@ def master(tmp_path_factory):
     sol = solve(load_problem("capaman_prototype"), "complete", start="initial")
     assert sol.ok
     run = save_solution(sol, tmp_path_factory.mktemp("master") / "run", plots=False)
-    export_result(run, "csv", 100.0)
+    export_result(run, "csv", 100.0, run / "export")
     assert (run / "export" / "export.json").is_file()
     return run
 

@@ -9,7 +9,7 @@ import pytest
 from helpers import ROOT, cli
 
 from capaman_nlp import load_problem, load_solution, save_solution, solve
-from capaman_nlp.reports.export import joint_trajectory
+from capaman_nlp.reports.export import export_times, joint_trajectory
 
 
 @pytest.fixture(scope="module")
@@ -47,7 +47,7 @@ def test_joint_trajectory_export_reads_back_as_the_plan(saved):
     sol, out = saved
     r = cli("export", str(out), "--rate", "200", cwd=ROOT)
     assert r.returncode == 0, r.stderr
-    data = json.loads((out / "export" / "joint_trajectory.json").read_text())
+    data = json.loads((out / "export-joint-trajectory" / "joint_trajectory.json").read_text())
     assert data["joint_names"] == ["crank_1", "crank_2", "crank_3"]
     t = np.array([p["time_from_start"]["sec"] + 1e-9 * p["time_from_start"]["nanosec"] for p in data["points"]])
     assert t[-1] == pytest.approx(sol.travel_time, abs=1e-9)
@@ -56,7 +56,8 @@ def test_joint_trajectory_export_reads_back_as_the_plan(saved):
                      ("effort", S.tau)):
         # time_from_start carries whole nanoseconds: compare at that resolution
         np.testing.assert_allclose(np.array([p[key] for p in data["points"]]).T, arr, rtol=1e-7, atol=1e-6)
-    assert joint_trajectory(sol, 200.0)["rate_hz"] == pytest.approx(data["rate_hz"])
+    t, timing = export_times(sol, 200.0)
+    assert joint_trajectory(sol, t, timing)["rate_hz"] == data["rate_hz"] == 200.0
 
 
 def test_an_installed_problem_solves_from_any_directory(tmp_path):

@@ -231,13 +231,15 @@ def references_line(sol: Solution) -> str:
             f"rad/s^3 ({src}), {time_reference_words(sol.problem)}; f = K1 E/E0 + K2 Tt/T0 + K3 J/J0.")
 
 
-def trajectory_csv(sol: Solution, path: Path, rate: float = RATE, status_line: bool = False) -> float:
+def trajectory_csv(sol: Solution, path: Path, rate: float = RATE, status_line: bool = False,
+                   times: np.ndarray | None = None) -> float:
     """Samples of the plan on a uniform grid ending exactly at Tt (``rate`` [Hz] rounded so
-    that Tt is a whole number of steps), units in the header; returns the rate used. With
-    ``status_line`` (a file that travels alone, an export) a first ``#`` line names the
-    problem, the model and the plan's status.
+    that Tt is a whole number of steps), or at ``times`` [s] when given, units in the
+    header; returns the rate used (``rate`` itself with ``times``). With ``status_line`` (a
+    file that travels alone, an export) a first ``#`` line names the problem, the model and
+    the plan's status.
     """
-    t, used = uniform_grid(sol.travel_time, rate)
+    t, used = (times, rate) if times is not None else uniform_grid(sol.travel_time, rate)
     S = sol.sample(t)
     cols, names = [S.t], [f"t [{QUANTITY_UNITS['t']}]"]
     for key in ("alpha", "dalpha", "ddalpha", "jerk", "tau", "power"):
