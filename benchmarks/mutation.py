@@ -15,7 +15,7 @@ repository root, one at a time (it runs one pytest at a time itself)::
     .venv/bin/python benchmarks/mutation.py                  # every mutant, default suite
     .venv/bin/python benchmarks/mutation.py --list           # the mutants and where they apply
     .venv/bin/python benchmarks/mutation.py --only verify-torque-tol-x1000 --only ga-elitism-default-off
-    .venv/bin/python benchmarks/mutation.py --tests tests/test_checks_checked.py
+    .venv/bin/python benchmarks/mutation.py --tests tests/test_verification.py
     .venv/bin/python benchmarks/mutation.py --source head --with tests/test_new.py
     .venv/bin/python benchmarks/mutation.py --logs /tmp/mutation-logs   # pytest's output per run
 
@@ -86,8 +86,8 @@ MUTANTS = [
            "return v1 <= 0", "return v2 <= 0",
            "an infeasible individual beats a feasible one (elitism, heuristic crossover)"),
     Mutant("verify-stroke-dropped", "capaman_nlp/planning/verify.py",
-           'checks = [("alpha", v.alpha_rad, TOL["alpha"]), ("stroke", v.stroke_m, TOL["stroke"]),',
-           'checks = [("alpha", v.alpha_rad, TOL["alpha"]),',
+           '("alpha", v.alpha_rad, TOL["alpha"]), ("stroke", v.stroke_m, TOL["stroke"]),',
+           '("alpha", v.alpha_rad, TOL["alpha"]),',
            "the stroke limit is never checked on the fine grid"),
     Mutant("verify-time-upper-dropped", "capaman_nlp/planning/verify.py",
            "time_s=float(max(tmin - travel_time, travel_time - tmax, 0.0)),",
@@ -103,8 +103,8 @@ MUTANTS = [
            'ENERGY_COEFFS = {"absolute": (1.0, 1.0), "positive": (0.0, 1.0), "signed": (1.0, -1.0)}',
            "energy 'positive' integrates the braking work instead"),
     Mutant("stroke-node-bounds-dropped", "capaman_nlp/transcription/parameters.py",
-           'lbg[groups.slice("stroke")], ubg[groups.slice("stroke")] = lo, hi',
-           'lbg[groups.slice("stroke")], ubg[groups.slice("stroke")] = -np.inf, np.inf',
+           'ubg[groups.slice("stroke")] = np.repeat(problem.geometry.stroke[1] / scales["stroke"], N)',
+           'ubg[groups.slice("stroke")] = np.inf',
            "the NLP ignores geometry.stroke"),
     # --- model
     Mutant("dynamics-gravity-sign", "capaman_nlp/model/dynamics.py",
@@ -124,7 +124,7 @@ MUTANTS = [
            "return t",
            "the verification grid misses t = Tt"),
     # --- problem
-    Mutant("inertia-triangle-clause", "capaman_nlp/problem/schema.py",
+    Mutant("inertia-triangle-clause", "capaman_nlp/problem/problem.py",
            "if ixx + iyy < izz or iyy + izz < ixx or izz + ixx < iyy:",
            "if ixx + iyy < izz or iyy + izz < ixx:",
            "one triangle inequality of the platform inertia is not checked"),
@@ -296,13 +296,18 @@ MUTANTS = [
            "return np.linspace(0.0, travel_time, steps + 1), steps / travel_time",
            "return np.linspace(0.0, travel_time, steps), steps / travel_time",
            "one sample fewer than the stated steps: the written rate is not the stated one"),
-    Mutant("export-json-states-the-request", "capaman_nlp/reports/export.py",
-           'used = data["rate_hz"]', "used = rate",
-           "export.json of a joint trajectory states the requested rate"),
-    Mutant("joint-trajectory-states-the-request", "capaman_nlp/reports/export.py",
-           '"rate_hz": used, "units": {"positions": "rad", "velocities": "rad/s", "accelerations": "rad/s^2",',
-           '"rate_hz": rate, "units": {"positions": "rad", "velocities": "rad/s", "accelerations": "rad/s^2",',
-           "joint_trajectory.json states the requested rate"),
+    Mutant("exact-end-rate-states-the-request", "capaman_nlp/reports/export.py",
+           'return t, {"rate_hz": used, "period_s": 1.0 / used, "exact_end_rate": True, "events_s": []}',
+           'return t, {"rate_hz": rate, "period_s": 1.0 / used, "exact_end_rate": True, "events_s": []}',
+           "an export with --exact-end-rate states the requested rate, not the one written"),
+    Mutant("export-skips-task-events", "capaman_nlp/reports/export.py",
+           "grid, events = fine_grid(sol.travel_time, rate), np.array(event_times(sol))",
+           "grid, events = fine_grid(sol.travel_time, rate), np.array([])",
+           "a task's arrivals and dwell ends are not samples of its export"),
+    Mutant("spline-knots-not-in-time", "capaman_nlp/reports/export.py",
+           'segments = [{"t_start_s": float(t0), "duration_s": float(T), "knots_s": (t0 + path.spline.knots * T).tolist(),',
+           'segments = [{"t_start_s": float(t0), "duration_s": float(T), "knots_s": (t0 + path.spline.knots).tolist(),',
+           "spline.json's knots are on u in [0, 1], not in seconds"),
     Mutant("joint-trajectory-ns-truncated", "capaman_nlp/reports/export.py",
            "ns = int(round(float(tk) * 1e9))", "ns = int(float(tk) * 1e9)",
            "time_from_start truncated to the nanosecond below (up to 1 ns early)"),
@@ -485,7 +490,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--logs", type=Path, metavar="DIR", help="write pytest's output of each run to DIR/NAME.txt")
     args = ap.parse_args(argv)
     # A job started in the background (``cmd &``, nohup) inherits SIGINT ignored, and so
-    # would every process of the suite: its Ctrl-C test (test_hostile) would then wait
+    # would every process of the suite: its Ctrl-C test (test_signals) would then wait
     # for a solve that ignores the signal. Restored here, exec gives the tests the default.
     signal.signal(signal.SIGINT, signal.default_int_handler)
 

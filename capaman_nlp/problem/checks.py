@@ -51,10 +51,13 @@ def vector(key: str, value: Any, length: int, **kw: Any) -> tuple[float, ...]:
 
 
 def interval(key: str, value: Any, **kw: Any) -> tuple[float, float]:
-    """A pair [lo, hi] with lo < hi."""
+    """A pair [lo, hi] of finite numbers with lo < hi."""
     if not isinstance(value, (list, tuple)) or len(value) != 2:
         raise ProblemError(key, value, "must be a pair [lo, hi]")
-    lo, hi = (number(f"{key}.{i}", v, **kw) for i, v in enumerate(value))
+    return _ordered(key, value, *(number(f"{key}.{i}", v, **kw) for i, v in enumerate(value)))
+
+
+def _ordered(key: str, value: Any, lo: float, hi: float) -> tuple[float, float]:
     if not lo < hi:
         raise ProblemError(key, value, "must satisfy lo < hi")
     return lo, hi
@@ -78,10 +81,7 @@ def interval_bounds(key: str, value: Any, **kw: Any) -> tuple[float, float]:
         return -math.inf, math.inf
     if not isinstance(value, (list, tuple)) or len(value) != 2:
         raise ProblemError(key, value, "must be a pair [lo, hi] (null or .inf for an open side)")
-    lo, hi = (bound(f"{key}.{i}", v, side=2 * i - 1, **kw) for i, v in enumerate(value))
-    if not lo < hi:
-        raise ProblemError(key, value, "must satisfy lo < hi")
-    return lo, hi
+    return _ordered(key, value, *(bound(f"{key}.{i}", v, side=2 * i - 1, **kw) for i, v in enumerate(value)))
 
 
 def magnitudes(key: str, value: Any, unit: str, **kw: Any) -> tuple[float, float, float] | None:
