@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from helpers import PROBLEMS, ROOT, cli
 
-from capaman_nlp import Planner, save_solution, solve
+from capaman_nlp import Planner, load_problem, save_solution, solve
 from capaman_nlp.exceptions import OutputError
 from capaman_nlp.model.sampling import fine_grid, sample
 from capaman_nlp.reports.solution_files import solution_dict
@@ -223,3 +223,13 @@ def test_motionless_problem_is_an_input_error(proto):
     with pytest.raises(ProblemError) as e:        # refused when the problem is built, before any solve
         proto.replace({"trajectory.end_deg": list(proto.trajectory.start_deg)})
     assert e.value.key == "trajectory.end_deg" and "must move" in e.value.reason
+
+
+def test_a_planner_builds_only_the_ipopt_instance_its_solve_uses():
+    """Minimum time pins J (K3 = 0) and frees the jerk rows: the instance built with the
+    planner used to cover those rows too, and the first solve built a second one (0.1 s).
+    """
+    planner = Planner(load_problem("min_time"), "complete")
+    built = planner.solver
+    planner.solve(refine=0)
+    assert len(planner._solvers) == 1 and next(iter(planner._solvers.values()))[1] is built

@@ -100,7 +100,10 @@ class Planner:
         self._g: dict[int, ca.Function] = {}
         self._last: tuple[NLP, np.ndarray, Any, dict[str, Any]] | None = None
         self._exact: NLP | None = None
-        self.solver = self._solver(self.nlp, self._rows, warm=False)
+        # the instance the base problem's first solve uses: its rows less those its pins free
+        # (an instance over other rows was built here and never used: 0.1 s a Planner)
+        freed = LiftPins.of(self.nlp.problem).freed_rows(self.nlp.groups)
+        self.solver = self._solver(self.nlp, self._rows & ~freed, warm=False)
         self.fallback = fallback and hessian == "limited-memory"
         self.clock: dict[str, float] = {"ipopt": 0.0, "verification": 0.0}
         self.build_time = time.perf_counter() - t0
