@@ -226,3 +226,15 @@ def test_noise_is_seeded_and_a_slower_loop_tracks_worse(plan):
     slow = execute(plan, perturb={"masses.payload": 0.5}, control_rate=100.0, settle=SETTLE, keep_series=False)
     fast = execute(plan, perturb={"masses.payload": 0.5}, settle=SETTLE, keep_series=False)
     assert slow.control_rate == pytest.approx(100.0, rel=1e-3) and slow.alpha_max_total_deg > fast.alpha_max_total_deg
+
+
+@pytest.mark.slow
+def test_paper_execute_writes_a_table_a_figure_and_a_conclusion(proto, tmp_path):
+    from capaman_nlp.sim.paper_execution import CONDITIONS, execute_paper
+    sols = {("capaman_prototype", m): solve(proto, m, start="initial") for m in ("simplified", "complete")}
+    section = execute_paper(sols, tmp_path)
+    rows = [line for line in (tmp_path / "execution.md").read_text().splitlines() if line.startswith("| capaman")]
+    assert len(rows) == 2 * len(CONDITIONS)
+    assert "costs more tracking than any of these mass errors" in section
+    assert (tmp_path / "execution.png").stat().st_size > 10_000
+    assert len(json.loads((tmp_path / "execution.json").read_text())) == 2 * len(CONDITIONS)

@@ -95,9 +95,12 @@ class Execution:
     (integral of u^2 [N^2 m^2 s]) and its share of the integral of the applied torque
     squared, the energies [J] beside the plan's. Over the whole run: saturation (time [s],
     largest excess [N m], the binding limits) and the loop-closure residual [m]. After the
-    motion: the time to settle within 0.1 mm (None: not within the window) and the peak
-    errors in the settle window. ``diverged_s``: when MuJoCo found the motion unbounded and
-    stopped (the metrics then hold the last state before it); None for a run to the end.
+    motion: the time to settle within 0.1 mm of the planned end position (None: not within
+    the window), the peak errors in the settle window and the error at its end; and the
+    residual motion alone: the time after which the platform stays within 0.1 mm of where
+    it comes to rest (its position at the window's end) and the largest distance from there.
+    ``diverged_s``: when MuJoCo found the motion unbounded and stopped (the metrics then
+    hold the last state before it); None for a run to the end.
     """
 
     control: str
@@ -142,6 +145,8 @@ class Execution:
     settle_peak_mm: float
     settle_peak_deg: float
     settle_final_mm: float
+    residual_s: float | None
+    residual_peak_mm: float
     closure_residual_m: float
     diverged_s: float | None = None
     waypoints: tuple[PointError, ...] = ()
@@ -332,8 +337,8 @@ def _points(path: Path, cycles: int, h: float, err_deg: np.ndarray, err_mm: np.n
 
 
 def _settle(t: np.ndarray, n: int, err_mm: np.ndarray) -> float | None:
-    """Time [s] after the motion's end (step n) from which the platform stays within
-    SETTLE_MM of its end position; None when it is still outside at the window's end.
+    """Time [s] after the motion's end (step n) from which ``err_mm`` (a distance [mm] of the
+    platform from a position) stays within SETTLE_MM; None when it is outside at the window's end.
     """
     out = np.nonzero(err_mm[n:] > SETTLE_MM)[0]
     if len(out) == 0:
@@ -412,6 +417,7 @@ def _metrics(solution: Solution, ctrl: Controller, g: Gains, changes: list[Chang
     P_ref, n_ref = _platform(nominal, ref[0])
     err = np.degrees(raw.alpha - ref[0])
     err_mm = 1e3 * np.linalg.norm(raw.P - P_ref, axis=0)
+    rest_mm = 1e3 * np.linalg.norm(raw.P - raw.P[:, -1:], axis=0)          # from where it comes to rest
     tilt = _angle_deg(raw.normal, n_ref)
     mo = slice(0, n + 1)
     fb, app = raw.feedback[:, :n], raw.applied[:, :n]
@@ -446,4 +452,5 @@ def _metrics(solution: Solution, ctrl: Controller, g: Gains, changes: list[Chang
         saturation_limits=(tuple(sorted(raw.limits[0])), tuple(sorted(raw.limits[1])), tuple(sorted(raw.limits[2]))),
         settle_s=_settle(t, n, err_mm), settle_peak_mm=float(err_mm[after].max()),
         settle_peak_deg=float(np.abs(err[:, after]).max()), settle_final_mm=float(err_mm[-1]),
+        residual_s=_settle(t, n, rest_mm), residual_peak_mm=float(rest_mm[after].max()),
         closure_residual_m=raw.closure, diverged_s=raw.diverged, waypoints=points, dwells=dwells, series=series)

@@ -93,9 +93,13 @@ def markdown(ex: Execution, heading: str = "##") -> str:
         settled = f"within {SETTLE_MM:g} mm of its end position throughout"
     else:
         settled = f"within {SETTLE_MM:g} mm of its end position from {ex.settle_s:.4g} s after the motion on"
+    rest = ("" if ex.residual_s is None else
+            f" Its residual motion: within {SETTLE_MM:g} mm of where it comes to rest "
+            f"{'throughout' if ex.residual_s == 0 else f'from {ex.residual_s:.4g} s on'}, at most "
+            f"{ex.residual_peak_mm:.3g} mm from there.")
     L += ["", f"After the motion ({ex.settle_window:g} s holding the end pose): the platform is {settled}; peak "
           f"error in the window {ex.settle_peak_mm:.3g} mm and {ex.settle_peak_deg:.3g} deg, "
-          f"{ex.settle_final_mm:.3g} mm at its end."]
+          f"{ex.settle_final_mm:.3g} mm at its end.{rest}"]
     return "\n".join(L + _task_tables(ex)) + "\n"
 
 

@@ -33,6 +33,10 @@ CONDITIONS: tuple[tuple[str, dict[str, str]], ...] = (
 Runs = dict[tuple[str, str, str], Execution]
 
 
+def _f(x: float | None) -> str:
+    return "-" if x is None else f"{x:.3g}"
+
+
 def run_all(sols: Mapping[tuple[str, str], Solution]) -> Runs:
     """Every (machine, plan model, condition) execution, computed torque on the complete mechanism."""
     return {(name, model, label): execute(sol, "computed-torque", pert, mechanism="complete", keep_series=False)
@@ -42,13 +46,14 @@ def run_all(sols: Mapping[tuple[str, str], Solution]) -> Runs:
 def table(runs: Runs) -> list[str]:
     """One row per execution."""
     L = ["| machine | plan's model | mechanism error | crank error RMS / max [deg] | P error max [mm] | "
-         "peak feedback [N m] | feedback share | settled within 0.1 mm after [s] | P error at the end of the "
-         "settle window [mm] |", "| :-- | :-- | :-- | --: | --: | --: | --: | --: | --: |"]
+         "peak feedback [N m] | feedback share | within 0.1 mm of the end after [s] | P error at the end of the "
+         "settle window [mm] | residual motion settles within 0.1 mm after [s] |",
+         "| :-- | :-- | :-- | --: | --: | --: | --: | --: | --: | --: |"]
     for (name, model, label), ex in runs.items():
         settle = "never" if ex.settle_s is None else f"{ex.settle_s:.3g}"
         L.append(f"| {name} | {model} | {label} | {ex.alpha_rms_total_deg:.3g} / {ex.alpha_max_total_deg:.3g} | "
                  f"{ex.platform_max_mm:.3g} | {max(ex.peak_feedback):.3g} | {ex.feedback_share_total:.2g} | {settle} | "
-                 f"{ex.settle_final_mm:.3g} |")
+                 f"{ex.settle_final_mm:.3g} | {_f(ex.residual_s)} |")
     return L
 
 
