@@ -11,7 +11,7 @@ residual motion and the errors at a task's points (docs/execution.md).
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, fields
 from typing import Any
 
 import numpy as np
@@ -155,7 +155,9 @@ class Execution:
 
     def summary(self) -> dict[str, Any]:
         """Plain data of the metrics (no time series): ``replay.json``'s ``execution``."""
-        d = {k: v for k, v in asdict(self).items() if k not in ("series", "perturbed")}
+        d = {f.name: getattr(self, f.name) for f in fields(self) if f.name not in ("series", "perturbed")}
+        d["waypoints"] = [asdict(p) for p in self.waypoints]
+        d["dwells"] = [asdict(w) for w in self.dwells]
         d["perturbed"] = {c.key: c.to_dict() for c in self.perturbed}
         return d
 
