@@ -104,9 +104,10 @@ def figure(runs: Runs, path: Path) -> None:
         ax.set_xticks(x, [label for label, _ in CONDITIONS], rotation=30, ha="right", fontsize=7)
         ax.set_xlabel("mass error of the mechanism [%]")
     handles, labels = axes[0, 0].get_legend_handles_labels()
-    fig.legend(handles, labels, fontsize=7, ncol=2, loc="upper right", frameon=False)
-    fig.suptitle("The paper's plans executed on the complete mechanism, computed torque, 10 Hz", fontsize=9, x=0.35)
-    fig.subplots_adjust(left=0.1, right=0.98, top=0.9, bottom=0.16, hspace=0.25, wspace=0.3)
+    fig.suptitle("The paper's plans on the complete mechanism: computed torque, 10 Hz", fontsize=9, x=0.02,
+                 ha="left", y=0.99)
+    fig.legend(handles, labels, fontsize=7, ncol=2, loc="upper right", bbox_to_anchor=(0.99, 0.97), frameon=False)
+    fig.subplots_adjust(left=0.1, right=0.98, top=0.86, bottom=0.16, hspace=0.3, wspace=0.3)
     fig.savefig(path, dpi=DPI)
 
 
