@@ -146,6 +146,31 @@ def rank_order(f: np.ndarray, violation: np.ndarray) -> np.ndarray:
     return np.lexsort((key_f, np.where(feasible, 0.0, violation), ~feasible))
 
 
+class _Evaluator:
+    """``problem.evaluate`` counting individuals and time; an individual whose f or
+    violation is not finite is infeasible (violation inf).
+    """
+
+    def __init__(self, problem: BatchProblem) -> None:
+        self.problem, self.count, self.seconds = problem, 0, 0.0
+
+    def __call__(self, Z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        t = time.perf_counter()
+        f, v = self.problem.evaluate(Z)
+        self.seconds += time.perf_counter() - t
+        self.count += len(Z)
+        f, v = np.asarray(f, float), np.asarray(v, float)
+        return f, np.where(np.isfinite(v) & np.isfinite(f), v, np.inf)
+
+
+def _record(hist: dict[str, list[float]], best_f: float, best_v: float, f: np.ndarray, feas: np.ndarray) -> None:
+    """Append a generation to the history: best f and violation, mean feasible f, share."""
+    hist["best_f"].append(float(best_f))
+    hist["mean_f"].append(float(np.mean(f[feas])) if feas.any() else float("nan"))
+    hist["feasible_share"].append(float(feas.mean()))
+    hist["best_violation"].append(float(best_v))
+
+
 class GeneticAlgorithm:
     """Run the GA of the module doc; ``progress(gen, best_f, feasible_share, elapsed)``
     is called once per generation when given.
@@ -158,82 +183,86 @@ class GeneticAlgorithm:
             initial: np.ndarray | None = None,
             progress: Callable[[int, float, float, float], None] | None = None) -> GARun:
         """Minimise ``problem``; ``initial`` (k, nz) individuals are put in the first
-        population (the rest uniform in the bounds).
-
-        Long because one generation (selection, operators, batch evaluation, elitism,
-        history) reads best as one loop, in the order of GAOT's ``ga.m``.
+        population (the rest uniform in the bounds). Each generation, in the order of
+        GAOT's ``ga.m``: normalised geometric ranking selection, the operators on distinct
+        individuals (:meth:`_operate`), their batch evaluation, elitism, the history.
         """
         s = self.settings
         lo, hi = np.asarray(problem.lower, float), np.asarray(problem.upper, float)
         P, nz = s.population, len(lo)
         t_start = time.perf_counter()
-        eval_time = [0.0]
-        n_evals = [0]
-
-        def evaluate(Z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-            t = time.perf_counter()
-            f, v = problem.evaluate(Z)
-            eval_time[0] += time.perf_counter() - t
-            n_evals[0] += len(Z)
-            f = np.asarray(f, float)
-            v = np.asarray(v, float)
-            v = np.where(np.isfinite(v) & np.isfinite(f), v, np.inf)   # unevaluable: infeasible
-            return f, v
-
+        evaluate = _Evaluator(problem)
         pop = lo + rng.random((P, nz)) * (hi - lo)
         if initial is not None:
             k = min(len(initial), P)
             pop[:k] = np.clip(np.asarray(initial, float)[:k], lo, hi)
         f, v = evaluate(pop)
         hist: dict[str, list[float]] = {"best_f": [], "mean_f": [], "feasible_share": [], "best_violation": []}
-        qq = s.selection_q / (1.0 - (1.0 - s.selection_q) ** P)
-        probs = qq * (1.0 - s.selection_q) ** np.arange(P)
-        cum = np.cumsum(probs)
-        cum[-1] = 1.0 + 1e-12
+        cum = self._selection_cdf(P)
         order = rank_order(f, v)
-        best_z, best_f, best_v = pop[order[0]].copy(), f[order[0]], v[order[0]]
+        best = (pop[order[0]].copy(), f[order[0]], v[order[0]])
         for gen in range(1, s.generations + 1):
-            # normalised geometric ranking selection
-            order = rank_order(f, v)
-            pick = order[np.searchsorted(cum, rng.random(P))]
+            pick = rank_order(f, v)[np.searchsorted(cum, rng.random(P))]
             pop, f, v = pop[pick].copy(), f[pick].copy(), v[pick].copy()
-            # distinct, evaluated individuals for the operators of this generation
-            n_x = s.arith + s.heuristic + s.simple
-            n_m = sum(getattr(s, m) for m in MUTATIONS)
-            idx = rng.permutation(P)[:2 * n_x + n_m]
-            changed: list[int] = []
-            k = 0
-            for op in CROSSOVERS:
-                for _ in range(getattr(s, op)):
-                    a, b = idx[k], idx[k + 1]
-                    k += 2
-                    pop[a], pop[b] = self._crossover(op, pop[a], pop[b], a, b, f, v, lo, hi, rng)
-                    changed += [a, b]
-            for op in MUTATIONS:
-                for _ in range(getattr(s, op)):
-                    a = idx[k]
-                    k += 1
-                    pop[a] = self._mutate(op, pop[a], lo, hi, gen, rng)
-                    changed.append(a)
-            changed_arr = np.array(changed, dtype=int)
-            f[changed_arr], v[changed_arr] = evaluate(pop[changed_arr])
-            order = rank_order(f, v)
-            if s.elitism and _better_than(best_f, best_v, f[order[0]], v[order[0]]):
-                worst = order[-1]
-                pop[worst], f[worst], v[worst] = best_z, best_f, best_v
-                order = rank_order(f, v)
-            best_z, best_f, best_v = pop[order[0]].copy(), f[order[0]], v[order[0]]
+            changed = self._operate(pop, f, v, lo, hi, gen, rng)
+            f[changed], v[changed] = evaluate(pop[changed])
+            order = self._keep_elite(pop, f, v, best)
+            best = (pop[order[0]].copy(), f[order[0]], v[order[0]])
             feas = v <= 0
-            hist["best_f"].append(float(best_f))
-            hist["mean_f"].append(float(np.mean(f[feas])) if feas.any() else float("nan"))
-            hist["feasible_share"].append(float(feas.mean()))
-            hist["best_violation"].append(float(best_v))
+            _record(hist, best[1], best[2], f, feas)
             if progress is not None:
-                progress(gen, float(best_f), float(feas.mean()), time.perf_counter() - t_start)
+                progress(gen, float(best[1]), float(feas.mean()), time.perf_counter() - t_start)
         order = rank_order(f, v)
-        return GARun(best=best_z, f=float(best_f), violation=float(best_v), population=pop[order],
-                        pop_f=f[order], pop_violation=v[order], history=hist, evaluations=n_evals[0],
-                        time_s=time.perf_counter() - t_start, eval_time_s=eval_time[0])
+        return GARun(best=best[0], f=float(best[1]), violation=float(best[2]), population=pop[order],
+                     pop_f=f[order], pop_violation=v[order], history=hist, evaluations=evaluate.count,
+                     time_s=time.perf_counter() - t_start, eval_time_s=evaluate.seconds)
+
+    def _selection_cdf(self, P: int) -> np.ndarray:
+        """(P,) cumulative probabilities of normalised geometric ranking: rank r is picked
+        with q' (1 - q)^r, q' = q / (1 - (1 - q)^P).
+        """
+        q = self.settings.selection_q
+        cum = np.cumsum(q / (1.0 - (1.0 - q) ** P) * (1.0 - q) ** np.arange(P))
+        cum[-1] = 1.0 + 1e-12
+        return cum
+
+    def _operate(self, pop: np.ndarray, f: np.ndarray, v: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+                 gen: int, rng: np.random.Generator) -> np.ndarray:
+        """Apply every crossover and mutation of the settings, each to distinct, evaluated
+        individuals of ``pop`` (in place); the indices changed.
+        """
+        s = self.settings
+        n_x = s.arith + s.heuristic + s.simple
+        n_m = sum(getattr(s, m) for m in MUTATIONS)
+        idx = rng.permutation(len(pop))[:2 * n_x + n_m]
+        changed: list[int] = []
+        k = 0
+        for op in CROSSOVERS:
+            for _ in range(getattr(s, op)):
+                a, b = idx[k], idx[k + 1]
+                k += 2
+                pop[a], pop[b] = self._crossover(op, pop[a], pop[b], a, b, f, v, lo, hi, rng)
+                changed += [a, b]
+        for op in MUTATIONS:
+            for _ in range(getattr(s, op)):
+                a = idx[k]
+                k += 1
+                pop[a] = self._mutate(op, pop[a], lo, hi, gen, rng)
+                changed.append(a)
+        return np.array(changed, dtype=int)
+
+    def _keep_elite(self, pop: np.ndarray, f: np.ndarray, v: np.ndarray,
+                    best: tuple[np.ndarray, float, float]) -> np.ndarray:
+        """With elitism, put the best so far back in place of the worst when the generation
+        lost it; the rank order after that.
+        """
+        order = rank_order(f, v)
+        best_z, best_f, best_v = best
+        if self.settings.elitism and _better_than(best_f, best_v, f[order[0]], v[order[0]]):
+            worst = order[-1]
+            pop[worst], f[worst], v[worst] = best_z, best_f, best_v
+            order = rank_order(f, v)
+        return order
 
     # ------------------------------------------------------------------ operators
     def _crossover(self, op: str, p1: np.ndarray, p2: np.ndarray, a: int, b: int, f: np.ndarray,

@@ -139,23 +139,17 @@ def build_nlp(problem: Problem, model: str = "complete", *, nodes_per_span: int 
     Returns:
         :class:`NLP` with symbols, bounds, parameters and the initial guess.
 
-    Long because the graph is one derivation, top to bottom, in the order of the module
-    doc of :mod:`.nlp`: nodes, E0 and J0, the objective, the scaled constraint groups,
-    the GA's reduced problem; split, its pieces would pass a dozen symbols each.
+    The steps, in the order of the module doc of :mod:`.nlp`: the discretisation
+    (:func:`_discretisation`), the variables and parameters, the per-node graph, E0 and J0
+    of the initial plan (:func:`_references`), the objective (:func:`_objective`), the
+    scaled constraint groups and their bounds, the GA's reduced problem
+    (:func:`_reduced_terms`).
     """
     check_model(model)
     if hessian not in ("exact", "limited-memory"):
         raise ProblemError("hessian", hessian, "must be 'exact' or 'limited-memory'")
-    nps = problem.transcription.nodes_per_span if nodes_per_span is None else nodes_per_span
-    if nodes_per_span is not None:
-        problem = problem.replace({"transcription.nodes_per_span": nps})
-    spline = ClampedBSpline(problem.trajectory.control_points, problem.trajectory.degree)
-    n = spline.n
-    u, w = spline.gauss_nodes(nps)
-    N = len(u)
-    # Path constraints hold at the quadrature nodes and at the knots, t = 0 and t = T_k
-    # included: the accelerations, hence the torques, peak at the ends of a motion.
-    uc = np.concatenate([u, spline.breakpoints])
+    problem, spline, u, w, uc = _discretisation(problem, nodes_per_span)
+    n, N = spline.n, len(u)
     seg = SegmentLayout.of(n, [pt.rest for pt in problem.task_points], problem.trajectory.fixed_ends,
                            problem.trajectory.cycle)
     S, F, task = seg.segments, seg.junctions, problem.is_task
@@ -165,61 +159,22 @@ def build_nlp(problem: Problem, model: str = "complete", *, nodes_per_span: int 
     x, p = ca.MX.sym("x", blocks.size), ca.MX.sym("p", params.size)
     start, end = params.get(p, "start").T, params.get(p, "end").T
     poses = [start] + ([params.get(p, "via")[k, :].T for k in range(S - 1)] if task else []) + [end]
-    K, T0 = params.get(p, "K"), params.get(p, "T0")
     dwell = params.get(p, "dwell") if task else ca.MX(1, 1)      # a single move: no dwell (0)
-    A = [ca.sparsify(ca.DM(spline.basis_matrix(uc, k).T)) for k in range(3)]   # (n, Nc), sparse: the support
-    node, is_compiled = _node(model, n, A, hessian, compiled)
-    G = _Graph(problem=problem, model=model, node=node, A=A, D3=ca.sparsify(ca.DM(spline.span_jerk_matrix())),
-               wdm=ca.DM(w).T, N=N, pm=params.get(p, "model").T, ce=params.get(p, "energy"),
-               act=params.get(p, "act"), electric=params.get(p, "electric"), scales=scales(problem))
+    G, is_compiled = _graph(problem, model, spline, uc, w, params, p, hessian, compiled)
     va = blocks.get(x, "va") if F else None
     Tv = blocks.get(x, "Tt")
     times = [Tv[k] for k in range(S)]
     full = assemble(seg, spline, blocks.get(x, "cp"), va, poses, times)
-
-    # E0, J0 of the initial plan (control points and segment times are parameters).
-    cp0 = params.get(p, "cp0")
-    T0s = params.get(p, "T0s") if task else T0
-    o0 = G.plan([cp0[:, k * n:(k + 1) * n] for k in range(S)], [T0s[k] for k in range(S)])
-    hold = G.hold(poses, dwell) if task and problem.actuators is not None else 0.0
-    ref = params.get(p, "ref")                       # objective.reference, 0 where not given
-    E0 = ca.if_else(ref[0] > 0, ref[0], ca.fabs(o0["E"] + hold))     # the magnitude (.nlp)
-    J0 = ca.if_else(ref[1] > 0, ref[1], ca.mmax(ca.fabs(o0["jerk"])))
-    T0_all = T0 + ca.sum2(dwell)
+    E0, J0, hold = _references(G, params, p, n, S, poses, dwell)
     o = G.plan(full, times)
-    pp, pmn = blocks.get(x, "pp"), blocks.get(x, "pm")
-    # E/E0 from the split: pp - pm = p T0 / E0 at the nodes of each segment (module .nlp)
-    e_norm = hold / E0 + sum(times[k] / T0 * ca.sum2(G.wdm * ca.sum1(leg_weighted(
-        G.ce, pp[:, k * N:(k + 1) * N], pmn[:, k * N:(k + 1) * N]))) for k in range(S))
-    Jv = blocks.get(x, "J")
-    t_all = _total(times, dwell)
-    f = K[0] * e_norm + K[1] * t_all / T0_all + K[2] * Jv
-    jerk = o["jerk"] / J0
-    g_parts = {
-        "power": (3, S * N, rowmajor(pp - pmn - o["pw"] * T0 / E0)),
-        "jerk": (2 * 3, S * (n - 3), ca.vertcat(rowmajor(jerk - Jv), rowmajor(-jerk - Jv))),
-        **dict(zip(PATH, [(r, S * c, e) for (r, c), e in zip(_path_shapes(problem, len(uc), n), G.path(o))])),
-        **(_task_rows(seg, full, times, dwell) if task else {}),
-    }
-    groups = Layout.of({k: (r, c) for k, (r, c, _) in g_parts.items()})
-    g = ca.vertcat(*[e for _, _, e in g_parts.values()])
+    f, t_all = _objective(G, blocks, x, params.get(p, "K"), params.get(p, "T0"), times, dwell, hold, E0)
+    T0, jerk = params.get(p, "T0"), o["jerk"] / J0
+    groups, g = _constraints(G, o, blocks.get(x, "pp") - blocks.get(x, "pm") - o["pw"] * T0 / E0, jerk,
+                             blocks.get(x, "J"), _task_rows(seg, full, times, dwell) if task else {}, len(uc), n)
     lbx, ubx, lbg, ubg = bounds(problem, blocks, groups, G.scales)
-    # The reduced problem of the GA and the baselines: z = (free control points, junction
-    # states, segment times) -> E (node quadrature), Tt, J and the path (and task) groups.
-    nz = 3 * sum(seg.free) + 6 * F + S
-    z = ca.MX.sym("z", nz)
-    zf = ca.reshape(z[:3 * sum(seg.free)], sum(seg.free), 3).T
-    zva = ca.reshape(z[3 * sum(seg.free):nz - S], 2 * F, 3).T if F else None
-    zt = [z[nz - S + k] for k in range(S)]
-    fz = assemble(seg, spline, zf, zva, poses, zt)
-    oz = G.plan(fz, zt)
-    tz = _total(zt, dwell)
-    task_z = [e for _, _, e in _task_rows(seg, fz, zt, dwell).values()] if task else []
-    terms = [oz["E"] + hold, tz, ca.mmax(ca.fabs(oz["jerk"])), ca.vertcat(*G.path(oz), *task_z)]
-    cps = ca.horzcat(*full)
     funcs = {
-        "terms": ca.Function("terms", [z, p], terms, ["z", "p"], ["E", "Tt", "J", "path"]),
-        "control_points": ca.Function("control_points", [x, p], [cps]),
+        "terms": _reduced_terms(seg, spline, G, poses, dwell, hold, p),
+        "control_points": ca.Function("control_points", [x, p], [ca.horzcat(*full)]),
         "lifted": ca.Function("lifted", [x, p], [ca.mmax(ca.fabs(jerk)), rowmajor(o["pw"] * T0 / E0)]),
         "metrics": ca.Function("metrics", [x, p], [f, o["E"] + hold, t_all, ca.mmax(ca.fabs(jerk)) * J0, E0, J0],
                                ["x", "p"], ["f", "E", "Tt", "J", "E0", "J0"]),
@@ -232,6 +187,98 @@ def build_nlp(problem: Problem, model: str = "complete", *, nodes_per_span: int 
               scales=G.scales, hessian=hessian, funcs=funcs, compiled=is_compiled, segments=seg)
     nlp.x0 = nlp.pack(*nlp.initial_plan(problem))
     return nlp
+
+
+def _graph(problem: Problem, model: str, spline: ClampedBSpline, uc: np.ndarray, w: np.ndarray, params: Layout,
+           p: Any, hessian: str, compiled: bool) -> tuple[_Graph, bool]:
+    """The per-node graph of every segment (and whether it runs as compiled C): the basis
+    at the constraint points uc, (n, Nc) sparse (the support), the node map, the
+    parameters of the machine, the energy and the motors, the row scales.
+    """
+    A = [ca.sparsify(ca.DM(spline.basis_matrix(uc, k).T)) for k in range(3)]
+    node, is_compiled = _node(model, spline.n, A, hessian, compiled)
+    return _Graph(problem=problem, model=model, node=node, A=A, D3=ca.sparsify(ca.DM(spline.span_jerk_matrix())),
+                  wdm=ca.DM(w).T, N=len(w), pm=params.get(p, "model").T, ce=params.get(p, "energy"),
+                  act=params.get(p, "act"), electric=params.get(p, "electric"), scales=scales(problem)), is_compiled
+
+
+def _constraints(G: _Graph, o: dict[str, Any], split: Any, jerk: Any, Jv: Any, task_rows: dict[str, Any],
+                 Nc: int, n: int) -> tuple[Layout, Any]:
+    """(layout, g) of the constraint groups, in order: the power split (``split`` = pp - pm -
+    p T0/E0 = 0 at the nodes), the jerk epigraph (+-jerk/J0 - J <= 0 per span), the scaled
+    path groups at the ``Nc`` constraint points of each segment, a task's rows.
+    """
+    S = o["jerk"].shape[1] // (n - 3)                # segments of n - 3 spans each
+    parts = {
+        "power": (3, split.shape[1], rowmajor(split)),
+        "jerk": (2 * 3, S * (n - 3), ca.vertcat(rowmajor(jerk - Jv), rowmajor(-jerk - Jv))),
+        **dict(zip(PATH, [(r, S * c, e) for (r, c), e in zip(_path_shapes(G.problem, Nc, n), G.path(o))])),
+        **task_rows,
+    }
+    return Layout.of({k: (r, c) for k, (r, c, _) in parts.items()}), ca.vertcat(*[e for _, _, e in parts.values()])
+
+
+def _discretisation(problem: Problem, nodes_per_span: int | None) -> tuple[Problem, ClampedBSpline, Any, Any, Any]:
+    """(problem with its nodes per span, spline, Gauss nodes u and weights w on [0, 1], the
+    constraint points uc): path constraints hold at the nodes and at the knots, t = 0 and
+    t = T_k included, since the accelerations, hence the torques, peak at the ends.
+    """
+    nps = problem.transcription.nodes_per_span if nodes_per_span is None else nodes_per_span
+    if nodes_per_span is not None:
+        problem = problem.replace({"transcription.nodes_per_span": nps})
+    spline = ClampedBSpline(problem.trajectory.control_points, problem.trajectory.degree)
+    u, w = spline.gauss_nodes(nps)
+    return problem, spline, u, w, np.concatenate([u, spline.breakpoints])
+
+
+def _references(G: _Graph, params: Layout, p: Any, n: int, S: int, poses: list[Any],
+                dwell: Any) -> tuple[Any, Any, Any]:
+    """(E0 [J], J0 [rad/s^3], hold [J]): the energy and peak jerk of the initial plan, whose
+    control points and segment times are parameters (objective.reference where given), and
+    a task's energy of holding its stops.
+    """
+    task = "T0s" in params.entries                  # a task: its initial segment times are parameters
+    cp0 = params.get(p, "cp0")
+    T0s = params.get(p, "T0s") if task else params.get(p, "T0")
+    o0 = G.plan([cp0[:, k * n:(k + 1) * n] for k in range(S)], [T0s[k] for k in range(S)])
+    hold = G.hold(poses, dwell) if task and G.problem.actuators is not None else 0.0
+    ref = params.get(p, "ref")                       # objective.reference, 0 where not given
+    E0 = ca.if_else(ref[0] > 0, ref[0], ca.fabs(o0["E"] + hold))     # the magnitude (.nlp)
+    J0 = ca.if_else(ref[1] > 0, ref[1], ca.mmax(ca.fabs(o0["jerk"])))
+    return E0, J0, hold
+
+
+def _objective(G: _Graph, blocks: Layout, x: Any, K: Any, T0: Any, times: list[Any], dwell: Any,
+               hold: Any, E0: Any) -> tuple[Any, Any]:
+    """(f, the whole time [s]): f = K1 E/E0 + K2 Tt/T0 + K3 J of eq. (15), E/E0 from the
+    power split (pp - pm = p T0 / E0 at the nodes of each segment, module :mod:`.nlp`), T0
+    the initial motion plus the dwells.
+    """
+    N, S = G.N, len(times)
+    pp, pmn = blocks.get(x, "pp"), blocks.get(x, "pm")
+    e_norm = hold / E0 + sum(times[k] / T0 * ca.sum2(G.wdm * ca.sum1(leg_weighted(
+        G.ce, pp[:, k * N:(k + 1) * N], pmn[:, k * N:(k + 1) * N]))) for k in range(S))
+    t_all = _total(times, dwell)
+    return K[0] * e_norm + K[1] * t_all / (T0 + ca.sum2(dwell)) + K[2] * blocks.get(x, "J"), t_all
+
+
+def _reduced_terms(seg: SegmentLayout, spline: ClampedBSpline, G: _Graph, poses: list[Any], dwell: Any,
+                   hold: Any, p: Any) -> Any:
+    """The reduced problem of the GA and the baselines: z = (free control points, junction
+    states, segment times) -> E (node quadrature) [J], Tt [s], J [rad/s^3] and the path (and
+    task) groups.
+    """
+    S, F = seg.segments, seg.junctions
+    nz = 3 * sum(seg.free) + 6 * F + S
+    z = ca.MX.sym("z", nz)
+    zf = ca.reshape(z[:3 * sum(seg.free)], sum(seg.free), 3).T
+    zva = ca.reshape(z[3 * sum(seg.free):nz - S], 2 * F, 3).T if F else None
+    zt = [z[nz - S + k] for k in range(S)]
+    fz = assemble(seg, spline, zf, zva, poses, zt)
+    oz = G.plan(fz, zt)
+    task_z = [e for _, _, e in _task_rows(seg, fz, zt, dwell).values()] if G.problem.is_task else []
+    terms = [oz["E"] + hold, _total(zt, dwell), ca.mmax(ca.fabs(oz["jerk"])), ca.vertcat(*G.path(oz), *task_z)]
+    return ca.Function("terms", [z, p], terms, ["z", "p"], ["E", "Tt", "J", "path"])
 
 
 #: The path-constraint groups, in the order of :meth:`_Graph.path`.
