@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from .model.path import Path
+from .model.timeline import Timeline
 from .model.sampling import RATE, Samples, fine_grid, sample_path
 from .problem import Problem
 
@@ -250,11 +250,11 @@ class Solution:
     segment_times: np.ndarray | None = None
 
     @property
-    def path(self) -> Path:
+    def path(self) -> Timeline:
         """The plan on one time axis (segments and the dwells at the stops)."""
         if self.segment_times is None:
-            return Path.of(self.control_points, self.travel_time, self.degree)
-        return Path.of(self.control_points, self.segment_times, self.degree, self.problem.dwells)
+            return Timeline.of(self.control_points, self.travel_time, self.degree)
+        return Timeline.of(self.control_points, self.segment_times, self.degree, self.problem.dwells)
 
     @property
     def plan(self) -> tuple[np.ndarray, Any]:

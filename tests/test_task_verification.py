@@ -17,7 +17,7 @@ import pytest
 
 from capaman_nlp import load_problem
 from capaman_nlp.model.bspline import ClampedBSpline
-from capaman_nlp.model.path import Path
+from capaman_nlp.model.timeline import Timeline
 from capaman_nlp.planning.planner import Planner
 from capaman_nlp.planning.verify import verify
 
@@ -97,7 +97,7 @@ def tampered(sol, seg: int, end: str, what: str, leg: int = 1, delta: float = DE
 
 
 def end_state(cp, times, seg: int, end: str):
-    path = Path.of(cp, times)
+    path = Timeline.of(cp, times)
     return path.ends(seg)[0 if end == "start" else 1]
 
 

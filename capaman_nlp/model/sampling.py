@@ -19,7 +19,7 @@ from .bspline import ClampedBSpline
 from .dynamics import actuator_torques
 from .kinematics import pose_function
 from .machine import parameters_of
-from .path import Path
+from .timeline import Timeline
 
 DENSE = 32            # sub-intervals per knot span for the accurate energy (~1e-6 rel.)
 DENSE_NODES = 6       # Gauss-Legendre nodes per sub-interval
@@ -111,12 +111,12 @@ def sample(machine: Any, model: str, control_points: np.ndarray, travel_time: fl
         actuators: (3, 8) motor parameters (default: the machine's
         ``actuator_parameters``, if any).
     """
-    return sample_path(machine, model, Path.of(control_points, travel_time, degree), t, actuators)
+    return sample_path(machine, model, Timeline.of(control_points, travel_time, degree), t, actuators)
 
 
-def sample_path(machine: Any, model: str, path: Path, t: Any, actuators: np.ndarray | None = None,
+def sample_path(machine: Any, model: str, path: Timeline, t: Any, actuators: np.ndarray | None = None,
                 *, hold: bool = False) -> Samples:
-    """:func:`sample` of a task's :class:`~.path.Path` (segments and dwells) at times ``t`` [s].
+    """:func:`sample` of a task's :class:`~.timeline.Timeline` (segments and dwells) at times ``t`` [s].
 
     ``t``: one time (the :class:`Samples` then drop the time axis) or (N,) times, finite,
     in [0, path.total] (a time within :func:`end_tolerance` of an end is that end).

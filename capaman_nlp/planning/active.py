@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from ..model.path import segment_starts
+from ..model.timeline import segment_starts
 from ..records import ActiveConstraint
 from ..transcription import NLP
 

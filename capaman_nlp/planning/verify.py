@@ -13,8 +13,8 @@ import numpy as np
 
 from ..model.actuators import energy_split
 from ..model.dynamics import actuator_torques
-from ..model.path import Path
 from ..model.sampling import RATE, Samples, energy_integrand, fine_grid, sample_path
+from ..model.timeline import Timeline
 from ..problem import Problem
 from ..records import Verification
 from ..transcription import MOTOR_GROUPS
@@ -105,7 +105,7 @@ def _kinematic_excess(problem: Problem, S: Samples,
             for kind, q in quantities.items()]
 
 
-def span_jerks(path: Path) -> np.ndarray:
+def span_jerks(path: Timeline) -> np.ndarray:
     """(3, S (n - 3)) exact |jerk| of every knot span of every segment [rad/s^3]."""
     d3 = path.spline.span_jerk_matrix()
     return np.hstack([np.abs(cp @ d3.T) / T ** 3 for cp, T in zip(path.control_points, path.times)])
@@ -134,13 +134,13 @@ def _end_checks(problem: Problem, checks: list[tuple[str, float, float]],
     return out
 
 
-def plan_path(problem: Problem, control_points: np.ndarray, travel_time: Any) -> Path:
-    """The :class:`~capaman_nlp.model.path.Path` of a single move (3, n), Tt or a task's
+def plan_path(problem: Problem, control_points: np.ndarray, travel_time: Any) -> Timeline:
+    """The :class:`~capaman_nlp.model.timeline.Timeline` of a single move (3, n), Tt or a task's
     segments (S, 3, n), times (S,), with the dwells of its stops.
     """
     task = np.asarray(control_points).ndim == 3
     dwells = problem.dwells if task else None
-    return Path.of(control_points, travel_time, problem.trajectory.degree, dwells)
+    return Timeline.of(control_points, travel_time, problem.trajectory.degree, dwells)
 
 
 def verify(problem: Problem, model: str, control_points: np.ndarray, travel_time: Any,

@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..model.kinematics import platform_pose
-from ..model.path import Path
+from ..model.timeline import Timeline
 from ..problem import Problem
 
 #: Tolerances (SI): waypoint angles [rad] and platform targets [m], continuity (relative
@@ -18,7 +18,7 @@ from ..problem import Problem
 TASK_TOL = {"waypoint_rad": 1e-9, "waypoint_m": 1e-6, "continuity": 1e-9, "stop": 1e-9, "window_s": 1e-6}
 
 
-def task_checks(problem: Problem, path: Path) -> tuple[dict[str, float], list[tuple[str, float, float]]]:
+def task_checks(problem: Problem, path: Timeline) -> tuple[dict[str, float], list[tuple[str, float, float]]]:
     """(the task fields of :class:`~capaman_nlp.records.Verification`, their checks)."""
     pts = problem.task_points
     S = len(path.times)

@@ -17,7 +17,7 @@ import numpy as np
 
 from ..exceptions import ProblemError
 from ..model.machine import plate_inertia
-from ..model.path import Path
+from ..model.timeline import Timeline
 from .actuators import Actuators, actuators_from_dict
 from .checks import file_name, mapping, number, set_dotted, vector
 from .poses import pose_check
@@ -159,11 +159,11 @@ class Problem:
         return initial_control_points(self.task_points, t.control_points, t.fixed_ends, t.cycle)
 
     @property
-    def initial_path(self) -> Path:
+    def initial_path(self) -> Timeline:
         """The initial trajectory or task on one time axis (with the dwells)."""
         if not self.is_task:
-            return Path.of(self.initial_control_points_rad, self.trajectory.initial_time, self.trajectory.degree)
-        return Path.of(self.initial_task_control_points, self.initial_segment_times, self.trajectory.degree,
+            return Timeline.of(self.initial_control_points_rad, self.trajectory.initial_time, self.trajectory.degree)
+        return Timeline.of(self.initial_task_control_points, self.initial_segment_times, self.trajectory.degree,
                        self.dwells)
 
     # ----------------------------------------------------------------- derived data

@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from ..model.kinematics import E3, N_AXES, T_AXES, U_AXES, platform_pose
-from ..model.path import Path as PlanPath
+from ..model.timeline import Timeline
 from ..records import Solution
 from .style import LEG_COLORS, use_style
 
@@ -56,7 +56,7 @@ def slow_motion(duration: float, fps: int = FPS, playback: float = PLAYBACK_S) -
     return max(1, int(round(playback / duration)))
 
 
-def _states(problem: Any, plan: PlanPath, times: np.ndarray) -> list[dict[str, np.ndarray]]:
+def _states(problem: Any, plan: Timeline, times: np.ndarray) -> list[dict[str, np.ndarray]]:
     alpha = plan.states(np.clip(times, 0.0, plan.total))[0]
     return [mechanism_points(problem, alpha[:, k]) for k in range(len(times))]
 

@@ -21,7 +21,7 @@ from ..model.actuators import motor_quantities
 from ..model.dynamics import actuator_torques
 from ..model.kinematics import pose_function
 from ..model.machine import parameters_of
-from ..model.path import Path
+from ..model.timeline import Timeline
 from ..problem import Problem
 from ..records import Solution
 from .control import Controller, Gains, Saturation, gains
@@ -162,7 +162,7 @@ class Execution:
         return d
 
 
-def _check_run(settle: Any, cycles: Any, path: Path, dt: Any) -> None:
+def _check_run(settle: Any, cycles: Any, path: Timeline, dt: Any) -> None:
     if isinstance(settle, bool) or not isinstance(settle, (int, float)) or not 0 <= settle <= 60:
         raise ProblemError("settle", settle, "must be in [0, 60] s")
     if isinstance(cycles, bool) or not isinstance(cycles, int) or not 1 <= cycles <= 1000:
@@ -175,7 +175,7 @@ def _check_run(settle: Any, cycles: Any, path: Path, dt: Any) -> None:
         raise ProblemError("dt", dt, "must be in (0, 0.01] s")
 
 
-def _timeline(path: Path, cycles: int, settle: float, dt: float) -> tuple[np.ndarray, int]:
+def _timeline(path: Timeline, cycles: int, settle: float, dt: float) -> tuple[np.ndarray, int]:
     """Step times (K + 1,) [s] and the number of motion steps: the motion's step is adjusted
     to land on its end exactly; the settle window uses the same step.
     """
@@ -184,7 +184,7 @@ def _timeline(path: Path, cycles: int, settle: float, dt: float) -> tuple[np.nda
     return np.arange(n + int(round(settle / (motion / n))) + 1) * motion / n, n     # as replay()'s times
 
 
-def _reference(path: Path, t: np.ndarray, motion: float) -> list[np.ndarray]:
+def _reference(path: Timeline, t: np.ndarray, motion: float) -> list[np.ndarray]:
     """[alpha, alpha', alpha''] (3, len(t)) of the plan repeated up to ``motion`` [s], then
     held at rest at its end pose.
     """
@@ -316,7 +316,7 @@ def _energies(applied: np.ndarray, alpha: np.ndarray, h: float, act: np.ndarray 
     return mech, _leg(supply.sum(axis=1) * h)
 
 
-def _points(path: Path, cycles: int, h: float, err_deg: np.ndarray, err_mm: np.ndarray
+def _points(path: Timeline, cycles: int, h: float, err_deg: np.ndarray, err_mm: np.ndarray
             ) -> tuple[tuple[PointError, ...], tuple[DwellError, ...]]:
     """The errors at each point of the plan reached in each cycle (the step nearest to it)
     and over each dwell.

@@ -21,7 +21,7 @@ import numpy as np
 from ..exceptions import ProblemError
 from ..model.dynamics import actuator_torques
 from ..model.kinematics import E3, N_AXES, T_AXES, U_AXES, platform_motion, platform_pose
-from ..model.path import Path
+from ..model.timeline import Timeline
 from ..problem import Problem
 
 TINY_MASS = 1e-3      # kg: the "massless" leg bodies of the simplified model's mechanism.
@@ -222,14 +222,14 @@ def legs_torques(problem: Problem, a: np.ndarray, da: np.ndarray, dda: np.ndarra
 
 def replay(problem: Problem, control_points: np.ndarray, travel_time: float, model: str = "complete",
            torque_model: str | None = None, dt: float = 1e-4, record_every: int = 10,
-           path: Path | None = None) -> ReplayResult:
+           path: Timeline | None = None) -> ReplayResult:
     """Apply the planned torques open-loop to the MuJoCo model of ``model`` and compare.
 
     Args:
         torque_model: the dynamic model whose torques are applied (default ``model``);
             pass ``"simplified"`` with ``model="complete"`` to replay a wrong model.
         dt: time step [s]; the torque of each step is the plan's at the step's mid-point.
-        path: a task's plan (segments and dwells, :class:`~capaman_nlp.model.path.Path`);
+        path: a task's plan (segments and dwells, :class:`~capaman_nlp.model.timeline.Timeline`);
             default: the single move of ``control_points`` (3, n) and ``travel_time`` [s].
             A task is replayed open loop segment by segment (and dwell by dwell), each from
             the plan's state where it starts: the mechanism's free motion is unstable (a
@@ -239,7 +239,7 @@ def replay(problem: Problem, control_points: np.ndarray, travel_time: float, mod
     mujoco = _mujoco()
     torque_model = torque_model or model
     sim = Replay(problem, model, dt)
-    path = path or Path.of(control_points, travel_time, problem.trajectory.degree)
+    path = path or Timeline.of(control_points, travel_time, problem.trajectory.degree)
     travel_time = path.total
     steps = int(round(travel_time / dt))
     mid = (np.arange(steps) + 0.5) * travel_time / steps

@@ -23,7 +23,7 @@ def segment_starts(times: np.ndarray, dwells: np.ndarray) -> np.ndarray:
 
 
 @dataclass(frozen=True)
-class Path:
+class Timeline:
     """Segments (S, 3, n) [rad] with times (S,) [s] and dwells (S + 1,) [s] at the points."""
 
     control_points: np.ndarray
@@ -33,7 +33,7 @@ class Path:
 
     @classmethod
     def of(cls, control_points: np.ndarray, travel_time: float | np.ndarray, degree: int = 3,
-           dwells: np.ndarray | None = None) -> Path:
+           dwells: np.ndarray | None = None) -> Timeline:
         """A path from a single move's (3, n) and Tt, or a task's (S, 3, n) and (S,) times."""
         cp = np.asarray(control_points, dtype=float)
         if cp.ndim == 2:
