@@ -1,8 +1,14 @@
 """Figures of a solution (matplotlib, Agg): the paper's Figs 3-6 and two more.
 
 torques.png (Figs 3/5: tau_i(t), initial vs optimal), path.png (Figs 4/6: 3-D path of P),
-angles.png (alpha_i(t) with the limits), jerk.png (alpha_i'''(t) with +-J).
-Every axis carries its unit.
+angles.png (alpha_i(t) with the limits), jerk.png (alpha_i'''(t) with +-J), motion.png
+(alpha_i' and alpha_i'' with the velocity and acceleration limits), ga_history.png and,
+with motors, motors.png. 150 dpi, one style (:mod:`.style`: the initial trajectory dashed
+grey, limits dotted red, waypoints thin purple lines, dwells purple bands), every axis
+with its unit, every legend below the axes.
+
+Each ``*_figure(data)`` builds a matplotlib Figure (tests read its axes, lines and
+legends); :func:`draw` saves them.
 
 Rendering works from plain arrays (:func:`figure_data`), so it can run in a helper
 process: :class:`PlotWorker` forks one at the start of a CLI run, where importing
@@ -20,8 +26,8 @@ import numpy as np
 from ..model.kinematics import platform_pose
 from ..model.sampling import fine_grid, sample_path
 from ..records import Solution
-from ..units import quantity_label
-from .style import DPI, LEG_COLORS, LEG_MARKERS, LEG_STYLES, use_style
+from ..units import QUANTITY_UNITS, quantity_label
+from .style import BOUND, DPI, DWELL, INITIAL, LEG_COLORS, LEG_MARKERS, LIMIT, MARK, legend_room, use_style
 
 
 def plan_label(sol: Solution) -> str:
@@ -34,31 +40,44 @@ def plan_label(sol: Solution) -> str:
 def figure_data(sol: Solution) -> dict[str, Any]:
     """Everything the figures show, as numpy arrays and plain values (picklable)."""
     pr, model = sol.problem, sol.model
-    keys = ("t", "tau", "P", "alpha", "jerk")
+    keys = ("t", "tau", "P", "alpha", "dalpha", "ddalpha", "jerk")
     path0 = pr.initial_path
     ini = sample_path(pr, model, path0, fine_grid(path0.total))
     opt = sol.sample()
+    plan = sol.path
+    dwells = [(float(a), float(a + w)) for a, w in zip(plan.arrivals, plan.dwells) if w > 0]
     return {"title": f"{pr.name}, {model} model", "label": plan_label(sol),
             "initial": {k: getattr(ini, k) for k in keys},
             "optimal": {k: getattr(opt, k) for k in keys}, "torque_limits": pr.torque_limits,
             "alpha_limits_deg": np.array(pr.limits.alpha_deg, dtype=float), "J": sol.optimal.J,
             "jerk_limits": pr.kinematic_limits("jerk"),
+            "velocity_limits": pr.kinematic_limits("velocity"),
+            "acceleration_limits": pr.kinematic_limits("acceleration"),
             "marks": sol.waypoint_times[1:-1] if pr.is_task else [],
+            "dwells": dwells if pr.is_task else [],
             "points_P": np.array([platform_pose(pr, pt.alpha)[0] for pt in pr.task_points[1:-1]]).reshape(-1, 3),
-            "motor": opt.motor, "motor_limits": {k: pr.motor_limits(k) for k in ("current", "voltage")},
+            "motor": opt.motor, "motor_initial": ini.motor,
+            "motor_limits": {k: pr.motor_limits(k) for k in ("current", "voltage")},
             "ga_history": sol.ga.history if sol.ga is not None else None}
 
 
 def _jobs(data: dict[str, Any]) -> list[tuple[Any, str]]:
-    """(renderer, file name) of every figure ``data`` has."""
-    jobs: list[tuple[Any, str]] = [(_torques, "torques.png"), (_path, "path.png"), (_angles, "angles.png"),
-                                   (_jerk, "jerk.png")]
+    """(figure builder, file name) of every figure ``data`` has."""
+    jobs: list[tuple[Any, str]] = [(torques_figure, "torques.png"), (path_figure, "path.png"),
+                                   (angles_figure, "angles.png"), (jerk_figure, "jerk.png"),
+                                   (motion_figure, "motion.png")]
     if data.get("ga_history"):
-        jobs.append((_ga_history, "ga_history.png"))
+        jobs.append((ga_history_figure, "ga_history.png"))
     if data.get("motor") is not None:
         from .motor_files import motor_figure
         jobs.append((motor_figure, "motors.png"))
     return jobs
+
+
+def figures(data: dict[str, Any]) -> dict[str, Any]:
+    """Name -> matplotlib Figure of every figure of ``data``, unsaved (for tests and notebooks)."""
+    use_style()
+    return {name: fn(data) for fn, name in _jobs(data)}
 
 
 def render(data: dict[str, Any], directory: Path, processes: int = 1) -> list[Path]:
@@ -69,8 +88,9 @@ def render(data: dict[str, Any], directory: Path, processes: int = 1) -> list[Pa
 
 
 def draw(jobs: list[tuple[Any, str]], data: Any, directory: Path, processes: int = 1) -> list[Path]:
-    """Call ``fn(data, directory / name)`` for every (fn, name) of ``jobs``; with
-    ``processes`` = 2 (and ``fork``), a forked copy of this process draws every other one.
+    """Save ``fn(data)`` (a matplotlib Figure) as ``directory / name`` for every (fn, name)
+    of ``jobs``; with ``processes`` = 2 (and ``fork``), a forked copy of this process draws
+    every other one.
     """
     use_style()
     directory = Path(directory)
@@ -81,7 +101,7 @@ def draw(jobs: list[tuple[Any, str]], data: Any, directory: Path, processes: int
             code = 0
             try:
                 for fn, name in jobs[1::2]:
-                    fn(data, directory / name)
+                    _save(fn(data), directory / name)
             except BaseException:
                 code = 1
             os._exit(code)
@@ -89,136 +109,182 @@ def draw(jobs: list[tuple[Any, str]], data: Any, directory: Path, processes: int
     else:
         mine = jobs
     for fn, name in mine:
-        fn(data, directory / name)
+        _save(fn(data), directory / name)
     if child and os.waitpid(child, 0)[1] != 0:
         raise RuntimeError("a figure failed to render in the forked copy")
     return [directory / name for _, name in jobs]
 
 
-def _torques(data: dict[str, Any], path: Path) -> Path:
+def new_figure(width: float, height: float) -> Any:
+    """An unattached matplotlib Figure (no pyplot state) of ``width`` x ``height`` [in]."""
     from matplotlib.figure import Figure
-    ini, opt, title, label = data["initial"], data["optimal"], data["title"], data["label"]
-    fig = Figure(figsize=(6.4, 7.0))
+    return Figure(figsize=(width, height))
+
+
+def limit_lines(ax: Any, values: Any, peak: float, what: str, unit: str) -> None:
+    """Horizontal lines at the finite ``values`` (a limit's sides), labelled with their
+    values; one more than 3x the data's ``peak`` away is drawn but does not stretch the
+    axis (its label says "off scale").
+    """
+    finite = [float(v) for v in np.atleast_1d(values) if np.isfinite(v)]
+    if not finite:
+        return
+    lo, hi = ax.get_ylim()
+    far = [v for v in finite if abs(v) > 3 * max(peak, 1e-12)]
+    text = ", ".join(f"{v:+.3g}" for v in sorted(set(finite)))
+    label = f"{what} limit ({text} {unit}" + (", off scale)" if far else ")")
+    for k, v in enumerate(finite):
+        ax.axhline(v, **LIMIT, label=label if k == 0 else None)
+    near = [v for v in finite if v not in far]
+    span = hi - lo
+    ax.set_ylim(min([lo, *near]) - 0.04 * span, max([hi, *near]) + 0.04 * span)
+
+
+def marks(ax: Any, data: dict[str, Any]) -> None:
+    """Waypoints and segment boundaries (vertical lines) and dwells (bands), one style everywhere."""
+    for k, t in enumerate(data.get("marks", [])):
+        ax.axvline(t, **MARK, label="waypoint / segment boundary" if k == 0 else None)
+    for k, (a, b) in enumerate(data.get("dwells", [])):
+        ax.axvspan(a, b, **DWELL, label="dwell" if k == 0 else None)
+
+
+def _per_leg(data: dict[str, Any], key: str, name: str, symbol: str, limits: Any, what: str,
+             title: str, step: bool = False) -> Any:
+    """Three panels, one per leg: ``key`` of the initial trajectory and of the plan, the
+    limits (``limits[i]``: the sides of leg i), the marks.
+    """
+    ini, opt, label = data["initial"], data["optimal"], data["label"]
+    fig = new_figure(6.4, 6.8)
     axes = fig.subplots(3, 1, sharex=True)
-    peak = max(np.abs(ini["tau"]).max(), np.abs(opt["tau"]).max())
     for i, ax in enumerate(axes):
-        ax.plot(ini["t"], ini["tau"][i], LEG_STYLES[1], color="0.45", lw=1.2, label="initial")
-        ax.plot(opt["t"], opt["tau"][i], color=LEG_COLORS[i], lw=1.8, label=label)
-        shown = False
-        for v in data["torque_limits"][i]:
-            if np.isfinite(v) and abs(v) < 3 * peak:     # show a limit only when it is near
-                ax.axhline(v, color="r", lw=1.0, ls=":", label=None if shown else "torque limit")
-                shown = True
-        ax.set_ylabel(f"{quantity_label('tau', f'tau_{i + 1}')}")
-        _marks(ax, data)
-        ax.grid(alpha=0.3)
-        ax.legend(loc="best")
-    axes[0].set_title(f"Actuator torques, {label}, {title}")
+        if step:
+            ax.step(ini["t"], ini[key][i], where="post", **INITIAL, label="initial")
+            ax.step(opt["t"], opt[key][i], where="post", color=LEG_COLORS[i], lw=1.6, label=label)
+        else:
+            ax.plot(ini["t"], ini[key][i], **INITIAL, label="initial")
+            ax.plot(opt["t"], opt[key][i], color=LEG_COLORS[i], lw=1.6, label=label)
+        peak = float(max(np.abs(ini[key][i]).max(), np.abs(opt[key][i]).max()))
+        limit_lines(ax, limits[i], peak, what, QUANTITY_UNITS[name])
+        marks(ax, data)
+        ax.set_ylabel(quantity_label(name, f"{symbol}_{i + 1}"))
+    axes[0].set_title(f"{title}, {label}, {data['title']}")
     axes[-1].set_xlabel(quantity_label("t"))
-    fig.subplots_adjust(left=0.14, right=0.97, top=0.95, bottom=0.07, hspace=0.15)
-    return _save(fig, path)
+    return fig, axes
 
 
-def _path(data: dict[str, Any], path: Path) -> Path:
-    from matplotlib.figure import Figure
+def torques_figure(data: dict[str, Any]) -> Any:
+    """Figs 3/5: tau_i(t), initial and plan, with the torque limits of each leg and side."""
+    fig, axes = _per_leg(data, "tau", "tau", "tau", data["torque_limits"], "torque", "Actuator torques")
+    return legend_room(fig, axes, 3, left=0.14, right=0.97, top=0.95, hspace=0.12)
+
+
+def jerk_figure(data: dict[str, Any]) -> Any:
+    """alpha_i'''(t) with the plan's +-J and the jerk limits."""
+    lim = np.asarray(data["jerk_limits"], dtype=float)
+    fig, axes = _per_leg(data, "jerk", "jerk", "jerk", np.stack([-lim, lim], axis=1), "jerk", "Crank jerks",
+                         step=True)
+    for ax in axes:
+        ax.axhline(data["J"], **BOUND, label="+-J of the plan")
+        ax.axhline(-data["J"], **BOUND)
+    return legend_room(fig, axes, 3, left=0.15, right=0.97, top=0.95, hspace=0.12)
+
+
+def motion_figure(data: dict[str, Any]) -> Any:
+    """Crank rates and accelerations per leg, with the velocity and acceleration limits."""
+    ini, opt, label = data["initial"], data["optimal"], data["label"]
+    fig = new_figure(8.0, 6.8)
+    axes = fig.subplots(3, 2, sharex=True)
+    for j, (key, symbol, what) in enumerate((("dalpha", "alpha'", "velocity"),
+                                             ("ddalpha", "alpha''", "acceleration"))):
+        lim = np.asarray(data[f"{what}_limits"], dtype=float)
+        for i in range(3):
+            ax = axes[i, j]
+            ax.plot(ini["t"], ini[key][i], **INITIAL, label="initial")
+            ax.plot(opt["t"], opt[key][i], color=LEG_COLORS[i], lw=1.6, label=label)
+            peak = float(max(np.abs(ini[key][i]).max(), np.abs(opt[key][i]).max()))
+            limit_lines(ax, [-lim[i], lim[i]], peak, what, QUANTITY_UNITS[key])
+            marks(ax, data)
+            ax.set_ylabel(quantity_label(key, f"{symbol}_{i + 1}"))
+        axes[-1, j].set_xlabel(quantity_label("t"))
+    axes[0, 0].set_title("Crank rates")
+    axes[0, 1].set_title("Crank accelerations")
+    fig.suptitle(f"Crank rates and accelerations, {label}, {data['title']}", fontsize=10)
+    return legend_room(fig, axes.ravel(), 3, left=0.1, right=0.98, top=0.91, hspace=0.12, wspace=0.32)
+
+
+def angles_figure(data: dict[str, Any]) -> Any:
+    """alpha_i(t) of the initial trajectory and the plan, with each leg's limits."""
     ini, opt, title, label = data["initial"], data["optimal"], data["title"], data["label"]
-    fig = Figure(figsize=(6.4, 5.6))
+    fig = new_figure(6.4, 5.2)
+    ax = fig.subplots()
+    for i in range(3):
+        ax.plot(ini["t"], np.degrees(ini["alpha"][i]), **{**INITIAL, "color": LEG_COLORS[i]}, alpha=0.7,
+                label=f"alpha_{i + 1}, initial")
+        ax.plot(opt["t"], np.degrees(opt["alpha"][i]), color=LEG_COLORS[i], lw=1.6, marker=LEG_MARKERS[i],
+                markevery=0.1, ms=4, label=f"alpha_{i + 1}, {label}")
+        for k, v in enumerate(data["alpha_limits_deg"][i]):
+            ax.axhline(v, **{**LIMIT, "color": LEG_COLORS[i]}, label=f"alpha_{i + 1} limits" if k == 0 else None)
+    marks(ax, data)
+    ax.set_xlabel(quantity_label("t"))
+    ax.set_ylabel("crank angle alpha_i [deg]")
+    ax.set_title(f"Crank angles, {title}")
+    return legend_room(fig, [ax], 3, left=0.12, right=0.97, top=0.94)
+
+
+def path_figure(data: dict[str, Any]) -> Any:
+    """Figs 4/6: the 3-D path of the platform centre P; start and end both visible when
+    they coincide (a cycle): a large open circle and a small filled square.
+    """
+    ini, opt, title, label = data["initial"], data["optimal"], data["title"], data["label"]
+    fig = new_figure(6.4, 6.0)
     ax = fig.add_subplot(projection="3d")
     P0, P1 = 1e3 * ini["P"], 1e3 * opt["P"]
-    ax.plot(*P0, "--", color="0.45", lw=1.2, label="initial")
-    ax.plot(*P1, color="tab:blue", lw=2.0, label=label)
-    ax.scatter(*P1[:, 0], color="tab:green", s=30, marker="o", label="start")
-    ax.scatter(*P1[:, -1], color="tab:red", s=40, marker="s", label="end")
+    ax.plot(*P0, **INITIAL, label="initial")
+    ax.plot(*P1, color="tab:blue", lw=1.8, label=label)
+    ax.scatter(*P1[:, 0], facecolors="none", edgecolors="tab:green", s=120, marker="o", linewidths=1.8,
+               label="start", depthshade=False)
+    ax.scatter(*P1[:, -1], color="tab:red", s=22, marker="s", label="end", depthshade=False)
     if len(data.get("points_P", [])):
-        ax.scatter(*(1e3 * data["points_P"].T), color="k", s=45, marker="^", label="waypoints")
+        ax.scatter(*(1e3 * data["points_P"].T), color=MARK["color"], s=45, marker="^",
+                   label="waypoints", depthshade=False)
     both = np.concatenate([P0, P1], axis=1)
     lo, hi = both.min(axis=1), both.max(axis=1)
     pad = 0.08 * max(float((hi - lo).max()), 1e-3)
     for setter, k in ((ax.set_xlim, 0), (ax.set_ylim, 1), (ax.set_zlim, 2)):   # fitted to the data
         setter(lo[k] - pad, hi[k] + pad)
-    ax.set_box_aspect(tuple(np.maximum(hi - lo + 2 * pad, 1e-9)))
-    ax.set_xlabel("x_P [mm]")
-    ax.set_ylabel("y_P [mm]")
-    ax.set_zlabel("z_P [mm]")
+    ax.set_box_aspect(tuple(np.maximum(hi - lo + 2 * pad, 1e-9)), zoom=0.8)   # room for labels and ticks
+    ax.set_xlabel("x_P [mm]", labelpad=4)
+    ax.set_ylabel("y_P [mm]", labelpad=4)
+    ax.set_zlabel("z_P [mm]", labelpad=4)
     ax.set_title(f"Path of the platform centre P, {label}, {title}")
-    ax.legend(loc="upper left")
-    fig.subplots_adjust(left=0.0, right=0.95, top=0.93, bottom=0.03)
-    return _save(fig, path)
+    return legend_room(fig, [ax], 5, xlabel=False, left=0.0, right=0.95, top=0.95)
 
 
-def _angles(data: dict[str, Any], path: Path) -> Path:
-    from matplotlib.figure import Figure
-    ini, opt, title, label = data["initial"], data["optimal"], data["title"], data["label"]
-    fig = Figure(figsize=(6.4, 4.6))
-    ax = fig.subplots()
-    for i in range(3):
-        ax.plot(ini["t"], np.degrees(ini["alpha"][i]), LEG_STYLES[1], color=LEG_COLORS[i], lw=1.0, alpha=0.6,
-                label=f"alpha_{i + 1}, initial")
-        ax.plot(opt["t"], np.degrees(opt["alpha"][i]), color=LEG_COLORS[i], lw=1.8, marker=LEG_MARKERS[i],
-                markevery=0.1, label=f"alpha_{i + 1}, {label}")
-        for v in data["alpha_limits_deg"][i]:
-            ax.axhline(v, color=LEG_COLORS[i], lw=0.8, ls=":")
-    _marks(ax, data)
-    _finish(ax, "crank angle [deg]", f"Crank angles (dotted: limits), {title}")
-    fig.subplots_adjust(left=0.12, right=0.97, top=0.92, bottom=0.12)
-    return _save(fig, path)
-
-
-def _jerk(data: dict[str, Any], path: Path) -> Path:
-    from matplotlib.figure import Figure
-    ini, opt, title, label = data["initial"], data["optimal"], data["title"], data["label"]
-    fig = Figure(figsize=(6.4, 6.4))
-    axes = fig.subplots(3, 1, sharex=True)           # one panel per leg: no leg hides another
-    for i, ax in enumerate(axes):
-        ax.step(ini["t"], ini["jerk"][i], LEG_STYLES[1], where="post", color="0.45", lw=1.0, label="initial")
-        ax.step(opt["t"], opt["jerk"][i], where="post", color=LEG_COLORS[i], lw=1.8, label=label)
-        ax.axhline(data["J"], color="k", lw=0.8, ls=":", label="+-J of the plan")
-        ax.axhline(-data["J"], color="k", lw=0.8, ls=":")
-        lim = data["jerk_limits"][i]
-        if np.isfinite(lim):
-            ax.axhline(lim, color="r", lw=1.0, ls="-.", label="jerk limit")
-            ax.axhline(-lim, color="r", lw=1.0, ls="-.")
-        ax.set_ylabel(quantity_label("jerk", f"jerk_{i + 1}"))
-        ax.grid(alpha=0.3)
-        ax.legend(loc="best", ncol=2)
-    axes[0].set_title(f"Crank jerks, {label}, {title}")
-    axes[-1].set_xlabel(quantity_label("t"))
-    fig.subplots_adjust(left=0.15, right=0.97, top=0.94, bottom=0.08, hspace=0.15)
-    return _save(fig, path)
-
-
-def _ga_history(data: dict[str, Any], path: Path) -> Path:
-    from matplotlib.figure import Figure
+def ga_history_figure(data: dict[str, Any]) -> Any:
+    """The GA's best and mean f per generation on a log axis (the first generation's mean
+    would flatten the rest).
+    """
     hist, title = data["ga_history"], data["title"]
-    fig = Figure(figsize=(6.4, 4.2))
+    fig = new_figure(6.4, 4.4)
     ax = fig.subplots()
-    gens = np.arange(1, len(hist["best_f"]) + 1)
-    ax.plot(gens, hist["best_f"], lw=1.8, label="best f")
-    ax.plot(gens, hist["mean_f"], "--", label="mean f of the feasible individuals")
+    best, mean = np.asarray(hist["best_f"], dtype=float), np.asarray(hist["mean_f"], dtype=float)
+    gens = np.arange(1, len(best) + 1)
+    ax.plot(gens, best, lw=1.8, label="best f")
+    ax.plot(gens, mean, "--", label="mean f of the feasible individuals")
+    both = np.concatenate([best, mean])
+    both = both[np.isfinite(both)]
+    if not both.size or both.min() > 0:
+        ax.set_yscale("log")
+    else:                                  # f <= 0 somewhere: logarithmic away from zero
+        ax.set_yscale("symlog", linthresh=max(float(np.abs(both[both != 0]).min(initial=1.0)), 1e-9))
     ax.set_xlabel("generation [-]")
     ax.set_ylabel("f [-]")
     ax.set_title(f"GA convergence, {title}")
-    ax.legend()
-    ax.grid(alpha=0.3)
-    fig.subplots_adjust(left=0.12, right=0.97, top=0.92, bottom=0.12)
-    return _save(fig, path)
-
-
-def _marks(ax: Any, data: dict[str, Any]) -> None:
-    """Vertical lines at the times the plan reaches its waypoints."""
-    for k, t in enumerate(data.get("marks", [])):
-        ax.axvline(t, color="0.3", lw=0.8, ls="--", label="waypoint" if k == 0 else None)
-
-
-def _finish(ax: Any, ylabel: str, title: str) -> None:
-    ax.set_xlabel("t [s]")
-    ax.set_ylabel(ylabel)
-    ax.set_title(title)
-    ax.legend(ncol=2)
-    ax.grid(alpha=0.3)
+    return legend_room(fig, [ax], 2, left=0.12, right=0.97, top=0.93)
 
 
 def _save(fig: Any, path: Path) -> Path:
+    """Write ``fig`` at the project's resolution."""
     fig.savefig(path, dpi=DPI)
     return path
 

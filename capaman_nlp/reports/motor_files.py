@@ -3,7 +3,6 @@ and the current/voltage figure (only for problems with an ``actuators`` section)
 """
 from __future__ import annotations
 
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -11,7 +10,7 @@ import numpy as np
 from ..model.sampling import Samples
 from ..records import Solution, Verification
 from ..units import QUANTITY_UNITS, quantity_label
-from .style import DPI, LEG_COLORS
+from .style import LEG_COLORS
 
 #: trajectory.csv columns per leg: Samples.motor key -> column name.
 MOTOR_COLUMNS = {"motor_torque": "tau_m", "current": "I", "voltage": "U", "power": "P_el"}
@@ -66,30 +65,32 @@ def energy_split_lines(sol: Solution) -> list[str]:
             f"friction and copper parts = {parts:.6g} J.", ""]
 
 
-def motor_figure(data: dict[str, Any], path: Path) -> Path:
-    """Current and voltage per leg over time, with the motor limits."""
-    from matplotlib.figure import Figure
+def motor_figure(data: dict[str, Any]) -> Any:
+    """Current and voltage per leg over time: the initial trajectory's (with motors), the
+    plan's, the current and voltage limits (labelled), the waypoints; a matplotlib Figure.
+    """
+    from .figures import limit_lines, marks, new_figure
+    from .style import INITIAL, legend_room
+
     motor, t, lim = data["motor"], data["optimal"]["t"], data["motor_limits"]
-    fig = Figure(figsize=(8.0, 6.4))
+    ini, t0 = data.get("motor_initial"), data["initial"]["t"]
+    fig = new_figure(8.0, 6.8)
     axes = fig.subplots(3, 2, sharex=True)
     for i in range(3):
         for j, (key, name) in enumerate((("current", "I"), ("voltage", "U"))):
             ax = axes[i, j]
-            ax.plot(t, motor[key][i], color=LEG_COLORS[i], lw=1.6, label=data["label"])
-            v = lim[key][i]
             peak = float(np.abs(motor[key][i]).max())
-            if np.isfinite(v) and v < 3 * max(peak, 1e-12):
-                for sign in (1, -1):
-                    ax.axhline(sign * v, color="r", lw=1.0, ls=":", label=f"{key} limit" if sign > 0 else None)
+            if ini is not None:
+                ax.plot(t0, ini[key][i], **INITIAL, label="initial")
+                peak = max(peak, float(np.abs(ini[key][i]).max()))
+            ax.plot(t, motor[key][i], color=LEG_COLORS[i], lw=1.6, label=data["label"])
+            v = float(lim[key][i])
+            limit_lines(ax, [-v, v], peak, key, QUANTITY_UNITS[name])
+            marks(ax, data)
             ax.set_ylabel(quantity_label(name, f"{name}_{i + 1}"))
-            ax.grid(alpha=0.3)
-            if i == 0:
-                ax.legend(loc="best", fontsize="small")
     axes[0, 0].set_title("Motor current")
     axes[0, 1].set_title("Motor voltage")
     for ax in axes[-1]:
         ax.set_xlabel(quantity_label("t"))
-    fig.suptitle(f"Motors, {data['label']}, {data['title']}")
-    fig.subplots_adjust(left=0.1, right=0.98, top=0.9, bottom=0.08, hspace=0.15, wspace=0.3)
-    fig.savefig(path, dpi=DPI)
-    return path
+    fig.suptitle(f"Motors, {data['label']}, {data['title']}", fontsize=10)
+    return legend_room(fig, axes.ravel(), 3, left=0.1, right=0.98, top=0.91, hspace=0.12, wspace=0.32)
