@@ -81,26 +81,51 @@ PHYSICAL = ("masses.", "geometry.", "platform_inertia", "gravity")
 
 
 def _bar_chart(sol: Solution, sens: list[Sensitivity], path: Path) -> None:
-    """Elasticities of f*, the machine's physical parameters in a panel of their own (the
-    weights and limits, often ten times larger, would dwarf them).
-    """
     use_style()
+    sensitivity_figure(sol, sens).savefig(path, dpi=DPI)
+
+
+def sensitivity_figure(sol: Solution, sens: list[Sensitivity]) -> Any:
+    """Elasticities of f* as bars (red: raising the parameter raises f*, blue: lowers it;
+    zero ones dropped), the machine's physical parameters in a panel of their own (the
+    weights and limits, often ten times larger, would dwarf them); a matplotlib Figure.
+    """
     from matplotlib.figure import Figure
+    from matplotlib.patches import Patch
 
     items = [(s.key, s.elasticity / sol.optimal.f) for s in sens if s.value != 0 and abs(s.df_dp) > 1e-12]
+    peak = max((abs(v) for _, v in items), default=0.0)
+    dropped = [k for k, v in items if abs(v) <= 1e-9 * peak]      # zero: dropped
+    items = [(k, v) for k, v in items if abs(v) > 1e-9 * peak]
     panels = [("machine (physical parameters)", [kv for kv in items if kv[0].startswith(PHYSICAL)]),
               ("task (weights, limits, T0)", [kv for kv in items if not kv[0].startswith(PHYSICAL)])]
-    panels = [(t, sorted(p, key=lambda kv: abs(kv[1]))) for t, p in panels if p]
-    heights = [max(len(p), 2) for _, p in panels] or [2]
-    fig = Figure(figsize=(7.0, 0.3 * sum(heights) + 1.0 + 0.5 * len(heights)))
+    panels = [(t, sorted(p, key=lambda kv: abs(kv[1]))) for t, p in panels if p] or [("no parameter moves f*", [])]
+    heights = [max(len(p), 2) for _, p in panels]
+    fig = Figure(figsize=(7.0, 0.3 * sum(heights) + 1.6 + 0.9 * len(heights)))
     axes = fig.subplots(len(heights), 1, gridspec_kw={"height_ratios": heights}, squeeze=False)[:, 0]
     for ax, (title, p) in zip(axes, panels):
-        ax.barh([k for k, _ in p], [v for _, v in p], color=["tab:red" if v > 0 else "tab:blue" for _, v in p])
+        ax.barh([k for k, _ in p], [v for _, v in p], color=[_colour(v, peak) for _, v in p])
         ax.axvline(0, color="k", lw=0.8)
         ax.set_title(title, fontsize=9)
         ax.tick_params(axis="y", labelsize=8)
-        ax.grid(alpha=0.3, axis="x")
-    axes[-1].set_xlabel("elasticity of f*: (theta / f*) df*/dtheta [-]")
+        ax.grid(False, axis="y")
+        ax.set_ylabel("parameter theta [its unit]")
+        ax.set_xlabel("elasticity of f*: (theta / f*) df*/dtheta [-]")
     fig.suptitle(f"Sensitivity of f* = {sol.optimal.f:.4f}, {sol.problem.name}, {sol.model} model", fontsize=10)
-    fig.subplots_adjust(left=0.32, right=0.97, top=0.92, bottom=0.08, hspace=0.35)
-    fig.savefig(path, dpi=DPI)
+    handles = [Patch(color="tab:red", label="raising theta raises f*"),
+               Patch(color="tab:blue", label="raising theta lowers f*"),
+               Patch(color="0.7", label="negligible (< 0.1 % of the largest)")]
+    note = f"; {len(dropped)} parameters with zero elasticity not shown" if dropped else ""
+    fig.legend(handles=handles, loc="lower center", bbox_to_anchor=(0.5, 0.005), ncol=3, frameon=False,
+               title=f"bar colour{note}", title_fontsize=8)
+    h = fig.get_figheight()
+    fig.subplots_adjust(left=0.36, right=0.97, top=1 - 0.6 / h, bottom=1.0 / h,
+                        hspace=0.9 * len(heights) / max(h - 1.6, 1.0))
+    return fig
+
+
+def _colour(v: float, peak: float) -> str:
+    """Red: raising theta raises f*; blue: lowers it; grey: under 0.1 % of the largest bar."""
+    if abs(v) < 1e-3 * peak:
+        return "0.7"
+    return "tab:red" if v > 0 else "tab:blue"

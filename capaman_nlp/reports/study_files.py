@@ -2,8 +2,9 @@
 
 ``table.csv`` / ``table.json``: one row per point (its parameters, status, f, E [J],
 Tt [s], J [rad/s^3], active constraints, Pareto flag, IPOPT iterations, wall time);
-``pareto.png``: E against J coloured by Tt, non-dominated points ringed; ``param_<key>.png``:
-each swept parameter against f*, E, Tt and J; ``summary.md``; ``points/`` (the per-point
+``pareto.png``: E against J (one panel per energy definition), points numbered and coloured
+by a swept parameter, non-dominated points ringed, the infeasible ones counted in the title;
+``param_<key>.png``: each swept key (a list one figure) against f*, E, Tt and J; ``summary.md``; ``points/`` (the per-point
 records with control points, for scripts and for resuming).
 """
 from __future__ import annotations
@@ -24,7 +25,7 @@ from .output import atomic_dir, dump_json
 from .safety import MARKERS
 from .solution_files import time_reference_words
 from .study_compare import plans_compared
-from .style import DPI
+from .style import legend_room
 
 
 def flat_point(point: dict[str, Any]) -> dict[str, Any]:
@@ -105,7 +106,10 @@ def write_study(study: dict[str, Any], rows: Sequence[dict[str, Any]], out: Path
         degree = int(study["problem"]["trajectory"].get("degree", 3))
         (tmp / "summary.md").write_text(summary(study, table, wall, reused) + "\n" + "\n".join(plans_compared(rows, degree)))
         if plots:
-            data = {"study": {k: study[k] for k in ("name", "model")}, "rows": [dict(r) for r in rows if r.get("ok")]}
+            data = {"study": {**{k: study[k] for k in ("name", "model")},
+                              "energy": study["problem"].get("objective", {}).get("energy", "absolute")},
+                    "rows": [dict(r) for r in rows if r.get("ok")],
+                    "infeasible": sum(1 for r in rows if not r.get("ok"))}
             if worker is None:
                 render_study(data, tmp)
             else:
@@ -155,52 +159,102 @@ def _references(study: dict[str, Any]) -> str:
 
 
 def render_study(data: dict[str, Any], directory: Path, processes: int = 1) -> list[Path]:
-    """``pareto.png`` (E vs J coloured by Tt) and one ``param_<key>.png`` per swept key, of
-    ``data`` = {"study": {name, model}, "rows": the feasible points}; with ``processes`` = 2
-    a forked copy draws every other figure (see :func:`~.figures.draw`).
+    """``pareto.png`` (E vs J, one panel per energy definition) and one ``param_<key>.png``
+    per swept key (a list-valued key is one figure, its components apart), of ``data`` =
+    {"study": {name, model, energy}, "rows": the feasible points, "infeasible": how many
+    failed}; with ``processes`` = 2 a forked copy draws every other figure (see
+    :func:`~.figures.draw`).
     """
     if not data["rows"]:
         return []
-    params = sorted({k for r in data["rows"] for k in flat_point(r["point"])})
-    jobs = [(_pareto, "pareto.png")] + [(partial(_param, key=key), f"param_{key}.png") for key in params]
+    jobs = [(pareto_figure, "pareto.png")] + [(partial(param_figure, key=key), f"param_{key}.png")
+                                             for key in swept_keys(data["rows"])]
     return draw(jobs, data, directory, processes)
 
 
-def _pareto(data: dict[str, Any], path: Path) -> None:
-    from matplotlib.figure import Figure
+def swept_keys(rows: Sequence[dict[str, Any]]) -> list[str]:
+    """The keys the points set, a list-valued key once (not per component)."""
+    return sorted({k for r in rows for k in r["point"]})
+
+
+def _energy_of(row: dict[str, Any], default: str) -> str:
+    return str(row["point"].get("objective.energy", default))
+
+
+def _colour_key(rows: Sequence[dict[str, Any]]) -> str | None:
+    """The first swept key with numeric, varying scalar values (what pareto.png colours by)."""
+    for key in sorted({k for r in rows for k in flat_point(r["point"])}):
+        vals = [flat_point(r["point"]).get(key) for r in rows]
+        if all(isinstance(v, float) for v in vals) and len(set(vals)) > 1:
+            return key
+    return None
+
+
+def pareto_figure(data: dict[str, Any]) -> Any:
+    """E against J, one panel per energy definition (``objective.energy``: never two on one
+    axis), each point labelled with its index and coloured by the first numeric swept key
+    (else by Tt), non-dominated points ringed; the title counts the infeasible points.
+    """
+    from .figures import new_figure
 
     study, ok = data["study"], data["rows"]
-    E, J, T = (np.array([r[k] for r in ok]) for k in ("E", "J", "Tt"))
-    front = np.array([r.get("pareto", False) for r in ok])
-    fig = Figure(figsize=(6.4, 4.8))
-    ax = fig.subplots()
-    sc = ax.scatter(J, E, c=T, cmap="viridis", s=28)
-    ax.scatter(J[front], E[front], facecolors="none", edgecolors="k", s=70, label="non-dominated (E, Tt, J)")
-    fig.colorbar(sc, ax=ax, label="Tt [s]")
-    if J.min() > 0 and J.max() / J.min() > 30:
-        ax.set_xscale("log")              # weight sweeps with K3 = 0 leave J free: decades apart
-    ax.set_xlabel("J [rad/s^3]")
-    ax.set_ylabel("E [J]")
-    ax.set_title(f"Trade-off of {study['name']} ({study['model']} model)", fontsize=9)
-    ax.legend(fontsize=8)
-    ax.grid(alpha=0.3)
-    fig.savefig(path, dpi=DPI)
+    default = study.get("energy", "absolute")
+    modes = list(dict.fromkeys(_energy_of(r, default) for r in ok))
+    ckey = _colour_key(ok)
+    cvals = np.array([flat_point(r["point"])[ckey] if ckey else r["Tt"] for r in ok], dtype=float)
+    clabel = key_label(ckey) if ckey else "Tt [s]"
+    fig = new_figure(6.4 if len(modes) == 1 else 4.2 * len(modes) + 1.0, 5.0)
+    axes = fig.subplots(1, len(modes), squeeze=False)[0]
+    sc = None
+    for ax, mode in zip(axes, modes):
+        rows = [r for r in ok if _energy_of(r, default) == mode]
+        E, J = (np.array([r[k] for r in rows], dtype=float) for k in ("E", "J"))
+        c = np.array([cv for cv, r in zip(cvals, ok) if _energy_of(r, default) == mode])
+        front = np.array([bool(r.get("pareto", False)) for r in rows])
+        sc = ax.scatter(J, E, c=c, cmap="viridis", s=28, vmin=cvals.min(), vmax=cvals.max(), zorder=3)
+        if front.any():
+            ax.scatter(J[front], E[front], facecolors="none", edgecolors="k", s=80, zorder=4,
+                       label="non-dominated (E, Tt, J)")
+        for r, x, y in zip(rows, J, E):
+            ax.annotate(f"#{r['index']}", (x, y), xytext=(3, 3), textcoords="offset points", fontsize=6)
+        ax.ticklabel_format(useOffset=False)   # an offset text would sit on the labels
+        if J.min() > 0 and J.max() / J.min() > 30:
+            ax.set_xscale("log")          # weight sweeps with K3 = 0 leave J free: decades apart
+        ax.set_xlabel("J [rad/s^3]")
+        ax.set_ylabel(f"E [J] (objective.energy: {mode})")
+        if len(modes) > 1:
+            ax.set_title(f"E = {mode} energy")
+    bad = int(data.get("infeasible", 0))
+    fig.suptitle(f"Trade-off of {study['name']} ({study['model']} model): {len(ok)} feasible points, "
+                 f"{bad} infeasible not shown", fontsize=10)
+    h = fig.get_figheight()
+    legend_room(fig, list(axes), 2, left=0.12 if len(modes) == 1 else 0.08, right=0.84, top=1 - 0.75 / h,
+                wspace=0.4)
+    box = axes[-1].get_position()
+    fig.colorbar(sc, cax=fig.add_axes((0.87, box.y0, 0.02, box.height)), label=clabel)
+    return fig
 
 
-def _param(data: dict[str, Any], path: Path, key: str) -> None:
-    from matplotlib.figure import Figure
+def param_figure(data: dict[str, Any], key: str) -> Any:
+    """A swept key against f*, E, Tt and J; a list-valued key's components as separate series."""
+    from .figures import new_figure
+    from .style import LEG_COLORS, LEG_MARKERS
 
-    have = [r for r in data["rows"] if key in flat_point(r["point"])]     # a key only some points set
-    x = np.array([flat_point(r["point"])[key] for r in have])
-    fig = Figure(figsize=(8.0, 5.6))
+    have = [r for r in data["rows"] if key in r["point"]]      # a key only some points set
+    values = [r["point"][key] for r in have]
+    width = max((len(v) for v in values if isinstance(v, (list, tuple))), default=0)
+    series = [(f"{key}.{c}", [v[c] if isinstance(v, (list, tuple)) and c < len(v) else np.nan for v in values])
+              for c in range(width)] if width else [(key, values)]
+    fig = new_figure(8.0, 6.0)
     axes = fig.subplots(2, 2, sharex=True).ravel()
     for ax, m in zip(axes, ("f", "E", "Tt", "J")):
-        ax.plot(x, [r[m] for r in have], "o", ms=4)
+        for s, (name, x) in enumerate(series):
+            xs = [str(v) for v in x] if any(isinstance(v, str) for v in x) else x
+            ax.plot(xs, [r[m] for r in have], LEG_MARKERS[s % 3], color=LEG_COLORS[s % 3], ms=4,
+                    label=f"component {name}" if width else None)
         ax.set_ylabel(f"{m}{'*' if m == 'f' else ''} [{QUANTITY_UNITS[m]}]")
-        ax.grid(alpha=0.3)
     for ax in axes[2:]:
         ax.set_xlabel(key_label(key))
     fig.suptitle(f"{data['study']['name']}: effect of {key_label(key)}", fontsize=10)
     # fixed margins: tight_layout measured every tick label, 0.15 s of each figure
-    fig.subplots_adjust(left=0.09, right=0.98, top=0.93, bottom=0.1, wspace=0.25, hspace=0.12)
-    fig.savefig(path, dpi=DPI)
+    return legend_room(fig, list(axes), 3, left=0.09, right=0.98, top=0.93, wspace=0.25, hspace=0.12)
