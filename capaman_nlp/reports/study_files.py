@@ -218,6 +218,10 @@ def pareto_figure(data: dict[str, Any]) -> Any:
         for r, x, y in zip(rows, J, E):
             ax.annotate(f"#{r['index']}", (x, y), xytext=(3, 3), textcoords="offset points", fontsize=6)
         ax.ticklabel_format(useOffset=False)   # an offset text would sit on the labels
+        for vals, setter in ((J, ax.set_xlim), (E, ax.set_ylim)):
+            mid = float(np.mean(vals))
+            if np.ptp(vals) < 1e-3 * abs(mid):   # equal values: a readable window, not 1e-13 ticks
+                setter(mid - 5e-3 * abs(mid) - 1e-12, mid + 5e-3 * abs(mid) + 1e-12)
         if J.min() > 0 and J.max() / J.min() > 30:
             ax.set_xscale("log")          # weight sweeps with K3 = 0 leave J free: decades apart
         ax.set_xlabel("J [rad/s^3]")
