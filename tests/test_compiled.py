@@ -129,10 +129,10 @@ def test_without_a_compiler_the_interpreted_graph_is_used_with_one_notice(tmp_pa
     assert json.loads((tmp_path / "o" / "solution.json").read_text())["solver"]["compiled"] is False
 
 
-@pytest.mark.slow            # two cold builds of the complete model at once (~40 s on 2 cores)
+@pytest.mark.slow            # two cold builds at once (the smaller model: the race, not the size, is tested)
 def test_two_processes_warming_the_cache_at_once_both_succeed(tmp_path):
     env = dict(os.environ, CAPAMAN_NLP_CACHE=str(tmp_path / "cache"))
-    procs = [subprocess.Popen([sys.executable, "-m", "capaman_nlp", "compile", "--model", "complete"], cwd=ROOT,
+    procs = [subprocess.Popen([sys.executable, "-m", "capaman_nlp", "compile", "--model", "simplified"], cwd=ROOT,
                               env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for _ in range(2)]
     outs = [p.communicate(timeout=300) for p in procs]
     assert [p.returncode for p in procs] == [0, 0], outs

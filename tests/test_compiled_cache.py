@@ -401,10 +401,20 @@ def _compile(cache: Path) -> subprocess.CompletedProcess[str]:
                           env=_env(cache), capture_output=True, text=True, timeout=600)
 
 
-@pytest.mark.slow
-def test_compile_does_not_call_a_truncated_library_cached(tmp_path):
-    cache = tmp_path / "cache"
+@pytest.fixture(scope="module")
+def compiled(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A cache after ``compile`` at the default flags (both libraries), built once for the
+    slow tests below, which copy it.
+    """
+    cache = tmp_path_factory.mktemp("compiled") / "cache"
     assert "built" in _compile(cache).stdout
+    return cache
+
+
+@pytest.mark.slow
+def test_compile_does_not_call_a_truncated_library_cached(compiled, tmp_path):
+    cache = tmp_path / "cache"
+    shutil.copytree(compiled, cache)
     (lib,) = [p for p in cache.glob(f"capaman_node_{MODEL}-*.so") if "-hess-" not in p.name]
     size = lib.stat().st_size
     os.truncate(lib, size // 2)
@@ -417,12 +427,12 @@ def test_compile_does_not_call_a_truncated_library_cached(tmp_path):
 
 
 @pytest.mark.slow
-def test_a_truncated_library_is_rebuilt_in_the_background(tmp_path):
+def test_a_truncated_library_is_rebuilt_in_the_background(compiled, tmp_path):
     """End to end at the default flags: the run stays interpreted (one warning), the
     background ``compile`` rebuilds the library, and the next run loads it.
     """
     cache = tmp_path / "cache"
-    assert _compile(cache).returncode == 0
+    shutil.copytree(compiled, cache)
     args = [MODEL, "now", "real-background"]
     assert _child(LOAD, args, cache)["compiled"]                      # writes the index
     (lib,) = [p for p in cache.glob(f"capaman_node_{MODEL}-*.so") if "-hess-" not in p.name]
