@@ -12,8 +12,8 @@ from typing import Any
 
 import numpy as np
 
-from .model.timeline import Timeline
 from .model.sampling import RATE, Samples, fine_grid, sample_path
+from .model.timeline import Timeline
 from .problem import Problem
 
 

@@ -35,3 +35,15 @@ def test_importing_the_package_leaves_the_heavy_optional_modules_alone():
             "if m in sys.modules]; print(heavy)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "[]"
+
+
+def test_the_command_line_leaves_the_modules_it_does_not_use_alone():
+    """``--help`` and a quiet solve import neither matplotlib nor MuJoCo, Dask or tqdm
+    (the figures' worker imports matplotlib in its own process).
+    """
+    import subprocess
+    import sys
+    code = ("import sys, capaman_nlp.cli as c; c.build_parser(); "
+            "print([m for m in ('matplotlib', 'mujoco', 'distributed', 'tqdm') if m in sys.modules])")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]"

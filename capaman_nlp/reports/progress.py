@@ -2,15 +2,14 @@
 
 A bar shows elapsed time and an estimate of the rest. Bars are off with ``--quiet`` and
 when stderr is not a terminal, unless ``--progress`` asks for them (then they print as
-plain lines, one update per step, which a log or a test can read).
+plain lines, one update per step, which a log or a test can read). tqdm is imported only
+by a bar that shows.
 """
 from __future__ import annotations
 
 import sys
 import time
 from typing import Any
-
-from tqdm import tqdm
 
 
 def wanted(quiet: bool, forced: bool) -> bool:
@@ -28,6 +27,8 @@ class Bar:
         self._lines: dict[str, Any] | None = None
         if not enabled:
             return
+        from tqdm import tqdm  # only when a bar shows: 80 ms of import otherwise
+        self._meter = tqdm.format_meter
         if sys.stderr.isatty():
             self._bar = tqdm(total=total, desc=desc, unit=unit, file=sys.stderr, leave=True, dynamic_ncols=True)
         else:
@@ -48,7 +49,7 @@ class Bar:
             ln = self._lines
             ln["n"] = done
             extra = ", ".join(f"{k}={v}" for k, v in postfix.items()) or None
-            sys.stderr.write(tqdm.format_meter(done, ln["total"], time.monotonic() - ln["t0"], prefix=ln["desc"],
+            sys.stderr.write(self._meter(done, ln["total"], time.monotonic() - ln["t0"], prefix=ln["desc"],
                                                unit=ln["unit"], postfix=extra, ncols=100) + "\n")
             sys.stderr.flush()
 
