@@ -140,6 +140,20 @@ def write_file(folder: Path, name: str, text: str) -> str:
     return str(p)
 
 
+def result_folder(target: Path, marker: str = "solution.json", files: dict[str, str] | None = None) -> Path:
+    """A genuine result folder whose marker file is ``marker``, written by ``atomic_dir``
+    (``files``: relative path -> text, folders made and listed as needed).
+    """
+    from capaman_nlp.reports.output import atomic_dir
+
+    with atomic_dir(target, marker) as tmp:
+        (tmp / marker).write_text("{}\n")
+        for rel, text in (files or {}).items():
+            (tmp / rel).parent.mkdir(parents=True, exist_ok=True)
+            (tmp / rel).write_text(text)
+    return target
+
+
 def snapshot(folder: Path) -> dict[str, bytes]:
     """Every file under ``folder`` and its bytes (to show that nothing changed)."""
     return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}

@@ -13,7 +13,7 @@ import time
 from pathlib import Path
 
 import pytest
-from helpers import PROBLEMS, ROOT, cli, one_line_error
+from helpers import PROBLEMS, ROOT, cli, one_line_error, result_folder
 
 from capaman_nlp.cli import main
 from capaman_nlp.exceptions import OutputError
@@ -35,16 +35,6 @@ def snapshot(folder: Path) -> dict[str, object]:
             rel = str(p.relative_to(folder))
             out[rel] = ("link", os.readlink(p)) if p.is_symlink() else "dir" if p.is_dir() else p.read_bytes()
     return out
-
-
-def result(target: Path, marker: str = "solution.json", files: dict[str, str] | None = None) -> Path:
-    """A genuine result folder written by :func:`atomic_dir` (``files``: relative path -> text)."""
-    with atomic_dir(target, marker) as tmp:
-        (tmp / marker).write_text("{}\n")
-        for rel, text in (files or {}).items():
-            (tmp / rel).parent.mkdir(parents=True, exist_ok=True)
-            (tmp / rel).write_text(text)
-    return target
 
 
 def refused(target: Path, marker: str = "solution.json", *words: str) -> str:
@@ -90,7 +80,7 @@ def test_a_solution_json_that_is_a_symlink_is_refused(tmp_path):
     before = snapshot(tmp_path)
     refused(mine)
     # a genuine result whose solution.json was swapped for a link: refused for the link
-    run = result(tmp_path / "run")
+    run = result_folder(tmp_path / "run")
     (run / "solution.json").unlink()
     (run / "solution.json").symlink_to(elsewhere)
     before = snapshot(tmp_path)
@@ -99,7 +89,7 @@ def test_a_solution_json_that_is_a_symlink_is_refused(tmp_path):
 
 
 def test_a_result_folder_given_through_a_symlink_is_refused(tmp_path):
-    run = result(tmp_path / "run")
+    run = result_folder(tmp_path / "run")
     link = tmp_path / "link"
     link.symlink_to(run, target_is_directory=True)
     before = snapshot(tmp_path)
@@ -112,7 +102,7 @@ def test_a_result_folder_given_through_a_symlink_is_refused(tmp_path):
 
 
 def test_an_unexpected_file_in_a_genuine_result_is_refused_by_name(tmp_path, capsys):
-    run = result(tmp_path / "run", files={"summary.md": "ours\n", "points/00000.json": "{}"})
+    run = result_folder(tmp_path / "run", files={"summary.md": "ours\n", "points/00000.json": "{}"})
     (run / "my notes.txt").write_text("mine\n")
     text = refused(run, "solution.json", "1 entry", "'my notes.txt'")
     assert "summary.md" not in text
@@ -127,7 +117,7 @@ def test_an_unexpected_file_in_a_genuine_result_is_refused_by_name(tmp_path, cap
 
 
 def test_a_listed_file_replaced_by_a_folder_of_yours_is_refused(tmp_path):
-    run = result(tmp_path / "run", files={"summary.md": "ours\n"})
+    run = result_folder(tmp_path / "run", files={"summary.md": "ours\n"})
     (run / "summary.md").unlink()
     (run / "summary.md").mkdir()
     (run / "summary.md" / "mine.txt").write_text("mine\n")
@@ -139,7 +129,7 @@ def test_a_symlink_inside_a_result_is_refused(tmp_path):
     outside = tmp_path / "outside"
     outside.mkdir()
     (outside / "big.dat").write_text("data\n")
-    run = result(tmp_path / "run", files={"points/00000.json": "{}"})
+    run = result_folder(tmp_path / "run", files={"points/00000.json": "{}"})
     (run / "points" / "00001.json").symlink_to(outside, target_is_directory=True)
     before = snapshot(tmp_path)
     refused(run, "solution.json", "symbolic link", "points/00001.json")
@@ -147,7 +137,7 @@ def test_a_symlink_inside_a_result_is_refused(tmp_path):
 
 
 def test_a_result_of_another_kind_is_refused(tmp_path):
-    sweep = result(tmp_path / "sw", "table.csv", files={"solution.json": "{}"})   # holds both markers
+    sweep = result_folder(tmp_path / "sw", "table.csv", files={"solution.json": "{}"})   # holds both markers
     before = snapshot(tmp_path)
     refused(sweep, "solution.json", "another kind", "table.csv")
     with pytest.raises(OutputError, match="another kind"):
@@ -180,7 +170,7 @@ CORRUPT = {
 
 @pytest.mark.parametrize("case", sorted(CORRUPT))
 def test_a_corrupt_manifest_is_refused_cleanly(tmp_path, capsys, case):
-    run = result(tmp_path / "run")
+    run = result_folder(tmp_path / "run")
     write_manifest_as(run, CORRUPT[case])
     before = snapshot(tmp_path)
     refused(run, "solution.json", "another kind" if case == "marker_unknown" else f"{MANIFEST} is not a valid manifest")
@@ -191,7 +181,7 @@ def test_a_corrupt_manifest_is_refused_cleanly(tmp_path, capsys, case):
 
 
 def test_a_huge_or_special_manifest_is_refused_without_reading_it(tmp_path, monkeypatch):
-    run = result(tmp_path / "run")
+    run = result_folder(tmp_path / "run")
     size = (run / MANIFEST).stat().st_size
     monkeypatch.setattr(safety, "MANIFEST_LIMIT", size - 1)
     refused(run, "solution.json", "too long")
@@ -217,7 +207,7 @@ def test_the_sweep_journal_is_not_a_result_folder(tmp_path):
 
 
 def test_something_put_in_the_folder_while_the_block_runs_is_not_lost(tmp_path):
-    run = result(tmp_path / "run")
+    run = result_folder(tmp_path / "run")
     with pytest.raises(OutputError, match="late.txt"):
         with atomic_dir(run, "solution.json") as tmp:
             (tmp / "solution.json").write_text("new")
@@ -236,12 +226,12 @@ def test_a_writer_never_leaves_a_symlink_in_a_result(tmp_path):
 
 # -------------------------------------------------------------- what is replaced
 def test_a_rerun_replaces_its_own_folder_with_no_mix_of_files(tmp_path):
-    run = result(tmp_path / "run", files={"old.txt": "1", "points/00000.json": "old", "points/00001.json": "old"})
+    run = result_folder(tmp_path / "run", files={"old.txt": "1", "points/00000.json": "old", "points/00001.json": "old"})
     manifest = json.loads((run / MANIFEST).read_text())
     assert manifest["marker"] == "solution.json" and manifest["kind"] == "solve"
     assert manifest["files"] == ["old.txt", "points/00000.json", "points/00001.json", "solution.json"]
     assert manifest["folders"] == ["points"] and manifest["program"].startswith("capaman_nlp")
-    result(run, files={"new.txt": "2", "points/00000.json": "new"})
+    result_folder(run, files={"new.txt": "2", "points/00000.json": "new"})
     assert sorted(snapshot(run)) == sorted([MANIFEST, "new.txt", "points", "points/00000.json", "solution.json"])
     assert (run / "points" / "00000.json").read_text() == "new"
     assert json.loads((run / MANIFEST).read_text())["files"] == ["new.txt", "points/00000.json", "solution.json"]
@@ -280,7 +270,7 @@ def test_a_sweep_reruns_into_its_folder_with_its_points(tmp_path):
 
 
 def test_a_result_moved_aside_by_a_dead_writer_is_restored_and_replaceable(tmp_path):
-    run = result(tmp_path / "run", files={"a.txt": "old"})
+    run = result_folder(tmp_path / "run", files={"a.txt": "old"})
     aside = tmp_path / f".run.old-{DEAD}-abc"
     aside.mkdir()
     os.rename(run, aside / "d")
@@ -291,13 +281,13 @@ def test_a_result_moved_aside_by_a_dead_writer_is_restored_and_replaceable(tmp_p
     os.rename(run, aside.parent / "keep")
     aside.mkdir()
     os.rename(aside.parent / "keep", aside / "d")
-    result(run, files={"b.txt": "new"})                 # atomic_dir restores it, then replaces it
+    result_folder(run, files={"b.txt": "new"})                 # atomic_dir restores it, then replaces it
     assert sorted(snapshot(run)) == sorted([MANIFEST, "b.txt", "solution.json"])
     assert leftovers(tmp_path) == []
 
 
 def test_leftovers_of_dead_writers_inside_are_tolerated_but_not_of_live_ones(tmp_path):
-    run = result(tmp_path / "run")
+    run = result_folder(tmp_path / "run")
     (run / f".replay.tmp-{DEAD}-abc").mkdir()
     (run / f".replay.tmp-{DEAD}-abc" / "replay.json").write_text("{")
     assert check_target(run, "solution.json") == run.resolve()
@@ -310,8 +300,8 @@ def test_leftovers_of_dead_writers_inside_are_tolerated_but_not_of_live_ones(tmp
 
 
 def test_a_nested_folder_counts_only_if_it_is_a_result_itself(tmp_path):
-    run = result(tmp_path / "run")
-    result(run / "replay", "replay.json")
+    run = result_folder(tmp_path / "run")
+    result_folder(run / "replay", "replay.json")
     assert check_target(run, "solution.json") == run.resolve()
     (run / "replay" / "mine.txt").write_text("mine\n")
     refused(run, "solution.json", "'replay/'")

@@ -14,6 +14,7 @@ import shutil
 from pathlib import Path
 
 import pytest
+from helpers import result_folder
 
 from capaman_nlp import load_problem, save_solution, solve
 from capaman_nlp.cli import main
@@ -37,16 +38,8 @@ def snapshot(folder: Path) -> dict[str, object]:
 
 
 def result(target: Path, kind: str, files: dict[str, str] | None = None) -> Path:
-    """A genuine result folder of ``kind`` written by :func:`atomic_dir` (``files``:
-    relative path -> text, folders made and listed as needed).
-    """
-    marker = MARKERS[kind]
-    with atomic_dir(target, marker) as tmp:
-        (tmp / marker).write_text("{}\n")
-        for rel, text in (files or {}).items():
-            (tmp / rel).parent.mkdir(parents=True, exist_ok=True)
-            (tmp / rel).write_text(text)
-    return target
+    """A genuine result folder of ``kind`` (:func:`helpers.result_folder`)."""
+    return result_folder(target, MARKERS[kind], files)
 
 
 @pytest.fixture(scope="module")
