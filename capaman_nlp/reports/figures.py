@@ -69,7 +69,6 @@ def _jobs(data: dict[str, Any]) -> list[tuple[Any, str]]:
     if data.get("ga_history"):
         jobs.append((ga_history_figure, "ga_history.png"))
     if data.get("motor") is not None:
-        from .motor_files import motor_figure
         jobs.append((motor_figure, "motors.png"))
     return jobs
 
@@ -372,3 +371,31 @@ class PlotWorker:
                 pass
             self._proc.join(timeout=5)
             self._proc = None
+
+
+def motor_figure(data: dict[str, Any]) -> Any:
+    """Current and voltage per leg over time: the initial trajectory's (with motors), the
+    plan's, the current and voltage limits (labelled), the waypoints; a matplotlib Figure.
+    """
+    motor, t, lim = data["motor"], data["optimal"]["t"], data["motor_limits"]
+    ini, t0 = data.get("motor_initial"), data["initial"]["t"]
+    fig = new_figure(8.0, 6.8)
+    axes = fig.subplots(3, 2, sharex=True)
+    for i in range(3):
+        for j, (key, name) in enumerate((("current", "I"), ("voltage", "U"))):
+            ax = axes[i, j]
+            peak = float(np.abs(motor[key][i]).max())
+            if ini is not None:
+                ax.plot(t0, ini[key][i], **INITIAL, label="initial")
+                peak = max(peak, float(np.abs(ini[key][i]).max()))
+            ax.plot(t, motor[key][i], color=LEG_COLORS[i], lw=1.6, label=data["label"])
+            v = float(lim[key][i])
+            limit_lines(ax, [-v, v], peak, key, QUANTITY_UNITS[name])
+            marks(ax, data)
+            ax.set_ylabel(quantity_label(name, f"{name}_{i + 1}"))
+    axes[0, 0].set_title("Motor current")
+    axes[0, 1].set_title("Motor voltage")
+    for ax in axes[-1]:
+        ax.set_xlabel(quantity_label("t"))
+    fig.suptitle(f"Motors, {data['label']}, {data['title']}", fontsize=10)
+    return legend_room(fig, axes.ravel(), 3, left=0.1, right=0.98, top=0.91, hspace=0.12, wspace=0.32)

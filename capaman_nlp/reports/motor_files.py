@@ -3,14 +3,11 @@ and the current/voltage figure (only for problems with an ``actuators`` section)
 """
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 
 from ..model.sampling import Samples
 from ..records import Solution, Verification
-from ..units import QUANTITY_UNITS, quantity_label
-from .style import LEG_COLORS
+from ..units import QUANTITY_UNITS
 
 #: trajectory.csv columns per leg: Samples.motor key -> column name.
 MOTOR_COLUMNS = {"motor_torque": "tau_m", "current": "I", "voltage": "U", "power": "P_el"}
@@ -63,34 +60,3 @@ def energy_split_lines(sol: Solution) -> list[str]:
             *[f"| {name} | {value:.6g} |" for name, value in rows], "",
             f"Balance: drawn - braking = {split['drawn'] - split['braking']:.6g} J = sum of mechanical, rotor, "
             f"friction and copper parts = {parts:.6g} J.", ""]
-
-
-def motor_figure(data: dict[str, Any]) -> Any:
-    """Current and voltage per leg over time: the initial trajectory's (with motors), the
-    plan's, the current and voltage limits (labelled), the waypoints; a matplotlib Figure.
-    """
-    from .figures import limit_lines, marks, new_figure
-    from .style import INITIAL, legend_room
-
-    motor, t, lim = data["motor"], data["optimal"]["t"], data["motor_limits"]
-    ini, t0 = data.get("motor_initial"), data["initial"]["t"]
-    fig = new_figure(8.0, 6.8)
-    axes = fig.subplots(3, 2, sharex=True)
-    for i in range(3):
-        for j, (key, name) in enumerate((("current", "I"), ("voltage", "U"))):
-            ax = axes[i, j]
-            peak = float(np.abs(motor[key][i]).max())
-            if ini is not None:
-                ax.plot(t0, ini[key][i], **INITIAL, label="initial")
-                peak = max(peak, float(np.abs(ini[key][i]).max()))
-            ax.plot(t, motor[key][i], color=LEG_COLORS[i], lw=1.6, label=data["label"])
-            v = float(lim[key][i])
-            limit_lines(ax, [-v, v], peak, key, QUANTITY_UNITS[name])
-            marks(ax, data)
-            ax.set_ylabel(quantity_label(name, f"{name}_{i + 1}"))
-    axes[0, 0].set_title("Motor current")
-    axes[0, 1].set_title("Motor voltage")
-    for ax in axes[-1]:
-        ax.set_xlabel(quantity_label("t"))
-    fig.suptitle(f"Motors, {data['label']}, {data['title']}", fontsize=10)
-    return legend_room(fig, axes.ravel(), 3, left=0.1, right=0.98, top=0.91, hspace=0.12, wspace=0.32)
