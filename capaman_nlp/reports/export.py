@@ -119,10 +119,8 @@ def export_result(result: Path, fmt: str, rate: float, out: Path | None = None, 
     :func:`check_export` for what is refused.
     """
     sol = load_solution(result)                 # an edited solution.json fails its digest
-    if fmt != "gif":
-        check_export(sol, int(sol.travel_time * rate) + 2 + len(event_times(sol)), force)
-    else:
-        check_export(sol, 0, force)
+    samples = 0 if fmt == "gif" else int(sol.travel_time * rate) + 2 + len(event_times(sol))
+    check_export(sol, samples, force)
     target = out or default_folder(result, fmt)
     with atomic_dir(target, MARKERS["export"], reading=result) as tmp:
         timing: dict[str, Any] = {}

@@ -221,9 +221,9 @@ def _sweep_into(s: dict[str, Any], out: Path, workers: int, dask: Any, progress:
     work = _journal(s, out, reuse_finished=not fresh)
     n, b = len(s["points"]), s["block"]
     blocks = [list(range(k, min(k + b, n))) for k in range(0, n, b)]
-    journaled = {i for i in range(n)                                  # by an earlier run
-                 if _is_row_of(_read_json(work / "points" / f"{i:05d}.json"), i, s["points"][i])}
-    reused = len(journaled)
+    from_journal = {i for i in range(n)                                  # by an earlier run
+                    if _is_row_of(_read_json(work / "points" / f"{i:05d}.json"), i, s["points"][i])}
+    reused = len(from_journal)
     guess = _base_guess(s) if reused < n else None
     t0 = time.perf_counter()
     # the figures' process imports matplotlib while the points solve (not beside a Dask client's threads)
@@ -232,7 +232,7 @@ def _sweep_into(s: dict[str, Any], out: Path, workers: int, dask: Any, progress:
         results = _run_blocks(s, blocks, work, guess, workers, dask, progress, worker_timeout)
         rows = [StudyRow(r) for r in sorted((r for res in results for r in res), key=lambda r: r["index"])]
         for row in rows:
-            row.journaled = row["index"] in journaled
+            row.journaled = row["index"] in from_journal
         mark_pareto(rows)
         write_study(s, rows, out, work, time.perf_counter() - t0, worker=worker, plots=plots, reused=reused)
     finally:
