@@ -50,6 +50,23 @@ class Metrics:
 
 
 @dataclass
+class ScenarioCheck:
+    """One machine's fine-grid check of a robust plan (``Verification.scenarios``), SI units."""
+
+    name: str
+    energy_J: float                      # E on the fine grid
+    energy_quadrature_J: float           # E by the NLP's node quadrature
+    peak_torque_Nm: list[float]          # (3,) largest |tau_i|
+    peak_current_A: list[float] | None   # (3,) largest |I_i| with motors
+    violated: list[str]
+    worst: dict[str, list[float]]        # per-leg excesses, as Verification.worst
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain data."""
+        return asdict(self)
+
+
+@dataclass
 class Verification:
     """Largest violation of each requirement on the fine grid (0 when satisfied), SI units.
 
@@ -89,6 +106,14 @@ class Verification:
     #: a task's checks (planning/verify_task.py): waypoints_rad, waypoints_m, continuity,
     #: stops, windows_s, cycle_wrap (largest deviations); empty for a single move
     task: dict[str, float] = field(default_factory=dict)
+    #: the largest |tau_i| per leg over the grid [N m]
+    peak_torque_Nm: list[float] = field(default_factory=list)
+    #: with motors: the largest |I_i| per leg over the grid [A]
+    peak_current_A: list[float] = field(default_factory=list)
+    #: a robust problem: one :class:`ScenarioCheck` as plain data per machine, the nominal
+    #: first; the fields above are the nominal machine's, but ``violated`` (every
+    #: machine's) and ``worst`` (the largest excess over the machines)
+    scenarios: list[dict[str, Any]] = field(default_factory=list)
 
     @property
     def ok(self) -> bool:
@@ -112,6 +137,7 @@ class ActiveConstraint:
     multiplier: float
     df_dlimit: float
     unit: str
+    scenario: str | None = None   # a robust problem: the machine whose rows bind (``nominal``, ...)
 
 
 @dataclass(frozen=True)

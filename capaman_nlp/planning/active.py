@@ -146,6 +146,7 @@ def active_constraints(nlp: NLP, r: dict[str, Any], x: np.ndarray, bounds: tuple
             continue
         gs = nlp.groups.slice(group)
         cols = nlp.groups.entries[group][1][1]
+        machines, per = nlp.columns(group)         # the machines' columns, one after another
         scale = nlp.scales.get(group, np.ones(3))
         for idx in range(gs.start, gs.stop):
             lam = float(lam_g[idx])
@@ -155,9 +156,11 @@ def active_constraints(nlp: NLP, r: dict[str, Any], x: np.ndarray, bounds: tuple
             hi = "1" if lam > 0 else "0"
             name = (f"{key}.{i}.{hi}" if group == "torque" else f"{key}.{hi}" if group == "stroke"
                     else f"{key}.{i}" if per_leg else key)
+            m, j = divmod(j, per)
             t, where = when(group, j)
             timed.append((t, ActiveConstraint(name=name, kind=kind, leg=i + 1, side=_side(lam), where=where,
                                               multiplier=lam, unit=unit,
-                                              df_dlimit=-(abs(lam) if group in _MAGNITUDES else lam) / scale[i])))
+                                              df_dlimit=-(abs(lam) if group in _MAGNITUDES else lam) / scale[i],
+                                              scenario=machines[m] if len(nlp.machines) > 1 else None)))
     out += [c for _, c in sorted(timed, key=lambda tc: tc[0])]
     return out

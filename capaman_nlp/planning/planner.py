@@ -36,7 +36,7 @@ from .tightening import TIGHTENED, tighten
 
 __all__ = ["Planner", "IpoptRun", "SUCCESS", "INFEASIBLE", "SignedEnergyWarning", "check_reference",
            "ends_infeasible", "finite_rows"]
-from .verify import verify
+from .verify_scenarios import verify_machines
 
 SUCCESS = {"Solve_Succeeded": Status.OPTIMAL, "Solved_To_Acceptable_Level": Status.ACCEPTABLE}
 #: IPOPT's own certificate: it converged to a (local) minimiser of the infeasibility. Every
@@ -211,7 +211,7 @@ class Planner:
             x = r["x"]
             cp, Tt = nlp.plan_of(x, p)
             t0 = time.perf_counter()
-            ver = verify(problem, nlp.model, cp, Tt, float(nlp.funcs["metrics"](x, p)[1]))
+            ver = verify_machines(problem, nlp.model, cp, Tt, np.array(nlp.funcs["energies"](x, p)))
             self.clock["verification"] += time.perf_counter() - t0
             passes.append(IpoptPass(return_status=st["return_status"], iterations=int(st.get("iter_count", 0)),
                                     hessian=nlp.hessian, violated=list(ver.violated)))
@@ -271,8 +271,8 @@ class Planner:
         nlp = self.nlp
         if verification is None:
             x = nlp.pack(control_points, travel_time, nlp.with_problem(problem)[0])
-            e_quad = float(nlp.funcs["metrics"](x, parameter_values(problem, nlp.params))[1])
-            verification = verify(problem, nlp.model, control_points, travel_time, e_quad)
+            energies = np.array(nlp.funcs["energies"](x, parameter_values(problem, nlp.params)))
+            verification = verify_machines(problem, nlp.model, control_points, travel_time, energies)
         p = parameter_values(problem, nlp.params)
         init = nlp.metrics(*nlp.initial_plan(problem), p)
         opt = nlp.metrics(control_points, travel_time, p)

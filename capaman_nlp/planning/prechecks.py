@@ -19,22 +19,30 @@ __all__ = ["SignedEnergyWarning", "check_reference", "ends_infeasible", "holding
 
 def ends_infeasible(problem: Problem) -> bool:
     """A proof of infeasibility: a pose every plan passes (the start, the end, each
-    waypoint) leaves ``geometry.stroke``.
+    waypoint) leaves ``geometry.stroke`` on one of the problem's machines.
     """
-    lo, hi = problem.geometry.stroke
-    for pose in (pt.alpha for pt in problem.task_points):
-        _, _, s = platform_pose(problem, pose)
-        if np.any(s < lo) or np.any(s > hi):
-            return True
+    for _, machine in problem.machines:
+        lo, hi = machine.geometry.stroke
+        for pose in (pt.alpha for pt in problem.task_points):
+            _, _, s = platform_pose(machine, pose)
+            if np.any(s < lo) or np.any(s > hi):
+                return True
     return False
 
 
 def holding_violations(problem: Problem, model: str) -> list[str]:
     """A proof of infeasibility in words: every point where the task rests (the start, the
     end, each stop) must be held by a static torque tau = G(alpha) within the torque
-    limits, and with motors within the current, voltage (R I) and motor-torque limits;
-    one sentence per leg and point that cannot be (leg, pose, the torque, the limit).
+    limits, and with motors within the current, voltage (R I) and motor-torque limits, on
+    every machine of the problem (its scenarios); one sentence per leg, point and
+    machine that cannot be (leg, pose, the torque, the limit, the scenario).
     """
+    if problem.is_robust:
+        return [f"{line} in scenario {name!r}" for name, m in problem.machines for line in _holding(m, model)]
+    return _holding(problem, model)
+
+
+def _holding(problem: Problem, model: str) -> list[str]:
     out = []
     units = {"current": "A", "voltage": "V", "motor_torque": "N m"}
     for pt in (p for p in problem.task_points if p.rest):

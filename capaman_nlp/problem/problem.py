@@ -21,6 +21,7 @@ from ..model.timeline import Timeline
 from .actuators import Actuators, actuators_from_dict
 from .checks import file_name, mapping, number, set_dotted, vector
 from .poses import pose_check
+from .scenarios import NOMINAL, Scenarios, crank_space, machine_problems, scenarios_from_data
 from .sections import MAX_GRAVITY, MAX_LENGTH, MAX_MASS, Geometry, Limits, Masses, Objective, TrajectorySpec, Transcription
 from .task import (
     MIN_SEGMENT_TIME,
@@ -48,6 +49,7 @@ class Problem:
     gravity: float = 9.81
     transcription: Transcription = field(default_factory=Transcription)
     actuators: Actuators | None = None                             # geared DC motors, optional
+    scenarios: Scenarios | None = None                             # robust planning, optional
 
     def __post_init__(self) -> None:
         file_name("name", self.name)
@@ -76,6 +78,23 @@ class Problem:
             if n < left + right + 1:
                 raise ProblemError("trajectory.control_points", n, f"segment {k + 1} fixes {left} + {right} "
                                    f"control points at its ends: needs at least {left + right + 1}")
+        self._resolve_scenarios()
+
+    def _resolve_scenarios(self) -> None:
+        """Every scenario as a validated problem (:mod:`.scenarios`), kept with this one."""
+        if self.scenarios is None:
+            if self.objective.scenarios != "nominal":
+                raise ProblemError("objective.scenarios", self.objective.scenarios, "needs a scenarios section")
+            object.__setattr__(self, "_machines", ((NOMINAL, self),))
+            return
+        object.__setattr__(self, "scenarios", scenarios_from_data(self.scenarios))
+        assert self.scenarios is not None
+        base = self.to_dict()
+        base.pop("scenarios")
+        base["objective"]["scenarios"] = "nominal"
+        crank_space(base, [np.degrees(pt.alpha).tolist() for pt in self.task_points])
+        others = machine_problems(self.scenarios, base, problem_from_dict, self._default_inertia())
+        object.__setattr__(self, "_machines", ((NOMINAL, self), *others))
 
     def _resolve_ends(self) -> None:
         """Crank angles of a start / end given in platform space, and a cycle's end (its
@@ -166,6 +185,36 @@ class Problem:
         return Timeline.of(self.initial_task_control_points, self.initial_segment_times, self.trajectory.degree,
                        self.dwells)
 
+    # ----------------------------------------------------------------- scenarios
+    @property
+    def machines(self) -> tuple[tuple[str, Problem], ...]:
+        """(name, problem) of every machine the plan must hold on: the nominal (this
+        problem, named ``nominal``) first, then the scenarios (:mod:`.scenarios`).
+        """
+        machines: tuple[tuple[str, Problem], ...] = self.__dict__["_machines"]
+        return machines
+
+    @property
+    def is_robust(self) -> bool:
+        """More than one machine: a ``scenarios`` section."""
+        return self.scenarios is not None
+
+    def scenario(self, name: str) -> Problem:
+        """The problem of scenario ``name`` (``nominal``: this one)."""
+        for n, p in self.machines:
+            if n == name:
+                return p
+        raise ProblemError("scenario", name, f"no such scenario (known: {', '.join(n for n, _ in self.machines)})")
+
+    def nominal(self) -> Problem:
+        """This problem without its scenarios: the plan for the nominal machine only."""
+        if self.scenarios is None:
+            return self
+        d = self.to_dict()
+        d.pop("scenarios")
+        d["objective"]["scenarios"] = "nominal"
+        return problem_from_dict(d)
+
     # ----------------------------------------------------------------- derived data
     @property
     def model_parameters(self) -> np.ndarray:
@@ -247,6 +296,12 @@ class Problem:
                 del d["limits"][k]
         if d["objective"]["reference"] is None:
             del d["objective"]["reference"]
+        if d["scenarios"] is None:
+            del d["scenarios"]
+        else:
+            d["scenarios"] = self.scenarios.to_dict() if self.scenarios is not None else None
+        if d["objective"]["scenarios"] == "nominal" and self.scenarios is None:
+            del d["objective"]["scenarios"]
         if d["actuators"] is None:
             del d["actuators"]
         elif d["actuators"]["limits"] is None:
@@ -292,7 +347,7 @@ def _task_dict(t: TrajectorySpec, d: dict[str, Any]) -> None:
 
 
 _TOP = ("name", "geometry", "masses", "platform_inertia", "gravity", "trajectory",
-        "limits", "objective", "transcription", "actuators")
+        "limits", "objective", "transcription", "actuators", "scenarios")
 _REQUIRED = ("name", "geometry", "masses", "trajectory", "limits", "objective")
 
 
@@ -322,6 +377,8 @@ def problem_from_dict(data: Any) -> Problem:
         kwargs["platform_inertia"] = d["platform_inertia"]
     if d.get("gravity") is not None:
         kwargs["gravity"] = d["gravity"]
+    if d.get("scenarios") is not None:
+        kwargs["scenarios"] = scenarios_from_data(d["scenarios"])
     try:
         return Problem(**kwargs)
     except TypeError as exc:   # a wrong type reaching a dataclass constructor

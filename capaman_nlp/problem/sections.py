@@ -205,15 +205,21 @@ class Limits:
 REFERENCE_RANGE = {"energy": (1e-9, 1e9, "J"), "jerk": (1e-6, 1e12, "rad/s^3")}
 #: The largest weight: f is a relative sum, and 1e300 overflowed the NLP to NaN.
 MAX_WEIGHT = 1e6
+#: objective.scenarios: the energy term of a robust problem is the nominal machine's, the
+#: worst over the scenarios (an epigraph) or their mean.
+SCENARIO_OBJECTIVES = ("nominal", "worst", "mean")
 
 
 @dataclass(frozen=True)
 class Objective:
-    """Weights (K1 energy, K2 time, K3 jerk) of eq. (15) and the energy definition."""
+    """Weights (K1 energy, K2 time, K3 jerk) of eq. (15), the energy definition and, for a
+    robust problem, which scenarios' energy the objective takes (:data:`SCENARIO_OBJECTIVES`).
+    """
 
     weights: tuple[float, float, float]
     energy: str = "absolute"
     reference: dict[str, float] | None = None    # {energy: E0 [J], jerk: J0 [rad/s^3]}
+    scenarios: str = "nominal"
 
     def __post_init__(self) -> None:
         ref = self.reference
@@ -230,6 +236,8 @@ class Objective:
         object.__setattr__(self, "weights", w)
         if self.energy not in ENERGY_MODES:
             raise ProblemError("objective.energy", self.energy, f"must be one of {ENERGY_MODES}")
+        if self.scenarios not in SCENARIO_OBJECTIVES:
+            raise ProblemError("objective.scenarios", self.scenarios, f"must be one of {SCENARIO_OBJECTIVES}")
 
 
 @dataclass(frozen=True)

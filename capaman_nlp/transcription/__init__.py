@@ -2,7 +2,7 @@
 from .build import build_nlp
 from .layout import Layout
 from .nlp import NLP
-from .parameters import ENERGY_COEFFS, MOTOR_GROUPS, bounds, check_compatible, parameter_layout, parameter_values
+from .parameters import ENERGY_COEFFS, MOTOR_GROUPS, bounds, check_compatible, machine_sets, parameter_layout, parameter_values
 
 __all__ = ["Layout", "NLP", "build_nlp", "ENERGY_COEFFS", "MOTOR_GROUPS", "bounds", "check_compatible",
-           "parameter_layout", "parameter_values"]
+           "machine_sets", "parameter_layout", "parameter_values"]

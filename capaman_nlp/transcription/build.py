@@ -7,6 +7,7 @@ row per leg.
 """
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
@@ -22,7 +23,7 @@ from .layout import Layout
 from .motors import leg_weighted, motor_terms
 from .nlp import NLP
 from .nodes import node_map
-from .parameters import MOTOR_GROUPS, bounds, parameter_layout, parameter_values
+from .parameters import MOTOR_GROUPS, bounds, machine_sets, parameter_layout, parameter_values
 from .scaling import per_leg, scales
 from .segments import SegmentLayout, assemble, derived_points
 
@@ -93,11 +94,23 @@ class _Graph:
         return out
 
     def path(self, o: dict[str, Any]) -> list[Any]:
-        """The path-constraint groups of a plan's outputs, scaled (order of :data:`PATH`)."""
+        """The path-constraint groups of a plan's outputs, scaled, each (rows, columns)
+        (order of :data:`PATH`).
+        """
         sc = self.scales
-        rows = [rowmajor(per_leg(o["tau"], sc["torque"])), rowmajor(per_leg(o["s"], sc["stroke"])), rowmajor(o["reach"]),
-                rowmajor(o["velocity"]), rowmajor(o["acceleration"]), rowmajor(o["jerk_limit"])]
-        return rows + [rowmajor(o[k]) for k in MOTOR_GROUPS if k in o]
+        rows = [per_leg(o["tau"], sc["torque"]), per_leg(o["s"], sc["stroke"]), o["reach"],
+                o["velocity"], o["acceleration"], o["jerk_limit"]]
+        return rows + [o[k] for k in MOTOR_GROUPS if k in o]
+
+
+def path_rows(graphs: list[_Graph], outs: list[dict[str, Any]], sets: dict[str, tuple[int, ...]]) -> list[Any]:
+    """Every path group over its machines (``sets``, :func:`.parameters.machine_sets`),
+    row-major: a group's columns hold the nominal machine's points, then the next
+    machine's, so each group keeps one row per leg.
+    """
+    per_machine = [Gk.path(o) for Gk, o in zip(graphs, outs)]
+    groups = [g for g in PATH if g not in MOTOR_GROUPS or graphs[0].problem.actuators is not None]
+    return [rowmajor(ca.horzcat(*[per_machine[k][j] for k in sets[g]])) for j, g in enumerate(groups)]
 
 
 def _node(model: str, n: int, A: list[Any], hessian: str, compiled: bool) -> tuple[Any, bool]:
@@ -139,11 +152,10 @@ def build_nlp(problem: Problem, model: str = "complete", *, nodes_per_span: int 
     Returns:
         :class:`NLP` with symbols, bounds, parameters and the initial guess.
 
-    The steps, in the order of the module doc of :mod:`.nlp`: the discretisation
-    (:func:`_discretisation`), the variables and parameters, the per-node graph, E0 and J0
-    of the initial plan (:func:`_references`), the objective (:func:`_objective`), the
-    scaled constraint groups and their bounds, the GA's reduced problem
-    (:func:`_reduced_terms`).
+    The steps (module doc of :mod:`.nlp`): the discretisation, the variables and parameters,
+    the per-node graph of every machine (:func:`_machines`; one without scenarios), E0 and J0
+    of the initial plan (:func:`_references`), the objective (:func:`_objective`), the scaled
+    constraint groups and their bounds, the GA's reduced problem (:func:`_reduced_terms`).
     """
     check_model(model)
     if hessian not in ("exact", "limited-memory"):
@@ -153,40 +165,100 @@ def build_nlp(problem: Problem, model: str = "complete", *, nodes_per_span: int 
     seg = SegmentLayout.of(n, [pt.rest for pt in problem.task_points], problem.trajectory.fixed_ends,
                            problem.trajectory.cycle)
     S, F, task = seg.segments, seg.junctions, problem.is_task
-    shapes = {"cp": (3, sum(seg.free)), "Tt": (1, S), "J": (1, 1), "pp": (3, S * N), "pm": (3, S * N)}
-    blocks = Layout.of({**shapes, **({"va": (3, 2 * F)} if F else {})})
-    params = parameter_layout(n, S if task else 1)
+    K, mode, sets = len(problem.machines), problem.objective.scenarios, machine_sets(problem)
+    blocks, params = _blocks(seg, N, len(sets["energy"]), mode), parameter_layout(n, S if task else 1, K)
     x, p = ca.MX.sym("x", blocks.size), ca.MX.sym("p", params.size)
-    start, end = params.get(p, "start").T, params.get(p, "end").T
-    poses = [start] + ([params.get(p, "via")[k, :].T for k in range(S - 1)] if task else []) + [end]
-    dwell = params.get(p, "dwell") if task else ca.MX(1, 1)      # a single move: no dwell (0)
+    poses, dwell = _poses(params, p, S, task)
     G, is_compiled = _graph(problem, model, spline, uc, w, params, p, hessian, compiled)
-    va = blocks.get(x, "va") if F else None
-    Tv = blocks.get(x, "Tt")
+    graphs = _machines(G, params, p, K)
+    va, Tv = (blocks.get(x, "va") if F else None), blocks.get(x, "Tt")
     times = [Tv[k] for k in range(S)]
     full = assemble(seg, spline, blocks.get(x, "cp"), va, poses, times)
-    E0, J0, hold = _references(G, params, p, n, S, poses, dwell)
-    o = G.plan(full, times)
-    f, t_all = _objective(G, blocks, x, params.get(p, "K"), params.get(p, "T0"), times, dwell, hold, E0)
-    T0, jerk = params.get(p, "T0"), o["jerk"] / J0
-    groups, g = _constraints(G, o, blocks.get(x, "pp") - blocks.get(x, "pm") - o["pw"] * T0 / E0, jerk,
-                             blocks.get(x, "J"), _task_rows(seg, full, times, dwell) if task else {}, len(uc), n)
+    E0, J0, holds = _references([graphs[k] for k in sets["energy"]], params, p, n, S, poses, dwell)
+    outs = [Gk.plan(full, times) for Gk in graphs]
+    o, T0 = outs[0], params.get(p, "T0")
+    f, t_all, e_norm = _objective(G, blocks, x, params.get(p, "K"), T0, times, dwell, holds, E0)
+    jerk, pw = o["jerk"] / J0, ca.horzcat(*[outs[k]["pw"] for k in sets["energy"]])
+    energies = [q["E"] + h for q, h in zip(outs, _holds(graphs, poses, dwell, task))]
+    extra = {**(_task_rows(seg, full, times, dwell) if task else {}),   # the worst energy's epigraph rows
+             **({"worst": (1, len(e_norm), ca.vertcat(*e_norm) - blocks.get(x, "Ew"))} if mode == "worst" else {})}
+    groups, g = _constraints(G, outs, blocks.get(x, "pp") - blocks.get(x, "pm") - pw * T0 / E0, jerk,
+                             blocks.get(x, "J"), extra, len(uc), n)
     lbx, ubx, lbg, ubg = bounds(problem, blocks, groups, G.scales)
     funcs = {
-        "terms": _reduced_terms(seg, spline, G, poses, dwell, hold, p),
+        "terms": _reduced_terms(seg, spline, graphs, poses, dwell, holds, p, sets),
         "control_points": ca.Function("control_points", [x, p], [ca.horzcat(*full)]),
-        "lifted": ca.Function("lifted", [x, p], [ca.mmax(ca.fabs(jerk)), rowmajor(o["pw"] * T0 / E0)]),
-        "metrics": ca.Function("metrics", [x, p], [f, o["E"] + hold, t_all, ca.mmax(ca.fabs(jerk)) * J0, E0, J0],
-                               ["x", "p"], ["f", "E", "Tt", "J", "E0", "J0"]),
+        "lifted": ca.Function("lifted", [x, p], [ca.mmax(ca.fabs(jerk)), rowmajor(pw * T0 / E0)]),
+        **_energy_functions(x, p, [f, t_all, ca.mmax(ca.fabs(jerk)) * J0, E0, J0], energies, e_norm, sets, mode),
         "z_of_x": ca.Function("z_of_x", [x], [ca.vertcat(rowmajor(blocks.get(x, "cp")),
                                                           rowmajor(va) if F else ca.MX(0, 1), Tv.T)]),
     }
     nlp = NLP(problem=problem, model=model, spline=spline, nodes=u, weights=w, points=uc, x=x, p=p, f=f,
               g=g, blocks=blocks, params=params, groups=groups, lbx=lbx, ubx=ubx, lbg=lbg,
               ubg=ubg, x0=np.zeros(blocks.size), p0=parameter_values(problem, params),
-              scales=G.scales, hessian=hessian, funcs=funcs, compiled=is_compiled, segments=seg)
+              scales=G.scales, hessian=hessian, funcs=funcs, compiled=is_compiled, segments=seg,
+              machines=tuple(name for name, _ in problem.machines))
     nlp.x0 = nlp.pack(*nlp.initial_plan(problem))
     return nlp
+
+
+def _poses(params: Layout, p: Any, S: int, task: bool) -> tuple[list[Any], Any]:
+    """(the task's points start, via..., end as (3, 1) parameters [rad], the dwells [s] (1, S + 1))."""
+    start, end = params.get(p, "start").T, params.get(p, "end").T
+    poses = [start] + ([params.get(p, "via")[k, :].T for k in range(S - 1)] if task else []) + [end]
+    return poses, params.get(p, "dwell") if task else ca.MX(1, 1)      # a single move: no dwell (0)
+
+
+def _blocks(seg: SegmentLayout, N: int, Ke: int, mode: str) -> Layout:
+    """The decision vector's blocks (module doc of :mod:`.nlp`): the power split at the N
+    nodes of every segment of each of the Ke machines whose energy enters f, the
+    junction states of a task, the worst energy's epigraph variable.
+    """
+    S, F = seg.segments, seg.junctions
+    shapes = {"cp": (3, sum(seg.free)), "Tt": (1, S), "J": (1, 1), "pp": (3, Ke * S * N), "pm": (3, Ke * S * N)}
+    return Layout.of({**shapes, **({"va": (3, 2 * F)} if F else {}), **({"Ew": (1, 1)} if mode == "worst" else {})})
+
+
+def _energy_functions(x: Any, p: Any, terms: list[Any], energies: list[Any], e_norm: list[Any],
+                      sets: dict[str, tuple[int, ...]], mode: str) -> dict[str, ca.Function]:
+    """``metrics`` (f, E of ``objective.scenarios`` [J], Tt [s], J [rad/s^3], E0, J0 from
+    ``terms`` = [f, Tt, J, E0, J0]), every machine's ``energies`` [J] and the ``epigraph``
+    values E_k/E0 of the machines whose energy enters f, as functions of (x, p).
+    """
+    f, t_all, J, E0, J0 = terms
+    E = combine([energies[k] for k in sets["energy"]], mode)
+    return {"metrics": ca.Function("metrics", [x, p], [f, E, t_all, J, E0, J0], ["x", "p"],
+                                   ["f", "E", "Tt", "J", "E0", "J0"]),
+            "energies": ca.Function("energies", [x, p], [ca.vertcat(*energies)], ["x", "p"], ["E"]),
+            "epigraph": ca.Function("epigraph", [x, p], [ca.vertcat(*e_norm)])}
+
+
+def combine(energies: list[Any], mode: str) -> Any:
+    """The energy of ``objective.scenarios`` from every machine's: the nominal (the first),
+    the worst (largest) or the mean.
+    """
+    if mode == "worst":
+        return ca.mmax(ca.vertcat(*energies))
+    if mode == "mean":
+        return sum(energies[1:], energies[0]) / len(energies)
+    return energies[0]
+
+
+def _machines(G: _Graph, params: Layout, p: Any, K: int) -> list[_Graph]:
+    """The graph of each machine: the nominal ``G``, then each scenario's, which differ only
+    in their model and motor parameters (rows of ``scen_model`` and ``scen_act``).
+    """
+    out = [G]
+    for k in range(1, K):
+        act = params.get(p, "scen_act")[3 * (k - 1):3 * k, :] if G.problem.actuators is not None else G.act
+        out.append(dataclasses.replace(G, pm=params.get(p, "scen_model")[k - 1, :].T, act=act))
+    return out
+
+
+def _holds(graphs: list[_Graph], poses: list[Any], dwell: Any, task: bool) -> list[Any]:
+    """Each machine's energy of holding a task's stops [J] (0 without motors or a task)."""
+    motors = graphs[0].problem.actuators is not None
+    return [Gk.hold(poses, dwell) if task and motors else 0.0 for Gk in graphs]
 
 
 def _graph(problem: Problem, model: str, spline: ClampedBSpline, uc: np.ndarray, w: np.ndarray, params: Layout,
@@ -202,18 +274,23 @@ def _graph(problem: Problem, model: str, spline: ClampedBSpline, uc: np.ndarray,
                   act=params.get(p, "act"), electric=params.get(p, "electric"), scales=scales(problem)), is_compiled
 
 
-def _constraints(G: _Graph, o: dict[str, Any], split: Any, jerk: Any, Jv: Any, task_rows: dict[str, Any],
-                 Nc: int, n: int) -> tuple[Layout, Any]:
+def _constraints(G: _Graph, outs: list[dict[str, Any]], split: Any, jerk: Any, Jv: Any,
+                 extra: dict[str, Any], Nc: int, n: int) -> tuple[Layout, Any]:
     """(layout, g) of the constraint groups, in order: the power split (``split`` = pp - pm -
     p T0/E0 = 0 at the nodes), the jerk epigraph (+-jerk/J0 - J <= 0 per span), the scaled
-    path groups at the ``Nc`` constraint points of each segment, a task's rows.
+    path groups at the ``Nc`` constraint points of each segment of each machine (``outs``,
+    one plan's outputs per machine), a task's rows and the worst-energy epigraph.
     """
-    S = o["jerk"].shape[1] // (n - 3)                # segments of n - 3 spans each
+    S = outs[0]["jerk"].shape[1] // (n - 3)                # segments of n - 3 spans each
+    sets = machine_sets(G.problem)
+    graphs = [G] * len(outs)                              # path() only scales: one graph serves
     parts = {
         "power": (3, split.shape[1], rowmajor(split)),
         "jerk": (2 * 3, S * (n - 3), ca.vertcat(rowmajor(jerk - Jv), rowmajor(-jerk - Jv))),
-        **dict(zip(PATH, [(r, S * c, e) for (r, c), e in zip(_path_shapes(G.problem, Nc, n), G.path(o))])),
-        **task_rows,
+        **{k: v for k, v in extra.items() if k == "worst"},      # before the path: terms' rows follow torque
+        **{g: (r, len(sets[g]) * S * c, e) for g, (r, c), e in zip(PATH, _path_shapes(G.problem, Nc, n),
+                                                                  path_rows(graphs, outs, sets))},
+        **{k: v for k, v in extra.items() if k != "worst"},
     }
     return Layout.of({k: (r, c) for k, (r, c, _) in parts.items()}), ca.vertcat(*[e for _, _, e in parts.values()])
 
@@ -231,42 +308,54 @@ def _discretisation(problem: Problem, nodes_per_span: int | None) -> tuple[Probl
     return problem, spline, u, w, np.concatenate([u, spline.breakpoints])
 
 
-def _references(G: _Graph, params: Layout, p: Any, n: int, S: int, poses: list[Any],
-                dwell: Any) -> tuple[Any, Any, Any]:
-    """(E0 [J], J0 [rad/s^3], hold [J]): the energy and peak jerk of the initial plan, whose
-    control points and segment times are parameters (objective.reference where given), and
-    a task's energy of holding its stops.
+def _references(graphs: list[_Graph], params: Layout, p: Any, n: int, S: int, poses: list[Any],
+                dwell: Any) -> tuple[Any, Any, list[Any]]:
+    """(E0 [J], J0 [rad/s^3], holds [J]): the energy (of ``objective.scenarios``, over the
+    machines of ``graphs``) and peak jerk of the initial plan, whose control points and
+    segment times are parameters (objective.reference where given), and each machine's
+    energy of holding a task's stops.
     """
     task = "T0s" in params.entries                  # a task: its initial segment times are parameters
     cp0 = params.get(p, "cp0")
     T0s = params.get(p, "T0s") if task else params.get(p, "T0")
-    o0 = G.plan([cp0[:, k * n:(k + 1) * n] for k in range(S)], [T0s[k] for k in range(S)])
-    hold = G.hold(poses, dwell) if task and G.problem.actuators is not None else 0.0
+    plan0 = ([cp0[:, k * n:(k + 1) * n] for k in range(S)], [T0s[k] for k in range(S)])
+    o0 = [Gk.plan(*plan0) for Gk in graphs]
+    holds = _holds(graphs, poses, dwell, task)
     ref = params.get(p, "ref")                       # objective.reference, 0 where not given
-    E0 = ca.if_else(ref[0] > 0, ref[0], ca.fabs(o0["E"] + hold))     # the magnitude (.nlp)
-    J0 = ca.if_else(ref[1] > 0, ref[1], ca.mmax(ca.fabs(o0["jerk"])))
-    return E0, J0, hold
+    e0 = combine([q["E"] + h for q, h in zip(o0, holds)], graphs[0].problem.objective.scenarios)
+    E0 = ca.if_else(ref[0] > 0, ref[0], ca.fabs(e0))     # the magnitude (.nlp)
+    J0 = ca.if_else(ref[1] > 0, ref[1], ca.mmax(ca.fabs(o0[0]["jerk"])))
+    return E0, J0, holds
 
 
 def _objective(G: _Graph, blocks: Layout, x: Any, K: Any, T0: Any, times: list[Any], dwell: Any,
-               hold: Any, E0: Any) -> tuple[Any, Any]:
-    """(f, the whole time [s]): f = K1 E/E0 + K2 Tt/T0 + K3 J of eq. (15), E/E0 from the
-    power split (pp - pm = p T0 / E0 at the nodes of each segment, module :mod:`.nlp`), T0
-    the initial motion plus the dwells.
+               holds: list[Any], E0: Any) -> tuple[Any, Any, list[Any]]:
+    """(f, the whole time [s], E_k/E0 of each machine whose energy enters f): f = K1 E/E0 +
+    K2 Tt/T0 + K3 J of eq. (15), E/E0 from the power split (pp - pm = p T0 / E0 at the nodes
+    of each segment and machine, module :mod:`.nlp`), T0 the initial motion plus the dwells.
+    E is the nominal machine's, the mean over the machines, or the worst: the epigraph
+    variable Ew >= E_k/E0 (rows ``worst``).
     """
     N, S = G.N, len(times)
     pp, pmn = blocks.get(x, "pp"), blocks.get(x, "pm")
-    e_norm = hold / E0 + sum(times[k] / T0 * ca.sum2(G.wdm * ca.sum1(leg_weighted(
-        G.ce, pp[:, k * N:(k + 1) * N], pmn[:, k * N:(k + 1) * N]))) for k in range(S))
+
+    def e_norm(m: int) -> Any:
+        cols = [slice((m * S + k) * N, (m * S + k + 1) * N) for k in range(S)]
+        return holds[m] / E0 + sum(times[k] / T0 * ca.sum2(G.wdm * ca.sum1(leg_weighted(
+            G.ce, pp[:, cols[k]], pmn[:, cols[k]]))) for k in range(S))
+
+    e = [e_norm(m) for m in range(pp.shape[1] // (S * N))]
+    mode = G.problem.objective.scenarios
+    energy = blocks.get(x, "Ew") if mode == "worst" else combine(e, mode)
     t_all = _total(times, dwell)
-    return K[0] * e_norm + K[1] * t_all / (T0 + ca.sum2(dwell)) + K[2] * blocks.get(x, "J"), t_all
+    return K[0] * energy + K[1] * t_all / (T0 + ca.sum2(dwell)) + K[2] * blocks.get(x, "J"), t_all, e
 
 
-def _reduced_terms(seg: SegmentLayout, spline: ClampedBSpline, G: _Graph, poses: list[Any], dwell: Any,
-                   hold: Any, p: Any) -> Any:
+def _reduced_terms(seg: SegmentLayout, spline: ClampedBSpline, graphs: list[_Graph], poses: list[Any], dwell: Any,
+                   holds: list[Any], p: Any, sets: dict[str, tuple[int, ...]]) -> Any:
     """The reduced problem of the GA and the baselines: z = (free control points, junction
-    states, segment times) -> E (node quadrature) [J], Tt [s], J [rad/s^3] and the path (and
-    task) groups.
+    states, segment times) -> E (node quadrature, of ``objective.scenarios``) [J], Tt [s],
+    J [rad/s^3] and the path groups of every machine (and the task groups).
     """
     S, F = seg.segments, seg.junctions
     nz = 3 * sum(seg.free) + 6 * F + S
@@ -275,9 +364,11 @@ def _reduced_terms(seg: SegmentLayout, spline: ClampedBSpline, G: _Graph, poses:
     zva = ca.reshape(z[3 * sum(seg.free):nz - S], 2 * F, 3).T if F else None
     zt = [z[nz - S + k] for k in range(S)]
     fz = assemble(seg, spline, zf, zva, poses, zt)
-    oz = G.plan(fz, zt)
-    task_z = [e for _, _, e in _task_rows(seg, fz, zt, dwell).values()] if G.problem.is_task else []
-    terms = [oz["E"] + hold, _total(zt, dwell), ca.mmax(ca.fabs(oz["jerk"])), ca.vertcat(*G.path(oz), *task_z)]
+    oz = [Gk.plan(fz, zt) for Gk in graphs]
+    task_z = [e for _, _, e in _task_rows(seg, fz, zt, dwell).values()] if graphs[0].problem.is_task else []
+    energy = combine([oz[k]["E"] + h for k, h in zip(sets["energy"], holds)], graphs[0].problem.objective.scenarios)
+    terms = [energy, _total(zt, dwell), ca.mmax(ca.fabs(oz[0]["jerk"])),
+             ca.vertcat(*path_rows(graphs, oz, sets), *task_z)]
     return ca.Function("terms", [z, p], terms, ["z", "p"], ["E", "Tt", "J", "path"])
 
 

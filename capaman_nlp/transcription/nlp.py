@@ -49,7 +49,7 @@ from ..model.bspline import ClampedBSpline
 from ..problem import Problem
 from ..records import Metrics
 from .layout import Layout
-from .parameters import bounds, check_compatible, parameter_values
+from .parameters import bounds, check_compatible, machine_sets, parameter_values
 from .segments import SegmentLayout
 
 #: A plan: full control points (3, n) and Tt [s] of a single move, or (S, 3, n) and the
@@ -85,6 +85,7 @@ class NLP:
     funcs: dict[str, ca.Function] = field(default_factory=dict)
     compiled: bool = False        # the per-node physics runs as compiled C
     segments: SegmentLayout | None = None   # how the task's segments sit in x
+    machines: tuple[str, ...] = ("nominal",)   # the scenarios every path group holds on, in column order
 
     @property
     def task(self) -> bool:
@@ -148,7 +149,18 @@ class NLP:
         x[b.slice("J")] = jerk[0]
         x[b.slice("pp")] = np.maximum(power, 0.0) + margin
         x[b.slice("pm")] = np.maximum(-power, 0.0) + margin
+        if "Ew" in b.entries:          # the worst energy's epigraph at its tightest (+ the margin's share)
+            e = float(np.max(np.array(self.funcs["epigraph"](x, p))))
+            x[b.slice("Ew")] = e + (1e-3 * abs(e) if margin else 0.0)
         return x
+
+    def columns(self, group: str) -> tuple[tuple[str, ...], int]:
+        """(names of its machines, columns of one machine) of path group ``group``: its
+        columns hold the nominal machine's points, then each scenario's where that group
+        is imposed on it (:func:`.parameters.machine_sets`).
+        """
+        idx = machine_sets(self.problem)[group]
+        return tuple(self.machines[k] for k in idx), self.groups.entries[group][1][1] // len(idx)
 
     def tight(self, x: np.ndarray, p: np.ndarray | None = None) -> np.ndarray:
         """``x`` with its lifted variables at their exact values: J = max |jerk| / J0, the

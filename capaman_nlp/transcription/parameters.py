@@ -30,6 +30,31 @@ def task_structure(problem: Problem) -> tuple[int, tuple[bool, ...], bool]:
     return problem.segments, tuple(pt.rest for pt in problem.task_points), problem.trajectory.cycle
 
 
+#: The path groups that depend on the machine's link lengths (and its stroke), and those
+#: that depend on no machine parameter (imposed once, on the nominal machine's rows).
+GEOMETRIC = ("stroke", "reach")
+KINEMATIC_GROUPS = ("velocity", "acceleration", "jerk_limit")
+
+
+def machine_sets(problem: Problem) -> dict[str, tuple[int, ...]]:
+    """The machines (indices into ``problem.machines``) each path group and the energy term
+    are imposed on. A scenario adds rows only where it can differ from the nominal: the
+    stroke and reach rows where it changes ``geometry.*``, the torque and motor rows where
+    it changes anything but the stroke, none to the kinematic groups (so a repeated
+    machine adds no repeated rows, whose multipliers would not be unique). The energy
+    term takes the nominal machine, the distinct dynamics (``worst``) or every scenario
+    as listed (``mean``). Decided by the keys a scenario changes, not their values, so a
+    sweep over scenario values keeps the NLP's structure.
+    """
+    changed = [[k for k, _ in sc.changes] for sc in (problem.scenarios.entries if problem.scenarios else ())]
+    geo = (0,) + tuple(i + 1 for i, keys in enumerate(changed) if any(k.startswith("geometry.") for k in keys))
+    dyn = (0,) + tuple(i + 1 for i, keys in enumerate(changed) if any(k != "geometry.stroke" for k in keys))
+    energy = {"nominal": (0,), "worst": dyn, "mean": tuple(range(len(problem.machines)))}
+    sets = {g: geo if g in GEOMETRIC else (0,) if g in KINEMATIC_GROUPS else dyn
+            for g in ("torque", *GEOMETRIC, *KINEMATIC_GROUPS, *MOTOR_GROUPS)}
+    return {**sets, "energy": energy[problem.objective.scenarios]}
+
+
 def check_compatible(problem: Problem, built: Problem) -> None:
     """Raise unless ``problem`` has the structure of ``built``, the problem an NLP was built
     for: the spline, the boundary, the motors or none, the task structure, the nodes.
@@ -46,20 +71,27 @@ def check_compatible(problem: Problem, built: Problem) -> None:
     if task_structure(problem) != task_structure(built):
         raise ProblemError("trajectory.waypoints", [w.to_dict() for w in t.waypoints],
                            "the NLP was built for another task structure (segments, stops, cycle)")
+    if (machine_sets(problem), len(problem.machines)) != (machine_sets(built), len(built.machines)):
+        raise ProblemError("scenarios", problem.scenarios.to_dict() if problem.scenarios is not None else None,
+                           f"the NLP was built for {len(built.machines)} machine(s), changing other keys or "
+                           f"with objective.scenarios = {built.objective.scenarios}")
     if problem.transcription.nodes_per_span != built.transcription.nodes_per_span:
         raise ProblemError("transcription.nodes_per_span", problem.transcription.nodes_per_span,
                            "differs from the built NLP")
 
 
-def parameter_layout(n: int, segments: int = 1) -> Layout:
+def parameter_layout(n: int, segments: int = 1, machines: int = 1) -> Layout:
     """Layout of the parameter vector for ``n`` control points per leg and segment; a task
     (``segments`` > 1, or a cycle, which passes its count) adds its inner points ``via``
-    (S - 1, 3) [rad], the initial segment times ``T0s`` [s] and the ``dwell`` at each point [s].
+    (S - 1, 3) [rad], the initial segment times ``T0s`` [s] and the ``dwell`` at each point [s];
+    a robust problem (``machines`` > 1) the model and motor parameters of every scenario
+    but the nominal, ``scen_model`` (K - 1, 13) and ``scen_act`` (3 (K - 1), 8).
     """
     task = {"via": (segments - 1, 3), "T0s": (1, segments), "dwell": (1, segments + 1)} if segments > 1 else {}
+    robust = {"scen_model": (machines - 1, N_PARAM), "scen_act": (3 * (machines - 1), N_ACTUATOR)} if machines > 1 else {}
     return Layout.of({"model": (1, N_PARAM), "start": (1, 3), "end": (1, 3), "K": (1, 3),
                       "T0": (1, 1), "energy": (3, 2), "cp0": (3, segments * n),
-                      "ref": (1, 2), "act": (3, N_ACTUATOR), "electric": (1, 1), **task})
+                      "ref": (1, 2), "act": (3, N_ACTUATOR), "electric": (1, 1), **task, **robust})
 
 
 def energy_coefficients(problem: Problem) -> np.ndarray:
@@ -95,6 +127,11 @@ def parameter_values(problem: Problem, layout: Layout) -> np.ndarray:
     if problem.actuators is not None:
         p[layout.slice("act")] = problem.actuators.parameters.ravel()
         p[layout.slice("electric")] = float(problem.objective.energy == "electrical")
+    if "scen_model" in layout.entries:
+        others = [m for _, m in problem.machines[1:]]
+        p[layout.slice("scen_model")] = np.concatenate([m.model_parameters for m in others])
+        if problem.actuators is not None:
+            p[layout.slice("scen_act")] = np.concatenate([m.actuators.parameters.ravel() for m in others])
     return p
 
 
@@ -127,8 +164,12 @@ def bounds(problem: Problem, blocks: Layout, groups: Layout,
     lbg[groups.slice("torque")] = np.repeat(tq[:, 0], N)
     ubg[groups.slice("torque")] = np.repeat(tq[:, 1], N)
     N = groups.entries["stroke"][1][1]
-    lbg[groups.slice("stroke")] = np.repeat(problem.geometry.stroke[0] / scales["stroke"], N)
-    ubg[groups.slice("stroke")] = np.repeat(problem.geometry.stroke[1] / scales["stroke"], N)
+    strokes = np.array([problem.machines[k][1].geometry.stroke for k in machine_sets(problem)["stroke"]])  # (K, 2) m
+    per = N // len(strokes)                        # the columns of one machine (each leg's row)
+    lbg[groups.slice("stroke")] = np.tile(np.repeat(strokes[:, 0], per), 3) / np.repeat(scales["stroke"], N)
+    ubg[groups.slice("stroke")] = np.tile(np.repeat(strokes[:, 1], per), 3) / np.repeat(scales["stroke"], N)
+    if "worst" in groups.entries:                  # the worst-case energy's epigraph: E_k/E0 - Ew <= 0
+        lbg[groups.slice("worst")], ubg[groups.slice("worst")] = -inf, 0.0
     lbg[groups.slice("reach")], ubg[groups.slice("reach")] = REACH_MARGIN, inf
     for group, kind in (("velocity", "velocity"), ("acceleration", "acceleration"), ("jerk_limit", "jerk")):
         cols = groups.entries[group][1][1]
