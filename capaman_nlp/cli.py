@@ -12,7 +12,7 @@ import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from .cli_args import build_parser
 from .reports.progress import Bar, ga_callback, wanted
@@ -91,11 +91,15 @@ def cmd_paper(args: argparse.Namespace) -> int:
 def cmd_sweep(args: argparse.Namespace) -> int:
     """``sweep``: run a study file; exit 0 when any point solved."""
     from .exceptions import ProblemError
-    from .studies import load_study, sweep
+    from .studies import executes, load_study, sweep
 
     study = load_study(args.study)
     if args.workers < 1:
         raise ProblemError("--workers", args.workers, "must be >= 1")
+    executor = None
+    if executes(study):               # execution.* keys: each plan executed in MuJoCo (extra 'sim')
+        from .sim.study_execution import StudyExecutor
+        executor = StudyExecutor()
     out = Path(args.out) if args.out else Path("results") / study["name"]
     _check_out(out, "sweep")
     args.kept_on_signal = (f"the points finished so far are kept in {out.parent / (out.name + '.partial')}/ "
@@ -106,7 +110,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     try:
         rows = sweep(study, workers=args.workers, out=out, dask=args.dask,
                      progress=lambda done, total: bar.update_to(done), worker_timeout=args.worker_timeout,
-                     plots=not args.no_plots, fresh=args.fresh)
+                     plots=not args.no_plots, fresh=args.fresh, executor=executor)
     finally:
         bar.close()
     wall = time.perf_counter() - t0
@@ -121,12 +125,25 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         print(f"study {study['name']}: {len(rows)} points ({counts}; {sum(r['ok'] for r in rows)} verified), "
               f"{sum(r.get('pareto', False) for r in rows)} non-dominated; {wall:.1f} s "
               f"({(len(rows) - reused) / wall:.2f} points/s solved here)")
+        if executor is not None:
+            print(_executed_line(rows))
         if reused:
             print(f"{reused} of {len(rows)} points were taken from the journal of an earlier run, not solved "
                   "again (--fresh solves every point)")
         print(f"results: {out}/")
     # a point that fails is a row of the table; the sweep itself failed only if none solved
     return EXIT_OK if any(r["ok"] for r in rows) else EXIT_FAILED
+
+
+def _executed_line(rows: Sequence[dict[str, Any]]) -> str:
+    """How many points a sweep executed, on how many plans, and how many executions failed."""
+    from .studies.executing import plan_key
+    ran = [r for r in rows if "execution" in r]
+    plans = {plan_key(r["point"]) for r in ran}
+    failed = sum("execution_error" in r for r in rows)
+    return (f"executed in MuJoCo: {len(ran)} points on {len(plans)} plan{'s' * (len(plans) != 1)} (points that "
+            "differ only in execution.* keys share one solve)"
+            + (f"; {failed} executions failed (execution_error in table.csv)" if failed else ""))
 
 
 def cmd_sensitivity(args: argparse.Namespace) -> int:

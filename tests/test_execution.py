@@ -211,7 +211,8 @@ def test_cli_replay_writes_the_execution(run, capsys):
 
 def test_bad_settings_name_their_argument(plan):
     for kw, key in (({"control": "pid"}, "control"), ({"bandwidth": 0.0}, "bandwidth"), ({"cycles": 2}, "cycles"),
-                    ({"noise_deg": -1.0}, "noise_deg"), ({"mechanism": "legs"}, "mechanism"), ({"dt": 1.0}, "dt")):
+                    ({"noise_deg": -1.0}, "noise_deg"), ({"mechanism": "legs"}, "mechanism"), ({"dt": 1.0}, "dt"),
+                    ({"seed": -1}, "seed"), ({"seed": 1.5}, "seed")):
         with pytest.raises(ProblemError) as e:
             execute(plan, settle=0.0, **kw)
         assert e.value.key == key

@@ -5,7 +5,9 @@ Tt [s], J [rad/s^3], active constraints, Pareto flag, IPOPT iterations, wall tim
 ``pareto.png``: E against J (one panel per energy definition), points numbered and coloured
 by a swept parameter, non-dominated points ringed, the infeasible ones counted in the title;
 ``param_<key>.png``: each swept key (a list one figure) against f*, E, Tt and J; ``summary.md``; ``points/`` (the per-point
-records with control points, for scripts and for resuming).
+records with control points, for scripts and for resuming). A study that executes its plans
+(``execution.*`` keys) adds each row's ``exec.* [unit]`` columns (or its ``execution_error``),
+a table of them in ``summary.md``, and draws an ``execution.*`` key against the first four.
 """
 from __future__ import annotations
 
@@ -52,6 +54,22 @@ def _fmt(x: Any) -> str:
     return f"{x:.4g}" if isinstance(x, float) else str(x)
 
 
+#: Units of a study's execution settings (``execution.<name>``; ``execution.perturb.<key>`` has its key's).
+EXECUTION_UNITS = {"bandwidth": "Hz", "damping": "-", "kp": "N m/rad", "kd": "N m s/rad", "control_rate": "Hz",
+                   "noise_deg": "deg", "settle": "s", "dt": "s", "cycles": "-", "seed": "-", "control": "-",
+                   "mechanism": "-"}
+SUMMARY_EXEC_COLUMNS = 7        # execution columns in summary.md's table (table.csv has them all)
+
+
+def swept_label(key: str) -> str:
+    """An axis label for a swept key, an ``execution.*`` key's unit included."""
+    if key.startswith("execution.perturb."):
+        return f"model error {key_label(key[len('execution.perturb.'):])}"
+    if key.startswith("execution."):
+        return f"{key} [{EXECUTION_UNITS.get(key[len('execution.'):].split('.')[0], '-')}]"
+    return key_label(key)
+
+
 #: Columns of plans with motors (:func:`capaman_nlp.studies.runner`): net supply energy,
 #: absolute mechanical work, peak current.
 MOTOR_ROW_UNITS = {"E_supply": "J", "E_mech_abs": "J", "I_peak": "A"}
@@ -63,7 +81,8 @@ def table_row(r: dict[str, Any]) -> dict[str, Any]:
             "f": r["f"], "E [J]": r["E"], "Tt [s]": r["Tt"], "J [rad/s^3]": r["J"],
             **{f"{k} [{u}]": r[k] for k, u in MOTOR_ROW_UNITS.items() if k in r},
             "active": ";".join(r["active"]), "pareto": r.get("pareto", False),
-            "iterations": r["iterations"], "wall_s": r["wall_s"], "start": r["start"]}
+            "iterations": r["iterations"], "wall_s": r["wall_s"], "start": r["start"],
+            **r.get("execution", {}), **({"execution_error": r["execution_error"]} if "execution_error" in r else {})}
 
 
 def table_rows(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
@@ -104,7 +123,8 @@ def write_study(study: dict[str, Any], rows: Sequence[dict[str, Any]], out: Path
         (tmp / "study.json").write_text(dump_json({**spec, "points": study["points"]}))
         shutil.copytree(work / "points", tmp / "points")
         degree = int(study["problem"]["trajectory"].get("degree", 3))
-        (tmp / "summary.md").write_text(summary(study, table, wall, reused) + "\n" + "\n".join(plans_compared(rows, degree)))
+        own = [r for r in rows if not str(r.get("start", "")).startswith("plan of #")]     # each plan once
+        (tmp / "summary.md").write_text(summary(study, table, wall, reused) + "\n" + "\n".join(plans_compared(own, degree)))
         if plots:
             data = {"study": {**{k: study[k] for k in ("name", "model")},
                               "energy": study["problem"].get("objective", {}).get("energy", "absolute")},
@@ -136,7 +156,25 @@ def summary(study: dict[str, Any], table: list[dict[str, Any]], wall: float, reu
         vals = " | ".join(_fmt(r.get(k, "")) for k in keys)
         lines.append(f"| {r['index']} | {vals} | {r['status']} | {r['f']:.4f} | {r['E [J]']:.4g} | "
                      f"{r['Tt [s]']:.3f} | {r['J [rad/s^3]']:.1f} | {'x' if r['pareto'] else ''} | {r['active']} |")
-    return "\n".join(lines) + "\n"
+    return "\n".join(lines + _executions(table, keys)) + "\n"
+
+
+def _executions(table: list[dict[str, Any]], keys: list[str]) -> list[str]:
+    """summary.md's table of the executions (none for a study that does not execute)."""
+    cols = list(dict.fromkeys(k for r in table for k in r if k.startswith("exec.")))[:SUMMARY_EXEC_COLUMNS]
+    if not cols and not any("execution_error" in r for r in table):
+        return []
+    lines = ["", "## Executions", "",
+             "Each verified plan executed in MuJoCo with its point's execution.* settings (docs/execution.md); points "
+             "that differ only in execution.* keys share one plan (start: plan of #i). Empty: a time that never came. "
+             "Every column is in table.csv.", "",
+             "| # | " + " | ".join(keys + cols) + " | error |",
+             "| " + " | ".join(["--:"] * (len(keys) + len(cols) + 1)) + " | :-- |"]
+    for r in table:
+        if any(c in r for c in cols) or "execution_error" in r:
+            vals = [_fmt(r.get(k, "")) for k in keys] + ["" if r.get(c) is None else _fmt(r[c]) for c in cols]
+            lines.append(f"| {r['index']} | " + " | ".join(vals) + f" | {r.get('execution_error', '')} |")
+    return lines
 
 
 def _timing(n: int, wall: float, reused: int) -> str:
@@ -183,7 +221,7 @@ def _energy_of(row: dict[str, Any], default: str) -> str:
 
 def _colour_key(rows: Sequence[dict[str, Any]]) -> str | None:
     """The first swept key with numeric, varying scalar values (what pareto.png colours by)."""
-    for key in sorted({k for r in rows for k in flat_point(r["point"])}):
+    for key in sorted({k for r in rows for k in flat_point(r["point"]) if not k.startswith("execution.")}):
         vals = [flat_point(r["point"]).get(key) for r in rows]
         if all(isinstance(v, float) for v in vals) and len(set(vals)) > 1:
             return key
@@ -202,7 +240,7 @@ def pareto_figure(data: dict[str, Any]) -> Any:
     modes = list(dict.fromkeys(_energy_of(r, default) for r in ok))
     ckey = _colour_key(ok)
     cvals = np.array([flat_point(r["point"])[ckey] if ckey else r["Tt"] for r in ok], dtype=float)
-    clabel = key_label(ckey) if ckey else "Tt [s]"
+    clabel = swept_label(ckey) if ckey else "Tt [s]"
     fig = new_figure(6.4 if len(modes) == 1 else 4.2 * len(modes) + 1.0, 5.0)
     axes = fig.subplots(1, len(modes), squeeze=False)[0]
     sc = None
@@ -240,10 +278,14 @@ def pareto_figure(data: dict[str, Any]) -> Any:
 
 
 def param_figure(data: dict[str, Any], key: str) -> Any:
-    """A swept key against f*, E, Tt and J; a list-valued key's components as separate series."""
+    """A swept key against f*, E, Tt and J; a list-valued key's components as separate series
+    (an ``execution.*`` key: :func:`execution_figure`).
+    """
     from .figures import new_figure
     from .style import LEG_COLORS, LEG_MARKERS
 
+    if key.startswith("execution.") and any("execution" in r for r in data["rows"]):
+        return execution_figure(data, key)
     have = [r for r in data["rows"] if key in r["point"]]      # a key only some points set
     values = [r["point"][key] for r in have]
     width = max((len(v) for v in values if isinstance(v, (list, tuple))), default=0)
@@ -262,3 +304,46 @@ def param_figure(data: dict[str, Any], key: str) -> Any:
     fig.suptitle(f"{data['study']['name']}: effect of {key_label(key)}", fontsize=10)
     # fixed margins: tight_layout measured every tick label, 0.15 s of each figure
     return legend_room(fig, list(axes), 3, left=0.09, right=0.98, top=0.93, wspace=0.25, hspace=0.12)
+
+
+MAX_SERIES = 6
+
+
+def execution_figure(data: dict[str, Any], key: str) -> Any:
+    """An ``execution.*`` key against the first four execution columns (crank error,
+    platform error, feedback share, energy spent); one series per value of the other swept
+    keys (at most ``MAX_SERIES``, else one), lines joining the points of a series.
+    """
+    from .figures import new_figure
+    from .style import LEG_MARKERS
+
+    have = [r for r in data["rows"] if key in r["point"] and "execution" in r]
+    cols = list(dict.fromkeys(c for r in have for c in r["execution"]))[:4]
+
+    def rest(r: dict[str, Any]) -> str:
+        return ", ".join(f"{k} = {_fmt(v)}" for k, v in sorted(flat_point(r["point"]).items())
+                         if k != key and not k.startswith(key + "."))
+    groups: dict[str, list[dict[str, Any]]] = {}
+    for r in have:
+        groups.setdefault(rest(r), []).append(r)
+    if len(groups) > MAX_SERIES:
+        groups = {"": have}
+    fig = new_figure(8.0, 6.0)
+    axes = fig.subplots(2, 2, sharex=True).ravel()
+    for ax, col in zip(axes, cols):
+        for s, (name, rows) in enumerate(groups.items()):
+            x = [r["point"][key] for r in rows]
+            xs = [str(v) for v in x] if any(not isinstance(v, (int, float)) for v in x) else x
+            y = [np.nan if r["execution"].get(col) is None else r["execution"][col] for r in rows]
+            ax.plot(xs, y, LEG_MARKERS[s % 3] + "-", color=f"C{s}", ms=4, lw=0.8, label=name or None)
+        ax.set_ylabel(col)
+        vals = np.array([r["execution"].get(col) for r in have], dtype=float)
+        vals = vals[np.isfinite(vals)]
+        if vals.size and vals.min() > 0 and vals.max() / vals.min() > 100:
+            ax.set_yscale("log")          # errors fall as 1/f^2 with the bandwidth: decades apart
+    for ax in axes[len(cols):]:
+        ax.set_visible(False)
+    for ax in axes[2:]:
+        ax.set_xlabel(swept_label(key))
+    fig.suptitle(f"{data['study']['name']}: executions against {swept_label(key)}", fontsize=10)
+    return legend_room(fig, list(axes), 2, left=0.09, right=0.98, top=0.93, wspace=0.3, hspace=0.12)

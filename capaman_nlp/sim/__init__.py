@@ -3,11 +3,14 @@ as a robot would, closed loop and with model error (extra ``sim``; mujoco is imp
 only when a simulation runs).
 
 ``execute(solution, control=..., perturb=..., ...)`` returns an :class:`Execution`
-(docs/execution.md); ``replay`` (in :mod:`.replay`) is the open-loop check (docs/replay.md).
+(docs/execution.md); ``replay`` (in :mod:`.replay`) is the open-loop check (docs/replay.md);
+``StudyExecutor()`` executes a study's plans: ``sweep(study, executor=StudyExecutor())``
+(docs/studies.md#executing-the-plans).
 """
 from .control import CONTROLS, Controller, crank_inertia
 from .execution import DwellError, Execution, PointError, execute
 from .perturb import Change, perturbed
+from .study_execution import StudyExecutor
 
-__all__ = ["CONTROLS", "Change", "Controller", "DwellError", "Execution", "PointError", "crank_inertia", "execute",
-           "perturbed"]
+__all__ = ["CONTROLS", "Change", "Controller", "DwellError", "Execution", "PointError", "StudyExecutor",
+           "crank_inertia", "execute", "perturbed"]

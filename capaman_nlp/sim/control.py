@@ -58,6 +58,8 @@ class Controller:
         if not (isinstance(self.noise_deg, (int, float)) and math.isfinite(self.noise_deg)
                 and 0 <= self.noise_deg <= 10):
             raise ProblemError("noise_deg", self.noise_deg, "must be in [0, 10] deg")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or not 0 <= self.seed < 2 ** 63:
+            raise ProblemError("seed", self.seed, "must be an integer >= 0")
         for name in ("kp", "kd"):
             v = getattr(self, name)
             if v is not None:

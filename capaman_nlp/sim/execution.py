@@ -162,15 +162,19 @@ class Execution:
         return d
 
 
-def _check_run(settle: Any, cycles: Any, path: Timeline, dt: Any) -> None:
+def check_run(settle: Any, cycles: Any, dt: Any, ends: tuple[np.ndarray, np.ndarray] | None = None) -> None:
+    """Refuse a settle window, a number of cycles or a step :func:`execute` would refuse;
+    ``ends``: the plan's (start, end) crank angles [rad], for ``cycles`` > 1.
+
+    Raises:
+        ProblemError: naming ``settle``, ``cycles`` or ``dt``.
+    """
     if isinstance(settle, bool) or not isinstance(settle, (int, float)) or not 0 <= settle <= 60:
         raise ProblemError("settle", settle, "must be in [0, 60] s")
     if isinstance(cycles, bool) or not isinstance(cycles, int) or not 1 <= cycles <= 1000:
         raise ProblemError("cycles", cycles, "must be an integer in [1, 1000]")
-    if cycles > 1:
-        a0, a1 = path.states(np.array([0.0, path.total]))[0].T
-        if np.abs(a0 - a1).max() > 1e-9:
-            raise ProblemError("cycles", cycles, "repeats only a cycle (a task that ends where it starts)")
+    if cycles > 1 and ends is not None and np.abs(ends[0] - ends[1]).max() > 1e-9:
+        raise ProblemError("cycles", cycles, "repeats only a cycle (a task that ends where it starts)")
     if dt is not None and (isinstance(dt, bool) or not isinstance(dt, (int, float)) or not 0 < dt <= 1e-2):
         raise ProblemError("dt", dt, "must be in (0, 0.01] s")
 
@@ -384,7 +388,8 @@ def execute(solution: Solution, control: str = "computed-torque",
     if mechanism not in DEFAULT_DT:
         raise ProblemError("mechanism", mechanism, f"must be one of {', '.join(DEFAULT_DT)}")
     nominal, path = solution.problem, solution.path
-    _check_run(settle, cycles, path, dt)
+    a0, a1 = path.states(np.array([0.0, path.total]))[0].T
+    check_run(settle, cycles, dt, (a0, a1))
     real, changes = perturbed(nominal, perturb)
     step = DEFAULT_DT[mechanism] if dt is None else dt
     t, n = _timeline(path, cycles, float(settle), step)

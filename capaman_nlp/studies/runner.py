@@ -15,8 +15,11 @@ vary, by the problem's own dotted keys::
     epsilon: {jerk: [100, 200], time: [0.3, 0.5]}   # rad/s^3, s (epsilon mode)
     start: initial                            # or ga: the GA's best for the base problem
     block: 11                                 # points per warm-start chain
+    execution: {settle: 0.2}                  # optional: execute each plan (docs/studies.md)
 
-Points are cut into fixed blocks; within a block each point starts from the previous
+With ``execution.*`` keys (:mod:`.executing`) each point's plan is also executed in MuJoCo
+by an injected executor, and the points of one plan (differing only in ``execution.*``
+keys) share one solve, in one block. Points are cut into fixed blocks; within a block each point starts from the previous
 point's solution (its solved neighbour), the first from the base start. Blocks do not
 depend on the number of workers, so 1, N processes or a Dask cluster give the same
 table. Every finished point is written at once to ``<out>.partial/points/`` (keyed by
@@ -37,6 +40,7 @@ import threading
 import time
 import warnings
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -51,6 +55,7 @@ from ..reports.figures import PlotWorker
 from ..reports.output import output_lock
 from ..reports.safety import MARKERS, check_target
 from ..reports.study_files import StudyRow, write_study
+from .executing import Executor, check_execution, executes, need_executor, plan_groups, plan_key, settings_of
 from .study import load_study, point_problem, resolve_study
 
 METRICS = ("f", "E", "Tt", "J")
@@ -88,23 +93,25 @@ ROW_KEYS = ("index", "point", "status", "ok", *METRICS, "iterations", "active", 
 OK_KEYS = ("control_points_rad", "travel_time")
 
 
-def journaled(path: Path, index: int, point: dict[str, Any]) -> dict[str, Any] | None:
+def journaled(path: Path, index: int, point: dict[str, Any], executed: bool = False) -> dict[str, Any] | None:
     """The journal row of point ``index`` at ``path``, or None (with a
     :class:`JournalWarning`) when it is unreadable or not that point's: truncated JSON, a
-    missing field, another point's values. The caller then solves the point again.
+    missing field, another point's values, a solved point of a study that ``executed`` its
+    plans without its execution. The caller then solves the point again.
     """
     row = _read_json(path)
-    if _is_row_of(row, index, point):
+    if _is_row_of(row, index, point, executed):
         return row
     warnings.warn(f"the journal of point {index} ({path}) is damaged or not this point's: solving it again",
                   JournalWarning, stacklevel=2)
     return None
 
 
-def _is_row_of(row: dict[str, Any], index: int, point: dict[str, Any]) -> bool:
+def _is_row_of(row: dict[str, Any], index: int, point: dict[str, Any], executed: bool = False) -> bool:
     keys = ROW_KEYS + (OK_KEYS if row.get("ok") else ())
+    ran = not (executed and row.get("ok")) or isinstance(row.get("execution"), dict) or "execution_error" in row
     return (bool(row) and all(k in row for k in keys) and row["index"] == index
-            and row["point"] == json.loads(json.dumps(point)))
+            and row["point"] == json.loads(json.dumps(point)) and ran)
 
 
 def _read_json(path: Path) -> dict[str, Any]:
@@ -122,30 +129,33 @@ def _write_json(path: Path, data: Any) -> None:
     os.replace(tmp, path)
 
 
-def run_block(study: dict[str, Any], indices: list[int], work: str,
-              guess: Any = None, on_point: Callable[[], None] | None = None) -> list[dict[str, Any]]:
+def run_block(study: dict[str, Any], indices: list[int], work: str, guess: Any = None,
+              on_point: Callable[[], None] | None = None, executor: Executor | None = None) -> list[dict[str, Any]]:
     """Solve the points ``indices`` of ``study`` in order, each from its predecessor's
     solution; write each finished point to ``work/points/<index>.json`` (skipping those
-    already there). Module-level so that process pools and Dask can call it.
+    already there). Consecutive points of one plan (differing only in ``execution.*`` keys)
+    share one solve, and ``executor`` executes each of them (:mod:`.executing`).
+    Module-level so that process pools and Dask can call it.
     """
+    need_executor(study, executor)
     base, planner = _planner(study)
     folder = Path(work) / "points"
+    executed = executes(study)
     rows, prev = [], guess
+    plan: _Plan | None = None
     for i in indices:
+        point = study["points"][i]
         path = folder / f"{i:05d}.json"
-        row = journaled(path, i, study["points"][i]) if path.exists() else None
+        row = journaled(path, i, point, executed) if path.exists() else None
         if row is None:
             t = time.perf_counter()
-            try:
-                problem, jerk = point_problem(base, study, study["points"][i])
-                sol = planner.solve(problem, guess=prev, jerk_max=jerk)
-                row = _row(i, study["points"][i], sol, time.perf_counter() - t,
-                           "neighbour" if prev is not guess else "base")
-            except Exception as exc:             # a point that cannot be solved is a row, not a crash
-                status = Status.INVALID if isinstance(exc, ProblemError) else Status.ERROR
-                row = {"index": i, "point": study["points"][i], "status": status.value, "ok": False,
-                       **{k: float("nan") for k in METRICS}, "iterations": 0, "active": [],
-                       "wall_s": time.perf_counter() - t, "start": "-", "error": str(exc)}
+            if plan is None or plan.key != plan_key(point):
+                plan = _solve(planner, base, study, i, prev, "neighbour" if prev is not guess else "base")
+            row = plan.row(i, point)
+            if executor is not None and executed and row["ok"]:
+                assert plan.solution is not None
+                row.update(_execute(executor, settings_of(study, point), plan.solution))
+            row["wall_s"] = time.perf_counter() - t          # this point's solve (if it solved) and execution
             _write_json(path, row)
         rows.append(row)
         if on_point is not None:
@@ -153,6 +163,52 @@ def run_block(study: dict[str, Any], indices: list[int], work: str,
         if row.get("ok"):
             prev = (np.array(row["control_points_rad"]), _times(row))
     return rows
+
+
+@dataclass
+class _Plan:
+    """One solve of a block: the plan of the points whose :func:`plan_key` is ``key``,
+    solved for point ``index`` (``solution``, or the ``error`` its solve raised).
+    """
+
+    key: str
+    index: int
+    start: str
+    wall: float
+    solution: Solution | None = None
+    error: Exception | None = None
+
+    def row(self, i: int, point: dict[str, Any]) -> dict[str, Any]:
+        """The journal row of point ``i`` on this plan (before its execution)."""
+        start = self.start if i == self.index else f"plan of #{self.index}"
+        if self.solution is not None:
+            return _row(i, point, self.solution, self.wall, start)
+        status = Status.INVALID if isinstance(self.error, ProblemError) else Status.ERROR
+        return {"index": i, "point": point, "status": status.value, "ok": False,
+                **{k: float("nan") for k in METRICS}, "iterations": 0, "active": [],
+                "wall_s": self.wall, "start": "-", "error": str(self.error)}
+
+
+def _solve(planner: Planner, base: Any, study: dict[str, Any], i: int, prev: Any, start: str) -> _Plan:
+    """The plan of point ``i``, warm-started from ``prev``; a point that cannot be solved
+    is a row (its error), not a crash.
+    """
+    t = time.perf_counter()
+    point = study["points"][i]
+    try:
+        problem, jerk = point_problem(base, study, point)
+        sol = planner.solve(problem, guess=prev, jerk_max=jerk)
+    except Exception as exc:
+        return _Plan(plan_key(point), i, start, time.perf_counter() - t, error=exc)
+    return _Plan(plan_key(point), i, start, time.perf_counter() - t, solution=sol)
+
+
+def _execute(executor: Executor, settings: dict[str, Any], sol: Solution) -> dict[str, Any]:
+    """The row's ``execution`` columns; an execution that fails is its ``execution_error``."""
+    try:
+        return {"execution": executor.run(sol, settings)}
+    except Exception as exc:
+        return {"execution_error": str(exc) if isinstance(exc, ProblemError) else f"{type(exc).__name__}: {exc}"}
 
 
 _PLANNERS = threading.local()
@@ -188,7 +244,8 @@ def _times(row: dict[str, Any]) -> Any:
 
 def sweep(study: str | Path | dict[str, Any], *, workers: int = 1, out: str | Path | None = None,
           dask: Any = None, progress: Callable[[int, int], None] | None = None,
-          worker_timeout: float = 60.0, plots: bool = True, fresh: bool = False) -> list[StudyRow]:
+          worker_timeout: float = 60.0, plots: bool = True, fresh: bool = False,
+          executor: Executor | None = None) -> list[StudyRow]:
     """Run a study; returns its points in order (:class:`~capaman_nlp.reports.study_files.StudyRow`:
     the journal record, and ``.to_row()`` the flat ``table.csv`` row).
 
@@ -202,34 +259,41 @@ def sweep(study: str | Path | dict[str, Any], *, workers: int = 1, out: str | Pa
             (local sweeps; a Dask sweep draws them here at the end).
         fresh: solve every point: drop this study's journal and ignore the points of an
             earlier run in ``out`` (by default both are reused, and the summary counts them).
+        executor: runs the executions of a study with ``execution.*`` keys
+            (``capaman_nlp.sim.StudyExecutor()``; :mod:`.executing`); their settings are
+            checked before anything runs.
     """
     if isinstance(study, (str, Path)):
         s = load_study(study)
     else:
         s = study if "hash" in study else resolve_study(study)    # resolved already, or data
+    check_execution(s, executor)
     # absolute: Dask workers may run in another directory
     out = check_target(Path(out) if out else Path("results") / s["name"], MARKERS["sweep"])
     with output_lock(out):
         if fresh:
             shutil.rmtree(out.parent / f"{out.name}.partial", ignore_errors=True)
-        return _sweep_into(s, out, workers, dask, progress, worker_timeout, plots, fresh)
+        return _sweep_into(s, out, workers, dask, progress, worker_timeout, plots, fresh, executor)
 
 
 def _sweep_into(s: dict[str, Any], out: Path, workers: int, dask: Any, progress: Callable[[int, int], None] | None,
-                worker_timeout: float, plots: bool, fresh: bool = False) -> list[StudyRow]:
+                worker_timeout: float, plots: bool, fresh: bool = False,
+                executor: Executor | None = None) -> list[StudyRow]:
     """:func:`sweep` of the resolved study ``s`` into ``out``, whose lock this process holds."""
     work = _journal(s, out, reuse_finished=not fresh)
     n, b = len(s["points"]), s["block"]
-    blocks = [list(range(k, min(k + b, n))) for k in range(0, n, b)]
+    groups = plan_groups(s)              # a block: ``block`` plans, each one point or all the points executing it
+    blocks = [[i for g in groups[k:k + b] for i in g] for k in range(0, len(groups), b)]
+    executed = executes(s)
     from_journal = {i for i in range(n)                                  # by an earlier run
-                    if _is_row_of(_read_json(work / "points" / f"{i:05d}.json"), i, s["points"][i])}
+                    if _is_row_of(_read_json(work / "points" / f"{i:05d}.json"), i, s["points"][i], executed)}
     reused = len(from_journal)
     guess = _base_guess(s) if reused < n else None
     t0 = time.perf_counter()
     # the figures' process imports matplotlib while the points solve (not beside a Dask client's threads)
     worker = PlotWorker() if plots and dask is None else None
     try:
-        results = _run_blocks(s, blocks, work, guess, workers, dask, progress, worker_timeout)
+        results = _run_blocks(s, blocks, work, guess, workers, dask, progress, worker_timeout, executor)
         rows = [StudyRow(r) for r in sorted((r for res in results for r in res), key=lambda r: r["index"])]
         for row in rows:
             row.journaled = row["index"] in from_journal
@@ -244,7 +308,8 @@ def _sweep_into(s: dict[str, Any], out: Path, workers: int, dask: Any, progress:
 
 
 def _run_blocks(s: dict[str, Any], blocks: list[list[int]], work: Path, guess: Any, workers: int, dask: Any,
-                progress: Callable[[int, int], None] | None, worker_timeout: float) -> list[list[dict[str, Any]]]:
+                progress: Callable[[int, int], None] | None, worker_timeout: float,
+                executor: Executor | None = None) -> list[list[dict[str, Any]]]:
     """The journal rows of every block: on a Dask cluster, local processes or here."""
     n = len(s["points"])
     if dask is not None:
@@ -253,13 +318,13 @@ def _run_blocks(s: dict[str, Any], blocks: list[list[int]], work: Path, guess: A
             from distributed import Client
             client = Client(dask)
         futures = client.map(run_block, [s] * len(blocks), blocks, [str(work)] * len(blocks),
-                             [guess] * len(blocks), pure=False)
+                             [guess] * len(blocks), pure=False, executor=executor)
         tick = (lambda: progress(_count_done(work), n)) if progress else None
         results = gather_or_give_up(client, futures, worker_timeout, tick=tick)
     elif workers > 1:
         ctx = mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
         with cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=die_with_parent) as pool:
-            futs = [pool.submit(run_block, s, blk, str(work), guess) for blk in blocks]
+            futs = [pool.submit(run_block, s, blk, str(work), guess, executor=executor) for blk in blocks]
             pending = set(futs)
             while pending:             # per point, from the journal the workers write
                 _, pending = cf.wait(pending, timeout=0.25)
@@ -270,7 +335,7 @@ def _run_blocks(s: dict[str, Any], blocks: list[list[int]], work: Path, guess: A
         results = []
         on_point = (lambda: progress(_count_done(work), n)) if progress else None
         for blk in blocks:
-            results.append(run_block(s, blk, str(work), guess, on_point=on_point))
+            results.append(run_block(s, blk, str(work), guess, on_point=on_point, executor=executor))
     return results
 
 

@@ -21,10 +21,12 @@ from ..problem import Problem, load_problem, problem_from_dict
 from ..problem.checks import file_name
 from ..problem.yaml_safe import read_yaml
 from ..transcription import build_nlp
+from .executing import is_execution_key
 
 MAX_POINTS = 10_000        # points of one study (each is a solve)
 MIN_SIMPLEX_STEP = 0.01    # 5151 weight vectors
-STUDY_KEYS = ("name", "problem", "model", "vary", "combine", "mode", "epsilon", "start", "block", "reference")
+STUDY_KEYS = ("name", "problem", "model", "vary", "combine", "mode", "epsilon", "start", "block", "reference",
+              "execution")
 REFERENCES = ("base", "per-point")
 
 
@@ -97,7 +99,8 @@ def resolve_study(data: dict[str, Any]) -> dict[str, Any]:
          "model": data.get("model", "complete"), "combine": data.get("combine", "grid"),
          "mode": data.get("mode", "weighted"), "start": data.get("start", "initial"),
          "block": data.get("block", 11), "vary": _section("study.vary", data.get("vary")),
-         "epsilon": _section("study.epsilon", data.get("epsilon"))}
+         "epsilon": _section("study.epsilon", data.get("epsilon")),
+         "execution": _section("study.execution", data.get("execution"))}
     s["reference"] = data.get("reference", "base")
     for key, allowed in (("model", ("simplified", "complete")), ("combine", ("grid", "zip")),
                          ("mode", ("weighted", "epsilon")), ("start", ("initial", "ga")), ("reference", REFERENCES)):
@@ -124,9 +127,10 @@ def resolve_study(data: dict[str, Any]) -> dict[str, Any]:
         base = with_reference(base, s["model"])
         s["problem"] = base.to_dict()
     _check_values(base, s, axes)
-    s["hash"] = hashlib.sha256(json.dumps({k: s[k] for k in ("problem", "model", "mode", "start", "points",
-                                                                "reference")},
-                                          sort_keys=True).encode()).hexdigest()[:16]
+    hashed = {k: s[k] for k in ("problem", "model", "mode", "start", "points", "reference")}
+    if s["execution"]:                    # only then: the journals of other studies keep their hash
+        hashed["execution"] = s["execution"]
+    s["hash"] = hashlib.sha256(json.dumps(hashed, sort_keys=True, default=str).encode()).hexdigest()[:16]
     return s
 
 
@@ -142,7 +146,7 @@ def _check_values(base: Problem, s: dict[str, Any], axes: dict[str, list[Any]]) 
         ProblemError: naming the key, the value and the study point.
     """
     refused = set()
-    for key, values in axes.items():
+    for key, values in ((k, v) for k, v in axes.items() if not is_execution_key(k)):     # the executor checks those
         for v in {json.dumps(v, sort_keys=True): v for v in values}.values():
             try:
                 point_problem(base, s, {key: v})
@@ -190,8 +194,8 @@ def with_reference(problem: Problem, model: str) -> Problem:
 
 
 def point_problem(base: Problem, study: dict[str, Any], point: dict[str, Any]) -> tuple[Problem, float | None]:
-    """(problem, jerk bound or None) of one point."""
-    changes = {k: v for k, v in point.items() if not k.startswith("epsilon.")}
+    """(problem, jerk bound or None) of one point (its ``execution.*`` keys are not the problem's)."""
+    changes = {k: v for k, v in point.items() if not k.startswith("epsilon.") and not is_execution_key(k)}
     jerk = None
     if study["mode"] == "epsilon":
         changes["objective.weights"] = [1.0, 0.0, 0.0]
