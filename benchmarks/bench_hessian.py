@@ -14,7 +14,7 @@ from common import CASES, median_time, publish, runs_argument  # noqa: E402
 
 from capaman_nlp import Planner, load_problem  # noqa: E402
 from capaman_nlp.planning.verify import verify  # noqa: E402
-from capaman_nlp.transcription.compiled import HESSIAN_CFLAGS  # noqa: E402
+from capaman_nlp.transcription.compiled.compiler import HESSIAN_CFLAGS  # noqa: E402
 
 SIZES = (8, 20)
 

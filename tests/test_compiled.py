@@ -113,8 +113,8 @@ def test_the_cache_is_reused_and_rebuilt_for_other_code(built_cache, tmp_path):
     libs = sorted((tmp_path / "cache").glob("*.so"))                 # first order; with the Hessian
     assert len(libs) == 2 and sum("-hess-" in p.name for p in libs) == 1
     assert not [p for p in (tmp_path / "cache").iterdir() if p.name.startswith(".")]
-    code = ("import capaman_nlp.transcription.compiled as c; c.CFLAGS = ('-O0', '-shared', '-fPIC'); "
-            "print(c.build_library('simplified', False))")
+    code = ("import capaman_nlp.transcription.compiled as c; import capaman_nlp.transcription.compiled.compiler as cc; "
+            "cc.CFLAGS = ('-O0', '-shared', '-fPIC'); print(c.build_library('simplified', False))")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=300)
     assert r.returncode == 0 and "True" in r.stdout          # other flags: another library, built
     assert len(list((tmp_path / "cache").glob("*.so"))) == 3
@@ -174,17 +174,18 @@ def test_a_warm_cache_loads_without_generating_c_again(built_cache, tmp_path):
     first = subprocess.run([sys.executable, "-c", load], capture_output=True, text=True, env=env, timeout=300)
     assert first.stdout.strip() == "True" and list((tmp_path / "cache").glob("*.index-*"))
     no_codegen = ("import capaman_nlp.transcription.compiled as c\n"
+                  "import capaman_nlp.transcription.compiled.loading as loading\n"
                   "def boom(*a, **k): raise AssertionError('generated C again')\n"
-                  "c.library_path = boom\n" + load.split("; ", 1)[1])
+                  "loading.library_path = boom\n" + load.split("; ", 1)[1])
     second = subprocess.run([sys.executable, "-c", no_codegen], capture_output=True, text=True, env=env, timeout=300)
     assert second.returncode == 0 and second.stdout.strip() == "True", second.stderr
 
 
 def test_the_index_key_follows_flags_and_source(monkeypatch):
-    import capaman_nlp.transcription.compiled as c
-    a = c._index("simplified", False)
-    monkeypatch.setattr(c, "CFLAGS", ("-O0", "-shared", "-fPIC"))
-    b = c._index("simplified", False)
+    from capaman_nlp.transcription.compiled import compiler, index
+    a = index.index_path("simplified", False)
+    monkeypatch.setattr(compiler, "CFLAGS", ("-O0", "-shared", "-fPIC"))
+    b = index.index_path("simplified", False)
     assert b != a                                               # other flags: another key
-    monkeypatch.setattr(c, "GRAPH_SOURCES", c.GRAPH_SOURCES[:-1])
-    assert c._index("simplified", False) != b                   # other source text: another key
+    monkeypatch.setattr(index, "GRAPH_SOURCES", index.GRAPH_SOURCES[:-1])
+    assert index.index_path("simplified", False) != b           # other source text: another key

@@ -37,11 +37,12 @@ LOAD = """\
 import json, sys, warnings
 import casadi as ca
 import capaman_nlp.transcription.compiled as c
+from capaman_nlp.transcription.compiled import compiler, loading
 if "-O0" in sys.argv:
-    c.CFLAGS = ("-O0", "-shared", "-fPIC")
+    compiler.CFLAGS = ("-O0", "-shared", "-fPIC")
 scheduled = []
 if "real-background" not in sys.argv:
-    c._build_in_background = lambda model, path: scheduled.append(path.name) or True
+    loading.build_in_background = lambda model, path: scheduled.append(path.name) or True
 with warnings.catch_warnings(record=True) as caught:
     warnings.simplefilter("always")
     fun = c.compiled_node_function(sys.argv[1], wait=sys.argv[2] == "wait")
@@ -55,7 +56,8 @@ print(json.dumps({"compiled": fun is not None, "scheduled": scheduled,
 BUILD = """\
 import json, warnings
 import capaman_nlp.transcription.compiled as c
-c.CFLAGS = ("-O0", "-shared", "-fPIC")
+from capaman_nlp.transcription.compiled import compiler
+compiler.CFLAGS = ("-O0", "-shared", "-fPIC")
 with warnings.catch_warnings(record=True) as caught:
     warnings.simplefilter("always")
     path, built = c.build_library("simplified", False)
@@ -366,7 +368,7 @@ def test_a_compile_killed_by_sigkill_takes_its_compiler_along_and_the_next_run_c
 def test_stale_temporary_files_are_removed_and_live_ones_kept(tmp_path):
     import socket
 
-    from capaman_nlp.transcription.compiled import STALE_S, clean_stale
+    from capaman_nlp.transcription.compiled.cache import STALE_S, clean_stale
 
     done = subprocess.Popen(["true"])
     done.wait()                                     # a process id that is gone
