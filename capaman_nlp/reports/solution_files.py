@@ -22,6 +22,7 @@ from ..units import QUANTITY_UNITS
 from .digest import with_digest
 from .motor_files import energy_split_lines, motor_check_rows, motor_columns
 from .output import atomic_dir, dump_json
+from .scenario_files import scenario_lines
 from .task_files import segments_dict, task_lines
 
 if TYPE_CHECKING:
@@ -152,11 +153,12 @@ def summary_markdown(sol: Solution) -> str:
               *energy_split_lines(sol),
               ends_line(sol), "", references_line(sol), "",
               *task_lines(sol),
+              *scenario_lines(sol),
               "## Active constraints", ""]
     if sol.active_constraints:
         lines += ["| limit | where | df*/d(limit) | unit |", "| :-- | :-- | --: | :-- |"]
-        lines += [f"| {c.name} ({c.side}) | {c.where} | {c.df_dlimit:.4g} | {c.unit} |"
-                  for c in sol.active_constraints]
+        lines += [f"| {c.name} ({c.side}) | {c.where}{f', scenario {c.scenario}' if c.scenario else ''} | "
+                  f"{c.df_dlimit:.4g} | {c.unit} |" for c in sol.active_constraints]
     else:
         lines.append("none")
     return "\n".join(lines) + "\n"
