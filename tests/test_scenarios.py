@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import yaml
+from helpers import cli, one_line_error, write_file
 
 from capaman_nlp import Planner, ProblemError, solve
 from capaman_nlp.problem import load_problem
@@ -18,7 +19,6 @@ from capaman_nlp.problem.scenarios import MAX_RANGE_KEYS
 from capaman_nlp.reports.loading import load_solution
 from capaman_nlp.reports.solution_files import save_solution
 from capaman_nlp.transcription import build_nlp, machine_sets
-from helpers import cli, one_line_error, write_file
 
 LIMIT = 0.53          # N m, every leg
 HEAVY = [{"name": "heavy", "masses.payload": 1.0}]
