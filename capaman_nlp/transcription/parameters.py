@@ -131,7 +131,7 @@ def parameter_values(problem: Problem, layout: Layout) -> np.ndarray:
         others = [m for _, m in problem.machines[1:]]
         p[layout.slice("scen_model")] = np.concatenate([m.model_parameters for m in others])
         if problem.actuators is not None:
-            p[layout.slice("scen_act")] = np.concatenate([m.actuators.parameters.ravel() for m in others])
+            p[layout.slice("scen_act")] = np.concatenate([np.ravel(m.actuator_parameters) for m in others])
     return p
 
 
