@@ -231,3 +231,15 @@ def test_solution_files_carry_every_scenario(tmp_path, robust):
     text = (out / "summary.md").read_text()
     table = text[text.index("## Scenarios"):text.index("## Active constraints")]
     assert "| heavy | masses.payload = 1.0 |" in table and "limits.torque.1" in table
+
+
+def test_the_torque_figure_draws_the_plan_on_every_scenario(robust):
+    from capaman_nlp.reports.figures import figure_data, torques_figure
+    _, sol = robust
+    data = figure_data(sol)
+    assert [name for name, _, _ in data["scenario_tau"]] == ["heavy"]
+    peak = np.abs(data["scenario_tau"][0][2]).max()
+    assert LIMIT * 0.99 < peak <= LIMIT * (1 + 1e-6)               # the heavy machine's torque, at its limit
+    fig = torques_figure(data)
+    labels = [line.get_label() for line in fig.axes[1].get_lines()]
+    assert "plan, scenario heavy" in labels

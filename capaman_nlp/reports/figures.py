@@ -58,7 +58,18 @@ def figure_data(sol: Solution) -> dict[str, Any]:
             "points_P": np.array([platform_pose(pr, pt.alpha)[0] for pt in pr.task_points[1:-1]]).reshape(-1, 3),
             "motor": opt.motor, "motor_initial": ini.motor,
             "motor_limits": {k: pr.motor_limits(k) for k in ("current", "voltage")},
-            "ga_history": sol.ga.history if sol.ga is not None else None}
+            "ga_history": sol.ga.history if sol.ga is not None else None,
+            "scenario_tau": _scenario_torques(sol)}
+
+
+def _scenario_torques(sol: Solution) -> list[tuple[str, np.ndarray, np.ndarray]]:
+    """(name, t [s], tau (3, N) [N m]) of the plan on each scenario's machine (the nominal's
+    is the plan's own curve); empty without scenarios.
+    """
+    if not sol.problem.is_robust:
+        return []
+    t = fine_grid(sol.path.total)
+    return [(name, t, sample_path(m, sol.model, sol.path, t).tau) for name, m in sol.problem.machines[1:]]
 
 
 def _jobs(data: dict[str, Any]) -> list[tuple[Any, str]]:
@@ -171,10 +182,23 @@ def _per_leg(data: dict[str, Any], key: str, name: str, symbol: str, limits: Any
     return fig, axes
 
 
+#: Line styles of the scenarios' torques (a robust plan); more scenarios than styles share one label.
+SCENARIO_STYLES = ("--", ":", "-.", (0, (5, 1, 1, 1)))
+
+
 def torques_figure(data: dict[str, Any]) -> Any:
-    """Figs 3/5: tau_i(t), initial and plan, with the torque limits of each leg and side."""
+    """Figs 3/5: tau_i(t), initial and plan, with the torque limits of each leg and side;
+    for a robust plan, the same plan's torques on every scenario's machine too.
+    """
     fig, axes = _per_leg(data, "tau", "tau", "tau", data["torque_limits"], "torque", "Actuator torques")
-    return legend_room(fig, axes, 3, left=0.14, right=0.97, top=0.95, hspace=0.12)
+    scen = data.get("scenario_tau") or []
+    for k, (name, t, tau) in enumerate(scen):
+        many = len(scen) > len(SCENARIO_STYLES)
+        label = (f"plan on the {len(scen)} scenarios" if k == 0 else None) if many else f"plan, scenario {name}"
+        for i, ax in enumerate(axes):
+            ax.plot(t, tau[i], color=LEG_COLORS[i], lw=0.9, alpha=0.8, label=label,
+                    ls=SCENARIO_STYLES[0 if many else k])
+    return legend_room(fig, axes, 2 if scen else 3, left=0.14, right=0.97, top=0.95, hspace=0.12)
 
 
 def jerk_figure(data: dict[str, Any]) -> Any:
