@@ -179,6 +179,24 @@ def test_the_example_study_runs(tmp_path):
 def test_two_workers_give_the_same_executions(proto, tmp_path):
     from capaman_nlp.sim import StudyExecutor
 
-    a = sweep(study_of(proto), out=tmp_path / "a", plots=False, executor=StudyExecutor())
+    a = sweep(study_of(proto, block=1), out=tmp_path / "a", plots=False, executor=StudyExecutor())
     b = sweep(study_of(proto, block=1), out=tmp_path / "b", plots=False, workers=2, executor=StudyExecutor())
-    assert [r["execution"] for r in a] == [r["execution"] for r in b]
+    assert [r["execution"] for r in a] == [r["execution"] for r in b]        # the executor pickles; one plan a block
+    assert [r["start"] for r in b] == ["base", "base", "plan of #0", "plan of #1"]
+
+
+def test_a_setting_refused_on_the_base_problem_is_checked_in_its_points(proto):
+    """+20 % of the prototype's payload (0 kg) changes nothing: refused on the base problem,
+    valid where the points set a payload, and refused naming the point that sets none.
+    """
+    from capaman_nlp.sim import StudyExecutor
+    from capaman_nlp.studies.study import check_execution
+
+    ok = study_of(proto, vary={"masses.payload": [0.5, 1.0], "execution.perturb.masses.payload": ["+20%"]})
+    check_execution(ok, StudyExecutor())
+    section = study_of(proto, vary={"masses.payload": [0.5, 1.0]}, execution={"perturb": {"masses.payload": "+20%"}})
+    check_execution(section, StudyExecutor())
+    bad = study_of(proto, vary={"masses.payload": [1.0, 0.0], "execution.perturb.masses.payload": ["+20%"]})
+    with pytest.raises(ProblemError) as e:
+        check_execution(bad, StudyExecutor())
+    assert e.value.key == "execution.perturb.masses.payload" and "study point 1" in e.value.reason

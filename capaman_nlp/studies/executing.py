@@ -18,7 +18,7 @@ import json
 from typing import Any, Protocol
 
 from ..exceptions import ProblemError
-from ..problem import Problem, problem_from_dict
+from ..problem import Problem
 from ..records import Solution
 
 PREFIX = "execution."
@@ -100,30 +100,3 @@ def need_executor(study: dict[str, Any], executor: Executor | None) -> None:
             k for k in study["vary"] if is_execution_key(k)),
             "executing the plans needs the sim layer: sweep(study, executor=capaman_nlp.sim.StudyExecutor()) "
             "(the command line passes it)")
-
-
-def check_execution(study: dict[str, Any], executor: Executor | None) -> None:
-    """Check every execution setting of ``study`` before any solve: the ``execution``
-    section alone, then each distinct value of each ``execution.*`` axis beside it, on the
-    base problem (as :func:`~.study.resolve_study` checks the problem's values). A setting
-    valid alone but not in a point (a relative error of a value the point sets to zero) is
-    that point's ``execution_error``, found when it runs.
-
-    Raises:
-        ProblemError: naming the key (``execution.kp``, ``execution.perturb.masses.payload``)
-            and the value; for a study that executes without an ``executor``.
-    """
-    if not executes(study):
-        return
-    need_executor(study, executor)
-    assert executor is not None
-    base = problem_from_dict(study["problem"])
-    executor.check(base, settings_of(study, {}))
-    for key in (k for k in study["vary"] if is_execution_key(k)):
-        seen = set()
-        for point in study["points"]:
-            value = point[key]
-            text = json.dumps(value, sort_keys=True, default=str)
-            if text not in seen:
-                seen.add(text)
-                executor.check(base, settings_of(study, {key: value}))

@@ -55,8 +55,8 @@ from ..reports.figures import PlotWorker
 from ..reports.output import output_lock
 from ..reports.safety import MARKERS, check_target
 from ..reports.study_files import StudyRow, write_study
-from .executing import Executor, check_execution, executes, need_executor, plan_groups, plan_key, settings_of
-from .study import load_study, point_problem, resolve_study
+from .executing import Executor, executes, need_executor, plan_groups, plan_key, settings_of
+from .study import check_execution, load_study, point_problem, resolve_study
 
 METRICS = ("f", "E", "Tt", "J")
 PR_SET_PDEATHSIG = 1       # linux/prctl.h

@@ -21,7 +21,7 @@ from ..problem import Problem, load_problem, problem_from_dict
 from ..problem.checks import file_name
 from ..problem.yaml_safe import read_yaml
 from ..transcription import build_nlp
-from .executing import is_execution_key
+from .executing import Executor, executes, is_execution_key, need_executor, settings_of
 
 MAX_POINTS = 10_000        # points of one study (each is a solve)
 MIN_SIMPLEX_STEP = 0.01    # 5151 weight vectors
@@ -203,3 +203,48 @@ def point_problem(base: Problem, study: dict[str, Any], point: dict[str, Any]) -
             changes["limits.time.1"] = point["epsilon.time"]
         jerk = point.get("epsilon.jerk")
     return (base.replace(changes) if changes else base), jerk
+
+
+def check_execution(study: dict[str, Any], executor: Executor | None) -> None:
+    """Check every execution setting of ``study`` before any solve: the ``execution``
+    section alone, then each distinct value of each ``execution.*`` axis beside it, on the
+    base problem (as :func:`resolve_study` checks the problem's values). Settings
+    refused there may still be valid on the problems of the points that hold them (a
+    relative payload error where the points set a payload): only then are those points
+    checked, each with its own settings on its own problem, and the first that fails is the
+    error.
+
+    Raises:
+        ProblemError: naming the key (``execution.kp``, ``execution.perturb.masses.payload``)
+            and the value (and the study point); for a study that executes without an
+            ``executor``.
+    """
+    if not executes(study):
+        return
+    need_executor(study, executor)
+    assert executor is not None
+    base = problem_from_dict(study["problem"])
+    checks: list[tuple[str | None, Any]] = [(None, None)]          # the section alone, then each axis value
+    for key in (k for k in study["vary"] if is_execution_key(k)):
+        values = {json.dumps(p[key], sort_keys=True, default=str): p[key] for p in study["points"]}
+        checks += [(key, v) for v in values.values()]
+    for key, value in checks:
+        try:
+            executor.check(base, settings_of(study, {} if key is None else {key: value}))
+        except ProblemError:
+            _check_points(study, executor, base, key, value)
+
+
+def _check_points(study: dict[str, Any], executor: Executor, base: Problem, key: str | None, value: Any) -> None:
+    """Check the points that hold ``key`` = ``value`` (every point for the section)."""
+    for i, point in enumerate(study["points"]):
+        if key is None or json.dumps(point[key], sort_keys=True, default=str) == json.dumps(
+                value, sort_keys=True, default=str):
+            try:
+                problem = point_problem(base, study, point)[0]
+            except ProblemError:
+                continue                     # an invalid point: its row says so
+            try:
+                executor.check(problem, settings_of(study, point))
+            except ProblemError as exc:
+                raise ProblemError(exc.key, exc.value, f"{exc.reason} (study point {i})") from None
