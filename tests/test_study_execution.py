@@ -200,3 +200,25 @@ def test_a_setting_refused_on_the_base_problem_is_checked_in_its_points(proto):
     with pytest.raises(ProblemError) as e:
         check_execution(bad, StudyExecutor())
     assert e.value.key == "execution.perturb.masses.payload" and "study point 1" in e.value.reason
+
+
+def test_an_execution_that_fails_in_its_point_is_the_rows_error(proto, tmp_path):
+    """+20 % is valid on a base problem with a payload, not in a point that sets none: the
+    plan is kept, the execution's error is the row's, and a rerun takes it from the journal.
+    """
+    from capaman_nlp.sim import StudyExecutor
+
+    study = {"name": "e", "problem": proto.replace({"masses.payload": 0.5}), "model": "simplified",
+             "vary": {"masses.payload": [0.0], "execution.perturb.masses.payload": ["+20%"]}}
+    rows = sweep(study, out=tmp_path / "o", plots=False, executor=StudyExecutor())
+    assert rows[0]["ok"] and "execution" not in rows[0]
+    assert rows[0]["execution_error"].startswith("execution.perturb.masses.payload = '+20%'")
+    with open(tmp_path / "o" / "table.csv") as fh:
+        assert "relative change of a zero value" in next(csv.DictReader(fh))["execution_error"]
+    again = sweep(study, out=tmp_path / "o", plots=False, executor=StudyExecutor())
+    assert again[0].journaled and again[0]["wall_s"] == rows[0]["wall_s"]
+
+
+def test_the_execution_section_is_part_of_the_studys_hash(proto):
+    a, b = study_of(proto), study_of(proto, execution={"settle": 0.1})
+    assert a["points"] == b["points"] and a["hash"] != b["hash"]     # never resume one's journal as the other's
