@@ -31,11 +31,29 @@ KEY_UNITS: dict[str, str] = {
 WAYPOINT_UNITS = {"alpha_deg": "deg", "platform_m": "m", "dwell_s": "s", "time_s": "s"}
 
 
+def machine_key(key: str) -> str | None:
+    """The machine key a scenario key names: ``scenarios.0.masses.payload`` and
+    ``scenarios.ranges.masses.payload.1`` -> ``masses.payload`` (None for other keys).
+    """
+    parts = key.split(".")
+    if parts[0] != "scenarios" or len(parts) < 3:
+        return None
+    rest = parts[2:]
+    if parts[1] == "ranges" and rest and rest[-1].isdigit():      # the range's lo (0) or hi (1)
+        rest = rest[:-1]
+    return ".".join(rest) or None
+
+
 def unit_of(key: str) -> str:
-    """Unit of a dotted problem key, e.g. ``"limits.torque.0.1"`` -> ``"N m"`` ('' if none)."""
+    """Unit of a dotted problem key, e.g. ``"limits.torque.0.1"`` -> ``"N m"`` ('' if none);
+    a scenario's key has the unit of the machine key it changes.
+    """
     parts = key.split(".")
     if parts[:2] == ["trajectory", "waypoints"] and len(parts) > 3:
         return WAYPOINT_UNITS.get(parts[3], "")
+    inner = machine_key(key)
+    if inner is not None:
+        return unit_of(inner)
     best = max((k for k in KEY_UNITS if key == k or key.startswith(k + ".")), key=len, default="")
     return KEY_UNITS.get(best, "")
 
@@ -64,5 +82,6 @@ KEY_NAMES: dict[str, str] = {
 def key_label(key: str) -> str:
     """An axis label for a problem key: its readable name, the key and the unit."""
     unit = unit_of(key) or "-"
-    name = KEY_NAMES.get(key)
+    inner = machine_key(key)
+    name = KEY_NAMES.get(key) or (f"scenario {KEY_NAMES[inner]}" if inner in KEY_NAMES else None)
     return f"{name} ({key}) [{unit}]" if name else f"{key} [{unit}]"

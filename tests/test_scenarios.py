@@ -243,3 +243,43 @@ def test_the_torque_figure_draws_the_plan_on_every_scenario(robust):
     fig = torques_figure(data)
     labels = [line.get_label() for line in fig.axes[1].get_lines()]
     assert "plan, scenario heavy" in labels
+
+
+# ------------------------------------------------------------------ studies and sensitivities
+def test_a_scenario_key_has_a_sensitivity_that_finite_differences_confirm(base):
+    from capaman_nlp.studies import default_keys, sensitivity
+    from capaman_nlp.studies.study import with_reference
+
+    p = base.replace({"scenarios": HEAVY})
+    assert "scenarios.0.masses.payload" in default_keys(p)
+    _, (s,) = sensitivity(p, "simplified", keys=["scenarios.0.masses.payload"])
+    assert s.unit == "kg" and s.df_dp > 0.05                 # a heavier part costs: the limit binds on it
+    q, h = with_reference(p, "simplified"), 1e-3              # the normalisers of the sensitivity, held
+    f = [solve(q.replace({"scenarios.0.masses.payload": 1.0 + d}), model="simplified", start="initial").optimal.f
+         for d in (h, -h)]
+    assert s.df_dp == pytest.approx((f[0] - f[1]) / (2 * h), rel=0.02)
+
+
+def test_a_study_sets_the_robust_plan_beside_the_nominal_plan(base, tmp_path):
+    from capaman_nlp.studies import sweep
+
+    study = {"name": "price", "problem": base.replace({"scenarios": HEAVY}).to_dict(), "model": "simplified",
+             "vary": {"scenarios.0.masses.payload": [0.0, 1.0]}, "compare": "nominal"}
+    rows = [r.to_row() for r in sweep(study, out=tmp_path / "price")]
+    light, heavy = rows
+    assert light["nominal plan violates"] == "none" and light["price of robustness f [%]"] == pytest.approx(0, abs=1e-6)
+    assert heavy["nominal plan violates"] == "heavy: torque" and heavy["nominal torque excess [N m]"] > 0.01
+    assert heavy["price of robustness f [%]"] > 0 and heavy["Tt [s]"] > heavy["nominal Tt [s]"]
+    assert heavy["ok"] and (tmp_path / "price" / "robustness.png").exists()
+    assert "## The price of robustness" in (tmp_path / "price" / "summary.md").read_text()
+
+
+def test_compare_needs_a_robust_base_problem(base):
+    from capaman_nlp.studies import resolve_study
+
+    with pytest.raises(ProblemError) as e:
+        resolve_study({"problem": base.to_dict(), "vary": {"masses.payload": [0.0]}, "compare": "nominal"})
+    assert e.value.key == "study.compare"
+    with pytest.raises(ProblemError):
+        resolve_study({"problem": base.replace({"scenarios": HEAVY}).to_dict(), "vary": {"masses.payload": [0.0]},
+                       "compare": "worst"})

@@ -24,6 +24,7 @@ from ..problem import problem_from_dict
 from ..units import QUANTITY_UNITS, key_label
 from .figures import PlotWorker, draw
 from .output import atomic_dir, dump_json
+from .robustness_files import nominal_row, robustness_figure, robustness_lines
 from .safety import MARKERS
 from .solution_files import time_reference_words
 from .study_compare import plans_compared
@@ -81,7 +82,7 @@ def table_row(r: dict[str, Any]) -> dict[str, Any]:
             "f": r["f"], "E [J]": r["E"], "Tt [s]": r["Tt"], "J [rad/s^3]": r["J"],
             **{f"{k} [{u}]": r[k] for k, u in MOTOR_ROW_UNITS.items() if k in r},
             "active": ";".join(r["active"]), "pareto": r.get("pareto", False),
-            "iterations": r["iterations"], "wall_s": r["wall_s"], "start": r["start"],
+            "iterations": r["iterations"], "wall_s": r["wall_s"], "start": r["start"], **nominal_row(r),
             **r.get("execution", {}), **({"execution_error": r["execution_error"]} if "execution_error" in r else {})}
 
 
@@ -156,7 +157,7 @@ def summary(study: dict[str, Any], table: list[dict[str, Any]], wall: float, reu
         vals = " | ".join(_fmt(r.get(k, "")) for k in keys)
         lines.append(f"| {r['index']} | {vals} | {r['status']} | {r['f']:.4f} | {r['E [J]']:.4g} | "
                      f"{r['Tt [s]']:.3f} | {r['J [rad/s^3]']:.1f} | {'x' if r['pareto'] else ''} | {r['active']} |")
-    return "\n".join(lines + _executions(table, keys)) + "\n"
+    return "\n".join(lines + robustness_lines(table, keys) + _executions(table, keys)) + "\n"
 
 
 def _executions(table: list[dict[str, Any]], keys: list[str]) -> list[str]:
@@ -207,7 +208,16 @@ def render_study(data: dict[str, Any], directory: Path, processes: int = 1) -> l
         return []
     jobs = [(pareto_figure, "pareto.png")] + [(partial(param_figure, key=key), f"param_{key}.png")
                                              for key in swept_keys(data["rows"])]
+    compared = [k for k in swept_keys(data["rows"]) if _numeric(data["rows"], k)
+                and any(isinstance(r.get("nominal"), dict) for r in data["rows"])]
+    jobs += [(partial(robustness_figure, key=compared[0]), "robustness.png")] if compared else []
     return draw(jobs, data, directory, processes)
+
+
+def _numeric(rows: Sequence[dict[str, Any]], key: str) -> bool:
+    """Every point sets ``key`` to one number."""
+    return all(isinstance(r["point"].get(key), (int, float)) and not isinstance(r["point"].get(key), bool)
+               for r in rows)
 
 
 def swept_keys(rows: Sequence[dict[str, Any]]) -> list[str]:

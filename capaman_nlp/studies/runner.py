@@ -56,6 +56,7 @@ from ..reports.output import output_lock
 from ..reports.safety import MARKERS, check_target
 from ..reports.study_files import StudyRow, write_study
 from .executing import Executor, executes, need_executor, plan_groups, plan_key, settings_of
+from .robustness import nominal_columns
 from .study import check_execution, load_study, point_problem, resolve_study
 
 METRICS = ("f", "E", "Tt", "J")
@@ -177,12 +178,13 @@ class _Plan:
     wall: float
     solution: Solution | None = None
     error: Exception | None = None
+    compared: dict[str, Any] | None = None     # ``nominal``: the nominal plan beside it (.robustness)
 
     def row(self, i: int, point: dict[str, Any]) -> dict[str, Any]:
         """The journal row of point ``i`` on this plan (before its execution)."""
         start = self.start if i == self.index else f"plan of #{self.index}"
         if self.solution is not None:
-            return _row(i, point, self.solution, self.wall, start)
+            return {**_row(i, point, self.solution, self.wall, start), **(self.compared or {})}
         status = Status.INVALID if isinstance(self.error, ProblemError) else Status.ERROR
         return {"index": i, "point": point, "status": status.value, "ok": False,
                 **{k: float("nan") for k in METRICS}, "iterations": 0, "active": [],
@@ -198,9 +200,11 @@ def _solve(planner: Planner, base: Any, study: dict[str, Any], i: int, prev: Any
     try:
         problem, jerk = point_problem(base, study, point)
         sol = planner.solve(problem, guess=prev, jerk_max=jerk)
+        compared = ({"nominal": nominal_columns(planner, problem, study["model"], study["hash"], prev)}
+                    if study.get("compare") == "nominal" else {})
     except Exception as exc:
         return _Plan(plan_key(point), i, start, time.perf_counter() - t, error=exc)
-    return _Plan(plan_key(point), i, start, time.perf_counter() - t, solution=sol)
+    return _Plan(plan_key(point), i, start, time.perf_counter() - t, solution=sol, compared=compared)
 
 
 def _execute(executor: Executor, settings: dict[str, Any], sol: Solution) -> dict[str, Any]:

@@ -55,7 +55,24 @@ def default_keys(problem: Problem) -> list[str]:
     keys += [f"limits.alpha_deg.{i}.{j}" for i in range(3) for j in range(2)]
     if problem.limits.torque is not None:
         keys += [f"limits.torque.{i}.{j}" for i in range(3) for j in range(2)]
-    return keys + actuator_keys(problem) + waypoint_keys(problem)
+    return keys + actuator_keys(problem) + waypoint_keys(problem) + scenario_keys(problem)
+
+
+def scenario_keys(problem: Problem) -> list[str]:
+    """Every number a robust problem's scenarios set: ``scenarios.<i>.<machine key>`` of a
+    list (list values by index), ``scenarios.ranges.<machine key>.0`` / ``.1`` of a box.
+    """
+    sc = problem.scenarios
+    if sc is None:
+        return []
+    if sc.ranges is not None:
+        return [f"scenarios.ranges.{k}.{j}" for k, _ in sc.ranges for j in (0, 1)]
+    keys = []
+    for i, entry in enumerate(sc.entries):
+        for k, v in entry.changes:
+            keys += ([f"scenarios.{i}.{k}.{j}" for j in range(len(v))] if isinstance(v, (list, tuple))
+                     else [f"scenarios.{i}.{k}"])
+    return keys
 
 
 def waypoint_keys(problem: Problem) -> list[str]:

@@ -22,11 +22,12 @@ from ..problem.checks import file_name
 from ..problem.yaml_safe import read_yaml
 from ..transcription import build_nlp
 from .executing import Executor, executes, is_execution_key, need_executor, settings_of
+from .robustness import check_compare
 
 MAX_POINTS = 10_000        # points of one study (each is a solve)
 MIN_SIMPLEX_STEP = 0.01    # 5151 weight vectors
 STUDY_KEYS = ("name", "problem", "model", "vary", "combine", "mode", "epsilon", "start", "block", "reference",
-              "execution")
+              "execution", "compare")
 REFERENCES = ("base", "per-point")
 
 
@@ -102,6 +103,7 @@ def resolve_study(data: dict[str, Any]) -> dict[str, Any]:
          "epsilon": _section("study.epsilon", data.get("epsilon")),
          "execution": _section("study.execution", data.get("execution"))}
     s["reference"] = data.get("reference", "base")
+    s["compare"] = check_compare(data.get("compare"), base)
     for key, allowed in (("model", ("simplified", "complete")), ("combine", ("grid", "zip")),
                          ("mode", ("weighted", "epsilon")), ("start", ("initial", "ga")), ("reference", REFERENCES)):
         if not isinstance(s[key], str) or s[key] not in allowed:
@@ -128,8 +130,9 @@ def resolve_study(data: dict[str, Any]) -> dict[str, Any]:
         s["problem"] = base.to_dict()
     _check_values(base, s, axes)
     hashed = {k: s[k] for k in ("problem", "model", "mode", "start", "points", "reference")}
-    if s["execution"]:                    # only then: the journals of other studies keep their hash
-        hashed["execution"] = s["execution"]
+    for key in ("execution", "compare"):  # only when set: the journals of other studies keep their hash
+        if s[key]:
+            hashed[key] = s[key]
     s["hash"] = hashlib.sha256(json.dumps(hashed, sort_keys=True, default=str).encode()).hexdigest()[:16]
     return s
 

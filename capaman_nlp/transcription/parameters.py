@@ -130,8 +130,9 @@ def parameter_values(problem: Problem, layout: Layout) -> np.ndarray:
     if "scen_model" in layout.entries:
         others = [m for _, m in problem.machines[1:]]
         p[layout.slice("scen_model")] = np.concatenate([m.model_parameters for m in others])
-        if problem.actuators is not None:
-            p[layout.slice("scen_act")] = np.concatenate([np.ravel(m.actuator_parameters) for m in others])
+        if problem.actuators is not None:       # a scenario has the nominal's motors, some values changed
+            p[layout.slice("scen_act")] = np.concatenate([np.ravel(m.actuators.parameters) for m in others
+                                                          if m.actuators is not None])
     return p
 
 
