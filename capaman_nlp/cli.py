@@ -39,7 +39,8 @@ def cmd_replay(args: argparse.Namespace) -> int:
                 "control_rate": args.control_rate, "noise_deg": args.noise_deg, "seed": args.seed,
                 "settle": args.settle, "cycles": args.cycles}
     try:
-        text, ok = replay_solution_dir(result, out=out, dt=args.dt, force=args.force, execution=settings)
+        text, ok = replay_solution_dir(result, out=out, dt=args.dt, force=args.force, execution=settings,
+                                       scenario=args.scenario)
     except ProblemError as exc:                  # an execution setting: name its option
         if exc.key not in settings:
             raise

@@ -124,6 +124,8 @@ def _replay_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> 
                     help="time step [s] (default: 1e-4 for the complete model, 5e-5 for the simplified)")
     rp.add_argument("--out", default=None, help="output folder (default: RESULT/replay/)")
     rp.add_argument("--force", action="store_true", help="replay a plan whose status is not ok (default: refuse)")
+    rp.add_argument("--scenario", default=None, metavar="NAME",
+                    help="a robust plan: replay and execute it on this scenario's machine (default: the nominal)")
     ex = rp.add_argument_group("execution (docs/execution.md)")
     ex.add_argument("--control", choices=("open-loop", "computed-torque", "pd"), default="computed-torque",
                     help="the plan's torques alone, plus PD feedback, or PD feedback plus gravity compensation "

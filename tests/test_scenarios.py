@@ -7,6 +7,8 @@ a plan exists), and the plan optimal for the empty platform peaks at 0.546 N m o
 """
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 import yaml
@@ -283,3 +285,37 @@ def test_compare_needs_a_robust_base_problem(base):
     with pytest.raises(ProblemError):
         resolve_study({"problem": base.replace({"scenarios": HEAVY}).to_dict(), "vary": {"masses.payload": [0.0]},
                        "compare": "worst"})
+
+
+# ------------------------------------------------------------------ execution
+@pytest.mark.slow          # four MuJoCo runs at a fine step, ~20 s
+def test_replay_runs_a_robust_plan_on_a_scenario_machine(tmp_path, robust, nominal_plan):
+    """On the heavy machine the robust plan's torque rides its limit; in closed loop the
+    feedback has no headroom left and is clipped there by a hair, while the nominal plan,
+    checked on the same machine, needs far more than the drive has.
+    """
+    pytest.importorskip("mujoco")
+    from capaman_nlp.sim.replay_report import replay_solution_dir
+
+    problem, sol = robust
+    nominal_on_all = Planner(problem, "simplified").as_solution(problem, nominal_plan.control_points,
+                                                                nominal_plan.travel_time, nominal_plan.status,
+                                                                nominal_plan.solver)
+    # the simplified mechanism's 1 g legs are stiff: with the 1 kg part its open-loop error at the
+    # default step (5e-5 s) is 0.02 deg, above the 0.01 deg tolerance; it falls as dt^2
+    settings = {"settle": 0.05, "mechanism": "simplified"}     # the mechanism the plans were made for
+    runs = {}
+    for name, plan in (("robust", sol), ("nominal", nominal_on_all)):
+        save_solution(plan, tmp_path / name, plots=False)
+        text, ok = replay_solution_dir(tmp_path / name, out=tmp_path / f"{name}-heavy", dt=2.5e-5, force=True,
+                                       execution=settings, scenario="heavy")
+        assert ok and "On scenario 'heavy'" in text
+        runs[name] = json.loads((tmp_path / f"{name}-heavy" / "replay.json").read_text())["execution"]
+    robust_run, nominal_run = runs["robust"], runs["nominal"]
+    assert LIMIT * 0.99 < max(robust_run["peak_torque"]) <= LIMIT * (1 + 1e-6)
+    assert max(robust_run["saturation_max"]) < 0.02 and max(robust_run["saturated_s"]) < 0.1
+    assert max(nominal_run["saturation_max"]) > 3 * max(robust_run["saturation_max"])
+    assert max(nominal_run["saturated_s"]) > max(robust_run["saturated_s"])
+    r = cli("replay", str(tmp_path / "robust"), "--scenario", "bogus", "--out", str(tmp_path / "x"))
+    one_line_error(r, "--scenario", "bogus", "heavy")
+    assert not (tmp_path / "x").exists()

@@ -41,7 +41,7 @@ def setup_line(ex: Execution) -> str:
 def perturbed_line(ex: Execution) -> str:
     """The model error: each perturbed key, nominal -> simulated (given)."""
     if not ex.perturbed:
-        return "Model error: none (the simulated mechanism is the nominal one)."
+        return "Model error: none (the simulated mechanism is the one the plan was made for)."
     parts = [f"`{c.key}` {c.nominal} -> {_short(c.value)}" + (f" (given {c.given})" if c.given is not None else
                                                                  " (follows)") for c in ex.perturbed]
     return "Model error (the plan and its feedforward stay nominal): " + "; ".join(parts) + "."

@@ -10,6 +10,7 @@ Writes ``model.xml`` (the MJCF, for MuJoCo's viewer), ``replay.json``, ``replay.
 """
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -36,20 +37,32 @@ DEFAULT_DT = {"complete": 1e-4, "simplified": 5e-5}
 
 
 def replay_solution_dir(result: Path, out: Path | None = None, dt: float | None = None,
-                        force: bool = False, execution: Mapping[str, Any] | None = None) -> tuple[str, bool]:
+                        force: bool = False, execution: Mapping[str, Any] | None = None,
+                        scenario: str | None = None) -> tuple[str, bool]:
     """Replay ``result``'s plan (and the wrong model's torques); execute it; write the verdict.
 
     The solution is validated like a problem file; a plan whose status is not ok is
     refused unless ``force``; an edited ``solution.json`` fails its digest
     (:mod:`capaman_nlp.reports.digest`). ``execution``: keyword arguments of
     :func:`~.execution.execute` (default: computed torque on the nominal complete
-    mechanism); ``dt`` applies to both. Returns (text, tracks): the verdict is the
-    open-loop replay's.
+    mechanism); ``dt`` applies to both. ``scenario``: a robust plan's scenario, whose
+    machine both runs and (as the mechanism and the feedforward) stands for the nominal
+    one, so the torques the plan bounded on it are the ones applied. Returns (text,
+    tracks): the verdict is the open-loop replay's.
     """
     sol = load_solution(result)
     if not sol.ok and not force:
         raise ProblemError("status", sol.status.value, "the plan is not a verified plan "
                            "(replay it anyway with --force)")
+    where = []
+    if scenario is not None:
+        try:
+            machine = sol.problem.scenario(scenario)
+        except ProblemError as exc:
+            raise ProblemError("--scenario", scenario, exc.reason) from None
+        where = [f"On scenario {scenario!r} of the robust plan ({_changes(sol.problem, scenario)}): its machine is "
+                 "simulated and its inverse dynamics gives the torques.", ""]
+        sol = dataclasses.replace(sol, problem=machine)
     ex = execute(sol, **{"dt": dt, **(execution or {})})     # first: a bad option stops it at once
     problem, cp, Tt, model = sol.problem, sol.control_points, sol.travel_time, sol.model
     dt = DEFAULT_DT[model] if dt is None else dt
@@ -57,7 +70,7 @@ def replay_solution_dir(result: Path, out: Path | None = None, dt: float | None 
     right = replay(problem, cp, Tt, model=model, dt=dt, path=sol.path)
     wrong = replay(problem, cp, Tt, model=model, torque_model=other, dt=dt, path=sol.path)
     ok = max(right.alpha_error_deg) <= TOLERANCE_DEG
-    lines = [f"# MuJoCo replay of {problem.name}, {model} model", "",
+    lines = [f"# MuJoCo replay of {problem.name}, {model} model", "", *where,
              f"Open loop, RK4, dt = {right.dt:.3g} s, {right.steps} steps over Tt = {Tt:.4f} s; torques evaluated "
              "from the solution's control points at the middle of each step.", "",
              "| torques applied | max abs alpha error, legs 1 / 2 / 3 [deg] | max P error [mm] | max closure residual [m] |",
@@ -79,6 +92,13 @@ def replay_solution_dir(result: Path, out: Path | None = None, dt: float | None 
         _figure(right, wrong, tmp / "replay_angles.png", f"{problem.name}, {model} model")
         execution_report.figure(ex, tmp / "execution.png", f"{problem.name}, {model} plan")
     return text, ok
+
+
+def _changes(problem: Any, name: str) -> str:
+    """What scenario ``name`` changes from the nominal machine, in words."""
+    entries = problem.scenarios.entries if problem.scenarios is not None else ()
+    found = [", ".join(f"{k} = {v}" for k, v in e.changes) for e in entries if e.name == name]
+    return (found[0] or "no change") if found else "the nominal machine"
 
 
 def _figure(right: ReplayResult, wrong: ReplayResult, path: Path, title: str) -> None:
