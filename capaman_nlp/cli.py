@@ -204,6 +204,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
     from .planning.ga import GASettings
     from .planning.options import SolveOptions
     from .planning.solving import solve
+    from .reports.scenario_files import scenario_summary
     from .reports.solution_files import ends_line, energy_words, save_solution, solver_line, stage_table, summary_table
 
     t0 = time.perf_counter()
@@ -246,6 +247,8 @@ def cmd_solve(args: argparse.Namespace) -> int:
               f"solve {s.solve_time_s:.2f} s, total {wall:.2f} s)")
         if sol.verification.violated and s.name != "precheck":
             print("violated on the 1 kHz grid: " + ", ".join(sol.verification.violated))
+        if (line := scenario_summary(sol)) is not None:
+            print(line)
         if max(sum(sol.verification.end_steps.values(), [0.0])) > 1e-9:
             print(ends_line(sol))
         print(f"results: {out}/")
