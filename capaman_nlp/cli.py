@@ -14,6 +14,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from . import interrupts
 from .cli_args import build_parser
 from .reports.progress import Bar, ga_callback, wanted
 
@@ -268,6 +269,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     # one line per warning on stderr, without the source line
     warnings.formatwarning = lambda msg, cat, *a, **k: f"warning: {msg}\n"
     previous = signal.signal(signal.SIGTERM, _terminate)
+    # Ctrl-C as the default handler raises it, but remembered (.interrupts); an ignored
+    # SIGINT (a background job) stays ignored
+    before = signal.getsignal(signal.SIGINT)
+    if before is signal.default_int_handler:
+        signal.signal(signal.SIGINT, _interrupt)
     try:
         return {"inspect": cmd_inspect, "solve": cmd_solve, "sweep": cmd_sweep,
                 "sensitivity": cmd_sensitivity, "paper": cmd_paper, "replay": cmd_replay,
@@ -290,6 +296,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return code
     finally:
         signal.signal(signal.SIGTERM, previous)
+        if before is signal.default_int_handler:
+            signal.signal(signal.SIGINT, before)
+        interrupts.clear()
 
 
 def _signal_cause(exc: BaseException) -> BaseException | None:
@@ -310,7 +319,15 @@ class _Terminated(BaseException):
 
 
 def _terminate(signum: int, frame: object) -> None:
-    raise _Terminated
+    exc = _Terminated()
+    interrupts.remember(exc)
+    raise exc
+
+
+def _interrupt(signum: int, frame: object) -> None:
+    exc = KeyboardInterrupt()
+    interrupts.remember(exc)
+    raise exc
 
 
 def main_entry() -> None:

@@ -12,7 +12,7 @@ import pytest
 PKG = Path(__file__).resolve().parents[1] / "capaman_nlp"
 
 #: Layer of each top-level module or subpackage (lower imports nothing higher).
-LAYERS = {"exceptions": 0, "units": 0, "model": 1, "problem": 2, "records": 3, "reports": 4,
+LAYERS = {"exceptions": 0, "units": 0, "interrupts": 0, "model": 1, "problem": 2, "records": 3, "reports": 4,
           "transcription": 5, "planning": 6, "studies": 7, "apps": 8, "sim": 8}
 #: The entry points sit above everything.
 EXEMPT = {"cli", "cli_args", "__main__", "__init__"}

@@ -14,6 +14,7 @@ import pytest
 from helpers import PROTO, ROOT, write_file
 
 import capaman_nlp.cli as cli_module
+from capaman_nlp import solve
 
 
 # ------------------------------------------------------------------- signals
@@ -154,3 +155,22 @@ def test_a_dask_sweep_without_workers_gives_up(proto, tmp_path):
             sweep(study, out=tmp_path / "o", dask=client, worker_timeout=2.0)
     assert err.value.status == "no_workers" and time.perf_counter() - t < 30
     assert (tmp_path / "o.partial" / "points").is_dir() and not (tmp_path / "o").exists()
+
+
+def test_a_signal_a_c_call_swallowed_is_raised_by_the_next_generation(proto):
+    """The CLI's handlers remember the exception they raise (capaman_nlp.interrupts): when a
+    threaded CasADi call consumed it, the GA's loop raises it at its next generation instead
+    of running all its generations (a 100 000-generation GA once ran on under load).
+    """
+    from capaman_nlp import interrupts
+    from capaman_nlp.planning.ga import GASettings
+
+    interrupts.remember(KeyboardInterrupt())
+    seen = []
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            solve(proto, model="simplified", ga=GASettings(generations=1000),
+                  progress=lambda gen, *a: seen.append(gen))
+    finally:
+        interrupts.clear()
+    assert seen == [1]

@@ -27,6 +27,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from ..exceptions import ProblemError
+from ..interrupts import raise_pending
 
 CROSSOVERS = ("arith", "heuristic", "simple")
 _TRUE, _FALSE = ("1", "true", "yes", "on"), ("0", "false", "no", "off")
@@ -212,6 +213,7 @@ class GeneticAlgorithm:
             _record(hist, best[1], best[2], f, feas)
             if progress is not None:
                 progress(gen, float(best[1]), float(feas.mean()), time.perf_counter() - t_start)
+            raise_pending()          # a Ctrl-C that a threaded CasADi call swallowed
         order = rank_order(f, v)
         return GARun(best=best[0], f=float(best[1]), violation=float(best[2]), population=pop[order],
                      pop_f=f[order], pop_violation=v[order], history=hist, evaluations=evaluate.count,
