@@ -342,7 +342,7 @@ class OursRun:
 
 def ours_run(problem: Problem, runs: int, torque: bool = False) -> OursRun:
     timing, sol = timed(lambda: solve(problem, MODEL, start="initial"), runs)
-    build, planner = timed(lambda: Planner(problem, MODEL), runs)
+    build, planner = timed(lambda: Planner(problem, MODEL, transcription="auto"), runs)
     p_timing, p_sol = timed(planner.solve, runs)
     if sol.ok and p_sol.ok and not np.isclose(p_sol.travel_time, sol.travel_time, rtol=1e-9, atol=0.0):
         raise RuntimeError(f"Planner.solve() reached Tt = {p_sol.travel_time}, solve() {sol.travel_time}")
@@ -380,7 +380,7 @@ def drake_sizes(prog: Any) -> dict[str, int]:
 
 def constraint_points(problem: Problem) -> np.ndarray:
     """The u of ours' path-constraint points (the Gauss nodes of every span and the knots)."""
-    return np.asarray(Planner(problem, MODEL).nlp.points, dtype=float)
+    return np.asarray(Planner(problem, MODEL, transcription="auto").nlp.points, dtype=float)
 
 
 def warm_up() -> None:
@@ -614,8 +614,10 @@ def section(runs: int, sizes: tuple[int, ...]) -> str:
         "`SnoptSolver` and `IpoptSolver` at Drake's default options. Drake's solve time is `Solve(prog)` alone, "
         "the program's build time beside it; its iterations (SNOPT: major, minor in brackets) come from an "
         "extra untimed solve with a print file. Ours: `solve(problem, 'complete', start='initial')`, all that "
-        "the call does (build, IPOPT, the 1 kHz verification and the tightening passes it triggers), and a built "
-        "`Planner(problem, 'complete')`'s `solve()` (its IPOPT passes and verification, no build). The compiled "
+        "the call does (build, IPOPT, the 1 kHz verification and the tightening passes it triggers; with K1 = 0 "
+        "it transcribes the problem kinematically, the dynamic rows left out and checked on the grid, "
+        "transcription/kinematic.py), and a built `Planner(problem, 'complete', transcription='auto')`'s "
+        "`solve()` (the same transcription; its IPOPT passes and verification, no build). The compiled "
         "node library is built before anything is timed (warm cache), and every timed series follows one "
         "untimed call, for both sides (imports and first calls are not timed).", "",
         f"Every plan is checked by the same function on a {CHECK_RATE / 1e3:.0f} kHz grid: Drake's "

@@ -174,6 +174,7 @@ class IpoptInfo(SolverInfo):
     nodes_per_span: int = 0
     objective_nlp: float = float("nan")
     compiled: bool = False                  # per-node derivatives as compiled C
+    transcription: str = "full"             # "kinematic", "kinematic, then full" (a left-out limit bound)
 
 
 @dataclass

@@ -16,6 +16,10 @@ SOLVERS = ("ipopt", "ga")
 HESSIANS = ("limited-memory", "exact")
 
 
+#: How a problem is transcribed (:class:`SolveOptions`).
+TRANSCRIPTIONS = ("auto", "full", "kinematic")
+
+
 @dataclass(frozen=True)
 class SolveOptions:
     """Options of :func:`capaman_nlp.solve`, validated on construction.
@@ -33,6 +37,8 @@ class SolveOptions:
         nodes_per_span: Gauss-Legendre nodes per knot span (default: the problem's).
         ipopt: extra IPOPT options, e.g. ``{"max_iter": 200}``.
         refine: how many times node bounds may be tightened after a fine-grid violation.
+        transcription: ``"auto"`` (kinematic when K1 = 0, :mod:`~capaman_nlp.transcription.kinematic`,
+            else full), ``"full"`` or ``"kinematic"``.
     """
 
     start: str = "ga"
@@ -46,9 +52,11 @@ class SolveOptions:
     nodes_per_span: int | None = None
     ipopt: dict[str, Any] = field(default_factory=dict)
     refine: int = 3
+    transcription: str = "auto"
 
     def __post_init__(self) -> None:
-        for key, allowed in (("start", STARTS), ("solver", SOLVERS), ("hessian", HESSIANS)):
+        for key, allowed in (("start", STARTS), ("solver", SOLVERS), ("hessian", HESSIANS),
+                             ("transcription", TRANSCRIPTIONS)):
             if getattr(self, key) not in allowed:
                 raise ProblemError(key, getattr(self, key), f"must be one of {allowed}")
         for key, low in (("starts", 1), ("refine", 0), ("rng_seed", 0)):

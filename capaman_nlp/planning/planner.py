@@ -29,6 +29,7 @@ from ..exceptions import SolverError
 from ..problem import Problem
 from ..records import ActiveConstraint, IpoptInfo, IpoptPass, KKTPoint, Solution, SolverInfo, Status, Verification
 from ..transcription import NLP, build_nlp, parameter_values
+from ..transcription.kinematic import build_kinematic_nlp, kinematic_eligible
 from ..transcription.lift_pins import LiftPins
 from .active import active_constraints
 from .prechecks import SignedEnergyWarning, check_reference, ends_infeasible
@@ -51,6 +52,17 @@ WARM_START = {"warm_start_init_point": "yes", "mu_init": 1e-4, "warm_start_bound
 
 
 Start = tuple[np.ndarray, np.ndarray, np.ndarray]      # (x, lam_x, lam_g) of a warm re-solve
+
+
+#: The checks of the limits a kinematic NLP leaves out (:mod:`capaman_nlp.transcription.kinematic`).
+DYNAMIC_CHECKS = {"torque", "stroke", "reach", "current", "voltage", "motor_torque"}
+
+
+def needs_full(run: IpoptRun) -> bool:
+    """A kinematic run whose plan breaks a left-out limit on the fine grid, or that failed:
+    the full NLP must solve the problem (a relaxation's infeasibility is the problem's).
+    """
+    return run.status == Status.FAILED or bool(DYNAMIC_CHECKS & set(run.verification.violated))
 
 
 def finite_rows(lbg: np.ndarray, ubg: np.ndarray) -> np.ndarray:
@@ -91,10 +103,13 @@ class Planner:
 
     def __init__(self, problem: Problem, model: str = "complete", *,
                  hessian: str = "limited-memory", nodes_per_span: int | None = None,
-                 ipopt: dict[str, Any] | None = None, fallback: bool = True) -> None:
+                 ipopt: dict[str, Any] | None = None, fallback: bool = True, transcription: str = "full") -> None:
         t0 = time.perf_counter()
         self._args: tuple[str, int | None, dict[str, Any]] = (model, nodes_per_span, dict(ipopt or {}))
-        self.nlp: NLP = build_nlp(problem, model, nodes_per_span=nodes_per_span, hessian=hessian)
+        kinematic = transcription == "kinematic" or (transcription == "auto" and kinematic_eligible(problem))
+        build = build_kinematic_nlp if kinematic else build_nlp
+        self.nlp: NLP = build(problem, model, nodes_per_span=nodes_per_span, hessian=hessian)
+        self._full: NLP | None = None
         self._rows = finite_rows(self.nlp.lbg, self.nlp.ubg)
         self._solvers: dict[tuple[int, bool, bytes], tuple[NLP, Any]] = {}   # NLP held: unique ids
         self._g: dict[int, ca.Function] = {}
@@ -131,6 +146,8 @@ class Planner:
             opts["ipopt.limited_memory_aug_solver"] = "extended"
         for k, v in {**(WARM_START if warm else {}), **self._args[2]}.items():
             opts[f"ipopt.{k}"] = v
+        if nlp.kinematic:               # no compiled or mapped node in the graph: evaluate it as SX
+            opts["expand"] = True
         d = {**nlp.nlp_dict(), "g": nlp.g[np.flatnonzero(rows).tolist()]}      # the rows IPOPT sees
         try:
             return ca.nlpsol("capaman", "ipopt", d, opts)
@@ -139,8 +156,16 @@ class Planner:
 
     def _exact_nlp(self) -> NLP:
         if self._exact is None:
-            self._exact = build_nlp(self.nlp.problem, self._args[0], nodes_per_span=self._args[1], hessian="exact")
+            build = build_kinematic_nlp if self.nlp.kinematic else build_nlp
+            self._exact = build(self.nlp.problem, self._args[0], nodes_per_span=self._args[1], hessian="exact")
         return self._exact
+
+    def _full_nlp(self) -> NLP:
+        """The full NLP of a kinematic planner's problem (built on first need)."""
+        if self._full is None:
+            self._full = build_nlp(self.nlp.problem, self._args[0], nodes_per_span=self._args[1],
+                                   hessian=self.nlp.hessian)
+        return self._full
 
     @property
     def problem(self) -> Problem:
@@ -158,11 +183,17 @@ class Planner:
         problem = self.nlp.problem if problem is None else problem
         t_start = time.perf_counter()
         self.clock = {"ipopt": 0.0, "verification": 0.0}
-        run = self._run(self.nlp, problem, guess, refine, jerk_max)
+        first = self.nlp if not self.nlp.kinematic or kinematic_eligible(problem) else self._full_nlp()
+        run = self._run(first, problem, guess, refine, jerk_max)
         fallback = None
-        if self.fallback and run.status == Status.FAILED:
+        if self.fallback and run.status == Status.FAILED and first is self.nlp:
             fallback = run.return_status
             run = self._run(self._exact_nlp(), problem, guess, refine, jerk_max, run.passes, run.iterations)
+        transcription = "kinematic" if run.nlp.kinematic else "full"
+        if run.nlp.kinematic and needs_full(run):       # a left-out limit binds: the full NLP, from this plan
+            transcription = "kinematic, then full"
+            start = (run.control_points, run.travel_time) if run.status != Status.FAILED else guess
+            run = self._run(self._full_nlp(), problem, start, refine, jerk_max, run.passes, run.iterations)
         nlp, r = run.nlp, run.result
         if run.status in (Status.OPTIMAL, Status.ACCEPTABLE, Status.LIMIT_VIOLATED):
             self._last = (nlp, run.control_points, run.travel_time, r)
@@ -170,7 +201,7 @@ class Planner:
                          solve_time_s=time.perf_counter() - t_start, success=run.return_status in SUCCESS,
                          iterations=run.iterations, passes=run.passes, hessian=nlp.hessian,
                          fallback_from=fallback, nodes_per_span=len(nlp.nodes) // nlp.spline.spans,
-                         objective_nlp=float(r["f"]), compiled=nlp.compiled,
+                         objective_nlp=float(r["f"]), compiled=nlp.compiled, transcription=transcription,
                          timings={"build": self.build_time, **self.clock})
         sol = self.as_solution(problem, run.control_points, run.travel_time, run.status, info, run.verification,
                             active_constraints(nlp, r, run.x, run.bounds, jerk_max, problem.dwells))
@@ -194,7 +225,8 @@ class Planner:
         x0 = nlp.pack(cp0, T0, p, margin=START_MARGIN)
         pins.settle(nlp.blocks, x0, float(x0[nlp.blocks.slice("J")][0]))
         need = finite_rows(lbg, ubg)
-        rows = (need | self._rows) & ~pins.freed_rows(nlp.groups)   # the built rows, any newly bounded
+        built = self._rows if nlp.kinematic == self.nlp.kinematic else finite_rows(nlp.lbg, nlp.ubg)
+        rows = (need | built) & ~pins.freed_rows(nlp.groups)   # the built rows, any newly bounded
         start = self._warm_start(nlp, guess)
         if start is not None:              # the previous point may have been pinned otherwise
             start = (start[0].copy(), start[1].copy(), start[2])
@@ -215,7 +247,8 @@ class Planner:
             self.clock["verification"] += time.perf_counter() - t0
             passes.append(IpoptPass(return_status=st["return_status"], iterations=int(st.get("iter_count", 0)),
                                     hessian=nlp.hessian, violated=list(ver.violated)))
-            fixable = set(ver.violated) <= set(TIGHTENED)
+            fixable = set(ver.violated) <= {g for g in TIGHTENED if g in nlp.groups.entries
+                                            and nlp.groups.entries[g][1][1] > 0}      # rows to tighten
             if st["return_status"] not in SUCCESS or ver.ok or not fixable or k == refine:
                 break
             tighten(nlp, ver, lbg, ubg)

@@ -45,7 +45,7 @@ def solve_with_planner(problem: Problem, model: str = "complete", options: Solve
     """
     opts = (options or SolveOptions()).replace(**overrides) if overrides else (options or SolveOptions())
     planner = Planner(problem, model, hessian=opts.hessian, nodes_per_span=opts.nodes_per_span,
-                      ipopt=opts.ipopt)
+                      ipopt=opts.ipopt, transcription=opts.transcription)
     problem = planner.problem
     held = holding_violations(problem, model)
     if held:

@@ -217,7 +217,8 @@ def sensitivity(problem: Problem, model: str = "complete", keys: list[str] | Non
         value_of(problem, key)           # a bad key is an input error, before any solve
     if fixed_reference:                  # perturbations compare machines, not their own E0, J0
         problem = with_reference(problem, model)
-    planner, sol = solve_with_planner(problem, model, **solve_kw)
+    # the full transcription: the multipliers of every limit, and the NLP the planner holds
+    planner, sol = solve_with_planner(problem, model, **{"transcription": "full", **solve_kw})
     if sol.kkt is None:          # the GA's plan was kept: take IPOPT's KKT point from there
         sol = planner.solve(sol.problem, guess=sol.plan)
     return sol, SensitivityModel(planner).of(sol, keys, metrics=metrics)

@@ -67,10 +67,10 @@ class NLP:
     nodes: np.ndarray             # (N,) u of the quadrature nodes
     weights: np.ndarray           # (N,) quadrature weights on [0, 1]
     points: np.ndarray            # (Nc,) u of the path-constraint points (nodes, then knots)
-    x: ca.MX
-    p: ca.MX
-    f: ca.MX
-    g: ca.MX
+    x: Any                        # ca.MX; ca.SX for the kinematic NLP (.kinematic)
+    p: Any                        # the same kind as x
+    f: Any
+    g: Any
     blocks: Layout                # of x
     params: Layout                # of p
     groups: Layout                # of g
@@ -86,6 +86,7 @@ class NLP:
     compiled: bool = False        # the per-node physics runs as compiled C
     segments: SegmentLayout | None = None   # how the task's segments sit in x
     machines: tuple[str, ...] = ("nominal",)   # the scenarios every path group holds on, in column order
+    kinematic: bool = False       # the dynamic rows left out (.kinematic); IPOPT's graph is then pure SX
 
     @property
     def task(self) -> bool:
@@ -145,7 +146,7 @@ class NLP:
             x[b.slice("va")] = z[ncp:len(z) - S]
         x[b.slice("Tt")] = z[len(z) - S:]
         jerk, power = (np.array(v).ravel() for v in self.funcs["lifted"](x, p))
-        margin = margin * float(np.mean(np.abs(power))) if np.all(np.isfinite(power)) else 0.0
+        margin = margin * float(np.mean(np.abs(power))) if power.size and np.all(np.isfinite(power)) else 0.0
         x[b.slice("J")] = jerk[0]
         x[b.slice("pp")] = np.maximum(power, 0.0) + margin
         x[b.slice("pm")] = np.maximum(-power, 0.0) + margin
