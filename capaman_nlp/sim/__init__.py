@@ -8,7 +8,8 @@ only when a simulation runs).
 (docs/studies.md#executing-the-plans).
 """
 from .control import CONTROLS, Controller, crank_inertia
-from .execution import DwellError, Execution, PointError, execute
+from .execution import execute
+from .execution_record import DwellError, Execution, PointError
 from .perturb import Change, perturbed
 from .study_execution import StudyExecutor
 

@@ -11,7 +11,7 @@ residual motion and the errors at a task's points (docs/execution.md).
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -25,6 +25,8 @@ from ..model.timeline import Timeline
 from ..problem import Problem
 from ..records import Solution
 from .control import Controller, Gains, Saturation, gains
+from .execution_record import DwellError, Execution, Leg, PointError, Series
+from .execution_record import leg as _leg
 from .perturb import Change, perturbed
 from .replay import Replay, _mujoco, legs_torques
 
@@ -32,134 +34,6 @@ DEFAULT_DT = {"complete": 1e-4, "simplified": 5e-5}   # s, as the open-loop repl
 DEFAULT_SETTLE = 0.5        # s held at the end pose after the motion
 SETTLE_MM = 0.1             # mm: the platform has settled within this of its end position
 CLOSURE_EVERY = 10          # steps between two loop-closure readings
-
-
-@dataclass(frozen=True)
-class PointError:
-    """Tracking at a point of the plan (a task's start, waypoint, stop or end) in one cycle."""
-
-    point: int
-    cycle: int
-    t: float
-    alpha_error_deg: tuple[float, float, float]
-    platform_error_mm: float
-
-
-@dataclass(frozen=True)
-class DwellError:
-    """Tracking during a dwell at point ``point`` of cycle ``cycle``, from ``start`` to ``end`` [s]."""
-
-    point: int
-    cycle: int
-    start: float
-    end: float
-    alpha_max_deg: tuple[float, float, float]
-    platform_max_mm: float
-    platform_end_mm: float
-
-
-@dataclass(frozen=True)
-class Series:
-    """The run, step by step: ``t`` (K + 1,) [s]; states (3, K + 1) [rad, rad/s]; platform
-    errors (K + 1,) [mm, deg]; torques of each step (3, K) [N m]: ``plan`` the plan's
-    (feedforward or gravity compensation), ``applied`` after saturation, ``feedback`` the
-    feedback command.
-    """
-
-    t: np.ndarray
-    alpha: np.ndarray
-    alpha_ref: np.ndarray
-    dalpha: np.ndarray
-    platform_error_mm: np.ndarray
-    tilt_error_deg: np.ndarray
-    plan: np.ndarray
-    applied: np.ndarray
-    feedback: np.ndarray
-    motion_steps: int
-
-
-Leg = tuple[float, float, float]
-
-
-def _leg(x: Any) -> Leg:
-    v = [float(a) for a in np.ravel(x)]
-    return (v[0], v[1], v[2])
-
-
-@dataclass(frozen=True)
-class Execution:
-    """Metrics of one execution (docs/execution.md#metrics); per-leg tuples are legs 1, 2, 3.
-
-    Over the motion [0, ``motion_time``]: crank errors [deg], platform position [mm] and
-    tilt [deg] errors, peak applied and feedback torques [N m], the feedback effort
-    (integral of u^2 [N^2 m^2 s]) and its share of the integral of the applied torque
-    squared, the energies [J] beside the plan's. Over the whole run: saturation (time [s],
-    largest excess [N m], the binding limits) and the loop-closure residual [m]. After the
-    motion: the time to settle within 0.1 mm of the planned end position (None: not within
-    the window), the peak errors in the settle window and the error at its end; and the
-    residual motion alone: the time after which the platform stays within 0.1 mm of where
-    it comes to rest (its position at the window's end) and the largest distance from there.
-    ``diverged_s``: when MuJoCo found the motion unbounded and stopped (the metrics then
-    hold the last state before it); None for a run to the end.
-    """
-
-    control: str
-    mechanism: str
-    plan_model: str
-    dt: float
-    steps: int
-    motion_time: float
-    settle_window: float
-    cycles: int
-    control_rate: float
-    bandwidth: float | None
-    damping: float | None
-    kp: Leg
-    kd: Leg
-    crank_inertia: Leg
-    noise_deg: float
-    seed: int
-    perturbed: tuple[Change, ...]
-    alpha_rms_deg: Leg
-    alpha_max_deg: Leg
-    alpha_rms_total_deg: float
-    alpha_max_total_deg: float
-    platform_rms_mm: float
-    platform_max_mm: float
-    tilt_rms_deg: float
-    tilt_max_deg: float
-    peak_torque: Leg
-    peak_feedback: Leg
-    feedback_effort: Leg
-    feedback_effort_total: float
-    feedback_share: Leg
-    feedback_share_total: float
-    mechanical_energy: Leg
-    mechanical_energy_plan: Leg
-    electrical_energy: Leg | None
-    electrical_energy_plan: Leg | None
-    saturated_s: Leg
-    saturation_max: Leg
-    saturation_limits: tuple[tuple[str, ...], tuple[str, ...], tuple[str, ...]]
-    settle_s: float | None
-    settle_peak_mm: float
-    settle_peak_deg: float
-    settle_final_mm: float
-    residual_s: float | None
-    residual_peak_mm: float
-    closure_residual_m: float
-    diverged_s: float | None = None
-    waypoints: tuple[PointError, ...] = ()
-    dwells: tuple[DwellError, ...] = ()
-    series: Series | None = field(default=None, repr=False, compare=False)
-
-    def summary(self) -> dict[str, Any]:
-        """Plain data of the metrics (no time series): ``replay.json``'s ``execution``."""
-        d = {f.name: getattr(self, f.name) for f in fields(self) if f.name not in ("series", "perturbed")}
-        d["waypoints"] = [asdict(p) for p in self.waypoints]
-        d["dwells"] = [asdict(w) for w in self.dwells]
-        d["perturbed"] = {c.key: c.to_dict() for c in self.perturbed}
-        return d
 
 
 def check_run(settle: Any, cycles: Any, dt: Any, ends: tuple[np.ndarray, np.ndarray] | None = None) -> None:

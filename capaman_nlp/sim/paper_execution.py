@@ -20,7 +20,8 @@ import numpy as np
 from ..records import Solution
 from ..reports.output import dump_json
 from ..reports.style import DPI, use_style
-from .execution import Execution, execute
+from .execution import execute
+from .execution_record import Execution
 
 LINKS = ("masses.crank", "masses.coupler", "masses.bar")
 CONDITIONS: tuple[tuple[str, dict[str, str]], ...] = (

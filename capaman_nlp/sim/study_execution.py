@@ -18,7 +18,8 @@ from ..exceptions import ProblemError
 from ..problem import Problem
 from ..records import Solution
 from .control import Controller
-from .execution import DEFAULT_DT, DEFAULT_SETTLE, Execution, check_run, execute
+from .execution import DEFAULT_DT, DEFAULT_SETTLE, check_run, execute
+from .execution_record import Execution
 from .perturb import perturbed
 from .replay import _mujoco
 
