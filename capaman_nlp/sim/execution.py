@@ -17,18 +17,17 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import ProblemError
-from ..model.actuators import motor_quantities
-from ..model.dynamics import actuator_torques
 from ..model.kinematics import pose_function
 from ..model.machine import parameters_of
-from ..model.timeline import Timeline
 from ..problem import Problem
 from ..records import Solution
 from .control import Controller, Gains, Saturation, gains
-from .execution_record import DwellError, Execution, Leg, PointError, Series
+from .execution_record import Execution, Leg, Series
 from .execution_record import leg as _leg
 from .perturb import Change, perturbed
-from .replay import Replay, _mujoco, legs_torques
+from .reference import Steps, feedforward, reference
+from .replay import Replay, _mujoco
+from .task_errors import task_errors
 
 DEFAULT_DT = {"complete": 1e-4, "simplified": 5e-5}   # s, as the open-loop replay (docs/replay.md)
 DEFAULT_SETTLE = 0.5        # s held at the end pose after the motion
@@ -51,43 +50,6 @@ def check_run(settle: Any, cycles: Any, dt: Any, ends: tuple[np.ndarray, np.ndar
         raise ProblemError("cycles", cycles, "repeats only a cycle (a task that ends where it starts)")
     if dt is not None and (isinstance(dt, bool) or not isinstance(dt, (int, float)) or not 0 < dt <= 1e-2):
         raise ProblemError("dt", dt, "must be in (0, 0.01] s")
-
-
-def _timeline(path: Timeline, cycles: int, settle: float, dt: float) -> tuple[np.ndarray, int]:
-    """Step times (K + 1,) [s] and the number of motion steps: the motion's step is adjusted
-    to land on its end exactly; the settle window uses the same step.
-    """
-    motion = cycles * path.total
-    n = max(1, int(round(motion / dt)))
-    return np.arange(n + int(round(settle / (motion / n))) + 1) * motion / n, n     # as replay()'s times
-
-
-def _reference(path: Timeline, t: np.ndarray, motion: float) -> list[np.ndarray]:
-    """[alpha, alpha', alpha''] (3, len(t)) of the plan repeated up to ``motion`` [s], then
-    held at rest at its end pose.
-    """
-    total = path.total
-    c = np.clip(t, 0.0, motion)
-    turns = np.floor(c / total * (1 - 1e-15))
-    local = np.clip(c - turns * total, 0.0, total)
-    a, da, dda, _ = path.states(local)
-    after = t > motion * (1 + 1e-14)
-    da[:, after], dda[:, after] = 0.0, 0.0
-    return [a, da, dda]
-
-
-def _model_torques(problem: Problem, model: str, mechanism: str, a: np.ndarray, da: np.ndarray,
-                   dda: np.ndarray) -> np.ndarray:
-    """Joint torques [N m] the controller's ``model`` says states need: inverse dynamics (+ the
-    simplified mechanism's small leg bodies), and with motors the rotor and friction terms.
-    """
-    tau = actuator_torques(problem, a, da, dda, model)
-    if mechanism == "simplified":
-        tau = tau + legs_torques(problem, a, da, dda)
-    act = problem.actuator_parameters
-    if act is not None:
-        tau = motor_quantities(act, tau, da, dda, exact=True)["joint_torque"]
-    return np.asarray(tau)
 
 
 def _platform(problem: Problem, alpha: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -194,28 +156,6 @@ def _energies(applied: np.ndarray, alpha: np.ndarray, h: float, act: np.ndarray 
     return mech, _leg(supply.sum(axis=1) * h)
 
 
-def _points(path: Timeline, cycles: int, h: float, err_deg: np.ndarray, err_mm: np.ndarray
-            ) -> tuple[tuple[PointError, ...], tuple[DwellError, ...]]:
-    """The errors at each point of the plan reached in each cycle (the step nearest to it)
-    and over each dwell.
-    """
-    points, dwells = [], []
-    for c in range(cycles):
-        for j, (arrive, w) in enumerate(zip(path.arrivals, path.dwells)):
-            t = c * path.total + float(arrive)
-            k = int(round(t / h))
-            if c == 0 or j > 0:
-                points.append(PointError(point=j, cycle=c + 1, t=t, alpha_error_deg=_leg(np.abs(err_deg[:, k])),
-                                         platform_error_mm=float(err_mm[k])))
-            if w > 0:
-                k1 = int(round((t + w) / h))
-                dwells.append(DwellError(point=j, cycle=c + 1, start=t, end=t + float(w),
-                                         alpha_max_deg=_leg(np.abs(err_deg[:, k:k1 + 1]).max(axis=1)),
-                                         platform_max_mm=float(err_mm[k:k1 + 1].max()),
-                                         platform_end_mm=float(err_mm[k1])))
-    return tuple(points), tuple(dwells)
-
-
 def _settle(t: np.ndarray, n: int, err_mm: np.ndarray) -> float | None:
     """Time [s] after the motion's end (step n) from which ``err_mm`` (a distance [mm] of the
     platform from a position) stays within SETTLE_MM; None when it is outside at the window's end.
@@ -266,16 +206,10 @@ def execute(solution: Solution, control: str = "computed-torque",
     check_run(settle, cycles, dt, (a0, a1))
     real, changes = perturbed(nominal, perturb)
     step = DEFAULT_DT[mechanism] if dt is None else dt
-    t, n = _timeline(path, cycles, float(settle), step)
-    h = float(t[1] - t[0])
-    motion = float(t[n])
-    ref = _reference(path, t, motion)
-    mid = _reference(path, (np.arange(len(t) - 1) + 0.5) * motion / n, motion)      # as replay()'s torques
-    if ctrl.control == "pd":
-        z = np.zeros_like(mid[0])
-        base = _model_torques(nominal, mechanism, mechanism, mid[0], z, z)
-    else:
-        base = _model_torques(nominal, solution.model, mechanism, *mid)
+    steps = Steps.of(path, cycles, float(settle), step)
+    t, n, h = steps.t, steps.n, steps.h
+    ref = reference(path, t, steps.motion)
+    base, plan_ff = feedforward(solution, ctrl.control, mechanism, reference(path, steps.middles, steps.motion))
     g = gains(ctrl, nominal, ref[0][:, 0], mechanism)
     drives = real.actuator_parameters
     sim = Replay(real, mechanism, step, drives)             # constraint softness from dt, as the replay
@@ -285,7 +219,6 @@ def execute(solution: Solution, control: str = "computed-torque",
     drive_gain = np.ones(3) if drives is None or nom_act is None else \
         (drives[:, 0] * drives[:, 4]) / (nom_act[:, 0] * nom_act[:, 4])
     raw = _simulate(sim, base, ref, ctrl, g, Saturation(real), drive_gain, h)
-    plan_ff = base if ctrl.control != "pd" else _model_torques(nominal, solution.model, mechanism, *mid)
     return _metrics(solution, ctrl, g, changes, mechanism, t, n, h, ref, raw, plan_ff, cycles, float(settle),
                     real, keep_series)
 
@@ -306,7 +239,7 @@ def _metrics(solution: Solution, ctrl: Controller, g: Gains, changes: list[Chang
     total = (app ** 2).sum(axis=1) * h
     mech, elec = _energies(app, raw.alpha[:, mo], h, real.actuator_parameters)
     mech_plan, elec_plan = _energies(plan[:, :n], ref[0][:, mo], h, nominal.actuator_parameters)
-    points, dwells = _points(solution.path, cycles, h, err, err_mm)
+    points, dwells = task_errors(solution.path, cycles, h, err, err_mm)
     explicit = ctrl.kp is not None or ctrl.kd is not None
     series = Series(t=t, alpha=raw.alpha, alpha_ref=ref[0], dalpha=raw.dalpha, platform_error_mm=err_mm,
                     tilt_error_deg=tilt, plan=plan, applied=raw.applied, feedback=raw.feedback,
