@@ -253,7 +253,7 @@ class Planner:
                 break
             tighten(nlp, ver, lbg, ubg)
             x0 = x
-            start = None if start is None else (x, r["lam_x"], r["lam_g"])
+            start = (x, r["lam_x"], r["lam_g"])       # warm: only bounds moved, by a little
         ret = st["return_status"]
         if ret in SUCCESS:
             status = SUCCESS[ret] if ver.ok else Status.LIMIT_VIOLATED
