@@ -11,7 +11,6 @@ residual motion and the errors at a task's points (docs/execution.md).
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -26,13 +25,13 @@ from .execution_record import Execution, Leg, Series
 from .execution_record import leg as _leg
 from .perturb import Change, perturbed
 from .reference import Steps, feedforward, reference
-from .replay import Replay, _mujoco
+from .saturation import SaturationLog, drive_gain
+from .simulation import Trace, feedback_period, mechanism_at_start, simulate
 from .task_errors import task_errors
 
 DEFAULT_DT = {"complete": 1e-4, "simplified": 5e-5}   # s, as the open-loop replay (docs/replay.md)
 DEFAULT_SETTLE = 0.5        # s held at the end pose after the motion
 SETTLE_MM = 0.1             # mm: the platform has settled within this of its end position
-CLOSURE_EVERY = 10          # steps between two loop-closure readings
 
 
 def check_run(settle: Any, cycles: Any, dt: Any, ends: tuple[np.ndarray, np.ndarray] | None = None) -> None:
@@ -56,80 +55,6 @@ def _platform(problem: Problem, alpha: np.ndarray) -> tuple[np.ndarray, np.ndarr
     """(P (3, N) [m], the platform normal R e3 (3, N)) at crank angles (3, N), vectorised."""
     P, R, _, _ = pose_function()(alpha, parameters_of(problem))
     return np.array(P), np.array(R)[:, 2::3]
-
-
-@dataclass
-class _Raw:
-    """What the stepping loop records (see :class:`Series`); ``diverged``: the time [s] at
-    which MuJoCo found the accelerations unbounded and reset its state (None: never); the
-    rows after it repeat the last state before it.
-    """
-
-    alpha: np.ndarray
-    dalpha: np.ndarray
-    P: np.ndarray
-    normal: np.ndarray
-    applied: np.ndarray
-    feedback: np.ndarray
-    saturated: np.ndarray
-    excess: np.ndarray
-    limits: list[set[str]]
-    closure: float
-    diverged: float | None = None
-
-
-def _simulate(sim: Replay, base: np.ndarray, ref: list[np.ndarray], ctrl: Controller, g: Gains,
-              sat: Saturation, drive_gain: np.ndarray, h: float) -> _Raw:
-    """Step the mechanism through K steps. Long because the loop is one piece: feedback
-    sampled every ``m`` steps from the measured cranks (plus noise) and held, added to the
-    step's ``base`` torque (feedforward or gravity compensation, (3, K)), scaled by the
-    drive's gain, saturated, applied for one step; then the state is read back.
-    """
-    mujoco = _mujoco()
-    m_, d = sim.model, sim.data
-    K = base.shape[1]
-    m = max(1, int(round(1.0 / (ctrl.control_rate * h))))
-    qa, va = np.array(sim.q_alpha), np.array(sim.v_alpha)
-    body, bad = m_.body("platform").id, d.warning[mujoco.mjtWarning.mjWARN_BADQACC]
-    rng = np.random.default_rng(ctrl.seed)
-    noise = np.radians(ctrl.noise_deg) * rng.standard_normal((K // m + 1, 3)) if ctrl.noise_deg > 0 else None
-    qpos, qvel, xmat = np.empty((K + 1, m_.nq)), np.empty((K + 1, m_.nv)), np.empty((K + 1, 9))
-    applied, feedback = np.empty((K, 3)), np.zeros((K, 3))
-    saturated, excess = np.zeros(3), np.zeros(3)
-    limits: list[set[str]] = [set(), set(), set()]
-    closure, diverged, resets = sim.closure_residual(), None, bad.number
-    qpos[0], qvel[0], xmat[0] = d.qpos, d.qvel, d.xmat[body]
-    u = np.zeros(3)
-    a_ref, da_ref, base_t = ref[0].T, ref[1].T, base.T
-    for k in range(K):
-        rate = qvel[k, va]
-        if ctrl.feedback and k % m == 0:
-            y = qpos[k, qa] if noise is None else qpos[k, qa] + noise[k // m]
-            u = g.kp * (a_ref[k] - y) + g.kd * (da_ref[k] - rate)
-        cmd = (base_t[k] + u) * drive_gain
-        lo, hi = sat.bounds(rate)
-        tau = np.minimum(np.maximum(cmd, lo), hi)
-        over = np.abs(cmd - tau)
-        if over.any():
-            for i in np.nonzero(over)[0]:
-                saturated[i] += h
-                excess[i] = max(excess[i], over[i])
-                limits[i].add(sat.binding(rate, int(i), bool(cmd[i] > tau[i])))
-        applied[k], feedback[k] = tau, u
-        d.ctrl[:] = tau
-        mujoco.mj_step(m_, d)
-        if bad.number != resets:              # MuJoCo reset a diverged state: stop, hold the last one
-            diverged = (k + 1) * h
-            qpos[k + 1:], qvel[k + 1:], xmat[k + 1:] = qpos[k], 0.0, xmat[k]
-            applied[k:], feedback[k:] = 0.0, 0.0
-            break
-        qpos[k + 1], qvel[k + 1], xmat[k + 1] = d.qpos, d.qvel, d.xmat[body]
-        if (k + 1) % CLOSURE_EVERY == 0 or k + 1 == K:
-            closure = max(closure, sim.closure_residual())
-    qf = sim.q_free
-    return _Raw(alpha=qpos[:, qa].T, dalpha=qvel[:, va].T, P=qpos[:, qf:qf + 3].T, normal=xmat[:, 2::3].T,
-                applied=applied.T, feedback=feedback.T, saturated=saturated, excess=excess, limits=limits,
-                closure=closure, diverged=diverged)
 
 
 def _rms(x: np.ndarray, axis: int | None = None) -> Any:
@@ -211,20 +136,14 @@ def execute(solution: Solution, control: str = "computed-torque",
     ref = reference(path, t, steps.motion)
     base, plan_ff = feedforward(solution, ctrl.control, mechanism, reference(path, steps.middles, steps.motion))
     g = gains(ctrl, nominal, ref[0][:, 0], mechanism)
-    drives = real.actuator_parameters
-    sim = Replay(real, mechanism, step, drives)             # constraint softness from dt, as the replay
-    sim.model.opt.timestep = h
-    sim.set_state(ref[0][:, 0], ref[1][:, 0])
-    nom_act = nominal.actuator_parameters
-    drive_gain = np.ones(3) if drives is None or nom_act is None else \
-        (drives[:, 0] * drives[:, 4]) / (nom_act[:, 0] * nom_act[:, 4])
-    raw = _simulate(sim, base, ref, ctrl, g, Saturation(real), drive_gain, h)
+    sim = mechanism_at_start(real, mechanism, step, h, ref[0][:, 0], ref[1][:, 0])
+    raw = simulate(sim, base, ref, ctrl, g, SaturationLog(Saturation(real), h), drive_gain(nominal, real), h)
     return _metrics(solution, ctrl, g, changes, mechanism, t, n, h, ref, raw, plan_ff, cycles, float(settle),
                     real, keep_series)
 
 
 def _metrics(solution: Solution, ctrl: Controller, g: Gains, changes: list[Change], mechanism: str,
-             t: np.ndarray, n: int, h: float, ref: list[np.ndarray], raw: _Raw, plan: np.ndarray, cycles: int,
+             t: np.ndarray, n: int, h: float, ref: list[np.ndarray], raw: Trace, plan: np.ndarray, cycles: int,
              settle: float, real: Problem, keep: bool) -> Execution:
     """The :class:`Execution` of a run (definitions in the class doc and docs/execution.md)."""
     nominal = solution.problem
@@ -248,7 +167,7 @@ def _metrics(solution: Solution, ctrl: Controller, g: Gains, changes: list[Chang
     return Execution(
         control=ctrl.control, mechanism=mechanism, plan_model=solution.model, dt=h, steps=len(t) - 1,
         motion_time=float(t[n]), settle_window=settle, cycles=cycles,
-        control_rate=1.0 / (h * max(1, int(round(1.0 / (ctrl.control_rate * h))))),
+        control_rate=1.0 / (h * feedback_period(ctrl.control_rate, h)),
         bandwidth=None if explicit or not ctrl.feedback else ctrl.bandwidth,
         damping=None if explicit or not ctrl.feedback else ctrl.damping,
         kp=_leg(g.kp), kd=_leg(g.kd), crank_inertia=_leg(g.inertia), noise_deg=float(ctrl.noise_deg),
@@ -262,8 +181,8 @@ def _metrics(solution: Solution, ctrl: Controller, g: Gains, changes: list[Chang
         feedback_share=_leg(effort / np.where(total > 0, total, 1.0)),
         feedback_share_total=float(effort.sum() / max(total.sum(), 1e-300)),
         mechanical_energy=mech, mechanical_energy_plan=mech_plan, electrical_energy=elec,
-        electrical_energy_plan=elec_plan, saturated_s=_leg(raw.saturated), saturation_max=_leg(raw.excess),
-        saturation_limits=(tuple(sorted(raw.limits[0])), tuple(sorted(raw.limits[1])), tuple(sorted(raw.limits[2]))),
+        electrical_energy_plan=elec_plan, saturated_s=_leg(raw.saturation.saturated_s), saturation_max=_leg(raw.saturation.excess),
+        saturation_limits=raw.saturation.limit_names(),
         settle_s=_settle(t, n, err_mm), settle_peak_mm=float(err_mm[after].max()),
         settle_peak_deg=float(np.abs(err[:, after]).max()), settle_final_mm=float(err_mm[-1]),
         residual_s=_settle(t, n, rest_mm), residual_peak_mm=float(rest_mm[after].max()),
