@@ -319,3 +319,9 @@ def test_replay_runs_a_robust_plan_on_a_scenario_machine(tmp_path, robust, nomin
     r = cli("replay", str(tmp_path / "robust"), "--scenario", "bogus", "--out", str(tmp_path / "x"))
     one_line_error(r, "--scenario", "bogus", "heavy")
     assert not (tmp_path / "x").exists()
+
+
+def test_inspect_lists_the_machines():
+    r = cli("inspect", "--problem", "pick_and_place_payloads")
+    assert r.returncode == 0
+    assert "scenarios: 3 machines" in r.stdout and "payload=1: masses.payload = 1.0" in r.stdout

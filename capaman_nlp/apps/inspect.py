@@ -51,6 +51,7 @@ def overview(problem: Problem) -> str:
     for pt in problem.task_points[1:-1]:
         kind = (f"stop, dwell {pt.dwell:g} s" if pt.dwell else "stop") if pt.rest else "fly-through"
         lines += pose_lines(problem, f"{pt.key} ({kind})", [round(float(a), 6) for a in np.degrees(pt.alpha)])
+    lines += _scenario_lines(problem)
     lines += ["", "initial trajectory (E by the NLP's quadrature, as solve reports it):",
               "| model | E [J] | J [rad/s^3] | avg abs tau_1 [N m] | avg abs tau_2 [N m] | avg abs tau_3 [N m] |",
               "| :-- | --: | --: | --: | --: | --: |"]
@@ -68,3 +69,14 @@ def overview(problem: Problem) -> str:
     lines.append("\ncompiled derivatives: " + (f"in use ({', '.join(fast)}; {library_path(fast[0])[0].parent})"
                                                if fast else "not available: the interpreted graph is used"))
     return "\n".join(lines)
+
+
+def _scenario_lines(problem: Problem) -> list[str]:
+    """The machines of a robust problem, each with what it changes (none without scenarios)."""
+    if problem.scenarios is None:
+        return []
+    lines = [f"scenarios: {len(problem.machines)} machines, the plan must hold on each "
+             f"(objective.scenarios: {problem.objective.scenarios})"]
+    for entry in problem.scenarios.entries:
+        lines.append(f"    {entry.name}: " + (", ".join(f"{k} = {v}" for k, v in entry.changes) or "no change"))
+    return lines
