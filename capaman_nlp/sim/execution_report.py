@@ -6,8 +6,8 @@ from pathlib import Path
 import numpy as np
 
 from ..reports.style import DPI, LEG_COLORS, use_style
-from .execution import SETTLE_MM
 from .execution_record import Execution
+from .metrics import SETTLE_MM
 
 
 def _f(x: float | None, spec: str = ".3g") -> str:

@@ -18,7 +18,7 @@ from ..exceptions import ProblemError
 from ..problem import Problem
 from ..records import Solution
 from .control import Controller
-from .execution import DEFAULT_DT, DEFAULT_SETTLE, check_run, execute
+from .execution import DEFAULT_SETTLE, check_run, execute
 from .execution_record import Execution
 from .perturb import perturbed
 from .replay import _mujoco
@@ -72,11 +72,8 @@ class StudyExecutor:
                 raise ProblemError(f"execution.{name}", value, f"not an execution setting (allowed: {', '.join(SETTINGS)})")
         with _named():
             Controller(**{k: settings[k] for k in CONTROLLER if k in settings})
-            mechanism = settings.get("mechanism", "complete")
-            if mechanism not in DEFAULT_DT:
-                raise ProblemError("mechanism", mechanism, f"must be one of {', '.join(DEFAULT_DT)}")
             check_run(settings.get("settle", DEFAULT_SETTLE), settings.get("cycles", 1), settings.get("dt"),
-                      (problem.start_rad, problem.end_rad))
+                      (problem.start_rad, problem.end_rad), settings.get("mechanism", "complete"))
             perturbed(problem, settings.get("perturb"))
 
     def run(self, solution: Solution, settings: dict[str, Any]) -> dict[str, Any]:
