@@ -218,6 +218,64 @@ def test_bad_settings_name_their_argument(plan):
         assert e.value.key == key
 
 
+def test_a_diverging_run_stops_and_holds_its_last_state(plan):
+    """Gains far beyond the step's stability (w dt ~ 28 against RK4's 2.8) make MuJoCo find the
+    accelerations unbounded and reset its state: the run stops there, the rows after it hold
+    the last state at rest and no torque (docs/execution.md#discretisation).
+    """
+    ex = execute(plan, kp=1e5, kd=1e3, dt=1e-2, settle=0.1, perturb=["limits.torque=[-1000, 1000]"])
+    assert ex.diverged_s is not None and 0 < ex.diverged_s < ex.motion_time
+    s, k = ex.series, int(round(ex.diverged_s / ex.dt))
+    assert (s.alpha[:, k:] == s.alpha[:, k - 1:k]).all() and (s.dalpha[:, k:] == 0).all()
+    assert (s.applied[:, k - 1:] == 0).all() and (s.feedback[:, k - 1:] == 0).all()
+    assert np.abs(s.applied[:, :k - 1]).max() > 0
+
+
+def test_the_steps_land_on_the_motions_end_and_the_window_keeps_the_step():
+    from capaman_nlp.sim.reference import Steps, reference
+    path = load_problem("pick_and_place").initial_path
+    s = Steps.of(path, 3, 0.25, 1e-4)
+    assert s.motion == pytest.approx(3 * path.total, rel=1e-14) and s.h * s.n == pytest.approx(s.motion, rel=1e-14)
+    assert len(s.t) - 1 - s.n == round(0.25 / s.h) and np.allclose(np.diff(s.t), s.h, rtol=1e-9, atol=0)
+    assert np.allclose(s.middles, s.t[:-1] + s.h / 2, rtol=0, atol=1e-12)
+    a, da, dda = reference(path, s.t, s.motion)
+    np.testing.assert_allclose(a[:, s.n:], a[:, -1:] + 0 * a[:, s.n:], atol=1e-12)      # the end pose, held
+    assert not da[:, s.n + 1:].any() and not dda[:, s.n + 1:].any()
+    k = int(round(path.total / s.h))                          # the second cycle starts where the first did
+    np.testing.assert_allclose(a[:, k], a[:, 0], atol=1e-12)
+
+
+def test_each_cycle_reports_its_points_and_dwells_once():
+    """A later cycle's start is the earlier one's end: reported once; each point at its nearest step."""
+    from capaman_nlp.sim.task_errors import task_errors
+    path, h = load_problem("pick_and_place").initial_path, 1e-3
+    t = np.arange(int(round(2 * path.total / h)) + 11) * h
+    points, dwells = task_errors(path, 2, h, np.vstack([t, 2 * t, 3 * t]), 10 * t)     # errors growing with t
+    S = len(path.arrivals)
+    assert [(p.cycle, p.point) for p in points] == [(1, j) for j in range(S)] + [(2, j) for j in range(1, S)]
+    assert [p.t for p in points] == pytest.approx([*path.arrivals, *(path.total + path.arrivals[1:])])
+    for p in points:
+        k = int(round(p.t / h))
+        assert p.alpha_error_deg == pytest.approx((t[k], 2 * t[k], 3 * t[k])) and p.platform_error_mm == 10 * t[k]
+    assert [(d.cycle, d.point) for d in dwells] == [(1, 2), (2, 2)]
+    for d in dwells:
+        k1 = int(round(d.end / h))
+        assert d.end - d.start == pytest.approx(0.2) and d.platform_max_mm == d.platform_end_mm == 10 * t[k1]
+        assert d.alpha_max_deg == pytest.approx((t[k1], 2 * t[k1], 3 * t[k1]))
+
+
+def test_the_saturation_log_counts_each_clipped_step(proto):
+    from capaman_nlp.sim.saturation import SaturationLog
+    bounds = Saturation(proto)
+    log = SaturationLog(bounds, 1e-3)
+    tau = log.clip(np.array([bounds.hi[0] + 0.5, 0.0, bounds.lo[2] - 0.25]), np.zeros(3))
+    log.clip(np.array([bounds.hi[0] + 0.1, 0.0, 0.0]), np.zeros(3))
+    np.testing.assert_array_equal(tau, [bounds.hi[0], 0.0, bounds.lo[2]])
+    np.testing.assert_allclose(log.saturated_s, [2e-3, 0.0, 1e-3], rtol=1e-12)
+    np.testing.assert_allclose(log.excess, [0.5, 0.0, 0.25], rtol=1e-12)
+    assert log.limit_names() == (("torque",), (), ("torque",))
+
+
 @pytest.mark.slow
 def test_noise_is_seeded_and_a_slower_loop_tracks_worse(plan):
     a, b = (execute(plan, noise_deg=0.01, seed=1, settle=SETTLE, keep_series=False) for _ in range(2))
