@@ -144,3 +144,20 @@ def test_multi_segment_task_replays(tmp_path):
     r = replay(task, sol.control_points, sol.travel_time, "complete", path=sol.path)
     assert r.t[-1] == pytest.approx(sol.travel_time, rel=1e-12)       # the whole task, dwell included
     assert max(r.alpha_error_deg) < TOLERANCE_DEG and r.closure_residual_m < 1e-8
+
+
+def test_an_unstable_simulation_writes_no_log_file_into_the_working_directory(tmp_path, monkeypatch):
+    """MuJoCo appends its warnings to MUJOCO_LOG.TXT in the working directory unless a
+    handler takes them: a file the user never asked for (a diverging execution left one).
+    """
+    from capaman_nlp.sim.replay import WARNINGS, _mujoco
+
+    monkeypatch.chdir(tmp_path)
+    mj = _mujoco()
+    m = mj.MjModel.from_xml_string("<mujoco><worldbody><body><joint type='hinge'/><geom size='.1'/></body>"
+                                   "</worldbody></mujoco>")
+    d = mj.MjData(m)
+    d.qvel[:] = 1e30
+    mj.mj_step(m, d)
+    assert "unstable" in WARNINGS[-1]
+    assert list(tmp_path.iterdir()) == []

@@ -34,11 +34,24 @@ AXIAL = 1e-13         # kg m^2 about a slender rod's own axis, about which it ne
                       # (MuJoCo wants every principal moment above 1e-15)
 
 
+#: MuJoCo's warnings of this process (its text, newest last, at most 100): by default MuJoCo
+#: appends them to MUJOCO_LOG.TXT in the working directory, a file this program did not
+#: mean to write; an unstable run is reported by the execution itself (``diverged_s``).
+WARNINGS: list[str] = []
+
+
+def _warning(text: str) -> None:
+    WARNINGS.append(text)
+    del WARNINGS[:-100]
+
+
 def _mujoco() -> Any:
     try:
         import mujoco
     except ImportError as exc:           # pragma: no cover - exercised without the extra
         raise ProblemError("engine", "mujoco", "needs the optional extra: pip install -e '.[sim]'") from exc
+    if mujoco.get_mju_user_warning() is not _warning:
+        mujoco.set_mju_user_warning(_warning)
     return mujoco
 
 
