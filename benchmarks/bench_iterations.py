@@ -1,0 +1,85 @@
+"""Are IPOPT's iteration counts predictable? The issue's targets, measured.
+
+Run: ``python benchmarks/bench_iterations.py [--runs 3]``; writes the "Iterations against
+the number of control points" section of ``results/benchmarks.md``.
+
+For each problem (the paper's four cases, and three of ours with longer moves) and each
+number of control points n in :data:`SIZES`: ``solve(problem, model, start="initial")``,
+IPOPT from the problem's initial trajectory, every pass of the fine-grid tightening
+included. Per problem the table gives the iterations and the in-process solve time
+(median of ``--runs``) at each n, the worst over the sizes against their median (target
+at most 2x) and the time at 20 control points against the time at 8 (target at most 3.5).
+"""
+from __future__ import annotations
+
+import statistics
+import time
+
+from common import publish, runs_argument  # noqa: E402
+
+from capaman_nlp import load_problem, solve  # noqa: E402
+from capaman_nlp.apps.paper import CASES  # noqa: E402
+
+SIZES = (8, 12, 20, 30)
+#: Ours, with longer moves than the paper's: the prototype's leg 2 travelling 50 deg, the
+#: same on the complete model, and the minimum-time problem over that move.
+LONG = {"capaman_prototype": {"trajectory.end_deg": [88.0, 110.0, 98.0], "limits.time": [0.1, 1.0],
+                              "trajectory.initial_time": 0.6}}
+OURS = (("capaman_prototype", "simplified", LONG["capaman_prototype"], "prototype, leg 2 50 deg"),
+        ("capaman_prototype", "complete", LONG["capaman_prototype"], "prototype, leg 2 50 deg"),
+        ("min_time", "complete", {"trajectory.end_deg": [88.0, 110.0, 98.0], "limits.torque": None,
+                                  "limits.time": [0.05, 2.0], "trajectory.initial_time": 0.8},
+         "min_time, leg 2 50 deg"))
+
+
+def measure(problem, model: str, runs: int) -> tuple[int, float, str]:
+    """(IPOPT iterations, median solve time [s], status) from the initial trajectory."""
+    times, sol = [], None
+    for _ in range(runs):
+        t = time.perf_counter()
+        sol = solve(problem, model, start="initial")
+        times.append(time.perf_counter() - t)
+    assert sol is not None
+    return int(sol.solver.iterations), statistics.median(times), sol.status.value      # type: ignore[attr-defined]
+
+
+def row(label: str, base, model: str, runs: int) -> tuple[str, bool]:
+    """One problem's table row and whether both targets are met."""
+    cells, iters, secs = [], {}, {}
+    for n in SIZES:
+        it, t, status = measure(base.replace({"trajectory.control_points": n}), model, runs)
+        iters[n], secs[n] = it, t
+        cells.append(f"{it} / {t:.2f}" + ("" if status == "optimal" else f" ({status})"))
+    med = statistics.median(iters.values())
+    worst = max(iters.values()) / med
+    growth = secs[20] / secs[8]
+    ok = worst <= 2.0 and growth <= 3.5
+    return (f"| {label} / {model} | " + " | ".join(cells) + f" | {worst:.2f} | {growth:.2f} | "
+            f"{'yes' if ok else '**no**'} |"), ok
+
+
+def table(runs: int) -> str:
+    head = ["## Iterations against the number of control points", "",
+            f"`python benchmarks/bench_iterations.py --runs {runs}`: `solve(problem, model, start='initial')` "
+            "at each n (IPOPT from the initial trajectory, tightening passes included); each cell is IPOPT's "
+            "iterations / the median solve time [s]. Targets of the issue: the worst iteration count at most 2x "
+            "the median over the sizes, and t(20) / t(8) at most 3.5.", "",
+            "| problem / model | " + " | ".join(f"n = {n}" for n in SIZES) + " | worst / median iterations | "
+            "t(20) / t(8) | both met |",
+            "| :-- | " + " | ".join("--:" for _ in SIZES) + " | --: | --: | :-- |"]
+    rows, met = [], 0
+    for name, model in CASES:
+        r, ok = row(name, load_problem(name), model, runs)
+        rows.append(r)
+        met += ok
+    for name, model, changes, label in OURS:
+        r, ok = row(label, load_problem(name).replace(changes), model, runs)
+        rows.append(r)
+        met += ok
+    total = len(CASES) + len(OURS)
+    tail = ["", f"Both targets met on {met} of {total} problems."]
+    return "\n".join(head + rows + tail)
+
+
+if __name__ == "__main__":
+    publish("iterations", table(runs_argument(__doc__)))
