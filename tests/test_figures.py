@@ -1,7 +1,8 @@
 """The figures of a solve, a study and a sensitivity, read from the matplotlib Figure
 objects the renderers build (axes, labels, lines, legends) and from the files they write:
 150 dpi, every axis with a unit, the limits drawn where the problem has them, legends
-outside the axes, one param figure per swept key, the infeasible points counted.
+outside the axes, one param figure per swept key, the infeasible points counted; the same
+files whether drawn ahead and overlapped with the rest (the figures' process) or not.
 """
 from __future__ import annotations
 
@@ -13,8 +14,9 @@ import pytest
 from helpers import PROBLEMS
 from PIL import Image
 
-from capaman_nlp import load_problem, solve
-from capaman_nlp.reports.figures import figure_data, figures, render
+from capaman_nlp import load_problem, save_solution, solve
+from capaman_nlp.reports import figures as figures_module
+from capaman_nlp.reports.figures import PlotWorker, discard_prepared, figure_data, figures, prepare, render
 from capaman_nlp.reports.sensitivity_files import sensitivity_figure
 from capaman_nlp.reports.study_files import pareto_figure, render_study
 
@@ -33,8 +35,13 @@ def motors():
 
 
 @pytest.fixture(scope="module")
-def task():
-    return figure_data(solve(load_problem(PROBLEMS / "pick_and_place.yaml"), start="initial"))
+def task_plan():
+    return solve(load_problem(PROBLEMS / "pick_and_place.yaml"), start="initial")
+
+
+@pytest.fixture(scope="module")
+def task(task_plan):
+    return figure_data(task_plan)
 
 
 def _plot_axes(fig):
@@ -144,6 +151,64 @@ def test_ga_history_on_a_log_axis(min_time):
     assert min_time["ga_history"]
     ax = figures(min_time)["ga_history.png"].axes[0]
     assert ax.get_yscale() == "log"
+
+
+def _same_files(a, b):
+    names = sorted(p.name for p in a.glob("*.png"))
+    assert names and names == sorted(p.name for p in b.glob("*.png"))
+    for name in names:
+        assert (a / name).read_bytes() == (b / name).read_bytes(), f"{name} differs"
+
+
+@pytest.mark.parametrize("which", ["min_time", "motors", "task"])
+def test_figures_made_ahead_and_drawn_in_two_processes_are_the_same_files(which, request, tmp_path):
+    """What the figures' process does: the empty figures (axes and ticks) made ahead while
+    the solve runs, then two shares drawn by two processes; the bytes of every figure drawn
+    fresh here, one after another.
+    """
+    data = request.getfixturevalue(which)
+    (tmp_path / "here").mkdir()
+    (tmp_path / "ahead").mkdir()
+    render(data, tmp_path / "here")
+    try:
+        made = prepare()
+        render(data, tmp_path / "ahead", processes=2)
+        left = sum(len(v) for v in figures_module._prepared.values())
+    finally:
+        discard_prepared()
+    assert left < made                       # this process drew from prepared figures
+    _same_files(tmp_path / "here", tmp_path / "ahead")
+
+
+def test_a_solution_saved_with_its_figures_overlapped_is_the_same_files(task_plan, tmp_path):
+    """save_solution with a PlotWorker (figures drawn in its process while the other files
+    are written) against without (drawn here, after them): the same files, byte for byte.
+    """
+    save_solution(task_plan, tmp_path / "here")
+    worker = PlotWorker()
+    try:
+        save_solution(task_plan, tmp_path / "overlapped", worker=worker)
+    finally:
+        worker.close()
+    _same_files(tmp_path / "here", tmp_path / "overlapped")
+    for name in ("solution.json", "trajectory.csv", "summary.md"):
+        assert (tmp_path / "here" / name).read_bytes() == (tmp_path / "overlapped" / name).read_bytes()
+
+
+def test_a_failed_write_gives_up_the_figures_process(task_plan, tmp_path, monkeypatch):
+    """The other files fail while the figures are drawn: the error is the caller's, the
+    worker is stopped, and no folder is left half written.
+    """
+    import capaman_nlp.reports.solution_files as files
+
+    def broken(*a, **k):
+        raise OSError("disk full")
+    monkeypatch.setattr(files, "trajectory_csv", broken)
+    worker = PlotWorker()
+    with pytest.raises(OSError, match="disk full"):
+        save_solution(task_plan, tmp_path / "o", worker=worker)
+    assert worker._proc is None and not (tmp_path / "o").exists()
+    worker.close()
 
 
 def _rows():

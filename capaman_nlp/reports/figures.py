@@ -11,13 +11,20 @@ Each ``*_figure(data)`` builds a matplotlib Figure (tests read its axes, lines a
 legends); :func:`draw` saves them.
 
 Rendering works from plain arrays (:func:`figure_data`), so it can run in a helper
-process: :class:`PlotWorker` forks one at the start of a CLI run, where importing
-matplotlib (about 0.4 s here) overlaps the solve on the second core.
+process: :class:`PlotWorker` forks one at the start of a CLI run. While the solve runs
+on the other core it imports matplotlib (0.4-0.8 s), draws a small figure (fonts, the
+PNG encoder) and makes the empty figures the solve will need, axes and ticks included
+(:func:`prepare`: a third of a figure's cost); given the plan it forks a copy and the
+two draw about equal shares (:data:`COST`) while the caller writes the other files
+(:func:`figures_drawn`). A prepared figure is the same figure made earlier: the files
+are the same bytes as those drawn here, in one process (tests/test_figures.py).
 """
 from __future__ import annotations
 
 import multiprocessing as mp
 import os
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -97,25 +104,44 @@ def render(data: dict[str, Any], directory: Path, processes: int = 1) -> list[Pa
     return draw(_jobs(data), data, directory, processes)
 
 
+#: What drawing and saving each figure costs, relative (measured in a warm worker with
+#: prepared figures, benchmarks/bench_figures.py --profile); a figure not named costs 1.
+COST = {"motion.png": 5.0, "motors.png": 5.0, "torques.png": 3.0, "jerk.png": 3.0, "path.png": 3.0,
+        "angles.png": 2.0, "ga_history.png": 1.5}
+
+
+def shares(jobs: list[tuple[Any, str]]) -> tuple[list[tuple[Any, str]], list[tuple[Any, str]]]:
+    """``jobs`` in two shares of about equal :data:`COST`: the costliest first, each to the
+    share that costs less so far.
+    """
+    out: tuple[list[tuple[Any, str]], list[tuple[Any, str]]] = ([], [])
+    load = [0.0, 0.0]
+    for job in sorted(jobs, key=lambda j: -COST.get(j[1], 1.0)):
+        k = 0 if load[0] <= load[1] else 1
+        out[k].append(job)
+        load[k] += COST.get(job[1], 1.0)
+    return out
+
+
 def draw(jobs: list[tuple[Any, str]], data: Any, directory: Path, processes: int = 1) -> list[Path]:
     """Save ``fn(data)`` (a matplotlib Figure) as ``directory / name`` for every (fn, name)
     of ``jobs``; with ``processes`` = 2 (and ``fork``), a forked copy of this process draws
-    every other one.
+    one of two shares of about equal cost (:func:`shares`).
     """
     use_style()
     directory = Path(directory)
     child = 0
     if processes > 1 and len(jobs) > 1 and hasattr(os, "fork"):
+        mine, theirs = shares(jobs)
         child = os.fork()
-        if child == 0:                      # the copy: the odd figures, then leave at once
+        if child == 0:                      # the copy: its share, then leave at once
             code = 0
             try:
-                for fn, name in jobs[1::2]:
+                for fn, name in theirs:
                     _save(fn(data), directory / name)
             except BaseException:
                 code = 1
             os._exit(code)
-        mine = jobs[0::2]
     else:
         mine = jobs
     for fn, name in mine:
@@ -129,6 +155,59 @@ def new_figure(width: float, height: float) -> Any:
     """An unattached matplotlib Figure (no pyplot state) of ``width`` x ``height`` [in]."""
     from matplotlib.figure import Figure
     return Figure(figsize=(width, height))
+
+
+#: A figure's layout: width, height [in], rows, columns (sharing x), projection (None: 2-D).
+Layout = tuple[float, float, int, int, "str | None"]
+#: What :func:`prepare` makes by default, the likeliest first: torques and jerk share one
+#: layout, motion and motors another.
+PREPARED: tuple[Layout, ...] = ((6.4, 6.8, 3, 1, None), (6.4, 6.8, 3, 1, None), (8.0, 6.8, 3, 2, None),
+                                (6.4, 6.0, 1, 1, "3d"), (6.4, 5.2, 1, 1, None), (8.0, 6.8, 3, 2, None),
+                                (6.4, 4.4, 1, 1, None))
+#: Ticks made ahead on each axis of a prepared figure: more than any axis here shows
+#: (matplotlib draws the first as many as it needs and leaves the rest).
+PREPARED_TICKS = 12
+_prepared: dict[Layout, list[tuple[Any, Any]]] = {}
+
+
+def new_axes(width: float, height: float, rows: int = 1, cols: int = 1, projection: str | None = None) -> Any:
+    """(Figure, axes) of a new figure: one Axes, or the rows x cols array of them sharing
+    x; one that :func:`prepare` made ahead when it has this layout (the same figure, made
+    earlier).
+    """
+    ready = _prepared.get((width, height, rows, cols, projection))
+    return ready.pop() if ready else _blank((width, height, rows, cols, projection))
+
+
+def _blank(layout: Layout) -> tuple[Any, Any]:
+    width, height, rows, cols, projection = layout
+    fig = new_figure(width, height)
+    if projection is not None:
+        return fig, fig.add_subplot(projection=projection)
+    return fig, fig.subplots(rows, cols, sharex=True) if rows * cols > 1 else fig.subplots()
+
+
+def prepare(layouts: tuple[Layout, ...] = PREPARED, stop: Callable[[], bool] = lambda: False) -> int:
+    """Make the figures of ``layouts`` ahead, for :func:`new_axes`: the axes and
+    :data:`PREPARED_TICKS` ticks on each of their axes, until ``stop()`` says the work is
+    there; returns how many were made.
+    """
+    use_style()
+    for k, layout in enumerate(layouts):
+        if stop():
+            return k
+        fig, axes = _blank(layout)
+        for ax in np.atleast_1d(axes).ravel():
+            for axis in (ax.xaxis, ax.yaxis, getattr(ax, "zaxis", None)):
+                if axis is not None:
+                    axis.get_major_ticks(PREPARED_TICKS)
+        _prepared.setdefault(layout, []).append((fig, axes))
+    return len(layouts)
+
+
+def discard_prepared() -> None:
+    """Forget the figures :func:`prepare` made (tests: draw fresh ones again)."""
+    _prepared.clear()
 
 
 def limit_lines(ax: Any, values: Any, peak: float, what: str, unit: str) -> None:
@@ -164,8 +243,7 @@ def _per_leg(data: dict[str, Any], key: str, name: str, symbol: str, limits: Any
     limits (``limits[i]``: the sides of leg i), the marks.
     """
     ini, opt, label = data["initial"], data["optimal"], data["label"]
-    fig = new_figure(6.4, 6.8)
-    axes = fig.subplots(3, 1, sharex=True)
+    fig, axes = new_axes(6.4, 6.8, 3, 1)
     for i, ax in enumerate(axes):
         if step:
             ax.step(ini["t"], ini[key][i], where="post", **INITIAL, label="initial")
@@ -215,8 +293,7 @@ def jerk_figure(data: dict[str, Any]) -> Any:
 def motion_figure(data: dict[str, Any]) -> Any:
     """Crank rates and accelerations per leg, with the velocity and acceleration limits."""
     ini, opt, label = data["initial"], data["optimal"], data["label"]
-    fig = new_figure(8.0, 6.8)
-    axes = fig.subplots(3, 2, sharex=True)
+    fig, axes = new_axes(8.0, 6.8, 3, 2)
     for j, (key, symbol, what) in enumerate((("dalpha", "alpha'", "velocity"),
                                              ("ddalpha", "alpha''", "acceleration"))):
         lim = np.asarray(data[f"{what}_limits"], dtype=float)
@@ -238,8 +315,7 @@ def motion_figure(data: dict[str, Any]) -> Any:
 def angles_figure(data: dict[str, Any]) -> Any:
     """alpha_i(t) of the initial trajectory and the plan, with each leg's limits."""
     ini, opt, title, label = data["initial"], data["optimal"], data["title"], data["label"]
-    fig = new_figure(6.4, 5.2)
-    ax = fig.subplots()
+    fig, ax = new_axes(6.4, 5.2)
     for i in range(3):
         ax.plot(ini["t"], np.degrees(ini["alpha"][i]), **{**INITIAL, "color": LEG_COLORS[i]}, alpha=0.7,
                 label=f"alpha_{i + 1}, initial")
@@ -259,8 +335,7 @@ def path_figure(data: dict[str, Any]) -> Any:
     they coincide (a cycle): a large open circle and a small filled square.
     """
     ini, opt, title, label = data["initial"], data["optimal"], data["title"], data["label"]
-    fig = new_figure(6.4, 6.0)
-    ax = fig.add_subplot(projection="3d")
+    fig, ax = new_axes(6.4, 6.0, projection="3d")
     P0, P1 = 1e3 * ini["P"], 1e3 * opt["P"]
     ax.plot(*P0, **INITIAL, label="initial")
     ax.plot(*P1, color="tab:blue", lw=1.8, label=label)
@@ -288,8 +363,7 @@ def ga_history_figure(data: dict[str, Any]) -> Any:
     would flatten the rest).
     """
     hist, title = data["ga_history"], data["title"]
-    fig = new_figure(6.4, 4.4)
-    ax = fig.subplots()
+    fig, ax = new_axes(6.4, 4.4)
     best, mean = np.asarray(hist["best_f"], dtype=float), np.asarray(hist["mean_f"], dtype=float)
     gens = np.arange(1, len(best) + 1)
     ax.plot(gens, best, lw=1.8, label="best f")
@@ -306,37 +380,66 @@ def ga_history_figure(data: dict[str, Any]) -> Any:
     return legend_room(fig, [ax], 2, left=0.12, right=0.97, top=0.93)
 
 
+#: zlib level of the PNG files: the same pixels as the default 6 in about 0.7 of the
+#: encoding time, files about 8 % larger.
+PNG_COMPRESSION = 3
+
+
 def _save(fig: Any, path: Path) -> Path:
     """Write ``fig`` at the project's resolution."""
-    fig.savefig(path, dpi=DPI)
+    fig.savefig(path, dpi=DPI, pil_kwargs={"compress_level": PNG_COMPRESSION})
     return path
 
 
 def solution_figures(sol: Solution, directory: Path, worker: PlotWorker | None = None) -> None:
     """Write the figures of ``sol``, in ``worker`` when one is given."""
+    with figures_drawn(sol, directory, worker):
+        pass
+
+
+@contextmanager
+def figures_drawn(sol: Solution, directory: Path, worker: PlotWorker | None = None) -> Iterator[None]:
+    """The figures of ``sol`` drawn into ``directory`` while the body writes the other
+    files: by ``worker`` (waited for on leaving; given up if the body fails), or here,
+    after the body, without one.
+    """
     data = figure_data(sol)
     if worker is None:
+        yield
         render(data, directory)
-    else:
-        worker.render(data, directory)
+        return
+    worker.start(data, directory)
+    try:
+        yield
+    except BaseException:
+        worker.abandon()
+        raise
+    worker.wait()
 
 
-def _serve(conn: Any, parent_end: Any) -> None:
+def _warm_up() -> None:
+    """Pay for what every figure needs once: matplotlib's import, the fonts, text layout,
+    the 3-D axes and the PNG encoder.
+    """
     import io
-    import signal
 
-    signal.signal(signal.SIGINT, signal.SIG_IGN)   # Ctrl-C is the parent's to handle
-    parent_end.close()        # our copy of it: the parent's death must reach recv() as EOF
-
-    use_style()                # the point of the worker: pay for the matplotlib import early
+    use_style()
     from matplotlib.figure import Figure
-    # warm up fonts, text layout and the 3-D axes while the parent is still solving
     fig = Figure(figsize=(2, 2))
     ax = fig.add_subplot(projection="3d")
     ax.plot([0, 1], [0, 1], [0, 1], label="x")
     ax.set_xlabel("x [mm]")
     ax.legend()
-    fig.savefig(io.BytesIO(), format="png", dpi=DPI)
+    fig.savefig(io.BytesIO(), format="png", dpi=DPI, pil_kwargs={"compress_level": PNG_COMPRESSION})
+
+
+def _serve(conn: Any, parent_end: Any) -> None:
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)   # Ctrl-C is the parent's to handle
+    parent_end.close()        # our copy of it: the parent's death must reach recv() as EOF
+    _warm_up()                # the point of the worker: done while the parent still solves
+    prepare(stop=conn.poll)   # and the empty figures, until the job (or EOF) is there
     try:
         job = conn.recv()
     except EOFError:          # the parent died (or was killed) before it sent a job
@@ -351,15 +454,16 @@ def _serve(conn: Any, parent_end: Any) -> None:
 
 
 class PlotWorker:
-    """A forked helper process that imports matplotlib at once and renders one job: a
-    solution's figures (:func:`render`) or any ``renderer(data, directory, processes)``
-    of the same form, such as a study's.
+    """A forked helper process that imports matplotlib at once, prepares the figures of a
+    solution (:func:`prepare`) and renders one job: a solution's figures (:func:`render`)
+    or any ``renderer(data, directory, processes)`` of the same form, such as a study's.
 
     Falls back to rendering in-process where ``fork`` is unavailable.
     """
 
     def __init__(self) -> None:
         self._proc: Any = None
+        self._job: tuple[Any, Any, Path] | None = None
         if "fork" in mp.get_all_start_methods():
             ctx = mp.get_context("fork")
             self._conn, child = ctx.Pipe()
@@ -371,11 +475,31 @@ class PlotWorker:
         """``renderer(data, directory)`` in the worker (or here); raise its error.
         ``renderer`` is a module-level function (it is sent by name).
         """
+        self.start(data, directory, renderer)
+        self.wait()
+
+    def start(self, data: Any, directory: Path, renderer: Any = None) -> None:
+        """Hand the worker its job, ``renderer`` (default :func:`render`) of ``data``,
+        and return at once (:meth:`wait` for it); without a worker, :meth:`wait` renders
+        it here.
+        """
+        self._job = (renderer or render, data, Path(directory))
         if self._proc is None:
-            renderer(data, directory)
             return
         try:
-            self._conn.send((renderer, data, Path(directory)))
+            self._conn.send(self._job)
+        except OSError:                         # it died before it was given the job: wait() says so
+            pass
+
+    def wait(self) -> None:
+        """Wait for the job given by :meth:`start` (or render it here); raise its error."""
+        job, self._job = self._job, None
+        if job is None:
+            raise RuntimeError("plot worker: wait() without start()")
+        if self._proc is None:
+            job[0](job[1], job[2])
+            return
+        try:
             err = self._conn.recv()
         except (OSError, EOFError) as exc:      # it died (killed, out of memory) before replying
             self._proc.join(timeout=5)
@@ -385,6 +509,14 @@ class PlotWorker:
         self._proc = None
         if err is not None:
             raise RuntimeError(f"plot worker failed: {err}")
+
+    def abandon(self) -> None:
+        """Stop the worker in the middle of its job (the folder it draws into is going away)."""
+        self._job = None
+        if self._proc is not None:
+            self._proc.terminate()
+            self._proc.join(timeout=5)
+            self._proc = None
 
     def close(self) -> None:
         """Stop the worker if it was never given a job."""
@@ -403,8 +535,7 @@ def motor_figure(data: dict[str, Any]) -> Any:
     """
     motor, t, lim = data["motor"], data["optimal"]["t"], data["motor_limits"]
     ini, t0 = data.get("motor_initial"), data["initial"]["t"]
-    fig = new_figure(8.0, 6.8)
-    axes = fig.subplots(3, 2, sharex=True)
+    fig, axes = new_axes(8.0, 6.8, 3, 2)
     for i in range(3):
         for j, (key, name) in enumerate((("current", "I"), ("voltage", "U"))):
             ax = axes[i, j]

@@ -9,6 +9,7 @@ old and new files.
 """
 from __future__ import annotations
 
+from contextlib import nullcontext
 from dataclasses import asdict
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -266,17 +267,17 @@ def trajectory_csv(sol: Solution, path: Path, rate: float = RATE, status_line: b
 def save_solution(sol: Solution, directory: str | Path, plots: bool = True,
                   worker: PlotWorker | None = None, rate: float = RATE, animate: bool = False) -> Path:
     """Write solution.json, trajectory.csv, summary.md and (optionally) the figures,
-    rendered by ``worker`` (a :class:`~.figures.PlotWorker`) when given.
+    rendered by ``worker`` (a :class:`~.figures.PlotWorker`) when given, while the other
+    files are written.
     """
-    with atomic_dir(directory) as tmp:
+    from .figures import figures_drawn  # imports no matplotlib: the figures' process or renderer does
+
+    with atomic_dir(directory) as tmp, figures_drawn(sol, tmp, worker) if plots else nullcontext():
         (tmp / "solution.json").write_text(dump_json(solution_dict(sol)))
         used = trajectory_csv(sol, tmp / "trajectory.csv", rate)
         (tmp / "summary.md").write_text(summary_markdown(sol) + f"\ntrajectory.csv: {used:.6g} Hz "
                                         f"({round(sol.travel_time * used)} equal steps of "
                                         f"{1e3 / used:.6g} ms, the last row at Tt = {sol.travel_time:.6g} s).\n")
-        if plots:
-            from .figures import solution_figures  # matplotlib only when figures are wanted
-            solution_figures(sol, tmp, worker)
         if animate:
             from .animation import animate as write_gif
             write_gif(sol, tmp / "motion.gif")
