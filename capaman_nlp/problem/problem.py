@@ -341,7 +341,8 @@ def _task_dict(t: TrajectorySpec, d: dict[str, Any]) -> None:
             del d[f"{end}_m"]
     if t.cycle:
         d.pop("end_deg", None)
-    for k, default in (("waypoints", []), ("cycle", False), ("rest_at_start", True)):
+    for k, default in (("waypoints", []), ("cycle", False), ("rest_at_start", True), ("run_in", False),
+                       ("periods", None)):
         if d[k] == default:
             del d[k]
 

@@ -22,6 +22,8 @@ MIN_MASS, MAX_MASS = 1e-6, 1e4
 MIN_TIME, MAX_TIME = 1e-3, 60.0
 MAX_GRAVITY = 100.0
 MAX_DEGREE, MAX_CONTROL_POINTS, MAX_NODES_PER_SPAN = 7, 400, 20
+#: trajectory.periods: the periods a run-in plan executes (every one is in the NLP).
+MAX_PERIODS, DEFAULT_PERIODS = 20, 2
 
 
 @dataclass(frozen=True)
@@ -79,6 +81,11 @@ class TrajectorySpec:
     flies through it across the wrap); ``start_m`` / ``end_m`` [m] give the start / end
     as platform-centre points instead of crank angles. With waypoints, ``control_points``
     and ``initial_time`` are per segment and for the whole task's motion.
+
+    ``run_in`` (a cycle that flies through its start): plan the motion that executes
+    ``periods`` periods of the cycle from rest at the start to rest there, the periodic
+    cycle and its run-in and run-out together (:mod:`.task`); ``initial_time`` and
+    ``limits.time`` are then for that whole motion.
     """
 
     control_points: int
@@ -93,6 +100,13 @@ class TrajectorySpec:
     waypoints: tuple[Waypoint, ...] = ()
     cycle: bool = False
     rest_at_start: bool = True
+    run_in: bool = False
+    periods: int | None = None
+
+    @property
+    def run_in_periods(self) -> int:
+        """The periods a run-in plan executes (``periods``, default :data:`DEFAULT_PERIODS`), 0 without a run-in."""
+        return (self.periods or DEFAULT_PERIODS) if self.run_in else 0
 
     @property
     def fixed_ends(self) -> int:
@@ -131,7 +145,7 @@ class TrajectorySpec:
 
     def _check_task(self) -> None:
         """Start and end given once each (crank or platform space); the task's keys."""
-        for flag in ("cycle", "rest_at_start"):
+        for flag in ("cycle", "rest_at_start", "run_in"):
             if not isinstance(getattr(self, flag), bool):
                 raise ProblemError(f"trajectory.{flag}", getattr(self, flag), "must be true or false")
         object.__setattr__(self, "waypoints", waypoints_from_data(
@@ -140,6 +154,7 @@ class TrajectorySpec:
         if not self.rest_at_start and not self.cycle:
             raise ProblemError("trajectory.rest_at_start", False, "is for a cycle (trajectory.cycle: true); "
                                "an open task always rests at its start")
+        self._check_run_in()
         if self.cycle:
             given = [k for k in ("end_deg", "end_m") if getattr(self, k) is not None]
             if given:
@@ -158,6 +173,18 @@ class TrajectorySpec:
         if self.is_task and self.initial_control_points_deg is not None:
             raise ProblemError("trajectory.initial_control_points_deg", "<given>",
                                "is for single moves; a task starts from its straight interpolation")
+
+    def _check_run_in(self) -> None:
+        """``run_in`` only for a cycle that flies through its start; ``periods`` only with it."""
+        if self.run_in and not (self.cycle and not self.rest_at_start):
+            raise ProblemError("trajectory.run_in", True, "is for a cycle that flies through its start "
+                               "(trajectory.cycle: true, trajectory.rest_at_start: false); a cycle that rests "
+                               "there, or an open task, already starts and ends at rest")
+        if self.periods is not None:
+            if not self.run_in:
+                raise ProblemError("trajectory.periods", self.periods, "needs trajectory.run_in: true "
+                                   "(the periods a run-in plan executes)")
+            object.__setattr__(self, "periods", integer("trajectory.periods", self.periods, 1, MAX_PERIODS))
 
     @property
     def is_task(self) -> bool:

@@ -9,6 +9,16 @@ or a *fly-through* point (rate and acceleration continuous). Platform-space poin
 the points before them (the nearest known poses), then from seeds spread over the crank
 box; an unreachable one raises a ProblemError naming it.
 
+Run-in (``trajectory.run_in``, a cycle that flies through its start, K =
+``trajectory.periods``): the points are those of the motion that executes K periods,
+start (rest), w_1 .. w_m, start (flown through), w_1 .. w_m, ..., w_m, start (rest): the
+run-in from rest to w_1 takes the place of period 1's first segment, the run-out from
+w_m to rest that of period K's last, K S segments in all (S = m + 1 the cycle's). Every
+visit of a cycle point shares its junction state, and every repeated segment equals its
+first occurrence (:func:`period_repeats`, the NLP's ``period`` rows), so the periods
+between are one periodic cycle, C2 at every join. A waypoint's ``time_s`` window bounds
+its first passage.
+
 Initial task (what f is normalised by, and the default start of the solve): straight
 lines between consecutive points, at rest at every point, the segment times
 ``trajectory.initial_time`` split in proportion to each segment's crank distance
@@ -77,7 +87,9 @@ def resolve_points(problem: Any) -> tuple[TaskPoint, ...]:
         check_point(problem, key, alpha)
         seeds.append(alpha)
         points.append(TaskPoint(alpha, w.stop, w.dwell_s, w.time_s or free, _target(w.platform_m), key))
-    if t.cycle:                                        # the end is the start again
+    if t.run_in:
+        points = _run_in_points(points, t.run_in_periods)
+    elif t.cycle:                                      # the end is the start again
         points.append(dataclasses.replace(points[0], key="trajectory.end_deg"))
     else:
         points.append(TaskPoint(problem.end_rad, True, 0.0, free, _target(t.end_m), "trajectory.end_deg"))
@@ -86,6 +98,34 @@ def resolve_points(problem: Any) -> tuple[TaskPoint, ...]:
             raise ProblemError(b.key, np.degrees(b.alpha).round(6).tolist(),
                                f"is within {np.degrees(MIN_MOVE):.2g} deg of the point before it: a segment must move")
     return tuple(points)
+
+
+def _run_in_points(cycle: list[TaskPoint], periods: int) -> list[TaskPoint]:
+    """The points of a run-in plan of ``periods`` periods (module doc) from the cycle's
+    start (flown through) and waypoints; later passages of a waypoint have no window.
+    """
+    free = (-np.inf, np.inf)
+    later = [dataclasses.replace(p, window=free) for p in cycle]
+    rest = dataclasses.replace(cycle[0], rest=True)
+    return [rest, *cycle[1:], *later * (periods - 1), dataclasses.replace(rest, key="trajectory.end_deg")]
+
+
+def period_repeats(points: int, periods: int) -> list[tuple[int, int]]:
+    """(k, first) for every segment k of a run-in plan of ``points`` points and ``periods``
+    periods (module doc) that repeats an earlier segment ``first`` of the same cycle
+    segment; none without a run-in (``periods`` = 0).
+    """
+    if periods <= 0:
+        return []
+    S = (points - 1) // periods                       # the cycle's segments
+    first: dict[int, int] = {}
+    out = []
+    for k in range(1, points - 2):                     # the run-in (0) and the run-out repeat nothing
+        if k % S in first:
+            out.append((k, first[k % S]))
+        else:
+            first[k % S] = k
+    return out
 
 
 def check_times(points: tuple[TaskPoint, ...], time_limits: tuple[float, float], least: float) -> None:

@@ -198,7 +198,13 @@ def ends_line(sol: Solution) -> str:
         return (f"Ends: the cycle flies through its start (trajectory.rest_at_start: false), so the plan is "
                 f"periodic: at t = 0 and Tt the cranks move at up to {max(v.rest_start_rad_s, v.rest_end_rad_s):.4g} "
                 f"rad/s and accelerate at up to {max(a):.4g} rad/s^2. The first period cannot start from rest: start "
-                "it from that moving state, or set trajectory.rest_at_start: true.")
+                "it from that moving state, plan a run-in and run-out from rest with the cycle "
+                "(trajectory.run_in: true, trajectory.periods: K), or set trajectory.rest_at_start: true.")
+    if sol.problem.trajectory.run_in:
+        K = sol.problem.trajectory.run_in_periods
+        return (f"Ends: a run-in from rest, {K} period(s) of the cycle flown through its start, a run-out to "
+                f"rest (trajectory.run_in: true): v = {max(v.rest_start_rad_s, v.rest_end_rad_s):.3g} rad/s and "
+                f"a = {max(a):.3g} rad/s^2 at t = 0 and Tt.")
     if max(a + t) <= 1e-9:
         return (f"End steps: none (trajectory.boundary: {b}: v = a = 0 at both ends; the torques start and end "
                 "at the static holding torques).")

@@ -1,5 +1,6 @@
 """What a task's result files add: the segments in ``solution.json`` and the per-segment
-table of ``summary.md`` (with the energy per cycle and cycles per hour of a cycle).
+table of ``summary.md`` (with the energy per cycle and cycles per hour of a cycle, and
+what a run-in plan executes).
 """
 from __future__ import annotations
 
@@ -51,8 +52,21 @@ def task_lines(sol: Solution) -> list[str]:
     lines += [f"| {r['segment']} | {r['start']:.4f} | {r['duration']:.4f} | {r['E']:.4g} | {r['tau']:.4g} | "
               f"{r['jerk']:.4g} |" for r in segment_rows(sol)]
     lines.append("")
-    if pr.trajectory.cycle:
+    if pr.trajectory.run_in:
+        lines += [run_in_line(sol), ""]
+    elif pr.trajectory.cycle:
         lines += [f"Cycle: {sol.travel_time:.4f} s (dwell {pr.dwell_time:g} s included), energy per cycle "
                   f"E = {sol.optimal.E:.5g} J, {3600.0 / sol.travel_time:.1f} cycles per hour, "
                   f"{sol.optimal.E / sol.travel_time:.4g} W on average.", ""]
     return lines
+
+
+def run_in_line(sol: Solution) -> str:
+    """A run-in plan in words: the whole motion f counts, and one period of its periodic part."""
+    pr, path = sol.problem, sol.path
+    K, S = pr.trajectory.run_in_periods, pr.segments // pr.trajectory.run_in_periods
+    period = (f" One period of the periodic part (segments 2 to {S + 1}): "
+              f"{float(path.arrivals[S + 1] - path.arrivals[1]):.4f} s." if K >= 2 else "")
+    return (f"Run-in plan: from rest at the start, {K} period(s) of the cycle, to rest at the start (the run-in "
+            f"is segment 1, the run-out segment {pr.segments}): {sol.travel_time:.4f} s (dwells "
+            f"{pr.dwell_time:g} s included), E = {sol.optimal.E:.5g} J, both in f.{period}")

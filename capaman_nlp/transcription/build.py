@@ -125,14 +125,23 @@ def _node(model: str, n: int, A: list[Any], hessian: str, compiled: bool) -> tup
 
 def _task_rows(seg: SegmentLayout, full: list[Any], times: list[Any], dwell: Any) -> dict[str, Any]:
     """Task-only groups: derived control points in the crank box [rad], the passage time of
-    every inner point [s] (segment times and earlier dwells), the task's total time [s].
+    every inner point [s] (segment times and earlier dwells), the task's total time [s];
+    a run-in plan's ``period`` rows, each repeated segment's free control points [rad] and
+    time [s] minus those of its first occurrence (= 0: with the shared junction states, the
+    periods are one periodic cycle; the fixed points then agree by construction).
     """
     S = seg.segments
     hull = derived_points(seg, full)
     passage = [sum(times[:j]) + ca.sum2(dwell[:, :j]) for j in range(1, S)]
-    return {"hull": (3, hull.shape[1], rowmajor(hull)),
+    rows = {"hull": (3, hull.shape[1], rowmajor(hull)),
             "window": (1, S - 1, ca.vertcat(*passage)),        # a task has S >= 2
             "task_time": (1, 1, _total(times, dwell))}
+    if seg.repeats:
+        free = [slice(a, seg.n - b) for a, b in seg.ends]
+        diff = [ca.vertcat(rowmajor(full[k][:, free[k]] - full[j][:, free[j]]), times[k] - times[j])
+                for k, j in seg.repeats]
+        rows["period"] = (1, sum(3 * seg.free[k] + 1 for k, _ in seg.repeats), ca.vertcat(*diff))
+    return rows
 
 
 def _total(times: list[Any], dwell: Any) -> Any:
@@ -163,7 +172,7 @@ def build_nlp(problem: Problem, model: str = "complete", *, nodes_per_span: int 
     problem, spline, u, w, uc = _discretisation(problem, nodes_per_span)
     n, N = spline.n, len(u)
     seg = SegmentLayout.of(n, [pt.rest for pt in problem.task_points], problem.trajectory.fixed_ends,
-                           problem.trajectory.cycle)
+                           problem.trajectory.cycle, problem.trajectory.run_in_periods)
     S, F, task = seg.segments, seg.junctions, problem.is_task
     K, mode, sets = len(problem.machines), problem.objective.scenarios, machine_sets(problem)
     blocks, params = _blocks(seg, N, len(sets["energy"]), mode), parameter_layout(n, S if task else 1, K)

@@ -100,7 +100,7 @@ def build_kinematic_nlp(problem: Problem, model: str = "complete", *, nodes_per_
                            "the kinematic transcription needs K1 = 0 (no energy term)")
     problem, spline, u, w, uc = _discretisation(problem, nodes_per_span)
     seg = SegmentLayout.of(spline.n, [pt.rest for pt in problem.task_points], problem.trajectory.fixed_ends,
-                           problem.trajectory.cycle)
+                           problem.trajectory.cycle, problem.trajectory.run_in_periods)
     S, task = seg.segments, problem.is_task
     K, sets = len(problem.machines), machine_sets(problem)
     blocks, params = _blocks(seg, 0, 0, "nominal"), parameter_layout(spline.n, S if task else 1, K)

@@ -14,6 +14,10 @@ and mirrored at u = 1. They are linear in (P, v T, a T^2), so the whole assembly
 an exact, smooth MX expression, and the GA's individuals satisfy the continuity too.
 Such derived control points are not bounded by the crank box as free ones are: the
 ``hull`` constraint group holds them in it (the convex hull keeps the angles there).
+
+A run-in plan (:mod:`capaman_nlp.problem.task`) of K periods shares one junction state
+among every visit of a cycle point, and lists in ``repeats`` the segments that repeat
+an earlier one (the ``period`` rows of the NLP make them equal).
 """
 from __future__ import annotations
 
@@ -24,7 +28,7 @@ import casadi as ca
 import numpy as np
 
 from ..model.bspline import ClampedBSpline
-from ..problem.task import fixed_counts
+from ..problem.task import fixed_counts, period_repeats
 
 
 @dataclass(frozen=True)
@@ -35,28 +39,32 @@ class SegmentLayout:
         n: control points per segment; ends: (left, right) fixed counts per segment;
         junction: per task point, the index of its junction state (fly-through points;
         the start and end of a cycle that flies through its start share one), or -1;
-        free: free control points per segment.
+        free: free control points per segment; repeats: (segment, the earlier segment it
+        repeats) of a run-in plan.
     """
 
     n: int
     ends: tuple[tuple[int, int], ...]
     junction: tuple[int, ...]
+    repeats: tuple[tuple[int, int], ...] = ()
 
     @classmethod
-    def of(cls, n: int, rest: list[bool], rest_fixed: int, cycle: bool) -> SegmentLayout:
-        """From the rest flags of the task's S + 1 points."""
+    def of(cls, n: int, rest: list[bool], rest_fixed: int, cycle: bool, periods: int = 0) -> SegmentLayout:
+        """From the rest flags of the task's S + 1 points (and a run-in plan's ``periods``)."""
         fixed = fixed_counts(rest, rest_fixed, cycle)
-        junction, count = [], 0
+        period = (len(rest) - 1) // periods if periods else 0
+        junction: list[int] = []
+        index: dict[int, int] = {}                    # a run-in plan: the junction of each cycle point
         for k, r in enumerate(rest):
             if r:
                 junction.append(-1)
-            elif cycle and k == len(rest) - 1:
+            elif cycle and not periods and k == len(rest) - 1:
                 junction.append(junction[0])          # the wrap: the start's junction
             else:
-                junction.append(count)
-                count += 1
+                key = k % period if periods else k
+                junction.append(index.setdefault(key, len(index)))
         ends = tuple((fixed[k], fixed[k + 1]) for k in range(len(rest) - 1))
-        return cls(n=n, ends=ends, junction=tuple(junction))
+        return cls(n=n, ends=ends, junction=tuple(junction), repeats=tuple(period_repeats(len(rest), periods)))
 
     @property
     def segments(self) -> int:
