@@ -75,3 +75,14 @@ def test_a_task_is_transcribed_kinematically_too():
     assert kin.solver.transcription == "kinematic" and kin.ok and full.ok
     assert kin.optimal.f == pytest.approx(full.optimal.f, rel=1e-6)
     assert np.allclose(kin.segment_times, full.segment_times, atol=1e-5)
+
+
+def test_a_cycle_with_a_run_in_is_transcribed_kinematically_with_its_periods():
+    p = load_problem("pick_and_place").replace({"trajectory.rest_at_start": False, "trajectory.run_in": True,
+                                                "trajectory.periods": 2, "objective.weights": [0.0, 0.6, 0.4],
+                                                "limits.torque": None})
+    kin = solve(p, "simplified", start="initial")
+    full = solve(p, "simplified", start="initial", transcription="full")
+    assert kin.solver.transcription == "kinematic" and kin.ok
+    assert kin.verification.task["cycle_wrap"] <= 1e-9          # the periods are one cycle
+    assert kin.optimal.f == pytest.approx(full.optimal.f, rel=1e-8)
