@@ -5,7 +5,8 @@ only when a simulation runs).
 ``execute(solution, control=..., perturb=..., ...)`` returns an :class:`Execution`
 (docs/execution.md); ``replay`` (in :mod:`.replay`) is the open-loop check (docs/replay.md);
 ``StudyExecutor()`` executes a study's plans: ``sweep(study, executor=StudyExecutor())``
-(docs/studies.md#executing-the-plans).
+(docs/studies.md#executing-the-plans). The modules, one concept each, in the order an execution
+goes through them: docs/architecture.md#the-mujoco-layer-sim.
 """
 from .control import CONTROLS, Controller, crank_inertia
 from .execution import execute

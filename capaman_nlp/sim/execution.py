@@ -35,6 +35,7 @@ from .simulation import mechanism_at_start, simulate
 DEFAULT_DT = {"complete": 1e-4, "simplified": 5e-5}   # s, as the open-loop replay (docs/replay.md)
 DEFAULT_SETTLE = 0.5        # s held at the end pose after the motion
 
+
 def check_run(settle: Any, cycles: Any, dt: Any, ends: tuple[np.ndarray, np.ndarray] | None = None,
               mechanism: Any = "complete") -> None:
     """Refuse a mechanism, a settle window, a number of cycles or a step :func:`execute` would
