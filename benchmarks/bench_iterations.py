@@ -32,22 +32,22 @@ OURS = (("capaman_prototype", "simplified", LONG["capaman_prototype"], "prototyp
          "min_time, leg 2 50 deg"))
 
 
-def measure(problem, model: str, runs: int) -> tuple[int, float, str]:
-    """(IPOPT iterations, median solve time [s], status) from the initial trajectory."""
+def measure(problem, model: str, runs: int, start: str) -> tuple[int, float, str]:
+    """(IPOPT iterations of the last solve, median solve time [s], status) from ``start``."""
     times, sol = [], None
     for _ in range(runs):
         t = time.perf_counter()
-        sol = solve(problem, model, start="initial")
+        sol = solve(problem, model, start=start)
         times.append(time.perf_counter() - t)
     assert sol is not None
     return int(sol.solver.iterations), statistics.median(times), sol.status.value      # type: ignore[attr-defined]
 
 
-def row(label: str, base, model: str, runs: int) -> tuple[str, bool]:
+def row(label: str, base, model: str, runs: int, start: str) -> tuple[str, bool]:
     """One problem's table row and whether both targets are met."""
     cells, iters, secs = [], {}, {}
     for n in SIZES:
-        it, t, status = measure(base.replace({"trajectory.control_points": n}), model, runs)
+        it, t, status = measure(base.replace({"trajectory.control_points": n}), model, runs, start)
         iters[n], secs[n] = it, t
         cells.append(f"{it} / {t:.2f}" + ("" if status == "optimal" else f" ({status})"))
     med = statistics.median(iters.values())
@@ -58,28 +58,36 @@ def row(label: str, base, model: str, runs: int) -> tuple[str, bool]:
             f"{'yes' if ok else '**no**'} |"), ok
 
 
-def table(runs: int) -> str:
-    head = ["## Iterations against the number of control points", "",
-            f"`python benchmarks/bench_iterations.py --runs {runs}`: `solve(problem, model, start='initial')` "
-            "at each n (IPOPT from the initial trajectory, tightening passes included); each cell is IPOPT's "
-            "iterations / the median solve time [s]. Targets of the issue: the worst iteration count at most 2x "
-            "the median over the sizes, and t(20) / t(8) at most 3.5.", "",
+def table(runs: int, start: str) -> str:
+    words = {"initial": "IPOPT from the initial trajectory",
+             "coarse": "the move solved first with 8 control points, refitted to n (least squares, exact where "
+                       "the knots nest), IPOPT from there; the iterations are the fine solve's, the time the whole "
+                       "call's"}
+    head = [f"### start = {start}", "",
+            f"`solve(problem, model, start='{start}')` at each n ({words[start]}; tightening passes included); "
+            "each cell is IPOPT's iterations / the median solve time [s].", "",
             "| problem / model | " + " | ".join(f"n = {n}" for n in SIZES) + " | worst / median iterations | "
             "t(20) / t(8) | both met |",
             "| :-- | " + " | ".join("--:" for _ in SIZES) + " | --: | --: | :-- |"]
     rows, met = [], 0
     for name, model in CASES:
-        r, ok = row(name, load_problem(name), model, runs)
+        r, ok = row(name, load_problem(name), model, runs, start)
         rows.append(r)
         met += ok
     for name, model, changes, label in OURS:
-        r, ok = row(label, load_problem(name).replace(changes), model, runs)
+        r, ok = row(label, load_problem(name).replace(changes), model, runs, start)
         rows.append(r)
         met += ok
-    total = len(CASES) + len(OURS)
-    tail = ["", f"Both targets met on {met} of {total} problems."]
-    return "\n".join(head + rows + tail)
+    return "\n".join(head + rows + ["", f"Both targets met on {met} of {len(CASES) + len(OURS)} problems."])
+
+
+def report(runs: int) -> str:
+    intro = ["## Iterations against the number of control points", "",
+             f"`python benchmarks/bench_iterations.py --runs {runs}`, in-process, the limited-memory Hessian (the "
+             "default). Targets of the issue: the worst iteration count at most 2x the median over the sizes, and "
+             "t(20) / t(8) at most 3.5.", ""]
+    return "\n".join(intro) + "\n" + table(runs, "initial") + "\n\n" + table(runs, "coarse")
 
 
 if __name__ == "__main__":
-    publish("iterations", table(runs_argument(__doc__)))
+    publish("iterations", report(runs_argument(__doc__)))

@@ -86,3 +86,26 @@ def test_a_cycle_with_a_run_in_is_transcribed_kinematically_with_its_periods():
     assert kin.solver.transcription == "kinematic" and kin.ok
     assert kin.verification.task["cycle_wrap"] <= 1e-9          # the periods are one cycle
     assert kin.optimal.f == pytest.approx(full.optimal.f, rel=1e-8)
+
+
+# ------------------------------------------------------------------ coarse to fine (start="coarse")
+def test_refit_is_exact_where_the_knots_nest():
+    from capaman_nlp.model.bspline import ClampedBSpline, refit
+
+    cp = np.random.default_rng(0).normal(size=(3, 8))
+    cp[:, :3], cp[:, -3:] = cp[:, :1], cp[:, -1:]
+    u = np.linspace(0.0, 1.0, 1001)
+    fine = refit(cp, 3, 13, 3)                       # 5 spans -> 10: knot insertion
+    assert np.abs(ClampedBSpline(13, 3).basis_matrix(u) @ fine.T - ClampedBSpline(8, 3).basis_matrix(u) @ cp.T).max() < 1e-12
+    assert np.array_equal(fine[:, :3], cp[:, :3]) and np.array_equal(fine[:, -3:], cp[:, -3:])
+
+
+@pytest.mark.slow          # the paper's four cases, each solved twice at 20 control points
+@pytest.mark.parametrize("name, model", [("capaman_prototype", "simplified"), ("capaman_prototype", "complete"),
+                                         ("robust_hypothetical", "simplified"), ("robust_hypothetical", "complete")])
+def test_coarse_to_fine_reaches_the_direct_optimum(name, model):
+    p = load_problem(name).replace({"trajectory.control_points": 20})
+    direct = solve(p, model, start="initial")
+    coarse = solve(p, model, start="coarse")
+    assert [st.stage for st in coarse.stages] == ["coarse", "ipopt"] and coarse.ok
+    assert coarse.optimal.f == pytest.approx(direct.optimal.f, rel=1e-6)

@@ -136,3 +136,23 @@ def evaluate(spline: ClampedBSpline, control_points: np.ndarray, travel_time: fl
     u = np.asarray(t, dtype=float) / travel_time
     cp = np.asarray(control_points, dtype=float)
     return [(spline.basis_matrix(u, k) @ cp.T).T / travel_time ** k for k in range(4)]
+
+
+def refit(control_points: np.ndarray, degree: int, n: int, fixed: int, samples: int = 400) -> np.ndarray:
+    """(3, n) control points of a clamped uniform spline with ``n`` points that is closest in
+    least squares (``samples`` uniform u in [0, 1]) to the one of ``control_points`` (3, m),
+    with its ``fixed`` first and last points equal to the given spline's end points (the
+    rest ends: v = 0, and a = 0 for ``fixed`` = 3). Where the knots nest (m - d divides
+    n - d) the curve is the same one: knot insertion is exact.
+    """
+    cp = np.asarray(control_points, dtype=float)
+    u = np.linspace(0.0, 1.0, samples)
+    target = ClampedBSpline(cp.shape[1], degree).basis_matrix(u) @ cp.T            # (samples, 3) rad
+    B = ClampedBSpline(n, degree).basis_matrix(u)                                   # (samples, n)
+    out = np.empty((3, n))
+    out[:, :fixed] = cp[:, :1]
+    out[:, n - fixed:] = cp[:, -1:]
+    inner = slice(fixed, n - fixed)
+    rhs = target - B[:, :fixed] @ out[:, :fixed].T - B[:, n - fixed:] @ out[:, n - fixed:].T
+    out[:, inner] = np.linalg.lstsq(B[:, inner], rhs, rcond=None)[0].T
+    return out

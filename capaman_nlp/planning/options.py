@@ -11,7 +11,7 @@ from ..exceptions import ProblemError
 from .ga import GASettings
 from .seeding import Progress
 
-STARTS = ("initial", "ga", "multistart")
+STARTS = ("initial", "ga", "multistart", "coarse")
 SOLVERS = ("ipopt", "ga")
 HESSIANS = ("limited-memory", "exact")
 
@@ -26,8 +26,10 @@ class SolveOptions:
 
     Attributes:
         start: IPOPT's initial guess: ``"initial"`` (the problem's initial trajectory),
-            ``"ga"`` (the GA's best individual) or ``"multistart"`` (IPOPT from the
-            ``starts`` best distinct GA individuals, the best result kept). Ignored when
+            ``"ga"`` (the GA's best individual), ``"multistart"`` (IPOPT from the
+            ``starts`` best distinct GA individuals, the best result kept) or ``"coarse"``
+            (a single move solved first with :data:`~.solving.COARSE_POINTS` control points
+            from its initial trajectory, refitted to n, IPOPT from there). Ignored when
             ``guess`` = (control points (3, n) [rad], Tt [s]) is given.
         solver: ``"ipopt"``, or ``"ga"`` for the GA alone (the paper's method).
         starts: number of multistart starts (>= 1).
@@ -76,4 +78,4 @@ class SolveOptions:
     @property
     def uses_ga(self) -> bool:
         """Whether the GA runs (alone or as IPOPT's seed)."""
-        return self.guess is None and (self.solver == "ga" or self.start != "initial")
+        return self.guess is None and (self.solver == "ga" or self.start not in ("initial", "coarse"))

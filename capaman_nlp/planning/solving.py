@@ -12,6 +12,9 @@ import dataclasses
 import time
 from typing import Any
 
+import numpy as np
+
+from ..model.bspline import refit
 from ..problem import Problem
 from ..records import GAHistory, GAInfo, IpoptInfo, Solution, SolverInfo, Stage, StartRecord, Status
 from .ga import GARun
@@ -50,6 +53,8 @@ def solve_with_planner(problem: Problem, model: str = "complete", options: Solve
     held = holding_violations(problem, model)
     if held:
         return planner, _proven_infeasible(planner, problem, held)
+    if opts.start == "coarse" and opts.guess is None and opts.solver == "ipopt":
+        return planner, _coarse_to_fine(planner, problem, model, opts)
     if not opts.uses_ga:
         sol = planner.solve(guess=opts.guess, refine=opts.refine)
         sol.stages.append(sol.stage("ipopt", planner.build_time + sol.solver.solve_time_s,
@@ -61,6 +66,36 @@ def solve_with_planner(problem: Problem, model: str = "complete", options: Solve
         ga.solution.ga = ga.record
         return planner, ga.solution
     return planner, _ipopt_from_ga(planner, opts, ga)
+
+
+#: Control points of the coarse solve of ``start="coarse"``.
+COARSE_POINTS = 8
+
+
+def _coarse_to_fine(planner: Planner, problem: Problem, model: str, opts: SolveOptions) -> Solution:
+    """IPOPT from the plan of the same move with :data:`COARSE_POINTS` control points, refitted
+    to the problem's n (:func:`~capaman_nlp.model.bspline.refit`: least squares, exact where
+    the knots nest), so the fine solve starts near its optimum. A task, or a problem with
+    no more than that many points, starts from its initial trajectory.
+    """
+    t = problem.trajectory
+    nc = max(COARSE_POINTS, 2 * t.fixed_ends + 1, t.degree + 1)
+    if problem.is_task or t.control_points <= nc:
+        sol = planner.solve(refine=opts.refine)
+        sol.stages.append(sol.stage("ipopt", planner.build_time + sol.solver.solve_time_s, start="initial"))
+        return sol
+    t0 = time.perf_counter()
+    small = problem.replace({"trajectory.control_points": nc, "trajectory.initial_control_points_deg": None})
+    coarse = Planner(small, model, hessian=opts.hessian, nodes_per_span=opts.nodes_per_span, ipopt=opts.ipopt,
+                     transcription=opts.transcription).solve(refine=opts.refine)
+    coarse_time = time.perf_counter() - t0
+    start = (refit(np.asarray(coarse.control_points), t.degree, t.control_points, t.fixed_ends),
+             coarse.travel_time) if coarse.status in (Status.OPTIMAL, Status.ACCEPTABLE, Status.LIMIT_VIOLATED) else None
+    sol = planner.solve(guess=start, refine=opts.refine)
+    sol.stages += [coarse.stage("coarse", coarse_time, start="initial"),
+                   sol.stage("ipopt", planner.build_time + sol.solver.solve_time_s,
+                             start="coarse" if start is not None else "initial")]
+    return sol
 
 
 def _proven_infeasible(planner: Planner, problem: Problem, held: list[str]) -> Solution:
