@@ -105,10 +105,11 @@ def render(data: dict[str, Any], directory: Path, processes: int = 1) -> list[Pa
     return draw(_jobs(data), data, directory, processes)
 
 
-#: What drawing and saving each figure costs, relative (measured in a warm worker with
-#: prepared figures, benchmarks/bench_figures.py --profile); a figure not named costs 1.
-COST = {"motion.png": 5.0, "motors.png": 5.0, "torques.png": 3.0, "jerk.png": 3.0, "path.png": 3.0,
-        "angles.png": 2.0, "ga_history.png": 1.5}
+#: What drawing and saving each figure costs, relative to angles.png (about 0.37 s here),
+#: from prepared figures in a warm process (benchmarks/bench_figures.py); a figure not
+#: named costs 1.
+COST = {"motion.png": 2.0, "motors.png": 2.1, "torques.png": 1.2, "jerk.png": 1.1, "ga_history.png": 1.1,
+        "path.png": 1.0, "angles.png": 1.0}
 
 
 def shares(jobs: list[tuple[Any, str]]) -> tuple[list[tuple[Any, str]], list[tuple[Any, str]]]:

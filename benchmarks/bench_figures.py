@@ -1,0 +1,188 @@
+"""What the figures cost a user: a whole ``solve`` with figures against the same without.
+
+Run: ``python benchmarks/bench_figures.py [--runs 5] [--tree DIR]``; writes the "figures"
+section of ``results/benchmarks.md`` (``--tree``: time another checkout's commands instead,
+e.g. one of the commit before a change, and print without writing).
+
+1. Whole processes, ``python -m capaman_nlp solve --problem P --start initial --model
+   complete --out TMP --quiet`` with figures and with ``--no-plots``, for the prototype and
+   pick_and_place: the runs of the two commands alternate (load that comes and goes
+   weighs on both), the median wall time of each, their ratio, and the median of the ratios
+   of the pairs; the issue's target is a ratio of at most 1.3 (issue 24), and where it is
+   not met the table says by how much.
+2. In one warm process (matplotlib imported, one figure drawn before), each figure of the
+   prototype's plan: built and saved fresh, and built from a prepared figure
+   (``reports.figures.prepare``, what the figures' process does while the solve runs); the
+   median over the runs [s], from which ``figures.COST`` is set.
+3. Imports: the whole-process wall time of ``--help``, ``inspect`` and ``solve --no-plots``
+   (median), and which of matplotlib, mujoco, distributed and tqdm each one imported.
+"""
+from __future__ import annotations
+
+import argparse
+import io
+import os
+import platform
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from common import ROOT, publish  # noqa: E402
+
+TARGET = 1.3
+PROBLEMS = ("capaman_prototype", "pick_and_place")
+HEAVY = ("matplotlib", "mujoco", "distributed", "tqdm")
+#: Runs ``python -m capaman_nlp ARGS`` and prints, at exit, which HEAVY modules it imported.
+PROBE = ("import atexit, runpy, sys\n"
+         f"atexit.register(lambda: print('HEAVY', [m for m in {HEAVY!r} if m in sys.modules], file=sys.__stderr__))\n"
+         "sys.argv = ['capaman_nlp'] + sys.argv[1:]\n"
+         "runpy.run_module('capaman_nlp', run_name='__main__', alter_sys=True)\n")
+
+
+def run(args: list[str], tree: Path) -> tuple[float, str]:
+    """(wall time [s], stderr) of ``python ARGS`` run in ``tree`` (so that ``-m capaman_nlp``
+    is that checkout's package).
+    """
+    t = time.perf_counter()
+    r = subprocess.run([sys.executable, *args], capture_output=True, text=True, cwd=tree)
+    wall = time.perf_counter() - t
+    if r.returncode not in (0, 3):
+        raise RuntimeError(f"{args} exited {r.returncode}: {r.stderr[-800:]}")
+    return wall, r.stderr
+
+
+def pairs(problem: str, runs: int, tree: Path) -> dict[str, list[float]]:
+    """Wall times of ``runs`` alternating solves with and without figures (one untimed
+    pair first: the compiled library and the file caches warm).
+    """
+    out: dict[str, list[float]] = {"figures": [], "none": []}
+    with tempfile.TemporaryDirectory() as tmp:
+        for k in range(runs + 1):
+            for kind, extra in (("figures", []), ("none", ["--no-plots"])):
+                folder = Path(tmp) / f"{kind}-{k}"
+                wall, _ = run(["-m", "capaman_nlp", "solve", "--problem", problem, "--start", "initial",
+                               "--model", "complete", "--out", str(folder), "--quiet", *extra], tree)
+                if k:
+                    out[kind].append(wall)
+                if kind == "figures" and not any(folder.glob("*.png")):
+                    raise RuntimeError(f"{problem}: no figures were written")
+                shutil.rmtree(folder)
+    return out
+
+
+def verdict(ratio: float) -> str:
+    """Met, or by how much the ratio misses :data:`TARGET`."""
+    if ratio <= TARGET:
+        return "met"
+    return f"not met: {ratio:.2f}x is {ratio / TARGET:.2f} times the target ({100 * (ratio / TARGET - 1):.0f} % over)"
+
+
+def whole_table(runs: int, tree: Path) -> list[str]:
+    lines = [f"| problem | with figures [s] | --no-plots [s] | ratio of the medians | median ratio of the pairs "
+             f"(min-max) | target <= {TARGET} |", "| :-- | --: | --: | --: | --: | :-- |"]
+    for problem in PROBLEMS:
+        t = pairs(problem, runs, tree)
+        ratios = [a / b for a, b in zip(t["figures"], t["none"])]
+        med_f, med_n = statistics.median(t["figures"]), statistics.median(t["none"])
+        lines.append(f"| {problem} | {med_f:.2f} | {med_n:.2f} | {med_f / med_n:.2f} | "
+                     f"{statistics.median(ratios):.2f} ({min(ratios):.2f}-{max(ratios):.2f}) | "
+                     f"{verdict(med_f / med_n)} |")
+        print(lines[-1], flush=True)
+    return lines
+
+
+def figure_table(runs: int) -> list[str]:
+    """Each figure of the prototype's plan in one warm process: fresh and prepared."""
+    sys.path.insert(0, str(ROOT))
+    from capaman_nlp import load_problem, solve
+    from capaman_nlp.reports import figures as F
+
+    sol = solve(load_problem("capaman_prototype"), "complete", start="initial")
+    sampling = []
+    for _ in range(runs + 1):
+        t = time.perf_counter()
+        data = F.figure_data(sol)
+        sampling.append(time.perf_counter() - t)
+    F._warm_up()
+    jobs = F._jobs(data)
+    for fn, _ in jobs:                       # every code path once
+        F._save(fn(data), io.BytesIO())     # type: ignore[arg-type]
+    times: dict[str, dict[str, list[float]]] = {name: {"fresh": [], "prepared": []} for _, name in jobs}
+    for _ in range(runs):
+        for kind in ("fresh", "prepared"):
+            if kind == "prepared":
+                F.prepare()
+            for fn, name in jobs:
+                t = time.perf_counter()
+                F._save(fn(data), io.BytesIO())   # type: ignore[arg-type]
+                times[name][kind].append(time.perf_counter() - t)
+            F.discard_prepared()
+    lines = ["| figure | fresh [s] | from a prepared figure [s] | figures.COST |", "| :-- | --: | --: | --: |",
+             f"| (figure_data: the initial trajectory and the plan on the 1 kHz grid) | "
+             f"{statistics.median(sampling[1:]):.3f} | | |"]
+    for name, t2 in times.items():
+        lines.append(f"| {name} | {statistics.median(t2['fresh']):.3f} | {statistics.median(t2['prepared']):.3f} | "
+                     f"{F.COST.get(name, 1.0):g} |")
+    sums = {k: sum(statistics.median(t2[k]) for t2 in times.values()) for k in ("fresh", "prepared")}
+    lines.append(f"| all, one process | {sums['fresh']:.3f} | {sums['prepared']:.3f} | |")
+    a, b = F.shares(jobs)
+    share = [sum(statistics.median(times[n]["prepared"]) for _, n in s) for s in (a, b)]
+    lines += ["", f"The two shares the figures' process and its copy draw (figures.shares): "
+              f"{', '.join(n for _, n in a)} ({share[0]:.2f} s prepared) and {', '.join(n for _, n in b)} "
+              f"({share[1]:.2f} s)."]
+    return lines
+
+
+def import_table(runs: int, tree: Path) -> list[str]:
+    lines = ["| command | wall [s], median | imports of matplotlib, mujoco, distributed, tqdm |", "| :-- | --: | :-- |"]
+    with tempfile.TemporaryDirectory() as tmp:
+        for args in (["--help"], ["inspect"], ["solve", "--start", "initial", "--no-plots", "--quiet"]):
+            walls = []
+            for k in range(runs + 1):
+                out = ["--out", f"{tmp}/s{k}"] if args[0] == "solve" else []
+                walls.append(run(["-m", "capaman_nlp", *args, *out], tree)[0])
+            _, err = run(["-c", PROBE, *args, *(["--out", f"{tmp}/probe"] if args[0] == "solve" else [])], tree)
+            seen = next((ln[6:] for ln in err.splitlines() if ln.startswith("HEAVY ")), "?")
+            lines.append(f"| `python -m capaman_nlp {' '.join(args)}` | {statistics.median(walls[1:]):.2f} | "
+                         f"{seen if seen != '[]' else 'none'} |")
+    return lines
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--runs", type=int, default=5, help="runs per measurement, median reported (default: 5)")
+    ap.add_argument("--tree", type=Path, default=None,
+                    help="time another checkout's commands (its capaman_nlp/); print, do not write")
+    args = ap.parse_args()
+    tree = (args.tree or ROOT).resolve()
+    load = ", ".join(f"{x:.2f}" for x in os.getloadavg())
+    t0 = time.perf_counter()
+    whole = whole_table(args.runs, tree)
+    imports = import_table(args.runs, tree)
+    figs = figure_table(args.runs) if args.tree is None else []
+    after = ", ".join(f"{x:.2f}" for x in os.getloadavg())
+    text = "\n".join([
+        "## Figures: a whole solve with figures against the same without", "",
+        f"Produced by `python benchmarks/bench_figures.py --runs {args.runs}` on {platform.machine()}, CPython "
+        f"{platform.python_version()}, {os.cpu_count()} cores, in {time.perf_counter() - t0:.0f} s. Machine load "
+        f"(1/5/15 min) at the start: {load}; at the end: {after}. Whole processes, the runs with and without "
+        "figures alternating, medians; the target of issue 24 is a ratio of at most 1.3.", "",
+        *whole, "",
+        "Each figure in one warm process (matplotlib imported and every figure drawn once before), built and "
+        "saved as PNG, median of the runs: fresh, and from a figure `figures.prepare` made ahead (what the "
+        "figures' process does while the solve runs, when the solve lasts long enough).", "",
+        *figs, "",
+        "Imports: whole process, median, and which of the modules a command may not need it imported.", "",
+        *imports])
+    if args.tree is None:
+        publish("figures", text)
+    else:
+        print(text)
+
+
+if __name__ == "__main__":
+    main()
