@@ -1,13 +1,11 @@
-"""The command line as a tool among others: --version, a closed pipe, what a sweep says
-about points it did not solve itself, and when ``python -m capaman_nlp`` starts the
-figures' process before its imports.
+"""The command line as a tool among others: --version, a closed pipe, and what a sweep
+says about points it did not solve itself.
 """
 from __future__ import annotations
 
 import subprocess
 import sys
 
-import pytest
 from helpers import ROOT, cli
 
 import capaman_nlp
@@ -25,34 +23,6 @@ def test_a_closed_pipe_ends_the_command_quietly():
     p.stdout.close()                          # the reader is gone before anything is printed
     err = p.stderr.read().decode()
     assert p.wait(timeout=120) == 1 and err == ""
-
-
-@pytest.mark.parametrize("argv, early", [
-    (["python", "-m", "capaman_nlp", "solve"], True),
-    (["python", "-X", "importtime", "-m", "capaman_nlp", "solve", "--start", "initial"], True),
-    (["python", "-m", "capaman_nlp", "solve", "--no-plots"], False),
-    (["python", "-m", "capaman_nlp", "solve", "--no-plot"], False),      # argparse takes abbreviations
-    (["python", "-m", "capaman_nlp", "solve", "--help"], False),
-    (["python", "-m", "capaman_nlp", "solve", "-h"], False),
-    (["python", "-m", "capaman_nlp", "inspect"], False),
-    (["python", "-m", "capaman_nlp"], False),
-    (["python", "-c", "import capaman_nlp", "solve"], False),
-    (["python", "-m", "pytest", "solve"], False),
-])
-def test_the_figures_process_starts_early_only_for_a_solve_with_figures(argv, early):
-    """``python -m capaman_nlp solve`` starts the figures' process before the package's
-    imports; nothing else does (capaman_nlp/__init__.py).
-    """
-    assert capaman_nlp._draws_figures(argv) is early
-
-
-def test_a_solve_refused_before_its_figures_leaves_no_process_behind(tmp_path):
-    """The figures' process started before the imports is ended at exit when no PlotWorker
-    took it (the command stopped at its input): the command returns at once, nothing left.
-    """
-    r = subprocess.run([sys.executable, "-m", "capaman_nlp", "solve", "--problem", str(tmp_path / "none.yaml"),
-                        "--out", str(tmp_path / "o")], capture_output=True, text=True, cwd=ROOT, timeout=120)
-    assert r.returncode == 2 and "none.yaml" in r.stderr and "Traceback" not in r.stderr
 
 
 def test_export_help_lists_every_format():

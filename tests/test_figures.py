@@ -195,30 +195,6 @@ def test_a_solution_saved_with_its_figures_overlapped_is_the_same_files(task_pla
         assert (tmp_path / "here" / name).read_bytes() == (tmp_path / "overlapped" / name).read_bytes()
 
 
-def test_the_process_started_before_the_imports_draws_the_same_files(task, tmp_path):
-    """``python -m capaman_nlp solve`` starts the figures' process before its imports
-    (capaman_nlp/__init__.py); the command's PlotWorker takes it over, once, and its files
-    are those drawn here.
-    """
-    import capaman_nlp
-
-    capaman_nlp._start_figures_process()
-    early = vars(capaman_nlp).get("_figures_process")
-    if early is None:
-        pytest.skip("no fork here: the figures are drawn in-process")
-    worker = PlotWorker()
-    try:
-        assert worker._proc is early[0] and "_figures_process" not in vars(capaman_nlp)
-        (tmp_path / "early").mkdir()
-        worker.render(task, tmp_path / "early")
-    finally:
-        worker.close()
-    (tmp_path / "here").mkdir()
-    render(task, tmp_path / "here")
-    _same_files(tmp_path / "here", tmp_path / "early")
-    assert PlotWorker()._proc is not early[0]         # the next one forks its own
-
-
 def test_a_failed_write_gives_up_the_figures_process(task_plan, tmp_path, monkeypatch):
     """The other files fail while the figures are drawn: the error is the caller's, the
     worker is stopped, and no folder is left half written.

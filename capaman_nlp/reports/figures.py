@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import os
-import sys
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -455,21 +454,6 @@ def _serve(conn: Any, parent_end: Any) -> None:
         conn.send(repr(exc))
 
 
-def _started_early() -> tuple[Any, Any] | None:
-    """(process, pipe end) of the figures' process that ``python -m capaman_nlp solve``
-    started before its imports (capaman_nlp/__init__.py), taken once, if it is alive.
-    """
-    package = sys.modules.get(__name__.split(".")[0])
-    early = vars(package).pop("_figures_process", None) if package is not None else None
-    if early is None:
-        return None
-    if early[0].is_alive():
-        return early
-    early[1].close()
-    early[0].join()
-    return None
-
-
 class PlotWorker:
     """A forked helper process that imports matplotlib at once, prepares the figures of a
     solution (:func:`prepare`) and renders one job: a solution's figures (:func:`render`)
@@ -481,9 +465,7 @@ class PlotWorker:
     def __init__(self) -> None:
         self._proc: Any = None
         self._job: tuple[Any, Any, Path] | None = None
-        if (early := _started_early()) is not None:
-            self._proc, self._conn = early
-        elif "fork" in mp.get_all_start_methods():
+        if "fork" in mp.get_all_start_methods():
             ctx = mp.get_context("fork")
             self._conn, child = ctx.Pipe()
             self._proc = ctx.Process(target=_serve, args=(child, self._conn), daemon=True)
