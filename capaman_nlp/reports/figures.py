@@ -14,7 +14,7 @@ Rendering works from plain arrays (:func:`figure_data`), so it can run in a help
 process: :class:`PlotWorker` forks one at the start of a CLI run. While the solve runs
 on the other core it imports matplotlib (0.4-0.8 s), draws a small figure (fonts, the
 PNG encoder) and makes the empty figures the solve will need, axes and ticks included
-(:func:`prepare`: a third of a figure's cost); given the plan it forks a copy and the
+(:func:`prepare`: a fifth of a figure's cost); given the plan it forks a copy and the
 two draw about equal shares (:data:`COST`) while the caller writes the other files
 (:func:`figures_drawn`). A prepared figure is the same figure made earlier: the files
 are the same bytes as those drawn here, in one process (tests/test_figures.py).
