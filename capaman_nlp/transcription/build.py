@@ -360,11 +360,9 @@ def _objective(G: _Graph, blocks: Layout, x: Any, K: Any, T0: Any, times: list[A
     return K[0] * energy + K[1] * t_all / (T0 + ca.sum2(dwell)) + K[2] * blocks.get(x, "J"), t_all, e
 
 
-def _reduced_terms(seg: SegmentLayout, spline: ClampedBSpline, graphs: list[_Graph], poses: list[Any], dwell: Any,
-                   holds: list[Any], p: Any, sets: dict[str, tuple[int, ...]]) -> Any:
-    """The reduced problem of the GA and the baselines: z = (free control points, junction
-    states, segment times) -> E (node quadrature, of ``objective.scenarios``) [J], Tt [s],
-    J [rad/s^3] and the path groups of every machine (and the task groups).
+def reduced_plan(seg: SegmentLayout, spline: ClampedBSpline, poses: list[Any]) -> tuple[Any, list[Any], list[Any]]:
+    """(z, the full control points of every segment, the segment times) of the reduced
+    vector z = (free control points, junction states, segment times), an MX symbol.
     """
     S, F = seg.segments, seg.junctions
     nz = 3 * sum(seg.free) + 6 * F + S
@@ -372,7 +370,16 @@ def _reduced_terms(seg: SegmentLayout, spline: ClampedBSpline, graphs: list[_Gra
     zf = ca.reshape(z[:3 * sum(seg.free)], sum(seg.free), 3).T
     zva = ca.reshape(z[3 * sum(seg.free):nz - S], 2 * F, 3).T if F else None
     zt = [z[nz - S + k] for k in range(S)]
-    fz = assemble(seg, spline, zf, zva, poses, zt)
+    return z, assemble(seg, spline, zf, zva, poses, zt), zt
+
+
+def _reduced_terms(seg: SegmentLayout, spline: ClampedBSpline, graphs: list[_Graph], poses: list[Any], dwell: Any,
+                   holds: list[Any], p: Any, sets: dict[str, tuple[int, ...]]) -> Any:
+    """The reduced problem of the GA and the baselines: z = (free control points, junction
+    states, segment times) -> E (node quadrature, of ``objective.scenarios``) [J], Tt [s],
+    J [rad/s^3] and the path groups of every machine (and the task groups).
+    """
+    z, fz, zt = reduced_plan(seg, spline, poses)
     oz = [Gk.plan(fz, zt) for Gk in graphs]
     task_z = [e for _, _, e in _task_rows(seg, fz, zt, dwell).values()] if graphs[0].problem.is_task else []
     energy = combine([oz[k]["E"] + h for k, h in zip(sets["energy"], holds)], graphs[0].problem.objective.scenarios)

@@ -186,16 +186,10 @@ def _terms(seg: SegmentLayout, spline: Any, G: _Graph, poses: list[Any], dwell: 
     quadrature, for the report), Tt [s], J [rad/s^3] and the kept path groups (and the
     task groups), in the kinematic NLP's row order.
     """
-    from .build import combine
+    from .build import combine, reduced_plan
 
     graphs, holds, sets = energies_of
-    S, F = seg.segments, seg.junctions
-    nz = 3 * sum(seg.free) + 6 * F + S
-    z = ca.MX.sym("z", nz)
-    zf = ca.reshape(z[:3 * sum(seg.free)], sum(seg.free), 3).T
-    zva = ca.reshape(z[3 * sum(seg.free):nz - S], 2 * F, 3).T if F else None
-    zt = [z[nz - S + k] for k in range(S)]
-    fz = assemble(seg, spline, zf, zva, poses, zt)
+    z, fz, zt = reduced_plan(seg, spline, poses)
     kin = [_kinematics(G, cp, T) for cp, T in zip(fz, zt)]
     plans = [Gk.plan(fz, zt) for Gk in graphs]
     energy = combine([plans[k]["E"] + h for k, h in zip(sets["energy"], holds)], G.problem.objective.scenarios)
