@@ -5,6 +5,7 @@ control points and Tt; f = K1 E/E0 + K2 Tt/T0 + K3 J/J0 with E the node quadratu
 |tau alpha'| and J = max |D3 p| / Tt^3; torque, stroke and reachability at the same
 nodes), evaluated through the same CasADi graphs as the NLP. Needs the ``bench`` extra.
 """
+
 from __future__ import annotations
 
 import time
@@ -47,7 +48,9 @@ def reduced_functions(nlp):
         v = np.array(G(full(z), p)).ravel()[rows]
         return np.concatenate([(v - lo)[keep_lo], (hi - v)[keep_hi]])
 
-    bnds = list(zip(nlp.lbx[b.slice("cp")], nlp.ubx[b.slice("cp")])) + [tuple(nlp.problem.limits.time)]
+    bnds = list(zip(nlp.lbx[b.slice("cp")], nlp.ubx[b.slice("cp")])) + [
+        tuple(nlp.problem.limits.time)
+    ]
     z0 = np.append(nlp.x0[b.slice("cp")], nlp.x0[b.slice("Tt")])
     assert len(z0) == nz
     return objective, constraints, bnds, z0, full, counter
@@ -60,16 +63,31 @@ def slsqp(problem, model: str = "complete", maxiter: int = 500) -> dict:
     t0 = time.perf_counter()
     nlp = build_nlp(problem, model)
     objective, constraints, bnds, z0, full, counter = reduced_functions(nlp)
-    r = minimize(objective, z0, method="SLSQP", bounds=bnds,
-                 constraints=[{"type": "ineq", "fun": constraints}],
-                 options={"maxiter": maxiter, "ftol": 1e-9})
+    r = minimize(
+        objective,
+        z0,
+        method="SLSQP",
+        bounds=bnds,
+        constraints=[{"type": "ineq", "fun": constraints}],
+        options={"maxiter": maxiter, "ftol": 1e-9},
+    )
     wall = time.perf_counter() - t0
     x = full(r.x)
     cp, Tt = nlp.control_points(x), float(r.x[-1])
     m = nlp.metrics(cp, Tt)
     e_quad = float(nlp.funcs["metrics"](x, nlp.p0)[1])
     v = verify(problem, model, cp, Tt, e_quad)
-    return {"method": "SLSQP (FD gradients)", "success": bool(r.success), "message": r.message,
-            "f": m.f, "E": m.E, "Tt": m.Tt, "J": m.J, "iterations": int(r.nit),
-            "evaluations": counter["f"] + counter["g"], "wall_s": wall, "violated": v.violated,
-            "max_violation": max(v.alpha_rad, v.stroke_m, v.torque_Nm)}
+    return {
+        "method": "SLSQP (FD gradients)",
+        "success": bool(r.success),
+        "message": r.message,
+        "f": m.f,
+        "E": m.E,
+        "Tt": m.Tt,
+        "J": m.J,
+        "iterations": int(r.nit),
+        "evaluations": counter["f"] + counter["g"],
+        "wall_s": wall,
+        "violated": v.violated,
+        "max_violation": max(v.alpha_rad, v.stroke_m, v.torque_Nm),
+    }

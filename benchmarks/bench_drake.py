@@ -24,6 +24,7 @@ Drake's kinematic plans checked against them, and Drake + SNOPT with a generic (
 constraint on the torques at ours' constraint points, the one way KinematicTrajectoryOptimization
 can carry them (see the section's text).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -51,7 +52,7 @@ from capaman_nlp.transcription.compiled import compiled_node_function  # noqa: E
 from capaman_nlp.transcription.lift_pins import LiftPins  # noqa: E402
 
 SIZES = (12, 20, 30)
-CHECK_RATE = 10_000.0      # Hz: the checker's grid (the planner's own verification: 1 kHz)
+CHECK_RATE = 10_000.0  # Hz: the checker's grid (the planner's own verification: 1 kHz)
 MODEL = "complete"
 T = TypeVar("T")
 
@@ -99,9 +100,9 @@ class Check:
 
     excess: dict[str, float]
     ratio: dict[str, float]
-    ends: float                   # largest error of the start/end pose [rad] and of v, a there
-    torque_peak: float            # max |tau_i| on the grid [N m] (complete model)
-    stroke: float                 # excess of the slider strokes over the machine's [m] (not in ``ok``:
+    ends: float  # largest error of the start/end pose [rad] and of v, a there
+    torque_peak: float  # max |tau_i| on the grid [N m] (complete model)
+    stroke: float  # excess of the slider strokes over the machine's [m] (not in ``ok``:
     #                               ours poses it, Drake's problem has no such constraint)
     grid_points: int
 
@@ -110,10 +111,15 @@ class Check:
         """Every limit within its tolerance and the ends within 1e-9."""
         return all(r <= 1.0 for r in self.ratio.values()) and self.ends <= 1e-9
 
-    def cells(self, kinds: tuple[str, ...] = ("velocity", "acceleration", "jerk", "angle")) -> list[str]:
+    def cells(
+        self, kinds: tuple[str, ...] = ("velocity", "acceleration", "jerk", "angle")
+    ) -> list[str]:
         """Table cells: the excesses of ``kinds``, the ends' error, the verdict."""
-        return [_num(self.excess[k]) for k in kinds] + [f"{self.ends:.0e}", "yes" if self.ok else "**no**",
-                                                        _num(self.stroke)]
+        return [_num(self.excess[k]) for k in kinds] + [
+            f"{self.ends:.0e}",
+            "yes" if self.ok else "**no**",
+            _num(self.stroke),
+        ]
 
 
 def _num(x: float) -> str:
@@ -126,13 +132,17 @@ def check_plan(problem: Problem, t: np.ndarray, q: list[np.ndarray], torque: boo
     """
     inf = np.full(3, np.inf)
     lim = problem.alpha_limits_rad
-    quantities = {"velocity": (np.abs(q[1]), -inf, problem.kinematic_limits("velocity")),
-                  "acceleration": (np.abs(q[2]), -inf, problem.kinematic_limits("acceleration")),
-                  "jerk": (np.abs(q[3]), -inf, problem.kinematic_limits("jerk")),
-                  "angle": (q[0], lim[:, 0], lim[:, 1])}
+    quantities = {
+        "velocity": (np.abs(q[1]), -inf, problem.kinematic_limits("velocity")),
+        "acceleration": (np.abs(q[2]), -inf, problem.kinematic_limits("acceleration")),
+        "jerk": (np.abs(q[3]), -inf, problem.kinematic_limits("jerk")),
+        "angle": (q[0], lim[:, 0], lim[:, 1]),
+    }
     tau = actuator_torques(problem, q[0], q[1], q[2], MODEL)
     _, _, strokes, reach = pose_function().map(len(t))(q[0], problem.model_parameters)
-    strokes = np.where(np.asarray(reach).min(axis=0) < 0, np.nan, np.asarray(strokes))   # no pose: fails
+    strokes = np.where(
+        np.asarray(reach).min(axis=0) < 0, np.nan, np.asarray(strokes)
+    )  # no pose: fails
     lo, hi = problem.geometry.stroke
     stroke = float(limit_excess(strokes, np.full(3, lo), np.full(3, hi))[0].max())
     if torque:
@@ -142,8 +152,11 @@ def check_plan(problem: Problem, t: np.ndarray, q: list[np.ndarray], torque: boo
     for kind, (v, lo, hi) in quantities.items():
         ex, r = limit_excess(v, lo, hi)
         excess[kind], ratio[kind] = float(ex.max()), float(r.max())
-    ends = max(np.abs(q[0][:, 0] - problem.start_rad).max(), np.abs(q[0][:, -1] - problem.end_rad).max(),
-               *(np.abs(q[k][:, j]).max() for k in (1, 2) for j in (0, -1)))
+    ends = max(
+        np.abs(q[0][:, 0] - problem.start_rad).max(),
+        np.abs(q[0][:, -1] - problem.end_rad).max(),
+        *(np.abs(q[k][:, j]).max() for k in (1, 2) for j in (0, -1)),
+    )
     return Check(excess, ratio, float(ends), float(np.abs(tau).max()), stroke, len(t))
 
 
@@ -152,7 +165,9 @@ def grid(travel_time: float) -> np.ndarray:
     return np.append(t, travel_time)
 
 
-def check_ours(problem: Problem, control_points: np.ndarray, travel_time: float, torque: bool = False) -> Check:
+def check_ours(
+    problem: Problem, control_points: np.ndarray, travel_time: float, torque: bool = False
+) -> Check:
     t = grid(travel_time)
     q = evaluate(ClampedBSpline(control_points.shape[1], 3), control_points, travel_time, t)
     return check_plan(problem, t, q, torque)
@@ -179,11 +194,11 @@ class DrakeRun:
     trajectory: Any
     success: bool
     result: str
-    build: Timing                              # building the program
-    solve: Timing                              # Solve(prog) alone
+    build: Timing  # building the program
+    solve: Timing  # Solve(prog) alone
     iterations: str
     check: Check
-    basis_diff: float                          # its control points through our evaluate(), against it
+    basis_diff: float  # its control points through our evaluate(), against it
     sizes: dict[str, int]
 
 
@@ -202,8 +217,11 @@ def drake_program(problem: Problem, torque_points: np.ndarray | None = None) -> 
     kto.AddDurationCost(1.0)
     lim = problem.alpha_limits_rad
     kto.AddPositionBounds(lim[:, 0], lim[:, 1])
-    for add, kind in ((kto.AddVelocityBounds, "velocity"), (kto.AddAccelerationBounds, "acceleration"),
-                      (kto.AddJerkBounds, "jerk")):
+    for add, kind in (
+        (kto.AddVelocityBounds, "velocity"),
+        (kto.AddAccelerationBounds, "acceleration"),
+        (kto.AddJerkBounds, "jerk"),
+    ):
         b = problem.kinematic_limits(kind)
         add(-b, b)
     kto.AddDurationConstraint(*problem.limits.time)
@@ -221,14 +239,17 @@ def drake_program(problem: Problem, torque_points: np.ndarray | None = None) -> 
     return kto, prog
 
 
-def torque_function(problem: Problem, n: int, u: np.ndarray) -> Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]:
+def torque_function(
+    problem: Problem, n: int, u: np.ndarray
+) -> Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]:
     """``x = [vec(P) (column-major, (3 n,)), Tt] -> (vec(tau) (3 N,), d vec(tau) / dx (3 N, 3 n + 1))``
     at the points ``u`` (N,): one CasADi function of a node (tau and its Jacobian in alpha,
     alpha', alpha''; our compiled node library where there is one, as ours uses), mapped over
     the points, chained to P and Tt through the constant basis in numpy.
     """
     import casadi as ca
-    compiled = compiled_node_function(MODEL)            # y = (power, tau, s, reach), with its Jacobian
+
+    compiled = compiled_node_function(MODEL)  # y = (power, tau, s, reach), with its Jacobian
     if compiled is not None:
         q = [ca.MX.sym(k, 3) for k in ("alpha", "dalpha", "ddalpha")]
         tau = compiled(*q, ca.DM(problem.model_parameters))[3:6]
@@ -237,19 +258,28 @@ def torque_function(problem: Problem, n: int, u: np.ndarray) -> Callable[[np.nda
         tau = actuator_torques(problem, *q, MODEL)
     node = ca.Function("node", q, [tau, ca.jacobian(tau, ca.vertcat(*q))]).map(len(u))
     sp = ClampedBSpline(n, 3)
-    B = [sp.basis_matrix(u, k) for k in range(3)]          # (N, n) each
+    B = [sp.basis_matrix(u, k) for k in range(3)]  # (N, n) each
 
     def fun(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        P, Tt = np.reshape(x[:3 * n], (3, n), order="F"), float(x[3 * n])
-        states = [P @ B[k].T / Tt ** k for k in range(3)]   # (3, N) each
+        P, Tt = np.reshape(x[: 3 * n], (3, n), order="F"), float(x[3 * n])
+        states = [P @ B[k].T / Tt**k for k in range(3)]  # (3, N) each
         tau_v, jac = node(*states)
-        tau_v = np.asarray(tau_v)                           # (3, N)
-        J = np.asarray(jac).reshape(3, len(u), 9).transpose(1, 0, 2)   # (N, 3, 9): d tau_k / d q_k
+        tau_v = np.asarray(tau_v)  # (3, N)
+        J = np.asarray(jac).reshape(3, len(u), 9).transpose(1, 0, 2)  # (N, 3, 9): d tau_k / d q_k
         Ja, Jd, Jdd = J[:, :, 0:3], J[:, :, 3:6], J[:, :, 6:9]
         # d tau_ki / d P_mj (P_mj: leg m of control point j, at x[3 j + m])
-        dP = (np.einsum("kim,kj->kijm", Ja, B[0]) + np.einsum("kim,kj->kijm", Jd, B[1]) / Tt
-              + np.einsum("kim,kj->kijm", Jdd, B[2]) / Tt ** 2).reshape(3 * len(u), 3 * n)
-        dT = -(np.einsum("kim,mk->ki", Jd, states[1]) + 2.0 * np.einsum("kim,mk->ki", Jdd, states[2])) / Tt
+        dP = (
+            np.einsum("kim,kj->kijm", Ja, B[0])
+            + np.einsum("kim,kj->kijm", Jd, B[1]) / Tt
+            + np.einsum("kim,kj->kijm", Jdd, B[2]) / Tt**2
+        ).reshape(3 * len(u), 3 * n)
+        dT = (
+            -(
+                np.einsum("kim,mk->ki", Jd, states[1])
+                + 2.0 * np.einsum("kim,mk->ki", Jdd, states[2])
+            )
+            / Tt
+        )
         return tau_v.ravel(order="F"), np.hstack([dP, dT.reshape(-1, 1)])
 
     return fun
@@ -273,13 +303,16 @@ def add_torque_constraint(problem: Problem, kto: Any, prog: Any, u: np.ndarray) 
 
     tl = problem.torque_limits
     N = len(u)
-    lo, hi = np.tile(tl[:, 0], N), np.tile(tl[:, 1], N)    # vec(tau): leg fastest
-    variables = np.concatenate([np.asarray(kto.control_points()).flatten(order="F"), [kto.duration()]])
+    lo, hi = np.tile(tl[:, 0], N), np.tile(tl[:, 1], N)  # vec(tau): leg fastest
+    variables = np.concatenate(
+        [np.asarray(kto.control_points()).flatten(order="F"), [kto.duration()]]
+    )
     prog.AddConstraint(tau, lo, hi, variables, description="torque limits (complete model)")
 
 
 def _solver(name: str) -> Any:
     from pydrake.solvers import IpoptSolver, SnoptSolver
+
     s = SnoptSolver() if name == "SNOPT" else IpoptSolver()
     if not s.available() or not s.enabled():
         raise RuntimeError(f"pydrake's {name} is not available here")
@@ -291,6 +324,7 @@ def drake_iterations(name: str, prog: Any) -> str:
     iterations (minor in brackets), IPOPT's iterations.
     """
     from pydrake.solvers import CommonSolverOption, SolverOptions
+
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "solver.out"
         opts = SolverOptions()
@@ -305,7 +339,9 @@ def drake_iterations(name: str, prog: Any) -> str:
     return m.group(1) if m else "?"
 
 
-def drake_run(problem: Problem, name: str, runs: int, torque_points: np.ndarray | None = None) -> DrakeRun:
+def drake_run(
+    problem: Problem, name: str, runs: int, torque_points: np.ndarray | None = None
+) -> DrakeRun:
     """Build the program and solve it, each ``runs`` times (timed; one untimed call first)."""
     build, (kto, prog) = timed(lambda: drake_program(problem, torque_points), runs)
     solver = _solver(name)
@@ -316,10 +352,23 @@ def drake_run(problem: Problem, name: str, runs: int, torque_points: np.ndarray 
     # Drake's basis is ours: its control points through our evaluate() give its trajectory
     t_grid = grid(T)
     ours = evaluate(ClampedBSpline(cp.shape[1], 3), cp, T, t_grid)
-    diff = max(float(np.abs(a - b).max()) for a, b in zip(ours[:3], drake_samples(traj, t_grid)[:3]))
-    return DrakeRun(name, T, cp, traj, bool(res.is_success()), res.get_solution_result().name, build, timing,
-                    drake_iterations(name, prog), check_drake(problem, traj, torque=torque_points is not None), diff,
-                    drake_sizes(prog))
+    diff = max(
+        float(np.abs(a - b).max()) for a, b in zip(ours[:3], drake_samples(traj, t_grid)[:3])
+    )
+    return DrakeRun(
+        name,
+        T,
+        cp,
+        traj,
+        bool(res.is_success()),
+        res.get_solution_result().name,
+        build,
+        timing,
+        drake_iterations(name, prog),
+        check_drake(problem, traj, torque=torque_points is not None),
+        diff,
+        drake_sizes(prog),
+    )
 
 
 # ----------------------------------------------------------------------------- ours
@@ -331,27 +380,43 @@ class OursRun:
     status: str
     iterations: int
     passes: int
-    solve: Timing                             # solve(): build + IPOPT passes + verification
-    planner_build: Timing                     # Planner(problem, model)
-    planner_solve: Timing                     # its solve()
-    timings: dict[str, float]                 # the last solve()'s own clock: build / ipopt / verification
+    solve: Timing  # solve(): build + IPOPT passes + verification
+    planner_build: Timing  # Planner(problem, model)
+    planner_solve: Timing  # its solve()
+    timings: dict[str, float]  # the last solve()'s own clock: build / ipopt / verification
     check: Check
-    sizes: dict[str, int]                     # what IPOPT sees: free variables, rows per group
-    pass_log: str                             # iterations of each IPOPT pass (what the check found after it)
+    sizes: dict[str, int]  # what IPOPT sees: free variables, rows per group
+    pass_log: str  # iterations of each IPOPT pass (what the check found after it)
 
 
 def ours_run(problem: Problem, runs: int, torque: bool = False) -> OursRun:
     timing, sol = timed(lambda: solve(problem, MODEL, start="initial"), runs)
     build, planner = timed(lambda: Planner(problem, MODEL, transcription="auto"), runs)
     p_timing, p_sol = timed(planner.solve, runs)
-    if sol.ok and p_sol.ok and not np.isclose(p_sol.travel_time, sol.travel_time, rtol=1e-9, atol=0.0):
-        raise RuntimeError(f"Planner.solve() reached Tt = {p_sol.travel_time}, solve() {sol.travel_time}")
-    return OursRun(float(sol.travel_time), str(sol.status.value), int(sol.solver.iterations), len(sol.solver.passes),
-                   timing, build, p_timing, dict(sol.solver.timings),
-                   check_ours(problem, np.asarray(sol.control_points), float(sol.travel_time), torque),
-                   ours_sizes(planner, problem),
-                   " + ".join(f"{q.iterations}" + (f" ({', '.join(q.violated)})" if q.violated else "")
-                              for q in sol.solver.passes))
+    if (
+        sol.ok
+        and p_sol.ok
+        and not np.isclose(p_sol.travel_time, sol.travel_time, rtol=1e-9, atol=0.0)
+    ):
+        raise RuntimeError(
+            f"Planner.solve() reached Tt = {p_sol.travel_time}, solve() {sol.travel_time}"
+        )
+    return OursRun(
+        float(sol.travel_time),
+        str(sol.status.value),
+        int(sol.solver.iterations),
+        len(sol.solver.passes),
+        timing,
+        build,
+        p_timing,
+        dict(sol.solver.timings),
+        check_ours(problem, np.asarray(sol.control_points), float(sol.travel_time), torque),
+        ours_sizes(planner, problem),
+        " + ".join(
+            f"{q.iterations}" + (f" ({', '.join(q.violated)})" if q.violated else "")
+            for q in sol.solver.passes
+        ),
+    )
 
 
 def ours_sizes(planner: Planner, problem: Problem) -> dict[str, int]:
@@ -365,17 +430,22 @@ def ours_sizes(planner: Planner, problem: Problem) -> dict[str, int]:
     rows = finite_rows(lbg, ubg) & ~pins.freed_rows(nlp.groups)
     out = {"variables": int(np.sum(lbx < ubx)), "rows": int(rows.sum())}
     for name, (start, shape) in nlp.groups.entries.items():
-        out[name] = int(rows[start:start + int(np.prod(shape))].sum())
+        out[name] = int(rows[start : start + int(np.prod(shape))].sum())
     return out
 
 
 def drake_sizes(prog: Any) -> dict[str, int]:
     """Variables, variable bounds and constraint rows (linear, generic) of a Drake program."""
+
     def rows(bindings: Any) -> int:
         return sum(b.evaluator().num_constraints() for b in bindings)
-    return {"variables": prog.num_vars(), "bounds": rows(prog.bounding_box_constraints()),
-            "linear": rows(prog.linear_constraints()) + rows(prog.linear_equality_constraints()),
-            "generic": rows(prog.generic_constraints())}
+
+    return {
+        "variables": prog.num_vars(),
+        "bounds": rows(prog.bounding_box_constraints()),
+        "linear": rows(prog.linear_constraints()) + rows(prog.linear_equality_constraints()),
+        "generic": rows(prog.generic_constraints()),
+    }
 
 
 def constraint_points(problem: Problem) -> np.ndarray:
@@ -410,31 +480,44 @@ def _status(o: OursRun) -> str:
 
 
 def kinematic_tables(cases: list[Case], runs: int) -> list[str]:
-    head = ["| n | planner | Tt [s] | Tt / Drake+SNOPT | solve [s], median of "
-            f"{runs} (min-max) | iterations | excess v [rad/s] | a [rad/s^2] | j [rad/s^3] | angle [rad] | "
-            "ends | within 1e-6 rel. | stroke excess [m] (machine, not posed to Drake) |",
-            "| --: | :-- | --: | --: | --: | --: | --: | --: | --: | --: | --: | :-- | --: |"]
+    head = [
+        "| n | planner | Tt [s] | Tt / Drake+SNOPT | solve [s], median of "
+        f"{runs} (min-max) | iterations | excess v [rad/s] | a [rad/s^2] | j [rad/s^3] | angle [rad] | "
+        "ends | within 1e-6 rel. | stroke excess [m] (machine, not posed to Drake) |",
+        "| --: | :-- | --: | --: | --: | --: | --: | --: | --: | --: | --: | :-- | --: |",
+    ]
     rows = []
     for c in cases:
         ref, o = c.snopt.travel_time, c.ours
-        rows.append(f"| {c.n} | ours, solve(){_status(o)} | {o.travel_time:.5f} | {o.travel_time / ref:.4f} | "
-                    f"{o.solve.cell()} | {o.iterations} ({o.passes} passes) | " + " | ".join(o.check.cells()) + " |")
-        rows.append(f"| {c.n} | ours, Planner.solve() (Planner() built in {o.planner_build.median:.3f} s) | "
-                    f"{o.travel_time:.5f} | {o.travel_time / ref:.4f} | {o.planner_solve.cell()} | {o.iterations} | "
-                    "(the same plan) | | | | | | |")
+        rows.append(
+            f"| {c.n} | ours, solve(){_status(o)} | {o.travel_time:.5f} | {o.travel_time / ref:.4f} | "
+            f"{o.solve.cell()} | {o.iterations} ({o.passes} passes) | "
+            + " | ".join(o.check.cells())
+            + " |"
+        )
+        rows.append(
+            f"| {c.n} | ours, Planner.solve() (Planner() built in {o.planner_build.median:.3f} s) | "
+            f"{o.travel_time:.5f} | {o.travel_time / ref:.4f} | {o.planner_solve.cell()} | {o.iterations} | "
+            "(the same plan) | | | | | | |"
+        )
         for d in (c.snopt, c.ipopt):
             label = f"Drake + {d.solver}" + ("" if d.success else f" ({d.result})")
-            rows.append(f"| {c.n} | {label} (program built in {d.build.median:.3f} s) | {d.travel_time:.5f} | "
-                        f"{d.travel_time / ref:.4f} | {d.solve.cell()} | {d.iterations} | "
-                        + " | ".join(d.check.cells()) + " |")
+            rows.append(
+                f"| {c.n} | {label} (program built in {d.build.median:.3f} s) | {d.travel_time:.5f} | "
+                f"{d.travel_time / ref:.4f} | {d.solve.cell()} | {d.iterations} | "
+                + " | ".join(d.check.cells())
+                + " |"
+            )
     return head + rows
 
 
 def ratio_table(cases: list[Case]) -> tuple[list[str], list[str]]:
     """The ratios per n, and a sentence for each n where ours is slower (or longer)."""
-    rows = ["| n | ours solve() / Drake+SNOPT (build + solve) | ours Planner.solve() / SNOPT solve | "
-            "ours solve() / Drake+IPOPT (build + solve) | Tt ours - Tt Drake+SNOPT [ms] | target met (time and Tt) |",
-            "| --: | --: | --: | --: | --: | :-- |"]
+    rows = [
+        "| n | ours solve() / Drake+SNOPT (build + solve) | ours Planner.solve() / SNOPT solve | "
+        "ours solve() / Drake+IPOPT (build + solve) | Tt ours - Tt Drake+SNOPT [ms] | target met (time and Tt) |",
+        "| --: | --: | --: | --: | --: | :-- |",
+    ]
     verdicts = []
     for c in cases:
         o, s, i = c.ours, c.snopt, c.ipopt
@@ -443,43 +526,58 @@ def ratio_table(cases: list[Case]) -> tuple[list[str], list[str]]:
         r_ipopt = o.solve.median / (i.build.median + i.solve.median)
         dT = 1e3 * (o.travel_time - s.travel_time)
         met = r_solve <= 1.0 and dT <= 0.0
-        rows.append(f"| {c.n} | {r_solve:.1f}x | {r_planner:.1f}x | {r_ipopt:.2f}x | {dT:+.3f} | "
-                    f"{'yes' if met else '**no**'} |")
+        rows.append(
+            f"| {c.n} | {r_solve:.1f}x | {r_planner:.1f}x | {r_ipopt:.2f}x | {dT:+.3f} | "
+            f"{'yes' if met else '**no**'} |"
+        )
         if not met:
             verdicts.append(
                 f"n = {c.n}: ours (solve()) takes {o.solve.median:.3f} s against Drake + SNOPT's {drake_s:.3f} s "
                 f"(build + solve): {r_solve:.1f}x as long ({r_planner:.0f}x for a built Planner's solve(), "
                 f"{o.planner_solve.median:.3f} s, against SNOPT's solve alone, {s.solve.median:.3f} s); its Tt is "
-                f"{abs(dT):.3f} ms {'shorter' if dT < 0 else 'longer'} than Drake + SNOPT's.")
+                f"{abs(dT):.3f} ms {'shorter' if dT < 0 else 'longer'} than Drake + SNOPT's."
+            )
     return rows, verdicts
 
 
 def time_split_table(cases: list[Case]) -> list[str]:
-    rows = ["| n | solve() [s] | build [s] | IPOPT [s] | 1 kHz verification [s] | the rest [s] | iterations (passes) | "
-            "IPOPT ms / iteration | Drake+SNOPT ms / major iteration | iterations per pass (left between the nodes) |",
-            "| --: | --: | --: | --: | --: | --: | --: | --: | --: | :-- |"]
+    rows = [
+        "| n | solve() [s] | build [s] | IPOPT [s] | 1 kHz verification [s] | the rest [s] | iterations (passes) | "
+        "IPOPT ms / iteration | Drake+SNOPT ms / major iteration | iterations per pass (left between the nodes) |",
+        "| --: | --: | --: | --: | --: | --: | --: | --: | --: | :-- |",
+    ]
     for c in cases:
         tm, total = c.ours.timings, c.ours.solve.times[-1]
         b, ip, ver = (tm.get(k, 0.0) for k in ("build", "ipopt", "verification"))
         major = c.snopt.iterations.split()[0]
-        per_major = f"{1e3 * c.snopt.solve.median / int(major):.1f}" if major.isdigit() and int(major) else "-"
-        rows.append(f"| {c.n} | {total:.3f} | {b:.3f} | {ip:.3f} | {ver:.3f} | {total - b - ip - ver:.3f} | "
-                    f"{c.ours.iterations} ({c.ours.passes}) | {1e3 * ip / max(c.ours.iterations, 1):.1f} | {per_major} | "
-                    f"{c.ours.pass_log} |")
+        per_major = (
+            f"{1e3 * c.snopt.solve.median / int(major):.1f}"
+            if major.isdigit() and int(major)
+            else "-"
+        )
+        rows.append(
+            f"| {c.n} | {total:.3f} | {b:.3f} | {ip:.3f} | {ver:.3f} | {total - b - ip - ver:.3f} | "
+            f"{c.ours.iterations} ({c.ours.passes}) | {1e3 * ip / max(c.ours.iterations, 1):.1f} | {per_major} | "
+            f"{c.ours.pass_log} |"
+        )
     return rows
 
 
 def size_table(cases: list[Case]) -> list[str]:
     """The two NLPs' sizes: ours as IPOPT sees it, Drake's as SNOPT does."""
-    rows = ["| n | ours: free variables | rows | of which power split (equalities) | stroke + reach | "
-            "velocity + acceleration (at the nodes and knots) | jerk limit | Drake: variables | variable bounds | "
-            "linear rows | nonlinear rows (acceleration, jerk) |",
-            "| --: | --: | --: | --: | --: | --: | --: | --: | --: | --: | --: |"]
+    rows = [
+        "| n | ours: free variables | rows | of which power split (equalities) | stroke + reach | "
+        "velocity + acceleration (at the nodes and knots) | jerk limit | Drake: variables | variable bounds | "
+        "linear rows | nonlinear rows (acceleration, jerk) |",
+        "| --: | --: | --: | --: | --: | --: | --: | --: | --: | --: | --: |",
+    ]
     for c in cases:
         o, d = c.ours.sizes, c.snopt.sizes
-        rows.append(f"| {c.n} | {o['variables']} | {o['rows']} | {o.get('power', 0)} | "
-                    f"{o.get('stroke', 0) + o.get('reach', 0)} | {o.get('velocity', 0) + o.get('acceleration', 0)} | "
-                    f"{o.get('jerk_limit', 0)} | {d['variables']} | {d['bounds']} | {d['linear']} | {d['generic']} |")
+        rows.append(
+            f"| {c.n} | {o['variables']} | {o['rows']} | {o.get('power', 0)} | "
+            f"{o.get('stroke', 0) + o.get('reach', 0)} | {o.get('velocity', 0) + o.get('acceleration', 0)} | "
+            f"{o.get('jerk_limit', 0)} | {d['variables']} | {d['bounds']} | {d['linear']} | {d['generic']} |"
+        )
     return rows
 
 
@@ -487,8 +585,11 @@ def where_the_time_goes(cases: list[Case]) -> str:
     """The conclusion drawn from the tables above, with their numbers."""
     ip = [c.ours.timings.get("ipopt", 0.0) / c.ours.solve.times[-1] for c in cases]
     per_it = [1e3 * c.ours.timings.get("ipopt", 0.0) / max(c.ours.iterations, 1) for c in cases]
-    per_major = [1e3 * c.snopt.solve.median / max(int(c.snopt.iterations.split()[0]), 1) for c in cases
-                 if c.snopt.iterations.split()[0].isdigit()]
+    per_major = [
+        1e3 * c.snopt.solve.median / max(int(c.snopt.iterations.split()[0]), 1)
+        for c in cases
+        if c.snopt.iterations.split()[0].isdigit()
+    ]
     vs_ipopt = [c.ours.planner_solve.median / c.ipopt.solve.median for c in cases]
     mid = cases[len(cases) // 2]
     o, d = mid.ours.sizes, mid.snopt.sizes
@@ -515,7 +616,8 @@ def where_the_time_goes(cases: list[Case]) -> str:
         f"{min(int(c.snopt.iterations.split()[0]) for c in cases)}-{max(int(c.snopt.iterations.split()[0]) for c in cases)} "
         "major iterations on these mostly linear constraints where IPOPT's interior point needs "
         f"{min(c.ours.iterations for c in cases)}-{max(c.ours.iterations for c in cases)} (Drake + IPOPT: "
-        f"{', '.join(c.ipopt.iterations for c in cases)}).")
+        f"{', '.join(c.ipopt.iterations for c in cases)})."
+    )
 
 
 TORQUE_KINDS = ("velocity", "acceleration", "jerk", "angle", "torque")
@@ -523,15 +625,21 @@ TORQUE_KINDS = ("velocity", "acceleration", "jerk", "angle", "torque")
 
 def _torque_cells(ck: Check) -> str:
     kin = " / ".join(_num(ck.excess[k]) for k in TORQUE_KINDS[:4])
-    return (f"{ck.torque_peak:.4f} | {_num(ck.excess['torque'])} | {kin} | {ck.ends:.0e} | "
-            f"{'yes' if ck.ok else '**no**'} |")
+    return (
+        f"{ck.torque_peak:.4f} | {_num(ck.excess['torque'])} | {kin} | {ck.ends:.0e} | "
+        f"{'yes' if ck.ok else '**no**'} |"
+    )
 
 
-def torque_tables(cases: list[Case], runs: int, sizes: tuple[int, ...]) -> tuple[list[str], list[str]]:
+def torque_tables(
+    cases: list[Case], runs: int, sizes: tuple[int, ...]
+) -> tuple[list[str], list[str]]:
     """Rows of the torque-limited runs, and sentences on ours against Drake + SNOPT's try."""
-    rows = [f"| n | abs(tau_i) <= [N m] | planner | Tt [s] | solve [s], median of {runs} (min-max) | iterations | "
-            "max abs(tau) [N m] | torque excess [N m] | excess v / a / j / angle | ends | within 1e-6 rel. |",
-            "| --: | --: | :-- | --: | --: | --: | --: | --: | --: | --: | :-- |"]
+    rows = [
+        f"| n | abs(tau_i) <= [N m] | planner | Tt [s] | solve [s], median of {runs} (min-max) | iterations | "
+        "max abs(tau) [N m] | torque excess [N m] | excess v / a / j / angle | ends | within 1e-6 rel. |",
+        "| --: | --: | :-- | --: | --: | --: | --: | --: | --: | --: | :-- |",
+    ]
     notes = []
     for n in sizes:
         case = next((c for c in cases if c.n == n), None)
@@ -541,31 +649,42 @@ def torque_tables(cases: list[Case], runs: int, sizes: tuple[int, ...]) -> tuple
                 p = p.replace({"limits.torque": [-limit, limit]})
             shown = f"{p.torque_limits[0, 1]:g}" + (" (min_time.yaml)" if limit is None else "")
             o = ours_run(p, runs, torque=True)
-            rows.append(f"| {n} | {shown} | ours, solve(){_status(o)} | {o.travel_time:.5f} | {o.solve.cell()} | "
-                        f"{o.iterations} ({o.passes} passes) | " + _torque_cells(o.check))
+            rows.append(
+                f"| {n} | {shown} | ours, solve(){_status(o)} | {o.travel_time:.5f} | {o.solve.cell()} | "
+                f"{o.iterations} ({o.passes} passes) | " + _torque_cells(o.check)
+            )
             if case is not None:
                 for d in (case.snopt, case.ipopt):
-                    rows.append(f"| {n} | {shown} | Drake + {d.solver}'s kinematic plan (above), checked | "
-                                f"{d.travel_time:.5f} | - | - | " + _torque_cells(check_drake(p, d.trajectory, True)))
+                    rows.append(
+                        f"| {n} | {shown} | Drake + {d.solver}'s kinematic plan (above), checked | "
+                        f"{d.travel_time:.5f} | - | - | "
+                        + _torque_cells(check_drake(p, d.trajectory, True))
+                    )
             if limit is None:
                 continue
             u = constraint_points(p)
             d = drake_run(p, "SNOPT", runs, torque_points=u)
-            rows.append(f"| {n} | {shown} | Drake + SNOPT + generic torque constraint at ours' {len(u)} points"
-                        + ("" if d.success else f" ({d.result})") + f" | {d.travel_time:.5f} | {d.solve.cell()} | "
-                        f"{d.iterations} | " + _torque_cells(d.check))
-            notes.append(f"n = {n}, abs(tau_i) <= {limit:g} N m: ours {o.solve.median:.3f} s, Tt {o.travel_time:.5f} s "
-                         f"({'passes' if o.check.ok else 'fails'} the grid check); Drake + SNOPT with the torque "
-                         f"constraint {d.build.median + d.solve.median:.3f} s (build + solve), Tt {d.travel_time:.5f} s "
-                         f"({'passes' if d.check.ok else 'fails'}, torque excess {_num(d.check.excess['torque'])} N m "
-                         "between its points): ours takes "
-                         f"{o.solve.median / (d.build.median + d.solve.median):.1f}x as long.")
+            rows.append(
+                f"| {n} | {shown} | Drake + SNOPT + generic torque constraint at ours' {len(u)} points"
+                + ("" if d.success else f" ({d.result})")
+                + f" | {d.travel_time:.5f} | {d.solve.cell()} | "
+                f"{d.iterations} | " + _torque_cells(d.check)
+            )
+            notes.append(
+                f"n = {n}, abs(tau_i) <= {limit:g} N m: ours {o.solve.median:.3f} s, Tt {o.travel_time:.5f} s "
+                f"({'passes' if o.check.ok else 'fails'} the grid check); Drake + SNOPT with the torque "
+                f"constraint {d.build.median + d.solve.median:.3f} s (build + solve), Tt {d.travel_time:.5f} s "
+                f"({'passes' if d.check.ok else 'fails'}, torque excess {_num(d.check.excess['torque'])} N m "
+                "between its points): ours takes "
+                f"{o.solve.median / (d.build.median + d.solve.median):.1f}x as long."
+            )
     return rows, notes
 
 
 def profile_ours(n: int = 20, top: int = 10) -> str:
     """A cProfile of one of our solve() calls (after an untimed one), the ``top`` entries by own time."""
     import io
+
     p = kinematic_problem(n)
     solve(p, MODEL, start="initial")
     prof = cProfile.Profile()
@@ -579,12 +698,14 @@ def profile_ours(n: int = 20, top: int = 10) -> str:
 
 def machine() -> str:
     import platform
+
     return f"{platform.machine()}, CPython {platform.python_version()}, {os.cpu_count()} cores"
 
 
 def section(runs: int, sizes: tuple[int, ...]) -> str:
     """Measure everything and return the Markdown section."""
     from importlib.metadata import version
+
     warm_up()
     load0 = os.getloadavg()
     t0 = time.perf_counter()
@@ -595,72 +716,116 @@ def section(runs: int, sizes: tuple[int, ...]) -> str:
     load1 = os.getloadavg()
     wall = time.perf_counter() - t0
     basis = max(d.basis_diff for case in cases for d in (case.snopt, case.ipopt))
-    quiet = "a quiet machine" if max(load0[0], load_mid[0], load1[0]) < 2.0 else \
-        "other processes were running: the times of both sides are inflated by the load"
-    return "\n".join([
-        "## Minimum time against Drake's KinematicTrajectoryOptimization", "",
-        f"Produced by `python benchmarks/bench_drake.py --runs {runs}` on {machine()}, drake {version('drake')}, "
-        f"in-process, {wall:.0f} s in all. Machine load (os.getloadavg, 1/5/15 min) at the start: "
-        f"{', '.join(f'{a:.2f}' for a in load0)}; after the kinematic part: {load_mid[0]:.2f}; at the end: "
-        f"{load1[0]:.2f} ({quiet}).", "",
-        "The kinematic minimum-time problem of problems/min_time.yaml with its torque limits removed: cubic "
-        "clamped uniform B-spline with n control points, v = a = 0 at both ends, |v| <= 1.5 rad/s, "
-        "|a| <= 25 rad/s^2, |j| <= 600 rad/s^3 per leg, the crank-angle box, Tt in [0.05, 0.5] s, the same "
-        "start and end angles. Drake: `KinematicTrajectoryOptimization(3, n, spline_order=4)`, "
-        "`AddDurationCost(1)`, `AddPositionBounds`, `AddVelocityBounds`, `AddAccelerationBounds`, "
-        "`AddJerkBounds` (all on the derivative control points: convex hull, conservative), "
-        "`AddDurationConstraint`, `AddPathPositionConstraint` / `AddPathVelocityConstraint` / "
-        "`AddPathAccelerationConstraint` at s = 0 and 1, the straight line of T0 = 0.3 s as initial guess; "
-        "`SnoptSolver` and `IpoptSolver` at Drake's default options. Drake's solve time is `Solve(prog)` alone, "
-        "the program's build time beside it; its iterations (SNOPT: major, minor in brackets) come from an "
-        "extra untimed solve with a print file. Ours: `solve(problem, 'complete', start='initial')`, all that "
-        "the call does (build, IPOPT, the 1 kHz verification and the tightening passes it triggers; with K1 = 0 "
-        "it transcribes the problem kinematically, the dynamic rows left out and checked on the grid, "
-        "transcription/kinematic.py), and a built `Planner(problem, 'complete', transcription='auto')`'s "
-        "`solve()` (the same transcription; its IPOPT passes and verification, no build). The compiled "
-        "node library is built before anything is timed (warm cache), and every timed series follows one "
-        "untimed call, for both sides (imports and first calls are not timed).", "",
-        f"Every plan is checked by the same function on a {CHECK_RATE / 1e3:.0f} kHz grid: Drake's "
-        "`BsplineTrajectory` and its `MakeDerivative(1..3)`, ours through `model.bspline.evaluate`; the largest "
-        "excess over each limit and whether every one is within max(1e-6 |bound|, 1e-9), planning/verify.py's "
-        "tolerance (ends: the largest error of the start/end angles and of v, a there, within 1e-9). Drake's "
-        f"basis is ours: its control points through our evaluate() reproduce its trajectory to {basis:.0e}.", "",
-        *kinematic_tables(cases, runs), "",
-        *ratios, "",
-        "**Where ours is slower:** " + (" ".join(verdicts) if verdicts else
-                                        "nowhere: ours is at or below Drake + SNOPT at every n, with a Tt no longer."),
-        "", "The time of our last timed solve() by its own clock, and the sizes of the two NLPs:", "",
-        *time_split_table(cases), "", *size_table(cases), "", where_the_time_goes(cases), "",
-        "### Torque limits", "",
-        "Ours with the torque limits of min_time.yaml (|tau_i| <= 5 N m; they do not bind: the kinematic plans "
-        f"peak below 1 N m) and with |tau_i| <= {BINDING_TORQUE:g} N m, which binds (added here so that the "
-        "torque constraint changes the answer).", "",
-        "Drake's KinematicTrajectoryOptimization cannot pose the torque limits of this machine. It constrains "
-        "the path r(s) and its derivatives in configuration space only (bounds on the control points and the "
-        "derivative control points, scaled by the duration). Its one dynamic constraint, "
-        "`AddEffortBoundsAtNormalizedTimes(plant, s)`, needs a `MultibodyPlant` whose positions are the 3 "
-        "decision variables with v = q' and applies the plant's tree inverse dynamics M(q) v' + C(q, v) v - "
-        "tau_g(q) = B u: the CaPaMan's closed chains make a plant with more positions than its 3 cranks plus "
-        "loop constraints, whose constraint forces that inverse dynamics leaves out. Our crank torques of the "
-        "complete model are a nonlinear function tau(alpha, alpha', alpha'') (the closed-chain kinematics "
-        "solved inside), so they need a custom constraint per sample. Tried: one generic `prog.AddConstraint` "
-        "over all control points and the duration, tau at ours' constraint points (the Gauss nodes and knots) "
-        "with alpha = r(u), alpha' = r'(u) / T, alpha'' = r''(u) / T^2, evaluated with its Jacobian by a "
-        "CasADi function of our model through a Python callback (about 40 lines), solved by SNOPT from the same "
-        "straight line. It holds the torques at those points only; ours also checks the 1 kHz grid and tightens "
-        "the bounds where a torque leaves its limit between them.", "",
-        *torque, "", *notes, ""])
+    quiet = (
+        "a quiet machine"
+        if max(load0[0], load_mid[0], load1[0]) < 2.0
+        else "other processes were running: the times of both sides are inflated by the load"
+    )
+    return "\n".join(
+        [
+            "## Minimum time against Drake's KinematicTrajectoryOptimization",
+            "",
+            f"Produced by `python benchmarks/bench_drake.py --runs {runs}` on {machine()}, drake {version('drake')}, "
+            f"in-process, {wall:.0f} s in all. Machine load (os.getloadavg, 1/5/15 min) at the start: "
+            f"{', '.join(f'{a:.2f}' for a in load0)}; after the kinematic part: {load_mid[0]:.2f}; at the end: "
+            f"{load1[0]:.2f} ({quiet}).",
+            "",
+            "The kinematic minimum-time problem of problems/min_time.yaml with its torque limits removed: cubic "
+            "clamped uniform B-spline with n control points, v = a = 0 at both ends, |v| <= 1.5 rad/s, "
+            "|a| <= 25 rad/s^2, |j| <= 600 rad/s^3 per leg, the crank-angle box, Tt in [0.05, 0.5] s, the same "
+            "start and end angles. Drake: `KinematicTrajectoryOptimization(3, n, spline_order=4)`, "
+            "`AddDurationCost(1)`, `AddPositionBounds`, `AddVelocityBounds`, `AddAccelerationBounds`, "
+            "`AddJerkBounds` (all on the derivative control points: convex hull, conservative), "
+            "`AddDurationConstraint`, `AddPathPositionConstraint` / `AddPathVelocityConstraint` / "
+            "`AddPathAccelerationConstraint` at s = 0 and 1, the straight line of T0 = 0.3 s as initial guess; "
+            "`SnoptSolver` and `IpoptSolver` at Drake's default options. Drake's solve time is `Solve(prog)` alone, "
+            "the program's build time beside it; its iterations (SNOPT: major, minor in brackets) come from an "
+            "extra untimed solve with a print file. Ours: `solve(problem, 'complete', start='initial')`, all that "
+            "the call does (build, IPOPT, the 1 kHz verification and the tightening passes it triggers; with K1 = 0 "
+            "it transcribes the problem kinematically, the dynamic rows left out and checked on the grid, "
+            "transcription/kinematic.py), and a built `Planner(problem, 'complete', transcription='auto')`'s "
+            "`solve()` (the same transcription; its IPOPT passes and verification, no build). The compiled "
+            "node library is built before anything is timed (warm cache), and every timed series follows one "
+            "untimed call, for both sides (imports and first calls are not timed).",
+            "",
+            f"Every plan is checked by the same function on a {CHECK_RATE / 1e3:.0f} kHz grid: Drake's "
+            "`BsplineTrajectory` and its `MakeDerivative(1..3)`, ours through `model.bspline.evaluate`; the largest "
+            "excess over each limit and whether every one is within max(1e-6 |bound|, 1e-9), planning/verify.py's "
+            "tolerance (ends: the largest error of the start/end angles and of v, a there, within 1e-9). Drake's "
+            f"basis is ours: its control points through our evaluate() reproduce its trajectory to {basis:.0e}.",
+            "",
+            *kinematic_tables(cases, runs),
+            "",
+            *ratios,
+            "",
+            "**Where ours is slower:** "
+            + (
+                " ".join(verdicts)
+                if verdicts
+                else "nowhere: ours is at or below Drake + SNOPT at every n, with a Tt no longer."
+            ),
+            "",
+            "The time of our last timed solve() by its own clock, and the sizes of the two NLPs:",
+            "",
+            *time_split_table(cases),
+            "",
+            *size_table(cases),
+            "",
+            where_the_time_goes(cases),
+            "",
+            "### Torque limits",
+            "",
+            "Ours with the torque limits of min_time.yaml (|tau_i| <= 5 N m; they do not bind: the kinematic plans "
+            f"peak below 1 N m) and with |tau_i| <= {BINDING_TORQUE:g} N m, which binds (added here so that the "
+            "torque constraint changes the answer).",
+            "",
+            "Drake's KinematicTrajectoryOptimization cannot pose the torque limits of this machine. It constrains "
+            "the path r(s) and its derivatives in configuration space only (bounds on the control points and the "
+            "derivative control points, scaled by the duration). Its one dynamic constraint, "
+            "`AddEffortBoundsAtNormalizedTimes(plant, s)`, needs a `MultibodyPlant` whose positions are the 3 "
+            "decision variables with v = q' and applies the plant's tree inverse dynamics M(q) v' + C(q, v) v - "
+            "tau_g(q) = B u: the CaPaMan's closed chains make a plant with more positions than its 3 cranks plus "
+            "loop constraints, whose constraint forces that inverse dynamics leaves out. Our crank torques of the "
+            "complete model are a nonlinear function tau(alpha, alpha', alpha'') (the closed-chain kinematics "
+            "solved inside), so they need a custom constraint per sample. Tried: one generic `prog.AddConstraint` "
+            "over all control points and the duration, tau at ours' constraint points (the Gauss nodes and knots) "
+            "with alpha = r(u), alpha' = r'(u) / T, alpha'' = r''(u) / T^2, evaluated with its Jacobian by a "
+            "CasADi function of our model through a Python callback (about 40 lines), solved by SNOPT from the same "
+            "straight line. It holds the torques at those points only; ours also checks the 1 kHz grid and tightens "
+            "the bounds where a torque leaves its limit between them.",
+            "",
+            *torque,
+            "",
+            *notes,
+            "",
+        ]
+    )
 
 
-BINDING_TORQUE = 0.7       # N m: below the kinematic plans' peak (about 0.85 N m), so it binds
+BINDING_TORQUE = 0.7  # N m: below the kinematic plans' peak (about 0.85 N m), so it binds
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
-    ap.add_argument("--runs", type=int, default=3, help="runs per measurement, median reported (default: %(default)s)")
-    ap.add_argument("--sizes", type=int, nargs="+", default=list(SIZES), help="control points (default: 12 20 30)")
-    ap.add_argument("--no-publish", action="store_true", help="print only; do not write results/benchmarks.md")
-    ap.add_argument("--profile", action="store_true", help="also print a cProfile of one of our solves (n = 20)")
+    ap.add_argument(
+        "--runs",
+        type=int,
+        default=3,
+        help="runs per measurement, median reported (default: %(default)s)",
+    )
+    ap.add_argument(
+        "--sizes",
+        type=int,
+        nargs="+",
+        default=list(SIZES),
+        help="control points (default: 12 20 30)",
+    )
+    ap.add_argument(
+        "--no-publish", action="store_true", help="print only; do not write results/benchmarks.md"
+    )
+    ap.add_argument(
+        "--profile", action="store_true", help="also print a cProfile of one of our solves (n = 20)"
+    )
     args = ap.parse_args()
     text = section(max(args.runs, 1), tuple(args.sizes))
     if args.no_publish:

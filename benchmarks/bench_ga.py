@@ -5,6 +5,7 @@ whole GA wall time, time per generation and the share spent in the batched CasAD
 evaluation (medians of --runs runs with seeds 0, 1, ...), the GA's f and the f that
 IPOPT reaches from its best individual.
 """
+
 from __future__ import annotations
 
 import statistics
@@ -21,7 +22,9 @@ def main() -> None:
     s = GASettings()
     med = statistics.median
     print(f"GA: population {s.population}, {s.generations} generations (GAOT defaults)\n")
-    print("| case | GA wall [s] | per generation [ms] | evaluating [%] | evaluations | GA f | GA + IPOPT f |")
+    print(
+        "| case | GA wall [s] | per generation [ms] | evaluating [%] | evaluations | GA f | GA + IPOPT f |"
+    )
     print("| :-- | --: | --: | --: | --: | --: | --: |")
     for name, model in CASES:
         pr = load_problem(ROOT / "problems" / f"{name}.yaml")
@@ -33,8 +36,10 @@ def main() -> None:
             shares.append(100 * res.eval_time_s / res.time_s)
             fs.append(res.f)
             fi.append(planner.solve(guess=adapter.to_guess(res.best)).optimal.f)
-        print(f"| {name} / {model} | {med(walls):.2f} | {1e3 * med(walls) / s.generations:.1f} | "
-              f"{med(shares):.0f} | {res.evaluations} | {med(fs):.4f} | {med(fi):.4f} |")
+        print(
+            f"| {name} / {model} | {med(walls):.2f} | {1e3 * med(walls) / s.generations:.1f} | "
+            f"{med(shares):.0f} | {res.evaluations} | {med(fs):.4f} | {med(fi):.4f} |"
+        )
 
 
 if __name__ == "__main__":

@@ -10,6 +10,7 @@ included. Per problem the table gives the iterations and the in-process solve ti
 (median of ``--runs``) at each n, the worst over the sizes against their median (target
 at most 2x) and the time at 20 control points against the time at 8 (target at most 3.5).
 """
+
 from __future__ import annotations
 
 import statistics
@@ -23,13 +24,28 @@ from capaman_nlp.apps.paper import CASES  # noqa: E402
 SIZES = (8, 12, 20, 30)
 #: Ours, with longer moves than the paper's: the prototype's leg 2 travelling 50 deg, the
 #: same on the complete model, and the minimum-time problem over that move.
-LONG = {"capaman_prototype": {"trajectory.end_deg": [88.0, 110.0, 98.0], "limits.time": [0.1, 1.0],
-                              "trajectory.initial_time": 0.6}}
-OURS = (("capaman_prototype", "simplified", LONG["capaman_prototype"], "prototype, leg 2 50 deg"),
-        ("capaman_prototype", "complete", LONG["capaman_prototype"], "prototype, leg 2 50 deg"),
-        ("min_time", "complete", {"trajectory.end_deg": [88.0, 110.0, 98.0], "limits.torque": None,
-                                  "limits.time": [0.05, 2.0], "trajectory.initial_time": 0.8},
-         "min_time, leg 2 50 deg"))
+LONG = {
+    "capaman_prototype": {
+        "trajectory.end_deg": [88.0, 110.0, 98.0],
+        "limits.time": [0.1, 1.0],
+        "trajectory.initial_time": 0.6,
+    }
+}
+OURS = (
+    ("capaman_prototype", "simplified", LONG["capaman_prototype"], "prototype, leg 2 50 deg"),
+    ("capaman_prototype", "complete", LONG["capaman_prototype"], "prototype, leg 2 50 deg"),
+    (
+        "min_time",
+        "complete",
+        {
+            "trajectory.end_deg": [88.0, 110.0, 98.0],
+            "limits.torque": None,
+            "limits.time": [0.05, 2.0],
+            "trajectory.initial_time": 0.8,
+        },
+        "min_time, leg 2 50 deg",
+    ),
+)
 
 
 def measure(problem, model: str, runs: int, start: str) -> tuple[int, float, str]:
@@ -40,7 +56,7 @@ def measure(problem, model: str, runs: int, start: str) -> tuple[int, float, str
         sol = solve(problem, model, start=start)
         times.append(time.perf_counter() - t)
     assert sol is not None
-    return int(sol.solver.iterations), statistics.median(times), sol.status.value      # type: ignore[attr-defined]
+    return int(sol.solver.iterations), statistics.median(times), sol.status.value  # type: ignore[attr-defined]
 
 
 def row(label: str, base, model: str, runs: int, start: str) -> tuple[str, bool]:
@@ -54,21 +70,31 @@ def row(label: str, base, model: str, runs: int, start: str) -> tuple[str, bool]
     worst = max(iters.values()) / med
     growth = secs[20] / secs[8]
     ok = worst <= 2.0 and growth <= 3.5
-    return (f"| {label} / {model} | " + " | ".join(cells) + f" | {worst:.2f} | {growth:.2f} | "
-            f"{'yes' if ok else '**no**'} |"), ok
+    return (
+        f"| {label} / {model} | " + " | ".join(cells) + f" | {worst:.2f} | {growth:.2f} | "
+        f"{'yes' if ok else '**no**'} |"
+    ), ok
 
 
 def table(runs: int, start: str) -> str:
-    words = {"initial": "IPOPT from the initial trajectory",
-             "coarse": "the move solved first with 8 control points, refitted to n (least squares, exact where "
-                       "the knots nest), IPOPT from there; the iterations are the fine solve's, the time the whole "
-                       "call's"}
-    head = [f"### start = {start}", "",
-            f"`solve(problem, model, start='{start}')` at each n ({words[start]}; tightening passes included); "
-            "each cell is IPOPT's iterations / the median solve time [s].", "",
-            "| problem / model | " + " | ".join(f"n = {n}" for n in SIZES) + " | worst / median iterations | "
-            "t(20) / t(8) | both met |",
-            "| :-- | " + " | ".join("--:" for _ in SIZES) + " | --: | --: | :-- |"]
+    words = {
+        "initial": "IPOPT from the initial trajectory",
+        "coarse": "the move solved first with 8 control points, refitted to n (least squares, exact where "
+        "the knots nest), IPOPT from there; the iterations are the fine solve's, the time the whole "
+        "call's",
+    }
+    head = [
+        f"### start = {start}",
+        "",
+        f"`solve(problem, model, start='{start}')` at each n ({words[start]}; tightening passes included); "
+        "each cell is IPOPT's iterations / the median solve time [s].",
+        "",
+        "| problem / model | "
+        + " | ".join(f"n = {n}" for n in SIZES)
+        + " | worst / median iterations | "
+        "t(20) / t(8) | both met |",
+        "| :-- | " + " | ".join("--:" for _ in SIZES) + " | --: | --: | :-- |",
+    ]
     rows, met = [], 0
     for name, model in CASES:
         r, ok = row(name, load_problem(name), model, runs, start)
@@ -78,14 +104,20 @@ def table(runs: int, start: str) -> str:
         r, ok = row(label, load_problem(name).replace(changes), model, runs, start)
         rows.append(r)
         met += ok
-    return "\n".join(head + rows + ["", f"Both targets met on {met} of {len(CASES) + len(OURS)} problems."])
+    return "\n".join(
+        head + rows + ["", f"Both targets met on {met} of {len(CASES) + len(OURS)} problems."]
+    )
 
 
 def report(runs: int) -> str:
-    intro = ["## Iterations against the number of control points", "",
-             f"`python benchmarks/bench_iterations.py --runs {runs}`, in-process, the limited-memory Hessian (the "
-             "default). Targets of the issue: the worst iteration count at most 2x the median over the sizes, and "
-             "t(20) / t(8) at most 3.5.", ""]
+    intro = [
+        "## Iterations against the number of control points",
+        "",
+        f"`python benchmarks/bench_iterations.py --runs {runs}`, in-process, the limited-memory Hessian (the "
+        "default). Targets of the issue: the worst iteration count at most 2x the median over the sizes, and "
+        "t(20) / t(8) at most 3.5.",
+        "",
+    ]
     return "\n".join(intro) + "\n" + table(runs, "initial") + "\n\n" + table(runs, "coarse")
 
 

@@ -10,6 +10,7 @@ power split and one epigraph row), so the NLP grows linearly in K; IPOPT's itera
 depend on the problem, so the cost is reported per iteration: the median over ``--runs``
 solves of the IPOPT wall time over the iterations, with the ratio to K = 1 beside it.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -40,27 +41,37 @@ def measure(k: int, mode: str, runs: int) -> dict[str, float]:
     def once() -> None:
         sol = planner.solve(problem)
         assert sol.status == "optimal", (k, mode, sol.status)
-        per_iteration.append(planner.clock["ipopt"] / max(sol.solver.iterations, 1))   # type: ignore[attr-defined]
+        per_iteration.append(planner.clock["ipopt"] / max(sol.solver.iterations, 1))  # type: ignore[attr-defined]
 
     median_time(once, runs)
-    return {"rows": float(planner.nlp.groups.size), "build": planner.build_time,
-            "ms": 1e3 * float(np.median(per_iteration)), "iterations": float(planner.solve(problem).solver.iterations)}  # type: ignore[attr-defined]
+    return {
+        "rows": float(planner.nlp.groups.size),
+        "build": planner.build_time,
+        "ms": 1e3 * float(np.median(per_iteration)),
+        "iterations": float(planner.solve(problem).solver.iterations),
+    }  # type: ignore[attr-defined]
 
 
 def table(runs: int) -> str:
-    lines = ["## Robust planning: cost per IPOPT iteration against the number of machines", "",
-             f"`python benchmarks/bench_scenarios.py --runs {runs}`: the prototype, complete model, +-1 N m, "
-             "K machines (the nominal and K - 1 payloads over 0..1 kg); median over the runs of the IPOPT time "
-             "per iteration, and its ratio to K = 1.", "",
-             "| objective.scenarios | K | rows of g | build [s] | iterations | ms / iteration | ratio to K = 1 |",
-             "| :-- | --: | --: | --: | --: | --: | --: |"]
+    lines = [
+        "## Robust planning: cost per IPOPT iteration against the number of machines",
+        "",
+        f"`python benchmarks/bench_scenarios.py --runs {runs}`: the prototype, complete model, +-1 N m, "
+        "K machines (the nominal and K - 1 payloads over 0..1 kg); median over the runs of the IPOPT time "
+        "per iteration, and its ratio to K = 1.",
+        "",
+        "| objective.scenarios | K | rows of g | build [s] | iterations | ms / iteration | ratio to K = 1 |",
+        "| :-- | --: | --: | --: | --: | --: | --: |",
+    ]
     for mode in MODES:
         base = None
         for k in MACHINES:
             m = measure(k, mode, runs)
             base = base or m["ms"]
-            lines.append(f"| {mode} | {k} | {m['rows']:.0f} | {m['build']:.2f} | {m['iterations']:.0f} | "
-                         f"{m['ms']:.2f} | {m['ms'] / base:.2f} |")
+            lines.append(
+                f"| {mode} | {k} | {m['rows']:.0f} | {m['build']:.2f} | {m['iterations']:.0f} | "
+                f"{m['ms']:.2f} | {m['ms'] / base:.2f} |"
+            )
     return "\n".join(lines)
 
 

@@ -6,6 +6,7 @@ output folder each time: median wall time and points per second, and the ratio o
 two; then where one in-process sweep's time goes (point solves: IPOPT, verification;
 the table and figures). Writes the "sweep" section of ``results/benchmarks.md``.
 """
+
 from __future__ import annotations
 
 import shutil
@@ -20,7 +21,7 @@ import capaman_nlp.studies.runner as runner  # noqa: E402
 from capaman_nlp.planning.planner import Planner  # noqa: E402
 from capaman_nlp.studies import load_study, sweep  # noqa: E402
 
-BEFORE = {1: 18.7, 2: 11.1}       # s, the issue's numbers (another run, not this one)
+BEFORE = {1: 18.7, 2: 11.1}  # s, the issue's numbers (another run, not this one)
 
 
 def breakdown(study: dict, tmp: Path) -> list[str]:
@@ -41,22 +42,26 @@ def breakdown(study: dict, tmp: Path) -> list[str]:
         t = time.perf_counter()
         write(*a, **k)
         clocks["write"] += time.perf_counter() - t
-    Planner.solve, runner.write_study = timed_solve, timed_write      # type: ignore[method-assign]
+
+    Planner.solve, runner.write_study = timed_solve, timed_write  # type: ignore[method-assign]
     try:
         t = time.perf_counter()
         rows = sweep(study, workers=1, out=tmp / "profile")
         wall = time.perf_counter() - t
     finally:
-        Planner.solve, runner.write_study = solve, write             # type: ignore[method-assign]
+        Planner.solve, runner.write_study = solve, write  # type: ignore[method-assign]
     rest = wall - clocks["ipopt"] - clocks["verification"] - clocks["write"]
     n = len(rows)
-    return ["| one 1-worker sweep | [s] | share |", "| :-- | --: | --: |",
-            f"| IPOPT ({clocks['iterations']:.0f} iterations, {clocks['iterations'] / n:.0f} a point) | "
-            f"{clocks['ipopt']:.2f} | {clocks['ipopt'] / wall:.0%} |",
-            f"| verification (1 kHz grid) | {clocks['verification']:.2f} | {clocks['verification'] / wall:.0%} |",
-            f"| table and figures (write_study) | {clocks['write']:.2f} | {clocks['write'] / wall:.0%} |",
-            f"| the rest (build, journal, packing) | {rest:.2f} | {rest / wall:.0%} |",
-            f"| total | {wall:.2f} | 100% |"]
+    return [
+        "| one 1-worker sweep | [s] | share |",
+        "| :-- | --: | --: |",
+        f"| IPOPT ({clocks['iterations']:.0f} iterations, {clocks['iterations'] / n:.0f} a point) | "
+        f"{clocks['ipopt']:.2f} | {clocks['ipopt'] / wall:.0%} |",
+        f"| verification (1 kHz grid) | {clocks['verification']:.2f} | {clocks['verification'] / wall:.0%} |",
+        f"| table and figures (write_study) | {clocks['write']:.2f} | {clocks['write'] / wall:.0%} |",
+        f"| the rest (build, journal, packing) | {rest:.2f} | {rest / wall:.0%} |",
+        f"| total | {wall:.2f} | 100% |",
+    ]
 
 
 def main() -> None:
@@ -74,14 +79,21 @@ def main() -> None:
                 walls[w].append(time.perf_counter() - t)
                 assert len(rows) == n and all(r["ok"] for r in rows)
         parts = breakdown(study, Path(tmp))
-    lines = ["## Weight sweep", "", f"Produced by `python benchmarks/bench_sweep.py --runs {runs}` (2 cores). "
-             f"The {n}-point weight sweep, prototype, simplified model, median of {runs} runs:", "",
-             "| workers | median wall [s] | points/s | ratio to 1 worker | the issue's number [s] | speed-up |",
-             "| --: | --: | --: | --: | --: | --: |"]
+    lines = [
+        "## Weight sweep",
+        "",
+        f"Produced by `python benchmarks/bench_sweep.py --runs {runs}` (2 cores). "
+        f"The {n}-point weight sweep, prototype, simplified model, median of {runs} runs:",
+        "",
+        "| workers | median wall [s] | points/s | ratio to 1 worker | the issue's number [s] | speed-up |",
+        "| --: | --: | --: | --: | --: | --: |",
+    ]
     base = statistics.median(walls[1])
     for w in (1, 2):
         m = statistics.median(walls[w])
-        lines.append(f"| {w} | {m:.1f} | {n / m:.2f} | {m / base:.2f} | {BEFORE[w]} | {BEFORE[w] / m:.1f}x |")
+        lines.append(
+            f"| {w} | {m:.1f} | {n / m:.2f} | {m / base:.2f} | {BEFORE[w]} | {BEFORE[w] / m:.1f}x |"
+        )
     text = "\n".join([*lines, "", *parts])
     publish("sweep", text)
 

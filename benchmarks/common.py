@@ -1,6 +1,7 @@
 """What the benchmark scripts share: the repository root on sys.path, the paper's four
 cases, and timing a whole process.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -21,8 +22,9 @@ from capaman_nlp.apps.paper import CASES  # noqa: E402,F401  (re-exported)
 T = TypeVar("T")
 
 
-def timed_process(cmd: list[str], ok_codes: tuple[int, ...] = (0, 3),
-                  env: dict[str, str] | None = None) -> tuple[float, str]:
+def timed_process(
+    cmd: list[str], ok_codes: tuple[int, ...] = (0, 3), env: dict[str, str] | None = None
+) -> tuple[float, str]:
     """(wall time [s], stdout) of a whole process run from the repository root (``env``:
     its environment, default this one's).
     """
@@ -62,8 +64,12 @@ def write_section(path: Path, name: str, text: str) -> None:
 def runs_argument(doc: str | None, default: int = 3) -> int:
     """The ``--runs`` of a benchmark script's command line (runs per measurement; medians)."""
     ap = argparse.ArgumentParser(description=(doc or "").splitlines()[0] if doc else None)
-    ap.add_argument("--runs", type=int, default=default,
-                    help="runs per measurement, median reported (default: %(default)s)")
+    ap.add_argument(
+        "--runs",
+        type=int,
+        default=default,
+        help="runs per measurement, median reported (default: %(default)s)",
+    )
     return int(ap.parse_args().runs)
 
 
@@ -76,6 +82,10 @@ def publish(name: str, text: str) -> None:
 def kept_sections(path: Path, owner: str) -> str:
     """The marked sections of ``path`` that another script wrote (to keep on rewriting)."""
     import re
+
     old = path.read_text() if path.exists() else ""
-    return "".join(m.group(0) + "\n" for m in re.finditer(r"<!-- ([\w-]+) -->.*?<!-- /\1 -->", old, re.S)
-                   if m.group(1) != owner)
+    return "".join(
+        m.group(0) + "\n"
+        for m in re.finditer(r"<!-- ([\w-]+) -->.*?<!-- /\1 -->", old, re.S)
+        if m.group(1) != owner
+    )

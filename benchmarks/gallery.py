@@ -8,6 +8,7 @@ definitions, list-valued keys) and a sensitivity of the prototype, and writes th
 at a reduced resolution (the solve itself writes them at 150 dpi) so that the committed
 images stay small (about 1-2 MB in all).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -26,16 +27,24 @@ ROOT = Path(__file__).resolve().parents[1]
 PROBLEMS = ROOT / "problems"
 
 #: gallery name prefix, problem file, figures to keep
-SOLVES = [("plain", "capaman_prototype.yaml", ("torques", "path", "angles", "jerk", "motion", "ga_history")),
-          ("motors", "capaman_prototype_motors.yaml", ("motors",)),
-          ("task", "pick_and_place.yaml", ("torques", "path", "angles", "jerk", "motion")),
-          ("min_time", "min_time.yaml", ("motion", "torques"))]
+SOLVES = [
+    (
+        "plain",
+        "capaman_prototype.yaml",
+        ("torques", "path", "angles", "jerk", "motion", "ga_history"),
+    ),
+    ("motors", "capaman_prototype_motors.yaml", ("motors",)),
+    ("task", "pick_and_place.yaml", ("torques", "path", "angles", "jerk", "motion")),
+    ("min_time", "min_time.yaml", ("motion", "torques")),
+]
 
 
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, default=ROOT / "docs" / "gallery")
-    ap.add_argument("--dpi", type=float, default=60.0, help="resolution of the gallery images [dpi]")
+    ap.add_argument(
+        "--dpi", type=float, default=60.0, help="resolution of the gallery images [dpi]"
+    )
     args = ap.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
     use_style()
@@ -43,7 +52,7 @@ def main(argv: list[str] | None = None) -> None:
 
     def save(fig: object, name: str) -> None:
         path = args.out / f"{name}.png"
-        fig.savefig(path, dpi=args.dpi)        # type: ignore[attr-defined]
+        fig.savefig(path, dpi=args.dpi)  # type: ignore[attr-defined]
         written.append(path)
 
     for prefix, problem, keep in SOLVES:
@@ -60,9 +69,15 @@ def main(argv: list[str] | None = None) -> None:
         rows = sweep(study_file, out=Path(tmp) / "study", plots=False)
     study = load_study(study_file)
     print(f"{study['name']}: {len(rows)} points in {time.perf_counter() - t:.1f} s")
-    data = {"study": {"name": study["name"], "model": study["model"],
-                      "energy": study["problem"].get("objective", {}).get("energy", "absolute")},
-            "rows": [dict(r) for r in rows if r.get("ok")], "infeasible": sum(1 for r in rows if not r.get("ok"))}
+    data = {
+        "study": {
+            "name": study["name"],
+            "model": study["model"],
+            "energy": study["problem"].get("objective", {}).get("energy", "absolute"),
+        },
+        "rows": [dict(r) for r in rows if r.get("ok")],
+        "infeasible": sum(1 for r in rows if not r.get("ok")),
+    }
     save(pareto_figure(data), "study_pareto")
     for key in swept_keys(data["rows"]):
         save(param_figure(data, key), f"study_param_{key}")

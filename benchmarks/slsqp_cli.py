@@ -4,6 +4,7 @@ Imports, builds the same objective and constraints, runs SciPy SLSQP with
 finite-difference gradients and prints one JSON line. Used by ``bench_solve.py`` to
 time a process against ``python -m capaman_nlp solve`` side by side.
 """
+
 import json
 import sys
 from pathlib import Path

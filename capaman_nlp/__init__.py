@@ -11,6 +11,7 @@ Layers (each imports only from those before it; see docs/architecture.md):
 ``exceptions``/``units`` -> ``model`` -> ``problem`` -> ``records`` -> ``reports`` ->
 ``transcription`` -> ``planning`` -> ``studies`` -> ``apps``/``sim`` -> ``cli``.
 """
+
 from __future__ import annotations
 
 __version__ = "0.1.0"
@@ -23,8 +24,26 @@ from .reports.loading import load_solution
 from .reports.solution_files import save_solution
 from .studies import sensitivity, sweep
 
-__all__ = ["CapamanError", "OutputError", "ProblemError", "SolverError", "UnreachablePoseError",
-           "Problem", "load_problem", "problem_from_dict",
-           "solve", "Planner", "SolveOptions", "GASettings",
-           "Solution", "Status", "Metrics", "Verification", "Sensitivity",
-           "load_solution", "save_solution", "sweep", "sensitivity"]
+__all__ = [
+    "CapamanError",
+    "OutputError",
+    "ProblemError",
+    "SolverError",
+    "UnreachablePoseError",
+    "Problem",
+    "load_problem",
+    "problem_from_dict",
+    "solve",
+    "Planner",
+    "SolveOptions",
+    "GASettings",
+    "Solution",
+    "Status",
+    "Metrics",
+    "Verification",
+    "Sensitivity",
+    "load_solution",
+    "save_solution",
+    "sweep",
+    "sensitivity",
+]

@@ -1,4 +1,5 @@
 """``python -m capaman_nlp``: see :mod:`capaman_nlp.cli`."""
+
 import sys
 
 from .cli import run

@@ -3,6 +3,7 @@
 Thin by design: parse, call the library, print, map outcomes to exit codes
 (0 success, 2 bad input, 3 solver failure or infeasible plan). No physics here.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -22,7 +23,7 @@ if TYPE_CHECKING:
     from .problem import Problem
 
 EXIT_OK, EXIT_INPUT, EXIT_FAILED = 0, 2, 3
-EXIT_INTERRUPTED, EXIT_TERMINATED = 130, 143   # 128 + SIGINT, 128 + SIGTERM, as shells report
+EXIT_INTERRUPTED, EXIT_TERMINATED = 130, 143  # 128 + SIGINT, 128 + SIGTERM, as shells report
 
 
 def cmd_replay(args: argparse.Namespace) -> int:
@@ -35,14 +36,30 @@ def cmd_replay(args: argparse.Namespace) -> int:
     result = Path(args.result)
     out = Path(args.out) if args.out else result / "replay"
     _check_out(out, "replay", reading=result)
-    settings = {"control": args.control, "perturb": args.perturb, "mechanism": args.mechanism,
-                "bandwidth": args.bandwidth, "damping": args.damping, "kp": args.kp, "kd": args.kd,
-                "control_rate": args.control_rate, "noise_deg": args.noise_deg, "seed": args.seed,
-                "settle": args.settle, "cycles": args.cycles}
+    settings = {
+        "control": args.control,
+        "perturb": args.perturb,
+        "mechanism": args.mechanism,
+        "bandwidth": args.bandwidth,
+        "damping": args.damping,
+        "kp": args.kp,
+        "kd": args.kd,
+        "control_rate": args.control_rate,
+        "noise_deg": args.noise_deg,
+        "seed": args.seed,
+        "settle": args.settle,
+        "cycles": args.cycles,
+    }
     try:
-        text, ok = replay_solution_dir(result, out=out, dt=args.dt, force=args.force, execution=settings,
-                                       scenario=args.scenario)
-    except ProblemError as exc:                  # an execution setting: name its option
+        text, ok = replay_solution_dir(
+            result,
+            out=out,
+            dt=args.dt,
+            force=args.force,
+            execution=settings,
+            scenario=args.scenario,
+        )
+    except ProblemError as exc:  # an execution setting: name its option
         if exc.key not in settings:
             raise
         raise ProblemError("--" + exc.key.replace("_", "-"), exc.value, exc.reason) from None
@@ -62,7 +79,9 @@ def cmd_export(args: argparse.Namespace) -> int:
     result = Path(args.result)
     out = Path(args.out) if args.out else default_folder(result, args.format)
     _check_out(out, "export", reading=result)
-    path = export_result(result, args.format, args.rate, out, force=args.force, exact_end_rate=args.exact_end_rate)
+    path = export_result(
+        result, args.format, args.rate, out, force=args.force, exact_end_rate=args.exact_end_rate
+    )
     if not args.quiet:
         print(f"results: {path}/")
     return EXIT_OK
@@ -74,14 +93,20 @@ def cmd_paper(args: argparse.Namespace) -> int:
 
     _check_out(args.out, "paper")
     from .problem import installed_problems
-    folder = Path(args.problems) if args.problems else installed_problems()["capaman_prototype"].parent
+
+    folder = (
+        Path(args.problems) if args.problems else installed_problems()["capaman_prototype"].parent
+    )
     bar = Bar(4, "paper", "case", wanted(args.quiet, args.progress))
     execute = None
-    if args.execute:                   # the plans executed closed loop in MuJoCo (extra 'sim')
+    if args.execute:  # the plans executed closed loop in MuJoCo (extra 'sim')
         from .sim.paper_execution import execute_paper
+
         execute = execute_paper
     try:
-        out = run_paper(folder, Path(args.out), rng_seed=args.rng_seed, progress=bar.update_to, execute=execute)
+        out = run_paper(
+            folder, Path(args.out), rng_seed=args.rng_seed, progress=bar.update_to, execute=execute
+        )
     finally:
         bar.close()
     if not args.quiet:
@@ -99,20 +124,33 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     if args.workers < 1:
         raise ProblemError("--workers", args.workers, "must be >= 1")
     executor = None
-    if executes(study):               # execution.* keys: each plan executed in MuJoCo (extra 'sim')
+    if executes(study):  # execution.* keys: each plan executed in MuJoCo (extra 'sim')
         from .sim.study_execution import StudyExecutor
+
         executor = StudyExecutor()
     out = Path(args.out) if args.out else Path("results") / study["name"]
     _check_out(out, "sweep")
-    args.kept_on_signal = (f"the points finished so far are kept in {out.parent / (out.name + '.partial')}/ "
-                           "(the same command resumes there); nothing else was written")
+    args.kept_on_signal = (
+        f"the points finished so far are kept in {out.parent / (out.name + '.partial')}/ "
+        "(the same command resumes there); nothing else was written"
+    )
 
-    bar = Bar(len(study["points"]), f"sweep {study['name']}", "point", wanted(args.quiet, args.progress))
+    bar = Bar(
+        len(study["points"]), f"sweep {study['name']}", "point", wanted(args.quiet, args.progress)
+    )
     t0 = time.perf_counter()
     try:
-        rows = sweep(study, workers=args.workers, out=out, dask=args.dask,
-                     progress=lambda done, total: bar.update_to(done), worker_timeout=args.worker_timeout,
-                     plots=not args.no_plots, fresh=args.fresh, executor=executor)
+        rows = sweep(
+            study,
+            workers=args.workers,
+            out=out,
+            dask=args.dask,
+            progress=lambda done, total: bar.update_to(done),
+            worker_timeout=args.worker_timeout,
+            plots=not args.no_plots,
+            fresh=args.fresh,
+            executor=executor,
+        )
     finally:
         bar.close()
     wall = time.perf_counter() - t0
@@ -122,16 +160,22 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             statuses[r["status"]] = statuses.get(r["status"], 0) + 1
         counts = ", ".join(f"{v} {k}" for k, v in sorted(statuses.items()))
         if study["mode"] == "epsilon":
-            print("mode epsilon: each point minimises E [J] (its f column is E/E0) subject to its J and Tt bounds")
+            print(
+                "mode epsilon: each point minimises E [J] (its f column is E/E0) subject to its J and Tt bounds"
+            )
         reused = sum(r.journaled for r in rows)
-        print(f"study {study['name']}: {len(rows)} points ({counts}; {sum(r['ok'] for r in rows)} verified), "
-              f"{sum(r.get('pareto', False) for r in rows)} non-dominated; {wall:.1f} s "
-              f"({(len(rows) - reused) / wall:.2f} points/s solved here)")
+        print(
+            f"study {study['name']}: {len(rows)} points ({counts}; {sum(r['ok'] for r in rows)} verified), "
+            f"{sum(r.get('pareto', False) for r in rows)} non-dominated; {wall:.1f} s "
+            f"({(len(rows) - reused) / wall:.2f} points/s solved here)"
+        )
         if executor is not None:
             print(_executed_line(rows))
         if reused:
-            print(f"{reused} of {len(rows)} points were taken from the journal of an earlier run, not solved "
-                  "again (--fresh solves every point)")
+            print(
+                f"{reused} of {len(rows)} points were taken from the journal of an earlier run, not solved "
+                "again (--fresh solves every point)"
+            )
         print(f"results: {out}/")
     # a point that fails is a row of the table; the sweep itself failed only if none solved
     return EXIT_OK if any(r["ok"] for r in rows) else EXIT_FAILED
@@ -140,12 +184,15 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 def _executed_line(rows: Sequence[dict[str, Any]]) -> str:
     """How many points a sweep executed, on how many plans, and how many executions failed."""
     from .studies.executing import plan_key
+
     ran = [r for r in rows if "execution" in r]
     plans = {plan_key(r["point"]) for r in ran}
     failed = sum("execution_error" in r for r in rows)
-    return (f"executed in MuJoCo: {len(ran)} points on {len(plans)} plan{'s' * (len(plans) != 1)} (points that "
-            "differ only in execution.* keys share one solve)"
-            + (f"; {failed} executions failed (execution_error in table.csv)" if failed else ""))
+    return (
+        f"executed in MuJoCo: {len(ran)} points on {len(plans)} plan{'s' * (len(plans) != 1)} (points that "
+        "differ only in execution.* keys share one solve)"
+        + (f"; {failed} executions failed (execution_error in table.csv)" if failed else "")
+    )
 
 
 def cmd_sensitivity(args: argparse.Namespace) -> int:
@@ -154,9 +201,13 @@ def cmd_sensitivity(args: argparse.Namespace) -> int:
     from .studies.sensitivities import sensitivity
 
     problem = _load(args.problem)
-    out = Path(args.out) if args.out else Path("results") / f"{problem.name}-{args.model}-sensitivity"
+    out = (
+        Path(args.out) if args.out else Path("results") / f"{problem.name}-{args.model}-sensitivity"
+    )
     _check_out(out, "sensitivity")
-    sol, sens = sensitivity(problem, args.model, keys=args.key, start=args.start, rng_seed=args.rng_seed)
+    sol, sens = sensitivity(
+        problem, args.model, keys=args.key, start=args.start, rng_seed=args.rng_seed
+    )
     text = write_sensitivity(sol, sens, out)
     if not args.quiet:
         print(text)
@@ -167,24 +218,30 @@ def cmd_sensitivity(args: argparse.Namespace) -> int:
 def _check_out(out: str | Path, kind: str, reading: Path | None = None) -> None:
     """Refuse, before any work, an output folder that the command may not replace."""
     from .reports.safety import MARKERS, check_target
+
     check_target(out, MARKERS[kind], reading=reading, probe=True)
 
 
 def _load(path: str) -> Problem:
     from .problem import load_problem
+
     return load_problem(path)
 
 
 def cmd_compile(args: argparse.Namespace) -> int:
     """``compile``: warm the cache of compiled derivatives (once per machine and CasADi version)."""
     from .transcription.compiled import build_library
+
     models = ("simplified", "complete") if args.model == "both" else (args.model,)
     for model in models:
         t = time.perf_counter()
         try:
             path, built = build_library(model)
         except OSError as exc:
-            print(f"{model}: no compiled derivatives ({exc}); the interpreted graph will be used", file=sys.stderr)
+            print(
+                f"{model}: no compiled derivatives ({exc}); the interpreted graph will be used",
+                file=sys.stderr,
+            )
             return EXIT_FAILED
         print(f"{model}: {'built' if built else 'cached'} {path} ({time.perf_counter() - t:.1f} s)")
     return EXIT_OK
@@ -194,19 +251,65 @@ def cmd_inspect(args: argparse.Namespace) -> int:
     """``inspect``: poses and the initial trajectory of a problem."""
     from .apps.inspect import overview
     from .problem import installed_problems
+
     print(overview(_load(args.problem)))
     print("\ninstalled problems (--problem NAME): " + ", ".join(installed_problems()))
     return EXIT_OK
 
 
+def _solve_options(args: argparse.Namespace) -> Any:
+    """The :class:`SolveOptions` of ``solve``'s flags (GA settings checked here)."""
+    from .planning.ga import GASettings
+    from .planning.options import SolveOptions
+
+    sizes = (("population", args.ga_population), ("generations", args.ga_generations))
+    ga = GASettings.from_strings(args.ga_option, **{k: v for k, v in sizes if v is not None})
+    return SolveOptions(
+        start=args.start,
+        solver=args.solver,
+        starts=args.starts,
+        ga=ga,
+        rng_seed=args.rng_seed,
+        hessian=args.hessian,
+        nodes_per_span=args.nodes_per_span,
+    )
+
+
+def _print_solution(sol: Any, out: Path, wall: float) -> None:
+    """``solve``'s console report: E, the summary table, the status line and what failed."""
+    from .reports.scenario_files import scenario_summary
+    from .reports.solution_files import (
+        ends_line,
+        energy_words,
+        solver_line,
+        stage_table,
+        summary_table,
+    )
+
+    s = sol.solver
+    print(f"{sol.problem.name}, {sol.model} model, E = {energy_words(sol)}\n")
+    print(summary_table(sol) + "\n")
+    if len(sol.stages) > 1:
+        print(stage_table(sol) + "\n")
+    detail = solver_line(sol).replace("IPOPT: ", "IPOPT ").replace("GA alone: ", "GA alone, ")
+    print(
+        f"status: {sol.status} ({detail}; build {s.build_time_s:.2f} s, "
+        f"solve {s.solve_time_s:.2f} s, total {wall:.2f} s)"
+    )
+    if sol.verification.violated and s.name != "precheck":
+        print("violated on the 1 kHz grid: " + ", ".join(sol.verification.violated))
+    if (line := scenario_summary(sol)) is not None:
+        print(line)
+    if max(sum(sol.verification.end_steps.values(), [0.0])) > 1e-9:
+        print(ends_line(sol))
+    print(f"results: {out}/")
+
+
 def cmd_solve(args: argparse.Namespace) -> int:
     """``solve``: plan, verify and write the result folder; exit 0 only for a verified plan."""
     from .exceptions import ProblemError
-    from .planning.ga import GASettings
-    from .planning.options import SolveOptions
     from .planning.solving import solve
-    from .reports.scenario_files import scenario_summary
-    from .reports.solution_files import ends_line, energy_words, save_solution, solver_line, stage_table, summary_table
+    from .reports.solution_files import save_solution, solver_line
 
     t0 = time.perf_counter()
     problem = _load(args.problem)
@@ -216,43 +319,28 @@ def cmd_solve(args: argparse.Namespace) -> int:
     _check_out(out, "solve")
     if not 1.0 <= args.rate <= 1e5:
         raise ProblemError("--rate", args.rate, "must be in [1, 100000] Hz")
-    base = {k: v for k, v in (("population", args.ga_population), ("generations", args.ga_generations))
-            if v is not None}
-    ga = GASettings.from_strings(args.ga_option, **base)
-    options = SolveOptions(start=args.start, solver=args.solver, starts=args.starts, ga=ga,
-                           rng_seed=args.rng_seed, hessian=args.hessian, nodes_per_span=args.nodes_per_span)
-    bar = Bar(ga.generations, "GA", "generation", options.uses_ga and wanted(args.quiet, args.progress))
+    options = _solve_options(args)
+    show = options.uses_ga and wanted(args.quiet, args.progress)
+    bar = Bar(options.ga.generations, "GA", "generation", show)
     if bar.enabled:
         options = options.replace(progress=ga_callback(bar))
     worker = None
     if not args.no_plots:
         from .reports.figures import PlotWorker
-        worker = PlotWorker()      # imports matplotlib on the other core while we solve
+
+        worker = PlotWorker()  # imports matplotlib on the other core while we solve
     try:
         sol = solve(problem, args.model, options)
         bar.close()
-        save_solution(sol, out, plots=not args.no_plots, worker=worker, rate=args.rate, animate=args.animate)
+        save_solution(
+            sol, out, plots=not args.no_plots, worker=worker, rate=args.rate, animate=args.animate
+        )
     finally:
         bar.close()
         if worker is not None:
             worker.close()
-    wall = time.perf_counter() - t0
     if not args.quiet:
-        s = sol.solver
-        print(f"{problem.name}, {sol.model} model, E = {energy_words(sol)}\n")
-        print(summary_table(sol) + "\n")
-        if len(sol.stages) > 1:
-            print(stage_table(sol) + "\n")
-        detail = solver_line(sol).replace("IPOPT: ", "IPOPT ").replace("GA alone: ", "GA alone, ")
-        print(f"status: {sol.status} ({detail}; build {s.build_time_s:.2f} s, "
-              f"solve {s.solve_time_s:.2f} s, total {wall:.2f} s)")
-        if sol.verification.violated and s.name != "precheck":
-            print("violated on the 1 kHz grid: " + ", ".join(sol.verification.violated))
-        if (line := scenario_summary(sol)) is not None:
-            print(line)
-        if max(sum(sol.verification.end_steps.values(), [0.0])) > 1e-9:
-            print(ends_line(sol))
-        print(f"results: {out}/")
+        _print_solution(sol, out, time.perf_counter() - t0)
     if not sol.ok and args.quiet:
         why = f" ({solver_line(sol)})" if sol.solver.name == "precheck" else ""
         print(f"status: {sol.status}{why}", file=sys.stderr)
@@ -275,9 +363,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     if before is signal.default_int_handler:
         signal.signal(signal.SIGINT, _interrupt)
     try:
-        return {"inspect": cmd_inspect, "solve": cmd_solve, "sweep": cmd_sweep,
-                "sensitivity": cmd_sensitivity, "paper": cmd_paper, "replay": cmd_replay,
-                "export": cmd_export, "compile": cmd_compile}[args.command](args)
+        return {
+            "inspect": cmd_inspect,
+            "solve": cmd_solve,
+            "sweep": cmd_sweep,
+            "sensitivity": cmd_sensitivity,
+            "paper": cmd_paper,
+            "replay": cmd_replay,
+            "export": cmd_export,
+            "compile": cmd_compile,
+        }[args.command](args)
     except ProblemError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_INPUT
@@ -290,8 +385,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         cause = _signal_cause(exc)
         if cause is None:
             raise
-        word, code = ("interrupted", EXIT_INTERRUPTED) if isinstance(cause, KeyboardInterrupt) else \
-            ("terminated", EXIT_TERMINATED)
+        word, code = (
+            ("interrupted", EXIT_INTERRUPTED)
+            if isinstance(cause, KeyboardInterrupt)
+            else ("terminated", EXIT_TERMINATED)
+        )
         print(f"{word}: {getattr(args, 'kept_on_signal', 'nothing was written')}", file=sys.stderr)
         return code
     finally:

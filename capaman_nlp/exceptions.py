@@ -3,6 +3,7 @@
 Every exception carries the data that explains it, so a caller (or the CLI) can
 print one precise line: which key of the problem, which value, what is wrong.
 """
+
 from __future__ import annotations
 
 from typing import Any
@@ -15,7 +16,7 @@ def quote(value: Any, limit: int = QUOTE_LIMIT) -> str:
     """``repr(value)``, cut to ``limit`` characters (with the original length said)."""
     try:
         text = repr(value)
-    except RecursionError:            # a structure too deep to print
+    except RecursionError:  # a structure too deep to print
         return "<a value nested too deeply to print>"
     if len(text) <= limit:
         return text

@@ -7,6 +7,7 @@ batch, for example), the exception can be consumed there and the loop would go o
 :func:`remember` the exception before raising it; the GA's generation loop and the sweep's
 point loop call :func:`raise_pending`, which raises it (once) if it never surfaced.
 """
+
 from __future__ import annotations
 
 _PENDING: list[BaseException] = []

@@ -4,6 +4,7 @@ A leaf of the package (it imports only the problem and model layers): the planne
 these records, the reports render them, the studies tabulate them. Nothing here solves
 or writes anything. Units are SI (angles in rad), as everywhere inside the code.
 """
+
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
@@ -20,14 +21,14 @@ from .problem import Problem
 class Status(str, Enum):
     """Outcome of a plan (one set of names across IPOPT, the GA and the studies)."""
 
-    OPTIMAL = "optimal"                  # IPOPT converged, fine-grid verification passed
-    ACCEPTABLE = "acceptable"            # IPOPT converged to its acceptable level, verified
-    FEASIBLE = "feasible"                # GA alone: best individual feasible and verified
-    LIMIT_VIOLATED = "limit_violated"    # converged, but a limit is broken on the fine grid
-    INFEASIBLE = "infeasible"            # the solver reports the problem infeasible
-    FAILED = "failed"                    # the solver broke down (no proof of anything)
-    INVALID = "invalid"                  # a study point whose problem is not valid
-    ERROR = "error"                      # a study point that raised
+    OPTIMAL = "optimal"  # IPOPT converged, fine-grid verification passed
+    ACCEPTABLE = "acceptable"  # IPOPT converged to its acceptable level, verified
+    FEASIBLE = "feasible"  # GA alone: best individual feasible and verified
+    LIMIT_VIOLATED = "limit_violated"  # converged, but a limit is broken on the fine grid
+    INFEASIBLE = "infeasible"  # the solver reports the problem infeasible
+    FAILED = "failed"  # the solver broke down (no proof of anything)
+    INVALID = "invalid"  # a study point whose problem is not valid
+    ERROR = "error"  # a study point that raised
 
     def __str__(self) -> str:
         return self.value
@@ -54,12 +55,12 @@ class ScenarioCheck:
     """One machine's fine-grid check of a robust plan (``Verification.scenarios``), SI units."""
 
     name: str
-    energy_J: float                      # E on the fine grid
-    energy_quadrature_J: float           # E by the NLP's node quadrature
-    peak_torque_Nm: list[float]          # (3,) largest |tau_i|
-    peak_current_A: list[float] | None   # (3,) largest |I_i| with motors
+    energy_J: float  # E on the fine grid
+    energy_quadrature_J: float  # E by the NLP's node quadrature
+    peak_torque_Nm: list[float]  # (3,) largest |tau_i|
+    peak_current_A: list[float] | None  # (3,) largest |I_i| with motors
     violated: list[str]
-    worst: dict[str, list[float]]        # per-leg excesses, as Verification.worst
+    worst: dict[str, list[float]]  # per-leg excesses, as Verification.worst
 
     def to_dict(self) -> dict[str, Any]:
         """Plain data."""
@@ -89,9 +90,9 @@ class Verification:
     jerk_fine_grid_rad_s3: float
     jerk_reported_rad_s3: float
     grid_points: int
-    velocity_rad_s: float = 0.0          # excess over limits.velocity
-    acceleration_rad_s2: float = 0.0     # excess over limits.acceleration
-    jerk_limit_rad_s3: float = 0.0       # excess over limits.jerk (exact per span)
+    velocity_rad_s: float = 0.0  # excess over limits.velocity
+    acceleration_rad_s2: float = 0.0  # excess over limits.acceleration
+    jerk_limit_rad_s3: float = 0.0  # excess over limits.jerk (exact per span)
     #: largest jump over the legs at [start, end]: of the acceleration [rad/s^2] (from rest)
     #: and of the torque from the static holding torque [N m]; 0 for smooth ends
     end_steps: dict[str, list[float]] = field(default_factory=dict)
@@ -129,15 +130,15 @@ class Verification:
 class ActiveConstraint:
     """A limit binding at an IPOPT solution and df*/d(limit) in SI units (-multiplier/scale)."""
 
-    name: str                # dotted problem key of the limit, e.g. "limits.time.1"
-    kind: str                # crank_angle, time, torque, stroke, reach
+    name: str  # dotted problem key of the limit, e.g. "limits.time.1"
+    kind: str  # crank_angle, time, torque, stroke, reach
     leg: int | None
-    side: str                # "lo" or "hi"
-    where: str               # control point or time of the binding point
+    side: str  # "lo" or "hi"
+    where: str  # control point or time of the binding point
     multiplier: float
     df_dlimit: float
     unit: str
-    scenario: str | None = None   # a robust problem: the machine whose rows bind (``nominal``, ...)
+    scenario: str | None = None  # a robust problem: the machine whose rows bind (``nominal``, ...)
 
 
 @dataclass(frozen=True)
@@ -170,11 +171,11 @@ class IpoptInfo(SolverInfo):
     iterations: int = 0
     passes: list[IpoptPass] = field(default_factory=list)
     hessian: str = "limited-memory"
-    fallback_from: str | None = None        # the limited-memory status that led to "exact"
+    fallback_from: str | None = None  # the limited-memory status that led to "exact"
     nodes_per_span: int = 0
     objective_nlp: float = float("nan")
-    compiled: bool = False                  # per-node derivatives as compiled C
-    transcription: str = "full"             # "kinematic", "kinematic, then full" (a left-out limit bound)
+    compiled: bool = False  # per-node derivatives as compiled C
+    transcription: str = "full"  # "kinematic", "kinematic, then full" (a left-out limit bound)
 
 
 @dataclass
@@ -187,7 +188,7 @@ class GAInfo(SolverInfo):
     evaluations: int = 0
     best_violation: float = 0.0
     eval_time_s: float = 0.0
-    picked_rank: int | None = None          # set when the best individual failed verification
+    picked_rank: int | None = None  # set when the best individual failed verification
     note: str | None = None
 
 
@@ -269,7 +270,7 @@ class Solution:
     active_constraints: list[ActiveConstraint]
     stages: list[Stage] = field(default_factory=list)
     ga: GAHistory | None = None
-    kept: str | None = None                  # "ga" or "ipopt", when the GA seeded IPOPT
+    kept: str | None = None  # "ga" or "ipopt", when the GA seeded IPOPT
     multistart: list[StartRecord] | None = None
     kkt: KKTPoint | None = field(default=None, repr=False)
     #: a task: ``control_points`` is (S, 3, n), ``travel_time`` the whole time [s], dwells
@@ -281,12 +282,16 @@ class Solution:
         """The plan on one time axis (segments and the dwells at the stops)."""
         if self.segment_times is None:
             return Timeline.of(self.control_points, self.travel_time, self.degree)
-        return Timeline.of(self.control_points, self.segment_times, self.degree, self.problem.dwells)
+        return Timeline.of(
+            self.control_points, self.segment_times, self.degree, self.problem.dwells
+        )
 
     @property
     def plan(self) -> tuple[np.ndarray, Any]:
         """(control points, Tt [s] or a task's segment times (S,) [s]): a planner's ``guess``."""
-        return self.control_points, (self.travel_time if self.segment_times is None else self.segment_times)
+        return self.control_points, (
+            self.travel_time if self.segment_times is None else self.segment_times
+        )
 
     @property
     def waypoint_times(self) -> list[float]:
@@ -301,7 +306,9 @@ class Solution:
     def stage(self, name: str, time_s: float, **more: Any) -> Stage:
         """A row of the stage table for this plan (see :class:`Stage`)."""
         m = self.optimal
-        return Stage(stage=name, status=self.status, f=m.f, E=m.E, Tt=m.Tt, J=m.J, time_s=time_s, **more)
+        return Stage(
+            stage=name, status=self.status, f=m.f, E=m.E, Tt=m.Tt, J=m.J, time_s=time_s, **more
+        )
 
     def sample(self, t: Any = None, *, rate: float = RATE, hold: bool = False) -> Samples:
         """The plan at times ``t`` [s] (default: 0, 1/rate, ..., Tt), see :class:`Samples`.
@@ -342,5 +349,11 @@ class Sensitivity:
 
     def to_dict(self) -> dict[str, Any]:
         """Plain data (a ``sensitivity.json`` entry)."""
-        return {"value": self.value, "df_dp": self.df_dp, "dE_dp": self.dE_dp, "dTt_dp": self.dTt_dp,
-                "dJ_dp": self.dJ_dp, "unit": self.unit}
+        return {
+            "value": self.value,
+            "df_dp": self.df_dp,
+            "dE_dp": self.dE_dp,
+            "dTt_dp": self.dTt_dp,
+            "dJ_dp": self.dJ_dp,
+            "unit": self.unit,
+        }

@@ -1,6 +1,7 @@
 """Shared fixtures: the two paper machines and randomly drawn other machines (plain
 helper functions are in helpers.py).
 """
+
 from __future__ import annotations
 
 import pytest

@@ -2,6 +2,7 @@
 in conftest.py): problem data to edit, random machines, and the command line run
 in-process or as a process.
 """
+
 from __future__ import annotations
 
 import contextlib
@@ -26,10 +27,21 @@ def base_dict(**over) -> dict:
     """A valid prototype problem as plain data, with top-level sections replaced by ``over``."""
     d = {
         "name": "t",
-        "geometry": {"a": 0.2, "b": 0.08, "h": 0.116, "r_p": 0.1095, "r_b": 0.1095, "stroke": [-0.05, 0.05]},
+        "geometry": {
+            "a": 0.2,
+            "b": 0.08,
+            "h": 0.116,
+            "r_p": 0.1095,
+            "r_b": 0.1095,
+            "stroke": [-0.05, 0.05],
+        },
         "masses": {"platform": 2.912, "crank": 0.103, "coupler": 0.547, "bar": 0.1},
-        "trajectory": {"control_points": 8, "start_deg": [70, 60, 85], "end_deg": [85, 75, 95],
-                       "initial_time": 0.3},
+        "trajectory": {
+            "control_points": 8,
+            "start_deg": [70, 60, 85],
+            "end_deg": [85, 75, 95],
+            "initial_time": 0.3,
+        },
         "limits": {"alpha_deg": [[60, 90], [50, 120], [80, 100]], "time": [0.1, 0.5]},
         "objective": {"weights": [0.3, 0.3, 0.4]},
     }
@@ -42,7 +54,11 @@ def set_key(d: dict, dotted: str, value, create: bool = False) -> dict:
     parts = dotted.split(".")
     node = d
     for p in parts[:-1]:
-        node = node[int(p)] if isinstance(node, list) else (node.setdefault(p, {}) if create else node[p])
+        node = (
+            node[int(p)]
+            if isinstance(node, list)
+            else (node.setdefault(p, {}) if create else node[p])
+        )
     if isinstance(node, list):
         node[int(parts[-1])] = value
     else:
@@ -66,15 +82,29 @@ def random_machine(seed: int):
     """
     rng = np.random.default_rng(seed)
     b = rng.uniform(0.05, 0.5)
-    geo = {"a": float(rng.uniform(1.5, 3.0) * b), "b": float(b), "h": float(rng.uniform(0.5, 2.0) * b),
-           "r_p": float(rng.uniform(1.0, 2.0) * b), "r_b": float(rng.uniform(1.0, 2.0) * b),
-           "stroke": [-float(2 * b), float(2 * b)]}
-    mas = {"platform": float(rng.uniform(1, 20)), "crank": float(rng.uniform(0.1, 2)),
-           "coupler": float(rng.uniform(0.1, 2)), "bar": float(rng.uniform(0.1, 2))}
+    geo = {
+        "a": float(rng.uniform(1.5, 3.0) * b),
+        "b": float(b),
+        "h": float(rng.uniform(0.5, 2.0) * b),
+        "r_p": float(rng.uniform(1.0, 2.0) * b),
+        "r_b": float(rng.uniform(1.0, 2.0) * b),
+        "stroke": [-float(2 * b), float(2 * b)],
+    }
+    mas = {
+        "platform": float(rng.uniform(1, 20)),
+        "crank": float(rng.uniform(0.1, 2)),
+        "coupler": float(rng.uniform(0.1, 2)),
+        "bar": float(rng.uniform(0.1, 2)),
+    }
     inertia = [float(x) for x in rng.uniform(0.5, 1.0, 2) * mas["platform"] * geo["r_p"] ** 2 / 4]
     inertia.append(float(inertia[0] + inertia[1]) * 0.9)
-    d = base_dict(geometry=geo, masses=mas, platform_inertia=inertia, gravity=float(rng.uniform(5, 12)),
-                  name=f"random_{seed}")
+    d = base_dict(
+        geometry=geo,
+        masses=mas,
+        platform_inertia=inertia,
+        gravity=float(rng.uniform(5, 12)),
+        name=f"random_{seed}",
+    )
     d["limits"]["alpha_deg"] = [[60, 120]] * 3
     for _ in range(1000):
         start = rng.uniform(70, 110, 3).round(3).tolist()
@@ -114,11 +144,15 @@ def cli(*args: str, cwd: Path | None = None, env: dict | None = None, timeout: f
         if env is not None:
             os.environ.clear()
             os.environ.update(env)
-        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err), warnings.catch_warnings():
-            warnings.simplefilter("default")      # every warning shows, as in a fresh process
+        with (
+            contextlib.redirect_stdout(out),
+            contextlib.redirect_stderr(err),
+            warnings.catch_warnings(),
+        ):
+            warnings.simplefilter("default")  # every warning shows, as in a fresh process
             try:
                 code = cli_module.main(list(args))
-            except SystemExit as exc:             # argparse's usage errors
+            except SystemExit as exc:  # argparse's usage errors
                 code = exc.code if isinstance(exc.code, int) else 2
     finally:
         os.chdir(old_cwd)
@@ -129,8 +163,14 @@ def cli(*args: str, cwd: Path | None = None, env: dict | None = None, timeout: f
 
 def cli_process(*args: str, cwd: Path | None = None, env: dict | None = None, timeout: float = 120):
     """``python -m capaman_nlp ARGS`` as a process of its own (signals, killed parents)."""
-    return subprocess.run([sys.executable, "-m", "capaman_nlp", *args], capture_output=True, text=True,
-                          cwd=cwd or ROOT, env=env, timeout=timeout)
+    return subprocess.run(
+        [sys.executable, "-m", "capaman_nlp", *args],
+        capture_output=True,
+        text=True,
+        cwd=cwd or ROOT,
+        env=env,
+        timeout=timeout,
+    )
 
 
 def write_file(folder: Path, name: str, text: str) -> str:
@@ -140,7 +180,9 @@ def write_file(folder: Path, name: str, text: str) -> str:
     return str(p)
 
 
-def result_folder(target: Path, marker: str = "solution.json", files: dict[str, str] | None = None) -> Path:
+def result_folder(
+    target: Path, marker: str = "solution.json", files: dict[str, str] | None = None
+) -> Path:
     """A genuine result folder whose marker file is ``marker``, written by ``atomic_dir``
     (``files``: relative path -> text, folders made and listed as needed).
     """
@@ -156,7 +198,9 @@ def result_folder(target: Path, marker: str = "solution.json", files: dict[str, 
 
 def snapshot(folder: Path) -> dict[str, bytes]:
     """Every file under ``folder`` and its bytes (to show that nothing changed)."""
-    return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
+    return {
+        str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()
+    }
 
 
 def one_line_error(r, *words: str) -> None:

@@ -2,6 +2,7 @@
 smallest case (n = 12, one run) of the kinematic minimum-time comparison, and the torque
 constraint it gives Drake against central differences. Timings are not asserted.
 """
+
 from __future__ import annotations
 
 import sys
@@ -20,6 +21,7 @@ def bench_drake():
     sys.path.insert(0, str(BENCH))
     try:
         import bench_drake
+
         yield bench_drake
     finally:
         sys.path.remove(str(BENCH))
@@ -30,7 +32,7 @@ def test_smallest_case_both_planners_pass_the_same_check(bench_drake):
     assert case.ours.status == "optimal" and case.ours.check.ok
     for d in (case.snopt, case.ipopt):
         assert d.success and d.check.ok, (d.solver, d.result, d.check)
-        assert d.basis_diff < 1e-9                      # Drake's clamped uniform basis is ours
+        assert d.basis_diff < 1e-9  # Drake's clamped uniform basis is ours
         assert d.travel_time == pytest.approx(0.28198, abs=1e-4)
         assert d.solve.median > 0 and d.iterations != "?"
     # Drake's convex-hull bounds are conservative: ours, checked between its nodes, is shorter
@@ -54,8 +56,10 @@ def test_drake_torque_constraint_is_our_inverse_dynamics(bench_drake):
     x = np.concatenate([P.ravel(order="F"), [0.3]])
     y, J = fun(x)
     sp = ClampedBSpline(n, 3)
-    q = [P @ sp.basis_matrix(u, k).T / 0.3 ** k for k in range(3)]
+    q = [P @ sp.basis_matrix(u, k).T / 0.3**k for k in range(3)]
     np.testing.assert_allclose(y, actuator_torques(p, *q, "complete").ravel(order="F"), atol=1e-12)
     h = 1e-6
-    fd = np.column_stack([(fun(x + h * e)[0] - fun(x - h * e)[0]) / (2 * h) for e in np.eye(len(x))])
+    fd = np.column_stack(
+        [(fun(x + h * e)[0] - fun(x - h * e)[0]) / (2 * h) for e in np.eye(len(x))]
+    )
     np.testing.assert_allclose(J, fd, atol=1e-5 * np.abs(J).max())

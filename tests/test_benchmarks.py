@@ -2,6 +2,7 @@
 call in bench_compiled.py broke when the planner's IPOPT learned its constraint rows, and
 nothing noticed): the smallest cases, one run each; timings are not asserted.
 """
+
 from __future__ import annotations
 
 import sys
@@ -17,6 +18,7 @@ def bench_compiled():
     sys.path.insert(0, str(BENCH))
     try:
         import bench_compiled
+
         yield bench_compiled
     finally:
         sys.path.remove(str(BENCH))
@@ -27,4 +29,4 @@ def test_bench_compiled_solves_both_ways(bench_compiled, proto, compiled):
     p = proto.replace({"trajectory.control_points": 7})
     build, t, iterations, f = bench_compiled.solve_times(p, "simplified", compiled, 1)
     assert build > 0 and t > 0 and iterations > 0
-    assert f == pytest.approx(0.86633, abs=5e-5)           # the same optimum both ways
+    assert f == pytest.approx(0.86633, abs=5e-5)  # the same optimum both ways

@@ -1,4 +1,5 @@
 """Clamped B-splines: partition of unity, end interpolation, derivatives, exact span jerk."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -27,7 +28,9 @@ def test_derivatives_against_finite_differences(n, d):
     s = ClampedBSpline(n, d)
     p = np.random.default_rng(2 * n).normal(size=n)
     # away from the knots, where the top derivative jumps
-    u = (s.breakpoints[:-1, None] + np.diff(s.breakpoints)[:, None] * np.array([0.23, 0.61])).ravel()
+    u = (
+        s.breakpoints[:-1, None] + np.diff(s.breakpoints)[:, None] * np.array([0.23, 0.61])
+    ).ravel()
     h = 1e-6
     for k in range(d):
         fd = (s.basis_matrix(u + h, k) @ p - s.basis_matrix(u - h, k) @ p) / (2 * h)
@@ -60,18 +63,18 @@ def test_uniform_third_difference_is_wrong_next_to_clamped_ends():
     p = np.random.default_rng(0).normal(size=8)
     exact = s.span_jerk_matrix() @ p
     du = 1.0 / s.spans
-    uniform = np.array([(-p[k] + 3 * p[k + 1] - 3 * p[k + 2] + p[k + 3]) / du ** 3 for k in range(5)])
-    assert abs(uniform[0] - exact[0]) > 1e-3 * abs(exact[0])       # end spans differ
+    uniform = np.array([(-p[k] + 3 * p[k + 1] - 3 * p[k + 2] + p[k + 3]) / du**3 for k in range(5)])
+    assert abs(uniform[0] - exact[0]) > 1e-3 * abs(exact[0])  # end spans differ
     assert abs(uniform[-1] - exact[-1]) > 1e-3 * abs(exact[-1])
-    assert uniform[2] == pytest.approx(exact[2], rel=1e-12)        # the middle span agrees
+    assert uniform[2] == pytest.approx(exact[2], rel=1e-12)  # the middle span agrees
 
 
 def test_gauss_nodes_integrate_span_polynomials_exactly():
     s = ClampedBSpline(8)
-    u, w = s.gauss_nodes(3)                       # exact to degree 5 on each span
+    u, w = s.gauss_nodes(3)  # exact to degree 5 on each span
     assert w.sum() == pytest.approx(1.0, abs=1e-15)
     p = np.random.default_rng(3).normal(size=8)
-    g = s.basis_matrix(u) @ p                     # degree 3 per span, degree 5 exact with 3 nodes
+    g = s.basis_matrix(u) @ p  # degree 3 per span, degree 5 exact with 3 nodes
     fine = np.linspace(0, 1, 200001)
     assert np.sum(w * g) == pytest.approx(np.trapezoid(s.basis_matrix(fine) @ p, fine), abs=1e-9)
 
@@ -82,4 +85,4 @@ def test_time_scaling():
     a1 = evaluate(s, cp, 0.5, np.array([0.1, 0.2]))
     a2 = evaluate(s, cp, 1.0, np.array([0.2, 0.4]))
     for k in range(4):
-        np.testing.assert_allclose(a1[k], a2[k] * 2.0 ** k, rtol=1e-13)
+        np.testing.assert_allclose(a1[k], a2[k] * 2.0**k, rtol=1e-13)

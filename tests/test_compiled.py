@@ -1,6 +1,7 @@
 """Compiled per-node derivatives: the same numbers as the interpreted graph, a cache that
 is reused and rebuilt when the code changes, a fallback without a compiler, no races.
 """
+
 from __future__ import annotations
 
 import os
@@ -17,9 +18,14 @@ from capaman_nlp.transcription import build_nlp
 from capaman_nlp.transcription.compiled import compiled_node_function
 
 # build now (a first run elsewhere builds in the background and stays interpreted)
-pytestmark = pytest.mark.skipif(any(compiled_node_function(m, wait=True, second_order=h) is None
-                                    for m in ("simplified", "complete") for h in (False, True)),
-                                reason="no C compiler here")
+pytestmark = pytest.mark.skipif(
+    any(
+        compiled_node_function(m, wait=True, second_order=h) is None
+        for m in ("simplified", "complete")
+        for h in (False, True)
+    ),
+    reason="no C compiler here",
+)
 
 
 @pytest.mark.parametrize("model", ["simplified", "complete"])
@@ -31,7 +37,9 @@ def test_compiled_and_interpreted_give_the_same_f_g_and_jacobian(proto, model):
     funs = [ca.Function("fgj", [n.x, n.p], [n.f, n.g, ca.jacobian(n.g, n.x)]) for n in (fast, slow)]
     for _ in range(3):
         x = fast.x0 * (1 + 0.01 * rng.standard_normal(fast.x0.size))
-        a, b = ([np.array(v.full() if hasattr(v, "full") else v) for v in F(x, fast.p0)] for F in funs)
+        a, b = (
+            [np.array(v.full() if hasattr(v, "full") else v) for v in F(x, fast.p0)] for F in funs
+        )
         for u, v in zip(a, b):
             assert np.max(np.abs(u - v)) <= 1e-12 * max(1.0, np.max(np.abs(v)))
 
@@ -50,13 +58,20 @@ def test_compiled_and_interpreted_give_the_same_hessian_of_the_lagrangian(proto,
     def lagrangian(n):
         lam, sigma = ca.MX.sym("lam", n.g.shape[0]), ca.MX.sym("sigma")
         lag = sigma * n.f + ca.dot(lam, n.g)
-        return ca.Function("lagrangian_derivatives", [n.x, n.p, sigma, lam], [ca.hessian(lag, n.x)[0], ca.gradient(lag, n.p)])
+        return ca.Function(
+            "lagrangian_derivatives",
+            [n.x, n.p, sigma, lam],
+            [ca.hessian(lag, n.x)[0], ca.gradient(lag, n.p)],
+        )
+
     funs = [lagrangian(n) for n in (fast, slow)]
     for _ in range(3):
         x = fast.x0 * (1 + 0.01 * rng.standard_normal(fast.x0.size))
         lam, sigma = rng.standard_normal(fast.g.shape[0]), rng.uniform(0.5, 2.0)
         (ha, ga), (hb, gb) = ([np.array(ca.DM(v)) for v in F(x, fast.p0, sigma, lam)] for F in funs)
-        assert np.max(np.abs(hb)) > 1.0 and np.count_nonzero(hb) > x.size      # a real, non-trivial Hessian
+        assert (
+            np.max(np.abs(hb)) > 1.0 and np.count_nonzero(hb) > x.size
+        )  # a real, non-trivial Hessian
         assert np.max(np.abs(ha - hb)) <= 1e-12 * np.max(np.abs(hb))
         assert np.max(np.abs(ga - gb)) <= 1e-12 * np.max(np.abs(gb))
 
@@ -73,21 +88,29 @@ def test_the_node_jacobian_has_the_spline_support(proto):
     A = [ca.DM(spline.basis_matrix(u, k).T) for k in range(3)]
     nodes = compiled_map(compiled_node_function("complete"), spline.n, A)
     CP, T, P = ca.MX.sym("cp", 3, spline.n), ca.MX.sym("T"), ca.MX.sym("p", 13)
-    tau = nodes(CP, T, P)[1]                                   # (3, N)
+    tau = nodes(CP, T, P)[1]  # (3, N)
     sp = np.array(ca.DM(ca.jacobian(ca.vec(tau), ca.vec(CP)).sparsity(), 1)).astype(bool)
     # alpha, alpha', alpha'' at a point: the control points of its knot span (fewer at u = 0, 1)
-    support = np.any([np.abs(spline.basis_matrix(u, k)) > 0 for k in range(3)], axis=0)   # (N, n)
+    support = np.any([np.abs(spline.basis_matrix(u, k)) > 0 for k in range(3)], axis=0)  # (N, n)
     for j in range(len(u)):
         for i in range(3):
-            row = sp[j * 3 + i].reshape(spline.n, 3).T        # vec is column-major: (3, n) of leg k, point l
+            row = (
+                sp[j * 3 + i].reshape(spline.n, 3).T
+            )  # vec is column-major: (3, n) of leg k, point l
             for k in range(3):
                 assert np.array_equal(row[k], support[j]), (j, i, k)
     assert support.sum(axis=1).max() == spline.degree + 1 and sp.sum() == 3 * 3 * support.sum()
 
 
 def _run(args, env, cwd=ROOT):
-    return subprocess.run([sys.executable, "-m", "capaman_nlp", *args], capture_output=True, text=True,
-                          cwd=cwd, env=env, timeout=300)
+    return subprocess.run(
+        [sys.executable, "-m", "capaman_nlp", *args],
+        capture_output=True,
+        text=True,
+        cwd=cwd,
+        env=env,
+        timeout=300,
+    )
 
 
 @pytest.fixture(scope="module")
@@ -96,7 +119,9 @@ def built_cache(tmp_path_factory):
     tests below copy it instead of compiling into fresh caches).
     """
     cache = tmp_path_factory.mktemp("built") / "cache"
-    first = _run(["compile", "--model", "simplified"], dict(os.environ, CAPAMAN_NLP_CACHE=str(cache)))
+    first = _run(
+        ["compile", "--model", "simplified"], dict(os.environ, CAPAMAN_NLP_CACHE=str(cache))
+    )
     assert first.returncode == 0 and "built" in first.stdout, first.stderr
     return cache
 
@@ -110,43 +135,66 @@ def test_the_cache_is_reused_and_rebuilt_for_other_code(built_cache, tmp_path):
     env = _copy_of(built_cache, tmp_path)
     second = _run(["compile", "--model", "simplified"], env)
     assert second.returncode == 0 and "cached" in second.stdout
-    libs = sorted((tmp_path / "cache").glob("*.so"))                 # first order; with the Hessian
+    libs = sorted((tmp_path / "cache").glob("*.so"))  # first order; with the Hessian
     assert len(libs) == 2 and sum("-hess-" in p.name for p in libs) == 1
     assert not [p for p in (tmp_path / "cache").iterdir() if p.name.startswith(".")]
-    code = ("import capaman_nlp.transcription.compiled as c; import capaman_nlp.transcription.compiled.compiler as cc; "
-            "cc.CFLAGS = ('-O0', '-shared', '-fPIC'); print(c.build_library('simplified', False))")
-    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=300)
-    assert r.returncode == 0 and "True" in r.stdout          # other flags: another library, built
+    code = (
+        "import capaman_nlp.transcription.compiled as c; import capaman_nlp.transcription.compiled.compiler as cc; "
+        "cc.CFLAGS = ('-O0', '-shared', '-fPIC'); print(c.build_library('simplified', False))"
+    )
+    r = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=300
+    )
+    assert r.returncode == 0 and "True" in r.stdout  # other flags: another library, built
     assert len(list((tmp_path / "cache").glob("*.so"))) == 3
 
 
 def test_without_a_compiler_the_interpreted_graph_is_used_with_one_notice(tmp_path):
     env = dict(os.environ, CAPAMAN_NLP_CACHE=str(tmp_path / "empty"), CC="/nonexistent/cc")
-    r = _run(["solve", "--start", "initial", "--no-plots", "--out", str(tmp_path / "o")], env, cwd=tmp_path)
+    r = _run(
+        ["solve", "--start", "initial", "--no-plots", "--out", str(tmp_path / "o")],
+        env,
+        cwd=tmp_path,
+    )
     assert r.returncode == 0, r.stderr
     assert r.stderr.count("compiled derivatives unavailable") == 1
     import json
+
     assert json.loads((tmp_path / "o" / "solution.json").read_text())["solver"]["compiled"] is False
 
 
-@pytest.mark.slow            # two cold builds at once (the smaller model: the race, not the size, is tested)
+@pytest.mark.slow  # two cold builds at once (the smaller model: the race, not the size, is tested)
 def test_two_processes_warming_the_cache_at_once_both_succeed(tmp_path):
     env = dict(os.environ, CAPAMAN_NLP_CACHE=str(tmp_path / "cache"))
-    procs = [subprocess.Popen([sys.executable, "-m", "capaman_nlp", "compile", "--model", "simplified"], cwd=ROOT,
-                              env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for _ in range(2)]
+    procs = [
+        subprocess.Popen(
+            [sys.executable, "-m", "capaman_nlp", "compile", "--model", "simplified"],
+            cwd=ROOT,
+            env=env,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        for _ in range(2)
+    ]
     outs = [p.communicate(timeout=300) for p in procs]
     assert [p.returncode for p in procs] == [0, 0], outs
     files = sorted(f.name for f in (tmp_path / "cache").iterdir())
-    libs = [f for f in files if f.endswith(".so")]                   # each with its record (size, SHA-256)
+    libs = [f for f in files if f.endswith(".so")]  # each with its record (size, SHA-256)
     assert len(libs) == 2 and files == sorted(libs + [f"{lib}.json" for lib in libs])
 
 
-@pytest.mark.slow            # the one test that builds from cold, in the background of a solve
+@pytest.mark.slow  # the one test that builds from cold, in the background of a solve
 def test_a_cold_cache_runs_interpreted_and_builds_in_the_background(tmp_path):
     import json
     import time
+
     env = dict(os.environ, CAPAMAN_NLP_CACHE=str(tmp_path / "cache"))
-    r = _run(["solve", "--start", "initial", "--no-plots", "--out", str(tmp_path / "a")], env, cwd=tmp_path)
+    r = _run(
+        ["solve", "--start", "initial", "--no-plots", "--out", str(tmp_path / "a")],
+        env,
+        cwd=tmp_path,
+    )
     assert r.returncode == 0, r.stderr
     assert "in the background" in r.stderr
     assert json.loads((tmp_path / "a" / "solution.json").read_text())["solver"]["compiled"] is False
@@ -154,13 +202,18 @@ def test_a_cold_cache_runs_interpreted_and_builds_in_the_background(tmp_path):
     while time.time() < deadline and not list((tmp_path / "cache").glob("*.so")):
         time.sleep(0.5)
     assert list((tmp_path / "cache").glob("*.so"))
-    r = _run(["solve", "--start", "initial", "--no-plots", "--out", str(tmp_path / "a")], env, cwd=tmp_path)
+    r = _run(
+        ["solve", "--start", "initial", "--no-plots", "--out", str(tmp_path / "a")],
+        env,
+        cwd=tmp_path,
+    )
     assert r.returncode == 0 and "background" not in r.stderr
     assert json.loads((tmp_path / "a" / "solution.json").read_text())["solver"]["compiled"] is True
 
 
 def test_the_exact_hessian_planner_runs_compiled(proto):
     from capaman_nlp import Planner
+
     sol = Planner(proto, "complete", hessian="exact", fallback=False).solve()
     assert sol.ok and sol.solver.compiled and sol.solver.hessian == "exact"
     lbfgs = Planner(proto, "complete").solve()
@@ -171,21 +224,28 @@ def test_a_warm_cache_loads_without_generating_c_again(built_cache, tmp_path):
     """The index (keyed by the graph's source, CasADi and flags) finds the library: no codegen."""
     env = _copy_of(built_cache, tmp_path)
     load = "import capaman_nlp.transcription.compiled as c; print(c.compiled_node_function('simplified') is not None)"
-    first = subprocess.run([sys.executable, "-c", load], capture_output=True, text=True, env=env, timeout=300)
+    first = subprocess.run(
+        [sys.executable, "-c", load], capture_output=True, text=True, env=env, timeout=300
+    )
     assert first.stdout.strip() == "True" and list((tmp_path / "cache").glob("*.index-*"))
-    no_codegen = ("import capaman_nlp.transcription.compiled as c\n"
-                  "import capaman_nlp.transcription.compiled.loading as loading\n"
-                  "def boom(*a, **k): raise AssertionError('generated C again')\n"
-                  "loading.library_path = boom\n" + load.split("; ", 1)[1])
-    second = subprocess.run([sys.executable, "-c", no_codegen], capture_output=True, text=True, env=env, timeout=300)
+    no_codegen = (
+        "import capaman_nlp.transcription.compiled as c\n"
+        "import capaman_nlp.transcription.compiled.loading as loading\n"
+        "def boom(*a, **k): raise AssertionError('generated C again')\n"
+        "loading.library_path = boom\n" + load.split("; ", 1)[1]
+    )
+    second = subprocess.run(
+        [sys.executable, "-c", no_codegen], capture_output=True, text=True, env=env, timeout=300
+    )
     assert second.returncode == 0 and second.stdout.strip() == "True", second.stderr
 
 
 def test_the_index_key_follows_flags_and_source(monkeypatch):
     from capaman_nlp.transcription.compiled import compiler, index
+
     a = index.index_path("simplified", False)
     monkeypatch.setattr(compiler, "CFLAGS", ("-O0", "-shared", "-fPIC"))
     b = index.index_path("simplified", False)
-    assert b != a                                               # other flags: another key
+    assert b != a  # other flags: another key
     monkeypatch.setattr(index, "GRAPH_SOURCES", index.GRAPH_SOURCES[:-1])
-    assert index.index_path("simplified", False) != b           # other source text: another key
+    assert index.index_path("simplified", False) != b  # other source text: another key

@@ -12,6 +12,7 @@ fails the test instead of killing pytest. The first-order library is built once 
 module (at -O0, ~3 s: the flags are part of its name, so it is a library of its own) and
 copied into each test's own cache; the tests that build at the default flags are slow.
 """
+
 from __future__ import annotations
 
 import json
@@ -26,7 +27,9 @@ from pathlib import Path
 import pytest
 from helpers import ROOT
 
-pytestmark = pytest.mark.skipif(shutil.which(os.environ.get("CC") or "cc") is None, reason="no C compiler here")
+pytestmark = pytest.mark.skipif(
+    shutil.which(os.environ.get("CC") or "cc") is None, reason="no C compiler here"
+)
 
 MODEL = "simplified"
 
@@ -70,9 +73,19 @@ def _env(cache: Path, **extra: str) -> dict[str, str]:
 
 
 def _child(code: str, args: list[str], cache: Path, **extra: str) -> dict:
-    r = subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True, cwd=ROOT,
-                       env=_env(cache, **extra), timeout=300)
-    died = f"signal {signal.Signals(-r.returncode).name}" if r.returncode < 0 else f"exit {r.returncode}"
+    r = subprocess.run(
+        [sys.executable, "-c", code, *args],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        env=_env(cache, **extra),
+        timeout=300,
+    )
+    died = (
+        f"signal {signal.Signals(-r.returncode).name}"
+        if r.returncode < 0
+        else f"exit {r.returncode}"
+    )
     assert r.returncode == 0, f"the child died ({died}):\n{r.stderr[-3000:]}"
     return json.loads(r.stdout.strip().splitlines()[-1])
 
@@ -94,7 +107,7 @@ def _index(cache: Path) -> Path:
 def _one_short_warning(out: dict, *words: str) -> str:
     assert len(out["warnings"]) == 1, out["warnings"]
     (w,) = out["warnings"]
-    assert "\n" not in w and len(w) < 300, w                # one line, not CasADi's 25-line dump
+    assert "\n" not in w and len(w) < 300, w  # one line, not CasADi's 25-line dump
     assert all(word in w for word in words), w
     return w
 
@@ -123,7 +136,7 @@ def test_a_good_cache_loads_compiled_without_a_word(cache):
 
 def test_a_missing_library_behind_the_index_runs_interpreted_and_schedules_a_rebuild(cache):
     lib = _library(cache)
-    lib.unlink()                                    # its record and the index that names it stay
+    lib.unlink()  # its record and the index that names it stay
     out = _load(cache)
     assert not out["compiled"] and out["scheduled"] == [lib.name]
     _one_short_warning(out, "in the background")
@@ -134,42 +147,52 @@ def test_a_truncated_library_does_not_crash_warns_once_and_is_rebuilt(cache):
     lib = _library(cache)
     size = lib.stat().st_size
     os.truncate(lib, size // 2)
-    out = _load(cache)                              # a SIGBUS here fails _child's return-code check
+    out = _load(cache)  # a SIGBUS here fails _child's return-code check
     assert not out["compiled"] and out["scheduled"] == [lib.name]
     _one_short_warning(out, lib.name, "damaged", f"{size // 2} bytes", "background")
-    assert not lib.exists()                         # removed, for the rebuild
-    rebuilt = _load(cache, wait=True)               # the rebuild (what the background process runs)
+    assert not lib.exists()  # removed, for the rebuild
+    rebuilt = _load(cache, wait=True)  # the rebuild (what the background process runs)
     assert rebuilt == {"compiled": True, "scheduled": [], "warnings": []}
     assert lib.stat().st_size == size
-    assert _load(cache) == {"compiled": True, "scheduled": [], "warnings": []}      # the next run
+    assert _load(cache) == {"compiled": True, "scheduled": [], "warnings": []}  # the next run
 
 
-@pytest.mark.parametrize("damage", ["one byte changed", "empty", "garbage", "record unreadable", "record of wrong types",
-                                    "truncated, no record", "empty, no record"])
+@pytest.mark.parametrize(
+    "damage",
+    [
+        "one byte changed",
+        "empty",
+        "garbage",
+        "record unreadable",
+        "record of wrong types",
+        "truncated, no record",
+        "empty, no record",
+    ],
+)
 def test_a_damaged_library_is_not_loaded(cache, damage):
     lib = _library(cache)
     record = lib.with_name(lib.name + ".json")
     data = lib.read_bytes()
-    if damage == "one byte changed":                # same size: only the digest tells
+    if damage == "one byte changed":  # same size: only the digest tells
         lib.write_bytes(data[:-100] + bytes([data[-100] ^ 0xFF]) + data[-99:])
     elif damage.startswith("empty"):
         lib.write_bytes(b"")
     elif damage == "garbage":
         lib.write_bytes(os.urandom(len(data)))
-    elif damage == "record unreadable":            # the index repeats the record: without it
-        record.write_bytes(b"\xff\xfe{")          # (other source), the record is what counts
+    elif damage == "record unreadable":  # the index repeats the record: without it
+        record.write_bytes(b"\xff\xfe{")  # (other source), the record is what counts
         _index(cache).unlink()
     elif damage == "record of wrong types":
         record.write_text(json.dumps({"size": str(len(data)), "sha256": 5}))
         _index(cache).unlink()
-    elif damage == "truncated, no record":          # a library built before records existed
+    elif damage == "truncated, no record":  # a library built before records existed
         os.truncate(lib, len(data) // 2)
     if damage.endswith("no record"):
         record.unlink()
     out = _load(cache)
     assert not out["compiled"] and out["scheduled"] == [lib.name], out
     w = _one_short_warning(out, "damaged")
-    if damage == "truncated, no record":            # loaded in a child first: it died there, not here
+    if damage == "truncated, no record":  # loaded in a child first: it died there, not here
         assert "SIGBUS" in w or "SIGSEGV" in w or "does not load" in w, w
     assert not lib.exists() and not record.exists()
 
@@ -177,6 +200,7 @@ def test_a_damaged_library_is_not_loaded(cache, damage):
 def test_a_library_that_matches_its_record_but_does_not_load_warns_in_one_line(cache):
     """Not CasADi's 25 lines listing every folder it searched: the loader's reason."""
     import hashlib
+
     lib = _library(cache)
     junk = b"\x7fELF" + os.urandom(4000)
     lib.write_bytes(junk)
@@ -198,16 +222,26 @@ def test_a_library_from_before_records_is_checked_in_a_child_and_recorded(cache)
     assert json.loads(record.read_text()) == json.loads(kept)
 
 
-@pytest.mark.parametrize("text", ["\x00\x01garbage", "[1, 2]", '{"library": 5}', "old-format.so",
-                                  '{"library": "../../../etc/passwd", "size": 1, "sha256": "00"}', "OTHER SIZE",
-                                  "OTHER DIGEST", "NO SUCH LIBRARY"])
+@pytest.mark.parametrize(
+    "text",
+    [
+        "\x00\x01garbage",
+        "[1, 2]",
+        '{"library": 5}',
+        "old-format.so",
+        '{"library": "../../../etc/passwd", "size": 1, "sha256": "00"}',
+        "OTHER SIZE",
+        "OTHER DIGEST",
+        "NO SUCH LIBRARY",
+    ],
+)
 def test_a_corrupt_or_stale_index_is_passed_over(cache, text):
     """The index only saves generating C: the library is found by its code hash, checked
     against its own record, loaded, and the index written again.
     """
     lib, index = _library(cache), _index(cache)
     entry = json.loads(index.read_text())
-    if text == "old-format.so":                     # what earlier versions wrote: the bare name
+    if text == "old-format.so":  # what earlier versions wrote: the bare name
         text = lib.name
     elif text == "OTHER SIZE":
         text = json.dumps(dict(entry, size=entry["size"] + 1))
@@ -252,13 +286,14 @@ def test_a_failing_compiler_leaves_no_file_and_one_warning(tmp_path):
 
 # -- a killed build --
 
+
 def _stat(pid: int) -> tuple[int, str, str] | None:
     """(parent, state, start time) of a process; None when it is gone."""
     try:
         text = Path(f"/proc/{pid}/stat").read_text()
     except OSError:
         return None
-    fields = text[text.rindex(")") + 2:].split()
+    fields = text[text.rindex(")") + 2 :].split()
     return int(fields[1]), fields[0], fields[19]
 
 
@@ -281,16 +316,26 @@ def _descendants(pid: int) -> dict[int, str]:
 
 def _running(procs: dict[int, str]) -> list[int]:
     """Those of ``procs`` still running (the same process: same start time; not a zombie)."""
-    return [p for p, start in procs.items() if (s := _stat(p)) is not None and s[2] == start and s[1] != "Z"]
+    return [
+        p
+        for p, start in procs.items()
+        if (s := _stat(p)) is not None and s[2] == start and s[1] != "Z"
+    ]
 
 
 def _start_compile(cache: Path, cc: str) -> tuple[subprocess.Popen[str], dict[int, str]]:
     """``python -m capaman_nlp compile`` of the first-order library with the compiler
     ``cc``, caught while the compiler's own child runs; the processes under it then.
     """
-    proc = subprocess.Popen([sys.executable, "-m", "capaman_nlp", "compile", "--model", MODEL], cwd=ROOT,
-                            env=_env(cache, CC=cc), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))  # not ignored, as in `cmd &`
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "capaman_nlp", "compile", "--model", MODEL],
+        cwd=ROOT,
+        env=_env(cache, CC=cc),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )  # not ignored, as in `cmd &`
     deadline = time.time() + 120
     while time.time() < deadline and proc.poll() is None:
         kids = _descendants(proc.pid)
@@ -323,10 +368,13 @@ needs_proc = pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="ne
 
 
 @needs_proc
-@pytest.mark.parametrize("sig, code, word", [(signal.SIGTERM, 143, "terminated"), (signal.SIGINT, 130, "interrupted")])
+@pytest.mark.parametrize(
+    "sig, code, word", [(signal.SIGTERM, 143, "terminated"), (signal.SIGINT, 130, "interrupted")]
+)
 @pytest.mark.parametrize("compiler", ["slow", "cc"])
-def test_a_compile_ended_by_a_signal_kills_its_compilers_and_leaves_no_file(tmp_path, slow_cc, reap, sig, code, word,
-                                                                             compiler):
+def test_a_compile_ended_by_a_signal_kills_its_compilers_and_leaves_no_file(
+    tmp_path, slow_cc, reap, sig, code, word, compiler
+):
     """With the slow compiler, the compile ends at once only if it kills the compiler's
     process group (else it waits two minutes for it); with cc, the real one is caught in cc1.
     """
@@ -334,19 +382,21 @@ def test_a_compile_ended_by_a_signal_kills_its_compilers_and_leaves_no_file(tmp_
     proc, kids = _start_compile(cache, str(slow_cc) if compiler == "slow" else "cc")
     reap.update(kids)
     reap.update(_descendants(proc.pid))
-    proc.send_signal(sig)                           # the process only, as kill(1) does, not its group
+    proc.send_signal(sig)  # the process only, as kill(1) does, not its group
     try:
         out, err = proc.communicate(timeout=30)
     except subprocess.TimeoutExpired:
         proc.kill()
         pytest.fail(f"the compile did not end on {sig.name}: {proc.communicate()}")
     assert proc.returncode == code and word in err, (proc.returncode, err)
-    assert _running(reap) == []                     # the compiler's process group was killed
-    assert list(cache.iterdir()) == []              # no library, no partial file
+    assert _running(reap) == []  # the compiler's process group was killed
+    assert list(cache.iterdir()) == []  # no library, no partial file
 
 
 @needs_proc
-def test_a_compile_killed_by_sigkill_takes_its_compiler_along_and_the_next_run_cleans_up(tmp_path, slow_cc, reap):
+def test_a_compile_killed_by_sigkill_takes_its_compiler_along_and_the_next_run_cleans_up(
+    tmp_path, slow_cc, reap
+):
     cache = tmp_path / "cache"
     proc, kids = _start_compile(cache, str(slow_cc))
     reap.update(kids)
@@ -357,10 +407,10 @@ def test_a_compile_killed_by_sigkill_takes_its_compiler_along_and_the_next_run_c
     deadline = time.time() + 10
     while _running(drivers) and time.time() < deadline:
         time.sleep(0.05)
-    assert drivers and _running(drivers) == []      # PR_SET_PDEATHSIG: the compiler died with it
+    assert drivers and _running(drivers) == []  # PR_SET_PDEATHSIG: the compiler died with it
     # (its own children, like gcc's cc1, may finish their stage: the reap fixture ends them)
     assert list(cache.glob(f".capaman_node_{MODEL}-*.tmp")) and not list(cache.glob("*.so"))
-    out = _load(cache)                              # the next run: no library, so it cleans and schedules
+    out = _load(cache)  # the next run: no library, so it cleans and schedules
     assert not out["compiled"] and out["scheduled"]
     assert list(cache.iterdir()) == []
 
@@ -371,17 +421,19 @@ def test_stale_temporary_files_are_removed_and_live_ones_kept(tmp_path):
     from capaman_nlp.transcription.compiled.cache import STALE_S, clean_stale
 
     done = subprocess.Popen(["true"])
-    done.wait()                                     # a process id that is gone
+    done.wait()  # a process id that is gone
     host, me = socket.gethostname(), os.getpid()
-    names = {"dead": f".capaman_node_x-0123456789abcdef.{done.pid}@{host}.0a1b2c3d.tmp",
-             "live": f".capaman_node_x-0123456789abcdef.{me}@{host}.0a1b2c3e.tmp",
-             "other host, recent": f".capaman_node_x-0123456789abcdef.{done.pid}@elsewhere.example.0a1b2c3f.tmp",
-             "other host, old": f".capaman_node_x-0123456789abcdef.{done.pid}@elsewhere.example.0a1b2c40.tmp",
-             "old index temp": f".capaman_node_x.index-0123456789abcdef.{me}@{host}.0a1b2c41.tmp",
-             "earlier version's, old": ".capaman_node_x-0123456789abcdef.4242.1.o",
-             "earlier version's, recent": ".capaman_node_x-0123456789abcdef.4243.so",
-             "a library": "capaman_node_x-0123456789abcdef.so",
-             "a stamp": ".capaman_node_x.building"}
+    names = {
+        "dead": f".capaman_node_x-0123456789abcdef.{done.pid}@{host}.0a1b2c3d.tmp",
+        "live": f".capaman_node_x-0123456789abcdef.{me}@{host}.0a1b2c3e.tmp",
+        "other host, recent": f".capaman_node_x-0123456789abcdef.{done.pid}@elsewhere.example.0a1b2c3f.tmp",
+        "other host, old": f".capaman_node_x-0123456789abcdef.{done.pid}@elsewhere.example.0a1b2c40.tmp",
+        "old index temp": f".capaman_node_x.index-0123456789abcdef.{me}@{host}.0a1b2c41.tmp",
+        "earlier version's, old": ".capaman_node_x-0123456789abcdef.4242.1.o",
+        "earlier version's, recent": ".capaman_node_x-0123456789abcdef.4243.so",
+        "a library": "capaman_node_x-0123456789abcdef.so",
+        "a stamp": ".capaman_node_x.building",
+    }
     for key, name in names.items():
         if key in ("dead", "live", "other host, recent", "other host, old"):
             (tmp_path / name).mkdir()
@@ -392,15 +444,24 @@ def test_stale_temporary_files_are_removed_and_live_ones_kept(tmp_path):
     for key in ("other host, old", "old index temp", "earlier version's, old"):
         os.utime(tmp_path / names[key], (old, old))
     removed = {p.name for p in clean_stale(tmp_path)}
-    assert removed == {names[k] for k in ("dead", "other host, old", "old index temp", "earlier version's, old")}
+    assert removed == {
+        names[k] for k in ("dead", "other host, old", "old index temp", "earlier version's, old")
+    }
     assert {p.name for p in tmp_path.iterdir()} == {names[k] for k in names} - removed
 
 
 # -- slow: the default flags, the real background build and the CLI --
 
+
 def _compile(cache: Path) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "capaman_nlp", "compile", "--model", MODEL], cwd=ROOT,
-                          env=_env(cache), capture_output=True, text=True, timeout=600)
+    return subprocess.run(
+        [sys.executable, "-m", "capaman_nlp", "compile", "--model", MODEL],
+        cwd=ROOT,
+        env=_env(cache),
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
 
 
 @pytest.fixture(scope="module")
@@ -436,7 +497,7 @@ def test_a_truncated_library_is_rebuilt_in_the_background(compiled, tmp_path):
     cache = tmp_path / "cache"
     shutil.copytree(compiled, cache)
     args = [MODEL, "now", "real-background"]
-    assert _child(LOAD, args, cache)["compiled"]                      # writes the index
+    assert _child(LOAD, args, cache)["compiled"]  # writes the index
     (lib,) = [p for p in cache.glob(f"capaman_node_{MODEL}-*.so") if "-hess-" not in p.name]
     size = lib.stat().st_size
     os.truncate(lib, size // 2)
@@ -445,7 +506,7 @@ def test_a_truncated_library_is_rebuilt_in_the_background(compiled, tmp_path):
     _one_short_warning(out, "damaged", "background")
     stamp = cache / f".capaman_node_{MODEL}.building"
     deadline = time.time() + 300
-    while time.time() < deadline and stamp.exists():          # the background build removes it when done
+    while time.time() < deadline and stamp.exists():  # the background build removes it when done
         time.sleep(0.5)
     assert not stamp.exists() and lib.stat().st_size == size
     assert _child(LOAD, args, cache) == {"compiled": True, "scheduled": [], "warnings": []}

@@ -18,6 +18,7 @@ README.md and docs/*.md is executed, and every relative link points to a file th
 Each block is its own test, named by file and index (``docs/cli.md:3``), so a failure names
 the block; the message gives its line.
 """
+
 from __future__ import annotations
 
 import os
@@ -33,10 +34,10 @@ import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
-LINKED = [*PAGES, ROOT / "results" / "README.md"]     # pages whose links are checked
+LINKED = [*PAGES, ROOT / "results" / "README.md"]  # pages whose links are checked
 RUN = {"python": "python", "bash": "shell", "sh": "shell", "console": "console"}
 MAX_NOT_RUN = 8
-TIMEOUT = 600          # s, per block
+TIMEOUT = 600  # s, per block
 FRONT_PAGE_LIMIT = 8 * 1024
 QUICKSTART = (
     "python3 -m venv .venv && . .venv/bin/activate && pip install -e . && python -m capaman_nlp solve --model complete",
@@ -58,7 +59,7 @@ class Block:
     line: int
     lang: str
     text: str
-    mark: str | None = None        # "not run" or "slow"
+    mark: str | None = None  # "not run" or "slow"
     reason: str = ""
 
     @property
@@ -83,14 +84,25 @@ def blocks(page: Path) -> list[Block]:
             body.append(lines[i])
             i += 1
         if i == len(lines):
-            raise AssertionError(f"{page.relative_to(ROOT)}:{start + 1}: a fence that is never closed")
+            raise AssertionError(
+                f"{page.relative_to(ROOT)}:{start + 1}: a fence that is never closed"
+            )
         i += 1
         mark = MARK.match(lines[start - 1].strip()) if start else None
         index = None
         if lang in RUN:
             index, runnable = runnable, runnable + 1
-        out.append(Block(page, index, start + 1, lang, "\n".join(body) + "\n",
-                         mark["kind"] if mark else None, mark["reason"].strip() if mark else ""))
+        out.append(
+            Block(
+                page,
+                index,
+                start + 1,
+                lang,
+                "\n".join(body) + "\n",
+                mark["kind"] if mark else None,
+                mark["reason"].strip() if mark else "",
+            )
+        )
     return out
 
 
@@ -123,8 +135,10 @@ def _env() -> dict[str, str]:
 
 def _run(args: list[str], cwd: Path, block: Block) -> subprocess.CompletedProcess[str]:
     r = subprocess.run(args, cwd=cwd, env=_env(), capture_output=True, text=True, timeout=TIMEOUT)
-    assert r.returncode == 0, (f"{block.name} (line {block.line}) exited {r.returncode}:\n{block.text}\n"
-                               f"--- stdout\n{r.stdout[-3000:]}\n--- stderr\n{r.stderr[-3000:]}")
+    assert r.returncode == 0, (
+        f"{block.name} (line {block.line}) exited {r.returncode}:\n{block.text}\n"
+        f"--- stdout\n{r.stdout[-3000:]}\n--- stderr\n{r.stderr[-3000:]}"
+    )
     return r
 
 
@@ -139,7 +153,7 @@ def _without_times(lines: list[str]) -> list[str]:
         if line.startswith("|"):
             cells = line.strip("|").split("|")
             if not timed and "time" in cells[-1] and "[s]" in cells[-1]:
-                timed = True                      # the header of a table whose last column is a time
+                timed = True  # the header of a table whose last column is a time
             elif timed and not set(cells[-1].strip()) <= set(":-"):
                 line = "|" + "|".join(cells[:-1]) + "| <t> |"
         else:
@@ -157,7 +171,9 @@ def _console(block: Block) -> list[tuple[str, list[str]]]:
         if line.startswith("$ "):
             steps.append((line[2:], []))
         else:
-            assert steps, f"{block.name} (line {block.line}): a console block starts with a '$ ' command"
+            assert steps, (
+                f"{block.name} (line {block.line}): a console block starts with a '$ ' command"
+            )
             steps[-1][1].append(line)
     return steps
 
@@ -172,8 +188,9 @@ def test_block_runs(block: Block, workdir: Path) -> None:
     else:
         for command, expected in _console(block):
             got = _run(["bash", "-e", "-c", command], workdir, block).stdout.split("\n")
-            assert _without_times(got) == _without_times(expected), \
+            assert _without_times(got) == _without_times(expected), (
                 f"{block.name} (line {block.line}): `{command}` no longer prints what the page shows"
+            )
 
 
 def test_every_block_has_a_language() -> None:
@@ -184,9 +201,15 @@ def test_every_block_has_a_language() -> None:
 def test_skipped_blocks_say_why_and_are_few() -> None:
     skipped = [b for b in RUNNABLE if b.mark == "not run"]
     for b in [b for b in ALL if b.mark]:
-        assert b.reason, f"{b.page.relative_to(ROOT)}:{b.line}: <!-- {b.mark}: REASON --> needs a reason"
-        assert b.lang in RUN, f"{b.page.relative_to(ROOT)}:{b.line}: <!-- {b.mark} --> on a block that never runs"
-    assert len(skipped) <= MAX_NOT_RUN, f"{len(skipped)} blocks are not run: {[b.name for b in skipped]}"
+        assert b.reason, (
+            f"{b.page.relative_to(ROOT)}:{b.line}: <!-- {b.mark}: REASON --> needs a reason"
+        )
+        assert b.lang in RUN, (
+            f"{b.page.relative_to(ROOT)}:{b.line}: <!-- {b.mark} --> on a block that never runs"
+        )
+    assert len(skipped) <= MAX_NOT_RUN, (
+        f"{len(skipped)} blocks are not run: {[b.name for b in skipped]}"
+    )
     assert len(RUNNABLE) - len(skipped) >= 10, "the pages should show examples that run"
 
 
@@ -196,8 +219,9 @@ def test_marks_stand_before_a_fence() -> None:
         for i, line in enumerate(lines):
             if MARK.match(line.strip()):
                 nxt = lines[i + 1] if i + 1 < len(lines) else ""
-                assert FENCE.match(nxt) and nxt.strip() != "```", \
+                assert FENCE.match(nxt) and nxt.strip() != "```", (
                     f"{page.relative_to(ROOT)}:{i + 1}: a run mark must stand on the line before a fence"
+                )
 
 
 def test_front_page() -> None:
@@ -249,7 +273,7 @@ def _links() -> list:
     out = []
     for page in LINKED:
         for target in _LINK.findall(_prose(page)):
-            if re.match(r"^[a-z][a-z0-9+.-]*:", target):      # http:, https:, mailto:
+            if re.match(r"^[a-z][a-z0-9+.-]*:", target):  # http:, https:, mailto:
                 continue
             out.append(pytest.param(page, target, id=f"{page.relative_to(ROOT)}->{target}"))
     return out
@@ -261,12 +285,18 @@ def test_relative_link_exists(page: Path, target: str) -> None:
     dest = (page.parent / path).resolve() if path else page
     assert dest.exists(), f"{page.relative_to(ROOT)}: link to {target}: no such file"
     if anchor and dest.suffix == ".md":
-        assert anchor in anchors(dest), f"{page.relative_to(ROOT)}: link to {target}: no such heading"
+        assert anchor in anchors(dest), (
+            f"{page.relative_to(ROOT)}: link to {target}: no such heading"
+        )
 
 
 def test_every_docs_page_is_in_the_table_of_contents() -> None:
-    toc = {Path(t.partition("#")[0]).name for t in _LINK.findall(_prose(ROOT / "docs" / "README.md"))}
-    missing = [p.name for p in (ROOT / "docs").glob("*.md") if p.name != "README.md" and p.name not in toc]
+    toc = {
+        Path(t.partition("#")[0]).name for t in _LINK.findall(_prose(ROOT / "docs" / "README.md"))
+    }
+    missing = [
+        p.name for p in (ROOT / "docs").glob("*.md") if p.name != "README.md" and p.name not in toc
+    ]
     assert not missing, f"docs/README.md does not list {missing}"
 
 
@@ -306,6 +336,11 @@ def test_every_command_and_option_is_in_cli_md() -> None:
             names = action.option_strings or [action.dest]
             if "--help" in names:
                 continue
-            shown = [n for n in names if (n if n.startswith("-") else n.upper()) in sections[command]
-                     or n.upper() + "_DIR" in sections[command] or n.upper() + ".yaml" in sections[command]]
+            shown = [
+                n
+                for n in names
+                if (n if n.startswith("-") else n.upper()) in sections[command]
+                or n.upper() + "_DIR" in sections[command]
+                or n.upper() + ".yaml" in sections[command]
+            ]
             assert shown, f"docs/cli.md, ## {command}: {names[0]} is not described"

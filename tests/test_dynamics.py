@@ -1,4 +1,5 @@
 """Inverse dynamics checked by physics: statics by hand, Newton-Euler, energy balances."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -13,8 +14,6 @@ from capaman_nlp.model.sampling import energy
 MODELS = ("simplified", "complete")
 
 
-
-
 def test_statics_by_hand(machine):
     """At rest, z_P = mean(z_i) gives tau_i = (M g b / 3) cos(alpha_i) for the platform;
     the legs add b g cos(alpha_i) (m_b + m_c + m_h) (two cranks with centres at b/2).
@@ -23,11 +22,15 @@ def test_statics_by_hand(machine):
     zero = np.zeros(3)
     for a in reachable_angles(machine, np.random.default_rng(3), 10):
         simple = actuator_torques(machine, a, zero, zero, "simplified")
-        np.testing.assert_allclose(simple, m.platform * g * b / 3 * np.cos(a), rtol=1e-12, atol=1e-14)
+        np.testing.assert_allclose(
+            simple, m.platform * g * b / 3 * np.cos(a), rtol=1e-12, atol=1e-14
+        )
         legs = actuator_torques(machine, a, zero, zero, "complete") - simple
         # the paper's eq. (8), gravity term: b g [m_b cos a + (m_c + m_h) sin 2a / (2 sin a)]
         eq8 = b * g * (m.crank * np.cos(a) + (m.coupler + m.bar) * np.sin(2 * a) / (2 * np.sin(a)))
-        np.testing.assert_allclose(legs, b * g * np.cos(a) * (m.crank + m.coupler + m.bar), rtol=1e-12, atol=1e-14)
+        np.testing.assert_allclose(
+            legs, b * g * np.cos(a) * (m.crank + m.coupler + m.bar), rtol=1e-12, atol=1e-14
+        )
         np.testing.assert_allclose(legs, eq8, rtol=1e-12, atol=1e-14)
 
 
@@ -48,8 +51,12 @@ def test_batch_and_single_states_agree(proto):
         batch = actuator_torques(proto, A, dA, ddA, model)
         assert batch.shape == (3, 7)
         for k in range(7):
-            np.testing.assert_allclose(batch[:, k], actuator_torques(proto, A[:, k], dA[:, k], ddA[:, k], model),
-                                       rtol=1e-14, atol=1e-15)
+            np.testing.assert_allclose(
+                batch[:, k],
+                actuator_torques(proto, A[:, k], dA[:, k], ddA[:, k], model),
+                rtol=1e-14,
+                atol=1e-15,
+            )
     with pytest.raises(ValueError):
         actuator_torques(proto, A, dA[:, :3], ddA, "complete")
 
@@ -67,6 +74,7 @@ def random_rest_to_rest(problem, seed):
         t = np.linspace(0, 1, 200)
         a = evaluate(ClampedBSpline(n), trial, 1.0, t)[0]
         from capaman_nlp.model.kinematics import pose_function
+
         reach = np.array(pose_function()(a, problem.model_parameters)[3])
         if reach.min() > 0.01:
             return trial
@@ -77,7 +85,9 @@ def random_rest_to_rest(problem, seed):
 def test_power_balance_rest_to_rest(machine, model):
     """Work of the actuators = change of potential energy, for a rest-to-rest motion."""
     cp = random_rest_to_rest(machine, 7)
-    dV = potential_energy(machine, machine.end_rad, model) - potential_energy(machine, machine.start_rad, model)
+    dV = potential_energy(machine, machine.end_rad, model) - potential_energy(
+        machine, machine.start_rad, model
+    )
     for Tt in (0.2, 0.45):
         W = energy(machine, model, cp, Tt, mode="signed")
         assert W == pytest.approx(dV, rel=1e-8, abs=1e-12 * max(1.0, abs(dV)))
@@ -95,8 +105,11 @@ def kinetic_energy(problem, model, a, da):
     if model == "complete":
         b = g.b
         # crank + follower about their pivots (m b^2 / 3), coupler (b alpha'), bar (b alpha' + s' n)
-        T += np.sum(0.5 * 2 * m.crank * b * b / 3 * da ** 2 + 0.5 * m.coupler * (b * da) ** 2
-                    + 0.5 * m.bar * ((b * da) ** 2 + mo["ds"] ** 2))
+        T += np.sum(
+            0.5 * 2 * m.crank * b * b / 3 * da**2
+            + 0.5 * m.coupler * (b * da) ** 2
+            + 0.5 * m.bar * ((b * da) ** 2 + mo["ds"] ** 2)
+        )
     return T
 
 

@@ -1,6 +1,7 @@
 """Exports and the trust in a result folder: the digest of solution.json, a plan that is
 not ok, the status in every exported file, the bounded number of samples.
 """
+
 from __future__ import annotations
 
 import json
@@ -37,6 +38,7 @@ def _copy(saved, tmp_path, edit=None, redigest=False):
 def test_an_edit_of_1e_5_is_refused_whatever_became_of_trajectory_csv(saved, tmp_path, csv):
     def edit(d):
         d["control_points_rad"][1][4] *= 1 + 1e-5
+
     target = _copy(saved, tmp_path, edit)
     if csv != "kept":
         (target / "trajectory.csv").unlink()
@@ -63,13 +65,16 @@ def test_a_missing_digest_is_refused(saved, tmp_path):
 def test_knots_that_are_not_the_clamped_uniform_ones_are_refused(saved, tmp_path, knots):
     def edit(d):
         d["knots"] = [0.0] * len(d["knots"]) if knots == "zeros" else d["knots"][::-1]
+
     with pytest.raises(ProblemError) as err:
         load_solution(_copy(saved, tmp_path, edit, redigest=True))
     assert err.value.key == "knots"
 
 
 def test_a_plan_that_is_not_ok_is_exported_only_with_force(saved, tmp_path):
-    target = _copy(saved, tmp_path, lambda d: d.update(status="limit_violated", ok=False), redigest=True)
+    target = _copy(
+        saved, tmp_path, lambda d: d.update(status="limit_violated", ok=False), redigest=True
+    )
     with pytest.raises(ProblemError) as err:
         export_result(target, "joint-trajectory", 100.0, tmp_path / "exp")
     assert err.value.key == "status" and "--force" in str(err.value)
@@ -103,8 +108,11 @@ def test_the_number_of_exported_samples_is_bounded(saved, tmp_path):
 def test_each_format_has_its_own_folder_and_one_export_never_removes_another(saved):
     """``export R`` then ``export R --format csv`` deleted the first export."""
     from capaman_nlp.reports.export import default_folder
+
     first = export_result(saved, "joint-trajectory", 100.0)
     second = export_result(saved, "csv", 100.0)
-    assert first == default_folder(saved, "joint-trajectory") != second == default_folder(saved, "csv")
+    assert (
+        first == default_folder(saved, "joint-trajectory") != second == default_folder(saved, "csv")
+    )
     assert (first / "joint_trajectory.json").is_file() and (second / "trajectory.csv").is_file()
     assert (first / "spline.json").is_file() and (second / "spline.json").is_file()

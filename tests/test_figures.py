@@ -4,6 +4,7 @@ objects the renderers build (axes, labels, lines, legends) and from the files th
 outside the axes, one param figure per swept key, the infeasible points counted; the same
 files whether drawn ahead and overlapped with the rest (the figures' process) or not.
 """
+
 from __future__ import annotations
 
 import re
@@ -16,7 +17,14 @@ from PIL import Image
 
 from capaman_nlp import load_problem, save_solution, solve
 from capaman_nlp.reports import figures as figures_module
-from capaman_nlp.reports.figures import PlotWorker, discard_prepared, figure_data, figures, prepare, render
+from capaman_nlp.reports.figures import (
+    PlotWorker,
+    discard_prepared,
+    figure_data,
+    figures,
+    prepare,
+    render,
+)
 from capaman_nlp.reports.sensitivity_files import sensitivity_figure
 from capaman_nlp.reports.study_files import pareto_figure, render_study
 
@@ -31,7 +39,9 @@ def min_time():
 
 @pytest.fixture(scope="module")
 def motors():
-    return figure_data(solve(load_problem(PROBLEMS / "capaman_prototype_motors.yaml"), start="initial"))
+    return figure_data(
+        solve(load_problem(PROBLEMS / "capaman_prototype_motors.yaml"), start="initial")
+    )
 
 
 @pytest.fixture(scope="module")
@@ -76,8 +86,14 @@ def _hlines(ax):
 
 def test_files_at_150_dpi(min_time, tmp_path):
     files = render(min_time, tmp_path)
-    assert {p.name for p in files} >= {"torques.png", "path.png", "angles.png", "jerk.png", "motion.png",
-                                       "ga_history.png"}
+    assert {p.name for p in files} >= {
+        "torques.png",
+        "path.png",
+        "angles.png",
+        "jerk.png",
+        "motion.png",
+        "ga_history.png",
+    }
     for p in files:
         dpi = Image.open(p).info["dpi"]
         assert round(dpi[0]) == 150 and round(dpi[1]) == 150, (p.name, dpi)
@@ -104,7 +120,9 @@ def test_motion_shows_v_and_a_per_leg_with_the_limits_reached(min_time):
     v, lim = np.abs(min_time["optimal"]["dalpha"]), min_time["velocity_limits"]
     assert (v.max(axis=1) >= 0.98 * lim).sum() >= 1
     labels = [t.get_text() for leg in fig.legends for t in leg.get_texts()]
-    assert any("velocity limit" in t for t in labels) and any("acceleration limit" in t for t in labels)
+    assert any("velocity limit" in t for t in labels) and any(
+        "acceleration limit" in t for t in labels
+    )
 
 
 def test_torque_and_jerk_limits_drawn_per_leg_and_side(min_time):
@@ -143,7 +161,9 @@ def test_task_marks_one_style_apart_from_the_initial_trajectory(task):
             marks = [ln for ln in ax.get_lines() if ln.get_label() == "waypoint / segment boundary"]
             initial = [ln for ln in ax.get_lines() if ln.get_label().endswith("initial")]
             assert marks, name
-            assert {ln.get_linestyle() for ln in marks}.isdisjoint({ln.get_linestyle() for ln in initial})
+            assert {ln.get_linestyle() for ln in marks}.isdisjoint(
+                {ln.get_linestyle() for ln in initial}
+            )
             assert any(p.get_label() == "dwell" for p in ax.patches), name
 
 
@@ -176,7 +196,7 @@ def test_figures_made_ahead_and_drawn_in_two_processes_are_the_same_files(which,
         left = sum(len(v) for v in figures_module._prepared.values())
     finally:
         discard_prepared()
-    assert left < made                       # this process drew from prepared figures
+    assert left < made  # this process drew from prepared figures
     _same_files(tmp_path / "here", tmp_path / "ahead")
 
 
@@ -192,7 +212,9 @@ def test_a_solution_saved_with_its_figures_overlapped_is_the_same_files(task_pla
         worker.close()
     _same_files(tmp_path / "here", tmp_path / "overlapped")
     for name in ("solution.json", "trajectory.csv", "summary.md"):
-        assert (tmp_path / "here" / name).read_bytes() == (tmp_path / "overlapped" / name).read_bytes()
+        assert (tmp_path / "here" / name).read_bytes() == (
+            tmp_path / "overlapped" / name
+        ).read_bytes()
 
 
 def test_a_failed_write_gives_up_the_figures_process(task_plan, tmp_path, monkeypatch):
@@ -203,6 +225,7 @@ def test_a_failed_write_gives_up_the_figures_process(task_plan, tmp_path, monkey
 
     def broken(*a, **k):
         raise OSError("disk full")
+
     monkeypatch.setattr(files, "trajectory_csv", broken)
     worker = PlotWorker()
     with pytest.raises(OSError, match="disk full"):
@@ -214,37 +237,66 @@ def test_a_failed_write_gives_up_the_figures_process(task_plan, tmp_path, monkey
 def _rows():
     rows = []
     for k in range(6):
-        rows.append({"index": k, "ok": True, "pareto": k % 2 == 0, "f": 0.5 + 0.01 * k, "E": 1.0 + k,
-                     "Tt": 0.4 + 0.01 * k, "J": 100.0 + 10 * k,
-                     "point": {"objective.energy": "absolute" if k < 3 else "electrical",
-                               "trajectory.start_deg": [70.0 + k, 60.0, 85.0], "masses.payload": 0.1 * k}})
+        rows.append(
+            {
+                "index": k,
+                "ok": True,
+                "pareto": k % 2 == 0,
+                "f": 0.5 + 0.01 * k,
+                "E": 1.0 + k,
+                "Tt": 0.4 + 0.01 * k,
+                "J": 100.0 + 10 * k,
+                "point": {
+                    "objective.energy": "absolute" if k < 3 else "electrical",
+                    "trajectory.start_deg": [70.0 + k, 60.0, 85.0],
+                    "masses.payload": 0.1 * k,
+                },
+            }
+        )
     return rows
 
 
 def test_study_figures(tmp_path):
-    data = {"study": {"name": "s", "model": "complete", "energy": "absolute"}, "rows": _rows(), "infeasible": 2}
+    data = {
+        "study": {"name": "s", "model": "complete", "energy": "absolute"},
+        "rows": _rows(),
+        "infeasible": 2,
+    }
     names = {p.name for p in render_study(data, tmp_path)}
-    assert names == {"pareto.png", "param_objective.energy.png", "param_trajectory.start_deg.png",
-                     "param_masses.payload.png"}             # one per key, not per component
+    assert names == {
+        "pareto.png",
+        "param_objective.energy.png",
+        "param_trajectory.start_deg.png",
+        "param_masses.payload.png",
+    }  # one per key, not per component
     for name in names:
         assert round(Image.open(tmp_path / name).info["dpi"][0]) == 150
     fig = pareto_figure(data)
     assert "2 infeasible" in fig._suptitle.get_text()
     panels = _plot_axes(fig)
-    assert len(panels) == 2                                    # two energy definitions, two panels
+    assert len(panels) == 2  # two energy definitions, two panels
     assert {"absolute" in panels[0].get_ylabel(), "electrical" in panels[1].get_ylabel()} == {True}
     assert any(t.get_text() == "#0" for t in panels[0].texts)  # points labelled
     _assert_units(fig, "pareto.png")
 
 
 def test_sensitivity_figure():
-    sens = [SimpleNamespace(key=k, value=1.0, df_dp=d, elasticity=e)
-            for k, d, e in (("masses.platform", 0.1, 0.1), ("geometry.b", -0.2, -0.2), ("gravity", 0.0, 0.0),
-                            ("objective.weights.0", 0.3, 0.3), ("limits.time.1", 1e-14, 1e-14))]
-    sol = SimpleNamespace(optimal=SimpleNamespace(f=1.0), problem=SimpleNamespace(name="p"), model="complete")
-    fig = sensitivity_figure(sol, sens)     # type: ignore[arg-type]
+    sens = [
+        SimpleNamespace(key=k, value=1.0, df_dp=d, elasticity=e)
+        for k, d, e in (
+            ("masses.platform", 0.1, 0.1),
+            ("geometry.b", -0.2, -0.2),
+            ("gravity", 0.0, 0.0),
+            ("objective.weights.0", 0.3, 0.3),
+            ("limits.time.1", 1e-14, 1e-14),
+        )
+    ]
+    sol = SimpleNamespace(
+        optimal=SimpleNamespace(f=1.0), problem=SimpleNamespace(name="p"), model="complete"
+    )
+    fig = sensitivity_figure(sol, sens)  # type: ignore[arg-type]
     axes = fig.axes
-    assert all(UNIT.search(ax.get_xlabel()) for ax in axes)              # every panel
+    assert all(UNIT.search(ax.get_xlabel()) for ax in axes)  # every panel
     bars = [t.get_text() for ax in axes for t in ax.get_yticklabels()]
-    assert "gravity" not in bars and "limits.time.1" not in bars        # zero bars dropped
+    assert "gravity" not in bars and "limits.time.1" not in bars  # zero bars dropped
     assert fig.legends and len(fig.legends[0].get_texts()) >= 2

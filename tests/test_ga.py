@@ -1,6 +1,7 @@
 """The GA: determinism, bounds, feasibility on the paper problems, GA + IPOPT, and a
 multi-modal test function where the GA seed finds the global minimum.
 """
+
 from __future__ import annotations
 
 import casadi as ca
@@ -46,20 +47,29 @@ def test_ga_objective_is_the_nlps_f(proto_nlp, proto):
     z[:-1] += 0.02
     cp, Tt = adapter.to_guess(z)
     x = proto_nlp.pack(cp, Tt)
-    assert adapter.evaluate(z[None, :])[0][0] == pytest.approx(float(proto_nlp.funcs["metrics"](x, proto_nlp.p0)[0]),
-                                                              rel=1e-12)
+    assert adapter.evaluate(z[None, :])[0][0] == pytest.approx(
+        float(proto_nlp.funcs["metrics"](x, proto_nlp.p0)[0]), rel=1e-12
+    )
 
 
 @pytest.mark.parametrize("name", ["proto", "robust"])
 def test_random_population_finds_a_feasible_plan(name, request):
     """Without the initial trajectory in the population: all individuals random."""
-    paper = {"trajectory.boundary": "velocity", "trajectory.control_points": 8}   # the paper's formulation
+    paper = {
+        "trajectory.boundary": "velocity",
+        "trajectory.control_points": 8,
+    }  # the paper's formulation
     problem = request.getfixturevalue(name).replace(paper)
     nlp = build_nlp(problem, "complete", hessian="limited-memory")
     adapter = CapamanGA(nlp)
-    res = GeneticAlgorithm(GASettings(population=60, generations=40)).run(adapter, np.random.default_rng(0))
+    res = GeneticAlgorithm(GASettings(population=60, generations=40)).run(
+        adapter, np.random.default_rng(0)
+    )
     assert res.feasible and res.f < 1.0
-    assert res.history["feasible_share"][-1] > res.history["feasible_share"][0] or res.history["feasible_share"][0] == 1
+    assert (
+        res.history["feasible_share"][-1] > res.history["feasible_share"][0]
+        or res.history["feasible_share"][0] == 1
+    )
 
 
 def test_ranking_is_feasibility_first():
@@ -92,7 +102,7 @@ class Rastrigin:
 
     def __init__(self, d: int = 2) -> None:
         z = ca.MX.sym("z", d)
-        self.f = 10 * d + ca.sum1(z ** 2 - 10 * ca.cos(2 * np.pi * z))
+        self.f = 10 * d + ca.sum1(z**2 - 10 * ca.cos(2 * np.pi * z))
         self.z = z
         self.fun = ca.Function("f", [z], [self.f])
         self.lower, self.upper = np.full(d, -5.12), np.full(d, 5.12)
@@ -101,8 +111,12 @@ class Rastrigin:
         return np.array(self.fun(Z.T)).ravel(), np.zeros(len(Z))
 
     def ipopt(self, z0):
-        S = ca.nlpsol("s", "ipopt", {"x": self.z, "f": self.f},
-                      {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes"})
+        S = ca.nlpsol(
+            "s",
+            "ipopt",
+            {"x": self.z, "f": self.f},
+            {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes"},
+        )
         r = S(x0=z0, lbx=self.lower, ubx=self.upper)
         return float(r["f"]), np.array(r["x"]).ravel()
 
@@ -111,9 +125,11 @@ def test_ga_seed_reaches_the_global_minimum_where_the_plain_start_does_not():
     prob = Rastrigin()
     z_plain = np.array([3.3, -2.2])
     f_plain, _ = prob.ipopt(z_plain)
-    res = GeneticAlgorithm(GASettings(population=60, generations=60)).run(prob, np.random.default_rng(0))
+    res = GeneticAlgorithm(GASettings(population=60, generations=60)).run(
+        prob, np.random.default_rng(0)
+    )
     f_seeded, z = prob.ipopt(res.best)
-    assert f_plain > 1.0                 # stuck in a local minimum
+    assert f_plain > 1.0  # stuck in a local minimum
     assert f_seeded < 1e-8 and np.abs(z).max() < 1e-5
 
 
@@ -166,7 +182,7 @@ def test_ga_plan_falls_back_to_a_verified_individual():
     info = GAInfo(name="ga", return_status="feasible", build_time_s=0.0, solve_time_s=0.0)
     sol = _verified_ga_plan(FakePlanner(), None, FakeAdapter(), res, info)
     assert sol.ok and sol.cp[0] == 2.0 and sol.solver.picked_rank == 2
-    res.pop_violation = np.array([0.0, 0.0, 1.0, 1.0])        # no verified feasible one: keep the best
+    res.pop_violation = np.array([0.0, 0.0, 1.0, 1.0])  # no verified feasible one: keep the best
     sol = _verified_ga_plan(FakePlanner(), None, FakeAdapter(), res, info)
     assert not sol.ok and sol.cp[0] == 1.0
 
@@ -181,7 +197,7 @@ class RastriginBox:
         self.lower, self.upper = np.full(d, -5.12), np.full(d, 5.12)
 
     def evaluate(self, Z):
-        return 10 * Z.shape[1] + np.sum(Z ** 2 - 10 * np.cos(2 * np.pi * Z), axis=1), np.zeros(len(Z))
+        return 10 * Z.shape[1] + np.sum(Z**2 - 10 * np.cos(2 * np.pi * Z), axis=1), np.zeros(len(Z))
 
 
 class Pinhole:
@@ -213,7 +229,9 @@ def test_elitism_is_the_default():
 
 @pytest.mark.parametrize("seed", range(4))
 def test_best_so_far_never_rises_with_elitism(seed):
-    res = GeneticAlgorithm(GASettings(**ELITISM_RUN)).run(RastriginBox(), np.random.default_rng(seed))
+    res = GeneticAlgorithm(GASettings(**ELITISM_RUN)).run(
+        RastriginBox(), np.random.default_rng(seed)
+    )
     h = res.history["best_f"]
     assert len(h) == ELITISM_RUN["generations"] and _rises(h) == 0
     assert res.f == h[-1] == min(h) and res.pop_f[0] == res.f
@@ -221,14 +239,18 @@ def test_best_so_far_never_rises_with_elitism(seed):
 
 def test_without_elitism_the_best_is_lost_on_the_same_problem():
     """What the test above would see with elitism off (same seed): the best rises."""
-    res = GeneticAlgorithm(GASettings(**ELITISM_RUN, elitism=False)).run(RastriginBox(), np.random.default_rng(0))
+    res = GeneticAlgorithm(GASettings(**ELITISM_RUN, elitism=False)).run(
+        RastriginBox(), np.random.default_rng(0)
+    )
     assert _rises(res.history["best_f"]) >= 1
 
 
 @pytest.mark.parametrize("seed", range(3))
 def test_elitism_keeps_the_only_feasible_individual(seed):
     p = Pinhole()
-    res = GeneticAlgorithm(GASettings(**ELITISM_RUN)).run(p, np.random.default_rng(seed), initial=p.c[None, :])
+    res = GeneticAlgorithm(GASettings(**ELITISM_RUN)).run(
+        p, np.random.default_rng(seed), initial=p.c[None, :]
+    )
     assert res.history["best_violation"] == [0.0] * ELITISM_RUN["generations"]
     assert res.history["best_f"] == [pytest.approx(0.2, abs=1e-12)] * ELITISM_RUN["generations"]
     assert res.feasible and np.array_equal(res.best, p.c)
@@ -236,7 +258,9 @@ def test_elitism_keeps_the_only_feasible_individual(seed):
 
 def test_without_elitism_the_only_feasible_individual_is_lost():
     p = Pinhole()
-    res = GeneticAlgorithm(GASettings(**ELITISM_RUN, elitism=False)).run(p, np.random.default_rng(0), initial=p.c[None, :])
+    res = GeneticAlgorithm(GASettings(**ELITISM_RUN, elitism=False)).run(
+        p, np.random.default_rng(0), initial=p.c[None, :]
+    )
     assert max(res.history["best_violation"]) > 0.0
 
 

@@ -1,4 +1,5 @@
 """Closed-form direct kinematics: closure, an independent root-finding solve, Jacobians."""
+
 from __future__ import annotations
 
 import casadi as ca
@@ -14,14 +15,18 @@ from capaman_nlp.model.kinematics import E3, N_AXES, T_AXES, U_AXES
 
 def leg_tops(problem, alpha, s):
     g = problem.geometry
-    return np.array([(g.r_b + s[i]) * N_AXES[:, i] + g.b * np.cos(alpha[i]) * T_AXES[:, i]
-                     + (g.b * np.sin(alpha[i]) + g.h) * E3 for i in range(3)])
+    return np.array(
+        [
+            (g.r_b + s[i]) * N_AXES[:, i]
+            + g.b * np.cos(alpha[i]) * T_AXES[:, i]
+            + (g.b * np.sin(alpha[i]) + g.h) * E3
+            for i in range(3)
+        ]
+    )
 
 
 def platform_tops(problem, P, R):
     return np.array([P + problem.geometry.r_p * R @ U_AXES[:, i] for i in range(3)])
-
-
 
 
 def test_closure_residual(machine):
@@ -50,6 +55,7 @@ def test_against_root_finding_of_the_closure_equations(machine):
             def residual(z):
                 P, R, s = z[:3], Rotation.from_rotvec(z[3:6]).as_matrix(), z[6:]
                 return (leg_tops(machine, q, s) - platform_tops(machine, P, R)).ravel()
+
             z, info, ok, msg = fsolve(residual, z, full_output=True, xtol=1e-13)
             assert ok in (1, 3) and np.abs(residual(z)).max() < 1e-13, msg
         P, R, s = platform_pose(machine, a)
@@ -88,13 +94,16 @@ def test_jacobians_and_rates_against_finite_differences(machine):
         m = platform_motion(machine, a, da, dda)
         (Pm, Rm, sm), (P0, R0, s0), (Pp, Rp, sp) = at(-h), at(0.0), at(h)
         np.testing.assert_allclose(m["v"], (Pp - Pm) / (2 * h), atol=1e-8)
-        np.testing.assert_allclose(m["a"], (Pp - 2 * P0 + Pm) / h ** 2, atol=2e-3)
+        np.testing.assert_allclose(m["a"], (Pp - 2 * P0 + Pm) / h**2, atol=2e-3)
         np.testing.assert_allclose(m["ds"], (sp - sm) / (2 * h), atol=1e-8)
-        np.testing.assert_allclose(m["dds"], (sp - 2 * s0 + sm) / h ** 2, atol=2e-3)
+        np.testing.assert_allclose(m["dds"], (sp - 2 * s0 + sm) / h**2, atol=2e-3)
         W = (Rp - Rm) / (2 * h) @ R0.T
         np.testing.assert_allclose(m["omega"], [W[2, 1], W[0, 2], W[1, 0]], atol=1e-7)
         # angular acceleration: FD of omega along the same path
-        om = [platform_motion(machine, a + da * t + 0.5 * dda * t * t, da + dda * t, dda)["omega"] for t in (-h, h)]
+        om = [
+            platform_motion(machine, a + da * t + 0.5 * dda * t * t, da + dda * t, dda)["omega"]
+            for t in (-h, h)
+        ]
         np.testing.assert_allclose(m["domega"], (om[1] - om[0]) / (2 * h), atol=1e-6)
 
 

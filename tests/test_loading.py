@@ -1,6 +1,7 @@
 """Reading a result folder back: a tampered or broken solution.json is refused with one
 line naming the key, and a saved plan reads back exactly.
 """
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -15,6 +16,7 @@ from capaman_nlp.reports.digest import content_digest
 @pytest.fixture(scope="module")
 def saved_plan(tmp_path_factory):
     from capaman_nlp import load_problem, save_solution, solve
+
     out = tmp_path_factory.mktemp("plan") / "run"
     save_solution(solve(load_problem(PROTO), "complete", start="initial"), out, plots=False)
     return out
@@ -23,6 +25,7 @@ def saved_plan(tmp_path_factory):
 def _tamper(saved_plan: Path, tmp_path: Path, edit) -> Path:
     import json
     import shutil
+
     target = tmp_path / "run"
     shutil.copytree(saved_plan, target)
     data = json.loads((target / "solution.json").read_text())
@@ -34,7 +37,10 @@ def _tamper(saved_plan: Path, tmp_path: Path, edit) -> Path:
 TAMPERED = {
     "not_json": (lambda d: d.clear() or d.update({"x": None}), "missing required key"),
     "no_problem": (lambda d: d.pop("problem"), "problem"),
-    "problem_bad_mass": (lambda d: d["problem"]["masses"].update(platform=-1), "problem.masses.platform"),
+    "problem_bad_mass": (
+        lambda d: d["problem"]["masses"].update(platform=-1),
+        "problem.masses.platform",
+    ),
     "model_unknown": (lambda d: d.update(model="rigid"), "model"),
     "status_unknown": (lambda d: d.update(status="great"), "status"),
     "cp_short": (lambda d: d["control_points_rad"][0].pop(), "control_points_rad"),
@@ -46,14 +52,23 @@ TAMPERED = {
     "degree_wrong": (lambda d: d.update(degree=5), "degree"),
     "solver_name": (lambda d: d["solver"].update(name="magic"), "solver.name"),
     "verification_extra": (lambda d: d["verification"].update(colour=1), "verification.colour"),
-    "verification_missing": (lambda d: d["verification"].pop("alpha_rad"), "verification.alpha_rad"),
+    "verification_missing": (
+        lambda d: d["verification"].pop("alpha_rad"),
+        "verification.alpha_rad",
+    ),
     "active_not_list": (lambda d: d.update(active_constraints=5), "active_constraints"),
     "metrics_string": (lambda d: d["optimal"].update(f="low"), "optimal.f"),
-    "edited_cp": (lambda d: d["control_points_rad"][0].__setitem__(3, d["control_points_rad"][0][3] + 0.01),
-                  "digest"),
+    "edited_cp": (
+        lambda d: d["control_points_rad"][0].__setitem__(3, d["control_points_rad"][0][3] + 0.01),
+        "digest",
+    ),
     # a plan written with a failed status (its digest recomputed: not an edit)
-    "failed_status": (lambda d: d.update(status="failed", ok=False, digest=content_digest({**d, "status": "failed",
-                                                                                           "ok": False})), "--force"),
+    "failed_status": (
+        lambda d: d.update(
+            status="failed", ok=False, digest=content_digest({**d, "status": "failed", "ok": False})
+        ),
+        "--force",
+    ),
 }
 
 
@@ -72,5 +87,6 @@ def test_load_solution_round_trip(saved_plan):
     from capaman_nlp.reports.loading import load_solution
     from capaman_nlp.reports.output import dump_json
     from capaman_nlp.reports.solution_files import solution_dict
+
     again = json.loads(dump_json(solution_dict(load_solution(saved_plan))))
     assert again == json.loads((saved_plan / "solution.json").read_text())

@@ -2,6 +2,7 @@
 smoothing), and df*/d(limit) of binding current, voltage and motor-torque limits
 against re-solves (its sign, and its value against a finite difference).
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -35,7 +36,7 @@ def constant_rate(problem, rates: np.ndarray, Tt: float) -> np.ndarray:
     """
     n, d = problem.trajectory.control_points, problem.trajectory.degree
     knots = ClampedBSpline(n, d).knots
-    greville = np.array([knots[k + 1:k + d + 1].mean() for k in range(n)])
+    greville = np.array([knots[k + 1 : k + d + 1].mean() for k in range(n)])
     return problem.start_rad[:, None] + (rates * Tt)[:, None] * greville[None, :]
 
 
@@ -49,8 +50,10 @@ def test_the_slow_move_has_the_constant_rates(slow_move):
     _, S = slow_move
     for leg in (0, 1):
         assert S.dalpha[leg] == pytest.approx(np.full(S.t.size, RATES[leg]), rel=1e-6)
-    assert 0.0 < S.dalpha[2].min() and S.dalpha[2].max() < 2e-11           # round-off of 1e-11 rad/s
-    assert np.abs(S.ddalpha).max() < 1e-12 and abs(RATES[1]) >= 10 * REST_SPEED > 100 * abs(RATES[2])
+    assert 0.0 < S.dalpha[2].min() and S.dalpha[2].max() < 2e-11  # round-off of 1e-11 rad/s
+    assert np.abs(S.ddalpha).max() < 1e-12 and abs(RATES[1]) >= 10 * REST_SPEED > 100 * abs(
+        RATES[2]
+    )
 
 
 def test_sampled_current_and_motor_torque_carry_the_full_coulomb_term(motors, slow_move):
@@ -58,18 +61,20 @@ def test_sampled_current_and_motor_torque_carry_the_full_coulomb_term(motors, sl
     sampled crank torques: sgn is the exact sign (+1, -1), 0 below 1e-9 rad/s.
     """
     _, S = slow_move
-    N, Jr, bv, tc, kt, R, _, eps = (motors.actuator_parameters[:, k:k + 1] for k in range(8))
+    N, Jr, bv, tc, kt, R, _, eps = (motors.actuator_parameters[:, k : k + 1] for k in range(8))
     sign = np.array([[1.0], [-1.0], [0.0]])
-    joint = S.tau + Jr * N ** 2 * S.ddalpha + bv * S.dalpha + tc * sign
+    joint = S.tau + Jr * N**2 * S.ddalpha + bv * S.dalpha + tc * sign
     current = joint / (N * kt)
     assert S.motor["joint_torque"] == pytest.approx(joint, rel=1e-12, abs=1e-15)
     assert S.motor["motor_torque"] == pytest.approx(joint / N, rel=1e-12, abs=1e-15)
     assert S.motor["current"] == pytest.approx(current, rel=1e-12, abs=1e-15)
-    assert S.motor["voltage"] == pytest.approx(kt * N * S.dalpha + R * current, rel=1e-12, abs=1e-15)
+    assert S.motor["voltage"] == pytest.approx(
+        kt * N * S.dalpha + R * current, rel=1e-12, abs=1e-15
+    )
     # the smoothed sign would have given a tenth of the friction on leg 1 and none on leg 2
     smooth = motor_quantities(motors.actuator_parameters, S.tau, S.dalpha, S.ddalpha)
     gap = (S.motor["current"] - smooth["current"]) * sign
-    assert gap[:2].min() > 0.85 * float(tc[0, 0] / (N[0, 0] * kt[0, 0])) > 0.02          # A
+    assert gap[:2].min() > 0.85 * float(tc[0, 0] / (N[0, 0] * kt[0, 0])) > 0.02  # A
     assert np.abs(gap[2]).max() < 1e-12
 
 
@@ -80,11 +85,17 @@ def test_the_verification_and_the_energy_split_use_the_exact_sign(motors, slow_m
     t, S = slow_move
     cp = constant_rate(motors, RATES, TT)
     v = verify(motors, "complete", cp, TT, 0.0)
-    assert v.motor_peaks["current_A"] == pytest.approx(float(np.abs(S.motor["current"]).max()), rel=1e-9)
-    assert v.motor_peaks["motor_torque_Nm"] == pytest.approx(float(np.abs(S.motor["motor_torque"]).max()), rel=1e-9)
+    assert v.motor_peaks["current_A"] == pytest.approx(
+        float(np.abs(S.motor["current"]).max()), rel=1e-9
+    )
+    assert v.motor_peaks["motor_torque_Nm"] == pytest.approx(
+        float(np.abs(S.motor["motor_torque"]).max()), rel=1e-9
+    )
     tc = motors.actuator_parameters[:, 3]
     split = energy_split(S.actuators, S.motor, t)
-    assert split.coulomb == pytest.approx(float(tc[0] * abs(RATES[0]) * TT + tc[1] * abs(RATES[1]) * TT), rel=1e-6)
+    assert split.coulomb == pytest.approx(
+        float(tc[0] * abs(RATES[0]) * TT + tc[1] * abs(RATES[1]) * TT), rel=1e-6
+    )
 
 
 # -------------------------------------------------------------- df*/d(limit) of motors
@@ -99,11 +110,17 @@ def lowering(motors):
     the negative side (a multiplier < 0 on a magnitude limit).
     """
     t = motors.trajectory
-    return motors.replace({"trajectory.start_deg": list(t.end_deg), "trajectory.end_deg": list(t.start_deg)})
+    return motors.replace(
+        {"trajectory.start_deg": list(t.end_deg), "trajectory.end_deg": list(t.start_deg)}
+    )
 
 
-CASES = [("current", "lifting", "hi"), ("motor_torque", "lifting", "hi"), ("voltage", "lowering", "lo")]
-H_REL = 1e-4          # step of the finite difference, relative to the limit
+CASES = [
+    ("current", "lifting", "hi"),
+    ("motor_torque", "lifting", "hi"),
+    ("voltage", "lowering", "lo"),
+]
+H_REL = 1e-4  # step of the finite difference, relative to the limit
 
 
 def _binding(planner, problem, kind):
@@ -115,7 +132,9 @@ def _binding(planner, problem, kind):
 
 
 @pytest.mark.parametrize("kind, move, side", CASES)
-def test_df_dlimit_of_a_binding_motor_limit_matches_re_solves(planner, motors, lowering, kind, move, side):
+def test_df_dlimit_of_a_binding_motor_limit_matches_re_solves(
+    planner, motors, lowering, kind, move, side
+):
     """The reported df*/d(limit) of a leg (its entries summed over the points where it
     binds) against central differences of re-solves, h = 1e-4 of the limit, each from the
     solution. ``refine=0``: no node bounds are tightened, so f* is the NLP's own value
@@ -133,7 +152,7 @@ def test_df_dlimit_of_a_binding_motor_limit_matches_re_solves(planner, motors, l
     key = f"actuators.limits.{kind}"
     active = [c for c in sol.active_constraints if c.name.startswith(key + ".")]
     assert active and {c.side for c in active} == {side}
-    assert all(c.df_dlimit < 0 for c in active)           # a tighter limit never lowers f*
+    assert all(c.df_dlimit < 0 for c in active)  # a tighter limit never lowers f*
     slope = {i: sum(c.df_dlimit for c in active if c.name == f"{key}.{i}") for i in range(3)}
     leg = max(slope, key=lambda i: abs(slope[i]))
     h = H_REL * lim[leg]
@@ -144,7 +163,7 @@ def test_df_dlimit_of_a_binding_motor_limit_matches_re_solves(planner, motors, l
         r = planner.solve(tight.replace({key: moved.tolist()}), guess=sol.plan, refine=0)
         assert r.solver.success
         f[s] = r.optimal.f
-    assert f[-1.0] > sol.optimal.f > f[1.0]                 # tighter costs more, looser less
+    assert f[-1.0] > sol.optimal.f > f[1.0]  # tighter costs more, looser less
     assert slope[leg] == pytest.approx((f[1.0] - f[-1.0]) / (2 * h), rel=1e-3)
     # the sensitivity study's envelope-theorem number is the same slope
     (sens,) = SensitivityModel(planner).of(sol, [f"{key}.{leg}"], metrics=False)
@@ -153,7 +172,9 @@ def test_df_dlimit_of_a_binding_motor_limit_matches_re_solves(planner, motors, l
 
 
 @pytest.mark.parametrize("kind, move, side", CASES)
-def test_tightening_a_binding_motor_limit_never_lowers_the_optimum(planner, motors, lowering, kind, move, side):
+def test_tightening_a_binding_motor_limit_never_lowers_the_optimum(
+    planner, motors, lowering, kind, move, side
+):
     """The default solve (node bounds tightened where the grid found an excess): the
     plan holds the limit, the limit binds, df*/d(limit) < 0, and a limit 0.1 % tighter
     gives an f* that is not lower.

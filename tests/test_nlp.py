@@ -1,4 +1,5 @@
 """The built NLP, inspected without solving: blocks, bounds, f(initial) = 1, jerk, scaling."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -14,7 +15,10 @@ def built(request, proto):
 
 
 def test_blocks_and_bounds(built, proto):
-    n, N = proto.trajectory.control_points, (n_spans := proto.trajectory.control_points - 3) * proto.transcription.nodes_per_span
+    n, N = (
+        proto.trajectory.control_points,
+        (n_spans := proto.trajectory.control_points - 3) * proto.transcription.nodes_per_span,
+    )
     m = proto.trajectory.fixed_ends
     assert m == 3 and n_spans == built.spline.spans
     b = built.blocks
@@ -25,7 +29,7 @@ def test_blocks_and_bounds(built, proto):
     np.testing.assert_array_equal(b.get(built.lbx, "cp"), np.repeat(lim[:, :1], n - 2 * m, 1))
     np.testing.assert_array_equal(b.get(built.ubx, "cp"), np.repeat(lim[:, 1:], n - 2 * m, 1))
     assert (built.lbx[b.slice("Tt")][0], built.ubx[b.slice("Tt")][0]) == proto.limits.time
-    tq = built.groups.get(built.ubg, "torque") * built.scales["torque"][:, None]   # per leg
+    tq = built.groups.get(built.ubg, "torque") * built.scales["torque"][:, None]  # per leg
     np.testing.assert_allclose(tq, 5.0)
 
 
@@ -41,18 +45,21 @@ def test_control_points_carry_the_end_and_rest_conditions(built, proto):
 
 def test_objective_is_one_at_the_initial_trajectory(built, proto):
     f, E, Tt, J, E0, J0 = (float(v) for v in built.funcs["metrics"](built.x0, built.p0))
-    assert f == pytest.approx(1.0, abs=1e-15)      # round-off of the quadrature only
+    assert f == pytest.approx(1.0, abs=1e-15)  # round-off of the quadrature only
     assert Tt == proto.trajectory.initial_time
     assert J0 == pytest.approx(max_jerk(proto.initial_control_points_rad, 0.3), rel=1e-14)
     # the NLP's quadrature E0 against the accurate integral
     cp0 = proto.initial_control_points_rad
-    assert E0 == pytest.approx(energy(proto, built.model, cp0, 0.3, "absolute"), rel=5e-3)   # |p| has kinks
+    assert E0 == pytest.approx(
+        energy(proto, built.model, cp0, 0.3, "absolute"), rel=5e-3
+    )  # |p| has kinks
     m = built.metrics(cp0, 0.3)
     assert m.f == 1.0 and (m.E, m.J) == (E0, J0)
 
 
 def test_initial_guess_is_feasible(built):
     import casadi as ca
+
     g = np.array(ca.Function("g", [built.x, built.p], [built.g])(built.x0, built.p0)).ravel()
     assert np.all(g >= built.lbg - 1e-12) and np.all(g <= built.ubg + 1e-12)
     assert np.all(built.x0 >= built.lbx) and np.all(built.x0 <= built.ubx)
@@ -68,8 +75,9 @@ def test_pack_round_trips(built, proto):
 
 def test_parameters_enter_without_rebuild(built, proto):
     """Another problem of the same structure changes only p and the bounds."""
-    heavy = proto.replace({"masses.platform": 5.0, "objective.weights": [1, 0, 0],
-                           "limits.time": [0.2, 0.4]})
+    heavy = proto.replace(
+        {"masses.platform": 5.0, "objective.weights": [1, 0, 0], "limits.time": [0.2, 0.4]}
+    )
     p, lbx, ubx, lbg, ubg, x0 = built.with_problem(heavy)
     assert p[built.params.slice("model")][5] == 5.0
     np.testing.assert_array_equal(p[built.params.slice("K")], [1, 0, 0])
@@ -88,8 +96,12 @@ def test_custom_node_jacobian_equals_plain_ad(proto):
     plain = build_nlp(proto, "complete", hessian="exact")
     rng = np.random.default_rng(4)
     x = fast.x0 + rng.normal(scale=1e-2, size=len(fast.x0))
-    jf = ca.Function("jf", [fast.x, fast.p], [ca.jacobian(fast.g, fast.x), ca.jacobian(fast.g, fast.p)])
-    jp = ca.Function("jp", [plain.x, plain.p], [ca.jacobian(plain.g, plain.x), ca.jacobian(plain.g, plain.p)])
+    jf = ca.Function(
+        "jf", [fast.x, fast.p], [ca.jacobian(fast.g, fast.x), ca.jacobian(fast.g, fast.p)]
+    )
+    jp = ca.Function(
+        "jp", [plain.x, plain.p], [ca.jacobian(plain.g, plain.x), ca.jacobian(plain.g, plain.p)]
+    )
     for a, b in zip(jf(x, fast.p0), jp(x, plain.p0)):
         a, b = np.array(a), np.array(b)
         assert np.abs(a - b).max() <= 1e-9 * max(1.0, np.abs(b).max())

@@ -5,6 +5,7 @@ with anything it does not list, with a symbolic link in it, or of another kind, 
 (exit 2, nothing touched). Most cases use :func:`atomic_dir` with tiny content; a few run a
 cheap solve (initial start, no figures) or a two-point sweep in-process.
 """
+
 from __future__ import annotations
 
 import json
@@ -23,7 +24,7 @@ from capaman_nlp.reports.safety import MANIFEST, MARKERS, check_target, clean_st
 
 PROTO = str(PROBLEMS / "capaman_prototype.yaml")
 SOLVE = ["solve", "--problem", PROTO, "--start", "initial", "--no-plots", "--quiet"]
-DEAD = 2 ** 22 + 12345                      # above the default pid_max: never a live process
+DEAD = 2**22 + 12345  # above the default pid_max: never a live process
 
 
 def snapshot(folder: Path) -> dict[str, object]:
@@ -33,7 +34,13 @@ def snapshot(folder: Path) -> dict[str, object]:
         for name in dirs + files:
             p = Path(base) / name
             rel = str(p.relative_to(folder))
-            out[rel] = ("link", os.readlink(p)) if p.is_symlink() else "dir" if p.is_dir() else p.read_bytes()
+            out[rel] = (
+                ("link", os.readlink(p))
+                if p.is_symlink()
+                else "dir"
+                if p.is_dir()
+                else p.read_bytes()
+            )
     return out
 
 
@@ -66,7 +73,12 @@ def test_a_users_folder_with_a_solution_json_is_refused_and_untouched(tmp_path, 
     before = snapshot(tmp_path)
     assert main([*SOLVE, "--out", str(mine)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "--out" in err[0] and str(mine) in err[0] and f"has no {MANIFEST}" in err[0], err
+    assert (
+        len(err) == 1
+        and "--out" in err[0]
+        and str(mine) in err[0]
+        and f"has no {MANIFEST}" in err[0]
+    ), err
     refused(mine, "solution.json", f"has no {MANIFEST}")
     assert snapshot(tmp_path) == before
 
@@ -137,7 +149,9 @@ def test_a_symlink_inside_a_result_is_refused(tmp_path):
 
 
 def test_a_result_of_another_kind_is_refused(tmp_path):
-    sweep = result_folder(tmp_path / "sw", "table.csv", files={"solution.json": "{}"})   # holds both markers
+    sweep = result_folder(
+        tmp_path / "sw", "table.csv", files={"solution.json": "{}"}
+    )  # holds both markers
     before = snapshot(tmp_path)
     refused(sweep, "solution.json", "another kind", "table.csv")
     with pytest.raises(OutputError, match="another kind"):
@@ -152,8 +166,13 @@ def write_manifest_as(run: Path, content: bytes | str) -> None:
     m.write_bytes(content if isinstance(content, bytes) else content.encode())
 
 
-GOOD = {"format": "capaman-result-manifest", "version": 1, "marker": "solution.json",
-        "files": ["solution.json"], "folders": []}
+GOOD = {
+    "format": "capaman-result-manifest",
+    "version": 1,
+    "marker": "solution.json",
+    "files": ["solution.json"],
+    "folders": [],
+}
 CORRUPT = {
     "not_json": "{",
     "empty": "",
@@ -173,7 +192,11 @@ def test_a_corrupt_manifest_is_refused_cleanly(tmp_path, capsys, case):
     run = result_folder(tmp_path / "run")
     write_manifest_as(run, CORRUPT[case])
     before = snapshot(tmp_path)
-    refused(run, "solution.json", "another kind" if case == "marker_unknown" else f"{MANIFEST} is not a valid manifest")
+    refused(
+        run,
+        "solution.json",
+        "another kind" if case == "marker_unknown" else f"{MANIFEST} is not a valid manifest",
+    )
     assert main([*SOLVE, "--out", str(run)]) == 2
     err = capsys.readouterr().err
     assert "Traceback" not in err and len(err.strip().splitlines()) == 1
@@ -188,7 +211,7 @@ def test_a_huge_or_special_manifest_is_refused_without_reading_it(tmp_path, monk
     monkeypatch.undo()
     check_target(run, "solution.json")
     (run / MANIFEST).unlink()
-    os.mkfifo(run / MANIFEST)                 # reading it would block forever
+    os.mkfifo(run / MANIFEST)  # reading it would block forever
     refused(run, "solution.json", "not a plain file")
     (run / MANIFEST).unlink()
     (run / MANIFEST).symlink_to(tmp_path / "elsewhere.json")
@@ -226,15 +249,29 @@ def test_a_writer_never_leaves_a_symlink_in_a_result(tmp_path):
 
 # -------------------------------------------------------------- what is replaced
 def test_a_rerun_replaces_its_own_folder_with_no_mix_of_files(tmp_path):
-    run = result_folder(tmp_path / "run", files={"old.txt": "1", "points/00000.json": "old", "points/00001.json": "old"})
+    run = result_folder(
+        tmp_path / "run",
+        files={"old.txt": "1", "points/00000.json": "old", "points/00001.json": "old"},
+    )
     manifest = json.loads((run / MANIFEST).read_text())
     assert manifest["marker"] == "solution.json" and manifest["kind"] == "solve"
-    assert manifest["files"] == ["old.txt", "points/00000.json", "points/00001.json", "solution.json"]
+    assert manifest["files"] == [
+        "old.txt",
+        "points/00000.json",
+        "points/00001.json",
+        "solution.json",
+    ]
     assert manifest["folders"] == ["points"] and manifest["program"].startswith("capaman_nlp")
     result_folder(run, files={"new.txt": "2", "points/00000.json": "new"})
-    assert sorted(snapshot(run)) == sorted([MANIFEST, "new.txt", "points", "points/00000.json", "solution.json"])
+    assert sorted(snapshot(run)) == sorted(
+        [MANIFEST, "new.txt", "points", "points/00000.json", "solution.json"]
+    )
     assert (run / "points" / "00000.json").read_text() == "new"
-    assert json.loads((run / MANIFEST).read_text())["files"] == ["new.txt", "points/00000.json", "solution.json"]
+    assert json.loads((run / MANIFEST).read_text())["files"] == [
+        "new.txt",
+        "points/00000.json",
+        "solution.json",
+    ]
     assert leftovers(tmp_path) == []
 
 
@@ -243,17 +280,24 @@ def test_a_solve_reruns_into_its_folder_and_its_replay_or_export(tmp_path, capsy
     assert main([*SOLVE, "--out", str(run)]) == 0
     first = json.loads((run / MANIFEST).read_text())
     assert set(first["files"]) == {"solution.json", "summary.md", "trajectory.csv"}
-    assert main(["export", str(run)]) == 0 and (run / "export-joint-trajectory" / MANIFEST).is_file()
+    assert (
+        main(["export", str(run)]) == 0 and (run / "export-joint-trajectory" / MANIFEST).is_file()
+    )
     assert check_target(run / "export-joint-trajectory", MARKERS["export"], reading=run)
-    assert main([*SOLVE, "--out", str(run)]) == 0, capsys.readouterr().err   # its export is its own
+    assert main([*SOLVE, "--out", str(run)]) == 0, capsys.readouterr().err  # its export is its own
     assert sorted(snapshot(run)) == sorted([MANIFEST, *first["files"]])
     assert leftovers(tmp_path) == []
 
 
 def test_a_sweep_reruns_into_its_folder_with_its_points(tmp_path):
     from capaman_nlp import load_problem, sweep
-    study = {"name": "s", "problem": load_problem("capaman_prototype"), "model": "simplified",
-             "vary": {"masses.payload": [0.0, 0.5]}}
+
+    study = {
+        "name": "s",
+        "problem": load_problem("capaman_prototype"),
+        "model": "simplified",
+        "vary": {"masses.payload": [0.0, 0.5]},
+    }
     out = tmp_path / "o"
     sweep(study, out=out, plots=False)
     listed = json.loads((out / MANIFEST).read_text())
@@ -264,7 +308,7 @@ def test_a_sweep_reruns_into_its_folder_with_its_points(tmp_path):
         sweep(study, out=out, plots=False)
     assert (out / "mine.txt").exists() and not (tmp_path / "o.partial").exists()
     (out / "mine.txt").unlink()
-    sweep(study, out=out, plots=False)                 # the points are taken from the finished run
+    sweep(study, out=out, plots=False)  # the points are taken from the finished run
     assert json.loads((out / MANIFEST).read_text())["files"] == listed["files"]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["o"]
 
@@ -277,11 +321,11 @@ def test_a_result_moved_aside_by_a_dead_writer_is_restored_and_replaceable(tmp_p
     (tmp_path / f".run.tmp-{DEAD}-xyz").mkdir()
     clean_stale(tmp_path)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]
-    assert check_target(run, "solution.json") == run.resolve()       # its manifest came back with it
+    assert check_target(run, "solution.json") == run.resolve()  # its manifest came back with it
     os.rename(run, aside.parent / "keep")
     aside.mkdir()
     os.rename(aside.parent / "keep", aside / "d")
-    result_folder(run, files={"b.txt": "new"})                 # atomic_dir restores it, then replaces it
+    result_folder(run, files={"b.txt": "new"})  # atomic_dir restores it, then replaces it
     assert sorted(snapshot(run)) == sorted([MANIFEST, "b.txt", "solution.json"])
     assert leftovers(tmp_path) == []
 
@@ -330,9 +374,14 @@ def clone(tmp_path):
     return root
 
 
-@pytest.mark.parametrize("command", [["solve", "--problem", PROTO, "--start", "initial", "--no-plots"],
-                                     ["sensitivity", "--problem", PROTO, "--start", "initial"],
-                                     ["paper"]])
+@pytest.mark.parametrize(
+    "command",
+    [
+        ["solve", "--problem", PROTO, "--start", "initial", "--no-plots"],
+        ["sensitivity", "--problem", PROTO, "--start", "initial"],
+        ["paper"],
+    ],
+)
 def test_out_refuses_the_current_directory_inside_a_clone(clone, command):
     before = snapshot(clone)
     r = cli(*command, "--out", ".", cwd=clone)
@@ -342,24 +391,51 @@ def test_out_refuses_the_current_directory_inside_a_clone(clone, command):
 
 @pytest.mark.parametrize("target", ["file", "clone", "folder", "parent"])
 def test_out_refuses_what_is_not_a_result_folder(tmp_path, clone, target):
-    victim = {"file": tmp_path / "some_file.txt", "clone": clone, "folder": clone / "notes",
-              "parent": tmp_path}[target]
+    victim = {
+        "file": tmp_path / "some_file.txt",
+        "clone": clone,
+        "folder": clone / "notes",
+        "parent": tmp_path,
+    }[target]
     if target == "file":
         victim.write_text("precious\n")
     before = snapshot(tmp_path)
-    r = cli("solve", "--problem", PROTO, "--start", "initial", "--no-plots", "--out", str(victim),
-            cwd=clone / "notes" if target == "parent" else ROOT)
+    r = cli(
+        "solve",
+        "--problem",
+        PROTO,
+        "--start",
+        "initial",
+        "--no-plots",
+        "--out",
+        str(victim),
+        cwd=clone / "notes" if target == "parent" else ROOT,
+    )
     assert r.returncode == 2 and "Traceback" not in r.stderr and "--out" in r.stderr
     assert snapshot(tmp_path) == before
 
 
 def test_out_refuses_root_home_and_unwritable_places(tmp_path):
     env = dict(os.environ, HOME=str(tmp_path))
-    for target, word in (("/", "root"), (str(tmp_path), "home"), ("/proc/capaman_out", "cannot be written")):
+    for target, word in (
+        ("/", "root"),
+        (str(tmp_path), "home"),
+        ("/proc/capaman_out", "cannot be written"),
+    ):
         t = time.perf_counter()
-        r = cli("solve", "--problem", PROTO, "--start", "initial", "--no-plots", "--out", target, env=env)
+        r = cli(
+            "solve",
+            "--problem",
+            PROTO,
+            "--start",
+            "initial",
+            "--no-plots",
+            "--out",
+            target,
+            env=env,
+        )
         one_line_error(r, word)
-        assert time.perf_counter() - t < 20          # refused before any solving
+        assert time.perf_counter() - t < 20  # refused before any solving
 
 
 def test_replay_may_not_overwrite_the_result_it_reads(tmp_path):
@@ -390,7 +466,9 @@ def test_study_names_with_paths_are_refused(tmp_path):
     study.write_text(f"name: ../escape\nproblem: {PROTO}\nvary:\n  masses.payload: [0.0]\n")
     r = cli("sweep", str(study), cwd=tmp_path)
     one_line_error(r, "study.name")
-    assert not (tmp_path / "escape").exists() and not (tmp_path / "results").exists()   # results/../escape
+    assert (
+        not (tmp_path / "escape").exists() and not (tmp_path / "results").exists()
+    )  # results/../escape
 
 
 def test_replacing_a_previous_result_is_allowed_and_atomic(tmp_path):
@@ -416,7 +494,7 @@ def test_an_interrupted_write_leaves_the_old_result_and_no_temp_folder(tmp_path,
 
 
 def test_stale_temp_folders_of_dead_writers_are_cleaned_and_a_moved_result_restored(tmp_path):
-    dead = 2 ** 22 + 12345                      # above the default pid_max: never a live process
+    dead = 2**22 + 12345  # above the default pid_max: never a live process
     (tmp_path / f".run.tmp-{dead}-abc").mkdir()
     (tmp_path / f".run.tmp-{dead}-abc" / "half.json").write_text("{")
     moved = tmp_path / f".other.old-{dead}-xyz" / "d"
@@ -437,4 +515,7 @@ def test_check_target_is_an_api_guard_too(tmp_path):
         with atomic_dir(tmp_path / "data", "solution.json"):
             pass
     assert err.value.key == "--out" and (tmp_path / "data" / "x.csv").exists()
-    assert check_target(tmp_path / "new" / "deeper", "solution.json") == (tmp_path / "new" / "deeper").resolve()
+    assert (
+        check_target(tmp_path / "new" / "deeper", "solution.json")
+        == (tmp_path / "new" / "deeper").resolve()
+    )

@@ -7,6 +7,7 @@ kind, holding only what runs wrote there or result folders of their own), so eac
 refusal is the one rule under test: exit 2, one line naming ``--out``, nothing touched.
 In-process (``capaman_nlp.cli.main``) with the working directory set by ``monkeypatch``.
 """
+
 from __future__ import annotations
 
 import os
@@ -33,7 +34,9 @@ def snapshot(folder: Path) -> dict[str, object]:
     for base, dirs, files in os.walk(folder):
         for name in dirs + files:
             p = Path(base) / name
-            out[str(p.relative_to(folder))] = "dir" if p.is_dir() else (p.read_bytes(), p.stat().st_mtime_ns)
+            out[str(p.relative_to(folder))] = (
+                "dir" if p.is_dir() else (p.read_bytes(), p.stat().st_mtime_ns)
+            )
     return out
 
 
@@ -87,16 +90,30 @@ def test_out_two_levels_up_from_deep_inside_a_result_is_refused(tmp_path, monkey
     deep = result(tmp_path / "r", "solve", {"a/b/note.txt": "ours\n"})
     monkeypatch.chdir(deep / "a" / "b")
     refused([*SOLVE, "--out", "../.."], capsys, tmp_path, "current directory or one of its parents")
-    refused([*SOLVE, "--out", str(deep)], capsys, tmp_path, "current directory or one of its parents")
+    refused(
+        [*SOLVE, "--out", str(deep)], capsys, tmp_path, "current directory or one of its parents"
+    )
 
 
-def test_out_dot_inside_a_result_of_the_commands_kind_is_refused(run, tmp_path, monkeypatch, capsys):
+def test_out_dot_inside_a_result_of_the_commands_kind_is_refused(
+    run, tmp_path, monkeypatch, capsys
+):
     """From RUN/export, an export result: ``export .. --out .`` would replace the working
     directory (its source, RUN, is outside it).
     """
     monkeypatch.chdir(run / "export")
-    refused(["export", "..", "--format", "csv", "--out", ".", "--quiet"], capsys, tmp_path, "current directory")
-    refused(["export", str(run), "--out", str(run / "export"), "--quiet"], capsys, tmp_path, "current directory")
+    refused(
+        ["export", "..", "--format", "csv", "--out", ".", "--quiet"],
+        capsys,
+        tmp_path,
+        "current directory",
+    )
+    refused(
+        ["export", str(run), "--out", str(run / "export"), "--quiet"],
+        capsys,
+        tmp_path,
+        "current directory",
+    )
 
 
 def test_replay_out_dot_inside_its_replay_folder_is_refused(run, tmp_path, monkeypatch, capsys):
@@ -126,15 +143,25 @@ def holder(master, tmp_path):
 
 
 @pytest.mark.parametrize("source", ["run", "sub/run"], ids=["parent", "grandparent"])
-def test_export_into_a_folder_holding_its_source_is_refused(holder, tmp_path, monkeypatch, capsys, source):
+def test_export_into_a_folder_holding_its_source_is_refused(
+    holder, tmp_path, monkeypatch, capsys, source
+):
     monkeypatch.chdir(tmp_path)
-    src = f"holder/{source}"                                   # relative paths, as typed
-    refused(["export", src, "--format", "csv", "--out", "holder", "--quiet"], capsys, tmp_path,
-            "would replace the result being read")
-    refused(["export", str(holder / source), "--out", str(holder), "--quiet"], capsys, tmp_path,
-            "would replace the result being read")
+    src = f"holder/{source}"  # relative paths, as typed
+    refused(
+        ["export", src, "--format", "csv", "--out", "holder", "--quiet"],
+        capsys,
+        tmp_path,
+        "would replace the result being read",
+    )
+    refused(
+        ["export", str(holder / source), "--out", str(holder), "--quiet"],
+        capsys,
+        tmp_path,
+        "would replace the result being read",
+    )
     before = snapshot(tmp_path)
-    with pytest.raises(OutputError) as err:                   # the library's own guard, without the CLI
+    with pytest.raises(OutputError) as err:  # the library's own guard, without the CLI
         export_result(Path(src), "csv", 100.0, Path("holder"))
     assert err.value.key == "--out" and "result being read" in str(err.value)
     assert snapshot(tmp_path) == before
@@ -148,6 +175,7 @@ def test_the_refusal_comes_before_any_work(holder, monkeypatch):
 
     def never(*args, **kwargs):
         raise AssertionError("the export was written before the refusal")
+
     monkeypatch.setattr(export_module, "trajectory_csv", never)
     with pytest.raises(OutputError, match="result being read"):
         export_result(holder / "sub" / "run", "csv", 100.0, holder)
@@ -163,9 +191,18 @@ def test_replay_into_a_folder_holding_its_source_is_refused(master, tmp_path, mo
     shutil.copytree(master, h / "sub" / "run")
     assert check_target(h, MARKERS["replay"]) == h.resolve()
     monkeypatch.chdir(tmp_path)
-    refused(["replay", "holder/sub/run", "--out", "holder", "--quiet"], capsys, tmp_path,
-            "would replace the result being read")
-    refused(["replay", str(h / "sub" / "run"), "--out", str(h / "sub"), "--quiet"], capsys, tmp_path, "--out")
+    refused(
+        ["replay", "holder/sub/run", "--out", "holder", "--quiet"],
+        capsys,
+        tmp_path,
+        "would replace the result being read",
+    )
+    refused(
+        ["replay", str(h / "sub" / "run"), "--out", str(h / "sub"), "--quiet"],
+        capsys,
+        tmp_path,
+        "--out",
+    )
 
 
 def test_export_onto_its_own_source_is_refused(run, tmp_path, monkeypatch, capsys):

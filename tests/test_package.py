@@ -1,4 +1,5 @@
 """The package's public names: importable in any order, and what they say they are."""
+
 import importlib
 import pkgutil
 
@@ -12,7 +13,11 @@ def test_public_names_survive_importing_every_submodule():
     for name in capaman_nlp.__all__:
         obj = getattr(capaman_nlp, name)
         assert not isinstance(obj, type(capaman_nlp)), f"capaman_nlp.{name} is a module"
-    assert callable(capaman_nlp.solve) and callable(capaman_nlp.sensitivity) and callable(capaman_nlp.sweep)
+    assert (
+        callable(capaman_nlp.solve)
+        and callable(capaman_nlp.sensitivity)
+        and callable(capaman_nlp.sweep)
+    )
 
 
 def test_the_public_api_is_small_and_eager():
@@ -21,19 +26,42 @@ def test_the_public_api_is_small_and_eager():
     """
     assert not hasattr(capaman_nlp, "__getattr__")
     assert set(capaman_nlp.__all__) == {
-        "CapamanError", "OutputError", "ProblemError", "SolverError", "UnreachablePoseError", "Problem",
-        "load_problem", "problem_from_dict", "solve", "Planner", "SolveOptions", "GASettings", "Solution",
-        "Status", "Metrics", "Verification", "Sensitivity", "load_solution", "save_solution", "sweep",
-        "sensitivity"}
+        "CapamanError",
+        "OutputError",
+        "ProblemError",
+        "SolverError",
+        "UnreachablePoseError",
+        "Problem",
+        "load_problem",
+        "problem_from_dict",
+        "solve",
+        "Planner",
+        "SolveOptions",
+        "GASettings",
+        "Solution",
+        "Status",
+        "Metrics",
+        "Verification",
+        "Sensitivity",
+        "load_solution",
+        "save_solution",
+        "sweep",
+        "sensitivity",
+    }
     assert all(name in vars(capaman_nlp) for name in capaman_nlp.__all__)
 
 
 def test_importing_the_package_leaves_the_heavy_optional_modules_alone():
     import subprocess
     import sys
-    code = ("import sys, capaman_nlp; heavy = [m for m in ('matplotlib', 'mujoco', 'distributed', 'tqdm') "
-            "if m in sys.modules]; print(heavy)")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+
+    code = (
+        "import sys, capaman_nlp; heavy = [m for m in ('matplotlib', 'mujoco', 'distributed', 'tqdm') "
+        "if m in sys.modules]; print(heavy)"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True
+    ).stdout
     assert out.strip() == "[]"
 
 
@@ -43,7 +71,12 @@ def test_the_command_line_leaves_the_modules_it_does_not_use_alone():
     """
     import subprocess
     import sys
-    code = ("import sys, capaman_nlp.cli as c; c.build_parser(); "
-            "print([m for m in ('matplotlib', 'mujoco', 'distributed', 'tqdm') if m in sys.modules])")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+
+    code = (
+        "import sys, capaman_nlp.cli as c; c.build_parser(); "
+        "print([m for m in ('matplotlib', 'mujoco', 'distributed', 'tqdm') if m in sys.modules])"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True
+    ).stdout
     assert out.strip() == "[]"

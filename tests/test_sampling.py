@@ -4,6 +4,7 @@ states held on request (``Solution.sample``, ``sample_path``, ``fine_grid``).
 The plans are the problems' initial trajectories wrapped in a :class:`Solution` (no
 solve): sampling needs only the problem, the model and the path.
 """
+
 from __future__ import annotations
 
 from dataclasses import MISSING, fields
@@ -24,14 +25,30 @@ def initial_solution(problem, model: str = "complete") -> Solution:
     """The problem's initial trajectory (or task) as a Solution, without solving."""
     t, task = problem.trajectory, problem.is_task
     m = Metrics(f=1.0, E=0.0, Tt=t.initial_time, J=0.0)
-    verification = Verification(**{f.name: 0.0 for f in fields(Verification)
-                                    if f.default is MISSING and f.default_factory is MISSING})
-    return Solution(problem=problem, model=model, status=Status.FEASIBLE,
-                    solver=SolverInfo(name="none", return_status="", build_time_s=0.0, solve_time_s=0.0),
-                    control_points=problem.initial_task_control_points if task else problem.initial_control_points_rad,
-                    travel_time=problem.initial_path.total, knots=ClampedBSpline(t.control_points, t.degree).knots,
-                    degree=t.degree, initial=m, optimal=m, verification=verification, active_constraints=[],
-                    segment_times=problem.initial_segment_times if task else None)
+    verification = Verification(
+        **{
+            f.name: 0.0
+            for f in fields(Verification)
+            if f.default is MISSING and f.default_factory is MISSING
+        }
+    )
+    return Solution(
+        problem=problem,
+        model=model,
+        status=Status.FEASIBLE,
+        solver=SolverInfo(name="none", return_status="", build_time_s=0.0, solve_time_s=0.0),
+        control_points=problem.initial_task_control_points
+        if task
+        else problem.initial_control_points_rad,
+        travel_time=problem.initial_path.total,
+        knots=ClampedBSpline(t.control_points, t.degree).knots,
+        degree=t.degree,
+        initial=m,
+        optimal=m,
+        verification=verification,
+        active_constraints=[],
+        segment_times=problem.initial_segment_times if task else None,
+    )
 
 
 @pytest.fixture(scope="module")
@@ -60,13 +77,15 @@ def test_a_scalar_time_is_the_matching_column_of_a_grid(plan, request):
         for name in ARRAYS:
             arr = getattr(S, name)
             assert arr.shape == getattr(G, name).shape[:1]
-            np.testing.assert_allclose(arr, getattr(G, name)[:, k], rtol=1e-10, atol=1e-9)    # noise at rest
+            np.testing.assert_allclose(
+                arr, getattr(G, name)[:, k], rtol=1e-10, atol=1e-9
+            )  # noise at rest
         assert (S.motor is None) == (G.motor is None)
         for name, v in (S.motor or {}).items():
             np.testing.assert_allclose(v, G.motor[name][:, k], rtol=1e-10, atol=1e-9)
-    assert sol.sample(np.float64(grid[3])).alpha.shape == (3,)            # numpy scalars and 0-d arrays alike
+    assert sol.sample(np.float64(grid[3])).alpha.shape == (3,)  # numpy scalars and 0-d arrays alike
     assert sol.sample(np.array(grid[3])).alpha.shape == (3,)
-    assert sol.sample([grid[3]]).alpha.shape == (3, 1)                    # a list is a grid, of one here
+    assert sol.sample([grid[3]]).alpha.shape == (3, 1)  # a list is a grid, of one here
 
 
 def test_the_default_grid_and_internal_callers_are_unchanged(move, proto):
@@ -78,26 +97,42 @@ def test_the_default_grid_and_internal_callers_are_unchanged(move, proto):
     np.testing.assert_array_equal(S.alpha, U.alpha)
 
 
-@pytest.mark.parametrize("t, shown", [
-    ([], "t = []"), (np.array([]), "t = []"),
-    (np.array([np.nan]), "t = nan"), ([0.0, np.inf], "t = inf"), (-np.inf, "t = -inf"), (np.nan, "t = nan"),
-    ([[0.1]], "t: "), ("abc", "t = 'abc'"), ([0.1, None], "t = nan"),
-])
+@pytest.mark.parametrize(
+    "t, shown",
+    [
+        ([], "t = []"),
+        (np.array([]), "t = []"),
+        (np.array([np.nan]), "t = nan"),
+        ([0.0, np.inf], "t = inf"),
+        (-np.inf, "t = -inf"),
+        (np.nan, "t = nan"),
+        ([[0.1]], "t: "),
+        ("abc", "t = 'abc'"),
+        ([0.1, None], "t = nan"),
+    ],
+)
 def test_empty_and_non_finite_times_are_refused_by_name(move, t, shown):
     with pytest.raises(ValueError, match="^" + shown.replace("[", r"\[").replace("]", r"\]")):
         move.sample(t)
     with pytest.raises(ValueError, match="^t"):
-        move.sample(t, hold=True)                          # holding needs a time too
+        move.sample(t, hold=True)  # holding needs a time too
 
 
 @pytest.mark.parametrize("plan", ["move", "task"])
 def test_times_outside_the_plan_are_refused_naming_t_and_the_range(plan, request):
     sol = request.getfixturevalue(plan)
     Tt = sol.travel_time
-    for t, shown in ((Tt + 1e-6, Tt + 1e-6), ([0.0, -1e-6], -1e-6), (np.array([0.0, 2 * Tt]), 2 * Tt), (-0.1, -0.1)):
+    for t, shown in (
+        (Tt + 1e-6, Tt + 1e-6),
+        ([0.0, -1e-6], -1e-6),
+        (np.array([0.0, 2 * Tt]), 2 * Tt),
+        (-0.1, -0.1),
+    ):
         with pytest.raises(ValueError, match=r"^t = (\S+): outside \[0, (\S+)\] s") as exc:
             sol.sample(t)
-        assert str(exc.value).startswith(f"t = {shown!r}: outside [0, {Tt!r}] s") and "hold=True" in str(exc.value)
+        assert str(exc.value).startswith(
+            f"t = {shown!r}: outside [0, {Tt!r}] s"
+        ) and "hold=True" in str(exc.value)
 
 
 def test_rounding_at_the_ends_is_the_end_itself(move):
@@ -140,8 +175,10 @@ def test_hold_gives_the_end_states_at_rest_outside_the_plan(plan, request):
         # the plan is at rest at its ends: the held torque is the static one there
         np.testing.assert_allclose(H.tau[:, cols], ends.tau[:, [k, k]], rtol=1e-9, atol=1e-9)
     inside = sol.sample([0.0, Tt / 2, Tt])
-    for name in ARRAYS:                    # the same times, batched otherwise: rounding apart
-        np.testing.assert_allclose(getattr(H, name)[:, 2:5], getattr(inside, name), rtol=1e-10, atol=1e-9)
+    for name in ARRAYS:  # the same times, batched otherwise: rounding apart
+        np.testing.assert_allclose(
+            getattr(H, name)[:, 2:5], getattr(inside, name), rtol=1e-10, atol=1e-9
+        )
     held = sol.sample(Tt + 1.0, hold=True)
     assert held.alpha.shape == (3,) and np.all(held.dalpha == 0.0)
 

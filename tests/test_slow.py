@@ -1,4 +1,5 @@
 """Longer checks, deselected by default: ``python -m pytest -q -m slow``."""
+
 from __future__ import annotations
 
 import pytest
@@ -27,11 +28,13 @@ def test_every_default_sensitivity_against_resolves(proto):
     """
     problem = proto.replace({"limits.time": [0.1, 0.25]})
     sol, sens = sensitivity(problem, "complete", start="initial", metrics=False)
-    problem = sol.problem                      # with the references held fixed
+    problem = sol.problem  # with the references held fixed
     planner = Planner(problem, "complete")
 
     def f_at(key, v):
-        return planner.solve(problem.replace({key: v}), guess=(sol.control_points, sol.travel_time)).optimal.f
+        return planner.solve(
+            problem.replace({key: v}), guess=(sol.control_points, sol.travel_time)
+        ).optimal.f
 
     for s in sens:
         h = 1e-3 * max(abs(s.value), 1e-2)

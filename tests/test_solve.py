@@ -1,6 +1,7 @@
 """Solving: feasibility on the fine grid, the behaviour of the weights, infeasibility,
 quadrature accuracy, re-solving one built NLP, result files and the CLI.
 """
+
 from __future__ import annotations
 
 import csv
@@ -33,7 +34,7 @@ def test_optimum_is_verified_and_better(paper_solution):
     assert s.status == "optimal" and s.ok
     assert s.initial.f == 1.0
     assert s.optimal.f < 0.8
-    assert max(s.verification.end_steps["acceleration"]) < 1e-9          # smooth ends by default
+    assert max(s.verification.end_steps["acceleration"]) < 1e-9  # smooth ends by default
     assert max(s.verification.end_steps["torque"]) < 1e-9
     v = s.verification
     assert v.violated == [] and v.grid_points >= 0.9 * 1000 * s.travel_time
@@ -75,7 +76,9 @@ def test_tightening_keeps_torque_inside_between_nodes(robust):
     pl = Planner(robust, "complete")
     s = pl.solve(robust.replace({"objective.weights": [0, 1, 0]}))
     assert s.ok
-    S = sample(s.problem, "complete", s.control_points, s.travel_time, fine_grid(s.travel_time, 5000))
+    S = sample(
+        s.problem, "complete", s.control_points, s.travel_time, fine_grid(s.travel_time, 5000)
+    )
     assert np.abs(S.tau).max() <= 250.0 * (1 + 1e-6)
 
 
@@ -91,12 +94,27 @@ def test_solution_files(paper_solution, tmp_path):
     out = tmp_path / "run"
     save_solution(paper_solution, out, plots=False)
     d = json.loads((out / "solution.json").read_text())
-    for key in ("problem", "model", "status", "solver", "control_points_rad", "knots", "degree",
-                "travel_time", "initial", "optimal", "verification", "active_constraints"):
+    for key in (
+        "problem",
+        "model",
+        "status",
+        "solver",
+        "control_points_rad",
+        "knots",
+        "degree",
+        "travel_time",
+        "initial",
+        "optimal",
+        "verification",
+        "active_constraints",
+    ):
         assert key in d
     for key in ("f", "E", "Tt", "J"):
         assert key in d["initial"] and key in d["optimal"]
-    assert np.array(d["control_points_rad"]).shape == (3, paper_solution.problem.trajectory.control_points)
+    assert np.array(d["control_points_rad"]).shape == (
+        3,
+        paper_solution.problem.trajectory.control_points,
+    )
     with open(out / "trajectory.csv") as fh:
         header = next(csv.reader(fh))
         rows = list(csv.reader(fh))
@@ -111,8 +129,12 @@ def test_solution_files(paper_solution, tmp_path):
     assert (out / "stale.txt").read_text() == "old"
     (out / "stale.txt").unlink()
     save_solution(paper_solution, out, plots=False)
-    assert sorted(p.name for p in out.iterdir()) == [".capaman-manifest.json", "solution.json", "summary.md",
-                                                     "trajectory.csv"]
+    assert sorted(p.name for p in out.iterdir()) == [
+        ".capaman-manifest.json",
+        "solution.json",
+        "summary.md",
+        "trajectory.csv",
+    ]
 
 
 def test_failed_save_leaves_the_old_folder(paper_solution, tmp_path, monkeypatch):
@@ -123,6 +145,7 @@ def test_failed_save_leaves_the_old_folder(paper_solution, tmp_path, monkeypatch
 
     def boom(*a, **k):
         raise OSError("disk full")
+
     monkeypatch.setattr(results, "trajectory_csv", boom)
     with pytest.raises(OSError):
         save_solution(paper_solution, out, plots=False)
@@ -132,10 +155,25 @@ def test_failed_save_leaves_the_old_folder(paper_solution, tmp_path, monkeypatch
 
 def test_cli_solve_infeasible_exit_3(tmp_path):
     bad = tmp_path / "tight.yaml"
-    bad.write_text((PROBLEMS / "capaman_prototype.yaml").read_text()
-                   .replace("torque: [-5.0, 5.0]", "torque: [-0.05, 0.05]"))
+    bad.write_text(
+        (PROBLEMS / "capaman_prototype.yaml")
+        .read_text()
+        .replace("torque: [-5.0, 5.0]", "torque: [-0.05, 0.05]")
+    )
     out = tmp_path / "out"
-    r = cli("solve", "--problem", str(bad), "--out", str(out), "--model", "simplified", "--no-plots", "--start", "initial", cwd=ROOT)
+    r = cli(
+        "solve",
+        "--problem",
+        str(bad),
+        "--out",
+        str(out),
+        "--model",
+        "simplified",
+        "--no-plots",
+        "--start",
+        "initial",
+        cwd=ROOT,
+    )
     assert r.returncode == 3, r.stderr
     assert "status: infeasible" in r.stdout and "Final value, INFEASIBLE" in r.stdout
     assert "Optimal value" not in r.stdout
@@ -145,13 +183,24 @@ def test_cli_solve_infeasible_exit_3(tmp_path):
 
 def test_cli_solve_writes_everything(tmp_path):
     out = tmp_path / "out"
-    r = subprocess.run([sys.executable, "-m", "capaman_nlp", "solve", "--model", "simplified", "--out", str(out)],
-                       capture_output=True, text=True, cwd=ROOT)
+    r = subprocess.run(
+        [sys.executable, "-m", "capaman_nlp", "solve", "--model", "simplified", "--out", str(out)],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+    )
     assert r.returncode == 0, r.stderr
     assert "Performance index" in r.stdout and "status: optimal" in r.stdout
     names = {p.name for p in out.iterdir()}
-    assert {"solution.json", "trajectory.csv", "summary.md", "torques.png", "path.png", "angles.png",
-            "jerk.png"} <= names
+    assert {
+        "solution.json",
+        "trajectory.csv",
+        "summary.md",
+        "torques.png",
+        "path.png",
+        "angles.png",
+        "jerk.png",
+    } <= names
 
 
 def test_api_solve(proto):
@@ -162,6 +211,7 @@ def test_api_solve(proto):
 
 def test_bad_strategy_names_are_input_errors(proto):
     from capaman_nlp import ProblemError
+
     for kw in ({"start": "random"}, {"solver": "slsqp"}, {"starts": 0}):
         with pytest.raises(ProblemError):
             solve(proto, "simplified", **kw)
@@ -176,6 +226,7 @@ def test_start_outside_the_stroke_is_reported_infeasible(proto):
 
 def test_ga_without_feasible_individual_is_honest(proto):
     from capaman_nlp import GASettings
+
     # 0.39 N m holds every pose (leg 2 needs 0.381 at the start) but hardly leaves room to move
     tight = proto.replace({"limits.torque": [-0.39, 0.39]})
     s = solve(tight, "simplified", solver="ga", ga=GASettings(population=30, generations=5))
@@ -185,6 +236,7 @@ def test_ga_without_feasible_individual_is_honest(proto):
 
 def test_signed_energy_warns_and_is_trajectory_independent(proto):
     from capaman_nlp.planning.planner import SignedEnergyWarning
+
     signed = proto.replace({"objective.energy": "signed", "objective.weights": [1.0, 0.0, 0.0]})
     pl = Planner(signed, "simplified")
     with pytest.warns(SignedEnergyWarning):
@@ -198,6 +250,7 @@ def test_signed_energy_warns_and_is_trajectory_independent(proto):
 
 def test_positive_energy_counts_motoring_work_only(proto):
     from capaman_nlp.model.dynamics import potential_energy
+
     pos = proto.replace({"objective.energy": "positive"})
     s = Planner(pos, "complete").solve(pos)
     a = Planner(proto, "complete").solve(proto)
@@ -210,6 +263,7 @@ def test_positive_energy_counts_motoring_work_only(proto):
 def test_failed_runs_write_strict_json(proto, tmp_path):
     """An infeasible GA run has NaN in its history: the file must still be strict JSON."""
     from capaman_nlp import GASettings
+
     tight = proto.replace({"limits.torque": [-0.05, 0.05]})
     s = solve(tight, "simplified", solver="ga", ga=GASettings(population=30, generations=3))
     save_solution(s, tmp_path / "o", plots=False)
@@ -220,7 +274,8 @@ def test_failed_runs_write_strict_json(proto, tmp_path):
 
 def test_motionless_problem_is_an_input_error(proto):
     from capaman_nlp import ProblemError
-    with pytest.raises(ProblemError) as e:        # refused when the problem is built, before any solve
+
+    with pytest.raises(ProblemError) as e:  # refused when the problem is built, before any solve
         proto.replace({"trajectory.end_deg": list(proto.trajectory.start_deg)})
     assert e.value.key == "trajectory.end_deg" and "must move" in e.value.reason
 

@@ -2,6 +2,7 @@
 numbers, for every problem kind the project ships (a single move, a task with dwells, a
 cycle, motors with electrical energy, minimum time).
 """
+
 from __future__ import annotations
 
 import re
@@ -17,13 +18,18 @@ NUMBER = r"([-+0-9.eE]+)"
 
 def printed(text: str) -> dict[str, float]:
     """f, E, Tt, J of the final row, E0, J0, T0 of the references, the weights."""
-    row = next(ln for ln in text.splitlines() if ln.startswith("| ") and ("Optimal" in ln or "Final" in ln))
+    row = next(
+        ln for ln in text.splitlines() if ln.startswith("| ") and ("Optimal" in ln or "Final" in ln)
+    )
     f, E, Tt, J = (float(c) for c in row.strip("|").split("|")[1:5])
     ref = next(ln for ln in text.splitlines() if ln.startswith("References:"))
     E0 = float(re.search(rf"E0 = {NUMBER} J", ref)[1])
     J0 = float(re.search(rf"J0 = {NUMBER} rad/s\^3", ref)[1])
-    T0 = float(re.findall(rf"= {NUMBER} s", ref.split("T0 =", 1)[1])[-1] if "dwells" in ref
-               else re.search(rf"T0 = {NUMBER} s", ref)[1])
+    T0 = float(
+        re.findall(rf"= {NUMBER} s", ref.split("T0 =", 1)[1])[-1]
+        if "dwells" in ref
+        else re.search(rf"T0 = {NUMBER} s", ref)[1]
+    )
     K = [float(k) for k in re.search(r"weights K = \[([^\]]*)\]", text)[1].split(",")]
     return {"f": f, "E": E, "Tt": Tt, "J": J, "E0": E0, "J0": J0, "T0": T0, "K": K}
 
@@ -34,7 +40,7 @@ def test_the_printed_formula_gives_the_printed_f(name):
     n = printed(summary_markdown(sol))
     K = n["K"]
     f = K[0] * n["E"] / n["E0"] + K[1] * n["Tt"] / n["T0"] + K[2] * n["J"] / n["J0"]
-    assert f == pytest.approx(n["f"], rel=2e-3, abs=2e-4), n       # the table prints 4 digits
+    assert f == pytest.approx(n["f"], rel=2e-3, abs=2e-4), n  # the table prints 4 digits
 
 
 def test_a_task_with_dwells_prints_the_dwells_in_T0():

@@ -10,6 +10,7 @@ states of a cubic clamped spline are p0 (angle), b1 . (p0, p1) / T (rate) and
 b2 . (p0, p1, p2) / T^2 (acceleration), so shifting p2 alone changes the acceleration
 alone, and shifting p1 with p2 moved by -b2_1/b2_2 of it changes the rate alone.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -21,7 +22,7 @@ from capaman_nlp.model.timeline import Timeline
 from capaman_nlp.planning.planner import Planner
 from capaman_nlp.planning.verify import verify
 
-DELTA = 1e-5        # rad: a tamper 1e4 x above every task tolerance, far inside every limit
+DELTA = 1e-5  # rad: a tamper 1e4 x above every task tolerance, far inside every limit
 
 
 @pytest.fixture(scope="module")
@@ -36,7 +37,7 @@ def task_planner(task):
 
 @pytest.fixture(scope="module")
 def planned(task, task_planner):
-    sol = task_planner.solve(task)              # from the initial task
+    sol = task_planner.solve(task)  # from the initial task
     assert sol.ok, (sol.status, sol.verification.violated)
     return sol
 
@@ -57,7 +58,7 @@ def flying(flying_task, flying_planner):
     sol = flying_planner.solve(flying_task)
     assert sol.ok, (sol.status, sol.verification.violated)
     first = sol.path.ends(0)[0]
-    assert np.abs(first[1]).max() > 0.1 and np.abs(first[2]).max() > 1.0     # it really flies through
+    assert np.abs(first[1]).max() > 0.1 and np.abs(first[2]).max() > 1.0  # it really flies through
     return sol
 
 
@@ -76,8 +77,15 @@ def basis(n: int, u: float, order: int) -> np.ndarray:
     return ClampedBSpline(n, 3).basis_matrix(np.array([u]), order)[0]
 
 
-def tampered(sol, seg: int, end: str, what: str, leg: int = 1, delta: float = DELTA,
-             cp: np.ndarray | None = None) -> np.ndarray:
+def tampered(
+    sol,
+    seg: int,
+    end: str,
+    what: str,
+    leg: int = 1,
+    delta: float = DELTA,
+    cp: np.ndarray | None = None,
+) -> np.ndarray:
     """The plan's control points (or ``cp``) with segment ``seg``'s ``end`` ("start" or
     "end") changed in ``what`` ("angle": p0, p1, p2 all moved; "rate": p1 and p2 so that
     a stays; "acceleration": p2) of one leg.
@@ -111,7 +119,7 @@ def jump(sol, seg: int, end: str, what: str, cp: np.ndarray) -> float:
         return DELTA
     if what == "rate":
         return abs(basis(n, u, 1)[idx[1]]) * DELTA / T
-    return abs(basis(n, u, 2)[idx[2]]) * DELTA / T ** 2
+    return abs(basis(n, u, 2)[idx[2]]) * DELTA / T**2
 
 
 # ------------------------------------------------------------------- the plans pass
@@ -133,13 +141,24 @@ def test_each_tamper_changes_only_what_it_says(planned):
             for k in range(3):
                 change = float(np.abs(after[k] - before[k]).max())
                 if k == d:
-                    assert change == pytest.approx(jump(planned, seg, end, what, cp), rel=1e-6), (seg, end, what)
-                else:                                   # p0, p1, p2 moved together keep v and a
-                    assert change < 1e-9 * max(1.0, float(np.abs(before[k]).max())), (seg, end, what, k)
+                    assert change == pytest.approx(jump(planned, seg, end, what, cp), rel=1e-6), (
+                        seg,
+                        end,
+                        what,
+                    )
+                else:  # p0, p1, p2 moved together keep v and a
+                    assert change < 1e-9 * max(1.0, float(np.abs(before[k]).max())), (
+                        seg,
+                        end,
+                        what,
+                        k,
+                    )
 
 
 # --------------------------------------------------------- continuity at a fly-through
-@pytest.mark.parametrize("seg, end", [(0, "end"), (1, "start")], ids=["arriving-side", "leaving-side"])
+@pytest.mark.parametrize(
+    "seg, end", [(0, "end"), (1, "start")], ids=["arriving-side", "leaving-side"]
+)
 @pytest.mark.parametrize("what", ["rate", "acceleration"])
 def test_a_jump_at_a_fly_through_point_is_flagged(task, planned, seg, end, what):
     """Point 1 (lift) is flown through: one side of it changed in rate or acceleration
@@ -156,7 +175,9 @@ def test_a_jump_at_a_fly_through_point_is_flagged(task, planned, seg, end, what)
 
 
 # ------------------------------------------------------------------- rest at a stop
-@pytest.mark.parametrize("seg, end", [(1, "end"), (2, "start")], ids=["arriving-side", "leaving-side"])
+@pytest.mark.parametrize(
+    "seg, end", [(1, "end"), (2, "start")], ids=["arriving-side", "leaving-side"]
+)
 @pytest.mark.parametrize("what", ["rate", "acceleration"])
 def test_motion_at_a_stop_is_flagged(task, planned, seg, end, what):
     """Point 2 (place) is a stop with v = a = 0 (trajectory.boundary: acceleration)."""
@@ -170,8 +191,15 @@ def test_motion_at_a_stop_is_flagged(task, planned, seg, end, what):
 # ------------------------------------------------------ waypoints and platform targets
 def test_a_stop_moved_off_its_platform_target_is_flagged(task, planned):
     """Both sides of the place stop moved together (still at rest, still continuous)."""
-    delta = 1e-4                 # rad: moves the platform centre by about b delta / 3 = 2.7 um
-    cp = tampered(planned, 2, "start", "angle", delta=delta, cp=tampered(planned, 1, "end", "angle", delta=delta))
+    delta = 1e-4  # rad: moves the platform centre by about b delta / 3 = 2.7 um
+    cp = tampered(
+        planned,
+        2,
+        "start",
+        "angle",
+        delta=delta,
+        cp=tampered(planned, 1, "end", "angle", delta=delta),
+    )
     v = check(task, planned, cp)
     assert sorted(v.violated) == ["platform_targets", "waypoints"]
     assert v.task["waypoints_rad"] == pytest.approx(delta, rel=1e-6)
@@ -229,9 +257,13 @@ def near_limit():
     upwards: the arriving segment's derived points p_{n-2} = P - v T / 3 (n - 3) and
     p_{n-3} would drop below 60 deg for any useful rate; the hull group holds them.
     """
-    p = load_problem("capaman_prototype").replace({
-        "trajectory.start_deg": [60.0, 60.0, 85.0], "trajectory.end_deg": [85.0, 75.0, 95.0],
-        "trajectory.waypoints": [{"alpha_deg": [60.5, 68.0, 90.0]}]})
+    p = load_problem("capaman_prototype").replace(
+        {
+            "trajectory.start_deg": [60.0, 60.0, 85.0],
+            "trajectory.end_deg": [85.0, 75.0, 95.0],
+            "trajectory.waypoints": [{"alpha_deg": [60.5, 68.0, 90.0]}],
+        }
+    )
     assert p.limits.alpha_deg[0] == (60, 90)
     return p
 
@@ -244,10 +276,10 @@ def test_derived_control_points_next_to_a_waypoint_stay_in_the_crank_box(near_li
     # free points are bounds (exact); derived ones are hull rows, met to IPOPT's tol (1e-8 rad here)
     tol = 1e-7
     assert np.all(cp >= lim[None, :, :1] - tol) and np.all(cp <= lim[None, :, 1:] + tol)
-    arriving = cp[0, 0, n - 3:n - 1]                     # derived points of segment 1's fly-through end
-    assert arriving.min() == pytest.approx(lim[0, 0], abs=tol)           # held at 60 deg: it binds
+    arriving = cp[0, 0, n - 3 : n - 1]  # derived points of segment 1's fly-through end
+    assert arriving.min() == pytest.approx(lim[0, 0], abs=tol)  # held at 60 deg: it binds
     v_way = sol.path.ends(0)[1][1][0]
-    assert v_way > 0.05                                   # the point is still passed upwards, rad/s
+    assert v_way > 0.05  # the point is still passed upwards, rad/s
     hull = [c for c in sol.active_constraints if c.kind == "hull"]
     assert [c.name for c in hull] == ["limits.alpha_deg.0.0"] and hull[0].df_dlimit > 0
 
@@ -258,15 +290,21 @@ def test_the_dwell_sits_on_the_time_axis_the_checks_sample(task, planned):
     spline on its own u = (t - start) / T.
     """
     from capaman_nlp.model.bspline import evaluate
+
     T, w = planned.segment_times, task.dwells
     assert w[2] == 0.2 and w[0] == w[1] == w[3] == 0.0
     reach = T[0] + T[1]
     dwell = reach + np.linspace(0.0, 0.2, 11)
     S = planned.sample(dwell)
-    assert np.abs(S.dalpha).max() < 1e-12 and np.abs(S.alpha - task.task_points[2].alpha[:, None]).max() < 1e-12
+    assert (
+        np.abs(S.dalpha).max() < 1e-12
+        and np.abs(S.alpha - task.task_points[2].alpha[:, None]).max() < 1e-12
+    )
     local = np.linspace(0.0, T[2], 7)
     S = planned.sample(reach + 0.2 + local)
-    want = evaluate(ClampedBSpline(planned.control_points.shape[2], 3), planned.control_points[2], T[2], local)
+    want = evaluate(
+        ClampedBSpline(planned.control_points.shape[2], 3), planned.control_points[2], T[2], local
+    )
     for got, ref in zip((S.alpha, S.dalpha, S.ddalpha), want):
         np.testing.assert_allclose(got, ref, rtol=1e-9, atol=1e-9)
     assert planned.travel_time == pytest.approx(T.sum() + 0.2, rel=1e-12)
@@ -290,7 +328,7 @@ def test_pack_then_unpack_gives_the_plan_back(which, planned, task_planner, flyi
     assert np.abs(cp - sol.control_points).max() < 1e-12
     # and the junction states are the plan's own rates and accelerations [rad/s, rad/s^2]
     states = x[nlp.blocks.slice("va")].reshape(3, -1)
-    k = 1 if which == "task" else 0                      # the segment leaving the first junction
+    k = 1 if which == "task" else 0  # the segment leaving the first junction
     start = sol.path.ends(k)[0]
     assert states[:, 0] == pytest.approx(start[1], rel=1e-12, abs=1e-12)
     assert states[:, 1] == pytest.approx(start[2], rel=1e-12, abs=1e-9)

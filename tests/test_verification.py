@@ -2,6 +2,7 @@
 extremes: a looser tolerance or a dropped check fails a test (benchmarks/mutation.py
 plants such bugs).
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -11,9 +12,9 @@ from capaman_nlp import solve
 from capaman_nlp.model.sampling import energy, fine_grid, max_jerk, sample
 from capaman_nlp.planning.verify import LIMIT_REL, TOL, verify
 
-INSIDE = 1e-4       # a limit this much (relative) inside the plan's own extreme
-OUTSIDE = 1e-3      # ... and this much outside it
-JUST = 1e-9         # relative step past a validation edge
+INSIDE = 1e-4  # a limit this much (relative) inside the plan's own extreme
+OUTSIDE = 1e-3  # ... and this much outside it
+JUST = 1e-9  # relative step past a validation edge
 
 
 # ----------------------------------------------------------------- fine-grid verification
@@ -30,8 +31,11 @@ def plan(proto):
 def _verify(sol, problem, control_points=None):
     """Verify the plan (or other control points with its travel time) against ``problem``."""
     cp = sol.control_points if control_points is None else control_points
-    e_quad = (sol.verification.energy_quadrature_J if control_points is None
-              else energy(problem, sol.model, cp, sol.travel_time, problem.objective.energy))
+    e_quad = (
+        sol.verification.energy_quadrature_J
+        if control_points is None
+        else energy(problem, sol.model, cp, sol.travel_time, problem.objective.energy)
+    )
     return verify(problem, sol.model, cp, sol.travel_time, e_quad)
 
 
@@ -46,7 +50,7 @@ def test_torque_limit_just_inside_the_plan_is_flagged(plan, proto):
     bound): a 10x looser tolerance already misses the second one.
     """
     peak = float(np.abs(plan.sample().tau).max())
-    assert 0.5 < peak < 1.0                                 # leg 2's, far below the 5 N m limit
+    assert 0.5 < peak < 1.0  # leg 2's, far below the 5 N m limit
     for margin in (INSIDE, 1e-5):
         lim = peak * (1 - margin)
         v = _verify(plan, proto.replace({"limits.torque": [[-lim, lim]] * 3}))
@@ -68,11 +72,13 @@ def test_torque_limit_just_outside_the_plan_passes(plan, proto):
 
 def test_torque_limit_of_one_leg_on_the_negative_side(plan, proto):
     S = plan.sample()
-    low = float(S.tau[2].min())                              # leg 3 pulls down to -0.19 N m
+    low = float(S.tau[2].min())  # leg 3 pulls down to -0.19 N m
     assert low < -0.1
     tq = [[-1.0, 1.0], [-1.0, 1.0], [low * (1 - INSIDE), 1.0]]
     v = _verify(plan, proto.replace({"limits.torque": tq}))
-    assert v.violated == ["torque"] and v.worst["torque_Nm"] == pytest.approx([0.0, 0.0, -low * INSIDE], abs=1e-12)
+    assert v.violated == ["torque"] and v.worst["torque_Nm"] == pytest.approx(
+        [0.0, 0.0, -low * INSIDE], abs=1e-12
+    )
     tq[2][0] = low * (1 + OUTSIDE)
     assert _verify(plan, proto.replace({"limits.torque": tq})).violated == []
 
@@ -80,14 +86,18 @@ def test_torque_limit_of_one_leg_on_the_negative_side(plan, proto):
 def test_stroke_just_inside_the_plan_is_flagged(plan, proto):
     S = plan.sample()
     s_min, s_max = float(S.s.min()), float(S.s.max())
-    assert s_min < -0.02 and 0.008 < s_max < 0.01            # leg 1 at the start; leg 2 mid-way
+    assert s_min < -0.02 and 0.008 < s_max < 0.01  # leg 1 at the start; leg 2 mid-way
     # margins of 22x and 89x the tolerance (1e-7 m)
-    for stroke, excess in (([s_min * (1 - INSIDE), 0.05], -s_min * INSIDE),
-                           ([-0.05, s_max * (1 - 10 * INSIDE)], s_max * 10 * INSIDE)):
+    for stroke, excess in (
+        ([s_min * (1 - INSIDE), 0.05], -s_min * INSIDE),
+        ([-0.05, s_max * (1 - 10 * INSIDE)], s_max * 10 * INSIDE),
+    ):
         v = _verify(plan, proto.replace({"geometry.stroke": stroke}))
         assert v.violated == ["stroke"], stroke
         assert v.stroke_m == pytest.approx(excess, rel=1e-6) and excess > 10 * TOL["stroke"]
-    v = _verify(plan, proto.replace({"geometry.stroke": [s_min * (1 + OUTSIDE), s_max * (1 + OUTSIDE)]}))
+    v = _verify(
+        plan, proto.replace({"geometry.stroke": [s_min * (1 + OUTSIDE), s_max * (1 + OUTSIDE)]})
+    )
     assert v.violated == [] and v.stroke_m == 0.0
 
 
@@ -106,40 +116,58 @@ def test_crank_angle_just_inside_the_plan_is_flagged(plan, proto):
     cp = _overshooting(plan)
     a = sample(proto, plan.model, cp, plan.travel_time, fine_grid(plan.travel_time)).alpha[0]
     lo, hi = np.degrees(a.min()), np.degrees(a.max())
-    assert 60 < lo < 69.5 and 85.5 < hi < 90                  # inside the box, outside the end points
+    assert 60 < lo < 69.5 and 85.5 < hi < 90  # inside the box, outside the end points
     assert _verify(plan, proto, cp).violated == []
-    for box, excess in (([lo * (1 + INSIDE), 90.0], np.radians(lo * INSIDE)),
-                        ([60.0, hi * (1 - INSIDE)], np.radians(hi * INSIDE))):
+    for box, excess in (
+        ([lo * (1 + INSIDE), 90.0], np.radians(lo * INSIDE)),
+        ([60.0, hi * (1 - INSIDE)], np.radians(hi * INSIDE)),
+    ):
         v = _verify(plan, proto.replace({"limits.alpha_deg.0": box}), cp)
         assert v.violated == ["alpha"], box
         assert v.alpha_rad == pytest.approx(excess, rel=1e-6)
         assert v.worst["alpha_rad"][1:] == [0.0, 0.0]
-    v = _verify(plan, proto.replace({"limits.alpha_deg.0": [lo * (1 - OUTSIDE), hi * (1 + OUTSIDE)]}), cp)
+    v = _verify(
+        plan, proto.replace({"limits.alpha_deg.0": [lo * (1 - OUTSIDE), hi * (1 + OUTSIDE)]}), cp
+    )
     assert v.violated == [] and v.alpha_rad == 0.0
 
 
 def test_travel_time_just_outside_its_limits_is_flagged(plan, proto):
     Tt = plan.travel_time
     assert 0.2 < Tt < 0.4
-    for lo, hi, excess in ((0.1, Tt * (1 - INSIDE), Tt * INSIDE), (Tt * (1 + INSIDE), 0.5, Tt * INSIDE),
-                           (0.1, Tt * (1 + OUTSIDE), 0.0), (Tt * (1 - OUTSIDE), 0.5, 0.0)):
+    for lo, hi, excess in (
+        (0.1, Tt * (1 - INSIDE), Tt * INSIDE),
+        (Tt * (1 + INSIDE), 0.5, Tt * INSIDE),
+        (0.1, Tt * (1 + OUTSIDE), 0.0),
+        (Tt * (1 - OUTSIDE), 0.5, 0.0),
+    ):
         # T0 (the normaliser of Tt, not a limit) kept inside, as a problem file must
-        v = _verify(plan, proto.replace({"limits.time": [lo, hi], "trajectory.initial_time": (lo + hi) / 2}))
+        v = _verify(
+            plan, proto.replace({"limits.time": [lo, hi], "trajectory.initial_time": (lo + hi) / 2})
+        )
         assert v.violated == (["time"] if excess else []), (lo, hi)
         assert v.time_s == pytest.approx(excess, rel=1e-6, abs=0.0)
 
 
-@pytest.mark.parametrize("kind,name", [("velocity", "velocity"), ("acceleration", "acceleration"),
-                                       ("jerk", "jerk_limit")])
+@pytest.mark.parametrize(
+    "kind,name",
+    [("velocity", "velocity"), ("acceleration", "acceleration"), ("jerk", "jerk_limit")],
+)
 def test_kinematic_limit_just_inside_the_plan_is_flagged(plan, proto, kind, name):
     """Crank rates and accelerations on the grid and jerks per span (exact for cubics)
     against one limit for all legs: 1e-4 and 1e-5 inside are 100x and 10x the tolerance
     (1e-6 of the largest limit); 1e-3 outside passes.
     """
     S = plan.sample()
-    peak = float(np.abs({"velocity": S.dalpha, "acceleration": S.ddalpha, "jerk": S.jerk}[kind]).max())
+    peak = float(
+        np.abs({"velocity": S.dalpha, "acceleration": S.ddalpha, "jerk": S.jerk}[kind]).max()
+    )
     assert peak > 0.5
-    attr = {"velocity": "velocity_rad_s", "acceleration": "acceleration_rad_s2", "jerk": "jerk_limit_rad_s3"}[kind]
+    attr = {
+        "velocity": "velocity_rad_s",
+        "acceleration": "acceleration_rad_s2",
+        "jerk": "jerk_limit_rad_s3",
+    }[kind]
     assert getattr(_verify(plan, proto), attr) == 0.0
     for margin in (INSIDE, 1e-5):
         v = _verify(plan, proto.replace({f"limits.{kind}": peak * (1 - margin)}))
@@ -162,7 +190,7 @@ def test_an_acceleration_step_at_the_ends_is_flagged_for_smooth_ends(plan, proto
         cp[1, k] += np.radians(0.5)
         v = _verify(plan, proto, cp)
         assert v.violated == ["smooth_ends"], k
-        assert max(v.end_steps["acceleration"]) > 1.0               # rad/s^2, a real step
+        assert max(v.end_steps["acceleration"]) > 1.0  # rad/s^2, a real step
         paper_ends = proto.replace({"trajectory.boundary": "velocity"})
         assert _verify(plan, paper_ends, cp).violated == []
 
@@ -192,4 +220,4 @@ def test_a_binding_stroke_limit_holds_on_the_fine_grid(plan, proto):
     assert sol.ok and sol.status == "optimal", (sol.status, sol.verification.violated)
     assert float(sol.sample().s.max()) <= hi + TOL["stroke"]
     assert any(c.name == "geometry.stroke.1" for c in sol.active_constraints)
-    assert sol.optimal.f > plan.optimal.f          # a binding limit costs something
+    assert sol.optimal.f > plan.optimal.f  # a binding limit costs something

@@ -32,6 +32,7 @@ One source of truth: :func:`motor_quantities` is written with arithmetic operato
 so the same lines build CasADi expressions (SX/MX, the NLP) and evaluate numpy arrays
 (the verification, the outputs).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -41,25 +42,38 @@ import casadi as ca
 import numpy as np
 
 #: Columns of the (3, 8) actuator parameter matrix (one row per leg, SI units).
-ACTUATOR_NAMES = ("gear_ratio", "rotor_inertia", "viscous", "coulomb", "torque_constant",
-                  "resistance", "regeneration", "coulomb_smoothing")
+ACTUATOR_NAMES = (
+    "gear_ratio",
+    "rotor_inertia",
+    "viscous",
+    "coulomb",
+    "torque_constant",
+    "resistance",
+    "regeneration",
+    "coulomb_smoothing",
+)
 N_ACTUATOR = len(ACTUATOR_NAMES)
 #: Parts of the electrical power, in the order of the formula for P (module doc).
 POWER_PARTS = ("mechanical", "rotor", "viscous", "coulomb", "copper")
-REST_SPEED = 1e-9    # rad/s: below it a crank is at rest for the exact Coulomb sign
+REST_SPEED = 1e-9  # rad/s: below it a crank is at rest for the exact Coulomb sign
 
 
 def actuator_parameters_of(machine: Any) -> np.ndarray | None:
     """(3, 8) actuator parameters of ``machine`` (a problem's ``actuator_parameters``, or
     the matrix itself), or None when the machine has no actuator model.
     """
-    act = getattr(machine, "actuator_parameters", machine if isinstance(machine, np.ndarray)
-                  and machine.ndim == 2 else None)
+    act = getattr(
+        machine,
+        "actuator_parameters",
+        machine if isinstance(machine, np.ndarray) and machine.ndim == 2 else None,
+    )
     if act is None:
         return None
     arr = np.asarray(act, dtype=float)
     if arr.shape != (3, N_ACTUATOR):
-        raise ValueError(f"actuator parameters must be (3, {N_ACTUATOR}) {ACTUATOR_NAMES}, got {arr.shape}")
+        raise ValueError(
+            f"actuator parameters must be (3, {N_ACTUATOR}) {ACTUATOR_NAMES}, got {arr.shape}"
+        )
     return arr
 
 
@@ -67,7 +81,7 @@ def _column(act: Any, k: int, like: Any) -> Any:
     """Column k of the actuator matrix, shaped to multiply ``like`` (3, N) elementwise."""
     if isinstance(like, (ca.SX, ca.MX, ca.DM)):
         return ca.repmat(act[:, k], 1, like.shape[1])
-    return np.asarray(act)[:, k:k + 1]
+    return np.asarray(act)[:, k : k + 1]
 
 
 def friction_sign(v: Any, eps: Any, exact: bool = False) -> Any:
@@ -79,7 +93,9 @@ def friction_sign(v: Any, eps: Any, exact: bool = False) -> Any:
     return v / (v * v + eps * eps) ** 0.5
 
 
-def motor_quantities(act: Any, tau: Any, dalpha: Any, ddalpha: Any, exact: bool = False) -> dict[str, Any]:
+def motor_quantities(
+    act: Any, tau: Any, dalpha: Any, ddalpha: Any, exact: bool = False
+) -> dict[str, Any]:
     """Motor torque, current, voltage and electrical power of every leg at every sample.
 
     Args:
@@ -99,9 +115,18 @@ def motor_quantities(act: Any, tau: Any, dalpha: Any, ddalpha: Any, exact: bool 
     joint = tau + rotor + bv * dalpha + coulomb
     current = joint / (N * kt)
     voltage = kt * N * dalpha + R * current
-    return {"joint_torque": joint, "motor_torque": joint / N, "current": current, "voltage": voltage,
-            "power": voltage * current, "mechanical": tau * dalpha, "rotor": rotor * dalpha,
-            "viscous": bv * dalpha * dalpha, "coulomb": coulomb * dalpha, "copper": R * current * current}
+    return {
+        "joint_torque": joint,
+        "motor_torque": joint / N,
+        "current": current,
+        "voltage": voltage,
+        "power": voltage * current,
+        "mechanical": tau * dalpha,
+        "rotor": rotor * dalpha,
+        "viscous": bv * dalpha * dalpha,
+        "coulomb": coulomb * dalpha,
+        "copper": R * current * current,
+    }
 
 
 def supply_power(act: Any, power: Any) -> Any:
@@ -145,6 +170,7 @@ def energy_split(act: np.ndarray, quantities: dict[str, np.ndarray], t: np.ndarr
     """:class:`EnergySplit` of sampled :func:`motor_quantities` on times ``t`` (N,) [s]
     (trapezoidal rule: use a fine grid).
     """
+
     def integral(x: np.ndarray) -> float:
         return float(np.trapezoid(np.asarray(x).sum(axis=0), t))
 
@@ -153,6 +179,12 @@ def energy_split(act: np.ndarray, quantities: dict[str, np.ndarray], t: np.ndarr
     braking = np.maximum(-P, 0.0)
     parts = {k: integral(quantities[k]) for k in POWER_PARTS}
     drawn, brk, regen = integral(np.maximum(P, 0.0)), integral(braking), integral(eta * braking)
-    return EnergySplit(supply=drawn - regen, drawn=drawn, braking=brk, regenerated=regen,
-                       dissipated_braking=brk - regen, **parts,
-                       mechanical_absolute=integral(np.abs(quantities["mechanical"])))
+    return EnergySplit(
+        supply=drawn - regen,
+        drawn=drawn,
+        braking=brk,
+        regenerated=regen,
+        dissipated_braking=brk - regen,
+        **parts,
+        mechanical_absolute=integral(np.abs(quantities["mechanical"])),
+    )

@@ -16,6 +16,7 @@ of the jerk spline and bound it (convex hull).
 Evaluation matrices are constant, so the NLP uses them as data: values at fixed
 samples are linear in the control points.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -57,8 +58,8 @@ class ClampedBSpline:
         same knot vector (with one fewer clamp at each end).
         """
         t = self.knots
-        n = self.n - (self.degree - degree)           # control points at this degree
-        off = self.degree - degree                     # knots dropped at each end
+        n = self.n - (self.degree - degree)  # control points at this degree
+        off = self.degree - degree  # knots dropped at each end
         D = np.zeros((n - 1, n))
         for k in range(n - 1):
             span = t[off + k + degree + 1] - t[off + k + 1]
@@ -75,8 +76,8 @@ class ClampedBSpline:
     def _basis(self, u: np.ndarray, degree: int) -> np.ndarray:
         """(len(u), n - (d - degree)) Cox-de Boor basis of ``degree`` on the trimmed knots."""
         off = self.degree - degree
-        t = self.knots[off:len(self.knots) - off]
-        m = len(t) - 1                                  # degree-0 functions
+        t = self.knots[off : len(self.knots) - off]
+        m = len(t) - 1  # degree-0 functions
         u = np.clip(np.asarray(u, dtype=float).ravel(), 0.0, 1.0)
         B = np.zeros((len(u), m))
         # degree 0: half-open spans, the last non-empty span closed at u = 1
@@ -123,8 +124,9 @@ class ClampedBSpline:
         return u, ww
 
 
-def evaluate(spline: ClampedBSpline, control_points: np.ndarray, travel_time: float,
-             t: np.ndarray) -> list[np.ndarray]:
+def evaluate(
+    spline: ClampedBSpline, control_points: np.ndarray, travel_time: float, t: np.ndarray
+) -> list[np.ndarray]:
     """Alpha and its time derivatives 1..3 at times ``t`` [s].
 
     Args:
@@ -135,10 +137,12 @@ def evaluate(spline: ClampedBSpline, control_points: np.ndarray, travel_time: fl
     """
     u = np.asarray(t, dtype=float) / travel_time
     cp = np.asarray(control_points, dtype=float)
-    return [(spline.basis_matrix(u, k) @ cp.T).T / travel_time ** k for k in range(4)]
+    return [(spline.basis_matrix(u, k) @ cp.T).T / travel_time**k for k in range(4)]
 
 
-def refit(control_points: np.ndarray, degree: int, n: int, fixed: int, samples: int = 400) -> np.ndarray:
+def refit(
+    control_points: np.ndarray, degree: int, n: int, fixed: int, samples: int = 400
+) -> np.ndarray:
     """(3, n) control points of a clamped uniform spline with ``n`` points that is closest in
     least squares (``samples`` uniform u in [0, 1]) to the one of ``control_points`` (3, m),
     with its ``fixed`` first and last points equal to the given spline's end points (the
@@ -147,12 +151,12 @@ def refit(control_points: np.ndarray, degree: int, n: int, fixed: int, samples: 
     """
     cp = np.asarray(control_points, dtype=float)
     u = np.linspace(0.0, 1.0, samples)
-    target = ClampedBSpline(cp.shape[1], degree).basis_matrix(u) @ cp.T            # (samples, 3) rad
-    B = ClampedBSpline(n, degree).basis_matrix(u)                                   # (samples, n)
+    target = ClampedBSpline(cp.shape[1], degree).basis_matrix(u) @ cp.T  # (samples, 3) rad
+    B = ClampedBSpline(n, degree).basis_matrix(u)  # (samples, n)
     out = np.empty((3, n))
     out[:, :fixed] = cp[:, :1]
-    out[:, n - fixed:] = cp[:, -1:]
+    out[:, n - fixed :] = cp[:, -1:]
     inner = slice(fixed, n - fixed)
-    rhs = target - B[:, :fixed] @ out[:, :fixed].T - B[:, n - fixed:] @ out[:, n - fixed:].T
+    rhs = target - B[:, :fixed] @ out[:, :fixed].T - B[:, n - fixed :] @ out[:, n - fixed :].T
     out[:, inner] = np.linalg.lstsq(B[:, inner], rhs, rcond=None)[0].T
     return out

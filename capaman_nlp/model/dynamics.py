@@ -16,6 +16,7 @@ tau_i [N m] acts on crank i, positive towards increasing alpha_i.
 6 x 6 Newton-Euler system (eqs. 4-5) for the in-plane leg forces F_iy, F_iz, then
 tau_Pi = b (F_iz cos alpha_i - F_iy sin alpha_i) (virtual work of the massless leg).
 """
+
 from __future__ import annotations
 
 from functools import cache
@@ -25,7 +26,16 @@ import casadi as ca
 import numpy as np
 
 from ..exceptions import ProblemError
-from .kinematics import E3, N_AXES, T_AXES, U_AXES, angular_velocity, platform_pose, pose_expressions, time_derivatives
+from .kinematics import (
+    E3,
+    N_AXES,
+    T_AXES,
+    U_AXES,
+    angular_velocity,
+    platform_pose,
+    pose_expressions,
+    time_derivatives,
+)
 from .machine import N_PARAM, parameters_of, unpack
 
 MODELS = ("simplified", "complete")
@@ -59,22 +69,23 @@ def torque_expressions(alpha: Any, dalpha: Any, ddalpha: Any, p: Any, model: str
     # Mobile platform.
     tau = _translation(P, c["M"], g, alpha, dalpha, ddalpha)
     i_body = ca.diag(ca.vertcat(c["Ixx"], c["Iyy"], c["Izz"]))
-    tau += _rotation(angular_velocity(R, alpha, dalpha), ca.mtimes([R, i_body, R.T]),
-                     alpha, dalpha, ddalpha)
+    tau += _rotation(
+        angular_velocity(R, alpha, dalpha), ca.mtimes([R, i_body, R.T]), alpha, dalpha, ddalpha
+    )
     if model == "simplified":
         return tau
     b, a, h = c["b"], c["a"], c["h"]
     for i in range(3):
         n, t = ca.DM(N_AXES[:, i]), ca.DM(T_AXES[:, i])
-        e = ca.cos(alpha[i]) * t + ca.sin(alpha[i]) * ca.DM(E3)     # crank direction
-        o = c["r_b"] * n                                             # O_i
-        rod = c["m_b"] * b ** 2 / 12.0 * (ca.DM.eye(3) - ca.mtimes(e, e.T))
-        omega = dalpha[i] * n                                        # crank and follower
-        for pivot in (o - a / 2.0 * t, o + a / 2.0 * t):             # A_i (crank), D_i (follower)
+        e = ca.cos(alpha[i]) * t + ca.sin(alpha[i]) * ca.DM(E3)  # crank direction
+        o = c["r_b"] * n  # O_i
+        rod = c["m_b"] * b**2 / 12.0 * (ca.DM.eye(3) - ca.mtimes(e, e.T))
+        omega = dalpha[i] * n  # crank and follower
+        for pivot in (o - a / 2.0 * t, o + a / 2.0 * t):  # A_i (crank), D_i (follower)
             tau += _translation(pivot + b / 2.0 * e, c["m_b"], g, alpha, dalpha, ddalpha)
             tau += _rotation(omega, rod, alpha, dalpha, ddalpha)
-        tau += _translation(o + b * e, c["m_c"], g, alpha, dalpha, ddalpha)          # coupler
-        bar = o + s[i] * n + b * e + h / 2.0 * ca.DM(E3)                            # bar centre
+        tau += _translation(o + b * e, c["m_c"], g, alpha, dalpha, ddalpha)  # coupler
+        bar = o + s[i] * n + b * e + h / 2.0 * ca.DM(E3)  # bar centre
         tau += _translation(bar, c["m_h"], g, alpha, dalpha, ddalpha)
     return tau
 
@@ -98,11 +109,17 @@ def newton_euler_expressions(alpha: Any, dalpha: Any, ddalpha: Any, p: Any) -> t
         for d in (ca.DM(T_AXES[:, i]), ca.DM(E3)):
             cols.append(ca.vertcat(d, ca.cross(r, d)))
     A = ca.horzcat(*cols)
-    rhs = ca.vertcat(c["M"] * (acc + c["g"] * ca.DM(E3)),
-                     ca.mtimes(inertia, domega) + ca.cross(omega, ca.mtimes(inertia, omega)))
+    rhs = ca.vertcat(
+        c["M"] * (acc + c["g"] * ca.DM(E3)),
+        ca.mtimes(inertia, domega) + ca.cross(omega, ca.mtimes(inertia, omega)),
+    )
     F = ca.solve(A, rhs)
-    tau = ca.vertcat(*[c["b"] * (F[2 * i + 1] * ca.cos(alpha[i]) - F[2 * i] * ca.sin(alpha[i]))
-                       for i in range(3)])
+    tau = ca.vertcat(
+        *[
+            c["b"] * (F[2 * i + 1] * ca.cos(alpha[i]) - F[2 * i] * ca.sin(alpha[i]))
+            for i in range(3)
+        ]
+    )
     return tau, F
 
 
@@ -112,8 +129,13 @@ def torque_function(model: str) -> ca.Function:
     check_model(model)
     x = [ca.SX.sym(n, 3) for n in ("alpha", "dalpha", "ddalpha")]
     p = ca.SX.sym("p", N_PARAM)
-    return ca.Function(f"tau_{model}", [*x, p], [torque_expressions(x[0], x[1], x[2], p, model)],
-                       ["alpha", "dalpha", "ddalpha", "p"], ["tau"])
+    return ca.Function(
+        f"tau_{model}",
+        [*x, p],
+        [torque_expressions(x[0], x[1], x[2], p, model)],
+        ["alpha", "dalpha", "ddalpha", "p"],
+        ["tau"],
+    )
 
 
 @cache
@@ -124,8 +146,9 @@ def newton_euler_function() -> ca.Function:
     x = [ca.SX.sym(n, 3) for n in ("alpha", "dalpha", "ddalpha")]
     p = ca.SX.sym("p", N_PARAM)
     tau, F = newton_euler_expressions(x[0], x[1], x[2], p)
-    return ca.Function("newton_euler", [*x, p], [tau, F],
-                       ["alpha", "dalpha", "ddalpha", "p"], ["tau", "F"])
+    return ca.Function(
+        "newton_euler", [*x, p], [tau, F], ["alpha", "dalpha", "ddalpha", "p"], ["tau", "F"]
+    )
 
 
 def _call(fun: ca.Function, machine: Any, states: tuple[Any, Any, Any]) -> Any:
@@ -136,16 +159,19 @@ def _call(fun: ca.Function, machine: Any, states: tuple[Any, Any, Any]) -> Any:
     arrs = [np.asarray(x, dtype=float) for x in states]
     shape = arrs[0].shape
     if any(a.shape != shape for a in arrs) or shape[0] != 3 or len(shape) > 2:
-        raise ValueError(f"alpha, dalpha, ddalpha must share a shape (3,) or (3, N), got "
-                         f"{[a.shape for a in arrs]}")
+        raise ValueError(
+            f"alpha, dalpha, ddalpha must share a shape (3,) or (3, N), got "
+            f"{[a.shape for a in arrs]}"
+        )
     cols = [a.reshape(3, -1) for a in arrs]
     out = fun(*cols, p)
     out = out[0] if isinstance(out, (tuple, list)) else out
     return np.array(out).reshape(shape)
 
 
-def actuator_torques(machine: Any, alpha: Any, dalpha: Any, ddalpha: Any,
-                     model: str = "complete") -> Any:
+def actuator_torques(
+    machine: Any, alpha: Any, dalpha: Any, ddalpha: Any, model: str = "complete"
+) -> Any:
     """Actuator torques tau [N m] of inverse dynamics.
 
     Args:
@@ -178,5 +204,7 @@ def potential_energy(machine: Any, alpha: np.ndarray, model: str = "complete") -
     if model == "complete":
         sa, h, b = np.sin(a), c["h"], c["b"]
         # cranks + followers at b/2 sin(a), coupler at b sin(a), bar at b sin(a) + h/2
-        V += c["g"] * np.sum(2 * c["m_b"] * b / 2 * sa + c["m_c"] * b * sa + c["m_h"] * (b * sa + h / 2))
+        V += c["g"] * np.sum(
+            2 * c["m_b"] * b / 2 * sa + c["m_c"] * b * sa + c["m_h"] * (b * sa + h / 2)
+        )
     return float(V)

@@ -23,6 +23,7 @@ among the admissible solutions, the one nearest (in crank space) the seed neares
 target (in platform space). A seed exactly at home is a stationary point of |r|^2 for a
 target straight below it: give a seed off the singular pose.
 """
+
 from __future__ import annotations
 
 from collections.abc import Sequence
@@ -37,7 +38,14 @@ from ..exceptions import InverseKinematicsError
 from .kinematics import pose_expressions
 from .machine import N_PARAM, parameters_of, unpack
 
-__all__ = ["MAX_STEP", "LIMIT_TOL", "NewtonRun", "position_function", "newton", "inverse_kinematics"]
+__all__ = [
+    "MAX_STEP",
+    "LIMIT_TOL",
+    "NewtonRun",
+    "position_function",
+    "newton",
+    "inverse_kinematics",
+]
 
 #: Largest change of any crank angle in one Newton iteration [rad].
 MAX_STEP = 0.25
@@ -58,11 +66,18 @@ def position_function() -> ca.Function:
     """
     alpha, p = ca.SX.sym("alpha", 3), ca.SX.sym("p", N_PARAM)
     P, _, s, reach = pose_expressions(alpha, p)
-    return ca.Function("platform_position", [alpha, p], [P, ca.jacobian(P, alpha), s, reach],
-                       ["alpha", "p"], ["P", "J", "s", "reach"])
+    return ca.Function(
+        "platform_position",
+        [alpha, p],
+        [P, ca.jacobian(P, alpha), s, reach],
+        ["alpha", "p"],
+        ["P", "J", "s", "reach"],
+    )
 
 
-def _evaluate(p: np.ndarray, alpha: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def _evaluate(
+    p: np.ndarray, alpha: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     P, J, s, reach = position_function()(alpha, p)
     return np.array(P).ravel(), np.array(J), np.array(s).ravel(), np.array(reach).ravel()
 
@@ -95,7 +110,9 @@ def _exists(reach: np.ndarray) -> bool:
     return bool(np.all(np.isfinite(reach)) and np.all(reach > 0.0))
 
 
-def newton(machine: Any, target_P: Any, seed: Any, *, tol: float = 1e-12, max_iter: int = 50) -> NewtonRun:
+def newton(
+    machine: Any, target_P: Any, seed: Any, *, tol: float = 1e-12, max_iter: int = 50
+) -> NewtonRun:
     """Damped Newton for ``P(alpha) = target_P`` from one seed (see the module doc).
 
     Args:
@@ -119,7 +136,9 @@ def newton(machine: Any, target_P: Any, seed: Any, *, tol: float = 1e-12, max_it
     run = NewtonRun(alpha, False, [float(np.linalg.norm(r))])
     while run.residuals[-1] > tol:
         if run.iterations >= max_iter:
-            run.reason = f"no convergence in {max_iter} iterations (|r| = {run.residuals[-1]:.3g} m)"
+            run.reason = (
+                f"no convergence in {max_iter} iterations (|r| = {run.residuals[-1]:.3g} m)"
+            )
             return run
         d = np.linalg.lstsq(J, -r, rcond=1e-13)[0]
         d *= min(1.0, MAX_STEP / max(float(np.max(np.abs(d))), 1e-300))
@@ -132,8 +151,10 @@ def newton(machine: Any, target_P: Any, seed: Any, *, tol: float = 1e-12, max_it
                 break
             t *= 0.5
         else:
-            run.reason = f"stalled at |r| = {norm:.3g} m (no step decreases it: a local minimum of |r| " \
-                         f"or the edge of the workspace)"
+            run.reason = (
+                f"stalled at |r| = {norm:.3g} m (no step decreases it: a local minimum of |r| "
+                f"or the edge of the workspace)"
+            )
             return run
         alpha, J, r = trial, J_t, r_t
         run.alpha = alpha
@@ -147,22 +168,30 @@ def _deg(alpha: np.ndarray) -> list[float]:
     return [round(float(np.degrees(a)), 6) for a in alpha]
 
 
-def _violation(p: np.ndarray, alpha: np.ndarray, alpha_limits: np.ndarray | None,
-               stroke: tuple[float, float] | None) -> tuple[str, str]:
+def _violation(
+    p: np.ndarray,
+    alpha: np.ndarray,
+    alpha_limits: np.ndarray | None,
+    stroke: tuple[float, float] | None,
+) -> tuple[str, str]:
     """("", "") when admissible, else (kind, reason) of the first violated limit."""
     if alpha_limits is not None:
         for i, (lo, hi) in enumerate(alpha_limits):
             if not lo - LIMIT_TOL <= alpha[i] <= hi + LIMIT_TOL:
-                return "alpha_limits", (f"the solution {_deg(alpha)} deg puts crank {i + 1} at "
-                                        f"{np.degrees(alpha[i]):.6g} deg, outside its limits "
-                                        f"[{np.degrees(lo):.6g}, {np.degrees(hi):.6g}] deg")
+                return "alpha_limits", (
+                    f"the solution {_deg(alpha)} deg puts crank {i + 1} at "
+                    f"{np.degrees(alpha[i]):.6g} deg, outside its limits "
+                    f"[{np.degrees(lo):.6g}, {np.degrees(hi):.6g}] deg"
+                )
     if stroke is not None:
         s = _evaluate(p, alpha)[2]
         lo, hi = stroke
         for i in range(3):
             if not lo - LIMIT_TOL <= s[i] <= hi + LIMIT_TOL:
-                return "stroke", (f"the solution {_deg(alpha)} deg needs slider stroke {i + 1} = "
-                                  f"{s[i]:.6g} m, outside the stroke range [{lo:.6g}, {hi:.6g}] m")
+                return "stroke", (
+                    f"the solution {_deg(alpha)} deg needs slider stroke {i + 1} = "
+                    f"{s[i]:.6g} m, outside the stroke range [{lo:.6g}, {hi:.6g}] m"
+                )
     return "", ""
 
 
@@ -171,13 +200,23 @@ def _height_check(p: np.ndarray, target: np.ndarray) -> None:
     q = unpack(p)
     z_max = float(q["b"] + q["h"])
     if target[2] > z_max:
-        raise InverseKinematicsError(target, f"z = {target[2]:.6g} m is above the reachable height "
-                                     f"b + h = {z_max:.6g} m", "height")
+        raise InverseKinematicsError(
+            target,
+            f"z = {target[2]:.6g} m is above the reachable height b + h = {z_max:.6g} m",
+            "height",
+        )
 
 
-def inverse_kinematics(machine: Any, target_P: Any, seeds: Any, *, alpha_limits: Any = None,
-                       stroke: Sequence[float] | None = None, tol: float = 1e-12,
-                       max_iter: int = 50) -> np.ndarray:
+def inverse_kinematics(
+    machine: Any,
+    target_P: Any,
+    seeds: Any,
+    *,
+    alpha_limits: Any = None,
+    stroke: Sequence[float] | None = None,
+    tol: float = 1e-12,
+    max_iter: int = 50,
+) -> np.ndarray:
     """Crank angles alpha (3,) [rad] with ``P(alpha) = target_P`` (3,) [m].
 
     Newton (:func:`newton`) runs from every seed, in order of the seeds' platform-space
@@ -202,7 +241,9 @@ def inverse_kinematics(machine: Any, target_P: Any, seeds: Any, *, alpha_limits:
     p = parameters_of(machine)
     target = np.asarray(target_P, dtype=float).reshape(3)
     if not np.all(np.isfinite(target)):
-        raise InverseKinematicsError(target, "the target must be three finite numbers [m]", "unreachable")
+        raise InverseKinematicsError(
+            target, "the target must be three finite numbers [m]", "unreachable"
+        )
     seed_rows = np.atleast_2d(np.asarray(seeds, dtype=float))
     if seed_rows.ndim != 2 or seed_rows.shape[1] != 3 or len(seed_rows) == 0:
         raise ValueError(f"seeds must be (3,) or (k, 3) crank angles, got shape {np.shape(seeds)}")
@@ -214,9 +255,12 @@ def inverse_kinematics(machine: Any, target_P: Any, seeds: Any, *, alpha_limits:
     runs = [newton(p, target, seed_rows[k], tol=tol, max_iter=max_iter) for k in order]
     solutions = [r.alpha for r in runs if r.converged]
     if not solutions:
-        raise InverseKinematicsError(target, f"no crank angles reach it: Newton from the nearest of "
-                                     f"{len(runs)} seed(s) {_deg(seed_rows[order[0]])} deg: {runs[0].reason}",
-                                     "unreachable")
+        raise InverseKinematicsError(
+            target,
+            f"no crank angles reach it: Newton from the nearest of "
+            f"{len(runs)} seed(s) {_deg(seed_rows[order[0]])} deg: {runs[0].reason}",
+            "unreachable",
+        )
     first = seed_rows[order[0]]
     solutions.sort(key=lambda a: float(np.linalg.norm(a - first)))
     verdicts = [_violation(p, a, limits, box) for a in solutions]

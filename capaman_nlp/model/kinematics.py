@@ -23,6 +23,7 @@ objects below evaluate it numerically (DM/numpy) or symbolically (SX/MX) alike.
 The geometry and mass data enter as a parameter vector (:mod:`.machine`) so one graph
 serves every machine and parametric sensitivities come for free.
 """
+
 from __future__ import annotations
 
 from functools import cache
@@ -33,10 +34,25 @@ import numpy as np
 
 from .machine import N_PARAM, PARAM_NAMES, parameters_of, unpack
 
-__all__ = ["PARAM_NAMES", "N_PARAM", "DELTA", "N_AXES", "T_AXES", "U_AXES", "E3", "unpack",
-           "leg_coordinates", "pose_expressions", "time_derivatives", "angular_velocity",
-           "motion_expressions", "pose_function", "motion_function", "platform_pose",
-           "platform_motion"]
+__all__ = [
+    "PARAM_NAMES",
+    "N_PARAM",
+    "DELTA",
+    "N_AXES",
+    "T_AXES",
+    "U_AXES",
+    "E3",
+    "unpack",
+    "leg_coordinates",
+    "pose_expressions",
+    "time_derivatives",
+    "angular_velocity",
+    "motion_expressions",
+    "pose_function",
+    "motion_function",
+    "platform_pose",
+    "platform_motion",
+]
 DELTA = np.array([0.0, 2.0 * np.pi / 3.0, 4.0 * np.pi / 3.0])
 #: (3, 3) columns n_i, t_i, u_i (u_i is n_i expressed in the platform frame).
 N_AXES = np.array([np.cos(DELTA), np.sin(DELTA), np.zeros(3)])
@@ -45,11 +61,10 @@ U_AXES = N_AXES.copy()
 E3 = np.array([0.0, 0.0, 1.0])
 
 
-
-
 def _skew(v: Any) -> Any:
-    return ca.vertcat(ca.horzcat(0, -v[2], v[1]), ca.horzcat(v[2], 0, -v[0]),
-                      ca.horzcat(-v[1], v[0], 0))
+    return ca.vertcat(
+        ca.horzcat(0, -v[2], v[1]), ca.horzcat(v[2], 0, -v[0]), ca.horzcat(-v[1], v[0], 0)
+    )
 
 
 def _vee(m: Any) -> Any:
@@ -79,16 +94,16 @@ def pose_expressions(alpha: Any, p: Any) -> tuple[Any, Any, Any, Any]:
     zp = (z[0] + z[1] + z[2]) / 3.0
     w1 = (z[0] - zp) / rp
     w2 = (z[1] - z[2]) / (np.sqrt(3.0) * rp)
-    reach_tilt = 1.0 - w1 ** 2 - w2 ** 2
+    reach_tilt = 1.0 - w1**2 - w2**2
     w3 = ca.sqrt(reach_tilt)
     k = ca.vertcat(w2, -w1, 0)
     Q = w3 * ca.DM.eye(3) + _skew(k) + ca.mtimes(k, k.T) / (1.0 + w3)
     st = 2.0 * (y[0] + y[1] + y[2]) / (3.0 * rp * (1.0 + w3))
-    reach_yaw = 1.0 - st ** 2
+    reach_yaw = 1.0 - st**2
     ct = ca.sqrt(reach_yaw)
     Rz = ca.vertcat(ca.horzcat(ct, -st, 0), ca.horzcat(st, ct, 0), ca.horzcat(0, 0, 1))
     R = ca.mtimes(Rz, Q)
-    RU = ca.mtimes(R, ca.DM(U_AXES))                       # columns R u_i
+    RU = ca.mtimes(R, ca.DM(U_AXES))  # columns R u_i
     pxy: Any = 0
     for i in range(3):
         ti = ca.DM(T_AXES[:, i])
@@ -123,8 +138,18 @@ def motion_expressions(alpha: Any, dalpha: Any, ddalpha: Any, p: Any) -> dict[st
     ds, dds = time_derivatives(s, alpha, dalpha, ddalpha)
     omega = angular_velocity(R, alpha, dalpha)
     domega = ca.jtimes(omega, alpha, dalpha) + ca.jtimes(omega, dalpha, ddalpha)
-    return {"P": P, "v": v, "a": a, "R": R, "omega": omega, "domega": domega,
-            "s": s, "ds": ds, "dds": dds, "reach": reach}
+    return {
+        "P": P,
+        "v": v,
+        "a": a,
+        "R": R,
+        "omega": omega,
+        "domega": domega,
+        "s": s,
+        "ds": ds,
+        "dds": dds,
+        "reach": reach,
+    }
 
 
 # ------------------------------------------------------------------ cached functions
@@ -133,8 +158,9 @@ def pose_function() -> ca.Function:
     """``pose(alpha[3], p[13]) -> (P[3], R[3x3], s[3], reach[2])`` as an SX Function."""
     alpha, p = ca.SX.sym("alpha", 3), ca.SX.sym("p", N_PARAM)
     P, R, s, reach = pose_expressions(alpha, p)
-    return ca.Function("pose", [alpha, p], [P, R, s, reach],
-                       ["alpha", "p"], ["P", "R", "s", "reach"])
+    return ca.Function(
+        "pose", [alpha, p], [P, R, s, reach], ["alpha", "p"], ["P", "R", "s", "reach"]
+    )
 
 
 @cache
@@ -144,8 +170,13 @@ def motion_function() -> ca.Function:
     p = ca.SX.sym("p", N_PARAM)
     m = motion_expressions(alpha, dalpha, ddalpha, p)
     names = ["P", "v", "a", "R", "omega", "domega", "s", "ds", "dds"]
-    return ca.Function("motion", [alpha, dalpha, ddalpha, p], [m[k] for k in names],
-                       ["alpha", "dalpha", "ddalpha", "p"], names)
+    return ca.Function(
+        "motion",
+        [alpha, dalpha, ddalpha, p],
+        [m[k] for k in names],
+        ["alpha", "dalpha", "ddalpha", "p"],
+        names,
+    )
 
 
 def _is_symbolic(x: Any) -> bool:
@@ -180,8 +211,9 @@ def platform_motion(machine: Any, alpha: Any, dalpha: Any, ddalpha: Any) -> dict
     Returns P, v, a [m, m/s, m/s^2], R (3, 3), omega, domega [rad/s, rad/s^2] (world
     frame), strokes s, ds, dds [m, m/s, m/s^2], keyed by those names.
     """
-    out = motion_function()(*(np.asarray(x, dtype=float).reshape(3) for x in (alpha, dalpha, ddalpha)),
-                            parameters_of(machine))
+    out = motion_function()(
+        *(np.asarray(x, dtype=float).reshape(3) for x in (alpha, dalpha, ddalpha)),
+        parameters_of(machine),
+    )
     names = motion_function().name_out()
     return {k: (np.array(v) if k == "R" else np.array(v).ravel()) for k, v in zip(names, out)}
-

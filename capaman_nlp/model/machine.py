@@ -6,6 +6,7 @@ sensitivities come for free. Anything with a ``model_parameters`` attribute (a
 :class:`~capaman_nlp.problem.Problem`) or the vector itself can be passed where a
 *machine* is expected; this layer never needs to know what a problem is.
 """
+
 from __future__ import annotations
 
 from typing import Any, Protocol, Union, runtime_checkable
@@ -36,7 +37,9 @@ def parameters_of(machine: Any) -> np.ndarray:
     p = getattr(machine, "model_parameters", machine)
     arr = np.asarray(p, dtype=float).ravel()
     if arr.shape != (N_PARAM,):
-        raise ValueError(f"a machine needs {N_PARAM} parameters {PARAM_NAMES}, got shape {arr.shape}")
+        raise ValueError(
+            f"a machine needs {N_PARAM} parameters {PARAM_NAMES}, got shape {arr.shape}"
+        )
     return arr
 
 

@@ -6,6 +6,7 @@ accurately (Gauss-Legendre on ``DENSE`` sub-intervals per knot span); the integr
 |tau alpha'| has kinks where the power changes sign, which is what limits the NLP's
 node quadrature.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -21,9 +22,9 @@ from .kinematics import pose_function
 from .machine import parameters_of
 from .timeline import Timeline
 
-DENSE = 32            # sub-intervals per knot span for the accurate energy (~1e-6 rel.)
-DENSE_NODES = 6       # Gauss-Legendre nodes per sub-interval
-RATE = 1000.0         # Hz, default verification and output grid
+DENSE = 32  # sub-intervals per knot span for the accurate energy (~1e-6 rel.)
+DENSE_NODES = 6  # Gauss-Legendre nodes per sub-interval
+RATE = 1000.0  # Hz, default verification and output grid
 #: absolute / positive / signed: of the crank torques' mechanical power tau alpha';
 #: electrical: of the supply power of the motors (:mod:`.actuators`).
 ENERGY_MODES = ("absolute", "positive", "signed", "electrical")
@@ -60,10 +61,20 @@ class Samples:
 
     def column(self, k: int) -> Samples:
         """The samples at the k-th time alone, the time axis dropped (see the class doc)."""
-        return Samples(t=self.t[k], alpha=self.alpha[:, k], dalpha=self.dalpha[:, k], ddalpha=self.ddalpha[:, k],
-                       jerk=self.jerk[:, k], tau=self.tau[:, k], power=self.power[:, k], P=self.P[:, k],
-                       s=self.s[:, k], reach=self.reach[:, k], actuators=self.actuators,
-                       motor=None if self.motor is None else {name: v[:, k] for name, v in self.motor.items()})
+        return Samples(
+            t=self.t[k],
+            alpha=self.alpha[:, k],
+            dalpha=self.dalpha[:, k],
+            ddalpha=self.ddalpha[:, k],
+            jerk=self.jerk[:, k],
+            tau=self.tau[:, k],
+            power=self.power[:, k],
+            P=self.P[:, k],
+            s=self.s[:, k],
+            reach=self.reach[:, k],
+            actuators=self.actuators,
+            motor=None if self.motor is None else {name: v[:, k] for name, v in self.motor.items()},
+        )
 
 
 def end_tolerance(total: float) -> float:
@@ -86,7 +97,9 @@ def check_times(t: Any, total: float, hold: bool = False) -> np.ndarray:
     except (TypeError, ValueError):
         raise ValueError(f"t = {quote(t)}: must be a time [s] or a 1-D array of times") from None
     if times.ndim > 1:
-        raise ValueError(f"t: must be a time [s] or a 1-D array of times, not an array of shape {times.shape}")
+        raise ValueError(
+            f"t: must be a time [s] or a 1-D array of times, not an array of shape {times.shape}"
+        )
     if times.size == 0:
         raise ValueError("t = []: must hold at least one time [s]")
     finite = np.isfinite(times)
@@ -95,13 +108,22 @@ def check_times(t: Any, total: float, hold: bool = False) -> np.ndarray:
     tol = end_tolerance(total)
     lo, hi = float(times.min()), float(times.max())
     if not hold and (lo < -tol or hi > total + tol):
-        raise ValueError(f"t = {lo if lo < -tol else hi!r}: outside [0, {float(total)!r}] s, the plan's time "
-                         "(hold=True holds the end states)")
+        raise ValueError(
+            f"t = {lo if lo < -tol else hi!r}: outside [0, {float(total)!r}] s, the plan's time "
+            "(hold=True holds the end states)"
+        )
     return times
 
 
-def sample(machine: Any, model: str, control_points: np.ndarray, travel_time: float,
-           t: np.ndarray, degree: int = 3, actuators: np.ndarray | None = None) -> Samples:
+def sample(
+    machine: Any,
+    model: str,
+    control_points: np.ndarray,
+    travel_time: float,
+    t: np.ndarray,
+    degree: int = 3,
+    actuators: np.ndarray | None = None,
+) -> Samples:
     """States, torques, power, platform centre and strokes at times ``t`` [s].
 
     Args:
@@ -111,11 +133,20 @@ def sample(machine: Any, model: str, control_points: np.ndarray, travel_time: fl
         actuators: (3, 8) motor parameters (default: the machine's
         ``actuator_parameters``, if any).
     """
-    return sample_path(machine, model, Timeline.of(control_points, travel_time, degree), t, actuators)
+    return sample_path(
+        machine, model, Timeline.of(control_points, travel_time, degree), t, actuators
+    )
 
 
-def sample_path(machine: Any, model: str, path: Timeline, t: Any, actuators: np.ndarray | None = None,
-                *, hold: bool = False) -> Samples:
+def sample_path(
+    machine: Any,
+    model: str,
+    path: Timeline,
+    t: Any,
+    actuators: np.ndarray | None = None,
+    *,
+    hold: bool = False,
+) -> Samples:
     """:func:`sample` of a task's :class:`~.timeline.Timeline` (segments and dwells) at times ``t`` [s].
 
     ``t``: one time (the :class:`Samples` then drop the time axis) or (N,) times, finite,
@@ -138,10 +169,24 @@ def sample_path(machine: Any, model: str, path: Timeline, t: Any, actuators: np.
                 q[:, outside] = 0.0
     tau = actuator_torques(machine, a, da, dda, model)
     P, _, s, reach = pose_function()(a, parameters_of(machine))
-    act = actuator_parameters_of(machine) if actuators is None else np.asarray(actuators, dtype=float)
+    act = (
+        actuator_parameters_of(machine) if actuators is None else np.asarray(actuators, dtype=float)
+    )
     motor = None if act is None else motor_quantities(act, tau, da, dda, exact=True)
-    S = Samples(t=grid, alpha=a, dalpha=da, ddalpha=dda, jerk=jerk, tau=tau, power=tau * da, P=np.array(P),
-                s=np.array(s), reach=np.array(reach), actuators=act, motor=motor)
+    S = Samples(
+        t=grid,
+        alpha=a,
+        dalpha=da,
+        ddalpha=dda,
+        jerk=jerk,
+        tau=tau,
+        power=tau * da,
+        P=np.array(P),
+        s=np.array(s),
+        reach=np.array(reach),
+        actuators=act,
+        motor=motor,
+    )
     return S.column(0) if times.ndim == 0 else S
 
 
@@ -197,8 +242,15 @@ def energy_integrand(S: Samples, mode: str) -> np.ndarray:
     return supply_power(S.actuators, S.motor["power"])
 
 
-def energy(machine: Any, model: str, control_points: np.ndarray, travel_time: float,
-           mode: str, degree: int = 3, actuators: np.ndarray | None = None) -> float:
+def energy(
+    machine: Any,
+    model: str,
+    control_points: np.ndarray,
+    travel_time: float,
+    mode: str,
+    degree: int = 3,
+    actuators: np.ndarray | None = None,
+) -> float:
     """Accurate E [J]: the absolute, positive or signed actuator work of a trajectory, or
     the electrical energy from the supply (``electrical``; Coulomb friction exact).
     """
@@ -216,4 +268,4 @@ def max_jerk(control_points: np.ndarray, travel_time: float, degree: int = 3) ->
     """J = max_i,t |alpha_i'''| [rad/s^3], exact per knot span (cubic; a bound above)."""
     cp = np.asarray(control_points)
     d3 = ClampedBSpline(cp.shape[1], degree).span_jerk_matrix()
-    return float(np.max(np.abs(cp @ d3.T))) / travel_time ** 3
+    return float(np.max(np.abs(cp @ d3.T))) / travel_time**3

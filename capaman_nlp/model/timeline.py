@@ -5,6 +5,7 @@ Timeline: point 0 at t = 0; point j is reached at a_j = sum_{k<j} (T_k + w_k) an
 at a_j + w_j, where w_j is its dwell [s]; segment k runs from a_k + w_k for T_k. A single
 move is one segment with no dwell.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -32,8 +33,13 @@ class Timeline:
     degree: int = 3
 
     @classmethod
-    def of(cls, control_points: np.ndarray, travel_time: float | np.ndarray, degree: int = 3,
-           dwells: np.ndarray | None = None) -> Timeline:
+    def of(
+        cls,
+        control_points: np.ndarray,
+        travel_time: float | np.ndarray,
+        degree: int = 3,
+        dwells: np.ndarray | None = None,
+    ) -> Timeline:
         """A path from a single move's (3, n) and Tt, or a task's (S, 3, n) and (S,) times."""
         cp = np.asarray(control_points, dtype=float)
         if cp.ndim == 2:
@@ -78,15 +84,23 @@ class Timeline:
             for q, v in zip(out, evaluate(spline, self.control_points[k], T, local)):
                 q[:, mask] = v
             done |= mask
-        rest = ~done                          # dwells, and t beyond the end: the last pose
+        rest = ~done  # dwells, and t beyond the end: the last pose
         if rest.any():
             idx = np.searchsorted(arr, t[rest], side="right") - 1
-            poses = np.array([self.control_points[min(j, len(self.times) - 1)][:, 0 if j < len(self.times) else -1]
-                              for j in idx]).T
+            poses = np.array(
+                [
+                    self.control_points[min(j, len(self.times) - 1)][
+                        :, 0 if j < len(self.times) else -1
+                    ]
+                    for j in idx
+                ]
+            ).T
             out[0][:, rest] = poses
         return out
 
     def ends(self, k: int) -> tuple[list[np.ndarray], list[np.ndarray]]:
         """States [alpha, alpha', alpha''] (3,) each at the start and at the end of segment k."""
-        a = evaluate(self.spline, self.control_points[k], self.times[k], np.array([0.0, self.times[k]]))[:3]
+        a = evaluate(
+            self.spline, self.control_points[k], self.times[k], np.array([0.0, self.times[k]])
+        )[:3]
         return [x[:, 0] for x in a], [x[:, 1] for x in a]

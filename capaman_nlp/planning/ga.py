@@ -17,6 +17,7 @@ before every infeasible one; feasible ones by f, infeasible ones by their violat
 Ranking selection (GAOT ``normGeomSelect``): the individual of rank r (1 = best) of P is
 drawn with probability q' (1 - q)^(r - 1), q' = q / (1 - (1 - q)^P).
 """
+
 from __future__ import annotations
 
 import time
@@ -37,8 +38,8 @@ MUTATIONS = ("boundary", "multi_non_uniform", "non_uniform", "uniform")
 class BatchProblem(Protocol):
     """What the GA needs: bounds and a batch evaluation."""
 
-    lower: np.ndarray          # (nz,)
-    upper: np.ndarray          # (nz,)
+    lower: np.ndarray  # (nz,)
+    upper: np.ndarray  # (nz,)
 
     def evaluate(self, Z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(k, nz) individuals -> f (k,), violation (k,) >= 0 (0 = feasible)."""
@@ -74,18 +75,28 @@ class GASettings:
             raise ProblemError("ga.population", self.population, "must be >= 2")
         if self.generations < 1:
             raise ProblemError("ga.generations", self.generations, "must be >= 1")
-        if self.arith + self.heuristic + self.simple + sum(getattr(self, m) for m in MUTATIONS) == 0:
-            raise ProblemError("ga.arith", self.arith, "every crossover and mutation count is 0: the GA "
-                               "would never change an individual")
+        if (
+            self.arith + self.heuristic + self.simple + sum(getattr(self, m) for m in MUTATIONS)
+            == 0
+        ):
+            raise ProblemError(
+                "ga.arith",
+                self.arith,
+                "every crossover and mutation count is 0: the GA would never change an individual",
+            )
         if not 0.0 < self.selection_q < 1.0:
             raise ProblemError("ga.selection_q", self.selection_q, "must be in (0, 1)")
         if self.non_uniform_b <= 0:
             raise ProblemError("ga.non_uniform_b", self.non_uniform_b, "must be > 0")
         changed = 2 * (self.arith + self.heuristic + self.simple) + sum(
-            getattr(self, m) for m in MUTATIONS)
+            getattr(self, m) for m in MUTATIONS
+        )
         if changed > self.population:
-            raise ProblemError("ga.population", self.population,
-                               f"must be >= the {changed} individuals the operators change per generation")
+            raise ProblemError(
+                "ga.population",
+                self.population,
+                f"must be >= the {changed} individuals the operators change per generation",
+            )
 
     @classmethod
     def from_strings(cls, items: list[str], **base: Any) -> GASettings:
@@ -95,13 +106,18 @@ class GASettings:
         for item in items:
             key, sep, raw = item.partition("=")
             if not sep or key not in kinds:
-                raise ProblemError(f"ga.{key}", raw if sep else item,
-                                   f"unknown GA setting (known: {', '.join(kinds)})")
+                raise ProblemError(
+                    f"ga.{key}",
+                    raw if sep else item,
+                    f"unknown GA setting (known: {', '.join(kinds)})",
+                )
             kind = kinds[key]
             if kind in ("bool", bool):
                 word = raw.strip().lower()
                 if word not in _TRUE + _FALSE:
-                    raise ProblemError(f"ga.{key}", raw, "must be true or false (yes/no, on/off, 1/0)")
+                    raise ProblemError(
+                        f"ga.{key}", raw, "must be true or false (yes/no, on/off, 1/0)"
+                    )
                 kw[key] = word in _TRUE
                 continue
             try:
@@ -116,10 +132,10 @@ class GASettings:
 class GARun:
     """Best individual, final population (ranked) and the history of the run."""
 
-    best: np.ndarray              # (nz,)
+    best: np.ndarray  # (nz,)
     f: float
     violation: float
-    population: np.ndarray        # (P, nz), best first
+    population: np.ndarray  # (P, nz), best first
     pop_f: np.ndarray
     pop_violation: np.ndarray
     history: dict[str, list[float]] = field(default_factory=dict)
@@ -134,7 +150,11 @@ class GARun:
 
     def summary(self) -> dict[str, Any]:
         """Plain data of the run, without the final population."""
-        d = {k: v for k, v in asdict(self).items() if k not in ("population", "pop_f", "pop_violation")}
+        d = {
+            k: v
+            for k, v in asdict(self).items()
+            if k not in ("population", "pop_f", "pop_violation")
+        }
         d["best"] = self.best.tolist()
         d["feasible"] = self.feasible
         return d
@@ -164,7 +184,9 @@ class _Evaluator:
         return f, np.where(np.isfinite(v) & np.isfinite(f), v, np.inf)
 
 
-def _record(hist: dict[str, list[float]], best_f: float, best_v: float, f: np.ndarray, feas: np.ndarray) -> None:
+def _record(
+    hist: dict[str, list[float]], best_f: float, best_v: float, f: np.ndarray, feas: np.ndarray
+) -> None:
     """Append a generation to the history: best f and violation, mean feasible f, share."""
     hist["best_f"].append(float(best_f))
     hist["mean_f"].append(float(np.mean(f[feas])) if feas.any() else float("nan"))
@@ -180,9 +202,13 @@ class GeneticAlgorithm:
     def __init__(self, settings: GASettings | None = None) -> None:
         self.settings = settings or GASettings()
 
-    def run(self, problem: BatchProblem, rng: np.random.Generator,
-            initial: np.ndarray | None = None,
-            progress: Callable[[int, float, float, float], None] | None = None) -> GARun:
+    def run(
+        self,
+        problem: BatchProblem,
+        rng: np.random.Generator,
+        initial: np.ndarray | None = None,
+        progress: Callable[[int, float, float, float], None] | None = None,
+    ) -> GARun:
         """Minimise ``problem``; ``initial`` (k, nz) individuals are put in the first
         population (the rest uniform in the bounds). Each generation, in the order of
         GAOT's ``ga.m``: normalised geometric ranking selection, the operators on distinct
@@ -198,7 +224,12 @@ class GeneticAlgorithm:
             k = min(len(initial), P)
             pop[:k] = np.clip(np.asarray(initial, float)[:k], lo, hi)
         f, v = evaluate(pop)
-        hist: dict[str, list[float]] = {"best_f": [], "mean_f": [], "feasible_share": [], "best_violation": []}
+        hist: dict[str, list[float]] = {
+            "best_f": [],
+            "mean_f": [],
+            "feasible_share": [],
+            "best_violation": [],
+        }
         cum = self._selection_cdf(P)
         order = rank_order(f, v)
         best = (pop[order[0]].copy(), f[order[0]], v[order[0]])
@@ -213,11 +244,20 @@ class GeneticAlgorithm:
             _record(hist, best[1], best[2], f, feas)
             if progress is not None:
                 progress(gen, float(best[1]), float(feas.mean()), time.perf_counter() - t_start)
-            raise_pending()          # a Ctrl-C that a threaded CasADi call swallowed
+            raise_pending()  # a Ctrl-C that a threaded CasADi call swallowed
         order = rank_order(f, v)
-        return GARun(best=best[0], f=float(best[1]), violation=float(best[2]), population=pop[order],
-                     pop_f=f[order], pop_violation=v[order], history=hist, evaluations=evaluate.count,
-                     time_s=time.perf_counter() - t_start, eval_time_s=evaluate.seconds)
+        return GARun(
+            best=best[0],
+            f=float(best[1]),
+            violation=float(best[2]),
+            population=pop[order],
+            pop_f=f[order],
+            pop_violation=v[order],
+            history=hist,
+            evaluations=evaluate.count,
+            time_s=time.perf_counter() - t_start,
+            eval_time_s=evaluate.seconds,
+        )
 
     def _selection_cdf(self, P: int) -> np.ndarray:
         """(P,) cumulative probabilities of normalised geometric ranking: rank r is picked
@@ -228,15 +268,23 @@ class GeneticAlgorithm:
         cum[-1] = 1.0 + 1e-12
         return cum
 
-    def _operate(self, pop: np.ndarray, f: np.ndarray, v: np.ndarray, lo: np.ndarray, hi: np.ndarray,
-                 gen: int, rng: np.random.Generator) -> np.ndarray:
+    def _operate(
+        self,
+        pop: np.ndarray,
+        f: np.ndarray,
+        v: np.ndarray,
+        lo: np.ndarray,
+        hi: np.ndarray,
+        gen: int,
+        rng: np.random.Generator,
+    ) -> np.ndarray:
         """Apply every crossover and mutation of the settings, each to distinct, evaluated
         individuals of ``pop`` (in place); the indices changed.
         """
         s = self.settings
         n_x = s.arith + s.heuristic + s.simple
         n_m = sum(getattr(s, m) for m in MUTATIONS)
-        idx = rng.permutation(len(pop))[:2 * n_x + n_m]
+        idx = rng.permutation(len(pop))[: 2 * n_x + n_m]
         changed: list[int] = []
         k = 0
         for op in CROSSOVERS:
@@ -253,8 +301,9 @@ class GeneticAlgorithm:
                 changed.append(a)
         return np.array(changed, dtype=int)
 
-    def _keep_elite(self, pop: np.ndarray, f: np.ndarray, v: np.ndarray,
-                    best: tuple[np.ndarray, float, float]) -> np.ndarray:
+    def _keep_elite(
+        self, pop: np.ndarray, f: np.ndarray, v: np.ndarray, best: tuple[np.ndarray, float, float]
+    ) -> np.ndarray:
         """With elitism, put the best so far back in place of the worst when the generation
         lost it; the rank order after that.
         """
@@ -267,13 +316,23 @@ class GeneticAlgorithm:
         return order
 
     # ------------------------------------------------------------------ operators
-    def _crossover(self, op: str, p1: np.ndarray, p2: np.ndarray, a: int, b: int, f: np.ndarray,
-                   v: np.ndarray, lo: np.ndarray, hi: np.ndarray,
-                   rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
-        if op == "arith":                      # GAOT arithXover
+    def _crossover(
+        self,
+        op: str,
+        p1: np.ndarray,
+        p2: np.ndarray,
+        a: int,
+        b: int,
+        f: np.ndarray,
+        v: np.ndarray,
+        lo: np.ndarray,
+        hi: np.ndarray,
+        rng: np.random.Generator,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        if op == "arith":  # GAOT arithXover
             r = rng.random()
             return r * p1 + (1 - r) * p2, (1 - r) * p1 + r * p2
-        if op == "simple":                     # GAOT simpleXover: one cut point
+        if op == "simple":  # GAOT simpleXover: one cut point
             cut = rng.integers(1, len(p1)) if len(p1) > 1 else 0
             return np.r_[p1[:cut], p2[cut:]], np.r_[p2[:cut], p1[cut:]]
         # heuristic (GAOT heuristicXover): extrapolate beyond the better parent
@@ -284,15 +343,22 @@ class GeneticAlgorithm:
                 return c, good.copy()
         return good.copy(), good.copy()
 
-    def _mutate(self, op: str, x: np.ndarray, lo: np.ndarray, hi: np.ndarray, gen: int,
-                rng: np.random.Generator) -> np.ndarray:
+    def _mutate(
+        self,
+        op: str,
+        x: np.ndarray,
+        lo: np.ndarray,
+        hi: np.ndarray,
+        gen: int,
+        rng: np.random.Generator,
+    ) -> np.ndarray:
         x = x.copy()
         j = rng.integers(len(x))
-        if op == "uniform":                    # GAOT unifMutation
+        if op == "uniform":  # GAOT unifMutation
             x[j] = lo[j] + rng.random() * (hi[j] - lo[j])
-        elif op == "boundary":                 # GAOT boundaryMutation
+        elif op == "boundary":  # GAOT boundaryMutation
             x[j] = lo[j] if rng.random() < 0.5 else hi[j]
-        else:                                  # GAOT (multi)nonUnifMutation
+        else:  # GAOT (multi)nonUnifMutation
             genes = range(len(x)) if op == "multi_non_uniform" else [j]
             frac = (1.0 - gen / self.settings.generations) ** self.settings.non_uniform_b
             for g in genes:

@@ -1,4 +1,5 @@
 """How to solve: one options record for every entry point (``solve``, studies, the CLI)."""
+
 from __future__ import annotations
 
 import dataclasses
@@ -57,8 +58,12 @@ class SolveOptions:
     transcription: str = "auto"
 
     def __post_init__(self) -> None:
-        for key, allowed in (("start", STARTS), ("solver", SOLVERS), ("hessian", HESSIANS),
-                             ("transcription", TRANSCRIPTIONS)):
+        for key, allowed in (
+            ("start", STARTS),
+            ("solver", SOLVERS),
+            ("hessian", HESSIANS),
+            ("transcription", TRANSCRIPTIONS),
+        ):
             if getattr(self, key) not in allowed:
                 raise ProblemError(key, getattr(self, key), f"must be one of {allowed}")
         for key, low in (("starts", 1), ("refine", 0), ("rng_seed", 0)):
@@ -66,7 +71,9 @@ class SolveOptions:
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < low:
                 raise ProblemError(key, v, f"must be an integer >= {low}")
         nps = self.nodes_per_span
-        if nps is not None and (isinstance(nps, bool) or not isinstance(nps, (int, np.integer)) or nps < 1):
+        if nps is not None and (
+            isinstance(nps, bool) or not isinstance(nps, (int, np.integer)) or nps < 1
+        ):
             raise ProblemError("nodes_per_span", nps, "must be an integer >= 1")
         if self.ga is None:
             object.__setattr__(self, "ga", GASettings())
@@ -78,4 +85,6 @@ class SolveOptions:
     @property
     def uses_ga(self) -> bool:
         """Whether the GA runs (alone or as IPOPT's seed)."""
-        return self.guess is None and (self.solver == "ga" or self.start not in ("initial", "coarse"))
+        return self.guess is None and (
+            self.solver == "ga" or self.start not in ("initial", "coarse")
+        )

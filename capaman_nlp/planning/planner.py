@@ -16,6 +16,7 @@ a third of g and ~40 % of an iteration); their multipliers are 0. A re-solve fro
 planner's previous solution (a sweep's neighbour, a re-plan) starts IPOPT from its x and
 multipliers with a small barrier parameter (:data:`WARM_START`), and cold if that fails.
 """
+
 from __future__ import annotations
 
 import time
@@ -27,7 +28,16 @@ import numpy as np
 
 from ..exceptions import SolverError
 from ..problem import Problem
-from ..records import ActiveConstraint, IpoptInfo, IpoptPass, KKTPoint, Solution, SolverInfo, Status, Verification
+from ..records import (
+    ActiveConstraint,
+    IpoptInfo,
+    IpoptPass,
+    KKTPoint,
+    Solution,
+    SolverInfo,
+    Status,
+    Verification,
+)
 from ..transcription import NLP, build_nlp, parameter_values
 from ..transcription.kinematic import build_kinematic_nlp, kinematic_eligible
 from ..transcription.lift_pins import LiftPins
@@ -35,8 +45,16 @@ from .active import active_constraints
 from .prechecks import SignedEnergyWarning, check_reference, ends_infeasible
 from .tightening import TIGHTENED, tighten
 
-__all__ = ["Planner", "IpoptRun", "SUCCESS", "INFEASIBLE", "SignedEnergyWarning", "check_reference",
-           "ends_infeasible", "finite_rows"]
+__all__ = [
+    "Planner",
+    "IpoptRun",
+    "SUCCESS",
+    "INFEASIBLE",
+    "SignedEnergyWarning",
+    "check_reference",
+    "ends_infeasible",
+    "finite_rows",
+]
 from .verify_scenarios import verify_machines
 
 SUCCESS = {"Solve_Succeeded": Status.OPTIMAL, "Solved_To_Acceptable_Level": Status.ACCEPTABLE}
@@ -44,14 +62,20 @@ SUCCESS = {"Solve_Succeeded": Status.OPTIMAL, "Solved_To_Acceptable_Level": Stat
 #: other unsuccessful status (Restoration_Failed, Error_In_Step_Computation, iteration or
 #: time limits, ...) is a breakdown of the solver, not a proof, and is reported "failed".
 INFEASIBLE = {"Infeasible_Problem_Detected"}
-START_MARGIN = 0.01   # power split of IPOPT's start, inside its bounds (see NLP.pack)
+START_MARGIN = 0.01  # power split of IPOPT's start, inside its bounds (see NLP.pack)
 #: IPOPT options of a warm re-solve from the previous solution and its multipliers (a
 #: warm start that needs more than max_iter iterations is repeated cold).
-WARM_START = {"warm_start_init_point": "yes", "mu_init": 1e-4, "warm_start_bound_push": 1e-6,
-              "warm_start_mult_bound_push": 1e-6, "warm_start_slack_bound_push": 1e-6, "max_iter": 30}
+WARM_START = {
+    "warm_start_init_point": "yes",
+    "mu_init": 1e-4,
+    "warm_start_bound_push": 1e-6,
+    "warm_start_mult_bound_push": 1e-6,
+    "warm_start_slack_bound_push": 1e-6,
+    "max_iter": 30,
+}
 
 
-Start = tuple[np.ndarray, np.ndarray, np.ndarray]      # (x, lam_x, lam_g) of a warm re-solve
+Start = tuple[np.ndarray, np.ndarray, np.ndarray]  # (x, lam_x, lam_g) of a warm re-solve
 
 
 #: The checks of the limits a kinematic NLP leaves out (:mod:`capaman_nlp.transcription.kinematic`).
@@ -75,17 +99,19 @@ class IpoptRun:
     """What one :meth:`Planner._run` produced: the final IPOPT result and its verification."""
 
     nlp: NLP
-    result: dict[str, Any]        # CasADi's solver output (x, f, g, lam_x, lam_g, ...)
+    result: dict[str, Any]  # CasADi's solver output (x, f, g, lam_x, lam_g, ...)
     x: np.ndarray
     p: np.ndarray
-    control_points: np.ndarray    # (3, n) rad
-    travel_time: Any              # s, or the segment times (S,) [s] of a task
+    control_points: np.ndarray  # (3, n) rad
+    travel_time: Any  # s, or the segment times (S,) [s] of a task
     verification: Verification
     return_status: str
     status: Status
     passes: list[IpoptPass]
     iterations: int
-    bounds: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]   # (lbx, ubx, lbg, ubg) of the last pass
+    bounds: tuple[
+        np.ndarray, np.ndarray, np.ndarray, np.ndarray
+    ]  # (lbx, ubx, lbg, ubg) of the last pass
 
 
 class Planner:
@@ -101,17 +127,31 @@ class Planner:
             energy-only objectives whose optimum is nearly degenerate, need it.
     """
 
-    def __init__(self, problem: Problem, model: str = "complete", *,
-                 hessian: str = "limited-memory", nodes_per_span: int | None = None,
-                 ipopt: dict[str, Any] | None = None, fallback: bool = True, transcription: str = "full") -> None:
+    def __init__(
+        self,
+        problem: Problem,
+        model: str = "complete",
+        *,
+        hessian: str = "limited-memory",
+        nodes_per_span: int | None = None,
+        ipopt: dict[str, Any] | None = None,
+        fallback: bool = True,
+        transcription: str = "full",
+    ) -> None:
         t0 = time.perf_counter()
-        self._args: tuple[str, int | None, dict[str, Any]] = (model, nodes_per_span, dict(ipopt or {}))
-        kinematic = transcription == "kinematic" or (transcription == "auto" and kinematic_eligible(problem))
+        self._args: tuple[str, int | None, dict[str, Any]] = (
+            model,
+            nodes_per_span,
+            dict(ipopt or {}),
+        )
+        kinematic = transcription == "kinematic" or (
+            transcription == "auto" and kinematic_eligible(problem)
+        )
         build = build_kinematic_nlp if kinematic else build_nlp
         self.nlp: NLP = build(problem, model, nodes_per_span=nodes_per_span, hessian=hessian)
         self._full: NLP | None = None
         self._rows = finite_rows(self.nlp.lbg, self.nlp.ubg)
-        self._solvers: dict[tuple[int, bool, bytes], tuple[NLP, Any]] = {}   # NLP held: unique ids
+        self._solvers: dict[tuple[int, bool, bytes], tuple[NLP, Any]] = {}  # NLP held: unique ids
         self._g: dict[int, ca.Function] = {}
         self._last: tuple[NLP, np.ndarray, Any, dict[str, Any]] | None = None
         self._exact: NLP | None = None
@@ -131,24 +171,29 @@ class Planner:
         return self._solvers[key][1]
 
     def _ipopt(self, nlp: NLP, rows: np.ndarray, warm: bool = False) -> Any:
-        opts: dict[str, Any] = {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes", "ipopt.tol": 1e-8,
-                                # limited memory: converges or needs the exact Hessian (fallback)
-                                "ipopt.max_iter": 150 if nlp.hessian == "limited-memory" else 500,
-                                # IPOPT relaxes bounds by 1e-8 internally; hand back x inside them
-                                "ipopt.honor_original_bounds": "yes"}
-        if nlp is self._exact:          # the retry of a flat problem: x* is fixed to ~tol / multiplier
+        opts: dict[str, Any] = {
+            "print_time": False,
+            "ipopt.print_level": 0,
+            "ipopt.sb": "yes",
+            "ipopt.tol": 1e-8,
+            # limited memory: converges or needs the exact Hessian (fallback)
+            "ipopt.max_iter": 150 if nlp.hessian == "limited-memory" else 500,
+            # IPOPT relaxes bounds by 1e-8 internally; hand back x inside them
+            "ipopt.honor_original_bounds": "yes",
+        }
+        if nlp is self._exact:  # the retry of a flat problem: x* is fixed to ~tol / multiplier
             opts["ipopt.tol"] = 1e-10
         if nlp.hessian == "limited-memory":
             opts["ipopt.hessian_approximation"] = "limited-memory"
-            opts["ipopt.mumps_permuting_scaling"] = 0   # MC64: 30 % of a solve here, same iterations
+            opts["ipopt.mumps_permuting_scaling"] = 0  # MC64: 30 % of a solve here, same iterations
             # the update's 2m columns as rows of one factorised system, not 2m back-solves per
             # iteration (Sherman-Morrison): same iterations, 1.3-2.5x less time per solve here
             opts["ipopt.limited_memory_aug_solver"] = "extended"
         for k, v in {**(WARM_START if warm else {}), **self._args[2]}.items():
             opts[f"ipopt.{k}"] = v
-        if nlp.kinematic:               # no compiled or mapped node in the graph: evaluate it as SX
+        if nlp.kinematic:  # no compiled or mapped node in the graph: evaluate it as SX
             opts["expand"] = True
-        d = {**nlp.nlp_dict(), "g": nlp.g[np.flatnonzero(rows).tolist()]}      # the rows IPOPT sees
+        d = {**nlp.nlp_dict(), "g": nlp.g[np.flatnonzero(rows).tolist()]}  # the rows IPOPT sees
         try:
             return ca.nlpsol("capaman", "ipopt", d, opts)
         except RuntimeError as exc:
@@ -157,14 +202,20 @@ class Planner:
     def _exact_nlp(self) -> NLP:
         if self._exact is None:
             build = build_kinematic_nlp if self.nlp.kinematic else build_nlp
-            self._exact = build(self.nlp.problem, self._args[0], nodes_per_span=self._args[1], hessian="exact")
+            self._exact = build(
+                self.nlp.problem, self._args[0], nodes_per_span=self._args[1], hessian="exact"
+            )
         return self._exact
 
     def _full_nlp(self) -> NLP:
         """The full NLP of a kinematic planner's problem (built on first need)."""
         if self._full is None:
-            self._full = build_nlp(self.nlp.problem, self._args[0], nodes_per_span=self._args[1],
-                                   hessian=self.nlp.hessian)
+            self._full = build_nlp(
+                self.nlp.problem,
+                self._args[0],
+                nodes_per_span=self._args[1],
+                hessian=self.nlp.hessian,
+            )
         return self._full
 
     @property
@@ -172,8 +223,14 @@ class Planner:
         """The problem the NLP was built for."""
         return self.nlp.problem
 
-    def solve(self, problem: Problem | None = None, *, guess: tuple[np.ndarray, float] | None = None,
-              refine: int = 3, jerk_max: float | None = None) -> Solution:
+    def solve(
+        self,
+        problem: Problem | None = None,
+        *,
+        guess: tuple[np.ndarray, float] | None = None,
+        refine: int = 3,
+        jerk_max: float | None = None,
+    ) -> Solution:
         """Solve for ``problem`` (default: the one built for), from ``guess`` = (control
         points (3, n) [rad], Tt [s]) or the problem's initial trajectory.
 
@@ -183,35 +240,73 @@ class Planner:
         problem = self.nlp.problem if problem is None else problem
         t_start = time.perf_counter()
         self.clock = {"ipopt": 0.0, "verification": 0.0}
-        first = self.nlp if not self.nlp.kinematic or kinematic_eligible(problem) else self._full_nlp()
+        first = (
+            self.nlp if not self.nlp.kinematic or kinematic_eligible(problem) else self._full_nlp()
+        )
         run = self._run(first, problem, guess, refine, jerk_max)
         fallback = None
         if self.fallback and run.status == Status.FAILED and first is self.nlp:
             fallback = run.return_status
-            run = self._run(self._exact_nlp(), problem, guess, refine, jerk_max, run.passes, run.iterations)
+            run = self._run(
+                self._exact_nlp(), problem, guess, refine, jerk_max, run.passes, run.iterations
+            )
         transcription = "kinematic" if run.nlp.kinematic else "full"
-        if run.nlp.kinematic and needs_full(run):       # a left-out limit binds: the full NLP, from this plan
+        if run.nlp.kinematic and needs_full(
+            run
+        ):  # a left-out limit binds: the full NLP, from this plan
             transcription = "kinematic, then full"
             start = (run.control_points, run.travel_time) if run.status != Status.FAILED else guess
-            run = self._run(self._full_nlp(), problem, start, refine, jerk_max, run.passes, run.iterations)
+            run = self._run(
+                self._full_nlp(), problem, start, refine, jerk_max, run.passes, run.iterations
+            )
         nlp, r = run.nlp, run.result
         if run.status in (Status.OPTIMAL, Status.ACCEPTABLE, Status.LIMIT_VIOLATED):
             self._last = (nlp, run.control_points, run.travel_time, r)
-        info = IpoptInfo(name="ipopt", return_status=run.return_status, build_time_s=self.build_time,
-                         solve_time_s=time.perf_counter() - t_start, success=run.return_status in SUCCESS,
-                         iterations=run.iterations, passes=run.passes, hessian=nlp.hessian,
-                         fallback_from=fallback, nodes_per_span=len(nlp.nodes) // nlp.spline.spans,
-                         objective_nlp=float(r["f"]), compiled=nlp.compiled, transcription=transcription,
-                         timings={"build": self.build_time, **self.clock})
-        sol = self.as_solution(problem, run.control_points, run.travel_time, run.status, info, run.verification,
-                            active_constraints(nlp, r, run.x, run.bounds, jerk_max, problem.dwells))
-        sol.kkt = KKTPoint(x=run.x, p=run.p, lam_x=np.array(r["lam_x"]).ravel(),
-                           lam_g=np.array(r["lam_g"]).ravel(), f=float(r["f"]), hessian=nlp.hessian)
+        info = IpoptInfo(
+            name="ipopt",
+            return_status=run.return_status,
+            build_time_s=self.build_time,
+            solve_time_s=time.perf_counter() - t_start,
+            success=run.return_status in SUCCESS,
+            iterations=run.iterations,
+            passes=run.passes,
+            hessian=nlp.hessian,
+            fallback_from=fallback,
+            nodes_per_span=len(nlp.nodes) // nlp.spline.spans,
+            objective_nlp=float(r["f"]),
+            compiled=nlp.compiled,
+            transcription=transcription,
+            timings={"build": self.build_time, **self.clock},
+        )
+        sol = self.as_solution(
+            problem,
+            run.control_points,
+            run.travel_time,
+            run.status,
+            info,
+            run.verification,
+            active_constraints(nlp, r, run.x, run.bounds, jerk_max, problem.dwells),
+        )
+        sol.kkt = KKTPoint(
+            x=run.x,
+            p=run.p,
+            lam_x=np.array(r["lam_x"]).ravel(),
+            lam_g=np.array(r["lam_g"]).ravel(),
+            f=float(r["f"]),
+            hessian=nlp.hessian,
+        )
         return sol
 
-    def _run(self, nlp: NLP, problem: Problem, guess: tuple[np.ndarray, float] | None,
-             refine: int, jerk_max: float | None, passes: list[IpoptPass] | None = None,
-             iters: int = 0) -> IpoptRun:
+    def _run(
+        self,
+        nlp: NLP,
+        problem: Problem,
+        guess: tuple[np.ndarray, float] | None,
+        refine: int,
+        jerk_max: float | None,
+        passes: list[IpoptPass] | None = None,
+        iters: int = 0,
+    ) -> IpoptRun:
         """IPOPT, then the fine-grid check, tightening node bounds and warm-starting again
         while only torque/stroke limits are left between nodes (at most ``refine`` times).
         """
@@ -221,64 +316,108 @@ class Planner:
             ubx[nlp.blocks.slice("J")] = jerk_max / nlp.reference(p)[1]
         pins = LiftPins.of(problem, jerk_bounded=jerk_max is not None)
         pins.apply(nlp.blocks, nlp.groups, lbx, ubx, lbg, ubg)
-        cp0, T0 = nlp.initial_plan(problem) if guess is None else (np.asarray(guess[0], dtype=float), guess[1])
+        cp0, T0 = (
+            nlp.initial_plan(problem)
+            if guess is None
+            else (np.asarray(guess[0], dtype=float), guess[1])
+        )
         x0 = nlp.pack(cp0, T0, p, margin=START_MARGIN)
         pins.settle(nlp.blocks, x0, float(x0[nlp.blocks.slice("J")][0]))
         need = finite_rows(lbg, ubg)
         built = self._rows if nlp.kinematic == self.nlp.kinematic else finite_rows(nlp.lbg, nlp.ubg)
-        rows = (need | built) & ~pins.freed_rows(nlp.groups)   # the built rows, any newly bounded
+        rows = (need | built) & ~pins.freed_rows(nlp.groups)  # the built rows, any newly bounded
         start = self._warm_start(nlp, guess)
-        if start is not None:              # the previous point may have been pinned otherwise
+        if start is not None:  # the previous point may have been pinned otherwise
             start = (start[0].copy(), start[1].copy(), start[2])
             pins.settle(nlp.blocks, start[0], float(nlp.funcs["lifted"](start[0], p)[0]), start[1])
         passes = [] if passes is None else list(passes)
         for k in range(refine + 1):
-            while True:                    # a failed warm start is repeated cold (and recorded)
+            while True:  # a failed warm start is repeated cold (and recorded)
                 r, st = self._pass(nlp, rows, start, x0, p, (lbx, ubx, lbg, ubg))
                 iters += int(st.get("iter_count", 0))
                 if start is None or st["return_status"] in SUCCESS:
                     break
-                passes.append(IpoptPass(st["return_status"], int(st.get("iter_count", 0)), nlp.hessian, []))
+                passes.append(
+                    IpoptPass(st["return_status"], int(st.get("iter_count", 0)), nlp.hessian, [])
+                )
                 start = None
             x = r["x"]
             cp, Tt = nlp.plan_of(x, p)
             t0 = time.perf_counter()
             ver = verify_machines(problem, nlp.model, cp, Tt, np.array(nlp.funcs["energies"](x, p)))
             self.clock["verification"] += time.perf_counter() - t0
-            passes.append(IpoptPass(return_status=st["return_status"], iterations=int(st.get("iter_count", 0)),
-                                    hessian=nlp.hessian, violated=list(ver.violated)))
-            fixable = set(ver.violated) <= {g for g in TIGHTENED if g in nlp.groups.entries
-                                            and nlp.groups.entries[g][1][1] > 0}      # rows to tighten
+            passes.append(
+                IpoptPass(
+                    return_status=st["return_status"],
+                    iterations=int(st.get("iter_count", 0)),
+                    hessian=nlp.hessian,
+                    violated=list(ver.violated),
+                )
+            )
+            fixable = set(ver.violated) <= {
+                g for g in TIGHTENED if g in nlp.groups.entries and nlp.groups.entries[g][1][1] > 0
+            }  # rows to tighten
             if st["return_status"] not in SUCCESS or ver.ok or not fixable or k == refine:
                 break
             tighten(nlp, ver, lbg, ubg)
             x0 = x
-            start = (x, r["lam_x"], r["lam_g"])       # warm: only bounds moved, by a little
+            start = (x, r["lam_x"], r["lam_g"])  # warm: only bounds moved, by a little
         ret = st["return_status"]
         if ret in SUCCESS:
             status = SUCCESS[ret] if ver.ok else Status.LIMIT_VIOLATED
         else:
             proven = ret in INFEASIBLE or ends_infeasible(problem)
             status = Status.INFEASIBLE if proven else Status.FAILED
-        return IpoptRun(nlp=nlp, result=r, x=x, p=p, control_points=cp, travel_time=Tt, verification=ver,
-                        return_status=ret, status=status, passes=passes, iterations=iters,
-                        bounds=(lbx, ubx, lbg, ubg))
+        return IpoptRun(
+            nlp=nlp,
+            result=r,
+            x=x,
+            p=p,
+            control_points=cp,
+            travel_time=Tt,
+            verification=ver,
+            return_status=ret,
+            status=status,
+            passes=passes,
+            iterations=iters,
+            bounds=(lbx, ubx, lbg, ubg),
+        )
 
     def _warm_start(self, nlp: NLP, guess: tuple[np.ndarray, float] | None) -> Start | None:
         """(x, lam_x, lam_g) of this planner's last solution when ``guess`` is that solution."""
         last = self._last
-        if guess is None or last is None or last[0] is not nlp \
-                or not np.array_equal(np.asarray(guess[1], dtype=float), np.asarray(last[2], dtype=float)) \
-                or not np.array_equal(np.asarray(guess[0], dtype=float), last[1]):
+        if (
+            guess is None
+            or last is None
+            or last[0] is not nlp
+            or not np.array_equal(
+                np.asarray(guess[1], dtype=float), np.asarray(last[2], dtype=float)
+            )
+            or not np.array_equal(np.asarray(guess[0], dtype=float), last[1])
+        ):
             return None
         return last[3]["x"], last[3]["lam_x"], last[3]["lam_g"]
 
-    def _pass(self, nlp: NLP, rows: np.ndarray, start: Start | None, x0: np.ndarray, p: np.ndarray,
-              bounds: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]) -> tuple[dict[str, Any], dict[str, Any]]:
+    def _pass(
+        self,
+        nlp: NLP,
+        rows: np.ndarray,
+        start: Start | None,
+        x0: np.ndarray,
+        p: np.ndarray,
+        bounds: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+    ) -> tuple[dict[str, Any], dict[str, Any]]:
         """One IPOPT run over ``rows`` of g (cold, or warm from ``start``); g, lam_g over all rows."""
         lbx, ubx, lbg, ubg = bounds
         solver = self._solver(nlp, rows, warm=start is not None)
-        args: dict[str, Any] = {"x0": x0, "p": p, "lbx": lbx, "ubx": ubx, "lbg": lbg[rows], "ubg": ubg[rows]}
+        args: dict[str, Any] = {
+            "x0": x0,
+            "p": p,
+            "lbx": lbx,
+            "ubx": ubx,
+            "lbg": lbg[rows],
+            "ubg": ubg[rows],
+        }
         if start is not None:
             args.update(x0=start[0], lam_x0=start[1], lam_g0=start[2][rows])
         t0 = time.perf_counter()
@@ -295,9 +434,16 @@ class Planner:
             r["lam_g"], r["g"] = lam_g, np.array(gfun(r["x"], p)).ravel()
         return r, solver.stats()
 
-    def as_solution(self, problem: Problem, control_points: np.ndarray, travel_time: Any,
-                 status: Status, solver_info: SolverInfo, verification: Verification | None = None,
-                 active: list[ActiveConstraint] | None = None) -> Solution:
+    def as_solution(
+        self,
+        problem: Problem,
+        control_points: np.ndarray,
+        travel_time: Any,
+        status: Status,
+        solver_info: SolverInfo,
+        verification: Verification | None = None,
+        active: list[ActiveConstraint] | None = None,
+    ) -> Solution:
         """A :class:`~capaman_nlp.records.Solution` for any trajectory of this NLP's
         structure (verified here when ``verification`` is not given).
         """
@@ -305,13 +451,26 @@ class Planner:
         if verification is None:
             x = nlp.pack(control_points, travel_time, nlp.with_problem(problem)[0])
             energies = np.array(nlp.funcs["energies"](x, parameter_values(problem, nlp.params)))
-            verification = verify_machines(problem, nlp.model, control_points, travel_time, energies)
+            verification = verify_machines(
+                problem, nlp.model, control_points, travel_time, energies
+            )
         p = parameter_values(problem, nlp.params)
         init = nlp.metrics(*nlp.initial_plan(problem), p)
         opt = nlp.metrics(control_points, travel_time, p)
         seg = np.asarray(travel_time, dtype=float) if nlp.task else None
         total = float(seg.sum()) + problem.dwell_time if seg is not None else float(travel_time)
-        return Solution(problem=problem, model=nlp.model, status=status, solver=solver_info, segment_times=seg,
-                        control_points=np.asarray(control_points), travel_time=total,
-                        knots=nlp.spline.knots.copy(), degree=nlp.spline.degree, initial=init,
-                        optimal=opt, verification=verification, active_constraints=active or [])
+        return Solution(
+            problem=problem,
+            model=nlp.model,
+            status=status,
+            solver=solver_info,
+            segment_times=seg,
+            control_points=np.asarray(control_points),
+            travel_time=total,
+            knots=nlp.spline.knots.copy(),
+            degree=nlp.spline.degree,
+            initial=init,
+            optimal=opt,
+            verification=verification,
+            active_constraints=active or [],
+        )

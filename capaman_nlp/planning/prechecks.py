@@ -2,6 +2,7 @@
 whose rest poses leave the stroke range or cannot be held within the limits is proven
 infeasible without one.
 """
+
 from __future__ import annotations
 
 import warnings
@@ -16,6 +17,7 @@ from ..problem import Problem
 from .verify import limit_excess
 
 __all__ = ["SignedEnergyWarning", "check_reference", "ends_infeasible", "holding_violations"]
+
 
 def ends_infeasible(problem: Problem) -> bool:
     """A proof of infeasibility: a pose every plan passes (the start, the end, each
@@ -38,7 +40,11 @@ def holding_violations(problem: Problem, model: str) -> list[str]:
     machine that cannot be (leg, pose, the torque, the limit, the scenario).
     """
     if problem.is_robust:
-        return [f"{line} in scenario {name!r}" for name, m in problem.machines for line in _holding(m, model)]
+        return [
+            f"{line} in scenario {name!r}"
+            for name, m in problem.machines
+            for line in _holding(m, model)
+        ]
     return _holding(problem, model)
 
 
@@ -46,20 +52,35 @@ def _holding(problem: Problem, model: str) -> list[str]:
     out = []
     units = {"current": "A", "voltage": "V", "motor_torque": "N m"}
     for pt in (p for p in problem.task_points if p.rest):
-        tau = np.asarray(actuator_torques(problem, pt.alpha[:, None], np.zeros((3, 1)), np.zeros((3, 1)), model))
+        tau = np.asarray(
+            actuator_torques(problem, pt.alpha[:, None], np.zeros((3, 1)), np.zeros((3, 1)), model)
+        )
         pose = f"{pt.key.removesuffix('_deg').removesuffix('.alpha_deg')} {np.degrees(pt.alpha).round(3).tolist()} deg"
         tl = problem.torque_limits
         quantities = [("torque", "limits.torque", tau, tl[:, 0], tl[:, 1], "N m")]
         if problem.actuators is not None:
-            q = motor_quantities(problem.actuators.parameters, tau, np.zeros((3, 1)), np.zeros((3, 1)), exact=True)
-            quantities += [(k, f"actuators.limits.{k}", np.abs(q[k]), np.full(3, -np.inf),
-                            problem.motor_limits(k), units[k]) for k in units]
+            q = motor_quantities(
+                problem.actuators.parameters, tau, np.zeros((3, 1)), np.zeros((3, 1)), exact=True
+            )
+            quantities += [
+                (
+                    k,
+                    f"actuators.limits.{k}",
+                    np.abs(q[k]),
+                    np.full(3, -np.inf),
+                    problem.motor_limits(k),
+                    units[k],
+                )
+                for k in units
+            ]
         for name, key, v, lo, hi, unit in quantities:
             _, ratio = limit_excess(v, lo, hi)
             for i in np.flatnonzero(ratio > 1.0):
                 what = "a static torque" if name == "torque" else f"|{name}|"
-                out.append(f"leg {i + 1} needs {what} of {float(v[i, 0]):.4g} {unit} to hold {pose} ({model} "
-                           f"model), beyond {key}.{i} = {_bounds(lo[i], hi[i], name == 'torque')}")
+                out.append(
+                    f"leg {i + 1} needs {what} of {float(v[i, 0]):.4g} {unit} to hold {pose} ({model} "
+                    f"model), beyond {key}.{i} = {_bounds(lo[i], hi[i], name == 'torque')}"
+                )
     return out
 
 
@@ -74,18 +95,31 @@ def check_reference(problem: Problem, reference: tuple[float, float]) -> None:
     E0, J0 = reference
     mode = problem.objective.energy
     if mode == "signed":
-        warnings.warn("objective.energy = 'signed' (the paper's eq. 17 as printed) does not depend on the "
-                      "trajectory for a rest-to-rest motion: it equals the potential-energy change",
-                      SignedEnergyWarning, stacklevel=4)
-    if not J0 > 1e-9:                    # rad/s^3; round-off of D3 p on a still trajectory
+        warnings.warn(
+            "objective.energy = 'signed' (the paper's eq. 17 as printed) does not depend on the "
+            "trajectory for a rest-to-rest motion: it equals the potential-energy change",
+            SignedEnergyWarning,
+            stacklevel=4,
+        )
+    if not J0 > 1e-9:  # rad/s^3; round-off of D3 p on a still trajectory
         if problem.trajectory.start_deg == problem.trajectory.end_deg:
-            raise ProblemError("trajectory.end_deg", list(problem.trajectory.end_deg or ()),
-                               "equals start_deg: the initial trajectory does not move (J0 = 0)")
-        raise ProblemError("trajectory.initial_control_points_deg", None,
-                           "the initial trajectory has no jerk (J0 = 0): J/J0 is undefined")
+            raise ProblemError(
+                "trajectory.end_deg",
+                list(problem.trajectory.end_deg or ()),
+                "equals start_deg: the initial trajectory does not move (J0 = 0)",
+            )
+        raise ProblemError(
+            "trajectory.initial_control_points_deg",
+            None,
+            "the initial trajectory has no jerk (J0 = 0): J/J0 is undefined",
+        )
     if problem.objective.weights[0] > 0 and not abs(E0) > 1e-12:
-        raise ProblemError("objective.energy", mode, f"E0 of the initial trajectory is {E0:.3g} J: "
-                           "E/E0 is undefined (start and end at one height with signed energy?)")
+        raise ProblemError(
+            "objective.energy",
+            mode,
+            f"E0 of the initial trajectory is {E0:.3g} J: "
+            "E/E0 is undefined (start and end at one height with signed energy?)",
+        )
 
 
 class SignedEnergyWarning(UserWarning):

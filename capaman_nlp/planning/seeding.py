@@ -7,6 +7,7 @@ whole batch of individuals in one call of the NLP's ``terms`` CasADi function (m
 over the columns); its violation is the summed excess of the scaled torque, stroke and
 reachability constraints at the nodes, so "feasible" means what it means to IPOPT.
 """
+
 from __future__ import annotations
 
 import os
@@ -37,7 +38,7 @@ class CapamanGA:
         va_lo, va_hi = junction_bounds(nlp, problem)
         self.lower = np.concatenate([lbx[b.slice("cp")], va_lo, lbx[b.slice("Tt")]])
         self.upper = np.concatenate([ubx[b.slice("cp")], va_hi, ubx[b.slice("Tt")]])
-        rows = slice(g.slice("torque").start, g.size)   # the "path" rows of terms: torque to the end
+        rows = slice(g.slice("torque").start, g.size)  # the "path" rows of terms: torque to the end
         self.lbg, self.ubg = lbg[rows], ubg[rows]
         _, _, _, _, E0, J0 = (float(v) for v in nlp.funcs["metrics"](x0, p))
         self.E0, self.J0 = E0, J0
@@ -51,7 +52,9 @@ class CapamanGA:
         """The NLP's ``terms`` mapped over k individuals on the machine's cores (cached)."""
         if k not in self._maps:
             terms = self.nlp.funcs["terms"]
-            self._maps[k] = terms.map(k, "thread", self.threads) if self.threads > 1 and k > 1 else terms.map(k)
+            self._maps[k] = (
+                terms.map(k, "thread", self.threads) if self.threads > 1 and k > 1 else terms.map(k)
+            )
         return self._maps[k]
 
     def to_guess(self, z: np.ndarray) -> tuple[np.ndarray, Any]:
@@ -64,10 +67,11 @@ class CapamanGA:
         f = self.K[0] * E / self.E0 + self.K[1] * Tt / self.T0 + self.K[2] * J / self.J0
         lo, hi = self.lbg[:, None], self.ubg[:, None]
         with np.errstate(invalid="ignore"):
-            excess = np.where(np.isfinite(lo), np.maximum(lo - path, 0), 0) + \
-                np.where(np.isfinite(hi), np.maximum(path - hi, 0), 0)
+            excess = np.where(np.isfinite(lo), np.maximum(lo - path, 0), 0) + np.where(
+                np.isfinite(hi), np.maximum(path - hi, 0), 0
+            )
         viol = excess.sum(axis=0)
-        viol[~np.isfinite(path).all(axis=0)] = np.inf          # a node pose does not exist
+        viol[~np.isfinite(path).all(axis=0)] = np.inf  # a node pose does not exist
         return f.ravel(), viol.ravel()
 
 
@@ -80,26 +84,44 @@ def junction_bounds(nlp: NLP, problem: Problem) -> tuple[np.ndarray, np.ndarray]
         return np.zeros(0), np.zeros(0)
     F = nlp.blocks.entries["va"][1][1] // 2
     pts, T0s = problem.task_points, problem.initial_segment_times
-    rate = 4.0 * max(float(np.max(np.abs(b.alpha - a.alpha))) / T for a, b, T in zip(pts[:-1], pts[1:], T0s))
-    v = np.where(np.isfinite(problem.kinematic_limits("velocity")), problem.kinematic_limits("velocity"), rate)
-    a = np.where(np.isfinite(problem.kinematic_limits("acceleration")), problem.kinematic_limits("acceleration"),
-                 rate / float(np.min(T0s)))
+    rate = 4.0 * max(
+        float(np.max(np.abs(b.alpha - a.alpha))) / T for a, b, T in zip(pts[:-1], pts[1:], T0s)
+    )
+    v = np.where(
+        np.isfinite(problem.kinematic_limits("velocity")),
+        problem.kinematic_limits("velocity"),
+        rate,
+    )
+    a = np.where(
+        np.isfinite(problem.kinematic_limits("acceleration")),
+        problem.kinematic_limits("acceleration"),
+        rate / float(np.min(T0s)),
+    )
     hi = np.stack([np.tile([vi, ai], F) for vi, ai in zip(v, a)]).ravel()
     return -hi, hi
 
 
-def run_ga(nlp: NLP, problem: Problem, settings: GASettings | None = None, seed: int = 0,
-           progress: Progress | None = None) -> tuple[CapamanGA, GARun]:
+def run_ga(
+    nlp: NLP,
+    problem: Problem,
+    settings: GASettings | None = None,
+    seed: int = 0,
+    progress: Progress | None = None,
+) -> tuple[CapamanGA, GARun]:
     """Run the GA on ``problem`` (with the NLP's structure); the initial trajectory is one
     member of the first population. Bit-for-bit repeatable for a given ``seed``.
     """
     adapter = CapamanGA(nlp, problem)
     rng = np.random.default_rng(seed)
-    result = GeneticAlgorithm(settings).run(adapter, rng, initial=adapter.z0[None, :], progress=progress)
+    result = GeneticAlgorithm(settings).run(
+        adapter, rng, initial=adapter.z0[None, :], progress=progress
+    )
     return adapter, result
 
 
-def distinct_starts(adapter: CapamanGA, result: GARun, count: int, tol: float = 1e-3) -> list[np.ndarray]:
+def distinct_starts(
+    adapter: CapamanGA, result: GARun, count: int, tol: float = 1e-3
+) -> list[np.ndarray]:
     """Up to ``count`` individuals of the final population, best first, each at least
     ``tol`` (in bound-normalised units, infinity norm) from those already taken.
     """
@@ -113,4 +135,3 @@ def distinct_starts(adapter: CapamanGA, result: GARun, count: int, tol: float = 
         if len(picked) == count:
             break
     return picked
-

@@ -6,6 +6,7 @@ built NLP, one IPOPT instance) and :func:`~.seeding.run_ga`. The stages
 are recorded in ``Solution.stages`` (f, E, Tt, J and wall time of each), so GA alone and
 GA + IPOPT can be read side by side.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -24,8 +25,9 @@ from .prechecks import holding_violations
 from .seeding import CapamanGA, distinct_starts, run_ga
 
 
-def solve(problem: Problem, model: str = "complete", options: SolveOptions | None = None,
-          **overrides: Any) -> Solution:
+def solve(
+    problem: Problem, model: str = "complete", options: SolveOptions | None = None, **overrides: Any
+) -> Solution:
     """Plan the optimal trajectory of ``problem`` (eq. 15).
 
     Args:
@@ -39,16 +41,27 @@ def solve(problem: Problem, model: str = "complete", options: SolveOptions | Non
     return solve_with_planner(problem, model, options, **overrides)[1]
 
 
-def solve_with_planner(problem: Problem, model: str = "complete", options: SolveOptions | None = None,
-                       **overrides: Any) -> tuple[Planner, Solution]:
+def solve_with_planner(
+    problem: Problem, model: str = "complete", options: SolveOptions | None = None, **overrides: Any
+) -> tuple[Planner, Solution]:
     """:func:`solve`, also returning the :class:`~.planner.Planner` it built (to re-solve or
     to take sensitivities without building again). The steps: build; prove infeasibility
     where the rest poses cannot be held (no solve then); IPOPT from the initial trajectory
     or a guess, or the GA's stage and then IPOPT from one or several of its individuals.
     """
-    opts = (options or SolveOptions()).replace(**overrides) if overrides else (options or SolveOptions())
-    planner = Planner(problem, model, hessian=opts.hessian, nodes_per_span=opts.nodes_per_span,
-                      ipopt=opts.ipopt, transcription=opts.transcription)
+    opts = (
+        (options or SolveOptions()).replace(**overrides)
+        if overrides
+        else (options or SolveOptions())
+    )
+    planner = Planner(
+        problem,
+        model,
+        hessian=opts.hessian,
+        nodes_per_span=opts.nodes_per_span,
+        ipopt=opts.ipopt,
+        transcription=opts.transcription,
+    )
     problem = planner.problem
     held = holding_violations(problem, model)
     if held:
@@ -57,8 +70,13 @@ def solve_with_planner(problem: Problem, model: str = "complete", options: Solve
         return planner, _coarse_to_fine(planner, problem, model, opts)
     if not opts.uses_ga:
         sol = planner.solve(guess=opts.guess, refine=opts.refine)
-        sol.stages.append(sol.stage("ipopt", planner.build_time + sol.solver.solve_time_s,
-                                    start="guess" if opts.guess is not None else "initial"))
+        sol.stages.append(
+            sol.stage(
+                "ipopt",
+                planner.build_time + sol.solver.solve_time_s,
+                start="guess" if opts.guess is not None else "initial",
+            )
+        )
         return planner, sol
     ga = _ga_stage(planner, problem, opts)
     if opts.solver == "ga":
@@ -82,28 +100,54 @@ def _coarse_to_fine(planner: Planner, problem: Problem, model: str, opts: SolveO
     nc = max(COARSE_POINTS, 2 * t.fixed_ends + 1, t.degree + 1)
     if problem.is_task or t.control_points <= nc:
         sol = planner.solve(refine=opts.refine)
-        sol.stages.append(sol.stage("ipopt", planner.build_time + sol.solver.solve_time_s, start="initial"))
+        sol.stages.append(
+            sol.stage("ipopt", planner.build_time + sol.solver.solve_time_s, start="initial")
+        )
         return sol
     t0 = time.perf_counter()
-    small = problem.replace({"trajectory.control_points": nc, "trajectory.initial_control_points_deg": None})
-    coarse = Planner(small, model, hessian=opts.hessian, nodes_per_span=opts.nodes_per_span, ipopt=opts.ipopt,
-                     transcription=opts.transcription).solve(refine=opts.refine)
+    small = problem.replace(
+        {"trajectory.control_points": nc, "trajectory.initial_control_points_deg": None}
+    )
+    coarse = Planner(
+        small,
+        model,
+        hessian=opts.hessian,
+        nodes_per_span=opts.nodes_per_span,
+        ipopt=opts.ipopt,
+        transcription=opts.transcription,
+    ).solve(refine=opts.refine)
     coarse_time = time.perf_counter() - t0
-    start = (refit(np.asarray(coarse.control_points), t.degree, t.control_points, t.fixed_ends),
-             coarse.travel_time) if coarse.status in (Status.OPTIMAL, Status.ACCEPTABLE, Status.LIMIT_VIOLATED) else None
+    start = (
+        (
+            refit(np.asarray(coarse.control_points), t.degree, t.control_points, t.fixed_ends),
+            coarse.travel_time,
+        )
+        if coarse.status in (Status.OPTIMAL, Status.ACCEPTABLE, Status.LIMIT_VIOLATED)
+        else None
+    )
     sol = planner.solve(guess=start, refine=opts.refine)
-    sol.stages += [coarse.stage("coarse", coarse_time, start="initial"),
-                   sol.stage("ipopt", planner.build_time + sol.solver.solve_time_s,
-                             start="coarse" if start is not None else "initial")]
+    sol.stages += [
+        coarse.stage("coarse", coarse_time, start="initial"),
+        sol.stage(
+            "ipopt",
+            planner.build_time + sol.solver.solve_time_s,
+            start="coarse" if start is not None else "initial",
+        ),
+    ]
     return sol
 
 
 def _proven_infeasible(planner: Planner, problem: Problem, held: list[str]) -> Solution:
     """The initial trajectory, labelled infeasible by the precheck's sentences (no solve)."""
-    info = SolverInfo(name="precheck", return_status="; ".join(held), build_time_s=planner.build_time,
-                      solve_time_s=0.0)
-    return planner.as_solution(problem, *planner.nlp.initial_plan(problem), status=Status.INFEASIBLE,
-                               solver_info=info)
+    info = SolverInfo(
+        name="precheck",
+        return_status="; ".join(held),
+        build_time_s=planner.build_time,
+        solve_time_s=0.0,
+    )
+    return planner.as_solution(
+        problem, *planner.nlp.initial_plan(problem), status=Status.INFEASIBLE, solver_info=info
+    )
 
 
 @dataclasses.dataclass
@@ -124,17 +168,36 @@ def _ga_stage(planner: Planner, problem: Problem, opts: SolveOptions) -> _GAStag
     t0 = time.perf_counter()
     adapter, res = run_ga(planner.nlp, problem, opts.ga, opts.rng_seed, opts.progress)
     settings = dict(vars(opts.ga))
-    info = GAInfo(name="ga", return_status="feasible" if res.feasible else "no_feasible_individual",
-                  build_time_s=planner.build_time, solve_time_s=res.time_s, settings=settings,
-                  rng_seed=opts.rng_seed, generations=opts.ga.generations, evaluations=res.evaluations,
-                  best_violation=res.violation, eval_time_s=res.eval_time_s,
-                  timings={"build": planner.build_time, "ga": res.time_s})
+    info = GAInfo(
+        name="ga",
+        return_status="feasible" if res.feasible else "no_feasible_individual",
+        build_time_s=planner.build_time,
+        solve_time_s=res.time_s,
+        settings=settings,
+        rng_seed=opts.rng_seed,
+        generations=opts.ga.generations,
+        evaluations=res.evaluations,
+        best_violation=res.violation,
+        eval_time_s=res.eval_time_s,
+        timings={"build": planner.build_time, "ga": res.time_s},
+    )
     sol = _verified_ga_plan(planner, problem, adapter, res, info)
-    stage = sol.stage("ga", planner.build_time + (time.perf_counter() - t0), evaluations=res.evaluations,
-                      feasible=res.feasible)
-    record = GAHistory(history=res.history, settings=settings, rng_seed=opts.rng_seed,
-                      evaluations=res.evaluations, time_s=res.time_s, eval_time_s=res.eval_time_s,
-                      feasible=res.feasible, f=res.f)
+    stage = sol.stage(
+        "ga",
+        planner.build_time + (time.perf_counter() - t0),
+        evaluations=res.evaluations,
+        feasible=res.feasible,
+    )
+    record = GAHistory(
+        history=res.history,
+        settings=settings,
+        rng_seed=opts.rng_seed,
+        evaluations=res.evaluations,
+        time_s=res.time_s,
+        eval_time_s=res.eval_time_s,
+        feasible=res.feasible,
+        f=res.f,
+    )
     return _GAStage(sol, stage, record, adapter, res)
 
 
@@ -144,7 +207,9 @@ def _ipopt_from_ga(planner: Planner, opts: SolveOptions, ga: _GAStage) -> Soluti
     in f, and GA + IPOPT is never reported worse than the GA alone).
     """
     res, adapter = ga.run, ga.adapter
-    zs = ([res.best] if opts.start == "ga" else distinct_starts(adapter, res, opts.starts)) or [res.best]
+    zs = ([res.best] if opts.start == "ga" else distinct_starts(adapter, res, opts.starts)) or [
+        res.best
+    ]
     runs: list[Solution] = []
     records: list[StartRecord] = []
     for k, z in enumerate(zs):
@@ -152,14 +217,24 @@ def _ipopt_from_ga(planner: Planner, opts: SolveOptions, ga: _GAStage) -> Soluti
         s = planner.solve(guess=adapter.to_guess(z), refine=opts.refine)
         runs.append(s)
         iters = s.solver.iterations if isinstance(s.solver, IpoptInfo) else 0
-        records.append(StartRecord(start=k, ga_f=float(adapter.evaluate(z[None, :])[0][0]), status=s.status,
-                                   f=s.optimal.f, iterations=iters, time_s=time.perf_counter() - t))
+        records.append(
+            StartRecord(
+                start=k,
+                ga_f=float(adapter.evaluate(z[None, :])[0][0]),
+                status=s.status,
+                f=s.optimal.f,
+                iterations=iters,
+                time_s=time.perf_counter() - t,
+            )
+        )
     best = min([s for s in runs if s.ok] or runs, key=lambda s: s.optimal.f)
     kept = best
     if ga.solution.ok and (not best.ok or best.optimal.f > ga.solution.optimal.f):
         kept = ga.solution
     ipopt_time = sum(r.time_s for r in records)
-    kept.stages.extend([ga.stage, best.stage("ipopt", ipopt_time, start=opts.start, starts=len(zs))])
+    kept.stages.extend(
+        [ga.stage, best.stage("ipopt", ipopt_time, start=opts.start, starts=len(zs))]
+    )
     kept.solver.timings = {**kept.solver.timings, "ga": res.time_s}
     kept.ga = ga.record
     kept.kept = "ga" if kept is ga.solution else "ipopt"
@@ -171,14 +246,17 @@ def _ipopt_from_ga(planner: Planner, opts: SolveOptions, ga: _GAStage) -> Soluti
 GA_VERIFY_CANDIDATES = 20
 
 
-def _verified_ga_plan(planner: Planner, problem: Problem, adapter: CapamanGA, res: GARun,
-                      info: GAInfo) -> Solution:
+def _verified_ga_plan(
+    planner: Planner, problem: Problem, adapter: CapamanGA, res: GARun, info: GAInfo
+) -> Solution:
     """The GA's plan: its best individual, or, when that one leaves a torque or stroke
     limit between the constraint points (the GA sees the limits only there), the best of
     the next feasible individuals that passes the fine-grid verification.
     """
     status = Status.FEASIBLE if res.feasible else Status.INFEASIBLE
-    best = planner.as_solution(problem, *adapter.to_guess(res.best), status=status, solver_info=info)
+    best = planner.as_solution(
+        problem, *adapter.to_guess(res.best), status=status, solver_info=info
+    )
     if best.ok or not res.feasible:
         return best
     for k, (z, v) in enumerate(zip(res.population[:GA_VERIFY_CANDIDATES], res.pop_violation)):
@@ -187,7 +265,10 @@ def _verified_ga_plan(planner: Planner, problem: Problem, adapter: CapamanGA, re
         cand = planner.as_solution(problem, *adapter.to_guess(z), status=status, solver_info=info)
         if cand.ok:
             cand.solver = dataclasses.replace(
-                info, picked_rank=k, note="the best individual left a limit between constraint points; "
-                "this is the best one that passes the fine-grid check")
+                info,
+                picked_rank=k,
+                note="the best individual left a limit between constraint points; "
+                "this is the best one that passes the fine-grid check",
+            )
             return cand
     return best

@@ -1,6 +1,7 @@
 """Tightening node bounds after a solve, where the fine grid found a limit left between
 constraint points: only bounds change, never the graph, and IPOPT is warm-started again.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -13,8 +14,13 @@ __all__ = ["TIGHTENED", "tighten"]
 
 #: The checks that tightening node bounds can fix: constraint group -> its key in
 #: ``Verification.worst`` (per-leg excess, SI units).
-TIGHTENED = {"torque": "torque_Nm", "stroke": "stroke_m", "velocity": "velocity_rad_s",
-             "acceleration": "acceleration_rad_s2", **{k: f"{k}_{u}" for k, u in UNIT_SUFFIX.items()}}
+TIGHTENED = {
+    "torque": "torque_Nm",
+    "stroke": "stroke_m",
+    "velocity": "velocity_rad_s",
+    "acceleration": "acceleration_rad_s2",
+    **{k: f"{k}_{u}" for k, u in UNIT_SUFFIX.items()},
+}
 
 
 def tighten(nlp: NLP, ver: Verification, lbg: np.ndarray, ubg: np.ndarray) -> None:
@@ -24,7 +30,7 @@ def tighten(nlp: NLP, ver: Verification, lbg: np.ndarray, ubg: np.ndarray) -> No
     """
     g = nlp.groups
     for group, key in TIGHTENED.items():
-        if group not in g.entries:                    # motor groups exist only with actuators
+        if group not in g.entries:  # motor groups exist only with actuators
             continue
         excess = np.asarray(ver.worst[key]) / nlp.scales[group]
         sl = g.slice(group)

@@ -5,6 +5,7 @@ this module checks them on a 1 kHz grid through the model's graphs
 (:func:`capaman_nlp.model.sampling.sample`): limits, start/end poses and rest, E there
 against the NLP's quadrature, and the grid's jerk against the reported J.
 """
+
 from __future__ import annotations
 
 from typing import Any
@@ -23,8 +24,15 @@ from .verify_task import task_checks
 #: Tolerances of the verification (SI units). A limit's check is per leg and per bound:
 #: a quantity may pass a bound b by ``max(LIMIT_REL |b|, LIMIT_FLOOR)`` in b's own unit
 #: (:func:`limit_excess`), never by a share of another leg's limit.
-TOL = {"alpha": 1e-9, "stroke": 1e-7, "end": 1e-9, "rest": 1e-9, "time": 1e-9, "reach": 0.0,
-       "energy_rel": 0.01}
+TOL = {
+    "alpha": 1e-9,
+    "stroke": 1e-7,
+    "end": 1e-9,
+    "rest": 1e-9,
+    "time": 1e-9,
+    "reach": 0.0,
+    "energy_rel": 0.01,
+}
 LIMIT_REL = 1e-6
 LIMIT_FLOOR = 1e-9
 UNIT_SUFFIX = {"current": "A", "voltage": "V", "motor_torque": "Nm"}
@@ -41,13 +49,14 @@ def limit_excess(v: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndar
     tolerance ``max(LIMIT_REL |b|, LIMIT_FLOOR)``: a leg passes when it is at most 1.
     Infinite bounds are no limit.
     """
+
     def ratio(over: np.ndarray, bound: np.ndarray) -> np.ndarray:
         tol = np.maximum(LIMIT_REL * np.abs(np.where(np.isfinite(bound), bound, 0.0)), LIMIT_FLOOR)
         return over.clip(min=0) / tol
 
     over_hi, over_lo = np.max(v - hi[:, None], axis=1), np.max(lo[:, None] - v, axis=1)
     worst = np.maximum(ratio(over_hi, hi), ratio(over_lo, lo))
-    worst = np.where(np.isnan(worst), np.inf, worst)          # a NaN on the grid breaks every limit
+    worst = np.where(np.isnan(worst), np.inf, worst)  # a NaN on the grid breaks every limit
     return np.maximum(over_hi, over_lo).clip(min=0), worst
 
 
@@ -59,7 +68,9 @@ def _magnitude_excess(v: np.ndarray, lim: np.ndarray) -> tuple[np.ndarray, float
     return excess, float(ratio.max())
 
 
-def _motors(problem: Problem, S: Samples) -> tuple[dict[str, np.ndarray], list[tuple[str, float, float]]]:
+def _motors(
+    problem: Problem, S: Samples
+) -> tuple[dict[str, np.ndarray], list[tuple[str, float, float]]]:
     """Per-leg excesses of |I| [A], |U| [V], |tau_m| [N m] over the motor limits (exact
     Coulomb sign) and their checks (per leg and bound, like the torques).
     """
@@ -89,45 +100,71 @@ def _motor_record(S: Samples, excess: dict[str, np.ndarray]) -> dict[str, Any]:
     """The motor fields of :class:`~capaman_nlp.records.Verification` (empty without motors)."""
     if S.motor is None or S.actuators is None:
         return {}
-    return {"motors": {f"{k}_{UNIT_SUFFIX[k]}": float(v.max()) for k, v in excess.items()},
-            "energy_split": energy_split(S.actuators, S.motor, S.t).to_dict(),
-            "motor_peaks": {f"{k}_{UNIT_SUFFIX[k]}": float(np.abs(S.motor[k]).max()) for k in UNIT_SUFFIX}}
+    return {
+        "motors": {f"{k}_{UNIT_SUFFIX[k]}": float(v.max()) for k, v in excess.items()},
+        "energy_split": energy_split(S.actuators, S.motor, S.t).to_dict(),
+        "motor_peaks": {
+            f"{k}_{UNIT_SUFFIX[k]}": float(np.abs(S.motor[k]).max()) for k in UNIT_SUFFIX
+        },
+    }
 
 
-def _kinematic_excess(problem: Problem, S: Samples,
-                      jerks: np.ndarray) -> list[tuple[str, np.ndarray, float]]:
+def _kinematic_excess(
+    problem: Problem, S: Samples, jerks: np.ndarray
+) -> list[tuple[str, np.ndarray, float]]:
     """(check name, (3,) excess, ratio to tolerance) of the crank rates [rad/s] and
     accelerations [rad/s^2] on the grid and of the exact per-span jerks ``jerks``
     [rad/s^3] over the kinematic limits (magnitudes, :func:`limit_excess`).
     """
     quantities = {"velocity": S.dalpha, "acceleration": S.ddalpha, "jerk": jerks}
-    return [("jerk_limit" if kind == "jerk" else kind, *_magnitude_excess(q, problem.kinematic_limits(kind)))
-            for kind, q in quantities.items()]
+    return [
+        (
+            "jerk_limit" if kind == "jerk" else kind,
+            *_magnitude_excess(q, problem.kinematic_limits(kind)),
+        )
+        for kind, q in quantities.items()
+    ]
 
 
 def span_jerks(path: Timeline) -> np.ndarray:
     """(3, S (n - 3)) exact |jerk| of every knot span of every segment [rad/s^3]."""
     d3 = path.spline.span_jerk_matrix()
-    return np.hstack([np.abs(cp @ d3.T) / T ** 3 for cp, T in zip(path.control_points, path.times)])
+    return np.hstack([np.abs(cp @ d3.T) / T**3 for cp, T in zip(path.control_points, path.times)])
 
 
 def _end_steps(problem: Problem, model: str, S: Samples) -> dict[str, list[float]]:
     """Largest jump over the legs at [start, end]: of the acceleration [rad/s^2] from rest
     and of the torque from the static holding torque [N m].
     """
-    held = actuator_torques(problem, np.stack([problem.start_rad, problem.end_rad], axis=1),
-                            np.zeros((3, 2)), np.zeros((3, 2)), model)
-    return {"acceleration": [float(np.abs(S.ddalpha[:, 0]).max()), float(np.abs(S.ddalpha[:, -1]).max())],
-            "torque": [float(np.abs(S.tau[:, 0] - held[:, 0]).max()), float(np.abs(S.tau[:, -1] - held[:, 1]).max())]}
+    held = actuator_torques(
+        problem,
+        np.stack([problem.start_rad, problem.end_rad], axis=1),
+        np.zeros((3, 2)),
+        np.zeros((3, 2)),
+        model,
+    )
+    return {
+        "acceleration": [
+            float(np.abs(S.ddalpha[:, 0]).max()),
+            float(np.abs(S.ddalpha[:, -1]).max()),
+        ],
+        "torque": [
+            float(np.abs(S.tau[:, 0] - held[:, 0]).max()),
+            float(np.abs(S.tau[:, -1] - held[:, 1]).max()),
+        ],
+    }
 
 
-def _end_checks(problem: Problem, checks: list[tuple[str, float, float]],
-                steps: dict[str, list[float]]) -> list[tuple[str, float, float]]:
+def _end_checks(
+    problem: Problem, checks: list[tuple[str, float, float]], steps: dict[str, list[float]]
+) -> list[tuple[str, float, float]]:
     """Rest at the start and end only where the task rests there (a cycle may fly through
     its start); smooth ends (no acceleration step) at those rests with v = a = 0 ends.
     """
     rests = (problem.task_points[0].rest, problem.task_points[-1].rest)
-    out = [c for c in checks if (c[0] != "rest_start" or rests[0]) and (c[0] != "rest_end" or rests[1])]
+    out = [
+        c for c in checks if (c[0] != "rest_start" or rests[0]) and (c[0] != "rest_end" or rests[1])
+    ]
     if problem.trajectory.boundary == "acceleration":
         steps_at_rest = [a for a, r in zip(steps["acceleration"], rests) if r]
         out.append(("smooth_ends", max(steps_at_rest, default=0.0), TOL["rest"]))
@@ -143,8 +180,14 @@ def plan_path(problem: Problem, control_points: np.ndarray, travel_time: Any) ->
     return Timeline.of(control_points, travel_time, problem.trajectory.degree, dwells)
 
 
-def verify(problem: Problem, model: str, control_points: np.ndarray, travel_time: Any,
-           energy_quadrature: float, rate: float = RATE) -> Verification:
+def verify(
+    problem: Problem,
+    model: str,
+    control_points: np.ndarray,
+    travel_time: Any,
+    energy_quadrature: float,
+    rate: float = RATE,
+) -> Verification:
     """Check every limit and end condition on a ``rate`` grid; compare E there to the
     NLP's quadrature value (the difference, relative to the energy that flows, the integral
     of |p|, must be within ``TOL['energy_rel']``).
@@ -168,38 +211,62 @@ def verify(problem: Problem, model: str, control_points: np.ndarray, travel_time
     (_, ex_v, r_v), (_, ex_acc, r_acc), (_, ex_j, r_j) = _kinematic_excess(problem, S, jerks)
     steps = _end_steps(problem, model, S)
     v = Verification(
-        alpha_rad=float(ex_a.max()), stroke_m=float(ex_s.max()), torque_Nm=float(ex_t.max()),
+        alpha_rad=float(ex_a.max()),
+        stroke_m=float(ex_s.max()),
+        torque_Nm=float(ex_t.max()),
         reach=float(max(0.0, -S.reach.min())),
         time_s=float(max(tmin - travel_time, travel_time - tmax, 0.0)),
         start_rad=float(np.abs(S.alpha[:, 0] - problem.start_rad).max()),
         end_rad=float(np.abs(S.alpha[:, -1] - problem.end_rad).max()),
         rest_start_rad_s=float(np.abs(S.dalpha[:, 0]).max()),
         rest_end_rad_s=float(np.abs(S.dalpha[:, -1]).max()),
-        energy_fine_grid_J=e_fine, energy_quadrature_J=float(energy_quadrature),
+        energy_fine_grid_J=e_fine,
+        energy_quadrature_J=float(energy_quadrature),
         energy_rel_diff=e_rel,
-        jerk_fine_grid_rad_s3=jerk_fine, jerk_reported_rad_s3=jerk_rep,
-        grid_points=len(S.t), velocity_rad_s=float(ex_v.max()), acceleration_rad_s2=float(ex_acc.max()),
-        jerk_limit_rad_s3=float(ex_j.max()), end_steps=steps, peak_torque_Nm=np.abs(S.tau).max(axis=1).tolist(),
-        peak_current_A=np.abs(S.motor["current"]).max(axis=1).tolist() if S.motor is not None else [],
-        worst={"alpha_rad": ex_a.tolist(), "stroke_m": ex_s.tolist(), "torque_Nm": ex_t.tolist(),
-               "velocity_rad_s": ex_v.tolist(), "acceleration_rad_s2": ex_acc.tolist(),
-               "jerk_limit_rad_s3": ex_j.tolist(),
-               **{f"{k}_{UNIT_SUFFIX[k]}": v.tolist() for k, v in motor_excess.items()}},
-        **_motor_record(S, motor_excess))
+        jerk_fine_grid_rad_s3=jerk_fine,
+        jerk_reported_rad_s3=jerk_rep,
+        grid_points=len(S.t),
+        velocity_rad_s=float(ex_v.max()),
+        acceleration_rad_s2=float(ex_acc.max()),
+        jerk_limit_rad_s3=float(ex_j.max()),
+        end_steps=steps,
+        peak_torque_Nm=np.abs(S.tau).max(axis=1).tolist(),
+        peak_current_A=np.abs(S.motor["current"]).max(axis=1).tolist()
+        if S.motor is not None
+        else [],
+        worst={
+            "alpha_rad": ex_a.tolist(),
+            "stroke_m": ex_s.tolist(),
+            "torque_Nm": ex_t.tolist(),
+            "velocity_rad_s": ex_v.tolist(),
+            "acceleration_rad_s2": ex_acc.tolist(),
+            "jerk_limit_rad_s3": ex_j.tolist(),
+            **{f"{k}_{UNIT_SUFFIX[k]}": v.tolist() for k, v in motor_excess.items()},
+        },
+        **_motor_record(S, motor_excess),
+    )
     task_fields, task_list = task_checks(problem, path) if problem.is_task else ({}, [])
     v.task = task_fields
     # the limits' checks compare the excess in units of each bound's own tolerance with 1
     checks: list[tuple[str, float, float]] = [
-        ("alpha", v.alpha_rad, TOL["alpha"]), ("stroke", v.stroke_m, TOL["stroke"]),
-        ("torque", torque_ratio, 1.0), ("reach", v.reach, TOL["reach"]),
-        ("time", v.time_s, TOL["time"]), ("start", v.start_rad, TOL["end"]),
-        ("end", v.end_rad, TOL["end"]), ("rest_start", v.rest_start_rad_s, TOL["rest"]),
+        ("alpha", v.alpha_rad, TOL["alpha"]),
+        ("stroke", v.stroke_m, TOL["stroke"]),
+        ("torque", torque_ratio, 1.0),
+        ("reach", v.reach, TOL["reach"]),
+        ("time", v.time_s, TOL["time"]),
+        ("start", v.start_rad, TOL["end"]),
+        ("end", v.end_rad, TOL["end"]),
+        ("rest_start", v.rest_start_rad_s, TOL["rest"]),
         ("rest_end", v.rest_end_rad_s, TOL["rest"]),
         ("energy_quadrature", v.energy_rel_diff, TOL["energy_rel"]),
         # J is exact for cubics and a control-polygon bound above: never below the grid
         ("jerk", (jerk_fine - jerk_rep) / max(jerk_rep, 1e-300), 1e-9),
-        ("velocity", r_v, 1.0), ("acceleration", r_acc, 1.0), ("jerk_limit", r_j, 1.0),
-        *motor_checks, *task_list]
+        ("velocity", r_v, 1.0),
+        ("acceleration", r_acc, 1.0),
+        ("jerk_limit", r_j, 1.0),
+        *motor_checks,
+        *task_list,
+    ]
     checks = _end_checks(problem, checks, steps)
     v.violated = [name for name, val, tol in checks if not val <= tol]
     return v

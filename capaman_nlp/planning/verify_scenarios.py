@@ -8,6 +8,7 @@ failures, ``worst`` the largest per-leg excess over the machines (what tightenin
 node bounds needs: the rows of every machine are tightened by it) and ``scenarios`` one
 :class:`~capaman_nlp.records.ScenarioCheck` per machine.
 """
+
 from __future__ import annotations
 
 from typing import Any
@@ -23,20 +24,34 @@ __all__ = ["verify_machines"]
 
 
 def _record(name: str, v: Verification) -> ScenarioCheck:
-    return ScenarioCheck(name=name, energy_J=v.energy_fine_grid_J, energy_quadrature_J=v.energy_quadrature_J,
-                         peak_torque_Nm=list(v.peak_torque_Nm), peak_current_A=list(v.peak_current_A) or None,
-                         violated=list(v.violated), worst={k: list(w) for k, w in v.worst.items()})
+    return ScenarioCheck(
+        name=name,
+        energy_J=v.energy_fine_grid_J,
+        energy_quadrature_J=v.energy_quadrature_J,
+        peak_torque_Nm=list(v.peak_torque_Nm),
+        peak_current_A=list(v.peak_current_A) or None,
+        violated=list(v.violated),
+        worst={k: list(w) for k, w in v.worst.items()},
+    )
 
 
-def verify_machines(problem: Problem, model: str, control_points: np.ndarray, travel_time: Any,
-                    energies: Any, rate: float = RATE) -> Verification:
+def verify_machines(
+    problem: Problem,
+    model: str,
+    control_points: np.ndarray,
+    travel_time: Any,
+    energies: Any,
+    rate: float = RATE,
+) -> Verification:
     """Check the plan on every machine of ``problem`` (``problem.machines``); ``energies``
     (K,) [J] are the NLP's quadrature energies of the machines, in the same order. For a
     problem without scenarios this is :func:`.verify.verify`.
     """
     e = np.atleast_1d(np.asarray(energies, dtype=float)).ravel()
-    checks = [(name, verify(m, model, control_points, travel_time, float(ek), rate))
-              for (name, m), ek in zip(problem.machines, e)]
+    checks = [
+        (name, verify(m, model, control_points, travel_time, float(ek), rate))
+        for (name, m), ek in zip(problem.machines, e)
+    ]
     v = checks[0][1]
     if len(checks) == 1:
         return v

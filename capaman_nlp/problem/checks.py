@@ -1,6 +1,7 @@
 """Validators of problem values: each returns the clean value or raises one
 :class:`~capaman_nlp.exceptions.ProblemError` naming the dotted key and the value.
 """
+
 from __future__ import annotations
 
 import math
@@ -10,8 +11,16 @@ from typing import Any
 from ..exceptions import ProblemError
 
 
-def number(key: str, value: Any, *, positive: bool = False, nonneg: bool = False,
-           low: float | None = None, high: float | None = None, unit: str = "") -> float:
+def number(
+    key: str,
+    value: Any,
+    *,
+    positive: bool = False,
+    nonneg: bool = False,
+    low: float | None = None,
+    high: float | None = None,
+    unit: str = "",
+) -> float:
     """A finite real number (bools are rejected: YAML ``yes`` is not a length), optionally
     > 0, >= 0, and within [low, high] (physically meaningful bounds, said with ``unit``).
     """
@@ -81,7 +90,9 @@ def interval_bounds(key: str, value: Any, **kw: Any) -> tuple[float, float]:
         return -math.inf, math.inf
     if not isinstance(value, (list, tuple)) or len(value) != 2:
         raise ProblemError(key, value, "must be a pair [lo, hi] (null or .inf for an open side)")
-    return _ordered(key, value, *(bound(f"{key}.{i}", v, side=2 * i - 1, **kw) for i, v in enumerate(value)))
+    return _ordered(
+        key, value, *(bound(f"{key}.{i}", v, side=2 * i - 1, **kw) for i, v in enumerate(value))
+    )
 
 
 def magnitudes(key: str, value: Any, unit: str, **kw: Any) -> tuple[float, float, float] | None:
@@ -93,13 +104,18 @@ def magnitudes(key: str, value: Any, unit: str, **kw: Any) -> tuple[float, float
     if isinstance(value, (list, tuple)):
         if len(value) != 3:
             raise ProblemError(key, value, f"must be one number or three (one per leg) in {unit}")
-        v = tuple(bound(f"{key}.{i}", x, side=1, positive=True, unit=unit, **kw) for i, x in enumerate(value))
+        v = tuple(
+            bound(f"{key}.{i}", x, side=1, positive=True, unit=unit, **kw)
+            for i, x in enumerate(value)
+        )
         return (v[0], v[1], v[2])
     x = bound(key, value, side=1, positive=True, unit=unit, **kw)
     return (x, x, x)
 
 
-def mapping(key: str, value: Any, allowed: Sequence[str], required: Sequence[str]) -> dict[str, Any]:
+def mapping(
+    key: str, value: Any, allowed: Sequence[str], required: Sequence[str]
+) -> dict[str, Any]:
     """A mapping with only ``allowed`` keys and every ``required`` one."""
     if not isinstance(value, Mapping):
         raise ProblemError(key, value, "must be a mapping")
@@ -124,7 +140,7 @@ def set_dotted(data: dict[str, Any], dotted: str, value: Any) -> None:
     node: Any = data
 
     def index(p: str) -> int:
-        if not p.isdigit():                # "-1" would count from the end of the list
+        if not p.isdigit():  # "-1" would count from the end of the list
             raise ValueError(p)
         return int(p)
 
@@ -149,7 +165,9 @@ def file_name(key: str, value: Any) -> str:
     if not isinstance(value, str) or not value.strip():
         raise ProblemError(key, value, "must be a non-empty string")
     if value.startswith(".") or any(c in value for c in "/\\\0") or value.strip() != value:
-        raise ProblemError(key, value, "must be a plain file name (no path separators, no leading dot)")
+        raise ProblemError(
+            key, value, "must be a plain file name (no path separators, no leading dot)"
+        )
     if len(value) > 200:
         raise ProblemError(key, value, "must be at most 200 characters")
     return value

@@ -1,4 +1,5 @@
 """The problem's own pose check, through the model's closed-form kinematics."""
+
 from __future__ import annotations
 
 from typing import Any
@@ -26,10 +27,17 @@ def pose_check(problem: Any, alpha: np.ndarray, key: str, strokes: bool = True) 
     reach = np.array(reach).ravel()
     value = [round(float(np.degrees(x)), 6) for x in alpha]
     if not np.all(reach > 0.0):
-        raise UnreachablePoseError(key, value, "the direct kinematics has no real solution "
-                                   "(the platform cannot close the three legs there)")
+        raise UnreachablePoseError(
+            key,
+            value,
+            "the direct kinematics has no real solution "
+            "(the platform cannot close the three legs there)",
+        )
     s = np.array(s).ravel()
     lo, hi = problem.geometry.stroke
     if strokes and (np.any(s < lo) or np.any(s > hi)):
-        raise ProblemError(key, value, f"slider strokes {np.round(s, 6).tolist()} m leave "
-                           f"geometry.stroke = [{lo}, {hi}]")
+        raise ProblemError(
+            key,
+            value,
+            f"slider strokes {np.round(s, 6).tolist()} m leave geometry.stroke = [{lo}, {hi}]",
+        )

@@ -5,6 +5,7 @@ angles. Inside the dataclasses angles stay in degrees (as written); the ``*_rad`
 properties give radians, which is what every computation uses. Every violation raises
 one :class:`~capaman_nlp.exceptions.ProblemError` naming the dotted key and the value.
 """
+
 from __future__ import annotations
 
 import copy
@@ -22,7 +23,17 @@ from .actuators import Actuators, actuators_from_dict
 from .checks import file_name, mapping, number, set_dotted, vector
 from .poses import pose_check
 from .scenarios import NOMINAL, Scenarios, crank_space, machine_problems, scenarios_from_data
-from .sections import MAX_GRAVITY, MAX_LENGTH, MAX_MASS, Geometry, Limits, Masses, Objective, TrajectorySpec, Transcription
+from .sections import (
+    MAX_GRAVITY,
+    MAX_LENGTH,
+    MAX_MASS,
+    Geometry,
+    Limits,
+    Masses,
+    Objective,
+    TrajectorySpec,
+    Transcription,
+)
 from .task import (
     MIN_SEGMENT_TIME,
     TaskPoint,
@@ -45,11 +56,11 @@ class Problem:
     trajectory: TrajectorySpec
     limits: Limits
     objective: Objective
-    platform_inertia: tuple[float, float, float] | None = None   # kg m^2, MP frame
+    platform_inertia: tuple[float, float, float] | None = None  # kg m^2, MP frame
     gravity: float = 9.81
     transcription: Transcription = field(default_factory=Transcription)
-    actuators: Actuators | None = None                             # geared DC motors, optional
-    scenarios: Scenarios | None = None                             # robust planning, optional
+    actuators: Actuators | None = None  # geared DC motors, optional
+    scenarios: Scenarios | None = None  # robust planning, optional
 
     def __post_init__(self) -> None:
         file_name("name", self.name)
@@ -57,34 +68,55 @@ class Problem:
             m, r = self.masses.platform, self.geometry.r_p
             # Thin uniform equilateral plate of circumradius r_p (docs/model.md).
             object.__setattr__(self, "platform_inertia", plate_inertia(m, r))
-        inertia = vector("platform_inertia", self.platform_inertia, 3, positive=True, high=MAX_MASS * MAX_LENGTH ** 2,
-                         unit="kg m^2")
+        inertia = vector(
+            "platform_inertia",
+            self.platform_inertia,
+            3,
+            positive=True,
+            high=MAX_MASS * MAX_LENGTH**2,
+            unit="kg m^2",
+        )
         ixx, iyy, izz = inertia
         if ixx + iyy < izz or iyy + izz < ixx or izz + ixx < iyy:
-            raise ProblemError("platform_inertia", list(inertia),
-                               "principal moments must satisfy the triangle inequality")
+            raise ProblemError(
+                "platform_inertia",
+                list(inertia),
+                "principal moments must satisfy the triangle inequality",
+            )
         object.__setattr__(self, "platform_inertia", inertia)
-        object.__setattr__(self, "gravity", number("gravity", self.gravity, nonneg=True, high=MAX_GRAVITY,
-                                                   unit="m/s^2"))
+        object.__setattr__(
+            self,
+            "gravity",
+            number("gravity", self.gravity, nonneg=True, high=MAX_GRAVITY, unit="m/s^2"),
+        )
         if self.objective.energy == "electrical" and self.actuators is None:
-            raise ProblemError("objective.energy", "electrical", "needs an actuators section (the motor model)")
+            raise ProblemError(
+                "objective.energy", "electrical", "needs an actuators section (the motor model)"
+            )
         self._resolve_ends()
         self._check_poses()
         object.__setattr__(self, "_points", resolve_points(self))
         check_times(self.task_points, self.limits.time, MIN_SEGMENT_TIME)
         n = self.trajectory.control_points
-        for k, (left, right) in enumerate(segment_ends(self.task_points, self.trajectory.fixed_ends,
-                                                        self.trajectory.cycle)):
+        for k, (left, right) in enumerate(
+            segment_ends(self.task_points, self.trajectory.fixed_ends, self.trajectory.cycle)
+        ):
             if n < left + right + 1:
-                raise ProblemError("trajectory.control_points", n, f"segment {k + 1} fixes {left} + {right} "
-                                   f"control points at its ends: needs at least {left + right + 1}")
+                raise ProblemError(
+                    "trajectory.control_points",
+                    n,
+                    f"segment {k + 1} fixes {left} + {right} "
+                    f"control points at its ends: needs at least {left + right + 1}",
+                )
         self._resolve_scenarios()
 
     def _resolve_scenarios(self) -> None:
         """Every scenario as a validated problem (:mod:`.scenarios`), kept with this one."""
         if self.scenarios is None:
             if self.objective.scenarios != "nominal":
-                raise ProblemError("objective.scenarios", self.objective.scenarios, "needs a scenarios section")
+                raise ProblemError(
+                    "objective.scenarios", self.objective.scenarios, "needs a scenarios section"
+                )
             object.__setattr__(self, "_machines", ((NOMINAL, self),))
             return
         object.__setattr__(self, "scenarios", scenarios_from_data(self.scenarios))
@@ -104,9 +136,14 @@ class Problem:
         t = self.trajectory
         for end in ("start", "end"):
             if getattr(t, f"{end}_m") is not None:
-                if getattr(t, f"{end}_deg") is not None and not getattr(t, f"_{end}_resolved", False):
-                    raise ProblemError(f"trajectory.{end}_deg", list(getattr(t, f"{end}_deg")),
-                                       f"give one of {end}_deg and {end}_m")
+                if getattr(t, f"{end}_deg") is not None and not getattr(
+                    t, f"_{end}_resolved", False
+                ):
+                    raise ProblemError(
+                        f"trajectory.{end}_deg",
+                        list(getattr(t, f"{end}_deg")),
+                        f"give one of {end}_deg and {end}_m",
+                    )
                 deg = tuple(float(v) for v in np.degrees(resolve_end(self, end)))
                 object.__setattr__(t, f"{end}_deg", deg)
                 object.__setattr__(t, f"_{end}_resolved", True)
@@ -115,20 +152,27 @@ class Problem:
 
     def _check_poses(self) -> None:
         box = self.limits.alpha_deg
-        for key, given in (("trajectory.start_deg", self.trajectory.start_deg),
-                           ("trajectory.end_deg", self.trajectory.end_deg)):
-            pose = tuple(given or ())                # resolved by now (_resolve_ends)
+        for key, given in (
+            ("trajectory.start_deg", self.trajectory.start_deg),
+            ("trajectory.end_deg", self.trajectory.end_deg),
+        ):
+            pose = tuple(given or ())  # resolved by now (_resolve_ends)
             for i, (v, (lo, hi)) in enumerate(zip(pose, box)):
                 if not lo <= v <= hi:
-                    raise ProblemError(f"{key}.{i}", v, f"outside limits.alpha_deg.{i} = [{lo}, {hi}]")
+                    raise ProblemError(
+                        f"{key}.{i}", v, f"outside limits.alpha_deg.{i} = [{lo}, {hi}]"
+                    )
             pose_check(self, np.radians(pose), key, strokes=False)
         cp = self.trajectory.initial_control_points_deg
         if cp is not None:
             for i, row in enumerate(cp):
                 lo, hi = box[i]
                 if min(row) < lo or max(row) > hi:
-                    raise ProblemError(f"trajectory.initial_control_points_deg.{i}", list(row),
-                                       f"outside limits.alpha_deg.{i} = [{lo}, {hi}]")
+                    raise ProblemError(
+                        f"trajectory.initial_control_points_deg.{i}",
+                        list(row),
+                        f"outside limits.alpha_deg.{i} = [{lo}, {hi}]",
+                    )
 
     # ----------------------------------------------------------------- the task
     @property
@@ -181,9 +225,17 @@ class Problem:
     def initial_path(self) -> Timeline:
         """The initial trajectory or task on one time axis (with the dwells)."""
         if not self.is_task:
-            return Timeline.of(self.initial_control_points_rad, self.trajectory.initial_time, self.trajectory.degree)
-        return Timeline.of(self.initial_task_control_points, self.initial_segment_times, self.trajectory.degree,
-                       self.dwells)
+            return Timeline.of(
+                self.initial_control_points_rad,
+                self.trajectory.initial_time,
+                self.trajectory.degree,
+            )
+        return Timeline.of(
+            self.initial_task_control_points,
+            self.initial_segment_times,
+            self.trajectory.degree,
+            self.dwells,
+        )
 
     # ----------------------------------------------------------------- scenarios
     @property
@@ -204,7 +256,9 @@ class Problem:
         for n, p in self.machines:
             if n == name:
                 return p
-        raise ProblemError("scenario", name, f"no such scenario (known: {', '.join(n for n, _ in self.machines)})")
+        raise ProblemError(
+            "scenario", name, f"no such scenario (known: {', '.join(n for n, _ in self.machines)})"
+        )
 
     def nominal(self) -> Problem:
         """This problem without its scenarios: the plan for the nominal machine only."""
@@ -223,8 +277,22 @@ class Problem:
         ``M`` is the platform mass plus the payload (a point mass at P).
         """
         g, m = self.geometry, self.masses
-        return np.array([g.a, g.b, g.h, g.r_p, g.r_b, m.platform + m.payload, m.crank, m.coupler,
-                         m.bar, *self.inertia, self.gravity], dtype=float)
+        return np.array(
+            [
+                g.a,
+                g.b,
+                g.h,
+                g.r_p,
+                g.r_b,
+                m.platform + m.payload,
+                m.crank,
+                m.coupler,
+                m.bar,
+                *self.inertia,
+                self.gravity,
+            ],
+            dtype=float,
+        )
 
     @property
     def inertia(self) -> tuple[float, float, float]:
@@ -253,7 +321,7 @@ class Problem:
         if cp is not None:
             return np.radians(np.array(cp, dtype=float))
         n, m = self.trajectory.control_points, self.trajectory.fixed_ends
-        inner = np.linspace(0.0, 1.0, n - 2 * (m - 1))[:, None]   # p(m-1) .. p(n-m)
+        inner = np.linspace(0.0, 1.0, n - 2 * (m - 1))[:, None]  # p(m-1) .. p(n-m)
         pts = self.start_rad + inner * (self.end_rad - self.start_rad)
         return np.vstack([self.start_rad] * (m - 1) + [pts] + [self.end_rad] * (m - 1)).T
 
@@ -319,9 +387,11 @@ class Problem:
         d = self.to_dict()
         for dotted, value in changes.items():
             set_dotted(d, dotted, value)
-        explicit = any(k == "platform_inertia" or k.startswith("platform_inertia.") for k in changes)
+        explicit = any(
+            k == "platform_inertia" or k.startswith("platform_inertia.") for k in changes
+        )
         if "platform_inertia" in d and not explicit and self._default_inertia():
-            d.pop("platform_inertia")   # keep the default plate consistent with new mass/size
+            d.pop("platform_inertia")  # keep the default plate consistent with new mass/size
         return problem_from_dict(d)
 
     def _default_inertia(self) -> bool:
@@ -341,14 +411,30 @@ def _task_dict(t: TrajectorySpec, d: dict[str, Any]) -> None:
             del d[f"{end}_m"]
     if t.cycle:
         d.pop("end_deg", None)
-    for k, default in (("waypoints", []), ("cycle", False), ("rest_at_start", True), ("run_in", False),
-                       ("periods", None)):
+    for k, default in (
+        ("waypoints", []),
+        ("cycle", False),
+        ("rest_at_start", True),
+        ("run_in", False),
+        ("periods", None),
+    ):
         if d[k] == default:
             del d[k]
 
 
-_TOP = ("name", "geometry", "masses", "platform_inertia", "gravity", "trajectory",
-        "limits", "objective", "transcription", "actuators", "scenarios")
+_TOP = (
+    "name",
+    "geometry",
+    "masses",
+    "platform_inertia",
+    "gravity",
+    "trajectory",
+    "limits",
+    "objective",
+    "transcription",
+    "actuators",
+    "scenarios",
+)
 _REQUIRED = ("name", "geometry", "masses", "trajectory", "limits", "objective")
 
 
@@ -363,10 +449,13 @@ def problem_from_dict(data: Any) -> Problem:
     d = copy.deepcopy(d)
     kwargs: dict[str, Any] = {
         "name": d["name"],
-        "geometry": _section(Geometry, "geometry", d["geometry"], ("a", "b", "h", "r_p", "r_b", "stroke")),
+        "geometry": _section(
+            Geometry, "geometry", d["geometry"], ("a", "b", "h", "r_p", "r_b", "stroke")
+        ),
         "masses": _section(Masses, "masses", d["masses"], ("platform", "crank", "coupler", "bar")),
-        "trajectory": _section(TrajectorySpec, "trajectory", d["trajectory"],
-                               ("control_points", "initial_time")),
+        "trajectory": _section(
+            TrajectorySpec, "trajectory", d["trajectory"], ("control_points", "initial_time")
+        ),
         "limits": _section(Limits, "limits", d["limits"], ("alpha_deg", "time")),
         "objective": _section(Objective, "objective", d["objective"], ("weights",)),
     }
@@ -382,5 +471,5 @@ def problem_from_dict(data: Any) -> Problem:
         kwargs["scenarios"] = scenarios_from_data(d["scenarios"])
     try:
         return Problem(**kwargs)
-    except TypeError as exc:   # a wrong type reaching a dataclass constructor
+    except TypeError as exc:  # a wrong type reaching a dataclass constructor
         raise ProblemError("<problem>", data, str(exc)) from None

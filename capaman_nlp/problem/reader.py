@@ -5,6 +5,7 @@ A problem file (see ``problems/*.yaml`` and docs/problem-files.md) is read with
 32 aliases, 24 levels, no key twice in a mapping) and mapped onto the dataclasses of
 :mod:`.problem`; unknown keys are errors.
 """
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -31,7 +32,9 @@ def find_problem(name_or_path: str | Path) -> Path:
     stem = p.name[:-5] if p.name.endswith(".yaml") else p.name
     if stem in known:
         return known[stem]
-    raise ProblemError("<file>", str(p), f"is neither a file nor an installed problem ({', '.join(known)})")
+    raise ProblemError(
+        "<file>", str(p), f"is neither a file nor an installed problem ({', '.join(known)})"
+    )
 
 
 def load_problem(path: str | Path) -> Problem:
@@ -64,4 +67,6 @@ def check_file_rules(problem: Problem) -> None:
     """
     t0, (tmin, tmax) = problem.trajectory.initial_time, problem.limits.time
     if not tmin <= t0 <= tmax:
-        raise ProblemError("trajectory.initial_time", t0, f"outside limits.time = [{tmin:g}, {tmax:g}] s")
+        raise ProblemError(
+            "trajectory.initial_time", t0, f"outside limits.time = [{tmin:g}, {tmax:g}] s"
+        )

@@ -19,6 +19,7 @@ any scenario is an error naming the scenario's key. A scenario keeps the nominal
 crank angles: the robot is commanded crank angles, and on a machine of other link
 lengths the same angles put the platform elsewhere.
 """
+
 from __future__ import annotations
 
 import copy
@@ -34,7 +35,14 @@ from .checks import file_name, interval, set_dotted
 #: the objective and the motors' ratings (``actuators.limits``), regeneration and
 #: smoothing are the same for every scenario: they are the plan's, not the machine's.
 MACHINE_SECTIONS = ("geometry", "masses", "platform_inertia", "gravity", "actuators")
-ACTUATOR_KEYS = ("gear_ratio", "torque_constant", "resistance", "rotor_inertia", "viscous", "coulomb")
+ACTUATOR_KEYS = (
+    "gear_ratio",
+    "torque_constant",
+    "resistance",
+    "rotor_inertia",
+    "viscous",
+    "coulomb",
+)
 #: A box of more ranges than this (2^k corners) is refused: give a list instead.
 MAX_RANGE_KEYS = 4
 #: Scenarios of a list, at most (each adds its path constraints to the NLP).
@@ -99,13 +107,19 @@ def flatten(key: str, data: Mapping[str, Any]) -> dict[str, Any]:
 def check_machine_key(key: str, dotted: str, value: Any) -> None:
     """Raise unless ``dotted`` names a machine key a scenario may change (:data:`MACHINE_SECTIONS`)."""
     parts = dotted.split(".")
-    ok = parts[0] in MACHINE_SECTIONS and (len(parts) > 1 or parts[0] in ("gravity", "platform_inertia"))
+    ok = parts[0] in MACHINE_SECTIONS and (
+        len(parts) > 1 or parts[0] in ("gravity", "platform_inertia")
+    )
     if parts[0] == "actuators":
         ok = len(parts) in (2, 3) and parts[1] in ACTUATOR_KEYS
     if not ok:
-        raise ProblemError(key, value, "is not a machine key a scenario may change: use geometry.*, masses.*, "
-                           f"platform_inertia, gravity or actuators.{{{', '.join(ACTUATOR_KEYS)}}} "
-                           "(limits, the task and the objective are the same in every scenario)")
+        raise ProblemError(
+            key,
+            value,
+            "is not a machine key a scenario may change: use geometry.*, masses.*, "
+            f"platform_inertia, gravity or actuators.{{{', '.join(ACTUATOR_KEYS)}}} "
+            "(limits, the task and the objective are the same in every scenario)",
+        )
 
 
 def _entry(i: int, data: Any, seen: set[str]) -> Scenario:
@@ -116,8 +130,11 @@ def _entry(i: int, data: Any, seen: set[str]) -> Scenario:
         raise ProblemError(f"{key}.name", None, "missing required key")
     name = file_name(f"{key}.name", data["name"])
     if name == NOMINAL or name in seen:
-        raise ProblemError(f"{key}.name", name, "is the nominal machine's name" if name == NOMINAL
-                           else "names another scenario too")
+        raise ProblemError(
+            f"{key}.name",
+            name,
+            "is the nominal machine's name" if name == NOMINAL else "names another scenario too",
+        )
     seen.add(name)
     changes = flatten(key, {k: v for k, v in data.items() if k != "name"})
     for dotted, value in changes.items():
@@ -132,22 +149,30 @@ def _corner_name(keys: list[str], values: tuple[float, ...]) -> str:
 def _box(data: Any) -> Scenarios:
     key = "scenarios.ranges"
     if not isinstance(data, Mapping) or not data:
-        raise ProblemError(key, data, "must map machine keys to [lo, hi], e.g. {masses.payload: [0.0, 1.0]}")
+        raise ProblemError(
+            key, data, "must map machine keys to [lo, hi], e.g. {masses.payload: [0.0, 1.0]}"
+        )
     flat: dict[str, Any] = {}
-    for k, v in data.items():                 # a nested mapping stops at the [lo, hi] lists
+    for k, v in data.items():  # a nested mapping stops at the [lo, hi] lists
         flat.update(flatten(key, {k: v}) if isinstance(v, Mapping) else {k: v})
     if len(flat) > MAX_RANGE_KEYS:
-        raise ProblemError(key, sorted(flat), f"{len(flat)} ranges make {2 ** len(flat)} corners; at most "
-                           f"{MAX_RANGE_KEYS} ranges: give the machines you need as a list (scenarios: "
-                           "[{name: ..., <machine key>: value}, ...])")
+        raise ProblemError(
+            key,
+            sorted(flat),
+            f"{len(flat)} ranges make {2 ** len(flat)} corners; at most "
+            f"{MAX_RANGE_KEYS} ranges: give the machines you need as a list (scenarios: "
+            "[{name: ..., <machine key>: value}, ...])",
+        )
     ranges = []
     for dotted, v in flat.items():
         check_machine_key(f"{key}.{dotted}", dotted, v)
         lo, hi = interval(f"{key}.{dotted}", v)
         ranges.append((dotted, (lo, hi)))
     names = [k for k, _ in ranges]
-    corners = [Scenario(_corner_name(names, c), tuple(zip(names, c)))
-               for c in itertools.product(*[r for _, r in ranges])]
+    corners = [
+        Scenario(_corner_name(names, c), tuple(zip(names, c)))
+        for c in itertools.product(*[r for _, r in ranges])
+    ]
     return Scenarios(tuple(corners), tuple(ranges))
 
 
@@ -157,10 +182,16 @@ def scenarios_from_data(data: Any) -> Scenarios:
         return data
     if isinstance(data, Mapping):
         if set(data) != {"ranges"}:
-            raise ProblemError("scenarios", data, "must be a list of scenarios or {ranges: {<machine key>: [lo, hi]}}")
+            raise ProblemError(
+                "scenarios",
+                data,
+                "must be a list of scenarios or {ranges: {<machine key>: [lo, hi]}}",
+            )
         return _box(data["ranges"])
     if not isinstance(data, list) or not data:
-        raise ProblemError("scenarios", data, "must be a non-empty list of scenarios or {ranges: {...}}")
+        raise ProblemError(
+            "scenarios", data, "must be a non-empty list of scenarios or {ranges: {...}}"
+        )
     if len(data) > MAX_SCENARIOS:
         raise ProblemError("scenarios", f"<{len(data)} scenarios>", f"at most {MAX_SCENARIOS}")
     seen: set[str] = set()
@@ -190,8 +221,12 @@ def crank_space(d: dict[str, Any], alphas_deg: list[list[float]]) -> None:
             w["alpha_deg"] = alpha
 
 
-def machine_problems(scenarios: Scenarios, base: dict[str, Any], build: Callable[[dict[str, Any]], Any],
-                     default_inertia: bool) -> tuple[tuple[str, Any], ...]:
+def machine_problems(
+    scenarios: Scenarios,
+    base: dict[str, Any],
+    build: Callable[[dict[str, Any]], Any],
+    default_inertia: bool,
+) -> tuple[tuple[str, Any], ...]:
     """(name, problem) of every scenario but the nominal: ``base`` (the nominal problem's data,
     without scenarios, task in crank space) with the scenario's changes, built by ``build``.
     The default platform inertia (a plate) follows a changed platform mass or radius unless
@@ -200,7 +235,9 @@ def machine_problems(scenarios: Scenarios, base: dict[str, Any], build: Callable
     out = []
     for i, sc in enumerate(scenarios.entries):
         d = copy.deepcopy(base)
-        if default_inertia and not any(k.split(".")[0] == "platform_inertia" for k, _ in sc.changes):
+        if default_inertia and not any(
+            k.split(".")[0] == "platform_inertia" for k, _ in sc.changes
+        ):
             d.pop("platform_inertia", None)
         for dotted, value in sc.changes:
             set_dotted(d, dotted, value)
@@ -208,7 +245,12 @@ def machine_problems(scenarios: Scenarios, base: dict[str, Any], build: Callable
             out.append((sc.name, build(d)))
         except ProblemError as exc:
             changed = dict(sc.changes)
-            key = scenario_key(scenarios, i, exc.key) if exc.key in changed else (
-                "scenarios.ranges" if scenarios.ranges is not None else f"scenarios.{i}")
-            raise ProblemError(key, exc.value, f"in scenario {sc.name!r}: {exc.key}: {exc.reason}") from None
+            key = (
+                scenario_key(scenarios, i, exc.key)
+                if exc.key in changed
+                else ("scenarios.ranges" if scenarios.ranges is not None else f"scenarios.{i}")
+            )
+            raise ProblemError(
+                key, exc.value, f"in scenario {sc.name!r}: {exc.key}: {exc.reason}"
+            ) from None
     return tuple(out)

@@ -8,6 +8,7 @@ CLI exits 2) naming the target's dotted key, e.g. ``trajectory.waypoints.2.platf
 or ``trajectory.start_m``, and saying why: above the reachable height, no real solution,
 or which crank or slider leaves which limit.
 """
+
 from __future__ import annotations
 
 import itertools
@@ -34,7 +35,9 @@ def box_seeds(alpha_limits: Any) -> np.ndarray:
     return np.array([lo + f * width for f in fractions])
 
 
-def resolve_platform_target(problem: Any, key: str, target_m: Any, seeds_rad: Any = None) -> np.ndarray:
+def resolve_platform_target(
+    problem: Any, key: str, target_m: Any, seeds_rad: Any = None
+) -> np.ndarray:
     """Crank angles (3,) [rad] that put the platform centre at ``target_m`` [m].
 
     Args:
@@ -65,7 +68,9 @@ def resolve_platform_target(problem: Any, key: str, target_m: Any, seeds_rad: An
             return inverse_kinematics(problem, target, fallback, alpha_limits=limits, stroke=stroke)
         except InverseKinematicsError:
             pass
-    where = {"alpha_limits": " (limits.alpha_deg)", "stroke": " (geometry.stroke)"}.get(first.kind, "")
+    where = {"alpha_limits": " (limits.alpha_deg)", "stroke": " (geometry.stroke)"}.get(
+        first.kind, ""
+    )
     raise UnreachablePoseError(key, list(target), f"unreachable{where}: {first.reason}") from first
 
 

@@ -24,6 +24,7 @@ lines between consecutive points, at rest at every point, the segment times
 ``trajectory.initial_time`` split in proportion to each segment's crank distance
 max_i |alpha_i(k+1) - alpha_i(k)|.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -78,25 +79,40 @@ def resolve_points(problem: Any) -> tuple[TaskPoint, ...]:
     """
     t = problem.trajectory
     free = (-np.inf, np.inf)
-    points = [TaskPoint(problem.start_rad, not t.cycle or t.rest_at_start, 0.0, free, _target(t.start_m),
-                        "trajectory.start_deg")]
+    points = [
+        TaskPoint(
+            problem.start_rad,
+            not t.cycle or t.rest_at_start,
+            0.0,
+            free,
+            _target(t.start_m),
+            "trajectory.start_deg",
+        )
+    ]
     seeds = [problem.start_rad]
     for w in t.waypoints:
         key = f"{w.key}.{'platform_m' if w.alpha_deg is None else 'alpha_deg'}"
         alpha = _resolved(problem, key, w.alpha_deg, w.platform_m, list(reversed(seeds)))
         check_point(problem, key, alpha)
         seeds.append(alpha)
-        points.append(TaskPoint(alpha, w.stop, w.dwell_s, w.time_s or free, _target(w.platform_m), key))
+        points.append(
+            TaskPoint(alpha, w.stop, w.dwell_s, w.time_s or free, _target(w.platform_m), key)
+        )
     if t.run_in:
         points = _run_in_points(points, t.run_in_periods)
-    elif t.cycle:                                      # the end is the start again
+    elif t.cycle:  # the end is the start again
         points.append(dataclasses.replace(points[0], key="trajectory.end_deg"))
     else:
-        points.append(TaskPoint(problem.end_rad, True, 0.0, free, _target(t.end_m), "trajectory.end_deg"))
+        points.append(
+            TaskPoint(problem.end_rad, True, 0.0, free, _target(t.end_m), "trajectory.end_deg")
+        )
     for a, b in zip(points[:-1], points[1:]):
         if np.max(np.abs(b.alpha - a.alpha)) < MIN_MOVE:
-            raise ProblemError(b.key, np.degrees(b.alpha).round(6).tolist(),
-                               f"is within {np.degrees(MIN_MOVE):.2g} deg of the point before it: a segment must move")
+            raise ProblemError(
+                b.key,
+                np.degrees(b.alpha).round(6).tolist(),
+                f"is within {np.degrees(MIN_MOVE):.2g} deg of the point before it: a segment must move",
+            )
     return tuple(points)
 
 
@@ -107,7 +123,12 @@ def _run_in_points(cycle: list[TaskPoint], periods: int) -> list[TaskPoint]:
     free = (-np.inf, np.inf)
     later = [dataclasses.replace(p, window=free) for p in cycle]
     rest = dataclasses.replace(cycle[0], rest=True)
-    return [rest, *cycle[1:], *later * (periods - 1), dataclasses.replace(rest, key="trajectory.end_deg")]
+    return [
+        rest,
+        *cycle[1:],
+        *later * (periods - 1),
+        dataclasses.replace(rest, key="trajectory.end_deg"),
+    ]
 
 
 def period_repeats(points: int, periods: int) -> list[tuple[int, int]]:
@@ -117,10 +138,10 @@ def period_repeats(points: int, periods: int) -> list[tuple[int, int]]:
     """
     if periods <= 0:
         return []
-    S = (points - 1) // periods                       # the cycle's segments
+    S = (points - 1) // periods  # the cycle's segments
     first: dict[int, int] = {}
     out = []
-    for k in range(1, points - 2):                     # the run-in (0) and the run-out repeat nothing
+    for k in range(1, points - 2):  # the run-in (0) and the run-out repeat nothing
         if k % S in first:
             out.append((k, first[k % S]))
         else:
@@ -128,7 +149,9 @@ def period_repeats(points: int, periods: int) -> list[tuple[int, int]]:
     return out
 
 
-def check_times(points: tuple[TaskPoint, ...], time_limits: tuple[float, float], least: float) -> None:
+def check_times(
+    points: tuple[TaskPoint, ...], time_limits: tuple[float, float], least: float
+) -> None:
     """Refuse passage windows and dwells no plan can meet, before any solve.
 
     The task reaches point j at t_j = t_(j-1) + dwell_(j-1) + T_j with every segment time
@@ -144,20 +167,32 @@ def check_times(points: tuple[TaskPoint, ...], time_limits: tuple[float, float],
         earliest = max(earliest + prev.dwell + least, pt.window[0])
         if earliest > pt.window[1]:
             key = pt.key.rsplit(".", 1)[0] + ".time_s"
-            raise ProblemError(key, list(pt.window), f"cannot be met: the task reaches this point at {earliest:.6g} s "
-                               "at the earliest (the windows and dwells before it)")
+            raise ProblemError(
+                key,
+                list(pt.window),
+                f"cannot be met: the task reaches this point at {earliest:.6g} s "
+                "at the earliest (the windows and dwells before it)",
+            )
     end = earliest + points[-1].dwell
     if end > time_limits[1]:
-        raise ProblemError("limits.time", list(time_limits), f"cannot be met: the task's windows and dwells "
-                           f"end it at {end:.6g} s at the earliest")
+        raise ProblemError(
+            "limits.time",
+            list(time_limits),
+            f"cannot be met: the task's windows and dwells end it at {end:.6g} s at the earliest",
+        )
 
 
 def resolve_end(problem: Any, end: str) -> np.ndarray:
     """Crank angles [rad] of ``start`` or ``end`` given in platform space (``start_m``, ``end_m``)."""
     t = problem.trajectory
-    seeds = [] if end == "start" or t.start_deg is None else [np.radians(np.asarray(t.start_deg, dtype=float))]
-    return resolve_platform_target(problem, f"trajectory.{end}_m", getattr(t, f"{end}_m"),
-                                   np.array(seeds) if seeds else None)
+    seeds = (
+        []
+        if end == "start" or t.start_deg is None
+        else [np.radians(np.asarray(t.start_deg, dtype=float))]
+    )
+    return resolve_platform_target(
+        problem, f"trajectory.{end}_m", getattr(t, f"{end}_m"), np.array(seeds) if seeds else None
+    )
 
 
 def check_point(problem: Any, key: str, alpha: np.ndarray) -> None:
@@ -165,7 +200,9 @@ def check_point(problem: Any, key: str, alpha: np.ndarray) -> None:
     box = problem.limits.alpha_deg
     for i, (v, (lo, hi)) in enumerate(zip(np.degrees(alpha), box)):
         if not lo - 1e-9 <= v <= hi + 1e-9:
-            raise ProblemError(f"{key}.{i}", float(v), f"outside limits.alpha_deg.{i} = [{lo}, {hi}]")
+            raise ProblemError(
+                f"{key}.{i}", float(v), f"outside limits.alpha_deg.{i} = [{lo}, {hi}]"
+            )
     pose_check(problem, alpha, key, strokes=False)
 
 
@@ -175,10 +212,15 @@ def fixed_counts(rests: list[bool], rest_fixed: int, cycle: bool) -> list[int]:
     the rest where a cycle wraps, whose acceleration must be continuous (0 on both sides).
     """
     last = len(rests) - 1
-    return [FLY_FIXED if not r else 3 if cycle and k in (0, last) else rest_fixed for k, r in enumerate(rests)]
+    return [
+        FLY_FIXED if not r else 3 if cycle and k in (0, last) else rest_fixed
+        for k, r in enumerate(rests)
+    ]
 
 
-def segment_ends(points: tuple[TaskPoint, ...], rest_fixed: int, cycle: bool = False) -> list[tuple[int, int]]:
+def segment_ends(
+    points: tuple[TaskPoint, ...], rest_fixed: int, cycle: bool = False
+) -> list[tuple[int, int]]:
     """(left, right) control points fixed by each segment's two ends (:func:`fixed_counts`)."""
     fixed = fixed_counts([p.rest for p in points], rest_fixed, cycle)
     return [(fixed[k], fixed[k + 1]) for k in range(len(points) - 1)]
@@ -190,13 +232,16 @@ def initial_segment_times(points: tuple[TaskPoint, ...], total: float) -> np.nda
     return total * d / d.sum()
 
 
-def initial_control_points(points: tuple[TaskPoint, ...], n: int, rest_fixed: int,
-                           cycle: bool = False) -> np.ndarray:
+def initial_control_points(
+    points: tuple[TaskPoint, ...], n: int, rest_fixed: int, cycle: bool = False
+) -> np.ndarray:
     """(S, 3, n) control points [rad] of the initial task: straight lines, each end held
     (its fixed control points at the point), the free ones evenly spaced between.
     """
     out = []
-    for (left, right), a, b in zip(segment_ends(points, rest_fixed, cycle), points[:-1], points[1:]):
+    for (left, right), a, b in zip(
+        segment_ends(points, rest_fixed, cycle), points[:-1], points[1:]
+    ):
         inner = np.linspace(0.0, 1.0, n - (left - 1) - (right - 1))[:, None]
         pts = a.alpha + inner * (b.alpha - a.alpha)
         out.append(np.vstack([a.alpha] * (left - 1) + [pts] + [b.alpha] * (right - 1)).T)

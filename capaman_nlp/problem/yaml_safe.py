@@ -29,6 +29,7 @@ composer where PyYAML was built with it (a 256 KiB flow list is refused in 0.3 s
 of 1.0 s), else PyYAML's own parser does. Both read ``1e-6`` and ``-5e0`` as numbers
 (YAML 1.1 wants a dot in a float; people do not).
 """
+
 from __future__ import annotations
 
 import os
@@ -47,12 +48,13 @@ from ..exceptions import ProblemError
 
 try:
     from yaml._yaml import CParser
+
     HAVE_LIBYAML = True
-except ImportError:                       # PyYAML built without libyaml
+except ImportError:  # PyYAML built without libyaml
     HAVE_LIBYAML = False
 
-MAX_BYTES = 256 * 1024     # a problem or study file is a few KB
-MAX_VALUES = 20_000        # scalars, lists and mappings, aliases expanded; the files hold <= 109
+MAX_BYTES = 256 * 1024  # a problem or study file is a few KB
+MAX_VALUES = 20_000  # scalars, lists and mappings, aliases expanded; the files hold <= 109
 MAX_ALIASES = 32
 MAX_DEPTH = 24
 
@@ -74,35 +76,51 @@ class _Checks:
     def _start_checks(self, source: str) -> None:
         self._source, self._aliases, self._depth, self._values = source, 0, 0, 0
         self._keys: list[str] = []
-        self._sizes: dict[int, int] = {}      # id -> values, aliases expanded, of each finished collection
+        self._sizes: dict[
+            int, int
+        ] = {}  # id -> values, aliases expanded, of each finished collection
 
     def _count(self, values: int) -> None:
         self._values += values
         if self._values > MAX_VALUES:
-            raise ProblemError("<file>", self._source, f"holds more than {MAX_VALUES} YAML values, aliases "
-                               "expanded (a problem or study file needs a few hundred)")
+            raise ProblemError(
+                "<file>",
+                self._source,
+                f"holds more than {MAX_VALUES} YAML values, aliases "
+                "expanded (a problem or study file needs a few hundred)",
+            )
 
     def compose_node(self, parent: Node | None, index: Any) -> Node | None:
-        alias = self.check_event(yaml.AliasEvent)       # type: ignore[attr-defined]
+        alias = self.check_event(yaml.AliasEvent)  # type: ignore[attr-defined]
         if alias:
             self._aliases += 1
             if self._aliases > MAX_ALIASES:
-                raise ProblemError("<file>", self._source, f"uses more than {MAX_ALIASES} YAML aliases")
+                raise ProblemError(
+                    "<file>", self._source, f"uses more than {MAX_ALIASES} YAML aliases"
+                )
         else:
             self._count(1)
         self._depth += 1
         if self._depth > MAX_DEPTH:
             raise ProblemError("<file>", self._source, f"nests deeper than {MAX_DEPTH} levels")
         if index is not None:
-            self._keys.append(str(index.value) if isinstance(index, ScalarNode) else
-                              str(index) if isinstance(index, int) else "?")
+            self._keys.append(
+                str(index.value)
+                if isinstance(index, ScalarNode)
+                else str(index)
+                if isinstance(index, int)
+                else "?"
+            )
         before = self._values
         try:
-            node = super().compose_node(parent, index)       # type: ignore[misc]
+            node = super().compose_node(parent, index)  # type: ignore[misc]
             collection = isinstance(node, (MappingNode, SequenceNode))
             if alias and collection and id(node) not in self._sizes:
-                raise ProblemError(".".join(self._keys) or "<file>", self._source,
-                                   f"is an alias inside the node it names ({_where(node)}): a recursive structure")
+                raise ProblemError(
+                    ".".join(self._keys) or "<file>",
+                    self._source,
+                    f"is an alias inside the node it names ({_where(node)}): a recursive structure",
+                )
         finally:
             self._depth -= 1
             if index is not None:
@@ -114,7 +132,7 @@ class _Checks:
         return node
 
     def compose_mapping_node(self, anchor: Any) -> MappingNode:
-        node: MappingNode = super().compose_mapping_node(anchor)         # type: ignore[misc]
+        node: MappingNode = super().compose_mapping_node(anchor)  # type: ignore[misc]
         seen: dict[Any, Node] = {}
         for key_node, _ in node.value:
             key = self._key_of(key_node)
@@ -122,12 +140,15 @@ class _Checks:
                 continue
             try:
                 first = seen.setdefault(key, key_node)
-            except TypeError:                  # unhashable: the constructor says so
+            except TypeError:  # unhashable: the constructor says so
                 continue
             if first is not key_node:
                 name = "<<" if key_node.tag == _MERGE else str(key)
-                raise ProblemError(".".join([*self._keys, name]), self._source,
-                                   f"is given twice: at {_where(first)} and at {_where(key_node)}")
+                raise ProblemError(
+                    ".".join([*self._keys, name]),
+                    self._source,
+                    f"is given twice: at {_where(first)} and at {_where(key_node)}",
+                )
         return node
 
     def _key_of(self, node: Node) -> Any:
@@ -135,10 +156,10 @@ class _Checks:
         if not isinstance(node, ScalarNode):
             return None
         if node.tag == _MERGE:
-            return (_MERGE,)                   # equal to no value a file can hold
+            return (_MERGE,)  # equal to no value a file can hold
         if node.tag == _VALUE:
-            return "="                         # what the constructor turns it into
-        return self.construct_object(node, deep=True)      # type: ignore[attr-defined]
+            return "="  # what the constructor turns it into
+        return self.construct_object(node, deep=True)  # type: ignore[attr-defined]
 
 
 class _PyLoader(_Checks, yaml.SafeLoader):
@@ -153,6 +174,7 @@ _PyLoader.add_implicit_resolver("tag:yaml.org,2002:float", _EXP_FLOAT, list("-+0
 _Loader: Any = _PyLoader
 
 if HAVE_LIBYAML:
+
     class _CLoader(_Checks, Composer, CParser, SafeConstructor, Resolver):
         """libyaml's parser (events in C) under the same Python composer and checks."""
 
@@ -187,22 +209,24 @@ def read_yaml(path: str | Path) -> Any:
         text = raw.decode("utf-8")
     except (OSError, UnicodeDecodeError) as exc:
         raise ProblemError("<file>", str(p), f"cannot be read ({exc.__class__.__name__})") from None
-    if len(raw) > MAX_BYTES:                 # it grew after the stat
+    if len(raw) > MAX_BYTES:  # it grew after the stat
         raise ProblemError("<file>", str(p), f"holds more than {MAX_BYTES} bytes; {too_big}")
     reader = _Loader(text, str(p))
     try:
         return reader.get_single_data()
     except yaml.YAMLError as exc:
-        if "nesting depth" in str(getattr(exc, "problem", "")):     # libyaml's own limit (1000 levels)
+        if "nesting depth" in str(getattr(exc, "problem", "")):  # libyaml's own limit (1000 levels)
             raise ProblemError("<file>", str(p), f"nests deeper than {MAX_DEPTH} levels") from None
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}" if mark is not None else ""
         raise ProblemError("<file>", str(p), f"is not valid YAML{where}") from None
     except RecursionError:
         raise ProblemError("<file>", str(p), f"nests deeper than {MAX_DEPTH} levels") from None
-    except ProblemError:                  # the loader's own refusals (a ValueError too)
+    except ProblemError:  # the loader's own refusals (a ValueError too)
         raise
-    except ValueError as exc:             # e.g. an integer of more than 4300 digits
-        raise ProblemError("<file>", str(p), f"holds a value Python cannot read ({str(exc)[:80]})") from None
+    except ValueError as exc:  # e.g. an integer of more than 4300 digits
+        raise ProblemError(
+            "<file>", str(p), f"holds a value Python cannot read ({str(exc)[:80]})"
+        ) from None
     finally:
         reader.dispose()

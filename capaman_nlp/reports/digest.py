@@ -6,6 +6,7 @@ the file's own data (every key but ``digest``, as strict JSON with sorted keys a
 spaces), so the check needs no other file of the folder. It detects edits, not forgery:
 anyone can recompute it.
 """
+
 from __future__ import annotations
 
 import hashlib

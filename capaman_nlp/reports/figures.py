@@ -19,6 +19,7 @@ two draw about equal shares (:data:`COST`) while the caller writes the other fil
 (:func:`figures_drawn`). A prepared figure is the same figure made earlier: the files
 are the same bytes as those drawn here, in one process (tests/test_figures.py).
 """
+
 from __future__ import annotations
 
 import multiprocessing as mp
@@ -34,7 +35,18 @@ from ..model.kinematics import platform_pose
 from ..model.sampling import fine_grid, sample_path
 from ..records import Solution
 from ..units import QUANTITY_UNITS, quantity_label
-from .style import BOUND, DPI, DWELL, INITIAL, LEG_COLORS, LEG_MARKERS, LIMIT, MARK, legend_room, use_style
+from .style import (
+    BOUND,
+    DPI,
+    DWELL,
+    INITIAL,
+    LEG_COLORS,
+    LEG_MARKERS,
+    LIMIT,
+    MARK,
+    legend_room,
+    use_style,
+)
 
 
 def plan_label(sol: Solution) -> str:
@@ -53,20 +65,28 @@ def figure_data(sol: Solution) -> dict[str, Any]:
     opt = sol.sample()
     plan = sol.path
     dwells = [(float(a), float(a + w)) for a, w in zip(plan.arrivals, plan.dwells) if w > 0]
-    return {"title": f"{pr.name}, {model} model", "label": plan_label(sol),
-            "initial": {k: getattr(ini, k) for k in keys},
-            "optimal": {k: getattr(opt, k) for k in keys}, "torque_limits": pr.torque_limits,
-            "alpha_limits_deg": np.array(pr.limits.alpha_deg, dtype=float), "J": sol.optimal.J,
-            "jerk_limits": pr.kinematic_limits("jerk"),
-            "velocity_limits": pr.kinematic_limits("velocity"),
-            "acceleration_limits": pr.kinematic_limits("acceleration"),
-            "marks": sol.waypoint_times[1:-1] if pr.is_task else [],
-            "dwells": dwells if pr.is_task else [],
-            "points_P": np.array([platform_pose(pr, pt.alpha)[0] for pt in pr.task_points[1:-1]]).reshape(-1, 3),
-            "motor": opt.motor, "motor_initial": ini.motor,
-            "motor_limits": {k: pr.motor_limits(k) for k in ("current", "voltage")},
-            "ga_history": sol.ga.history if sol.ga is not None else None,
-            "scenario_tau": _scenario_torques(sol)}
+    return {
+        "title": f"{pr.name}, {model} model",
+        "label": plan_label(sol),
+        "initial": {k: getattr(ini, k) for k in keys},
+        "optimal": {k: getattr(opt, k) for k in keys},
+        "torque_limits": pr.torque_limits,
+        "alpha_limits_deg": np.array(pr.limits.alpha_deg, dtype=float),
+        "J": sol.optimal.J,
+        "jerk_limits": pr.kinematic_limits("jerk"),
+        "velocity_limits": pr.kinematic_limits("velocity"),
+        "acceleration_limits": pr.kinematic_limits("acceleration"),
+        "marks": sol.waypoint_times[1:-1] if pr.is_task else [],
+        "dwells": dwells if pr.is_task else [],
+        "points_P": np.array(
+            [platform_pose(pr, pt.alpha)[0] for pt in pr.task_points[1:-1]]
+        ).reshape(-1, 3),
+        "motor": opt.motor,
+        "motor_initial": ini.motor,
+        "motor_limits": {k: pr.motor_limits(k) for k in ("current", "voltage")},
+        "ga_history": sol.ga.history if sol.ga is not None else None,
+        "scenario_tau": _scenario_torques(sol),
+    }
 
 
 def _scenario_torques(sol: Solution) -> list[tuple[str, np.ndarray, np.ndarray]]:
@@ -76,14 +96,21 @@ def _scenario_torques(sol: Solution) -> list[tuple[str, np.ndarray, np.ndarray]]
     if not sol.problem.is_robust:
         return []
     t = fine_grid(sol.path.total)
-    return [(name, t, sample_path(m, sol.model, sol.path, t).tau) for name, m in sol.problem.machines[1:]]
+    return [
+        (name, t, sample_path(m, sol.model, sol.path, t).tau)
+        for name, m in sol.problem.machines[1:]
+    ]
 
 
 def _jobs(data: dict[str, Any]) -> list[tuple[Any, str]]:
     """(figure builder, file name) of every figure ``data`` has."""
-    jobs: list[tuple[Any, str]] = [(torques_figure, "torques.png"), (path_figure, "path.png"),
-                                   (angles_figure, "angles.png"), (jerk_figure, "jerk.png"),
-                                   (motion_figure, "motion.png")]
+    jobs: list[tuple[Any, str]] = [
+        (torques_figure, "torques.png"),
+        (path_figure, "path.png"),
+        (angles_figure, "angles.png"),
+        (jerk_figure, "jerk.png"),
+        (motion_figure, "motion.png"),
+    ]
     if data.get("ga_history"):
         jobs.append((ga_history_figure, "ga_history.png"))
     if data.get("motor") is not None:
@@ -107,8 +134,15 @@ def render(data: dict[str, Any], directory: Path, processes: int = 1) -> list[Pa
 #: What drawing and saving each figure costs, relative to angles.png (about 0.37 s here),
 #: from prepared figures in a warm process (benchmarks/bench_figures.py); a figure not
 #: named costs 1.
-COST = {"motion.png": 2.0, "motors.png": 2.1, "torques.png": 1.2, "jerk.png": 1.1, "ga_history.png": 1.1,
-        "path.png": 1.0, "angles.png": 1.0}
+COST = {
+    "motion.png": 2.0,
+    "motors.png": 2.1,
+    "torques.png": 1.2,
+    "jerk.png": 1.1,
+    "ga_history.png": 1.1,
+    "path.png": 1.0,
+    "angles.png": 1.0,
+}
 
 
 def shares(jobs: list[tuple[Any, str]]) -> tuple[list[tuple[Any, str]], list[tuple[Any, str]]]:
@@ -135,7 +169,7 @@ def draw(jobs: list[tuple[Any, str]], data: Any, directory: Path, processes: int
     if processes > 1 and len(jobs) > 1 and hasattr(os, "fork"):
         mine, theirs = shares(jobs)
         child = os.fork()
-        if child == 0:                      # the copy: its share, then leave at once
+        if child == 0:  # the copy: its share, then leave at once
             code = 0
             try:
                 for fn, name in theirs:
@@ -155,6 +189,7 @@ def draw(jobs: list[tuple[Any, str]], data: Any, directory: Path, processes: int
 def new_figure(width: float, height: float) -> Any:
     """An unattached matplotlib Figure (no pyplot state) of ``width`` x ``height`` [in]."""
     from matplotlib.figure import Figure
+
     return Figure(figsize=(width, height))
 
 
@@ -162,16 +197,24 @@ def new_figure(width: float, height: float) -> Any:
 Layout = tuple[float, float, int, int, "str | None"]
 #: What :func:`prepare` makes by default, the likeliest first: torques and jerk share one
 #: layout, motion and motors another.
-PREPARED: tuple[Layout, ...] = ((6.4, 6.8, 3, 1, None), (6.4, 6.8, 3, 1, None), (8.0, 6.8, 3, 2, None),
-                                (6.4, 6.0, 1, 1, "3d"), (6.4, 5.2, 1, 1, None), (8.0, 6.8, 3, 2, None),
-                                (6.4, 4.4, 1, 1, None))
+PREPARED: tuple[Layout, ...] = (
+    (6.4, 6.8, 3, 1, None),
+    (6.4, 6.8, 3, 1, None),
+    (8.0, 6.8, 3, 2, None),
+    (6.4, 6.0, 1, 1, "3d"),
+    (6.4, 5.2, 1, 1, None),
+    (8.0, 6.8, 3, 2, None),
+    (6.4, 4.4, 1, 1, None),
+)
 #: Ticks made ahead on each axis of a prepared figure: more than any axis here shows
 #: (matplotlib draws the first as many as it needs and leaves the rest).
 PREPARED_TICKS = 12
 _prepared: dict[Layout, list[tuple[Any, Any]]] = {}
 
 
-def new_axes(width: float, height: float, rows: int = 1, cols: int = 1, projection: str | None = None) -> Any:
+def new_axes(
+    width: float, height: float, rows: int = 1, cols: int = 1, projection: str | None = None
+) -> Any:
     """(Figure, axes) of a new figure: one Axes, or the rows x cols array of them sharing
     x; one that :func:`prepare` made ahead when it has this layout (the same figure, made
     earlier).
@@ -188,7 +231,9 @@ def _blank(layout: Layout) -> tuple[Any, Any]:
     return fig, fig.subplots(rows, cols, sharex=True) if rows * cols > 1 else fig.subplots()
 
 
-def prepare(layouts: tuple[Layout, ...] = PREPARED, stop: Callable[[], bool] = lambda: False) -> int:
+def prepare(
+    layouts: tuple[Layout, ...] = PREPARED, stop: Callable[[], bool] = lambda: False
+) -> int:
     """Make the figures of ``layouts`` ahead, for :func:`new_axes`: the axes and
     :data:`PREPARED_TICKS` ticks on each of their axes, until ``stop()`` says the work is
     there; returns how many were made.
@@ -238,8 +283,16 @@ def marks(ax: Any, data: dict[str, Any]) -> None:
         ax.axvspan(a, b, **DWELL, label="dwell" if k == 0 else None)
 
 
-def _per_leg(data: dict[str, Any], key: str, name: str, symbol: str, limits: Any, what: str,
-             title: str, step: bool = False) -> Any:
+def _per_leg(
+    data: dict[str, Any],
+    key: str,
+    name: str,
+    symbol: str,
+    limits: Any,
+    what: str,
+    title: str,
+    step: bool = False,
+) -> Any:
     """Three panels, one per leg: ``key`` of the initial trajectory and of the plan, the
     limits (``limits[i]``: the sides of leg i), the marks.
     """
@@ -269,22 +322,43 @@ def torques_figure(data: dict[str, Any]) -> Any:
     """Figs 3/5: tau_i(t), initial and plan, with the torque limits of each leg and side;
     for a robust plan, the same plan's torques on every scenario's machine too.
     """
-    fig, axes = _per_leg(data, "tau", "tau", "tau", data["torque_limits"], "torque", "Actuator torques")
+    fig, axes = _per_leg(
+        data, "tau", "tau", "tau", data["torque_limits"], "torque", "Actuator torques"
+    )
     scen = data.get("scenario_tau") or []
     for k, (name, t, tau) in enumerate(scen):
         many = len(scen) > len(SCENARIO_STYLES)
-        label = (f"plan on the {len(scen)} scenarios" if k == 0 else None) if many else f"plan, scenario {name}"
+        label = (
+            (f"plan on the {len(scen)} scenarios" if k == 0 else None)
+            if many
+            else f"plan, scenario {name}"
+        )
         for i, ax in enumerate(axes):
-            ax.plot(t, tau[i], color=LEG_COLORS[i], lw=0.9, alpha=0.8, label=label,
-                    ls=SCENARIO_STYLES[0 if many else k])
+            ax.plot(
+                t,
+                tau[i],
+                color=LEG_COLORS[i],
+                lw=0.9,
+                alpha=0.8,
+                label=label,
+                ls=SCENARIO_STYLES[0 if many else k],
+            )
     return legend_room(fig, axes, 2 if scen else 3, left=0.14, right=0.97, top=0.95, hspace=0.12)
 
 
 def jerk_figure(data: dict[str, Any]) -> Any:
     """alpha_i'''(t) with the plan's +-J and the jerk limits."""
     lim = np.asarray(data["jerk_limits"], dtype=float)
-    fig, axes = _per_leg(data, "jerk", "jerk", "jerk", np.stack([-lim, lim], axis=1), "jerk", "Crank jerks",
-                         step=True)
+    fig, axes = _per_leg(
+        data,
+        "jerk",
+        "jerk",
+        "jerk",
+        np.stack([-lim, lim], axis=1),
+        "jerk",
+        "Crank jerks",
+        step=True,
+    )
     for ax in axes:
         ax.axhline(data["J"], **BOUND, label="+-J of the plan")
         ax.axhline(-data["J"], **BOUND)
@@ -295,8 +369,9 @@ def motion_figure(data: dict[str, Any]) -> Any:
     """Crank rates and accelerations per leg, with the velocity and acceleration limits."""
     ini, opt, label = data["initial"], data["optimal"], data["label"]
     fig, axes = new_axes(8.0, 6.8, 3, 2)
-    for j, (key, symbol, what) in enumerate((("dalpha", "alpha'", "velocity"),
-                                             ("ddalpha", "alpha''", "acceleration"))):
+    for j, (key, symbol, what) in enumerate(
+        (("dalpha", "alpha'", "velocity"), ("ddalpha", "alpha''", "acceleration"))
+    ):
         lim = np.asarray(data[f"{what}_limits"], dtype=float)
         for i in range(3):
             ax = axes[i, j]
@@ -310,7 +385,9 @@ def motion_figure(data: dict[str, Any]) -> Any:
     axes[0, 0].set_title("Crank rates")
     axes[0, 1].set_title("Crank accelerations")
     fig.suptitle(f"Crank rates and accelerations, {label}, {data['title']}", fontsize=10)
-    return legend_room(fig, axes.ravel(), 3, left=0.1, right=0.98, top=0.91, hspace=0.12, wspace=0.32)
+    return legend_room(
+        fig, axes.ravel(), 3, left=0.1, right=0.98, top=0.91, hspace=0.12, wspace=0.32
+    )
 
 
 def angles_figure(data: dict[str, Any]) -> Any:
@@ -318,12 +395,29 @@ def angles_figure(data: dict[str, Any]) -> Any:
     ini, opt, title, label = data["initial"], data["optimal"], data["title"], data["label"]
     fig, ax = new_axes(6.4, 5.2)
     for i in range(3):
-        ax.plot(ini["t"], np.degrees(ini["alpha"][i]), **{**INITIAL, "color": LEG_COLORS[i]}, alpha=0.7,
-                label=f"alpha_{i + 1}, initial")
-        ax.plot(opt["t"], np.degrees(opt["alpha"][i]), color=LEG_COLORS[i], lw=1.6, marker=LEG_MARKERS[i],
-                markevery=0.1, ms=4, label=f"alpha_{i + 1}, {label}")
+        ax.plot(
+            ini["t"],
+            np.degrees(ini["alpha"][i]),
+            **{**INITIAL, "color": LEG_COLORS[i]},
+            alpha=0.7,
+            label=f"alpha_{i + 1}, initial",
+        )
+        ax.plot(
+            opt["t"],
+            np.degrees(opt["alpha"][i]),
+            color=LEG_COLORS[i],
+            lw=1.6,
+            marker=LEG_MARKERS[i],
+            markevery=0.1,
+            ms=4,
+            label=f"alpha_{i + 1}, {label}",
+        )
         for k, v in enumerate(data["alpha_limits_deg"][i]):
-            ax.axhline(v, **{**LIMIT, "color": LEG_COLORS[i]}, label=f"alpha_{i + 1} limits" if k == 0 else None)
+            ax.axhline(
+                v,
+                **{**LIMIT, "color": LEG_COLORS[i]},
+                label=f"alpha_{i + 1} limits" if k == 0 else None,
+            )
     marks(ax, data)
     ax.set_xlabel(quantity_label("t"))
     ax.set_ylabel("crank angle alpha_i [deg]")
@@ -340,18 +434,34 @@ def path_figure(data: dict[str, Any]) -> Any:
     P0, P1 = 1e3 * ini["P"], 1e3 * opt["P"]
     ax.plot(*P0, **INITIAL, label="initial")
     ax.plot(*P1, color="tab:blue", lw=1.8, label=label)
-    ax.scatter(*P1[:, 0], facecolors="none", edgecolors="tab:green", s=120, marker="o", linewidths=1.8,
-               label="start", depthshade=False)
+    ax.scatter(
+        *P1[:, 0],
+        facecolors="none",
+        edgecolors="tab:green",
+        s=120,
+        marker="o",
+        linewidths=1.8,
+        label="start",
+        depthshade=False,
+    )
     ax.scatter(*P1[:, -1], color="tab:red", s=22, marker="s", label="end", depthshade=False)
     if len(data.get("points_P", [])):
-        ax.scatter(*(1e3 * data["points_P"].T), color=MARK["color"], s=45, marker="^",
-                   label="waypoints", depthshade=False)
+        ax.scatter(
+            *(1e3 * data["points_P"].T),
+            color=MARK["color"],
+            s=45,
+            marker="^",
+            label="waypoints",
+            depthshade=False,
+        )
     both = np.concatenate([P0, P1], axis=1)
     lo, hi = both.min(axis=1), both.max(axis=1)
     pad = 0.08 * max(float((hi - lo).max()), 1e-3)
-    for setter, k in ((ax.set_xlim, 0), (ax.set_ylim, 1), (ax.set_zlim, 2)):   # fitted to the data
+    for setter, k in ((ax.set_xlim, 0), (ax.set_ylim, 1), (ax.set_zlim, 2)):  # fitted to the data
         setter(lo[k] - pad, hi[k] + pad)
-    ax.set_box_aspect(tuple(np.maximum(hi - lo + 2 * pad, 1e-9)), zoom=0.8)   # room for labels and ticks
+    ax.set_box_aspect(
+        tuple(np.maximum(hi - lo + 2 * pad, 1e-9)), zoom=0.8
+    )  # room for labels and ticks
     ax.set_xlabel("x_P [mm]", labelpad=4)
     ax.set_ylabel("y_P [mm]", labelpad=4)
     ax.set_zlabel("z_P [mm]", labelpad=4)
@@ -373,8 +483,10 @@ def ga_history_figure(data: dict[str, Any]) -> Any:
     both = both[np.isfinite(both)]
     if not both.size or both.min() > 0:
         ax.set_yscale("log")
-    else:                                  # f <= 0 somewhere: logarithmic away from zero
-        ax.set_yscale("symlog", linthresh=max(float(np.abs(both[both != 0]).min(initial=1.0)), 1e-9))
+    else:  # f <= 0 somewhere: logarithmic away from zero
+        ax.set_yscale(
+            "symlog", linthresh=max(float(np.abs(both[both != 0]).min(initial=1.0)), 1e-9)
+        )
     ax.set_xlabel("generation [-]")
     ax.set_ylabel("f [-]")
     ax.set_title(f"GA convergence, {title}")
@@ -399,7 +511,9 @@ def solution_figures(sol: Solution, directory: Path, worker: PlotWorker | None =
 
 
 @contextmanager
-def figures_drawn(sol: Solution, directory: Path, worker: PlotWorker | None = None) -> Iterator[None]:
+def figures_drawn(
+    sol: Solution, directory: Path, worker: PlotWorker | None = None
+) -> Iterator[None]:
     """The figures of ``sol`` drawn into ``directory`` while the body writes the other
     files: by ``worker`` (waited for on leaving; given up if the body fails), or here,
     after the body, without one.
@@ -426,6 +540,7 @@ def _warm_up() -> None:
 
     use_style()
     from matplotlib.figure import Figure
+
     fig = Figure(figsize=(2, 2))
     ax = fig.add_subplot(projection="3d")
     ax.plot([0, 1], [0, 1], [0, 1], label="x")
@@ -437,20 +552,20 @@ def _warm_up() -> None:
 def _serve(conn: Any, parent_end: Any) -> None:
     import signal
 
-    signal.signal(signal.SIGINT, signal.SIG_IGN)   # Ctrl-C is the parent's to handle
-    parent_end.close()        # our copy of it: the parent's death must reach recv() as EOF
-    _warm_up()                # the point of the worker: done while the parent still solves
-    prepare(stop=conn.poll)   # and the empty figures, until the job (or EOF) is there
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
+    parent_end.close()  # our copy of it: the parent's death must reach recv() as EOF
+    _warm_up()  # the point of the worker: done while the parent still solves
+    prepare(stop=conn.poll)  # and the empty figures, until the job (or EOF) is there
     try:
         job = conn.recv()
-    except EOFError:          # the parent died (or was killed) before it sent a job
+    except EOFError:  # the parent died (or was killed) before it sent a job
         return
     if job is None:
         return
     try:
-        job[0](job[1], job[2], processes=2)   # two cores: the solve is over by now
+        job[0](job[1], job[2], processes=2)  # two cores: the solve is over by now
         conn.send(None)
-    except BaseException as exc:            # reported to the parent, which re-raises
+    except BaseException as exc:  # reported to the parent, which re-raises
         conn.send(repr(exc))
 
 
@@ -489,7 +604,7 @@ class PlotWorker:
             return
         try:
             self._conn.send(self._job)
-        except OSError:                         # it died before it was given the job: wait() says so
+        except OSError:  # it died before it was given the job: wait() says so
             pass
 
     def wait(self) -> None:
@@ -502,10 +617,12 @@ class PlotWorker:
             return
         try:
             err = self._conn.recv()
-        except (OSError, EOFError) as exc:      # it died (killed, out of memory) before replying
+        except (OSError, EOFError) as exc:  # it died (killed, out of memory) before replying
             self._proc.join(timeout=5)
             code, self._proc = self._proc.exitcode, None
-            raise RuntimeError(f"plot worker died before drawing the figures (exit code {code})") from exc
+            raise RuntimeError(
+                f"plot worker died before drawing the figures (exit code {code})"
+            ) from exc
         self._proc.join()
         self._proc = None
         if err is not None:
@@ -524,7 +641,7 @@ class PlotWorker:
         if self._proc is not None:
             try:
                 self._conn.send(None)
-            except OSError:                     # it is gone already
+            except OSError:  # it is gone already
                 pass
             self._proc.join(timeout=5)
             self._proc = None
@@ -554,4 +671,6 @@ def motor_figure(data: dict[str, Any]) -> Any:
     for ax in axes[-1]:
         ax.set_xlabel(quantity_label("t"))
     fig.suptitle(f"Motors, {data['label']}, {data['title']}", fontsize=10)
-    return legend_room(fig, axes.ravel(), 3, left=0.1, right=0.98, top=0.91, hspace=0.12, wspace=0.32)
+    return legend_room(
+        fig, axes.ravel(), 3, left=0.1, right=0.98, top=0.91, hspace=0.12, wspace=0.32
+    )

@@ -7,6 +7,7 @@ written into it (:mod:`.digest`) was edited after it was written and is refused 
 way, after every key has been checked. ``solution_dict(load_solution(d))`` equals the saved
 ``solution.json``.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -39,12 +40,24 @@ from .digest import KEY, content_digest
 
 MAX_SOLUTION_BYTES = 64 << 20
 R = TypeVar("R")
-REQUIRED = ("problem", "model", "status", "solver", "knots", "degree", "travel_time",
-            "initial", "optimal", "verification", "active_constraints", KEY)
+REQUIRED = (
+    "problem",
+    "model",
+    "status",
+    "solver",
+    "knots",
+    "degree",
+    "travel_time",
+    "initial",
+    "optimal",
+    "verification",
+    "active_constraints",
+    KEY,
+)
 
 
 def _num(key: str, v: Any) -> float:
-    if v is None:                          # strict JSON writes nan/inf as null
+    if v is None:  # strict JSON writes nan/inf as null
         return float("nan")
     if isinstance(v, bool) or not isinstance(v, (int, float)):
         raise ProblemError(key, v, "must be a number")
@@ -102,7 +115,7 @@ def _solver(key: str, v: Any) -> SolverInfo:
         return _record(IpoptInfo, key, v, {"passes": passes, "objective_nlp": _num})
     if name == "ga":
         return _record(GAInfo, key, v, {"best_violation": _num})
-    if name == "precheck":                 # proven infeasible before any solve
+    if name == "precheck":  # proven infeasible before any solve
         return _record(SolverInfo, key, v)
     raise ProblemError(f"{key}.name", name, "must be 'ipopt', 'ga' or 'precheck'")
 
@@ -148,27 +161,51 @@ def load_solution(path: str | Path) -> Solution:
     cp, seg_times = _plan(problem, d, n)
     knots = _matrix("knots", [d["knots"]], 1, n + deg + 1)[0]
     if not np.allclose(knots, ClampedBSpline(n, deg).knots, rtol=0.0, atol=1e-12):
-        raise ProblemError("knots", d["knots"], f"must be the clamped uniform knots of n = {n}, degree = {deg}")
+        raise ProblemError(
+            "knots", d["knots"], f"must be the clamped uniform knots of n = {n}, degree = {deg}"
+        )
     Tt = _num("travel_time", d["travel_time"])
     if not 0 < Tt <= MAX_TIME:
         raise ProblemError("travel_time", d["travel_time"], f"must be in (0, {MAX_TIME:g}] s")
-    stages = [_record(Stage, f"stages.{i}", x, {"status": _status}) for i, x in enumerate(_list("stages", d.get("stages", [])))]
+    stages = [
+        _record(Stage, f"stages.{i}", x, {"status": _status})
+        for i, x in enumerate(_list("stages", d.get("stages", [])))
+    ]
     multistart = None
     if "multistart" in d:
-        multistart = [_record(StartRecord, f"multistart.{i}", x, {"status": _status})
-                      for i, x in enumerate(_list("multistart", d["multistart"]))]
+        multistart = [
+            _record(StartRecord, f"multistart.{i}", x, {"status": _status})
+            for i, x in enumerate(_list("multistart", d["multistart"]))
+        ]
     sol = Solution(
-        problem=problem, model=d["model"], status=_status("status", d["status"]),
-        solver=_solver("solver", d["solver"]), control_points=cp, travel_time=Tt, knots=knots, degree=deg,
-        initial=_metrics("initial", d["initial"]), optimal=_metrics("optimal", d["optimal"]),
+        problem=problem,
+        model=d["model"],
+        status=_status("status", d["status"]),
+        solver=_solver("solver", d["solver"]),
+        control_points=cp,
+        travel_time=Tt,
+        knots=knots,
+        degree=deg,
+        initial=_metrics("initial", d["initial"]),
+        optimal=_metrics("optimal", d["optimal"]),
         verification=_record(Verification, "verification", d["verification"]),
-        active_constraints=[_record(ActiveConstraint, f"active_constraints.{i}", x)
-                            for i, x in enumerate(_list("active_constraints", d["active_constraints"]))],
-        stages=stages, ga=_record(GAHistory, "ga", d["ga"]) if "ga" in d else None,
-        kept=d.get("kept"), multistart=multistart, segment_times=seg_times)
+        active_constraints=[
+            _record(ActiveConstraint, f"active_constraints.{i}", x)
+            for i, x in enumerate(_list("active_constraints", d["active_constraints"]))
+        ],
+        stages=stages,
+        ga=_record(GAHistory, "ga", d["ga"]) if "ga" in d else None,
+        kept=d.get("kept"),
+        multistart=multistart,
+        segment_times=seg_times,
+    )
     if d[KEY] != content_digest(d):
-        raise ProblemError(KEY, d[KEY], f"does not match the content of {p}: the file was edited after "
-                           "it was written (solve again, or undo the edit)")
+        raise ProblemError(
+            KEY,
+            d[KEY],
+            f"does not match the content of {p}: the file was edited after "
+            "it was written (solve again, or undo the edit)",
+        )
     return sol
 
 
@@ -182,15 +219,30 @@ def _plan(problem: Any, d: dict[str, Any], n: int) -> tuple[np.ndarray, np.ndarr
         return _matrix("control_points_rad", d["control_points_rad"], 3, n), None
     segs = _list("segments", d.get("segments"))
     if len(segs) != problem.segments:
-        raise ProblemError("segments", f"<{len(segs)} segments>", f"the task has {problem.segments}")
+        raise ProblemError(
+            "segments", f"<{len(segs)} segments>", f"the task has {problem.segments}"
+        )
     if "control_points_rad" in d:
-        raise ProblemError("control_points_rad", "<given>", "a task's control points are in segments")
+        raise ProblemError(
+            "control_points_rad", "<given>", "a task's control points are in segments"
+        )
     cps, times = [], []
     for k, s in enumerate(segs):
-        if not isinstance(s, dict) or set(s) != {"control_points_rad", "knots", "degree", "travel_time"}:
-            raise ProblemError(f"segments.{k}", s, "must be a mapping of control_points_rad, knots, degree, travel_time")
+        if not isinstance(s, dict) or set(s) != {
+            "control_points_rad",
+            "knots",
+            "degree",
+            "travel_time",
+        }:
+            raise ProblemError(
+                f"segments.{k}",
+                s,
+                "must be a mapping of control_points_rad, knots, degree, travel_time",
+            )
         if s["degree"] != d["degree"] or s["knots"] != d["knots"]:
-            raise ProblemError(f"segments.{k}.knots", s["knots"], "must equal the plan's knots and degree")
+            raise ProblemError(
+                f"segments.{k}.knots", s["knots"], "must equal the plan's knots and degree"
+            )
         cps.append(_matrix(f"segments.{k}.control_points_rad", s.get("control_points_rad"), 3, n))
         T = _num(f"segments.{k}.travel_time", s.get("travel_time"))
         if not 0 < T <= MAX_TIME:
@@ -198,7 +250,15 @@ def _plan(problem: Any, d: dict[str, Any], n: int) -> tuple[np.ndarray, np.ndarr
         times.append(T)
     total = sum(times) + problem.dwell_time
     if abs(total - _num("travel_time", d["travel_time"])) > 1e-9 * max(total, 1.0):
-        raise ProblemError("travel_time", d["travel_time"], f"must be the segments' times plus the dwells, {total:.12g} s")
+        raise ProblemError(
+            "travel_time",
+            d["travel_time"],
+            f"must be the segments' times plus the dwells, {total:.12g} s",
+        )
     if "cycle" in d and d["cycle"] is not problem.trajectory.cycle:
-        raise ProblemError("cycle", d["cycle"], f"must be {problem.trajectory.cycle} (the problem's trajectory.cycle)")
+        raise ProblemError(
+            "cycle",
+            d["cycle"],
+            f"must be {problem.trajectory.cycle} (the problem's trajectory.cycle)",
+        )
     return np.array(cps), np.array(times)

@@ -1,6 +1,7 @@
 """What a plan asks of its motors: trajectory.csv columns, the energy split of summary.md
 and the current/voltage figure (only for problems with an ``actuators`` section).
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -28,14 +29,20 @@ def motor_columns(S: Samples) -> tuple[list[np.ndarray], list[str]]:
 
 
 #: Verification.motors keys and their rows in summary.md's verification table.
-MOTOR_CHECKS = {"current_A": "motor current [A]", "voltage_V": "motor voltage [V]",
-                "motor_torque_Nm": "motor torque, motor shaft [N m]"}
+MOTOR_CHECKS = {
+    "current_A": "motor current [A]",
+    "voltage_V": "motor voltage [V]",
+    "motor_torque_Nm": "motor torque, motor shaft [N m]",
+}
 
 
 def motor_check_rows(v: Verification) -> list[str]:
     """Rows of the verification table: excess over each motor limit, and the peak."""
-    return [f"| {label} (peak {v.motor_peaks.get(k, float('nan')):.4g}) | {v.motors[k]:.3g} |"
-            for k, label in MOTOR_CHECKS.items() if k in v.motors]
+    return [
+        f"| {label} (peak {v.motor_peaks.get(k, float('nan')):.4g}) | {v.motors[k]:.3g} |"
+        for k, label in MOTOR_CHECKS.items()
+        if k in v.motors
+    ]
 
 
 def energy_split_lines(sol: Solution) -> list[str]:
@@ -47,16 +54,27 @@ def energy_split_lines(sol: Solution) -> list[str]:
     if split is None or act is None:
         return []
     regen = "none" if act.regeneration == "none" else ", ".join(f"{e:g}" for e in act.efficiency)
-    rows = [("drawn from the supply, integral of max(P, 0)", split["drawn"]),
-            ("mechanical work of the crank torques", split["mechanical"]),
-            ("rotor kinetic energy (change)", split["rotor"]),
-            ("viscous friction loss", split["viscous"]), ("Coulomb friction loss", split["coulomb"]),
-            ("copper loss R I^2", split["copper"]), ("braking, integral of max(-P, 0)", split["braking"]),
-            (f"regenerated (eta = {regen})", split["regenerated"]),
-            ("braking burnt in the drives", split["dissipated_braking"]),
-            ("**net from the supply** (drawn - regenerated)", split["supply"])]
+    rows = [
+        ("drawn from the supply, integral of max(P, 0)", split["drawn"]),
+        ("mechanical work of the crank torques", split["mechanical"]),
+        ("rotor kinetic energy (change)", split["rotor"]),
+        ("viscous friction loss", split["viscous"]),
+        ("Coulomb friction loss", split["coulomb"]),
+        ("copper loss R I^2", split["copper"]),
+        ("braking, integral of max(-P, 0)", split["braking"]),
+        (f"regenerated (eta = {regen})", split["regenerated"]),
+        ("braking burnt in the drives", split["dissipated_braking"]),
+        ("**net from the supply** (drawn - regenerated)", split["supply"]),
+    ]
     parts = sum(split[k] for k in ("mechanical", "rotor", "viscous", "coulomb", "copper"))
-    return ["## Electrical energy (1 kHz grid, exact Coulomb sign)", "", "| part | energy [J] |", "| :-- | --: |",
-            *[f"| {name} | {value:.6g} |" for name, value in rows], "",
-            f"Balance: drawn - braking = {split['drawn'] - split['braking']:.6g} J = sum of mechanical, rotor, "
-            f"friction and copper parts = {parts:.6g} J.", ""]
+    return [
+        "## Electrical energy (1 kHz grid, exact Coulomb sign)",
+        "",
+        "| part | energy [J] |",
+        "| :-- | --: |",
+        *[f"| {name} | {value:.6g} |" for name, value in rows],
+        "",
+        f"Balance: drawn - braking = {split['drawn'] - split['braking']:.6g} J = sum of mechanical, rotor, "
+        f"friction and copper parts = {parts:.6g} J.",
+        "",
+    ]

@@ -1,4 +1,5 @@
 """Writing result folders: strict JSON, the manifest and atomic replacement of a folder."""
+
 from __future__ import annotations
 
 import json
@@ -63,19 +64,31 @@ def write_manifest(folder: Path, marker: str) -> None:
     later run replaces it only if nothing else was put there (:func:`~.safety.check_target`).
     """
     from importlib.metadata import PackageNotFoundError, version
+
     try:
         program = f"capaman_nlp {version('capaman_nlp')}"
-    except PackageNotFoundError:      # run from a source tree that is not installed
+    except PackageNotFoundError:  # run from a source tree that is not installed
         program = "capaman_nlp"
     files, folders = listing(folder)
-    (folder / MANIFEST).write_text(dump_json({"format": MANIFEST_FORMAT, "version": 1, "kind": KINDS.get(marker),
-                                              "marker": marker, "program": program,
-                                              "files": files, "folders": folders}))
+    (folder / MANIFEST).write_text(
+        dump_json(
+            {
+                "format": MANIFEST_FORMAT,
+                "version": 1,
+                "kind": KINDS.get(marker),
+                "marker": marker,
+                "program": program,
+                "files": files,
+                "folders": folders,
+            }
+        )
+    )
 
 
 @contextmanager
-def atomic_dir(target: str | Path, marker: str = MARKERS["solve"], *,
-               reading: str | Path | None = None) -> Iterator[Path]:
+def atomic_dir(
+    target: str | Path, marker: str = MARKERS["solve"], *, reading: str | Path | None = None
+) -> Iterator[Path]:
     """Yield a fresh temporary folder that replaces ``target`` when the block succeeds.
 
     ``target`` must pass :func:`~.safety.check_target` for a result folder whose
@@ -91,7 +104,7 @@ def atomic_dir(target: str | Path, marker: str = MARKERS["solve"], *,
         target.parent.mkdir(parents=True, exist_ok=True)
         clean_stale(target.parent)
         tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.tmp-{pid}-", dir=target.parent))
-        os.chmod(tmp, 0o755)   # mkdtemp makes it private; results are for everyone to read
+        os.chmod(tmp, 0o755)  # mkdtemp makes it private; results are for everyone to read
     except OSError as exc:
         raise OutputError("--out", raw, f"cannot be written ({exc.strerror or exc})") from None
     old: Path | None = None
@@ -101,13 +114,15 @@ def atomic_dir(target: str | Path, marker: str = MARKERS["solve"], *,
             raise RuntimeError(f"a result folder must hold {marker}")
         write_manifest(tmp, marker)
         if target.exists() or target.is_symlink():
-            check_target(target, marker, reading=reading)    # nothing of anyone else's put there meanwhile
+            check_target(
+                target, marker, reading=reading
+            )  # nothing of anyone else's put there meanwhile
             old = Path(tempfile.mkdtemp(prefix=f".{target.name}.old-{pid}-", dir=target.parent))
             os.rename(target, old / "d")
         os.rename(tmp, target)
     except BaseException:
         if old is not None and (old / "d").exists() and not target.exists():
-            os.rename(old / "d", target)          # interrupted between the two renames
+            os.rename(old / "d", target)  # interrupted between the two renames
         shutil.rmtree(tmp, ignore_errors=True)
         if old is not None:
             shutil.rmtree(old, ignore_errors=True)
@@ -136,13 +151,17 @@ def output_lock(target: Path, key: str = "--out") -> Iterator[None]:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
             holder = os.pread(fd, 32, 0).decode(errors="replace").strip() or "?"
-            raise OutputError(key, str(target), f"is being written by another run (process {holder}); "
-                              "wait for it to finish or choose another folder") from None
+            raise OutputError(
+                key,
+                str(target),
+                f"is being written by another run (process {holder}); "
+                "wait for it to finish or choose another folder",
+            ) from None
         os.ftruncate(fd, 0)
         os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
         try:
             yield
         finally:
-            os.unlink(path)                    # still ours: we hold the lock
+            os.unlink(path)  # still ours: we hold the lock
     finally:
         os.close(fd)

@@ -5,6 +5,7 @@ when stderr is not a terminal, unless ``--progress`` asks for them (then they pr
 plain lines, one update per step, which a log or a test can read). tqdm is imported only
 by a bar that shows.
 """
+
 from __future__ import annotations
 
 import sys
@@ -28,11 +29,20 @@ class Bar:
         if not enabled:
             return
         from tqdm import tqdm  # only when a bar shows: 80 ms of import otherwise
+
         self._meter = tqdm.format_meter
         if sys.stderr.isatty():
-            self._bar = tqdm(total=total, desc=desc, unit=unit, file=sys.stderr, leave=True, dynamic_ncols=True)
+            self._bar = tqdm(
+                total=total, desc=desc, unit=unit, file=sys.stderr, leave=True, dynamic_ncols=True
+            )
         else:
-            self._lines = {"total": total, "desc": desc, "unit": unit, "t0": time.monotonic(), "n": 0}
+            self._lines = {
+                "total": total,
+                "desc": desc,
+                "unit": unit,
+                "t0": time.monotonic(),
+                "n": 0,
+            }
 
     @property
     def enabled(self) -> bool:
@@ -49,8 +59,18 @@ class Bar:
             ln = self._lines
             ln["n"] = done
             extra = ", ".join(f"{k}={v}" for k, v in postfix.items()) or None
-            sys.stderr.write(self._meter(done, ln["total"], time.monotonic() - ln["t0"], prefix=ln["desc"],
-                                               unit=ln["unit"], postfix=extra, ncols=100) + "\n")
+            sys.stderr.write(
+                self._meter(
+                    done,
+                    ln["total"],
+                    time.monotonic() - ln["t0"],
+                    prefix=ln["desc"],
+                    unit=ln["unit"],
+                    postfix=extra,
+                    ncols=100,
+                )
+                + "\n"
+            )
             sys.stderr.flush()
 
     def close(self) -> None:
@@ -63,6 +83,8 @@ class Bar:
 
 def ga_callback(bar: Bar) -> Any:
     """A GA ``progress(generation, best f, feasible share, elapsed)`` that moves ``bar``."""
+
     def report(gen: int, best: float, feasible: float, elapsed: float) -> None:
         bar.update_to(gen, best_f=f"{best:.4g}", feasible=f"{100 * feasible:.0f}%")
+
     return report

@@ -18,6 +18,7 @@ previous result is being replaced); :func:`clean_stale` removes those of process
 no longer run, and puts a previous result back if its writer died half-way through the
 two renames.
 """
+
 from __future__ import annotations
 
 import json
@@ -32,15 +33,21 @@ from typing import Any
 from ..exceptions import OutputError, quote
 
 #: Marker file of each kind of result folder.
-MARKERS = {"solve": "solution.json", "sweep": "table.csv", "sensitivity": "sensitivity.json",
-           "paper": "report.md", "replay": "replay.json", "export": "export.json"}
+MARKERS = {
+    "solve": "solution.json",
+    "sweep": "table.csv",
+    "sensitivity": "sensitivity.json",
+    "paper": "report.md",
+    "replay": "replay.json",
+    "export": "export.json",
+}
 #: Hidden file of every result folder: what a run wrote there (:func:`~.output.write_manifest`).
 MANIFEST = ".capaman-manifest.json"
 MANIFEST_FORMAT = "capaman-result-manifest"
 #: [bytes] a longer manifest is not read (a sweep of 100 000 points lists about 3 MB).
-MANIFEST_LIMIT = 64 * 2 ** 20
+MANIFEST_LIMIT = 64 * 2**20
 _TEMP = re.compile(r"^\.(?P<name>.+)\.(?P<kind>tmp|old)-(?P<pid>\d+)-[^/]+$")
-_SHOWN = 3                 # unexpected entries named in a refusal
+_SHOWN = 3  # unexpected entries named in a refusal
 
 
 class _NotOurs(Exception):
@@ -54,13 +61,19 @@ def _alive(pid: int) -> bool:
         os.kill(pid, 0)
     except ProcessLookupError:
         return False
-    except PermissionError:            # someone else's live process
+    except PermissionError:  # someone else's live process
         return True
     return True
 
 
-def check_target(target: str | Path, marker: str, *, key: str = "--out",
-                 reading: str | Path | None = None, probe: bool = False) -> Path:
+def check_target(
+    target: str | Path,
+    marker: str,
+    *,
+    key: str = "--out",
+    reading: str | Path | None = None,
+    probe: bool = False,
+) -> Path:
     """The resolved ``target`` if a result folder with ``marker`` may be (re)written there.
 
     With ``probe``, a hidden empty folder is made and removed at once in the nearest
@@ -102,11 +115,13 @@ def check_target(target: str | Path, marker: str, *, key: str = "--out",
         parent = parent.parent
     if not parent.is_dir() or not os.access(parent, os.W_OK | os.X_OK):
         raise OutputError(key, raw, f"cannot be written ({parent} is not a writable folder)")
-    if probe:                              # root passes os.access everywhere: try it
+    if probe:  # root passes os.access everywhere: try it
         try:
             os.rmdir(tempfile.mkdtemp(prefix=f".capaman-probe-{os.getpid()}-", dir=parent))
         except OSError as exc:
-            raise OutputError(key, raw, f"cannot be written in {parent} ({exc.strerror or exc})") from None
+            raise OutputError(
+                key, raw, f"cannot be written in {parent} ({exc.strerror or exc})"
+            ) from None
     return path
 
 
@@ -119,20 +134,26 @@ def _check_result(folder: Path, marker: str | None) -> None:
     """
     data = _read_manifest(folder)
     if data["marker"] not in MARKERS.values() or marker not in (None, data["marker"]):
-        raise _NotOurs(f"is a result folder of another kind (its manifest says {quote(data['marker'], 40)}, "
-                       f"not {marker}); choose a new folder or remove it yourself")
+        raise _NotOurs(
+            f"is a result folder of another kind (its manifest says {quote(data['marker'], 40)}, "
+            f"not {marker}); choose a new folder or remove it yourself"
+        )
     foreign: list[str] = []
     _walk(folder, "", set(data["files"]), set(data["folders"]), foreign)
     if foreign:
         names = ", ".join(quote(name, 60) for name in foreign[:_SHOWN])
         more = f" and {len(foreign) - _SHOWN} more" if len(foreign) > _SHOWN else ""
         one = len(foreign) == 1
-        raise _NotOurs(f"holds {len(foreign)} entr{'y' if one else 'ies'} that no run of this program wrote "
-                       f"there (not in its {MANIFEST}): {names}{more}; move {'it' if one else 'them'} away "
-                       f"or choose a new folder")
+        raise _NotOurs(
+            f"holds {len(foreign)} entr{'y' if one else 'ies'} that no run of this program wrote "
+            f"there (not in its {MANIFEST}): {names}{more}; move {'it' if one else 'them'} away "
+            f"or choose a new folder"
+        )
     if not (folder / data["marker"]).is_file():
-        raise _NotOurs(f"is not a previous result folder (it has no {data['marker']}); "
-                       f"choose a new folder or remove it yourself")
+        raise _NotOurs(
+            f"is not a previous result folder (it has no {data['marker']}); "
+            f"choose a new folder or remove it yourself"
+        )
 
 
 def _read_manifest(folder: Path) -> dict[str, Any]:
@@ -145,31 +166,49 @@ def _read_manifest(folder: Path) -> dict[str, Any]:
     try:
         st = os.lstat(path)
     except FileNotFoundError:
-        raise _NotOurs(f"is not a previous result folder of this program (it has no {MANIFEST} "
-                       f"listing what a run wrote there); choose a new folder or remove it yourself") from None
+        raise _NotOurs(
+            f"is not a previous result folder of this program (it has no {MANIFEST} "
+            f"listing what a run wrote there); choose a new folder or remove it yourself"
+        ) from None
     except OSError as exc:
         raise _NotOurs(f"its {MANIFEST} cannot be read ({exc.strerror or exc})") from None
     if not stat.S_ISREG(st.st_mode):
-        raise _NotOurs(f"its {MANIFEST} is not a plain file; choose a new folder or remove it yourself")
+        raise _NotOurs(
+            f"its {MANIFEST} is not a plain file; choose a new folder or remove it yourself"
+        )
     if st.st_size > MANIFEST_LIMIT:
-        raise _NotOurs(f"its {MANIFEST} is too long ({st.st_size} bytes > {MANIFEST_LIMIT}); "
-                       f"choose a new folder or remove it yourself")
+        raise _NotOurs(
+            f"its {MANIFEST} is too long ({st.st_size} bytes > {MANIFEST_LIMIT}); "
+            f"choose a new folder or remove it yourself"
+        )
     try:
-        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_NONBLOCK", 0))
+        fd = os.open(
+            path, os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_NONBLOCK", 0)
+        )
         with os.fdopen(fd, "rb") as fh:
             data = json.loads(fh.read(MANIFEST_LIMIT + 1).decode("utf-8"))
     except (OSError, UnicodeDecodeError, ValueError, RecursionError):
         data = None
-    lists = isinstance(data, dict) and all(isinstance(data.get(k), list) and all(isinstance(p, str) for p in data[k])
-                                           for k in ("files", "folders"))
-    if not (lists and isinstance(data, dict) and data.get("format") == MANIFEST_FORMAT
-            and isinstance(data.get("marker"), str)):
-        raise _NotOurs(f"its {MANIFEST} is not a valid manifest (corrupt or edited); "
-                       f"choose a new folder or remove it yourself")
+    lists = isinstance(data, dict) and all(
+        isinstance(data.get(k), list) and all(isinstance(p, str) for p in data[k])
+        for k in ("files", "folders")
+    )
+    if not (
+        lists
+        and isinstance(data, dict)
+        and data.get("format") == MANIFEST_FORMAT
+        and isinstance(data.get("marker"), str)
+    ):
+        raise _NotOurs(
+            f"its {MANIFEST} is not a valid manifest (corrupt or edited); "
+            f"choose a new folder or remove it yourself"
+        )
     return data
 
 
-def _walk(folder: Path, prefix: str, files: set[str], folders: set[str], foreign: list[str]) -> None:
+def _walk(
+    folder: Path, prefix: str, files: set[str], folders: set[str], foreign: list[str]
+) -> None:
     """Append to ``foreign`` what under ``folder`` (``prefix`` its path in the result) is not
     listed in ``files``/``folders``, nor a result folder of its own, nor a dead writer's
     temporary folder.
@@ -181,12 +220,16 @@ def _walk(folder: Path, prefix: str, files: set[str], folders: set[str], foreign
         with os.scandir(folder) as it:
             entries = sorted(it, key=lambda e: e.name)
     except OSError as exc:
-        raise _NotOurs(f"cannot be read ({quote(prefix or '.', 60)}: {exc.strerror or exc})") from None
+        raise _NotOurs(
+            f"cannot be read ({quote(prefix or '.', 60)}: {exc.strerror or exc})"
+        ) from None
     for e in entries:
         rel = prefix + e.name
         if e.is_symlink():
-            raise _NotOurs(f"holds a symbolic link ({quote(rel, 60)}), which this program never writes; "
-                           f"choose a new folder or remove it yourself")
+            raise _NotOurs(
+                f"holds a symbolic link ({quote(rel, 60)}), which this program never writes; "
+                f"choose a new folder or remove it yourself"
+            )
         if rel == MANIFEST:
             continue
         if e.is_dir(follow_symlinks=False):

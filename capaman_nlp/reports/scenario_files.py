@@ -1,6 +1,7 @@
 """What a robust plan's result files add: the per-scenario table of ``summary.md`` and
 the console's one-line account (``solution.json`` carries ``verification.scenarios``).
 """
+
 from __future__ import annotations
 
 from collections import Counter
@@ -9,8 +10,11 @@ from typing import Any
 from ..records import Solution
 
 #: Words for objective.scenarios.
-OBJECTIVE_WORDS = {"nominal": "the nominal machine's energy", "worst": "the worst energy over the scenarios",
-                   "mean": "the mean energy over the scenarios"}
+OBJECTIVE_WORDS = {
+    "nominal": "the nominal machine's energy",
+    "worst": "the worst energy over the scenarios",
+    "mean": "the mean energy over the scenarios",
+}
 
 
 def changes_words(sol: Solution) -> dict[str, str]:
@@ -41,17 +45,23 @@ def scenario_lines(sol: Solution) -> list[str]:
     if not checks:
         return []
     words, binds = changes_words(sol), binding(sol)
-    lines = ["## Scenarios", "",
-             f"One plan for {len(checks)} machines; the objective takes "
-             f"{OBJECTIVE_WORDS[sol.problem.objective.scenarios]}. Each machine is checked on the 1 kHz grid.", "",
-             "| scenario | changes | E [J] | peak abs torque, legs 1/2/3 [N m] | peak abs current [A] | "
-             "binding limits | fine-grid check |",
-             "| :-- | :-- | --: | --: | --: | :-- | :-- |"]
+    lines = [
+        "## Scenarios",
+        "",
+        f"One plan for {len(checks)} machines; the objective takes "
+        f"{OBJECTIVE_WORDS[sol.problem.objective.scenarios]}. Each machine is checked on the 1 kHz grid.",
+        "",
+        "| scenario | changes | E [J] | peak abs torque, legs 1/2/3 [N m] | peak abs current [A] | "
+        "binding limits | fine-grid check |",
+        "| :-- | :-- | --: | --: | --: | :-- | :-- |",
+    ]
     for c in checks:
         check = "pass" if not c["violated"] else "violated: " + ", ".join(c["violated"])
-        lines.append(f"| {c['name']} | {words.get(c['name'], '')} | {c['energy_J']:.4g} | "
-                     f"{_peaks(c['peak_torque_Nm'])} | {_peaks(c['peak_current_A'])} | "
-                     f"{'; '.join(binds.get(c['name'], [])) or 'none'} | {check} |")
+        lines.append(
+            f"| {c['name']} | {words.get(c['name'], '')} | {c['energy_J']:.4g} | "
+            f"{_peaks(c['peak_torque_Nm'])} | {_peaks(c['peak_current_A'])} | "
+            f"{'; '.join(binds.get(c['name'], [])) or 'none'} | {check} |"
+        )
     return lines + [""]
 
 

@@ -4,6 +4,7 @@
 ``sensitivity.md``, ``sensitivity.png`` (elasticities) and the solution's own
 ``solution.json``, written atomically into one folder.
 """
+
 from __future__ import annotations
 
 from dataclasses import asdict
@@ -25,36 +26,59 @@ def binding_limits(sens: list[Sensitivity]) -> list[dict[str, Any]]:
             continue
         lower = s.key.endswith(".0")
         direction = "lowering" if lower else "raising"
-        out.append({"key": s.key, "value": s.value, "unit": s.unit, "df_dp": s.df_dp,
-                    "reading": f"{s.key} = {s.value:g} {s.unit} binds: {direction} it by 1 {s.unit} "
-                               f"changes f* by {(-1 if lower else 1) * s.df_dp:+.4g}"})
+        out.append(
+            {
+                "key": s.key,
+                "value": s.value,
+                "unit": s.unit,
+                "df_dp": s.df_dp,
+                "reading": f"{s.key} = {s.value:g} {s.unit} binds: {direction} it by 1 {s.unit} "
+                f"changes f* by {(-1 if lower else 1) * s.df_dp:+.4g}",
+            }
+        )
     return out
 
 
 def sensitivity_markdown(sol: Solution, sens: list[Sensitivity]) -> str:
     """The binding limits in words, then every df*/dtheta with its elasticity."""
-    lines = [f"# Sensitivity of the optimum: {sol.problem.name}, {sol.model} model", "",
-             f"f* = {sol.optimal.f:.6f} ({sol.status}); first-order, valid while the active set "
-             "does not change.", "", "## Binding limits", ""]
+    lines = [
+        f"# Sensitivity of the optimum: {sol.problem.name}, {sol.model} model",
+        "",
+        f"f* = {sol.optimal.f:.6f} ({sol.status}); first-order, valid while the active set "
+        "does not change.",
+        "",
+        "## Binding limits",
+        "",
+    ]
     bind = binding_limits(sens)
     lines += [f"- {b['reading']}" for b in bind] or ["- none: no limit binds at this optimum"]
     ref = sol.problem.objective.reference or {}
-    lines += ["", f"References held fixed for every perturbation: E0 = {ref.get('energy', float('nan')):.6g} J, "
-              f"J0 = {ref.get('jerk', float('nan')):.6g} rad/s^3, {time_reference_words(sol.problem)} "
-              "(objective.reference).", "",
-              "## Sensitivities", "",
-              "| parameter | value | unit | df*/dtheta [1/unit] | elasticity [-] | dE*/dtheta [J/unit] "
-              "| dTt*/dtheta [s/unit] | dJ*/dtheta [rad/s^3/unit] |",
-              "| :-- | --: | :-- | --: | --: | --: | --: | --: |"]
+    lines += [
+        "",
+        f"References held fixed for every perturbation: E0 = {ref.get('energy', float('nan')):.6g} J, "
+        f"J0 = {ref.get('jerk', float('nan')):.6g} rad/s^3, {time_reference_words(sol.problem)} "
+        "(objective.reference).",
+        "",
+        "## Sensitivities",
+        "",
+        "| parameter | value | unit | df*/dtheta [1/unit] | elasticity [-] | dE*/dtheta [J/unit] "
+        "| dTt*/dtheta [s/unit] | dJ*/dtheta [rad/s^3/unit] |",
+        "| :-- | --: | :-- | --: | --: | --: | --: | --: |",
+    ]
     for s in sens:
         el = s.elasticity / sol.optimal.f if sol.optimal.f else float("nan")
-        lines.append(f"| {s.key} | {s.value:.6g} | {s.unit} | {s.df_dp:.6g} | {el:.4g} | {s.dE_dp:.4g} | "
-                     f"{s.dTt_dp:.4g} | {s.dJ_dp:.4g} |")
-    lines += ["", "Elasticity: (theta / f*) df*/dtheta, the % change of f* per % change of theta.",
-              "df*/dtheta by the envelope theorem at the IPOPT solution; dE*, dTt*, dJ* by central differences "
-              "of warm-started re-solves (step 1e-4 of the value).",
-              "Torque and stroke limits are imposed at the quadrature nodes and knots; their "
-              "multipliers are those of the node constraints."]
+        lines.append(
+            f"| {s.key} | {s.value:.6g} | {s.unit} | {s.df_dp:.6g} | {el:.4g} | {s.dE_dp:.4g} | "
+            f"{s.dTt_dp:.4g} | {s.dJ_dp:.4g} |"
+        )
+    lines += [
+        "",
+        "Elasticity: (theta / f*) df*/dtheta, the % change of f* per % change of theta.",
+        "df*/dtheta by the envelope theorem at the IPOPT solution; dE*, dTt*, dJ* by central differences "
+        "of warm-started re-solves (step 1e-4 of the value).",
+        "Torque and stroke limits are imposed at the quadrature nodes and knots; their "
+        "multipliers are those of the node constraints.",
+    ]
     return "\n".join(lines) + "\n"
 
 
@@ -62,14 +86,24 @@ def write_sensitivity(sol: Solution, sens: list[Sensitivity], directory: str | P
     """Write sensitivity.json, sensitivity.md, sensitivity.png and the solution files."""
     text = sensitivity_markdown(sol, sens)
     with atomic_dir(Path(directory), MARKERS["sensitivity"]) as tmp:
-        data = {"problem": sol.problem.to_dict(), "model": sol.model, "status": sol.status,
-                "f": sol.optimal.f, "parameters": {s.key: s.to_dict() for s in sens},
-                "binding": binding_limits(sens),
-                "active_constraints": [asdict(c) for c in sol.active_constraints],
-                "reference": sol.problem.objective.reference,
-                "units": {"df_dp": "1/unit", "dE_dp": "J/unit", "dTt_dp": "s/unit", "dJ_dp": "rad/s^3/unit"},
-                "method": "df_dp: envelope theorem at the IPOPT solution, dL/dp . dp/dtheta - lambda . dbound/dtheta; "
-                          "dE_dp, dTt_dp, dJ_dp: central differences of warm-started re-solves"}
+        data = {
+            "problem": sol.problem.to_dict(),
+            "model": sol.model,
+            "status": sol.status,
+            "f": sol.optimal.f,
+            "parameters": {s.key: s.to_dict() for s in sens},
+            "binding": binding_limits(sens),
+            "active_constraints": [asdict(c) for c in sol.active_constraints],
+            "reference": sol.problem.objective.reference,
+            "units": {
+                "df_dp": "1/unit",
+                "dE_dp": "J/unit",
+                "dTt_dp": "s/unit",
+                "dJ_dp": "rad/s^3/unit",
+            },
+            "method": "df_dp: envelope theorem at the IPOPT solution, dL/dp . dp/dtheta - lambda . dbound/dtheta; "
+            "dE_dp, dTt_dp, dJ_dp: central differences of warm-started re-solves",
+        }
         (tmp / "sensitivity.json").write_text(dump_json(data))
         (tmp / "solution.json").write_text(dump_json(solution_dict(sol)))
         (tmp / "sensitivity.md").write_text(text)
@@ -93,16 +127,24 @@ def sensitivity_figure(sol: Solution, sens: list[Sensitivity]) -> Any:
     from matplotlib.figure import Figure
     from matplotlib.patches import Patch
 
-    items = [(s.key, s.elasticity / sol.optimal.f) for s in sens if s.value != 0 and abs(s.df_dp) > 1e-12]
+    items = [
+        (s.key, s.elasticity / sol.optimal.f) for s in sens if s.value != 0 and abs(s.df_dp) > 1e-12
+    ]
     peak = max((abs(v) for _, v in items), default=0.0)
-    dropped = [k for k, v in items if abs(v) <= 1e-9 * peak]      # zero: dropped
+    dropped = [k for k, v in items if abs(v) <= 1e-9 * peak]  # zero: dropped
     items = [(k, v) for k, v in items if abs(v) > 1e-9 * peak]
-    panels = [("machine (physical parameters)", [kv for kv in items if kv[0].startswith(PHYSICAL)]),
-              ("task (weights, limits, T0)", [kv for kv in items if not kv[0].startswith(PHYSICAL)])]
-    panels = [(t, sorted(p, key=lambda kv: abs(kv[1]))) for t, p in panels if p] or [("no parameter moves f*", [])]
+    panels = [
+        ("machine (physical parameters)", [kv for kv in items if kv[0].startswith(PHYSICAL)]),
+        ("task (weights, limits, T0)", [kv for kv in items if not kv[0].startswith(PHYSICAL)]),
+    ]
+    panels = [(t, sorted(p, key=lambda kv: abs(kv[1]))) for t, p in panels if p] or [
+        ("no parameter moves f*", [])
+    ]
     heights = [max(len(p), 2) for _, p in panels]
     fig = Figure(figsize=(7.0, 0.3 * sum(heights) + 1.6 + 0.9 * len(heights)))
-    axes = fig.subplots(len(heights), 1, gridspec_kw={"height_ratios": heights}, squeeze=False)[:, 0]
+    axes = fig.subplots(len(heights), 1, gridspec_kw={"height_ratios": heights}, squeeze=False)[
+        :, 0
+    ]
     for ax, (title, p) in zip(axes, panels):
         ax.barh([k for k, _ in p], [v for _, v in p], color=[_colour(v, peak) for _, v in p])
         ax.axvline(0, color="k", lw=0.8)
@@ -111,16 +153,33 @@ def sensitivity_figure(sol: Solution, sens: list[Sensitivity]) -> Any:
         ax.grid(False, axis="y")
         ax.set_ylabel("parameter theta [its unit]")
         ax.set_xlabel("elasticity of f*: (theta / f*) df*/dtheta [-]")
-    fig.suptitle(f"Sensitivity of f* = {sol.optimal.f:.4f}, {sol.problem.name}, {sol.model} model", fontsize=10)
-    handles = [Patch(color="tab:red", label="raising theta raises f*"),
-               Patch(color="tab:blue", label="raising theta lowers f*"),
-               Patch(color="0.7", label="negligible (< 0.1 % of the largest)")]
+    fig.suptitle(
+        f"Sensitivity of f* = {sol.optimal.f:.4f}, {sol.problem.name}, {sol.model} model",
+        fontsize=10,
+    )
+    handles = [
+        Patch(color="tab:red", label="raising theta raises f*"),
+        Patch(color="tab:blue", label="raising theta lowers f*"),
+        Patch(color="0.7", label="negligible (< 0.1 % of the largest)"),
+    ]
     note = f"; {len(dropped)} parameters with zero elasticity not shown" if dropped else ""
-    fig.legend(handles=handles, loc="lower center", bbox_to_anchor=(0.5, 0.005), ncol=3, frameon=False,
-               title=f"bar colour{note}", title_fontsize=8)
+    fig.legend(
+        handles=handles,
+        loc="lower center",
+        bbox_to_anchor=(0.5, 0.005),
+        ncol=3,
+        frameon=False,
+        title=f"bar colour{note}",
+        title_fontsize=8,
+    )
     h = fig.get_figheight()
-    fig.subplots_adjust(left=0.36, right=0.97, top=1 - 0.6 / h, bottom=1.0 / h,
-                        hspace=0.9 * len(heights) / max(h - 1.6, 1.0))
+    fig.subplots_adjust(
+        left=0.36,
+        right=0.97,
+        top=1 - 0.6 / h,
+        bottom=1.0 / h,
+        hspace=0.9 * len(heights) / max(h - 1.6, 1.0),
+    )
     return fig
 
 

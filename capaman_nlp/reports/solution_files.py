@@ -7,6 +7,7 @@ Everything is first written into a hidden sibling folder, which then replaces th
 target in one rename (:func:`~.output.atomic_dir`), so a rerun never leaves a mix of
 old and new files.
 """
+
 from __future__ import annotations
 
 from contextlib import nullcontext
@@ -61,35 +62,45 @@ def solution_dict(sol: Solution) -> dict[str, Any]:
         extra["multistart"] = [asdict(r) for r in sol.multistart]
     task = sol.segment_times is not None
     top = {} if task else {"control_points_rad": np.asarray(sol.control_points).tolist()}
-    return with_digest({
-        "problem": sol.problem.to_dict(),
-        "model": sol.model,
-        "status": sol.status.value,
-        "ok": sol.ok,
-        "solver": solver_dict(sol),
-        **top,
-        "knots": np.asarray(sol.knots).tolist(),
-        "degree": sol.degree,
-        "travel_time": sol.travel_time,
-        "segments": segments_dict(sol),
-        "waypoint_times": sol.waypoint_times,
-        "cycle": sol.problem.trajectory.cycle,
-        "initial": _metrics_dict(sol.initial),
-        "optimal": _metrics_dict(sol.optimal),
-        "performance_index_pct": performance_index(sol),
-        "verification": sol.verification.to_dict(),
-        "active_constraints": [asdict(c) for c in sol.active_constraints],
-        "stages": [plain(st) for st in sol.stages],
-        **extra,
-        "units": {"E": "J", "Tt": "s", "J": "rad/s^3", "f": "1", "control_points_rad": "rad",
-                  "df_dlimit": "change of f* per unit of the limit, SI"},
-    })
+    return with_digest(
+        {
+            "problem": sol.problem.to_dict(),
+            "model": sol.model,
+            "status": sol.status.value,
+            "ok": sol.ok,
+            "solver": solver_dict(sol),
+            **top,
+            "knots": np.asarray(sol.knots).tolist(),
+            "degree": sol.degree,
+            "travel_time": sol.travel_time,
+            "segments": segments_dict(sol),
+            "waypoint_times": sol.waypoint_times,
+            "cycle": sol.problem.trajectory.cycle,
+            "initial": _metrics_dict(sol.initial),
+            "optimal": _metrics_dict(sol.optimal),
+            "performance_index_pct": performance_index(sol),
+            "verification": sol.verification.to_dict(),
+            "active_constraints": [asdict(c) for c in sol.active_constraints],
+            "stages": [plain(st) for st in sol.stages],
+            **extra,
+            "units": {
+                "E": "J",
+                "Tt": "s",
+                "J": "rad/s^3",
+                "f": "1",
+                "control_points_rad": "rad",
+                "df_dlimit": "change of f* per unit of the limit, SI",
+            },
+        }
+    )
 
 
 def performance_index(sol: Solution) -> dict[str, float]:
     """(initial - optimal) / initial in %, as the paper's tables (time: increase is negative)."""
     a, b = sol.initial, sol.optimal
-    return {k: 100.0 * (getattr(a, k) - getattr(b, k)) / getattr(a, k) for k in ("f", "E", "Tt", "J")}
+    return {
+        k: 100.0 * (getattr(a, k) - getattr(b, k)) / getattr(a, k) for k in ("f", "E", "Tt", "J")
+    }
 
 
 def final_label(sol: Solution) -> str:
@@ -102,64 +113,102 @@ def final_label(sol: Solution) -> str:
 def summary_table(sol: Solution) -> str:
     """Markdown table in the layout of the paper's Tables 2, 3, 5 and 6."""
     a, b, pi = sol.initial, sol.optimal, performance_index(sol)
-    rows = ["|  | Multi-objective function f | Energy E [J] | Total traveling time Tt [s] | Jerk J [rad/s^3] |",
-            "| :-- | --: | --: | --: | --: |",
-            f"| Initial value | {a.f:#.4g} | {a.E:#.4g} | {a.Tt:#.4g} | {a.J:#.4g} |",
-            f"| {final_label(sol)} | {b.f:#.4g} | {b.E:#.4g} | {b.Tt:#.4g} | {b.J:#.4g} |",
-            f"| Performance index | {pi['f']:.1f} % | {pi['E']:.1f} % | {pi['Tt']:.1f} % | {pi['J']:.1f} % |"]
+    rows = [
+        "|  | Multi-objective function f | Energy E [J] | Total traveling time Tt [s] | Jerk J [rad/s^3] |",
+        "| :-- | --: | --: | --: | --: |",
+        f"| Initial value | {a.f:#.4g} | {a.E:#.4g} | {a.Tt:#.4g} | {a.J:#.4g} |",
+        f"| {final_label(sol)} | {b.f:#.4g} | {b.E:#.4g} | {b.Tt:#.4g} | {b.J:#.4g} |",
+        f"| Performance index | {pi['f']:.1f} % | {pi['E']:.1f} % | {pi['Tt']:.1f} % | {pi['J']:.1f} % |",
+    ]
     return "\n".join(rows)
 
 
 def stage_table(sol: Solution) -> str:
     """Markdown table of the stages (e.g. GA alone, then GA + IPOPT), side by side."""
-    rows = ["| stage | status | f | E [J] | Tt [s] | J [rad/s^3] | time [s] |",
-            "| :-- | :-- | --: | --: | --: | --: | --: |"]
+    rows = [
+        "| stage | status | f | E [J] | Tt [s] | J [rad/s^3] | time [s] |",
+        "| :-- | :-- | --: | --: | --: | --: | --: |",
+    ]
     names = {"ga": "GA alone", "ipopt": "GA + IPOPT" if len(sol.stages) > 1 else "IPOPT"}
-    rows += [f"| {names.get(st.stage, st.stage)} | {st.status} | {st.f:#.4g} | {st.E:#.4g} | "
-             f"{st.Tt:#.4g} | {st.J:#.4g} | {st.time_s:#.4g} |" for st in sol.stages]
+    rows += [
+        f"| {names.get(st.stage, st.stage)} | {st.status} | {st.f:#.4g} | {st.E:#.4g} | "
+        f"{st.Tt:#.4g} | {st.J:#.4g} | {st.time_s:#.4g} |"
+        for st in sol.stages
+    ]
     return "\n".join(rows)
 
 
 def summary_markdown(sol: Solution) -> str:
     """``summary.md``: status, the paper-style table, stages, verification, active limits."""
     s, v = sol.solver, sol.verification
-    lines = [f"# {sol.problem.name}, {sol.model} model", "",
-             f"Status: **{sol.status}** ({solver_line(sol)}, build {s.build_time_s:.3f} s, "
-             f"solve {s.solve_time_s:.3f} s)", "",
-             summary_table(sol), "",
-             f"Energy: {energy_words(sol)}; weights K = "
-             f"{list(sol.problem.objective.weights)}; {time_reference_words(sol.problem)}.", ""]
+    lines = [
+        f"# {sol.problem.name}, {sol.model} model",
+        "",
+        f"Status: **{sol.status}** ({solver_line(sol)}, build {s.build_time_s:.3f} s, "
+        f"solve {s.solve_time_s:.3f} s)",
+        "",
+        summary_table(sol),
+        "",
+        f"Energy: {energy_words(sol)}; weights K = "
+        f"{list(sol.problem.objective.weights)}; {time_reference_words(sol.problem)}.",
+        "",
+    ]
     if sol.stages:
         lines += ["## Stages", "", stage_table(sol), ""]
         if sol.kept == "ga":
-            lines += ["IPOPT did not improve on the GA's plan from its start; the GA's plan is kept.", ""]
+            lines += [
+                "IPOPT did not improve on the GA's plan from its start; the GA's plan is kept.",
+                "",
+            ]
     if sol.multistart is not None:
-        lines += ["## Multistart", "", "| start | GA f | status | f | iterations | time [s] |",
-                  "| --: | --: | :-- | --: | --: | --: |"]
-        lines += [f"| {r.start} | {r.ga_f:.4f} | {r.status} | {r.f:.4f} | {r.iterations} | "
-                  f"{r.time_s:.3f} |" for r in sol.multistart]
+        lines += [
+            "## Multistart",
+            "",
+            "| start | GA f | status | f | iterations | time [s] |",
+            "| --: | --: | :-- | --: | --: | --: |",
+        ]
+        lines += [
+            f"| {r.start} | {r.ga_f:.4f} | {r.status} | {r.f:.4f} | {r.iterations} | "
+            f"{r.time_s:.3f} |"
+            for r in sol.multistart
+        ]
         lines.append("")
-    lines += ["## Verification on a 1 kHz grid", "", "| check | max violation |", "| :-- | --: |",
-              f"| crank angles [rad] | {v.alpha_rad:.3g} |", f"| slider strokes [m] | {v.stroke_m:.3g} |",
-              f"| torques [N m] | {v.torque_Nm:.3g} |", f"| travel time [s] | {v.time_s:.3g} |",
-              f"| start / end pose [rad] | {max(v.start_rad, v.end_rad):.3g} |",
-              rest_row(sol),
-              f"| E: fine grid vs quadrature (rel. to the integral of abs power) | {v.energy_rel_diff:.3g} |",
-              f"| max abs jerk on the grid / J [rad/s^3] | {v.jerk_fine_grid_rad_s3:.4g} / {v.jerk_reported_rad_s3:.4g} |",
-              f"| velocity / acceleration / jerk limits [rad/s, rad/s^2, rad/s^3] | {v.velocity_rad_s:.3g} / "
-              f"{v.acceleration_rad_s2:.3g} / {v.jerk_limit_rad_s3:.3g} |",
-              *motor_check_rows(v),
-              "",
-              "Violated: " + (", ".join(v.violated) if v.violated else "none"), "",
-              *energy_split_lines(sol),
-              ends_line(sol), "", references_line(sol), "",
-              *task_lines(sol),
-              *scenario_lines(sol),
-              "## Active constraints", ""]
+    lines += [
+        "## Verification on a 1 kHz grid",
+        "",
+        "| check | max violation |",
+        "| :-- | --: |",
+        f"| crank angles [rad] | {v.alpha_rad:.3g} |",
+        f"| slider strokes [m] | {v.stroke_m:.3g} |",
+        f"| torques [N m] | {v.torque_Nm:.3g} |",
+        f"| travel time [s] | {v.time_s:.3g} |",
+        f"| start / end pose [rad] | {max(v.start_rad, v.end_rad):.3g} |",
+        rest_row(sol),
+        f"| E: fine grid vs quadrature (rel. to the integral of abs power) | {v.energy_rel_diff:.3g} |",
+        f"| max abs jerk on the grid / J [rad/s^3] | {v.jerk_fine_grid_rad_s3:.4g} / {v.jerk_reported_rad_s3:.4g} |",
+        f"| velocity / acceleration / jerk limits [rad/s, rad/s^2, rad/s^3] | {v.velocity_rad_s:.3g} / "
+        f"{v.acceleration_rad_s2:.3g} / {v.jerk_limit_rad_s3:.3g} |",
+        *motor_check_rows(v),
+        "",
+        "Violated: " + (", ".join(v.violated) if v.violated else "none"),
+        "",
+        *energy_split_lines(sol),
+        ends_line(sol),
+        "",
+        references_line(sol),
+        "",
+        *task_lines(sol),
+        *scenario_lines(sol),
+        "## Active constraints",
+        "",
+    ]
     if sol.active_constraints:
         lines += ["| limit | where | df*/d(limit) | unit |", "| :-- | :-- | --: | :-- |"]
-        lines += [f"| {c.name} ({c.side}) | {c.where}{f', scenario {c.scenario}' if c.scenario else ''} | "
-                  f"{c.df_dlimit:.4g} | {c.unit} |" for c in sol.active_constraints]
+        lines += [
+            f"| {c.name} ({c.side}) | {c.where}{f', scenario {c.scenario}' if c.scenario else ''} | "
+            f"{c.df_dlimit:.4g} | {c.unit} |"
+            for c in sol.active_constraints
+        ]
     else:
         lines.append("none")
     return "\n".join(lines) + "\n"
@@ -195,30 +244,45 @@ def ends_line(sol: Solution) -> str:
     a, t = st.get("acceleration", [0.0, 0.0]), st.get("torque", [0.0, 0.0])
     b = sol.problem.trajectory.boundary
     if not sol.problem.task_points[0].rest:
-        return (f"Ends: the cycle flies through its start (trajectory.rest_at_start: false), so the plan is "
-                f"periodic: at t = 0 and Tt the cranks move at up to {max(v.rest_start_rad_s, v.rest_end_rad_s):.4g} "
-                f"rad/s and accelerate at up to {max(a):.4g} rad/s^2. The first period cannot start from rest: start "
-                "it from that moving state, plan a run-in and run-out from rest with the cycle "
-                "(trajectory.run_in: true, trajectory.periods: K), or set trajectory.rest_at_start: true.")
+        return (
+            f"Ends: the cycle flies through its start (trajectory.rest_at_start: false), so the plan is "
+            f"periodic: at t = 0 and Tt the cranks move at up to {max(v.rest_start_rad_s, v.rest_end_rad_s):.4g} "
+            f"rad/s and accelerate at up to {max(a):.4g} rad/s^2. The first period cannot start from rest: start "
+            "it from that moving state, plan a run-in and run-out from rest with the cycle "
+            "(trajectory.run_in: true, trajectory.periods: K), or set trajectory.rest_at_start: true."
+        )
     if sol.problem.trajectory.run_in:
         K = sol.problem.trajectory.run_in_periods
-        return (f"Ends: a run-in from rest, {K} period(s) of the cycle flown through its start, a run-out to "
-                f"rest (trajectory.run_in: true): v = {max(v.rest_start_rad_s, v.rest_end_rad_s):.3g} rad/s and "
-                f"a = {max(a):.3g} rad/s^2 at t = 0 and Tt.")
+        return (
+            f"Ends: a run-in from rest, {K} period(s) of the cycle flown through its start, a run-out to "
+            f"rest (trajectory.run_in: true): v = {max(v.rest_start_rad_s, v.rest_end_rad_s):.3g} rad/s and "
+            f"a = {max(a):.3g} rad/s^2 at t = 0 and Tt."
+        )
     if max(a + t) <= 1e-9:
-        return (f"End steps: none (trajectory.boundary: {b}: v = a = 0 at both ends; the torques start and end "
-                "at the static holding torques).")
-    cure = ("'acceleration' makes the ends smooth" if b == "velocity"
-            else "which holds a = 0 there: this plan breaks it, see Violated")
-    return (f"End steps: the acceleration jumps by {a[0]:.4g} / {a[1]:.4g} rad/s^2 and the torque by "
-            f"{t[0]:.4g} / {t[1]:.4g} N m from the holding torque at start / end (trajectory.boundary: {b}; "
-            f"{cure}).")
+        return (
+            f"End steps: none (trajectory.boundary: {b}: v = a = 0 at both ends; the torques start and end "
+            "at the static holding torques)."
+        )
+    cure = (
+        "'acceleration' makes the ends smooth"
+        if b == "velocity"
+        else "which holds a = 0 there: this plan breaks it, see Violated"
+    )
+    return (
+        f"End steps: the acceleration jumps by {a[0]:.4g} / {a[1]:.4g} rad/s^2 and the torque by "
+        f"{t[0]:.4g} / {t[1]:.4g} N m from the holding torque at start / end (trajectory.boundary: {b}; "
+        f"{cure})."
+    )
 
 
 def rest_row(sol: Solution) -> str:
     """The verification table's row of the rests at the ends, over the ends that rest."""
     v, pts = sol.verification, sol.problem.task_points
-    values = [x for x, rests in ((v.rest_start_rad_s, pts[0].rest), (v.rest_end_rad_s, pts[-1].rest)) if rests]
+    values = [
+        x
+        for x, rests in ((v.rest_start_rad_s, pts[0].rest), (v.rest_end_rad_s, pts[-1].rest))
+        if rests
+    ]
     if not values:
         return "| rest at start / end [rad/s] | not required: the cycle flies through its start |"
     return f"| rest at start / end [rad/s] | {max(values):.3g} |"
@@ -227,21 +291,31 @@ def rest_row(sol: Solution) -> str:
 def time_reference_words(problem: Problem) -> str:
     """T0 [s] in words: the initial motion's time, plus the dwells of a task that has them."""
     T0, dwell = problem.trajectory.initial_time, problem.dwell_time
-    return f"T0 = {T0:g} s of motion + {dwell:g} s of dwells = {problem.reference_time:g} s" if dwell \
+    return (
+        f"T0 = {T0:g} s of motion + {dwell:g} s of dwells = {problem.reference_time:g} s"
+        if dwell
         else f"T0 = {T0:g} s"
+    )
 
 
 def references_line(sol: Solution) -> str:
     """Which E0, J0, T0 normalise f: the printed numbers reproduce the printed f."""
     ref = sol.problem.objective.reference or {}
     src = "objective.reference" if ref else "the initial trajectory"
-    E0 = ref.get("energy", abs(sol.initial.E))          # the magnitude: a signed work may be negative
-    return (f"References: E0 = {E0:.6g} J, J0 = {ref.get('jerk', sol.initial.J):.6g} "
-            f"rad/s^3 ({src}), {time_reference_words(sol.problem)}; f = K1 E/E0 + K2 Tt/T0 + K3 J/J0.")
+    E0 = ref.get("energy", abs(sol.initial.E))  # the magnitude: a signed work may be negative
+    return (
+        f"References: E0 = {E0:.6g} J, J0 = {ref.get('jerk', sol.initial.J):.6g} "
+        f"rad/s^3 ({src}), {time_reference_words(sol.problem)}; f = K1 E/E0 + K2 Tt/T0 + K3 J/J0."
+    )
 
 
-def trajectory_csv(sol: Solution, path: Path, rate: float = RATE, status_line: bool = False,
-                   times: np.ndarray | None = None) -> float:
+def trajectory_csv(
+    sol: Solution,
+    path: Path,
+    rate: float = RATE,
+    status_line: bool = False,
+    times: np.ndarray | None = None,
+) -> float:
     """Samples of the plan on a uniform grid ending exactly at Tt (``rate`` [Hz] rounded so
     that Tt is a whole number of steps), or at ``times`` [s] when given, units in the
     header; returns the rate used (``rate`` itself with ``times``). With ``status_line`` (a
@@ -264,27 +338,48 @@ def trajectory_csv(sol: Solution, path: Path, rate: float = RATE, status_line: b
     motor_cols, motor_names = motor_columns(S)
     cols += motor_cols
     names += motor_names
-    first = f"# {sol.problem.name}, {sol.model} model, status: {sol.status.value}\n" if status_line else ""
-    np.savetxt(path, np.column_stack(cols), delimiter=",", header=first + ",".join(names), comments="",
-               fmt="%.17g")           # round-trips every double: the last row is Tt exactly
+    first = (
+        f"# {sol.problem.name}, {sol.model} model, status: {sol.status.value}\n"
+        if status_line
+        else ""
+    )
+    np.savetxt(
+        path,
+        np.column_stack(cols),
+        delimiter=",",
+        header=first + ",".join(names),
+        comments="",
+        fmt="%.17g",
+    )  # round-trips every double: the last row is Tt exactly
     return used
 
 
-def save_solution(sol: Solution, directory: str | Path, plots: bool = True,
-                  worker: PlotWorker | None = None, rate: float = RATE, animate: bool = False) -> Path:
+def save_solution(
+    sol: Solution,
+    directory: str | Path,
+    plots: bool = True,
+    worker: PlotWorker | None = None,
+    rate: float = RATE,
+    animate: bool = False,
+) -> Path:
     """Write solution.json, trajectory.csv, summary.md and (optionally) the figures,
     rendered by ``worker`` (a :class:`~.figures.PlotWorker`) when given, while the other
     files are written.
     """
-    from .figures import figures_drawn  # imports no matplotlib: the figures' process or renderer does
+    from .figures import (
+        figures_drawn,
+    )  # imports no matplotlib: the figures' process or renderer does
 
     with atomic_dir(directory) as tmp, figures_drawn(sol, tmp, worker) if plots else nullcontext():
         (tmp / "solution.json").write_text(dump_json(solution_dict(sol)))
         used = trajectory_csv(sol, tmp / "trajectory.csv", rate)
-        (tmp / "summary.md").write_text(summary_markdown(sol) + f"\ntrajectory.csv: {used:.6g} Hz "
-                                        f"({round(sol.travel_time * used)} equal steps of "
-                                        f"{1e3 / used:.6g} ms, the last row at Tt = {sol.travel_time:.6g} s).\n")
+        (tmp / "summary.md").write_text(
+            summary_markdown(sol) + f"\ntrajectory.csv: {used:.6g} Hz "
+            f"({round(sol.travel_time * used)} equal steps of "
+            f"{1e3 / used:.6g} ms, the last row at Tt = {sol.travel_time:.6g} s).\n"
+        )
         if animate:
             from .animation import animate as write_gif
+
             write_gif(sol, tmp / "motion.gif")
     return Path(directory)

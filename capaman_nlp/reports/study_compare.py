@@ -6,6 +6,7 @@ their own move.
 The crank angles are compared at equal normalised time u = t / Tt (200 samples), so a
 plan that is the same path run faster differs only in Tt.
 """
+
 from __future__ import annotations
 
 from collections.abc import Sequence
@@ -52,15 +53,23 @@ def plans_compared(rows: Sequence[dict[str, Any]], degree: int = 3) -> list[str]
     if motors:
         head += " E_supply [J] | E_mech_abs [J] | I_peak [A] |"
         rule += " --: | --: | --: |"
-    lines = ["## Plans compared", "",
-             "Crank angles at equal normalised time u = t/Tt; E_supply is every plan's net energy from the "
-             "supply, whatever its objective counted, so plans made for different energies compare.", "", head, rule]
+    lines = [
+        "## Plans compared",
+        "",
+        "Crank angles at equal normalised time u = t/Tt; E_supply is every plan's net energy from the "
+        "supply, whatever its objective counted, so plans made for different energies compare.",
+        "",
+        head,
+        rule,
+    ]
     for r in ok:
         first = firsts[_move(r)]
         d = np.degrees(np.abs(_angles(r, u, degree) - _angles(first, u, degree)).max(axis=1))
         point = ", ".join(f"{k}={v}" for k, v in r["point"].items())
-        line = (f"| {r['index']} | {point} | {r['Tt']:.4f} | {r['E']:.4g} | {first['index']} | {d.max():.3f} | "
-                f"{int(d.argmax()) + 1} |")
+        line = (
+            f"| {r['index']} | {point} | {r['Tt']:.4f} | {r['E']:.4g} | {first['index']} | {d.max():.3f} | "
+            f"{int(d.argmax()) + 1} |"
+        )
         if motors:
             line += f" {r['E_supply']:.5g} | {r['E_mech_abs']:.5g} | {r['I_peak']:.4g} |"
         lines.append(line)

@@ -1,13 +1,14 @@
 """One matplotlib style for every figure of the project (Agg backend, fonts, grid, dpi),
 and the line styles that mean the same thing in every figure.
 """
+
 from __future__ import annotations
 
 from typing import Any
 
 LEG_COLORS = ("tab:blue", "tab:orange", "tab:green")
-LEG_STYLES = ("-", "--", ":")          # solid: the plan, dashed: initial, dotted: limits
-LEG_MARKERS = ("o", "s", "^")          # one per leg, so legs stay apart in greyscale too
+LEG_STYLES = ("-", "--", ":")  # solid: the plan, dashed: initial, dotted: limits
+LEG_MARKERS = ("o", "s", "^")  # one per leg, so legs stay apart in greyscale too
 DPI = 150
 
 #: The initial trajectory: grey, dashed.
@@ -24,13 +25,23 @@ DWELL: dict[str, Any] = {"color": "tab:purple", "alpha": 0.12, "lw": 0}
 def use_style() -> None:
     """Select the non-interactive Agg backend and the project's rc settings (idempotent)."""
     import matplotlib
+
     matplotlib.use("Agg")
-    matplotlib.rcParams.update({"savefig.dpi": DPI, "font.size": 9, "axes.titlesize": 9,
-                                "legend.fontsize": 8, "xtick.labelsize": 8, "ytick.labelsize": 8,
-                                "axes.grid": True, "grid.alpha": 0.3,
-                                # titles at a fixed height: placing them by the tick labels
-                                # measured every panel, 0.04 s each
-                                "axes.titley": 1.0})
+    matplotlib.rcParams.update(
+        {
+            "savefig.dpi": DPI,
+            "font.size": 9,
+            "axes.titlesize": 9,
+            "legend.fontsize": 8,
+            "xtick.labelsize": 8,
+            "ytick.labelsize": 8,
+            "axes.grid": True,
+            "grid.alpha": 0.3,
+            # titles at a fixed height: placing them by the tick labels
+            # measured every panel, 0.04 s each
+            "axes.titley": 1.0,
+        }
+    )
 
 
 def legend_below(fig: Any, axes: Any, ncol: int = 4, y: float = 0.005) -> Any:
@@ -44,8 +55,14 @@ def legend_below(fig: Any, axes: Any, ncol: int = 4, y: float = 0.005) -> Any:
                 seen.setdefault(lab, h)
     if not seen:
         return None
-    return fig.legend(list(seen.values()), list(seen.keys()), loc="lower center", bbox_to_anchor=(0.5, y),
-                      ncol=min(ncol, len(seen)), frameon=False)
+    return fig.legend(
+        list(seen.values()),
+        list(seen.keys()),
+        loc="lower center",
+        bbox_to_anchor=(0.5, y),
+        ncol=min(ncol, len(seen)),
+        frameon=False,
+    )
 
 
 def bottom_for(fig: Any, n_labels: int, ncol: int = 4, xlabel: bool = True) -> float:

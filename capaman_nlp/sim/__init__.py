@@ -8,11 +8,22 @@ only when a simulation runs).
 (docs/studies.md#executing-the-plans). The modules, one concept each, in the order an execution
 goes through them: docs/architecture.md#the-mujoco-layer-sim.
 """
+
 from .control import CONTROLS, Controller, crank_inertia
 from .execution import execute
 from .execution_record import DwellError, Execution, PointError
 from .perturb import Change, perturbed
 from .study_execution import StudyExecutor
 
-__all__ = ["CONTROLS", "Change", "Controller", "DwellError", "Execution", "PointError", "StudyExecutor",
-           "crank_inertia", "execute", "perturbed"]
+__all__ = [
+    "CONTROLS",
+    "Change",
+    "Controller",
+    "DwellError",
+    "Execution",
+    "PointError",
+    "StudyExecutor",
+    "crank_inertia",
+    "execute",
+    "perturbed",
+]

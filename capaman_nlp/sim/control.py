@@ -14,6 +14,7 @@ damping zeta: Kp_i = M_ii w^2, Kd_i = 2 zeta M_ii w, M_ii the diagonal of the cr
 inertia at the start pose (:func:`crank_inertia`). The applied torque is saturated
 (:class:`Saturation`).
 """
+
 from __future__ import annotations
 
 import math
@@ -30,7 +31,7 @@ CONTROLS = ("open-loop", "computed-torque", "pd")
 #: Default closed-loop bandwidth [Hz] (docs/execution.md#gains: 4.5x the mechanism's
 #: open-loop instability rate, 100x under the control rate, within a small geared motor's torque).
 DEFAULT_BANDWIDTH = 10.0
-DEFAULT_RATE = 1000.0       # Hz, control rate (zero-order hold of the feedback)
+DEFAULT_RATE = 1000.0  # Hz, control rate (zero-order hold of the feedback)
 
 
 @dataclass(frozen=True)
@@ -55,10 +56,17 @@ class Controller:
         _positive("bandwidth", self.bandwidth, 1e-3, 1e3, "Hz")
         _positive("damping", self.damping, 1e-3, 100.0, "")
         _positive("control_rate", self.control_rate, 1.0, 1e6, "Hz")
-        if not (isinstance(self.noise_deg, (int, float)) and math.isfinite(self.noise_deg)
-                and 0 <= self.noise_deg <= 10):
+        if not (
+            isinstance(self.noise_deg, (int, float))
+            and math.isfinite(self.noise_deg)
+            and 0 <= self.noise_deg <= 10
+        ):
             raise ProblemError("noise_deg", self.noise_deg, "must be in [0, 10] deg")
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or not 0 <= self.seed < 2 ** 63:
+        if (
+            isinstance(self.seed, bool)
+            or not isinstance(self.seed, int)
+            or not 0 <= self.seed < 2**63
+        ):
             raise ProblemError("seed", self.seed, "must be an integer >= 0")
         for name in ("kp", "kd"):
             v = getattr(self, name)
@@ -73,7 +81,9 @@ class Controller:
 
 def _positive(key: str, value: Any, low: float, high: float, unit: str) -> None:
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not low <= value <= high:
-        raise ProblemError(key, value, f"must be a number in [{low:g}, {high:g}]{' ' + unit if unit else ''}")
+        raise ProblemError(
+            key, value, f"must be a number in [{low:g}, {high:g}]{' ' + unit if unit else ''}"
+        )
 
 
 def _per_leg(key: str, value: Any) -> tuple[float, float, float]:
@@ -81,7 +91,11 @@ def _per_leg(key: str, value: Any) -> tuple[float, float, float]:
     if len(vals) not in (1, 3):
         raise ProblemError(key, value, "must be one number or three (one per leg)")
     for v in vals:
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not (math.isfinite(v) and v >= 0):
+        if (
+            isinstance(v, bool)
+            or not isinstance(v, (int, float))
+            or not (math.isfinite(v) and v >= 0)
+        ):
             raise ProblemError(key, value, "every gain must be a finite number >= 0")
     x = [float(v) for v in vals] * (3 if len(vals) == 1 else 1)
     return (x[0], x[1], x[2])
@@ -97,7 +111,9 @@ def crank_inertia(problem: Problem, alpha: np.ndarray, model: str = "complete") 
     """
     z = np.zeros(3)
     base = actuator_torques(problem, alpha, z, z, model)
-    M = np.column_stack([actuator_torques(problem, alpha, z, np.eye(3)[j], model) - base for j in range(3)])
+    M = np.column_stack(
+        [actuator_torques(problem, alpha, z, np.eye(3)[j], model) - base for j in range(3)]
+    )
     act = problem.actuator_parameters
     if act is not None:
         M = M + np.diag(act[:, 1] * act[:, 0] ** 2)
@@ -145,15 +161,17 @@ class Saturation:
         if act is not None:
             N, kt, R = act[:, 0], act[:, 4], act[:, 5]
             self.nkt = N * kt
-            for kind, bound in (("current", problem.motor_limits("current") * self.nkt),
-                                ("motor_torque", problem.motor_limits("motor_torque") * N)):
+            for kind, bound in (
+                ("current", problem.motor_limits("current") * self.nkt),
+                ("motor_torque", problem.motor_limits("motor_torque") * N),
+            ):
                 for i in range(3):
                     if bound[i] < hi[i]:
                         hi[i], self.hi_name[i] = bound[i], kind
                     if -bound[i] > lo[i]:
                         lo[i], self.lo_name[i] = -bound[i], kind
             U = problem.motor_limits("voltage")
-            U = np.where(R > 0, problem.motor_limits("voltage"), np.inf)     # R = 0: I does not set U
+            U = np.where(R > 0, problem.motor_limits("voltage"), np.inf)  # R = 0: I does not set U
             if np.isfinite(U).any():
                 self.voltage = (U, np.where(R > 0, R, 1.0))
         self.lo, self.hi = lo, hi
@@ -168,8 +186,8 @@ class Saturation:
     def _voltage(self, rate: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         assert self.voltage is not None
         U, R = self.voltage
-        back = self.nkt * rate                       # back-EMF [V]
-        with np.errstate(invalid="ignore"):          # inf - finite stays inf
+        back = self.nkt * rate  # back-EMF [V]
+        with np.errstate(invalid="ignore"):  # inf - finite stays inf
             return (-U - back) / R * self.nkt, (U - back) / R * self.nkt
 
     def binding(self, rate: np.ndarray, leg: int, upper: bool) -> str:

@@ -15,6 +15,7 @@ errors at a task's points. One execution, module by module:
 3. :mod:`.simulation`: the stepping loop, the applied torque saturated by :mod:`.saturation`;
 4. :mod:`.metrics`: the record's numbers, a task's points and dwells by :mod:`.task_errors`.
 """
+
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
@@ -32,12 +33,17 @@ from .reference import Steps, feedforward, reference
 from .saturation import SaturationLog, drive_gain
 from .simulation import mechanism_at_start, simulate
 
-DEFAULT_DT = {"complete": 1e-4, "simplified": 5e-5}   # s, as the open-loop replay (docs/replay.md)
-DEFAULT_SETTLE = 0.5        # s held at the end pose after the motion
+DEFAULT_DT = {"complete": 1e-4, "simplified": 5e-5}  # s, as the open-loop replay (docs/replay.md)
+DEFAULT_SETTLE = 0.5  # s held at the end pose after the motion
 
 
-def check_run(settle: Any, cycles: Any, dt: Any, ends: tuple[np.ndarray, np.ndarray] | None = None,
-              mechanism: Any = "complete") -> None:
+def check_run(
+    settle: Any,
+    cycles: Any,
+    dt: Any,
+    ends: tuple[np.ndarray, np.ndarray] | None = None,
+    mechanism: Any = "complete",
+) -> None:
     """Refuse a mechanism, a settle window, a number of cycles or a step :func:`execute` would
     refuse; ``ends``: the plan's (start, end) crank angles [rad], for ``cycles`` > 1.
 
@@ -51,27 +57,33 @@ def check_run(settle: Any, cycles: Any, dt: Any, ends: tuple[np.ndarray, np.ndar
     if isinstance(cycles, bool) or not isinstance(cycles, int) or not 1 <= cycles <= 1000:
         raise ProblemError("cycles", cycles, "must be an integer in [1, 1000]")
     if cycles > 1 and ends is not None and np.abs(ends[0] - ends[1]).max() > 1e-9:
-        raise ProblemError("cycles", cycles, "repeats only a cycle (a task that ends where it starts)")
-    if dt is not None and (isinstance(dt, bool) or not isinstance(dt, (int, float)) or not 0 < dt <= 1e-2):
+        raise ProblemError(
+            "cycles", cycles, "repeats only a cycle (a task that ends where it starts)"
+        )
+    if dt is not None and (
+        isinstance(dt, bool) or not isinstance(dt, (int, float)) or not 0 < dt <= 1e-2
+    ):
         raise ProblemError("dt", dt, "must be in (0, 0.01] s")
 
 
-def execute(solution: Solution,
-            control: str = "computed-torque",
-            perturb: Mapping[str, Any] | Sequence[str] | None = None,
-            *,
-            mechanism: str = "complete",
-            bandwidth: float = Controller.bandwidth,            # Hz
-            damping: float = Controller.damping,                # -
-            kp: Any = None,                                     # N m/rad, one number or three
-            kd: Any = None,                                     # N m s/rad, one number or three
-            control_rate: float = Controller.control_rate,      # Hz
-            noise_deg: float = 0.0,                             # deg
-            seed: int = 0,
-            dt: float | None = None,                            # s
-            settle: float = DEFAULT_SETTLE,                     # s
-            cycles: int = 1,
-            keep_series: bool = True) -> Execution:
+def execute(
+    solution: Solution,
+    control: str = "computed-torque",
+    perturb: Mapping[str, Any] | Sequence[str] | None = None,
+    *,
+    mechanism: str = "complete",
+    bandwidth: float = Controller.bandwidth,  # Hz
+    damping: float = Controller.damping,  # -
+    kp: Any = None,  # N m/rad, one number or three
+    kd: Any = None,  # N m s/rad, one number or three
+    control_rate: float = Controller.control_rate,  # Hz
+    noise_deg: float = 0.0,  # deg
+    seed: int = 0,
+    dt: float | None = None,  # s
+    settle: float = DEFAULT_SETTLE,  # s
+    cycles: int = 1,
+    keep_series: bool = True,
+) -> Execution:
     """Execute ``solution``'s plan on the MuJoCo mechanism under a crank controller.
 
     Args:
@@ -95,8 +107,16 @@ def execute(solution: Solution,
     Raises:
         ProblemError: naming the argument or the ``--perturb`` key that is invalid.
     """
-    ctrl = Controller(control=control, bandwidth=bandwidth, damping=damping, kp=kp, kd=kd,
-                      control_rate=control_rate, noise_deg=noise_deg, seed=seed)
+    ctrl = Controller(
+        control=control,
+        bandwidth=bandwidth,
+        damping=damping,
+        kp=kp,
+        kd=kd,
+        control_rate=control_rate,
+        noise_deg=noise_deg,
+        seed=seed,
+    )
     nominal, path = solution.problem, solution.path
     a0, a1 = path.states(np.array([0.0, path.total]))[0].T
     check_run(settle, cycles, dt, (a0, a1), mechanism)
@@ -105,9 +125,26 @@ def execute(solution: Solution,
     steps = Steps.of(path, cycles, float(settle), step)
     h = steps.h
     ref = reference(path, steps.t, steps.motion)
-    base, plan = feedforward(solution, ctrl.control, mechanism, reference(path, steps.middles, steps.motion))
+    base, plan = feedforward(
+        solution, ctrl.control, mechanism, reference(path, steps.middles, steps.motion)
+    )
     g = gains(ctrl, nominal, ref[0][:, 0], mechanism)
     sim = mechanism_at_start(real, mechanism, step, h, ref[0][:, 0], ref[1][:, 0])
-    trace = simulate(sim, base, ref, ctrl, g, SaturationLog(Saturation(real), h), drive_gain(nominal, real), h)
-    return metrics(solution, ctrl, g, changes, mechanism, steps, ref, trace, plan, cycles, float(settle), real,
-                   keep_series)
+    trace = simulate(
+        sim, base, ref, ctrl, g, SaturationLog(Saturation(real), h), drive_gain(nominal, real), h
+    )
+    return metrics(
+        solution,
+        ctrl,
+        g,
+        changes,
+        mechanism,
+        steps,
+        ref,
+        trace,
+        plan,
+        cycles,
+        float(settle),
+        real,
+        keep_series,
+    )

@@ -6,6 +6,7 @@ Plain frozen data: :func:`.execution.execute` fills it, :mod:`.metrics` says how
 computed (docs/execution.md#metrics), :mod:`.execution_report` writes it. Per-leg values are
 tuples (leg 1, leg 2, leg 3); ``summary()`` is ``replay.json``'s ``execution``.
 """
+
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field, fields
@@ -145,7 +146,11 @@ class Execution:
 
     def summary(self) -> dict[str, Any]:
         """Plain data of the metrics (no time series): ``replay.json``'s ``execution``."""
-        d = {f.name: getattr(self, f.name) for f in fields(self) if f.name not in ("series", "perturbed")}
+        d = {
+            f.name: getattr(self, f.name)
+            for f in fields(self)
+            if f.name not in ("series", "perturbed")
+        }
         d["waypoints"] = [asdict(p) for p in self.waypoints]
         d["dwells"] = [asdict(w) for w in self.dwells]
         d["perturbed"] = {c.key: c.to_dict() for c in self.perturbed}

@@ -18,6 +18,7 @@ the residual motion's time, from which |P - P_K| (the distance from where the pl
 to rest) does; the peak errors in the window and the error at its end. The saturation and
 the loop-closure residual cover the whole run.
 """
+
 from __future__ import annotations
 
 from collections.abc import Sequence
@@ -37,36 +38,58 @@ from .reference import Steps
 from .simulation import Trace, feedback_period
 from .task_errors import task_errors
 
-SETTLE_MM = 0.1             # mm: the platform has settled within this of its end position
+SETTLE_MM = 0.1  # mm: the platform has settled within this of its end position
 
 
-def metrics(solution: Solution,
-            ctrl: Controller,
-            g: Gains,
-            changes: Sequence[Change],      # the model error: what the real machine changes
-            mechanism: str,
-            steps: Steps,
-            ref: list[np.ndarray],          # [alpha_ref, ...] (3, K + 1) each, rad
-            trace: Trace,
-            plan: np.ndarray,               # (3, K) N m, the plan's torques of each step
-            cycles: int,
-            settle: float,                  # s, the settle window
-            real: Problem,                  # the simulated (perturbed) machine
-            keep_series: bool,
-            ) -> Execution:
+def metrics(
+    solution: Solution,
+    ctrl: Controller,
+    g: Gains,
+    changes: Sequence[Change],  # the model error: what the real machine changes
+    mechanism: str,
+    steps: Steps,
+    ref: list[np.ndarray],  # [alpha_ref, ...] (3, K + 1) each, rad
+    trace: Trace,
+    plan: np.ndarray,  # (3, K) N m, the plan's torques of each step
+    cycles: int,
+    settle: float,  # s, the settle window
+    real: Problem,  # the simulated (perturbed) machine
+    keep_series: bool,
+) -> Execution:
     """The :class:`Execution` of a run (module doc; fields in the class doc)."""
     e = _Errors.of(solution.problem, ref[0], trace)
     points, dwells = task_errors(solution.path, cycles, steps.h, e.deg, e.mm)
-    series = Series(t=steps.t, alpha=trace.alpha, alpha_ref=ref[0], dalpha=trace.dalpha, platform_error_mm=e.mm,
-                    tilt_error_deg=e.tilt_deg, plan=plan, applied=trace.applied, feedback=trace.feedback,
-                    motion_steps=steps.n) if keep_series else None
+    series = (
+        Series(
+            t=steps.t,
+            alpha=trace.alpha,
+            alpha_ref=ref[0],
+            dalpha=trace.dalpha,
+            platform_error_mm=e.mm,
+            tilt_error_deg=e.tilt_deg,
+            plan=plan,
+            applied=trace.applied,
+            feedback=trace.feedback,
+            motion_steps=steps.n,
+        )
+        if keep_series
+        else None
+    )
     sat = trace.saturation
-    return Execution(**_settings(solution, ctrl, g, changes, mechanism, steps, cycles, settle),
-                     **_tracking(e, steps.n), **_torques(trace, plan, ref[0], steps, solution.problem, real),
-                     **_after_motion(e, steps),
-                     saturated_s=leg(sat.saturated_s), saturation_max=leg(sat.excess),
-                     saturation_limits=sat.limit_names(), closure_residual_m=trace.closure,
-                     diverged_s=trace.diverged, waypoints=points, dwells=dwells, series=series)
+    return Execution(
+        **_settings(solution, ctrl, g, changes, mechanism, steps, cycles, settle),
+        **_tracking(e, steps.n),
+        **_torques(trace, plan, ref[0], steps, solution.problem, real),
+        **_after_motion(e, steps),
+        saturated_s=leg(sat.saturated_s),
+        saturation_max=leg(sat.excess),
+        saturation_limits=sat.limit_names(),
+        closure_residual_m=trace.closure,
+        diverged_s=trace.diverged,
+        waypoints=points,
+        dwells=dwells,
+        series=series,
+    )
 
 
 @dataclass(frozen=True)
@@ -83,57 +106,105 @@ class _Errors:
     @classmethod
     def of(cls, nominal: Problem, alpha_ref: np.ndarray, trace: Trace) -> _Errors:
         P_ref, n_ref = _platform(nominal, alpha_ref)
-        return cls(deg=np.degrees(trace.alpha - alpha_ref), mm=1e3 * np.linalg.norm(trace.P - P_ref, axis=0),
-                   rest_mm=1e3 * np.linalg.norm(trace.P - trace.P[:, -1:], axis=0),
-                   tilt_deg=_angle_deg(trace.normal, n_ref))
+        return cls(
+            deg=np.degrees(trace.alpha - alpha_ref),
+            mm=1e3 * np.linalg.norm(trace.P - P_ref, axis=0),
+            rest_mm=1e3 * np.linalg.norm(trace.P - trace.P[:, -1:], axis=0),
+            tilt_deg=_angle_deg(trace.normal, n_ref),
+        )
 
 
-def _settings(solution: Solution, ctrl: Controller, g: Gains, changes: Sequence[Change], mechanism: str,
-              steps: Steps, cycles: int, settle: float) -> dict[str, Any]:
+def _settings(
+    solution: Solution,
+    ctrl: Controller,
+    g: Gains,
+    changes: Sequence[Change],
+    mechanism: str,
+    steps: Steps,
+    cycles: int,
+    settle: float,
+) -> dict[str, Any]:
     """What was run: the controller, its gains, the steps, the model error."""
     h = steps.h
     explicit = ctrl.kp is not None or ctrl.kd is not None
-    return dict(control=ctrl.control, mechanism=mechanism, plan_model=solution.model, dt=h, steps=len(steps.t) - 1,
-                motion_time=steps.motion, settle_window=settle, cycles=cycles,
-                control_rate=1.0 / (h * feedback_period(ctrl.control_rate, h)),
-                bandwidth=None if explicit or not ctrl.feedback else ctrl.bandwidth,
-                damping=None if explicit or not ctrl.feedback else ctrl.damping,
-                kp=leg(g.kp), kd=leg(g.kd), crank_inertia=leg(g.inertia), noise_deg=float(ctrl.noise_deg),
-                seed=ctrl.seed, perturbed=tuple(changes))
+    return dict(
+        control=ctrl.control,
+        mechanism=mechanism,
+        plan_model=solution.model,
+        dt=h,
+        steps=len(steps.t) - 1,
+        motion_time=steps.motion,
+        settle_window=settle,
+        cycles=cycles,
+        control_rate=1.0 / (h * feedback_period(ctrl.control_rate, h)),
+        bandwidth=None if explicit or not ctrl.feedback else ctrl.bandwidth,
+        damping=None if explicit or not ctrl.feedback else ctrl.damping,
+        kp=leg(g.kp),
+        kd=leg(g.kd),
+        crank_inertia=leg(g.inertia),
+        noise_deg=float(ctrl.noise_deg),
+        seed=ctrl.seed,
+        perturbed=tuple(changes),
+    )
 
 
 def _tracking(e: _Errors, n: int) -> dict[str, Any]:
     """Crank and platform errors over the motion, steps 0 .. ``n``."""
-    err, mm, tilt = e.deg[:, :n + 1], e.mm[:n + 1], e.tilt_deg[:n + 1]
-    return dict(alpha_rms_deg=leg(_rms(err, axis=1)), alpha_max_deg=leg(np.abs(err).max(axis=1)),
-                alpha_rms_total_deg=float(_rms(err)), alpha_max_total_deg=float(np.abs(err).max()),
-                platform_rms_mm=float(_rms(mm)), platform_max_mm=float(mm.max()),
-                tilt_rms_deg=float(_rms(tilt)), tilt_max_deg=float(tilt.max()))
+    err, mm, tilt = e.deg[:, : n + 1], e.mm[: n + 1], e.tilt_deg[: n + 1]
+    return dict(
+        alpha_rms_deg=leg(_rms(err, axis=1)),
+        alpha_max_deg=leg(np.abs(err).max(axis=1)),
+        alpha_rms_total_deg=float(_rms(err)),
+        alpha_max_total_deg=float(np.abs(err).max()),
+        platform_rms_mm=float(_rms(mm)),
+        platform_max_mm=float(mm.max()),
+        tilt_rms_deg=float(_rms(tilt)),
+        tilt_max_deg=float(tilt.max()),
+    )
 
 
-def _torques(trace: Trace, plan: np.ndarray, alpha_ref: np.ndarray, steps: Steps, nominal: Problem,
-             real: Problem) -> dict[str, Any]:
+def _torques(
+    trace: Trace,
+    plan: np.ndarray,
+    alpha_ref: np.ndarray,
+    steps: Steps,
+    nominal: Problem,
+    real: Problem,
+) -> dict[str, Any]:
     """Peak torques, the feedback's effort and share, the energies, over the motion."""
     n, h = steps.n, steps.h
     fb, app = trace.feedback[:, :n], trace.applied[:, :n]
-    effort = (fb ** 2).sum(axis=1) * h
-    total = (app ** 2).sum(axis=1) * h
-    mech, elec = _energies(app, trace.alpha[:, :n + 1], h, real.actuator_parameters)
-    mech_plan, elec_plan = _energies(plan[:, :n], alpha_ref[:, :n + 1], h, nominal.actuator_parameters)
-    return dict(peak_torque=leg(np.abs(app).max(axis=1)), peak_feedback=leg(np.abs(fb).max(axis=1)),
-                feedback_effort=leg(effort), feedback_effort_total=float(effort.sum()),
-                feedback_share=leg(effort / np.where(total > 0, total, 1.0)),
-                feedback_share_total=float(effort.sum() / max(total.sum(), 1e-300)),
-                mechanical_energy=mech, mechanical_energy_plan=mech_plan, electrical_energy=elec,
-                electrical_energy_plan=elec_plan)
+    effort = (fb**2).sum(axis=1) * h
+    total = (app**2).sum(axis=1) * h
+    mech, elec = _energies(app, trace.alpha[:, : n + 1], h, real.actuator_parameters)
+    mech_plan, elec_plan = _energies(
+        plan[:, :n], alpha_ref[:, : n + 1], h, nominal.actuator_parameters
+    )
+    return dict(
+        peak_torque=leg(np.abs(app).max(axis=1)),
+        peak_feedback=leg(np.abs(fb).max(axis=1)),
+        feedback_effort=leg(effort),
+        feedback_effort_total=float(effort.sum()),
+        feedback_share=leg(effort / np.where(total > 0, total, 1.0)),
+        feedback_share_total=float(effort.sum() / max(total.sum(), 1e-300)),
+        mechanical_energy=mech,
+        mechanical_energy_plan=mech_plan,
+        electrical_energy=elec,
+        electrical_energy_plan=elec_plan,
+    )
 
 
 def _after_motion(e: _Errors, steps: Steps) -> dict[str, Any]:
     """The settle window: settling, its peak and final errors, the residual motion."""
     t, n = steps.t, steps.n
-    return dict(settle_s=_settle(t, n, e.mm), settle_peak_mm=float(e.mm[n:].max()),
-                settle_peak_deg=float(np.abs(e.deg[:, n:]).max()), settle_final_mm=float(e.mm[-1]),
-                residual_s=_settle(t, n, e.rest_mm), residual_peak_mm=float(e.rest_mm[n:].max()))
+    return dict(
+        settle_s=_settle(t, n, e.mm),
+        settle_peak_mm=float(e.mm[n:].max()),
+        settle_peak_deg=float(np.abs(e.deg[:, n:]).max()),
+        settle_final_mm=float(e.mm[-1]),
+        residual_s=_settle(t, n, e.rest_mm),
+        residual_peak_mm=float(e.rest_mm[n:].max()),
+    )
 
 
 def _platform(problem: Problem, alpha: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -151,7 +222,9 @@ def _angle_deg(n: np.ndarray, m: np.ndarray) -> np.ndarray:
     return np.degrees(np.arctan2(np.linalg.norm(np.cross(n.T, m.T), axis=1), np.sum(n * m, axis=0)))
 
 
-def _energies(applied: np.ndarray, alpha: np.ndarray, h: float, act: np.ndarray | None) -> tuple[Leg, Leg | None]:
+def _energies(
+    applied: np.ndarray, alpha: np.ndarray, h: float, act: np.ndarray | None
+) -> tuple[Leg, Leg | None]:
     """Absolute mechanical work sum_k |tau_k (alpha_k+1 - alpha_k)| per leg [J] (exact for a
     torque held over each step) and, with motors, the supply energy: per step P = tau
     alpha' + R I^2, I = tau / (N k_t), drawn where P > 0, a fraction eta returned where P < 0.
@@ -161,7 +234,7 @@ def _energies(applied: np.ndarray, alpha: np.ndarray, h: float, act: np.ndarray 
     if act is None:
         return mech, None
     current = applied / (act[:, 0:1] * act[:, 4:5])
-    P = work / h + act[:, 5:6] * current ** 2
+    P = work / h + act[:, 5:6] * current**2
     supply = np.maximum(P, 0.0) + act[:, 6:7] * np.minimum(P, 0.0)
     return mech, leg(supply.sum(axis=1) * h)
 

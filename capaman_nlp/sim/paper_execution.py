@@ -10,6 +10,7 @@ plate inertia follows); the link masses are ``masses.crank``, ``masses.coupler``
 ``execution.json`` and ``execution.png`` into the paper's folder and returns the section
 that ``report.md`` ends with.
 """
+
 from __future__ import annotations
 
 from collections.abc import Mapping
@@ -40,21 +41,30 @@ def _f(x: float | None) -> str:
 
 def run_all(sols: Mapping[tuple[str, str], Solution]) -> Runs:
     """Every (machine, plan model, condition) execution, computed torque on the complete mechanism."""
-    return {(name, model, label): execute(sol, "computed-torque", pert, mechanism="complete", keep_series=False)
-            for (name, model), sol in sols.items() for label, pert in CONDITIONS}
+    return {
+        (name, model, label): execute(
+            sol, "computed-torque", pert, mechanism="complete", keep_series=False
+        )
+        for (name, model), sol in sols.items()
+        for label, pert in CONDITIONS
+    }
 
 
 def table(runs: Runs) -> list[str]:
     """One row per execution."""
-    L = ["| machine | plan's model | mechanism error | crank error RMS / max [deg] | P error max [mm] | "
-         "peak feedback [N m] | feedback share | within 0.1 mm of the end after [s] | P error at the end of the "
-         "settle window [mm] | residual motion settles within 0.1 mm after [s] |",
-         "| :-- | :-- | :-- | --: | --: | --: | --: | --: | --: | --: |"]
+    L = [
+        "| machine | plan's model | mechanism error | crank error RMS / max [deg] | P error max [mm] | "
+        "peak feedback [N m] | feedback share | within 0.1 mm of the end after [s] | P error at the end of the "
+        "settle window [mm] | residual motion settles within 0.1 mm after [s] |",
+        "| :-- | :-- | :-- | --: | --: | --: | --: | --: | --: | --: |",
+    ]
     for (name, model, label), ex in runs.items():
         settle = "never" if ex.settle_s is None else f"{ex.settle_s:.3g}"
-        L.append(f"| {name} | {model} | {label} | {ex.alpha_rms_total_deg:.3g} / {ex.alpha_max_total_deg:.3g} | "
-                 f"{ex.platform_max_mm:.3g} | {max(ex.peak_feedback):.3g} | {ex.feedback_share_total:.2g} | {settle} | "
-                 f"{ex.settle_final_mm:.3g} | {_f(ex.residual_s)} |")
+        L.append(
+            f"| {name} | {model} | {label} | {ex.alpha_rms_total_deg:.3g} / {ex.alpha_max_total_deg:.3g} | "
+            f"{ex.platform_max_mm:.3g} | {max(ex.peak_feedback):.3g} | {ex.feedback_share_total:.2g} | {settle} | "
+            f"{ex.settle_final_mm:.3g} | {_f(ex.residual_s)} |"
+        )
     return L
 
 
@@ -63,7 +73,10 @@ def conclusion(runs: Runs) -> list[str]:
     out = []
     for name in dict.fromkeys(k[0] for k in runs):
         s0, c0 = runs[(name, "simplified", "nominal")], runs[(name, "complete", "nominal")]
-        errs = {label: runs[(name, "complete", label)].alpha_max_total_deg for label, _ in CONDITIONS[1:]}
+        errs = {
+            label: runs[(name, "complete", label)].alpha_max_total_deg
+            for label, _ in CONDITIONS[1:]
+        }
         worst = max(errs, key=lambda k: errs[k])
         simp = [runs[(name, "simplified", label)].alpha_max_total_deg for label, _ in CONDITIONS]
         a, c = s0.alpha_max_total_deg, errs[worst]
@@ -75,7 +88,8 @@ def conclusion(runs: Runs) -> list[str]:
             f"{min(simp):.3g}-{max(simp):.3g} deg. Leaving the legs out of the model costs "
             f"{'more' if a > c else 'less'} tracking than any of these mass errors does ({a:.3g} against {c:.3g} "
             f"deg), and the feedback has to supply {'more' if s0.feedback_share_total > c0.feedback_share_total else 'less'}"
-            " of the torque.")
+            " of the torque."
+        )
     return out
 
 
@@ -105,9 +119,22 @@ def figure(runs: Runs, path: Path) -> None:
         ax.set_xticks(x, [label for label, _ in CONDITIONS], rotation=30, ha="right", fontsize=7)
         ax.set_xlabel("mass error of the mechanism [%]")
     handles, labels = axes[0, 0].get_legend_handles_labels()
-    fig.suptitle("The paper's plans on the complete mechanism: computed torque, 10 Hz", fontsize=9, x=0.02,
-                 ha="left", y=0.99)
-    fig.legend(handles, labels, fontsize=7, ncol=2, loc="upper right", bbox_to_anchor=(0.99, 0.97), frameon=False)
+    fig.suptitle(
+        "The paper's plans on the complete mechanism: computed torque, 10 Hz",
+        fontsize=9,
+        x=0.02,
+        ha="left",
+        y=0.99,
+    )
+    fig.legend(
+        handles,
+        labels,
+        fontsize=7,
+        ncol=2,
+        loc="upper right",
+        bbox_to_anchor=(0.99, 0.97),
+        frameon=False,
+    )
     fig.subplots_adjust(left=0.1, right=0.98, top=0.86, bottom=0.16, hspace=0.3, wspace=0.3)
     fig.savefig(path, dpi=DPI)
 
@@ -118,16 +145,30 @@ def execute_paper(sols: Mapping[tuple[str, str], Solution], folder: Path) -> str
     """
     runs = run_all(sols)
     some = next(iter(runs.values()))
-    body = ["Each plan is run on the complete mechanism (every body, as the robot is) by a computed-torque "
-            "controller: its own torques as feedforward plus PD feedback on the cranks, Kp = M_ii w^2, Kd = 2 zeta "
-            f"M_ii w for {some.bandwidth:g} Hz and zeta = {some.damping:g}, M_ii of the complete model at the start "
-            f"pose, sampled at {some.control_rate:.4g} Hz; then {some.settle_window:g} s holding the end pose. The "
-            "mechanism is nominal, or its platform mass (what it carries: the paper's cases have no payload) is off "
-            "by +-20 %, or its link masses (cranks, couplers, bars) by +-10 %; the plans and their feedforward stay "
-            "nominal. Errors over the motion; the feedback share is the integral of the feedback torque squared "
-            "over that of the applied torque (docs/execution.md).", "", *table(runs), "", *conclusion(runs)]
-    (folder / "execution.md").write_text("\n".join(["# The paper's plans, executed", "", *body]) + "\n")
-    (folder / "execution.json").write_text(dump_json([{"machine": k[0], "plan_model": k[1], "condition": k[2],
-                                                       **ex.summary()} for k, ex in runs.items()]))
+    body = [
+        "Each plan is run on the complete mechanism (every body, as the robot is) by a computed-torque "
+        "controller: its own torques as feedforward plus PD feedback on the cranks, Kp = M_ii w^2, Kd = 2 zeta "
+        f"M_ii w for {some.bandwidth:g} Hz and zeta = {some.damping:g}, M_ii of the complete model at the start "
+        f"pose, sampled at {some.control_rate:.4g} Hz; then {some.settle_window:g} s holding the end pose. The "
+        "mechanism is nominal, or its platform mass (what it carries: the paper's cases have no payload) is off "
+        "by +-20 %, or its link masses (cranks, couplers, bars) by +-10 %; the plans and their feedforward stay "
+        "nominal. Errors over the motion; the feedback share is the integral of the feedback torque squared "
+        "over that of the applied torque (docs/execution.md).",
+        "",
+        *table(runs),
+        "",
+        *conclusion(runs),
+    ]
+    (folder / "execution.md").write_text(
+        "\n".join(["# The paper's plans, executed", "", *body]) + "\n"
+    )
+    (folder / "execution.json").write_text(
+        dump_json(
+            [
+                {"machine": k[0], "plan_model": k[1], "condition": k[2], **ex.summary()}
+                for k, ex in runs.items()
+            ]
+        )
+    )
     figure(runs, folder / "execution.png")
     return "\n".join(["", "## The plans executed closed loop (`--execute`)", "", *body]) + "\n"

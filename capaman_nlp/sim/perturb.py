@@ -19,6 +19,7 @@ list (``geometry.stroke=[-0.04, 0.04]``). Offsets apply to every number of a lis
 (``actuators.coulomb=+50%`` on each leg). The perturbed problem is validated as a problem
 file is (exit 2 naming the key).
 """
+
 from __future__ import annotations
 
 import math
@@ -61,7 +62,11 @@ def parse_items(items: Sequence[str]) -> dict[str, str]:
         key, eq, value = str(item).partition("=")
         key = key.strip()
         if not eq or not key:
-            raise ProblemError("--perturb", item, "must be KEY=VALUE, e.g. masses.payload=0.5 or masses.platform=+10%")
+            raise ProblemError(
+                "--perturb",
+                item,
+                "must be KEY=VALUE, e.g. masses.payload=0.5 or masses.platform=+10%",
+            )
         if key in out:
             raise ProblemError(f"--perturb {key}", value, "given twice")
         out[key] = value.strip()
@@ -85,10 +90,15 @@ def _map(nominal: Any, f: Any, key: str, given: Any) -> Any:
     if isinstance(nominal, (list, tuple)):
         return [_map(v, f, key, given) for v in nominal]
     if isinstance(nominal, bool) or not isinstance(nominal, (int, float)):
-        raise ProblemError(f"--perturb {key}", given, f"an offset or a percentage needs a number; the nominal "
-                           f"value is {nominal!r}")
+        raise ProblemError(
+            f"--perturb {key}",
+            given,
+            f"an offset or a percentage needs a number; the nominal value is {nominal!r}",
+        )
     if not math.isfinite(nominal):
-        raise ProblemError(f"--perturb {key}", given, f"the nominal value {nominal!r} is open: set it instead")
+        raise ProblemError(
+            f"--perturb {key}", given, f"the nominal value {nominal!r} is open: set it instead"
+        )
     return f(float(nominal))
 
 
@@ -101,24 +111,35 @@ def _value(key: str, given: Any, nominal: Any) -> Any:
     text = given.strip()
     if text.startswith("["):
         import yaml
+
         try:
             return yaml.safe_load(text)
         except yaml.YAMLError:
-            raise ProblemError(f"--perturb {key}", given, "is not a valid list, e.g. [-1, 1]") from None
+            raise ProblemError(
+                f"--perturb {key}", given, "is not a valid list, e.g. [-1, 1]"
+            ) from None
     m = _FORM.match(text)
     if m is None:
         if isinstance(nominal, str) and re.fullmatch(r"[A-Za-z_]+", text):
-            return text                          # a word for a word (actuators.regeneration=none)
-        raise ProblemError(f"--perturb {key}", given, "must be X, X%, +X, -X, +X% or -X% (a number, a percentage "
-                           "of the nominal value, an offset, a relative offset) or a list [..]")
+            return text  # a word for a word (actuators.regeneration=none)
+        raise ProblemError(
+            f"--perturb {key}",
+            given,
+            "must be X, X%, +X, -X, +X% or -X% (a number, a percentage "
+            "of the nominal value, an offset, a relative offset) or a list [..]",
+        )
     x = float(m["num"])
     if m["sign"] is None:
         return _map(nominal, lambda v: v * x / 100.0, key, given) if m["pct"] else x
     s = 1.0 if m["sign"] == "+" else -1.0
     if m["pct"]:
         if not any(v != 0 for v in _flat(nominal)):
-            raise ProblemError(f"--perturb {key}", given, "a relative change of a zero value changes nothing: "
-                               "give the value or an absolute offset")
+            raise ProblemError(
+                f"--perturb {key}",
+                given,
+                "a relative change of a zero value changes nothing: "
+                "give the value or an absolute offset",
+            )
         return _map(nominal, lambda v: v * (1.0 + s * x / 100.0), key, given)
     return _map(nominal, lambda v: v + s * x, key, given)
 
@@ -131,11 +152,17 @@ def _flat(x: Any) -> list[Any]:
 
 def _check_key(key: str, given: Any) -> None:
     if not any(key == k or key.startswith(k + ".") for k in MACHINE_KEYS):
-        raise ProblemError(f"--perturb {key}", given, "not a key of the machine: --perturb changes the simulated "
-                           f"mechanism ({', '.join(MACHINE_KEYS)}), not the plan")
+        raise ProblemError(
+            f"--perturb {key}",
+            given,
+            "not a key of the machine: --perturb changes the simulated "
+            f"mechanism ({', '.join(MACHINE_KEYS)}), not the plan",
+        )
 
 
-def perturbed(problem: Problem, perturb: Mapping[str, Any] | Sequence[str] | None) -> tuple[Problem, list[Change]]:
+def perturbed(
+    problem: Problem, perturb: Mapping[str, Any] | Sequence[str] | None
+) -> tuple[Problem, list[Change]]:
     """The mechanism's problem: ``problem`` with the perturbed keys set (module doc).
 
     Args:
@@ -167,7 +194,9 @@ def perturbed(problem: Problem, perturb: Mapping[str, Any] | Sequence[str] | Non
         raise ProblemError(name, exc.value, exc.reason) from None
     before, after = _leaves(data), _leaves(out.to_dict())
     for k in sorted(set(before) | set(after)):
-        if before.get(k) != after.get(k) and not any(k == c.key or k.startswith(c.key + ".") for c in changes):
+        if before.get(k) != after.get(k) and not any(
+            k == c.key or k.startswith(c.key + ".") for c in changes
+        ):
             changes.append(Change(k, None, before.get(k), after.get(k)))
     return out, changes
 
@@ -175,7 +204,11 @@ def perturbed(problem: Problem, perturb: Mapping[str, Any] | Sequence[str] | Non
 def _leaves(data: Any, prefix: str = "") -> dict[str, Any]:
     """{dotted key: leaf value} of plain problem data."""
     if isinstance(data, dict):
-        return {k: v for key, item in data.items() for k, v in _leaves(item, f"{prefix}{key}.").items()}
+        return {
+            k: v for key, item in data.items() for k, v in _leaves(item, f"{prefix}{key}.").items()
+        }
     if isinstance(data, (list, tuple)):
-        return {k: v for i, item in enumerate(data) for k, v in _leaves(item, f"{prefix}{i}.").items()}
+        return {
+            k: v for i, item in enumerate(data) for k, v in _leaves(item, f"{prefix}{i}.").items()
+        }
     return {prefix[:-1]: data}

@@ -15,6 +15,7 @@ replay: inverse dynamics tau = M(alpha) alpha'' + h(alpha, alpha'), plus on the 
 mechanism its 1 g legs' own torques, and with motors the joint torque
 tau + J_r N^2 alpha'' + b_v alpha' + tau_c sgn(alpha') (docs/motors.md).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -43,7 +44,9 @@ class Steps:
         """
         motion = cycles * path.total
         n = max(1, int(round(motion / dt)))
-        return cls(t=np.arange(n + int(round(settle / (motion / n))) + 1) * motion / n, n=n)   # as replay()'s
+        return cls(
+            t=np.arange(n + int(round(settle / (motion / n))) + 1) * motion / n, n=n
+        )  # as replay()'s
 
     @property
     def h(self) -> float:
@@ -75,8 +78,9 @@ def reference(path: Timeline, t: np.ndarray, motion: float) -> list[np.ndarray]:
     return [a, da, dda]
 
 
-def model_torques(problem: Problem, model: str, mechanism: str, a: np.ndarray, da: np.ndarray,
-                  dda: np.ndarray) -> np.ndarray:
+def model_torques(
+    problem: Problem, model: str, mechanism: str, a: np.ndarray, da: np.ndarray, dda: np.ndarray
+) -> np.ndarray:
     """Joint torques (3, N) [N m] the controller's ``model`` says states (3, N) need on the
     ``mechanism``: inverse dynamics (+ the simplified mechanism's small leg bodies), and with
     motors the rotor and friction terms.
@@ -90,8 +94,9 @@ def model_torques(problem: Problem, model: str, mechanism: str, a: np.ndarray, d
     return np.asarray(tau)
 
 
-def feedforward(solution: Solution, control: str, mechanism: str,
-                middle: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+def feedforward(
+    solution: Solution, control: str, mechanism: str, middle: list[np.ndarray]
+) -> tuple[np.ndarray, np.ndarray]:
     """(base, plan) (3, K) each [N m], on the nominal machine at the reference ``middle`` of
     each step: ``plan`` the plan's own torques (its model's), ``base`` the torque the feedback
     is added to: the plan's, or under ``pd`` the static torque tau_g that holds the reference

@@ -11,6 +11,7 @@ the model is integrated with RK4 at dt = 1e-4 s, the planned torque of each step
 its mid-point: we measured 2e-4 deg tracking over 0.3 s that way, against ~10 deg
 with MuJoCo's default softness and 0.74 deg with the torque at the start of each step.
 """
+
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
@@ -24,14 +25,14 @@ from ..model.kinematics import E3, N_AXES, T_AXES, U_AXES, platform_motion, plat
 from ..model.timeline import Timeline
 from ..problem import Problem
 
-TINY_MASS = 1e-3      # kg: the "massless" leg bodies of the simplified model's mechanism.
-                      # MuJoCo's stiff loops need some mass in every body: at 1e-7 kg the
-                      # replay drifted 22 deg, at 1e-4 kg 0.019 deg, at 1e-3 kg 0.0018 deg.
-                      # Their own small torques are added to the applied ones
-                      # (legs_torques), so the mechanism is still exactly the model.
-SOLIMP = "0.9999 0.9999 0.001 0.5 2"   # stiff equality (and friction) constraints, docs/replay.md
-AXIAL = 1e-13         # kg m^2 about a slender rod's own axis, about which it never turns
-                      # (MuJoCo wants every principal moment above 1e-15)
+TINY_MASS = 1e-3  # kg: the "massless" leg bodies of the simplified model's mechanism.
+# MuJoCo's stiff loops need some mass in every body: at 1e-7 kg the
+# replay drifted 22 deg, at 1e-4 kg 0.019 deg, at 1e-3 kg 0.0018 deg.
+# Their own small torques are added to the applied ones
+# (legs_torques), so the mechanism is still exactly the model.
+SOLIMP = "0.9999 0.9999 0.001 0.5 2"  # stiff equality (and friction) constraints, docs/replay.md
+AXIAL = 1e-13  # kg m^2 about a slender rod's own axis, about which it never turns
+# (MuJoCo wants every principal moment above 1e-15)
 
 
 #: MuJoCo's warnings of this process (its text, newest last, at most 100): by default MuJoCo
@@ -48,8 +49,10 @@ def _warning(text: str) -> None:
 def _mujoco() -> Any:
     try:
         import mujoco
-    except ImportError as exc:           # pragma: no cover - exercised without the extra
-        raise ProblemError("engine", "mujoco", "needs the optional extra: pip install -e '.[sim]'") from exc
+    except ImportError as exc:  # pragma: no cover - exercised without the extra
+        raise ProblemError(
+            "engine", "mujoco", "needs the optional extra: pip install -e '.[sim]'"
+        ) from exc
     if mujoco.get_mju_user_warning() is not _warning:
         mujoco.set_mju_user_warning(_warning)
     return mujoco
@@ -61,7 +64,7 @@ def _v(x: Any) -> str:
 
 def _rod(mass: float, length: float, axis: np.ndarray) -> str:
     """Fullinertia (xx yy zz xy xz yz) of a slender rod along ``axis`` about its centre."""
-    I = mass * length ** 2 / 12.0 * (np.eye(3) - np.outer(axis, axis)) + AXIAL * np.eye(3)
+    I = mass * length**2 / 12.0 * (np.eye(3) - np.outer(axis, axis)) + AXIAL * np.eye(3)
     return _v([I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]])
 
 
@@ -80,7 +83,9 @@ def _drive(drives: np.ndarray | None, i: int, ref: str) -> str:
     return out
 
 
-def mjcf(problem: Problem, model: str = "complete", dt: float = 1e-4, drives: np.ndarray | None = None) -> str:
+def mjcf(
+    problem: Problem, model: str = "complete", dt: float = 1e-4, drives: np.ndarray | None = None
+) -> str:
     """MJCF text of the whole CaPaMan; qpos0 (all zeros) is alpha = 0, not a closed pose.
 
     ``drives``: (3, 8) motor parameters (``model.actuators.ACTUATOR_NAMES``) whose rotor
@@ -116,16 +121,20 @@ def mjcf(problem: Problem, model: str = "complete", dt: float = 1e-4, drives: np
       <inertial pos="{_v(g.b / 2 * t)}" mass="{mb!r}" fullinertia="{_rod(mb, g.b, t)}"/>
       <site name="dtip{i}" pos="{_v(g.b * t)}"/>
     </body>""")
-        eqs.append(f'    <connect site1="dtip{i}" site2="cend{i}" solref="{ref}" solimp="{SOLIMP}"/>')
+        eqs.append(
+            f'    <connect site1="dtip{i}" site2="cend{i}" solref="{ref}" solimp="{SOLIMP}"/>'
+        )
         eqs.append(f'    <connect site1="Hp{i}" site2="H{i}" solref="{ref}" solimp="{SOLIMP}"/>')
         acts.append(f'    <motor name="tau{i}" joint="alpha{i}" gear="1"/>')
-    sites = "\n".join(f'      <site name="Hp{i}" pos="{_v(g.r_p * U_AXES[:, i])}"/>' for i in range(3))
+    sites = "\n".join(
+        f'      <site name="Hp{i}" pos="{_v(g.r_p * U_AXES[:, i])}"/>' for i in range(3)
+    )
     Ixx, Iyy, Izz = problem.inertia
     return f"""<mujoco model="capaman_{problem.name}_{model}">
   <option timestep="{dt!r}" integrator="RK4" gravity="0 0 {-problem.gravity!r}">
     <flag contact="disable"/>
   </option>
-  <worldbody>{''.join(bodies)}
+  <worldbody>{"".join(bodies)}
     <body name="platform" pos="0 0 {g.b + g.h!r}">
       <freejoint name="platform"/>
       <inertial pos="0 0 0" mass="{M!r}" diaginertia="{_v([Ixx, Iyy, Izz])}"/>
@@ -152,14 +161,19 @@ def _quat(R: np.ndarray) -> np.ndarray:
 class Replay:
     """A MuJoCo model of one problem, with helpers to pose it and read it back."""
 
-    def __init__(self, problem: Problem, model: str = "complete", dt: float = 1e-4,
-                 drives: np.ndarray | None = None) -> None:
+    def __init__(
+        self,
+        problem: Problem,
+        model: str = "complete",
+        dt: float = 1e-4,
+        drives: np.ndarray | None = None,
+    ) -> None:
         mujoco = _mujoco()
         self.problem, self.model_name, self.dt = problem, model, dt
         self.xml = mjcf(problem, model, dt, drives)
         self.model = mujoco.MjModel.from_xml_string(self.xml)
         self.data = mujoco.MjData(self.model)
-        jid = lambda name: self.model.joint(name).qposadr[0]     # noqa: E731
+        jid = lambda name: self.model.joint(name).qposadr[0]  # noqa: E731
         self.q_alpha = [jid(f"alpha{i}") for i in range(3)]
         self.q_coupler = [jid(f"coupler{i}") for i in range(3)]
         self.q_follower = [jid(f"follower{i}") for i in range(3)]
@@ -182,10 +196,12 @@ class Replay:
             d.qvel[m.joint(f"coupler{i}").dofadr[0]] = -dalpha[i]
             d.qvel[m.joint(f"s{i}").dofadr[0]] = mo["ds"][i]
         k = self.q_free
-        d.qpos[k:k + 3], d.qpos[k + 3:k + 7] = mo["P"], _quat(mo["R"])
+        d.qpos[k : k + 3], d.qpos[k + 3 : k + 7] = mo["P"], _quat(mo["R"])
         v = m.joint("platform").dofadr[0]
-        d.qvel[v:v + 3] = mo["v"]
-        d.qvel[v + 3:v + 6] = mo["R"].T @ mo["omega"]       # free joint: angular velocity in the body frame
+        d.qvel[v : v + 3] = mo["v"]
+        d.qvel[v + 3 : v + 6] = (
+            mo["R"].T @ mo["omega"]
+        )  # free joint: angular velocity in the body frame
         mujoco.mj_forward(m, d)
 
     def alpha(self) -> np.ndarray:
@@ -194,12 +210,14 @@ class Replay:
 
     def platform_position(self) -> np.ndarray:
         """(3,) simulated platform centre P [m]."""
-        return np.array(self.data.qpos[self.q_free:self.q_free + 3])
+        return np.array(self.data.qpos[self.q_free : self.q_free + 3])
 
     def closure_residual(self) -> float:
         """Largest distance [m] between the sites that the equality constraints tie."""
         d = self.data
-        pairs = [(f"dtip{i}", f"cend{i}") for i in range(3)] + [(f"Hp{i}", f"H{i}") for i in range(3)]
+        pairs = [(f"dtip{i}", f"cend{i}") for i in range(3)] + [
+            (f"Hp{i}", f"H{i}") for i in range(3)
+        ]
         return float(max(np.linalg.norm(d.site(a).xpos - d.site(b).xpos) for a, b in pairs))
 
 
@@ -229,13 +247,24 @@ class ReplayResult:
 
 def legs_torques(problem: Problem, a: np.ndarray, da: np.ndarray, dda: np.ndarray) -> np.ndarray:
     """(3, N) torques [N m] that the simplified mechanism's TINY_MASS leg bodies need."""
-    tiny = problem.replace({"masses.crank": TINY_MASS, "masses.coupler": TINY_MASS, "masses.bar": TINY_MASS})
-    return actuator_torques(tiny, a, da, dda, "complete") - actuator_torques(tiny, a, da, dda, "simplified")
+    tiny = problem.replace(
+        {"masses.crank": TINY_MASS, "masses.coupler": TINY_MASS, "masses.bar": TINY_MASS}
+    )
+    return actuator_torques(tiny, a, da, dda, "complete") - actuator_torques(
+        tiny, a, da, dda, "simplified"
+    )
 
 
-def replay(problem: Problem, control_points: np.ndarray, travel_time: float, model: str = "complete",
-           torque_model: str | None = None, dt: float = 1e-4, record_every: int = 10,
-           path: Timeline | None = None) -> ReplayResult:
+def replay(
+    problem: Problem,
+    control_points: np.ndarray,
+    travel_time: float,
+    model: str = "complete",
+    torque_model: str | None = None,
+    dt: float = 1e-4,
+    record_every: int = 10,
+    path: Timeline | None = None,
+) -> ReplayResult:
     """Apply the planned torques open-loop to the MuJoCo model of ``model`` and compare.
 
     Args:
@@ -257,10 +286,10 @@ def replay(problem: Problem, control_points: np.ndarray, travel_time: float, mod
     steps = int(round(travel_time / dt))
     mid = (np.arange(steps) + 0.5) * travel_time / steps
     a, da, dda, _ = path.states(mid)
-    tau = actuator_torques(problem, a, da, dda, torque_model)            # (3, steps), N m
+    tau = actuator_torques(problem, a, da, dda, torque_model)  # (3, steps), N m
     if model == "simplified":
         tau = tau + legs_torques(problem, a, da, dda)
-    sim.model.opt.timestep = travel_time / steps                         # land on Tt exactly
+    sim.model.opt.timestep = travel_time / steps  # land on Tt exactly
     rec = np.arange(0, steps + 1, record_every)
     if rec[-1] != steps:
         rec = np.append(rec, steps)
@@ -274,7 +303,7 @@ def replay(problem: Problem, control_points: np.ndarray, travel_time: float, mod
     starts = np.concatenate([path.arrivals, path.starts])
     anchors = {int(round(t / travel_time * steps)) for t in starts} - {0, steps}
     for k in range(steps):
-        if k in anchors:                     # a segment or dwell starts: from the plan's state
+        if k in anchors:  # a segment or dwell starts: from the plan's state
             st = path.states(np.array([k * travel_time / steps]))
             sim.set_state(st[0][:, 0], st[1][:, 0])
         sim.data.ctrl[:] = tau[:, k]
@@ -287,7 +316,15 @@ def replay(problem: Problem, control_points: np.ndarray, travel_time: float, mod
     closure = max(closure, sim.closure_residual())
     alpha_sim, P_sim = np.array(sim_alpha).T, np.array(sim_P)
     err = np.degrees(np.abs(alpha_sim - plan)).max(axis=1)
-    return ReplayResult(model=model, torques=torque_model, dt=travel_time / steps, steps=steps,
-                        alpha_error_deg=err.tolist(),
-                        platform_error_mm=float(1e3 * np.linalg.norm(P_sim - P_plan, axis=1).max()),
-                        closure_residual_m=closure, t=t_rec, alpha_sim=alpha_sim, alpha_plan=plan)
+    return ReplayResult(
+        model=model,
+        torques=torque_model,
+        dt=travel_time / steps,
+        steps=steps,
+        alpha_error_deg=err.tolist(),
+        platform_error_mm=float(1e3 * np.linalg.norm(P_sim - P_plan, axis=1).max()),
+        closure_residual_m=closure,
+        t=t_rec,
+        alpha_sim=alpha_sim,
+        alpha_plan=plan,
+    )

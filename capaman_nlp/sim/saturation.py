@@ -13,6 +13,7 @@ the current, motor-torque and voltage limits). :class:`SaturationLog` clips and 
 leg over the whole run, the time saturated [s], the largest excess |g tau_cmd - tau_applied|
 [N m] and the names of the limits that bound.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -56,4 +57,8 @@ class SaturationLog:
 
     def limit_names(self) -> tuple[tuple[str, ...], tuple[str, ...], tuple[str, ...]]:
         """Per leg, the names of the limits that bound, sorted."""
-        return (tuple(sorted(self.limits[0])), tuple(sorted(self.limits[1])), tuple(sorted(self.limits[2])))
+        return (
+            tuple(sorted(self.limits[0])),
+            tuple(sorted(self.limits[1])),
+            tuple(sorted(self.limits[2])),
+        )

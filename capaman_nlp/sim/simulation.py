@@ -15,6 +15,7 @@ leg and sample from a generator seeded with its ``seed``. When MuJoCo finds the 
 unbounded (its BADQACC warning: it resets its state) the loop stops; the rows after it hold
 the last state, at rest, and zero torques.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -26,7 +27,7 @@ from .control import Controller, Gains
 from .replay import Replay, _mujoco
 from .saturation import SaturationLog
 
-CLOSURE_EVERY = 10          # steps between two loop-closure readings
+CLOSURE_EVERY = 10  # steps between two loop-closure readings
 
 
 def feedback_period(control_rate: float, h: float) -> int:
@@ -34,8 +35,9 @@ def feedback_period(control_rate: float, h: float) -> int:
     return max(1, int(round(1.0 / (control_rate * h))))
 
 
-def mechanism_at_start(real: Problem, mechanism: str, dt: float, h: float, alpha: np.ndarray,
-                       dalpha: np.ndarray) -> Replay:
+def mechanism_at_start(
+    real: Problem, mechanism: str, dt: float, h: float, alpha: np.ndarray, dalpha: np.ndarray
+) -> Replay:
     """The simulated ``mechanism`` of the ``real`` (perturbed) machine with its drives, stepping
     by ``h`` [s] (its constraints' softness set from ``dt`` [s], as the replay's), at crank
     angles ``alpha`` (3,) [rad] and rates ``dalpha`` (3,) [rad/s].
@@ -72,7 +74,11 @@ class _States:
     def __init__(self, sim: Replay, K: int) -> None:
         m = sim.model
         self.sim, self.body = sim, m.body("platform").id
-        self.qpos, self.qvel, self.xmat = np.empty((K + 1, m.nq)), np.empty((K + 1, m.nv)), np.empty((K + 1, 9))
+        self.qpos, self.qvel, self.xmat = (
+            np.empty((K + 1, m.nq)),
+            np.empty((K + 1, m.nv)),
+            np.empty((K + 1, 9)),
+        )
         self.qa, self.va = np.array(sim.q_alpha), np.array(sim.v_alpha)
 
     def read(self, k: int) -> None:
@@ -82,31 +88,50 @@ class _States:
 
     def hold(self, k: int) -> None:
         """The rows after ``k`` repeat row ``k``, at rest."""
-        self.qpos[k + 1:], self.qvel[k + 1:], self.xmat[k + 1:] = self.qpos[k], 0.0, self.xmat[k]
+        self.qpos[k + 1 :], self.qvel[k + 1 :], self.xmat[k + 1 :] = self.qpos[k], 0.0, self.xmat[k]
 
-    def trace(self, applied: np.ndarray, feedback: np.ndarray, saturation: SaturationLog, closure: float,
-              diverged: float | None) -> Trace:
+    def trace(
+        self,
+        applied: np.ndarray,
+        feedback: np.ndarray,
+        saturation: SaturationLog,
+        closure: float,
+        diverged: float | None,
+    ) -> Trace:
         qf = self.sim.q_free
-        return Trace(alpha=self.qpos[:, self.qa].T, dalpha=self.qvel[:, self.va].T, P=self.qpos[:, qf:qf + 3].T,
-                     normal=self.xmat[:, 2::3].T, applied=applied.T, feedback=feedback.T, saturation=saturation,
-                     closure=closure, diverged=diverged)
+        return Trace(
+            alpha=self.qpos[:, self.qa].T,
+            dalpha=self.qvel[:, self.va].T,
+            P=self.qpos[:, qf : qf + 3].T,
+            normal=self.xmat[:, 2::3].T,
+            applied=applied.T,
+            feedback=feedback.T,
+            saturation=saturation,
+            closure=closure,
+            diverged=diverged,
+        )
 
 
 def _noise(ctrl: Controller, samples: int) -> np.ndarray | None:
     """(samples, 3) [rad]: the noise on the measured crank angles at each feedback sample."""
     rng = np.random.default_rng(ctrl.seed)
-    return np.radians(ctrl.noise_deg) * rng.standard_normal((samples, 3)) if ctrl.noise_deg > 0 else None
+    return (
+        np.radians(ctrl.noise_deg) * rng.standard_normal((samples, 3))
+        if ctrl.noise_deg > 0
+        else None
+    )
 
 
-def simulate(sim: Replay,
-             base: np.ndarray,              # (3, K) N m, the feedforward or gravity torque of each step
-             ref: list[np.ndarray],         # [alpha_ref, alpha_ref', ...] (3, K + 1) each, rad, rad/s
-             ctrl: Controller,
-             g: Gains,
-             saturation: SaturationLog,
-             drive_gain: np.ndarray,        # (3,), the drives' g
-             h: float,                      # s, the step
-             ) -> Trace:
+def simulate(
+    sim: Replay,
+    base: np.ndarray,  # (3, K) N m, the feedforward or gravity torque of each step
+    ref: list[np.ndarray],  # [alpha_ref, alpha_ref', ...] (3, K + 1) each, rad, rad/s
+    ctrl: Controller,
+    g: Gains,
+    saturation: SaturationLog,
+    drive_gain: np.ndarray,  # (3,), the drives' g
+    h: float,  # s, the step
+) -> Trace:
     """Step ``sim`` through the K steps of ``base`` under the controller (module doc)."""
     mujoco = _mujoco()
     K = base.shape[1]
@@ -129,7 +154,7 @@ def simulate(sim: Replay,
         applied[k], feedback[k] = tau, u
         sim.data.ctrl[:] = tau
         mujoco.mj_step(sim.model, sim.data)
-        if bad.number != resets:              # MuJoCo reset a diverged state: stop, hold the last one
+        if bad.number != resets:  # MuJoCo reset a diverged state: stop, hold the last one
             diverged = (k + 1) * h
             states.hold(k)
             applied[k:], feedback[k:] = 0.0, 0.0

@@ -7,6 +7,7 @@ arguments of :func:`.execution.execute`, named as there (``control``, ``bandwidt
 ``kp``, ``perturb``, ...); its errors name the study's key (``execution.kp``,
 ``execution.perturb.masses.payload``). :func:`columns` is what a study's row gains.
 """
+
 from __future__ import annotations
 
 from collections.abc import Iterator
@@ -38,7 +39,7 @@ def _named() -> Iterator[None]:
     except ProblemError as exc:
         key = exc.key
         if key.startswith("--perturb"):
-            key = "execution.perturb" + key[len("--perturb"):].replace(" ", ".", 1)
+            key = "execution.perturb" + key[len("--perturb") :].replace(" ", ".", 1)
         elif key in SETTINGS:
             key = f"execution.{key}"
         raise ProblemError(key, exc.value, exc.reason) from None
@@ -48,8 +49,12 @@ def _need_mujoco() -> None:
     try:
         _mujoco()
     except ProblemError:
-        raise ProblemError("execution", "mujoco", "a study that executes its plans needs MuJoCo, the optional "
-                           "extra 'sim': pip install -e '.[sim]'") from None
+        raise ProblemError(
+            "execution",
+            "mujoco",
+            "a study that executes its plans needs MuJoCo, the optional "
+            "extra 'sim': pip install -e '.[sim]'",
+        ) from None
 
 
 @dataclass(frozen=True)
@@ -69,11 +74,20 @@ class StudyExecutor:
         _need_mujoco()
         for name, value in settings.items():
             if name not in SETTINGS:
-                raise ProblemError(f"execution.{name}", value, f"not an execution setting (allowed: {', '.join(SETTINGS)})")
+                raise ProblemError(
+                    f"execution.{name}",
+                    value,
+                    f"not an execution setting (allowed: {', '.join(SETTINGS)})",
+                )
         with _named():
             Controller(**{k: settings[k] for k in CONTROLLER if k in settings})
-            check_run(settings.get("settle", DEFAULT_SETTLE), settings.get("cycles", 1), settings.get("dt"),
-                      (problem.start_rad, problem.end_rad), settings.get("mechanism", "complete"))
+            check_run(
+                settings.get("settle", DEFAULT_SETTLE),
+                settings.get("cycles", 1),
+                settings.get("dt"),
+                (problem.start_rad, problem.end_rad),
+                settings.get("mechanism", "complete"),
+            )
             perturbed(problem, settings.get("perturb"))
 
     def run(self, solution: Solution, settings: dict[str, Any]) -> dict[str, Any]:
@@ -97,18 +111,36 @@ def columns(ex: Execution) -> dict[str, Any]:
     came (no settling within the window, no divergence).
     """
     out: dict[str, Any] = {
-        "exec.alpha_max [deg]": ex.alpha_max_total_deg, "exec.platform_max [mm]": ex.platform_max_mm,
-        "exec.feedback_share [-]": ex.feedback_share_total, "exec.E_mech [J]": sum(ex.mechanical_energy),
-        "exec.peak_feedback [N m]": max(ex.peak_feedback), "exec.saturated [s]": max(ex.saturated_s),
+        "exec.alpha_max [deg]": ex.alpha_max_total_deg,
+        "exec.platform_max [mm]": ex.platform_max_mm,
+        "exec.feedback_share [-]": ex.feedback_share_total,
+        "exec.E_mech [J]": sum(ex.mechanical_energy),
+        "exec.peak_feedback [N m]": max(ex.peak_feedback),
+        "exec.saturated [s]": max(ex.saturated_s),
         "exec.settle [s]": ex.settle_s,
-        "exec.alpha_rms [deg]": ex.alpha_rms_total_deg, "exec.platform_rms [mm]": ex.platform_rms_mm,
-        "exec.tilt_max [deg]": ex.tilt_max_deg, "exec.peak_torque [N m]": max(ex.peak_torque),
+        "exec.alpha_rms [deg]": ex.alpha_rms_total_deg,
+        "exec.platform_rms [mm]": ex.platform_rms_mm,
+        "exec.tilt_max [deg]": ex.tilt_max_deg,
+        "exec.peak_torque [N m]": max(ex.peak_torque),
         "exec.feedback_effort [N^2 m^2 s]": ex.feedback_effort_total,
-        "exec.E_mech_plan [J]": sum(ex.mechanical_energy_plan)}
+        "exec.E_mech_plan [J]": sum(ex.mechanical_energy_plan),
+    }
     if ex.electrical_energy is not None and ex.electrical_energy_plan is not None:
-        out.update({"exec.E_elec [J]": sum(ex.electrical_energy), "exec.E_elec_plan [J]": sum(ex.electrical_energy_plan)})
-    out.update({"exec.saturation_max [N m]": max(ex.saturation_max), "exec.settle_final [mm]": ex.settle_final_mm,
-                "exec.residual [s]": ex.residual_s, "exec.closure [m]": ex.closure_residual_m,
-                "exec.diverged [s]": ex.diverged_s,
-                **_legs("exec.kp", "N m/rad", ex.kp), **_legs("exec.kd", "N m s/rad", ex.kd)})
+        out.update(
+            {
+                "exec.E_elec [J]": sum(ex.electrical_energy),
+                "exec.E_elec_plan [J]": sum(ex.electrical_energy_plan),
+            }
+        )
+    out.update(
+        {
+            "exec.saturation_max [N m]": max(ex.saturation_max),
+            "exec.settle_final [mm]": ex.settle_final_mm,
+            "exec.residual [s]": ex.residual_s,
+            "exec.closure [m]": ex.closure_residual_m,
+            "exec.diverged [s]": ex.diverged_s,
+            **_legs("exec.kp", "N m/rad", ex.kp),
+            **_legs("exec.kd", "N m s/rad", ex.kd),
+        }
+    )
     return {k: (None if v is None else float(v)) for k, v in out.items()}

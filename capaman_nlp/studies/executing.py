@@ -12,6 +12,7 @@ This layer does not run simulations (the sim layer sits above it): the caller in
 :class:`Executor` (``capaman_nlp.sim.StudyExecutor``; the command line passes it), which
 checks the settings and runs one execution of a solution.
 """
+
 from __future__ import annotations
 
 import json
@@ -43,7 +44,9 @@ class Executor(Protocol):
 
 def executes(study: dict[str, Any]) -> bool:
     """Whether ``study`` executes its plans: an ``execution`` section or an ``execution.*`` axis."""
-    return bool(study.get("execution")) or any(k.startswith(PREFIX) or k == PERTURB for k in study.get("vary", {}))
+    return bool(study.get("execution")) or any(
+        k.startswith(PREFIX) or k == PERTURB for k in study.get("vary", {})
+    )
 
 
 def is_execution_key(key: str) -> bool:
@@ -53,7 +56,9 @@ def is_execution_key(key: str) -> bool:
 
 def plan_key(point: dict[str, Any]) -> str:
     """What a point's plan depends on: its keys outside ``execution.*``."""
-    return json.dumps({k: v for k, v in point.items() if not is_execution_key(k)}, sort_keys=True, default=str)
+    return json.dumps(
+        {k: v for k, v in point.items() if not is_execution_key(k)}, sort_keys=True, default=str
+    )
 
 
 def plan_groups(study: dict[str, Any]) -> list[list[int]]:
@@ -70,7 +75,9 @@ def plan_groups(study: dict[str, Any]) -> list[list[int]]:
 
 def _perturb_map(key: str, value: Any) -> dict[str, Any]:
     if not isinstance(value, dict) or not all(isinstance(k, str) for k in value):
-        raise ProblemError(key, value, "must be a mapping of machine keys to values, e.g. {masses.payload: 0.5}")
+        raise ProblemError(
+            key, value, "must be a mapping of machine keys to values, e.g. {masses.payload: 0.5}"
+        )
     return dict(value)
 
 
@@ -87,16 +94,18 @@ def settings_of(study: dict[str, Any], point: dict[str, Any]) -> dict[str, Any]:
         if k == PERTURB:
             perturb.update(_perturb_map(k, v))
         elif k.startswith(PERTURB + "."):
-            perturb[k[len(PERTURB) + 1:]] = v
+            perturb[k[len(PERTURB) + 1 :]] = v
         elif is_execution_key(k):
-            fixed[k[len(PREFIX):]] = v
+            fixed[k[len(PREFIX) :]] = v
     return {**fixed, **({"perturb": perturb} if perturb else {})}
 
 
 def need_executor(study: dict[str, Any], executor: Executor | None) -> None:
     """Refuse to run a study that executes its plans without an executor to do it."""
     if executor is None and executes(study):
-        raise ProblemError("study.execution", study.get("execution") or sorted(
-            k for k in study["vary"] if is_execution_key(k)),
+        raise ProblemError(
+            "study.execution",
+            study.get("execution") or sorted(k for k in study["vary"] if is_execution_key(k)),
             "executing the plans needs the sim layer: sweep(study, executor=capaman_nlp.sim.StudyExecutor()) "
-            "(the command line passes it)")
+            "(the command line passes it)",
+        )

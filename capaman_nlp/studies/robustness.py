@@ -8,6 +8,7 @@ shows what robustness costs (f* and Tt* of both plans) and what it buys (the lim
 nominal plan breaks, scenario by scenario). Both plans share the base problem's
 normalisers E0, J0 (``reference: base``), so their f* compare.
 """
+
 from __future__ import annotations
 
 import threading
@@ -29,8 +30,12 @@ def check_compare(value: Any, base: Problem) -> str | None:
     if value not in COMPARES:
         raise ProblemError("study.compare", value, f"must be one of {COMPARES}")
     if not base.is_robust:
-        raise ProblemError("study.compare", value, "compares a robust plan with the nominal one: the base problem "
-                           "needs a scenarios section")
+        raise ProblemError(
+            "study.compare",
+            value,
+            "compares a robust plan with the nominal one: the base problem "
+            "needs a scenarios section",
+        )
     return str(value)
 
 
@@ -42,7 +47,9 @@ def _nominal_planner(key: str, problem: Problem, model: str) -> Planner:
     return held[1]
 
 
-def nominal_columns(robust: Planner, problem: Problem, model: str, key: str, guess: Any) -> dict[str, Any]:
+def nominal_columns(
+    robust: Planner, problem: Problem, model: str, key: str, guess: Any
+) -> dict[str, Any]:
     """The ``nominal`` record of a row: the nominal plan's status, f, E [J], Tt [s], J
     [rad/s^3], and on the point's machines (``robust``: the study's planner) the checks it
     fails (``violations``: "scenario: check, ..." per failing machine) and its largest
@@ -56,8 +63,11 @@ def nominal_columns(robust: Planner, problem: Problem, model: str, key: str, gue
         return {**out, "violations": [], "torque_excess_Nm": float("nan")}
     checked = _on_every_machine(robust, problem, sol)
     scen = checked.verification.scenarios
-    return {**out, "violations": [f"{c['name']}: {', '.join(c['violated'])}" for c in scen if c["violated"]],
-            "torque_excess_Nm": max(max(c["worst"]["torque_Nm"]) for c in scen)}
+    return {
+        **out,
+        "violations": [f"{c['name']}: {', '.join(c['violated'])}" for c in scen if c["violated"]],
+        "torque_excess_Nm": max(max(c["worst"]["torque_Nm"]) for c in scen),
+    }
 
 
 def _on_every_machine(robust: Planner, problem: Problem, sol: Solution) -> Solution:

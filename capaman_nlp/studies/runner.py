@@ -26,6 +26,7 @@ table. Every finished point is written at once to ``<out>.partial/points/`` (key
 a hash of the study): an interrupted sweep resumes there without recomputing them.
 When all are done, the table, figures and points replace ``<out>`` in one rename.
 """
+
 from __future__ import annotations
 
 import concurrent.futures as cf
@@ -60,18 +61,32 @@ from .robustness import nominal_columns
 from .study import check_execution, load_study, point_problem, resolve_study
 
 METRICS = ("f", "E", "Tt", "J")
-PR_SET_PDEATHSIG = 1       # linux/prctl.h
+PR_SET_PDEATHSIG = 1  # linux/prctl.h
 
 
-def _row(index: int, point: dict[str, Any], sol: Solution, wall: float, guess: str) -> dict[str, Any]:
+def _row(
+    index: int, point: dict[str, Any], sol: Solution, wall: float, guess: str
+) -> dict[str, Any]:
     m = sol.optimal
     iters = sol.solver.iterations if isinstance(sol.solver, IpoptInfo) else 0
-    return {"index": index, "point": point, "status": sol.status.value, "ok": sol.ok,
-            "f": m.f, "E": m.E, "Tt": m.Tt, "J": m.J, "iterations": iters,
-            "active": sorted({c.name for c in sol.active_constraints}), "wall_s": wall, "start": guess,
-            "control_points_rad": np.asarray(sol.control_points).tolist(), "travel_time": sol.travel_time,
-            **({} if sol.segment_times is None else {"segment_times": sol.segment_times.tolist()}),
-            **_motor_columns(sol)}
+    return {
+        "index": index,
+        "point": point,
+        "status": sol.status.value,
+        "ok": sol.ok,
+        "f": m.f,
+        "E": m.E,
+        "Tt": m.Tt,
+        "J": m.J,
+        "iterations": iters,
+        "active": sorted({c.name for c in sol.active_constraints}),
+        "wall_s": wall,
+        "start": guess,
+        "control_points_rad": np.asarray(sol.control_points).tolist(),
+        "travel_time": sol.travel_time,
+        **({} if sol.segment_times is None else {"segment_times": sol.segment_times.tolist()}),
+        **_motor_columns(sol),
+    }
 
 
 def _motor_columns(sol: Solution) -> dict[str, float]:
@@ -81,8 +96,11 @@ def _motor_columns(sol: Solution) -> dict[str, float]:
     split, peaks = sol.verification.energy_split, sol.verification.motor_peaks
     if split is None:
         return {}
-    return {"E_supply": split["supply"], "E_mech_abs": split["mechanical_absolute"],
-            "I_peak": peaks.get("current_A", float("nan"))}
+    return {
+        "E_supply": split["supply"],
+        "E_mech_abs": split["mechanical_absolute"],
+        "I_peak": peaks.get("current_A", float("nan")),
+    }
 
 
 class JournalWarning(UserWarning):
@@ -94,7 +112,9 @@ ROW_KEYS = ("index", "point", "status", "ok", *METRICS, "iterations", "active", 
 OK_KEYS = ("control_points_rad", "travel_time")
 
 
-def journaled(path: Path, index: int, point: dict[str, Any], executed: bool = False) -> dict[str, Any] | None:
+def journaled(
+    path: Path, index: int, point: dict[str, Any], executed: bool = False
+) -> dict[str, Any] | None:
     """The journal row of point ``index`` at ``path``, or None (with a
     :class:`JournalWarning`) when it is unreadable or not that point's: truncated JSON, a
     missing field, another point's values, a solved point of a study that ``executed`` its
@@ -103,16 +123,30 @@ def journaled(path: Path, index: int, point: dict[str, Any], executed: bool = Fa
     row = _read_json(path)
     if _is_row_of(row, index, point, executed):
         return row
-    warnings.warn(f"the journal of point {index} ({path}) is damaged or not this point's: solving it again",
-                  JournalWarning, stacklevel=2)
+    warnings.warn(
+        f"the journal of point {index} ({path}) is damaged or not this point's: solving it again",
+        JournalWarning,
+        stacklevel=2,
+    )
     return None
 
 
-def _is_row_of(row: dict[str, Any], index: int, point: dict[str, Any], executed: bool = False) -> bool:
+def _is_row_of(
+    row: dict[str, Any], index: int, point: dict[str, Any], executed: bool = False
+) -> bool:
     keys = ROW_KEYS + (OK_KEYS if row.get("ok") else ())
-    ran = not (executed and row.get("ok")) or isinstance(row.get("execution"), dict) or "execution_error" in row
-    return (bool(row) and all(k in row for k in keys) and row["index"] == index
-            and row["point"] == json.loads(json.dumps(point)) and ran)
+    ran = (
+        not (executed and row.get("ok"))
+        or isinstance(row.get("execution"), dict)
+        or "execution_error" in row
+    )
+    return (
+        bool(row)
+        and all(k in row for k in keys)
+        and row["index"] == index
+        and row["point"] == json.loads(json.dumps(point))
+        and ran
+    )
 
 
 def _read_json(path: Path) -> dict[str, Any]:
@@ -130,8 +164,14 @@ def _write_json(path: Path, data: Any) -> None:
     os.replace(tmp, path)
 
 
-def run_block(study: dict[str, Any], indices: list[int], work: str, guess: Any = None,
-              on_point: Callable[[], None] | None = None, executor: Executor | None = None) -> list[dict[str, Any]]:
+def run_block(
+    study: dict[str, Any],
+    indices: list[int],
+    work: str,
+    guess: Any = None,
+    on_point: Callable[[], None] | None = None,
+    executor: Executor | None = None,
+) -> list[dict[str, Any]]:
     """Solve the points ``indices`` of ``study`` in order, each from its predecessor's
     solution; write each finished point to ``work/points/<index>.json`` (skipping those
     already there). Consecutive points of one plan (differing only in ``execution.*`` keys)
@@ -151,12 +191,16 @@ def run_block(study: dict[str, Any], indices: list[int], work: str, guess: Any =
         if row is None:
             t = time.perf_counter()
             if plan is None or plan.key != plan_key(point):
-                plan = _solve(planner, base, study, i, prev, "neighbour" if prev is not guess else "base")
+                plan = _solve(
+                    planner, base, study, i, prev, "neighbour" if prev is not guess else "base"
+                )
             row = plan.row(i, point)
             if executor is not None and executed and row["ok"]:
                 assert plan.solution is not None
                 row.update(_execute(executor, settings_of(study, point), plan.solution))
-            row["wall_s"] = time.perf_counter() - t          # this point's solve (if it solved) and execution
+            row["wall_s"] = (
+                time.perf_counter() - t
+            )  # this point's solve (if it solved) and execution
             _write_json(path, row)
         rows.append(row)
         if on_point is not None:
@@ -178,7 +222,7 @@ class _Plan:
     wall: float
     solution: Solution | None = None
     error: Exception | None = None
-    compared: dict[str, Any] | None = None     # ``nominal``: the nominal plan beside it (.robustness)
+    compared: dict[str, Any] | None = None  # ``nominal``: the nominal plan beside it (.robustness)
 
     def row(self, i: int, point: dict[str, Any]) -> dict[str, Any]:
         """The journal row of point ``i`` on this plan (before its execution)."""
@@ -186,12 +230,23 @@ class _Plan:
         if self.solution is not None:
             return {**_row(i, point, self.solution, self.wall, start), **(self.compared or {})}
         status = Status.INVALID if isinstance(self.error, ProblemError) else Status.ERROR
-        return {"index": i, "point": point, "status": status.value, "ok": False,
-                **{k: float("nan") for k in METRICS}, "iterations": 0, "active": [],
-                "wall_s": self.wall, "start": "-", "error": str(self.error)}
+        return {
+            "index": i,
+            "point": point,
+            "status": status.value,
+            "ok": False,
+            **{k: float("nan") for k in METRICS},
+            "iterations": 0,
+            "active": [],
+            "wall_s": self.wall,
+            "start": "-",
+            "error": str(self.error),
+        }
 
 
-def _solve(planner: Planner, base: Any, study: dict[str, Any], i: int, prev: Any, start: str) -> _Plan:
+def _solve(
+    planner: Planner, base: Any, study: dict[str, Any], i: int, prev: Any, start: str
+) -> _Plan:
     """The plan of point ``i``, warm-started from ``prev``; a point that cannot be solved
     is a row (its error), not a crash.
     """
@@ -200,11 +255,16 @@ def _solve(planner: Planner, base: Any, study: dict[str, Any], i: int, prev: Any
     try:
         problem, jerk = point_problem(base, study, point)
         sol = planner.solve(problem, guess=prev, jerk_max=jerk)
-        compared = ({"nominal": nominal_columns(planner, problem, study["model"], study["hash"], prev)}
-                    if study.get("compare") == "nominal" else {})
+        compared = (
+            {"nominal": nominal_columns(planner, problem, study["model"], study["hash"], prev)}
+            if study.get("compare") == "nominal"
+            else {}
+        )
     except Exception as exc:
         return _Plan(plan_key(point), i, start, time.perf_counter() - t, error=exc)
-    return _Plan(plan_key(point), i, start, time.perf_counter() - t, solution=sol, compared=compared)
+    return _Plan(
+        plan_key(point), i, start, time.perf_counter() - t, solution=sol, compared=compared
+    )
 
 
 def _execute(executor: Executor, settings: dict[str, Any], sol: Solution) -> dict[str, Any]:
@@ -212,7 +272,11 @@ def _execute(executor: Executor, settings: dict[str, Any], sol: Solution) -> dic
     try:
         return {"execution": executor.run(sol, settings)}
     except Exception as exc:
-        return {"execution_error": str(exc) if isinstance(exc, ProblemError) else f"{type(exc).__name__}: {exc}"}
+        return {
+            "execution_error": str(exc)
+            if isinstance(exc, ProblemError)
+            else f"{type(exc).__name__}: {exc}"
+        }
 
 
 _PLANNERS = threading.local()
@@ -227,7 +291,7 @@ def _planner(study: dict[str, Any]) -> tuple[Any, Planner]:
     """
     key = f"{study['hash']}/{study['model']}"
     held = getattr(_PLANNERS, "held", None)
-    if held is None or held[0] != key:          # one study at a time: do not hold old NLPs
+    if held is None or held[0] != key:  # one study at a time: do not hold old NLPs
         base = problem_from_dict(study["problem"])
         _PLANNERS.held = held = (key, base, Planner(base, study["model"]))
     return held[1], held[2]
@@ -246,10 +310,18 @@ def _times(row: dict[str, Any]) -> Any:
     return np.array(row["segment_times"]) if "segment_times" in row else row["travel_time"]
 
 
-def sweep(study: str | Path | dict[str, Any], *, workers: int = 1, out: str | Path | None = None,
-          dask: Any = None, progress: Callable[[int, int], None] | None = None,
-          worker_timeout: float = 60.0, plots: bool = True, fresh: bool = False,
-          executor: Executor | None = None) -> list[StudyRow]:
+def sweep(
+    study: str | Path | dict[str, Any],
+    *,
+    workers: int = 1,
+    out: str | Path | None = None,
+    dask: Any = None,
+    progress: Callable[[int, int], None] | None = None,
+    worker_timeout: float = 60.0,
+    plots: bool = True,
+    fresh: bool = False,
+    executor: Executor | None = None,
+) -> list[StudyRow]:
     """Run a study; returns its points in order (:class:`~capaman_nlp.reports.study_files.StudyRow`:
     the journal record, and ``.to_row()`` the flat ``table.csv`` row).
 
@@ -270,7 +342,7 @@ def sweep(study: str | Path | dict[str, Any], *, workers: int = 1, out: str | Pa
     if isinstance(study, (str, Path)):
         s = load_study(study)
     else:
-        s = study if "hash" in study else resolve_study(study)    # resolved already, or data
+        s = study if "hash" in study else resolve_study(study)  # resolved already, or data
     check_execution(s, executor)
     # absolute: Dask workers may run in another directory
     out = check_target(Path(out) if out else Path("results") / s["name"], MARKERS["sweep"])
@@ -280,57 +352,98 @@ def sweep(study: str | Path | dict[str, Any], *, workers: int = 1, out: str | Pa
         return _sweep_into(s, out, workers, dask, progress, worker_timeout, plots, fresh, executor)
 
 
-def _sweep_into(s: dict[str, Any], out: Path, workers: int, dask: Any, progress: Callable[[int, int], None] | None,
-                worker_timeout: float, plots: bool, fresh: bool = False,
-                executor: Executor | None = None) -> list[StudyRow]:
+def _sweep_into(
+    s: dict[str, Any],
+    out: Path,
+    workers: int,
+    dask: Any,
+    progress: Callable[[int, int], None] | None,
+    worker_timeout: float,
+    plots: bool,
+    fresh: bool = False,
+    executor: Executor | None = None,
+) -> list[StudyRow]:
     """:func:`sweep` of the resolved study ``s`` into ``out``, whose lock this process holds."""
     work = _journal(s, out, reuse_finished=not fresh)
     n, b = len(s["points"]), s["block"]
-    groups = plan_groups(s)              # a block: ``block`` plans, each one point or all the points executing it
-    blocks = [[i for g in groups[k:k + b] for i in g] for k in range(0, len(groups), b)]
+    groups = plan_groups(
+        s
+    )  # a block: ``block`` plans, each one point or all the points executing it
+    blocks = [[i for g in groups[k : k + b] for i in g] for k in range(0, len(groups), b)]
     executed = executes(s)
-    from_journal = {i for i in range(n)                                  # by an earlier run
-                    if _is_row_of(_read_json(work / "points" / f"{i:05d}.json"), i, s["points"][i], executed)}
+    from_journal = {
+        i
+        for i in range(n)  # by an earlier run
+        if _is_row_of(_read_json(work / "points" / f"{i:05d}.json"), i, s["points"][i], executed)
+    }
     reused = len(from_journal)
     guess = _base_guess(s) if reused < n else None
     t0 = time.perf_counter()
     # the figures' process imports matplotlib while the points solve (not beside a Dask client's threads)
     worker = PlotWorker() if plots and dask is None else None
     try:
-        results = _run_blocks(s, blocks, work, guess, workers, dask, progress, worker_timeout, executor)
-        rows = [StudyRow(r) for r in sorted((r for res in results for r in res), key=lambda r: r["index"])]
+        results = _run_blocks(
+            s, blocks, work, guess, workers, dask, progress, worker_timeout, executor
+        )
+        rows = [
+            StudyRow(r)
+            for r in sorted((r for res in results for r in res), key=lambda r: r["index"])
+        ]
         for row in rows:
             row.journaled = row["index"] in from_journal
         mark_pareto(rows)
-        write_study(s, rows, out, work, time.perf_counter() - t0, worker=worker, plots=plots, reused=reused)
+        write_study(
+            s, rows, out, work, time.perf_counter() - t0, worker=worker, plots=plots, reused=reused
+        )
     finally:
         if worker is not None:
             worker.close()
-        _PLANNERS.held = None                  # this thread's planner, kept for the blocks only
+        _PLANNERS.held = None  # this thread's planner, kept for the blocks only
     shutil.rmtree(work, ignore_errors=True)
     return rows
 
 
-def _run_blocks(s: dict[str, Any], blocks: list[list[int]], work: Path, guess: Any, workers: int, dask: Any,
-                progress: Callable[[int, int], None] | None, worker_timeout: float,
-                executor: Executor | None = None) -> list[list[dict[str, Any]]]:
+def _run_blocks(
+    s: dict[str, Any],
+    blocks: list[list[int]],
+    work: Path,
+    guess: Any,
+    workers: int,
+    dask: Any,
+    progress: Callable[[int, int], None] | None,
+    worker_timeout: float,
+    executor: Executor | None = None,
+) -> list[list[dict[str, Any]]]:
     """The journal rows of every block: on a Dask cluster, local processes or here."""
     n = len(s["points"])
     if dask is not None:
         client = dask
         if isinstance(dask, str):
             from distributed import Client
+
             client = Client(dask)
-        futures = client.map(run_block, [s] * len(blocks), blocks, [str(work)] * len(blocks),
-                             [guess] * len(blocks), pure=False, executor=executor)
+        futures = client.map(
+            run_block,
+            [s] * len(blocks),
+            blocks,
+            [str(work)] * len(blocks),
+            [guess] * len(blocks),
+            pure=False,
+            executor=executor,
+        )
         tick = (lambda: progress(_count_done(work), n)) if progress else None
         results = gather_or_give_up(client, futures, worker_timeout, tick=tick)
     elif workers > 1:
         ctx = mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
-        with cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=die_with_parent) as pool:
-            futs = [pool.submit(run_block, s, blk, str(work), guess, executor=executor) for blk in blocks]
+        with cf.ProcessPoolExecutor(
+            max_workers=workers, mp_context=ctx, initializer=die_with_parent
+        ) as pool:
+            futs = [
+                pool.submit(run_block, s, blk, str(work), guess, executor=executor)
+                for blk in blocks
+            ]
             pending = set(futs)
-            while pending:             # per point, from the journal the workers write
+            while pending:  # per point, from the journal the workers write
                 _, pending = cf.wait(pending, timeout=0.25)
                 if progress:
                     progress(_count_done(work), n)
@@ -339,7 +452,9 @@ def _run_blocks(s: dict[str, Any], blocks: list[list[int]], work: Path, guess: A
         results = []
         on_point = (lambda: progress(_count_done(work), n)) if progress else None
         for blk in blocks:
-            results.append(run_block(s, blk, str(work), guess, on_point=on_point, executor=executor))
+            results.append(
+                run_block(s, blk, str(work), guess, on_point=on_point, executor=executor)
+            )
     return results
 
 
@@ -351,13 +466,19 @@ def _journal(s: dict[str, Any], out: Path, reuse_finished: bool = True) -> Path:
     work = out.parent / f"{out.name}.partial"
     stamp = work / "study.json"
     if (work.exists() or work.is_symlink()) and not (work.is_dir() and stamp.is_file()):
-        raise OutputError("--out", str(work), "the sweep's journal folder exists and is not a sweep journal")
+        raise OutputError(
+            "--out", str(work), "the sweep's journal folder exists and is not a sweep journal"
+        )
     if not (stamp.exists() and _read_json(stamp).get("hash") == s["hash"]):
-        shutil.rmtree(work, ignore_errors=True)     # another study's journal: never mix its points
+        shutil.rmtree(work, ignore_errors=True)  # another study's journal: never mix its points
         (work / "points").mkdir(parents=True)
         _write_json(stamp, {"hash": s["hash"], "name": s["name"]})
-        done = out / "points"                        # a finished run of this same study
-        if reuse_finished and (out / "study.json").exists() and _read_json(out / "study.json").get("hash") == s["hash"]:
+        done = out / "points"  # a finished run of this same study
+        if (
+            reuse_finished
+            and (out / "study.json").exists()
+            and _read_json(out / "study.json").get("hash") == s["hash"]
+        ):
             for f in done.glob("*.json"):
                 shutil.copy2(f, work / "points" / f.name)
     return work
@@ -375,9 +496,9 @@ def die_with_parent() -> None:
     try:
         libc = ctypes.CDLL("libc.so.6", use_errno=True)
         libc.prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
-    except (OSError, AttributeError):     # pragma: no cover - exotic libc
+    except (OSError, AttributeError):  # pragma: no cover - exotic libc
         return
-    if os.getppid() == 1:                 # the parent died before we asked
+    if os.getppid() == 1:  # the parent died before we asked
         os._exit(1)
 
 
@@ -385,8 +506,13 @@ def _count_done(work: Path) -> int:
     return sum(1 for _ in (work / "points").glob("*.json"))
 
 
-def gather_or_give_up(client: Any, futures: list[Any], worker_timeout: float,
-                      poll: float = 1.0, tick: Callable[[], None] | None = None) -> list[Any]:
+def gather_or_give_up(
+    client: Any,
+    futures: list[Any],
+    worker_timeout: float,
+    poll: float = 1.0,
+    tick: Callable[[], None] | None = None,
+) -> list[Any]:
     """``client.gather(futures)``, but raise :class:`SolverError` ("no_workers") once the
     cluster has had no worker for ``worker_timeout`` seconds while results are pending.
     """
@@ -397,7 +523,7 @@ def gather_or_give_up(client: Any, futures: list[Any], worker_timeout: float,
         try:
             wait(futures, timeout=poll, return_when="ALL_COMPLETED")
             return list(client.gather(futures))
-        except TimeoutError:               # not all finished within this poll
+        except TimeoutError:  # not all finished within this poll
             pass
         if tick is not None:
             tick()
@@ -407,8 +533,11 @@ def gather_or_give_up(client: Any, futures: list[Any], worker_timeout: float,
         elif alone_since is None:
             alone_since = time.monotonic()
         elif time.monotonic() - alone_since > worker_timeout:
-            raise SolverError("no_workers", f"the Dask cluster has had no worker for {worker_timeout:g} s; "
-                              f"{sum(f.done() for f in futures)} of {len(futures)} blocks finished (journaled)")
+            raise SolverError(
+                "no_workers",
+                f"the Dask cluster has had no worker for {worker_timeout:g} s; "
+                f"{sum(f.done() for f in futures)} of {len(futures)} blocks finished (journaled)",
+            )
 
 
 def mark_pareto(rows: Sequence[dict[str, Any]]) -> None:
@@ -417,12 +546,24 @@ def mark_pareto(rows: Sequence[dict[str, Any]]) -> None:
     is at least as good in E, Tt and J and better in one. A heavier payload is another
     machine, not a worse plan.
     """
+
     def machine(r: dict[str, Any]) -> str:
-        return json.dumps({k: v for k, v in r["point"].items()
-                           if not k.startswith(("objective.", "epsilon.", "limits."))}, sort_keys=True, default=str)
+        return json.dumps(
+            {
+                k: v
+                for k, v in r["point"].items()
+                if not k.startswith(("objective.", "epsilon.", "limits."))
+            },
+            sort_keys=True,
+            default=str,
+        )
 
     pts = [(machine(r), (r["E"], r["Tt"], r["J"])) if r.get("ok") else None for r in rows]
     for r, a in zip(rows, pts):
         r["pareto"] = a is not None and not any(
-            b is not None and b[0] == a[0] and all(x <= y for x, y in zip(b[1], a[1]))
-            and any(x < y for x, y in zip(b[1], a[1])) for b in pts)
+            b is not None
+            and b[0] == a[0]
+            and all(x <= y for x, y in zip(b[1], a[1]))
+            and any(x < y for x, y in zip(b[1], a[1]))
+            for b in pts
+        )

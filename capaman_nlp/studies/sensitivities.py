@@ -15,6 +15,7 @@ includes its effect through the default platform inertia and through E0, and
 ``limits.alpha_deg.1.0`` adds up the multipliers of every control point it bounds.
 theta is in the units of the problem file (deg for angles).
 """
+
 from __future__ import annotations
 
 from typing import Any
@@ -49,7 +50,10 @@ def value_of(problem: Problem, key: str) -> float:
 def default_keys(problem: Problem) -> list[str]:
     """Every number a study may vary: masses, lengths, inertia, gravity, weights, T0, limits."""
     keys = [f"masses.{k}" for k in ("platform", "crank", "coupler", "bar", "payload")]
-    keys += [f"geometry.{k}" for k in ("a", "b", "h", "r_p", "r_b")] + ["geometry.stroke.0", "geometry.stroke.1"]
+    keys += [f"geometry.{k}" for k in ("a", "b", "h", "r_p", "r_b")] + [
+        "geometry.stroke.0",
+        "geometry.stroke.1",
+    ]
     keys += [f"platform_inertia.{i}" for i in range(3)] + ["gravity", "trajectory.initial_time"]
     keys += [f"objective.weights.{i}" for i in range(3)] + ["limits.time.0", "limits.time.1"]
     keys += [f"limits.alpha_deg.{i}.{j}" for i in range(3) for j in range(2)]
@@ -70,8 +74,11 @@ def scenario_keys(problem: Problem) -> list[str]:
     keys = []
     for i, entry in enumerate(sc.entries):
         for k, v in entry.changes:
-            keys += ([f"scenarios.{i}.{k}.{j}" for j in range(len(v))] if isinstance(v, (list, tuple))
-                     else [f"scenarios.{i}.{k}"])
+            keys += (
+                [f"scenarios.{i}.{k}.{j}" for j in range(len(v))]
+                if isinstance(v, (list, tuple))
+                else [f"scenarios.{i}.{k}"]
+            )
     return keys
 
 
@@ -108,14 +115,20 @@ class SensitivityModel:
         self.planner = planner
         lam = ca.MX.sym("lam_g", nlp.g.shape[0])
         lag = nlp.f + ca.dot(lam, nlp.g)
-        self.grad_p = ca.Function("grad_p_lagrangian", [nlp.x, nlp.p, lam], [ca.gradient(lag, nlp.p)])
+        self.grad_p = ca.Function(
+            "grad_p_lagrangian", [nlp.x, nlp.p, lam], [ca.gradient(lag, nlp.p)]
+        )
 
     def _numbers(self, problem: Problem) -> list[np.ndarray]:
         nlp = self.planner.nlp
-        return [parameter_values(problem, nlp.params),
-                *bounds(problem, nlp.blocks, nlp.groups, nlp.scales)]
+        return [
+            parameter_values(problem, nlp.params),
+            *bounds(problem, nlp.blocks, nlp.groups, nlp.scales),
+        ]
 
-    def of(self, sol: Solution, keys: list[str] | None = None, metrics: bool = True) -> list[Sensitivity]:
+    def of(
+        self, sol: Solution, keys: list[str] | None = None, metrics: bool = True
+    ) -> list[Sensitivity]:
         """Sensitivities of ``sol``'s optimum to ``keys`` (default: :func:`default_keys`).
 
         df*/dtheta by the envelope theorem (module doc); with ``metrics`` also dE*/dtheta,
@@ -136,7 +149,7 @@ class SensitivityModel:
             v = value_of(problem, key)
             h = 1e-6 * max(abs(v), 1e-2)
             plus, minus, width = self._shifted(problem, key, v, h)
-            with np.errstate(invalid="ignore"):      # inf - inf where a limit is absent
+            with np.errstate(invalid="ignore"):  # inf - inf where a limit is absent
                 dp, dlbx, dubx, dlbg, dubg = ((a - b) / width for a, b in zip(plus, minus))
             bound_x = np.where(lam_x > 0, dubx, dlbx)
             bound_g = np.where(lam_g > 0, dubg, dlbg)
@@ -145,7 +158,11 @@ class SensitivityModel:
             bg = np.where(lam_g != 0, bound_g, 0.0)
             d = float(dLdp @ dp - np.nansum(lam_x * bx) - np.nansum(lam_g * bg))
             dE, dTt, dJ = self._metric_slopes(sol, key, v) if metrics else (float("nan"),) * 3
-            out.append(Sensitivity(key=key, value=v, df_dp=d, unit=unit_of(key), dE_dp=dE, dTt_dp=dTt, dJ_dp=dJ))
+            out.append(
+                Sensitivity(
+                    key=key, value=v, df_dp=d, unit=unit_of(key), dE_dp=dE, dTt_dp=dTt, dJ_dp=dJ
+                )
+            )
         return out
 
     def _metric_slopes(self, sol: Solution, key: str, v: float) -> tuple[float, float, float]:
@@ -162,7 +179,7 @@ class SensitivityModel:
                 s = None
             ends.append((x, s.optimal) if s is not None and s.ok else None)
         if all(e is not None for e in ends):
-            (xa, a), (xb, b) = ends      # type: ignore[misc]
+            (xa, a), (xb, b) = ends  # type: ignore[misc]
         elif ends[0] is not None:
             (xa, a), (xb, b) = ends[0], (v, sol.optimal)
         elif ends[1] is not None:
@@ -178,18 +195,21 @@ class SensitivityModel:
         """
         nlp = self.planner.nlp
         lam_x = np.where(np.abs(lam_x) > ACTIVE_TOL, lam_x, 0.0)
-        inequality = nlp.lbg != nlp.ubg               # every group but the power split
+        inequality = nlp.lbg != nlp.ubg  # every group but the power split
         lam_g = np.where(inequality & (np.abs(lam_g) <= ACTIVE_TOL), 0.0, lam_g)
         return lam_x, lam_g
 
-    def _shifted(self, problem: Problem, key: str, v: float,
-                 h: float) -> tuple[list[np.ndarray], list[np.ndarray], float]:
+    def _shifted(
+        self, problem: Problem, key: str, v: float, h: float
+    ) -> tuple[list[np.ndarray], list[np.ndarray], float]:
         """Numbers of the problem at v + h and v - h (one-sided where one is invalid)."""
+
         def at(x: float) -> list[np.ndarray] | None:
             try:
                 return self._numbers(problem.replace({key: x}))
             except ProblemError:
                 return None
+
         plus, minus = at(v + h), at(v - h)
         if plus is not None and minus is not None:
             return plus, minus, 2 * h
@@ -201,9 +221,14 @@ class SensitivityModel:
         raise ProblemError(key, v, "cannot be moved either way without making the problem invalid")
 
 
-def sensitivity(problem: Problem, model: str = "complete", keys: list[str] | None = None,
-                fixed_reference: bool = True, metrics: bool = True,
-                **solve_kw: Any) -> tuple[Solution, list[Sensitivity]]:
+def sensitivity(
+    problem: Problem,
+    model: str = "complete",
+    keys: list[str] | None = None,
+    fixed_reference: bool = True,
+    metrics: bool = True,
+    **solve_kw: Any,
+) -> tuple[Solution, list[Sensitivity]]:
     """Solve ``problem`` and return (solution, sensitivities of the optimum for ``keys``).
 
     With ``fixed_reference`` (the default) E0 and J0 are held at the problem's own values
@@ -214,11 +239,11 @@ def sensitivity(problem: Problem, model: str = "complete", keys: list[str] | Non
     if solve_kw.get("solver", "ipopt") != "ipopt":
         raise ProblemError("solver", solve_kw["solver"], "sensitivities need IPOPT's multipliers")
     for key in keys or []:
-        value_of(problem, key)           # a bad key is an input error, before any solve
-    if fixed_reference:                  # perturbations compare machines, not their own E0, J0
+        value_of(problem, key)  # a bad key is an input error, before any solve
+    if fixed_reference:  # perturbations compare machines, not their own E0, J0
         problem = with_reference(problem, model)
     # the full transcription: the multipliers of every limit, and the NLP the planner holds
     planner, sol = solve_with_planner(problem, model, **{"transcription": "full", **solve_kw})
-    if sol.kkt is None:          # the GA's plan was kept: take IPOPT's KKT point from there
+    if sol.kkt is None:  # the GA's plan was kept: take IPOPT's KKT point from there
         sol = planner.solve(sol.problem, guess=sol.plan)
     return sol, SensitivityModel(planner).of(sol, keys, metrics=metrics)

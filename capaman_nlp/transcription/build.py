@@ -5,6 +5,7 @@ own time T_k, evaluated by the same per-node map. Every per-segment quantity is
 concatenated along columns, segment after segment, so each constraint group keeps one
 row per leg.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -59,12 +60,20 @@ class _Graph:
         the scaled motor and kinematic groups at the constraint points, jerks per span.
         """
         pw, tau, s, reach = self.node(cp, T, self.pm)
-        out = {"pw": pw[:, :self.N], "tau": tau, "s": s, "reach": reach,
-               "jerk": ca.mtimes(cp, self.D3.T) / T ** 3}
-        dal, ddal = ca.mtimes(cp, self.A[1]) / T, ca.mtimes(cp, self.A[2]) / T ** 2   # at the constraint points
+        out = {
+            "pw": pw[:, : self.N],
+            "tau": tau,
+            "s": s,
+            "reach": reach,
+            "jerk": ca.mtimes(cp, self.D3.T) / T**3,
+        }
+        dal, ddal = (
+            ca.mtimes(cp, self.A[1]) / T,
+            ca.mtimes(cp, self.A[2]) / T**2,
+        )  # at the constraint points
         if self.problem.actuators is not None:
             pe, motor = motor_terms(self.act, self.electric, dal, ddal, tau, pw, self.scales)
-            out["pw"] = pe[:, :self.N]
+            out["pw"] = pe[:, : self.N]
             out.update(motor)
         sc = self.scales
         out["velocity"] = per_leg(dal, sc["velocity"])
@@ -98,19 +107,29 @@ class _Graph:
         (order of :data:`PATH`).
         """
         sc = self.scales
-        rows = [per_leg(o["tau"], sc["torque"]), per_leg(o["s"], sc["stroke"]), o["reach"],
-                o["velocity"], o["acceleration"], o["jerk_limit"]]
+        rows = [
+            per_leg(o["tau"], sc["torque"]),
+            per_leg(o["s"], sc["stroke"]),
+            o["reach"],
+            o["velocity"],
+            o["acceleration"],
+            o["jerk_limit"],
+        ]
         return rows + [o[k] for k in MOTOR_GROUPS if k in o]
 
 
-def path_rows(graphs: list[_Graph], outs: list[dict[str, Any]], sets: dict[str, tuple[int, ...]]) -> list[Any]:
+def path_rows(
+    graphs: list[_Graph], outs: list[dict[str, Any]], sets: dict[str, tuple[int, ...]]
+) -> list[Any]:
     """Every path group over its machines (``sets``, :func:`.parameters.machine_sets`),
     row-major: a group's columns hold the nominal machine's points, then the next
     machine's, so each group keeps one row per leg.
     """
     per_machine = [Gk.path(o) for Gk, o in zip(graphs, outs)]
     groups = [g for g in PATH if g not in MOTOR_GROUPS or graphs[0].problem.actuators is not None]
-    return [rowmajor(ca.horzcat(*[per_machine[k][j] for k in sets[g]])) for j, g in enumerate(groups)]
+    return [
+        rowmajor(ca.horzcat(*[per_machine[k][j] for k in sets[g]])) for j, g in enumerate(groups)
+    ]
 
 
 def _node(model: str, n: int, A: list[Any], hessian: str, compiled: bool) -> tuple[Any, bool]:
@@ -120,7 +139,9 @@ def _node(model: str, n: int, A: list[Any], hessian: str, compiled: bool) -> tup
     fun = compiled_node_function(model, second_order=hessian == "exact") if compiled else None
     if fun is not None:
         return compiled_map(fun, n, A), True
-    return node_map(model, n, [np.array(a) for a in A], custom_jacobian=hessian == "limited-memory"), False
+    return node_map(
+        model, n, [np.array(a) for a in A], custom_jacobian=hessian == "limited-memory"
+    ), False
 
 
 def _task_rows(seg: SegmentLayout, full: list[Any], times: list[Any], dwell: Any) -> dict[str, Any]:
@@ -133,13 +154,17 @@ def _task_rows(seg: SegmentLayout, full: list[Any], times: list[Any], dwell: Any
     S = seg.segments
     hull = derived_points(seg, full)
     passage = [sum(times[:j]) + ca.sum2(dwell[:, :j]) for j in range(1, S)]
-    rows = {"hull": (3, hull.shape[1], rowmajor(hull)),
-            "window": (1, S - 1, ca.vertcat(*passage)),        # a task has S >= 2
-            "task_time": (1, 1, _total(times, dwell))}
+    rows = {
+        "hull": (3, hull.shape[1], rowmajor(hull)),
+        "window": (1, S - 1, ca.vertcat(*passage)),  # a task has S >= 2
+        "task_time": (1, 1, _total(times, dwell)),
+    }
     if seg.repeats:
         free = [slice(a, seg.n - b) for a, b in seg.ends]
-        diff = [ca.vertcat(rowmajor(full[k][:, free[k]] - full[j][:, free[j]]), times[k] - times[j])
-                for k, j in seg.repeats]
+        diff = [
+            ca.vertcat(rowmajor(full[k][:, free[k]] - full[j][:, free[j]]), times[k] - times[j])
+            for k, j in seg.repeats
+        ]
         rows["period"] = (1, sum(3 * seg.free[k] + 1 for k, _ in seg.repeats), ca.vertcat(*diff))
     return rows
 
@@ -149,8 +174,14 @@ def _total(times: list[Any], dwell: Any) -> Any:
     return sum(times[1:], times[0]) + ca.sum2(dwell)
 
 
-def build_nlp(problem: Problem, model: str = "complete", *, nodes_per_span: int | None = None,
-              hessian: str = "exact", compiled: bool = True) -> NLP:
+def build_nlp(
+    problem: Problem,
+    model: str = "complete",
+    *,
+    nodes_per_span: int | None = None,
+    hessian: str = "exact",
+    compiled: bool = True,
+) -> NLP:
     """Build the NLP of ``problem`` (see :mod:`.nlp`).
 
     Args:
@@ -171,11 +202,19 @@ def build_nlp(problem: Problem, model: str = "complete", *, nodes_per_span: int 
         raise ProblemError("hessian", hessian, "must be 'exact' or 'limited-memory'")
     problem, spline, u, w, uc = _discretisation(problem, nodes_per_span)
     n, N = spline.n, len(u)
-    seg = SegmentLayout.of(n, [pt.rest for pt in problem.task_points], problem.trajectory.fixed_ends,
-                           problem.trajectory.cycle, problem.trajectory.run_in_periods)
+    seg = SegmentLayout.of(
+        n,
+        [pt.rest for pt in problem.task_points],
+        problem.trajectory.fixed_ends,
+        problem.trajectory.cycle,
+        problem.trajectory.run_in_periods,
+    )
     S, F, task = seg.segments, seg.junctions, problem.is_task
     K, mode, sets = len(problem.machines), problem.objective.scenarios, machine_sets(problem)
-    blocks, params = _blocks(seg, N, len(sets["energy"]), mode), parameter_layout(n, S if task else 1, K)
+    blocks, params = (
+        _blocks(seg, N, len(sets["energy"]), mode),
+        parameter_layout(n, S if task else 1, K),
+    )
     x, p = ca.MX.sym("x", blocks.size), ca.MX.sym("p", params.size)
     poses, dwell = _poses(params, p, S, task)
     G, is_compiled = _graph(problem, model, spline, uc, w, params, p, hessian, compiled)
@@ -189,24 +228,65 @@ def build_nlp(problem: Problem, model: str = "complete", *, nodes_per_span: int 
     f, t_all, e_norm = _objective(G, blocks, x, params.get(p, "K"), T0, times, dwell, holds, E0)
     jerk, pw = o["jerk"] / J0, ca.horzcat(*[outs[k]["pw"] for k in sets["energy"]])
     energies = [q["E"] + h for q, h in zip(outs, _holds(graphs, poses, dwell, task))]
-    extra = {**(_task_rows(seg, full, times, dwell) if task else {}),   # the worst energy's epigraph rows
-             **({"worst": (1, len(e_norm), ca.vertcat(*e_norm) - blocks.get(x, "Ew"))} if mode == "worst" else {})}
-    groups, g = _constraints(G, outs, blocks.get(x, "pp") - blocks.get(x, "pm") - pw * T0 / E0, jerk,
-                             blocks.get(x, "J"), extra, len(uc), n)
+    extra = {
+        **(_task_rows(seg, full, times, dwell) if task else {}),  # the worst energy's epigraph rows
+        **(
+            {"worst": (1, len(e_norm), ca.vertcat(*e_norm) - blocks.get(x, "Ew"))}
+            if mode == "worst"
+            else {}
+        ),
+    }
+    groups, g = _constraints(
+        G,
+        outs,
+        blocks.get(x, "pp") - blocks.get(x, "pm") - pw * T0 / E0,
+        jerk,
+        blocks.get(x, "J"),
+        extra,
+        len(uc),
+        n,
+    )
     lbx, ubx, lbg, ubg = bounds(problem, blocks, groups, G.scales)
     funcs = {
         "terms": _reduced_terms(seg, spline, graphs, poses, dwell, holds, p, sets),
         "control_points": ca.Function("control_points", [x, p], [ca.horzcat(*full)]),
         "lifted": ca.Function("lifted", [x, p], [ca.mmax(ca.fabs(jerk)), rowmajor(pw * T0 / E0)]),
-        **_energy_functions(x, p, [f, t_all, ca.mmax(ca.fabs(jerk)) * J0, E0, J0], energies, e_norm, sets, mode),
-        "z_of_x": ca.Function("z_of_x", [x], [ca.vertcat(rowmajor(blocks.get(x, "cp")),
-                                                          rowmajor(va) if F else ca.MX(0, 1), Tv.T)]),
+        **_energy_functions(
+            x, p, [f, t_all, ca.mmax(ca.fabs(jerk)) * J0, E0, J0], energies, e_norm, sets, mode
+        ),
+        "z_of_x": ca.Function(
+            "z_of_x",
+            [x],
+            [ca.vertcat(rowmajor(blocks.get(x, "cp")), rowmajor(va) if F else ca.MX(0, 1), Tv.T)],
+        ),
     }
-    nlp = NLP(problem=problem, model=model, spline=spline, nodes=u, weights=w, points=uc, x=x, p=p, f=f,
-              g=g, blocks=blocks, params=params, groups=groups, lbx=lbx, ubx=ubx, lbg=lbg,
-              ubg=ubg, x0=np.zeros(blocks.size), p0=parameter_values(problem, params),
-              scales=G.scales, hessian=hessian, funcs=funcs, compiled=is_compiled, segments=seg,
-              machines=tuple(name for name, _ in problem.machines))
+    nlp = NLP(
+        problem=problem,
+        model=model,
+        spline=spline,
+        nodes=u,
+        weights=w,
+        points=uc,
+        x=x,
+        p=p,
+        f=f,
+        g=g,
+        blocks=blocks,
+        params=params,
+        groups=groups,
+        lbx=lbx,
+        ubx=ubx,
+        lbg=lbg,
+        ubg=ubg,
+        x0=np.zeros(blocks.size),
+        p0=parameter_values(problem, params),
+        scales=G.scales,
+        hessian=hessian,
+        funcs=funcs,
+        compiled=is_compiled,
+        segments=seg,
+        machines=tuple(name for name, _ in problem.machines),
+    )
     nlp.x0 = nlp.pack(*nlp.initial_plan(problem))
     return nlp
 
@@ -215,7 +295,9 @@ def _poses(params: Layout, p: Any, S: int, task: bool) -> tuple[list[Any], Any]:
     """(the task's points start, via..., end as (3, 1) parameters [rad], the dwells [s] (1, S + 1))."""
     start, end = params.get(p, "start").T, params.get(p, "end").T
     poses = [start] + ([params.get(p, "via")[k, :].T for k in range(S - 1)] if task else []) + [end]
-    return poses, params.get(p, "dwell") if task else type(p)(1, 1)    # a single move: no dwell (0); SX or MX
+    return poses, params.get(p, "dwell") if task else type(p)(
+        1, 1
+    )  # a single move: no dwell (0); SX or MX
 
 
 def _blocks(seg: SegmentLayout, N: int, Ke: int, mode: str) -> Layout:
@@ -224,22 +306,48 @@ def _blocks(seg: SegmentLayout, N: int, Ke: int, mode: str) -> Layout:
     junction states of a task, the worst energy's epigraph variable.
     """
     S, F = seg.segments, seg.junctions
-    shapes = {"cp": (3, sum(seg.free)), "Tt": (1, S), "J": (1, 1), "pp": (3, Ke * S * N), "pm": (3, Ke * S * N)}
-    return Layout.of({**shapes, **({"va": (3, 2 * F)} if F else {}), **({"Ew": (1, 1)} if mode == "worst" else {})})
+    shapes = {
+        "cp": (3, sum(seg.free)),
+        "Tt": (1, S),
+        "J": (1, 1),
+        "pp": (3, Ke * S * N),
+        "pm": (3, Ke * S * N),
+    }
+    return Layout.of(
+        {
+            **shapes,
+            **({"va": (3, 2 * F)} if F else {}),
+            **({"Ew": (1, 1)} if mode == "worst" else {}),
+        }
+    )
 
 
-def _energy_functions(x: Any, p: Any, terms: list[Any], energies: list[Any], e_norm: list[Any],
-                      sets: dict[str, tuple[int, ...]], mode: str) -> dict[str, ca.Function]:
+def _energy_functions(
+    x: Any,
+    p: Any,
+    terms: list[Any],
+    energies: list[Any],
+    e_norm: list[Any],
+    sets: dict[str, tuple[int, ...]],
+    mode: str,
+) -> dict[str, ca.Function]:
     """``metrics`` (f, E of ``objective.scenarios`` [J], Tt [s], J [rad/s^3], E0, J0 from
     ``terms`` = [f, Tt, J, E0, J0]), every machine's ``energies`` [J] and the ``epigraph``
     values E_k/E0 of the machines whose energy enters f, as functions of (x, p).
     """
     f, t_all, J, E0, J0 = terms
     E = combine([energies[k] for k in sets["energy"]], mode)
-    return {"metrics": ca.Function("metrics", [x, p], [f, E, t_all, J, E0, J0], ["x", "p"],
-                                   ["f", "E", "Tt", "J", "E0", "J0"]),
-            "energies": ca.Function("energies", [x, p], [ca.vertcat(*energies)], ["x", "p"], ["E"]),
-            "epigraph": ca.Function("epigraph", [x, p], [ca.vertcat(*e_norm)])}
+    return {
+        "metrics": ca.Function(
+            "metrics",
+            [x, p],
+            [f, E, t_all, J, E0, J0],
+            ["x", "p"],
+            ["f", "E", "Tt", "J", "E0", "J0"],
+        ),
+        "energies": ca.Function("energies", [x, p], [ca.vertcat(*energies)], ["x", "p"], ["E"]),
+        "epigraph": ca.Function("epigraph", [x, p], [ca.vertcat(*e_norm)]),
+    }
 
 
 def combine(energies: list[Any], mode: str) -> Any:
@@ -259,7 +367,11 @@ def _machines(G: _Graph, params: Layout, p: Any, K: int) -> list[_Graph]:
     """
     out = [G]
     for k in range(1, K):
-        act = params.get(p, "scen_act")[3 * (k - 1):3 * k, :] if G.problem.actuators is not None else G.act
+        act = (
+            params.get(p, "scen_act")[3 * (k - 1) : 3 * k, :]
+            if G.problem.actuators is not None
+            else G.act
+        )
         out.append(dataclasses.replace(G, pm=params.get(p, "scen_model")[k - 1, :].T, act=act))
     return out
 
@@ -270,41 +382,79 @@ def _holds(graphs: list[_Graph], poses: list[Any], dwell: Any, task: bool) -> li
     return [Gk.hold(poses, dwell) if task and motors else 0.0 for Gk in graphs]
 
 
-def _graph(problem: Problem, model: str, spline: ClampedBSpline, uc: np.ndarray, w: np.ndarray, params: Layout,
-           p: Any, hessian: str, compiled: bool) -> tuple[_Graph, bool]:
+def _graph(
+    problem: Problem,
+    model: str,
+    spline: ClampedBSpline,
+    uc: np.ndarray,
+    w: np.ndarray,
+    params: Layout,
+    p: Any,
+    hessian: str,
+    compiled: bool,
+) -> tuple[_Graph, bool]:
     """The per-node graph of every segment (and whether it runs as compiled C): the basis
     at the constraint points uc, (n, Nc) sparse (the support), the node map, the
     parameters of the machine, the energy and the motors, the row scales.
     """
     A = [ca.sparsify(ca.DM(spline.basis_matrix(uc, k).T)) for k in range(3)]
     node, is_compiled = _node(model, spline.n, A, hessian, compiled)
-    return _Graph(problem=problem, model=model, node=node, A=A, D3=ca.sparsify(ca.DM(spline.span_jerk_matrix())),
-                  wdm=ca.DM(w).T, N=len(w), pm=params.get(p, "model").T, ce=params.get(p, "energy"),
-                  act=params.get(p, "act"), electric=params.get(p, "electric"), scales=scales(problem)), is_compiled
+    return _Graph(
+        problem=problem,
+        model=model,
+        node=node,
+        A=A,
+        D3=ca.sparsify(ca.DM(spline.span_jerk_matrix())),
+        wdm=ca.DM(w).T,
+        N=len(w),
+        pm=params.get(p, "model").T,
+        ce=params.get(p, "energy"),
+        act=params.get(p, "act"),
+        electric=params.get(p, "electric"),
+        scales=scales(problem),
+    ), is_compiled
 
 
-def _constraints(G: _Graph, outs: list[dict[str, Any]], split: Any, jerk: Any, Jv: Any,
-                 extra: dict[str, Any], Nc: int, n: int) -> tuple[Layout, Any]:
+def _constraints(
+    G: _Graph,
+    outs: list[dict[str, Any]],
+    split: Any,
+    jerk: Any,
+    Jv: Any,
+    extra: dict[str, Any],
+    Nc: int,
+    n: int,
+) -> tuple[Layout, Any]:
     """(layout, g) of the constraint groups, in order: the power split (``split`` = pp - pm -
     p T0/E0 = 0 at the nodes), the jerk epigraph (+-jerk/J0 - J <= 0 per span), the scaled
     path groups at the ``Nc`` constraint points of each segment of each machine (``outs``,
     one plan's outputs per machine), a task's rows and the worst-energy epigraph.
     """
-    S = outs[0]["jerk"].shape[1] // (n - 3)                # segments of n - 3 spans each
+    S = outs[0]["jerk"].shape[1] // (n - 3)  # segments of n - 3 spans each
     sets = machine_sets(G.problem)
-    graphs = [G] * len(outs)                              # path() only scales: one graph serves
+    graphs = [G] * len(outs)  # path() only scales: one graph serves
     parts = {
         "power": (3, split.shape[1], rowmajor(split)),
         "jerk": (2 * 3, S * (n - 3), ca.vertcat(rowmajor(jerk - Jv), rowmajor(-jerk - Jv))),
-        **{k: v for k, v in extra.items() if k == "worst"},      # before the path: terms' rows follow torque
-        **{g: (r, len(sets[g]) * S * c, e) for g, (r, c), e in zip(PATH, _path_shapes(G.problem, Nc, n),
-                                                                  path_rows(graphs, outs, sets))},
+        **{
+            k: v for k, v in extra.items() if k == "worst"
+        },  # before the path: terms' rows follow torque
+        **{
+            g: (r, len(sets[g]) * S * c, e)
+            for g, (r, c), e in zip(
+                PATH, _path_shapes(G.problem, Nc, n), path_rows(graphs, outs, sets)
+            )
+        },
         **{k: v for k, v in extra.items() if k != "worst"},
     }
-    return Layout.of({k: (r, c) for k, (r, c, _) in parts.items()}), ca.vertcat(*[e for _, _, e in parts.values()])
+    return Layout.of({k: (r, c) for k, (r, c, _) in parts.items()}), ca.vertcat(
+        *[e for _, _, e in parts.values()]
+    )
 
 
-def _discretisation(problem: Problem, nodes_per_span: int | None) -> tuple[Problem, ClampedBSpline, Any, Any, Any]:
+def _discretisation(
+    problem: Problem, nodes_per_span: int | None
+) -> tuple[Problem, ClampedBSpline, Any, Any, Any]:
     """(problem with its nodes per span, spline, Gauss nodes u and weights w on [0, 1], the
     constraint points uc): path constraints hold at the nodes and at the knots, t = 0 and
     t = T_k included, since the accelerations, hence the torques, peak at the ends.
@@ -317,28 +467,38 @@ def _discretisation(problem: Problem, nodes_per_span: int | None) -> tuple[Probl
     return problem, spline, u, w, np.concatenate([u, spline.breakpoints])
 
 
-def _references(graphs: list[_Graph], params: Layout, p: Any, n: int, S: int, poses: list[Any],
-                dwell: Any) -> tuple[Any, Any, list[Any]]:
+def _references(
+    graphs: list[_Graph], params: Layout, p: Any, n: int, S: int, poses: list[Any], dwell: Any
+) -> tuple[Any, Any, list[Any]]:
     """(E0 [J], J0 [rad/s^3], holds [J]): the energy (of ``objective.scenarios``, over the
     machines of ``graphs``) and peak jerk of the initial plan, whose control points and
     segment times are parameters (objective.reference where given), and each machine's
     energy of holding a task's stops.
     """
-    task = "T0s" in params.entries                  # a task: its initial segment times are parameters
+    task = "T0s" in params.entries  # a task: its initial segment times are parameters
     cp0 = params.get(p, "cp0")
     T0s = params.get(p, "T0s") if task else params.get(p, "T0")
-    plan0 = ([cp0[:, k * n:(k + 1) * n] for k in range(S)], [T0s[k] for k in range(S)])
+    plan0 = ([cp0[:, k * n : (k + 1) * n] for k in range(S)], [T0s[k] for k in range(S)])
     o0 = [Gk.plan(*plan0) for Gk in graphs]
     holds = _holds(graphs, poses, dwell, task)
-    ref = params.get(p, "ref")                       # objective.reference, 0 where not given
+    ref = params.get(p, "ref")  # objective.reference, 0 where not given
     e0 = combine([q["E"] + h for q, h in zip(o0, holds)], graphs[0].problem.objective.scenarios)
-    E0 = ca.if_else(ref[0] > 0, ref[0], ca.fabs(e0))     # the magnitude (.nlp)
+    E0 = ca.if_else(ref[0] > 0, ref[0], ca.fabs(e0))  # the magnitude (.nlp)
     J0 = ca.if_else(ref[1] > 0, ref[1], ca.mmax(ca.fabs(o0[0]["jerk"])))
     return E0, J0, holds
 
 
-def _objective(G: _Graph, blocks: Layout, x: Any, K: Any, T0: Any, times: list[Any], dwell: Any,
-               holds: list[Any], E0: Any) -> tuple[Any, Any, list[Any]]:
+def _objective(
+    G: _Graph,
+    blocks: Layout,
+    x: Any,
+    K: Any,
+    T0: Any,
+    times: list[Any],
+    dwell: Any,
+    holds: list[Any],
+    E0: Any,
+) -> tuple[Any, Any, list[Any]]:
     """(f, the whole time [s], E_k/E0 of each machine whose energy enters f): f = K1 E/E0 +
     K2 Tt/T0 + K3 J of eq. (15), E/E0 from the power split (pp - pm = p T0 / E0 at the nodes
     of each segment and machine, module :mod:`.nlp`), T0 the initial motion plus the dwells.
@@ -350,41 +510,70 @@ def _objective(G: _Graph, blocks: Layout, x: Any, K: Any, T0: Any, times: list[A
 
     def e_norm(m: int) -> Any:
         cols = [slice((m * S + k) * N, (m * S + k + 1) * N) for k in range(S)]
-        return holds[m] / E0 + sum(times[k] / T0 * ca.sum2(G.wdm * ca.sum1(leg_weighted(
-            G.ce, pp[:, cols[k]], pmn[:, cols[k]]))) for k in range(S))
+        return holds[m] / E0 + sum(
+            times[k]
+            / T0
+            * ca.sum2(G.wdm * ca.sum1(leg_weighted(G.ce, pp[:, cols[k]], pmn[:, cols[k]])))
+            for k in range(S)
+        )
 
     e = [e_norm(m) for m in range(pp.shape[1] // (S * N))]
     mode = G.problem.objective.scenarios
     energy = blocks.get(x, "Ew") if mode == "worst" else combine(e, mode)
     t_all = _total(times, dwell)
-    return K[0] * energy + K[1] * t_all / (T0 + ca.sum2(dwell)) + K[2] * blocks.get(x, "J"), t_all, e
+    return (
+        K[0] * energy + K[1] * t_all / (T0 + ca.sum2(dwell)) + K[2] * blocks.get(x, "J"),
+        t_all,
+        e,
+    )
 
 
-def reduced_plan(seg: SegmentLayout, spline: ClampedBSpline, poses: list[Any]) -> tuple[Any, list[Any], list[Any]]:
+def reduced_plan(
+    seg: SegmentLayout, spline: ClampedBSpline, poses: list[Any]
+) -> tuple[Any, list[Any], list[Any]]:
     """(z, the full control points of every segment, the segment times) of the reduced
     vector z = (free control points, junction states, segment times), an MX symbol.
     """
     S, F = seg.segments, seg.junctions
     nz = 3 * sum(seg.free) + 6 * F + S
     z = ca.MX.sym("z", nz)
-    zf = ca.reshape(z[:3 * sum(seg.free)], sum(seg.free), 3).T
-    zva = ca.reshape(z[3 * sum(seg.free):nz - S], 2 * F, 3).T if F else None
+    zf = ca.reshape(z[: 3 * sum(seg.free)], sum(seg.free), 3).T
+    zva = ca.reshape(z[3 * sum(seg.free) : nz - S], 2 * F, 3).T if F else None
     zt = [z[nz - S + k] for k in range(S)]
     return z, assemble(seg, spline, zf, zva, poses, zt), zt
 
 
-def _reduced_terms(seg: SegmentLayout, spline: ClampedBSpline, graphs: list[_Graph], poses: list[Any], dwell: Any,
-                   holds: list[Any], p: Any, sets: dict[str, tuple[int, ...]]) -> Any:
+def _reduced_terms(
+    seg: SegmentLayout,
+    spline: ClampedBSpline,
+    graphs: list[_Graph],
+    poses: list[Any],
+    dwell: Any,
+    holds: list[Any],
+    p: Any,
+    sets: dict[str, tuple[int, ...]],
+) -> Any:
     """The reduced problem of the GA and the baselines: z = (free control points, junction
     states, segment times) -> E (node quadrature, of ``objective.scenarios``) [J], Tt [s],
     J [rad/s^3] and the path groups of every machine (and the task groups).
     """
     z, fz, zt = reduced_plan(seg, spline, poses)
     oz = [Gk.plan(fz, zt) for Gk in graphs]
-    task_z = [e for _, _, e in _task_rows(seg, fz, zt, dwell).values()] if graphs[0].problem.is_task else []
-    energy = combine([oz[k]["E"] + h for k, h in zip(sets["energy"], holds)], graphs[0].problem.objective.scenarios)
-    terms = [energy, _total(zt, dwell), ca.mmax(ca.fabs(oz[0]["jerk"])),
-             ca.vertcat(*path_rows(graphs, oz, sets), *task_z)]
+    task_z = (
+        [e for _, _, e in _task_rows(seg, fz, zt, dwell).values()]
+        if graphs[0].problem.is_task
+        else []
+    )
+    energy = combine(
+        [oz[k]["E"] + h for k, h in zip(sets["energy"], holds)],
+        graphs[0].problem.objective.scenarios,
+    )
+    terms = [
+        energy,
+        _total(zt, dwell),
+        ca.mmax(ca.fabs(oz[0]["jerk"])),
+        ca.vertcat(*path_rows(graphs, oz, sets), *task_z),
+    ]
     return ca.Function("terms", [z, p], terms, ["z", "p"], ["E", "Tt", "J", "path"])
 
 

@@ -20,6 +20,7 @@ consumer of :class:`~.nlp.NLP` (bounds, pins, active limits, the GA) reads it un
 The energy E is still reported: ``metrics``, ``energies`` and ``terms`` evaluate it by the
 node quadrature of the full model, outside IPOPT's graph.
 """
+
 from __future__ import annotations
 
 from typing import Any
@@ -64,11 +65,15 @@ def _kinematics(G: _Graph, cp: Any, T: Any) -> dict[str, Any]:
     """One segment's scaled rate and acceleration rows at the constraint points and its
     jerks per span (raw [rad/s^3] and scaled), from the control points alone.
     """
-    dal, ddal = ca.mtimes(cp, G.A[1]) / T, ca.mtimes(cp, G.A[2]) / T ** 2
-    jerk = ca.mtimes(cp, G.D3.T) / T ** 3
+    dal, ddal = ca.mtimes(cp, G.A[1]) / T, ca.mtimes(cp, G.A[2]) / T**2
+    jerk = ca.mtimes(cp, G.D3.T) / T**3
     sc = G.scales
-    return {"velocity": per_leg(dal, sc["velocity"]), "acceleration": per_leg(ddal, sc["acceleration"]),
-            "jerk_limit": per_leg(jerk, sc["jerk_limit"]), "jerk": jerk}
+    return {
+        "velocity": per_leg(dal, sc["velocity"]),
+        "acceleration": per_leg(ddal, sc["acceleration"]),
+        "jerk_limit": per_leg(jerk, sc["jerk_limit"]),
+        "jerk": jerk,
+    }
 
 
 def _rows(kin: list[dict[str, Any]], motors: bool) -> dict[str, Any]:
@@ -80,12 +85,18 @@ def _rows(kin: list[dict[str, Any]], motors: bool) -> dict[str, Any]:
     out = {}
     for g in groups:
         rows = 2 if g == "reach" else 3
-        out[g] = ((rows, ca.horzcat(*[k[g] for k in kin])) if g in KEPT else (rows, kind(rows, 0)))
+        out[g] = (rows, ca.horzcat(*[k[g] for k in kin])) if g in KEPT else (rows, kind(rows, 0))
     return out
 
 
-def build_kinematic_nlp(problem: Problem, model: str = "complete", *, nodes_per_span: int | None = None,
-                        hessian: str = "limited-memory", compiled: bool = True) -> NLP:
+def build_kinematic_nlp(
+    problem: Problem,
+    model: str = "complete",
+    *,
+    nodes_per_span: int | None = None,
+    hessian: str = "limited-memory",
+    compiled: bool = True,
+) -> NLP:
     """The kinematic NLP of ``problem`` (module doc); ``model`` is the dynamic model of the
     reported energy and of the fine-grid check. Raises unless K1 = 0.
 
@@ -96,11 +107,19 @@ def build_kinematic_nlp(problem: Problem, model: str = "complete", *, nodes_per_
     """
     check_model(model)
     if not kinematic_eligible(problem):
-        raise ProblemError("objective.weights.0", problem.objective.weights[0],
-                           "the kinematic transcription needs K1 = 0 (no energy term)")
+        raise ProblemError(
+            "objective.weights.0",
+            problem.objective.weights[0],
+            "the kinematic transcription needs K1 = 0 (no energy term)",
+        )
     problem, spline, u, w, uc = _discretisation(problem, nodes_per_span)
-    seg = SegmentLayout.of(spline.n, [pt.rest for pt in problem.task_points], problem.trajectory.fixed_ends,
-                           problem.trajectory.cycle, problem.trajectory.run_in_periods)
+    seg = SegmentLayout.of(
+        spline.n,
+        [pt.rest for pt in problem.task_points],
+        problem.trajectory.fixed_ends,
+        problem.trajectory.cycle,
+        problem.trajectory.run_in_periods,
+    )
     S, task = seg.segments, problem.is_task
     K, sets = len(problem.machines), machine_sets(problem)
     blocks, params = _blocks(seg, 0, 0, "nominal"), parameter_layout(spline.n, S if task else 1, K)
@@ -111,17 +130,48 @@ def build_kinematic_nlp(problem: Problem, model: str = "complete", *, nodes_per_
     groups = core["groups"]
     lbx, ubx, lbg, ubg = bounds(problem, blocks, groups, G.scales)
     funcs = _functions(G, seg, spline, blocks, params, pm, core, sets, K)
-    nlp = NLP(problem=problem, model=model, spline=spline, nodes=u, weights=w, points=uc, x=x, p=p, f=core["f"],
-              g=core["g"], blocks=blocks, params=params, groups=groups, lbx=lbx, ubx=ubx, lbg=lbg,
-              ubg=ubg, x0=np.zeros(blocks.size), p0=parameter_values(problem, params),
-              scales=G.scales, hessian=hessian, funcs=funcs, compiled=is_compiled, segments=seg,
-              machines=tuple(name for name, _ in problem.machines), kinematic=True)
+    nlp = NLP(
+        problem=problem,
+        model=model,
+        spline=spline,
+        nodes=u,
+        weights=w,
+        points=uc,
+        x=x,
+        p=p,
+        f=core["f"],
+        g=core["g"],
+        blocks=blocks,
+        params=params,
+        groups=groups,
+        lbx=lbx,
+        ubx=ubx,
+        lbg=lbg,
+        ubg=ubg,
+        x0=np.zeros(blocks.size),
+        p0=parameter_values(problem, params),
+        scales=G.scales,
+        hessian=hessian,
+        funcs=funcs,
+        compiled=is_compiled,
+        segments=seg,
+        machines=tuple(name for name, _ in problem.machines),
+        kinematic=True,
+    )
     nlp.x0 = nlp.pack(*nlp.initial_plan(problem))
     return nlp
 
 
-def _core(G: _Graph, seg: SegmentLayout, spline: Any, blocks: Layout, params: Layout, x: Any, p: Any,
-          task: bool) -> dict[str, Any]:
+def _core(
+    G: _Graph,
+    seg: SegmentLayout,
+    spline: Any,
+    blocks: Layout,
+    params: Layout,
+    x: Any,
+    p: Any,
+    task: bool,
+) -> dict[str, Any]:
     """IPOPT's part, on the symbols ``x``, ``p`` (SX): f = K2 Tt/T0 + K3 J, the groups and g,
     and what the reporting functions need (the control points, the whole time, J0).
     """
@@ -131,22 +181,53 @@ def _core(G: _Graph, seg: SegmentLayout, spline: Any, blocks: Layout, params: La
     times = [Tv[k] for k in range(S)]
     full = assemble(seg, spline, blocks.get(x, "cp"), va, poses, times)
     kin = [_kinematics(G, cp, T) for cp, T in zip(full, times)]
-    T0, Kw, cp0, ref = params.get(p, "T0"), params.get(p, "K"), params.get(p, "cp0"), params.get(p, "ref")
+    T0, Kw, cp0, ref = (
+        params.get(p, "T0"),
+        params.get(p, "K"),
+        params.get(p, "cp0"),
+        params.get(p, "ref"),
+    )
     T0s = params.get(p, "T0s") if task else T0
-    J0 = ca.if_else(ref[1] > 0, ref[1], ca.mmax(ca.fabs(ca.horzcat(*[
-        _kinematics(G, cp0[:, k * n:(k + 1) * n], T0s[k])["jerk"] for k in range(S)]))))
+    J0 = ca.if_else(
+        ref[1] > 0,
+        ref[1],
+        ca.mmax(
+            ca.fabs(
+                ca.horzcat(
+                    *[_kinematics(G, cp0[:, k * n : (k + 1) * n], T0s[k])["jerk"] for k in range(S)]
+                )
+            )
+        ),
+    )
     jerk = ca.horzcat(*[k["jerk"] for k in kin]) / J0
     t_all = _total(times, dwell)
     f = Kw[1] * t_all / (T0 + ca.sum2(dwell)) + Kw[2] * blocks.get(x, "J")
-    groups, g = _constraints(blocks, x, jerk, kin, _task_rows(seg, full, times, dwell) if task else {},
-                             G.problem.actuators is not None)
+    groups, g = _constraints(
+        blocks,
+        x,
+        jerk,
+        kin,
+        _task_rows(seg, full, times, dwell) if task else {},
+        G.problem.actuators is not None,
+    )
     z = ca.vertcat(rowmajor(blocks.get(x, "cp")), rowmajor(va) if F else ca.SX(0, 1), Tv.T)
-    outs = ca.Function("kinematic_core", [x, p], [f, t_all, ca.mmax(ca.fabs(jerk)), J0, ca.horzcat(*full), z])
+    outs = ca.Function(
+        "kinematic_core", [x, p], [f, t_all, ca.mmax(ca.fabs(jerk)), J0, ca.horzcat(*full), z]
+    )
     return {"f": f, "g": g, "groups": groups, "outs": outs}
 
 
-def _functions(G: _Graph, seg: SegmentLayout, spline: Any, blocks: Layout, params: Layout, pm: Any,
-               core: dict[str, Any], sets: dict[str, tuple[int, ...]], K: int) -> dict[str, ca.Function]:
+def _functions(
+    G: _Graph,
+    seg: SegmentLayout,
+    spline: Any,
+    blocks: Layout,
+    params: Layout,
+    pm: Any,
+    core: dict[str, Any],
+    sets: dict[str, tuple[int, ...]],
+    K: int,
+) -> dict[str, ca.Function]:
     """The NLP's numeric functions (:class:`~.nlp.NLP`'s ``funcs``) on MX symbols: the SX
     core's outputs, and E of every machine by the full model's node quadrature.
     """
@@ -158,30 +239,54 @@ def _functions(G: _Graph, seg: SegmentLayout, spline: Any, blocks: Layout, param
     times = [Tv[k] for k in range(S)]
     full = assemble(seg, spline, blocks.get(xm, "cp"), va, poses, times)
     graphs = _machines(G, params, pm, K)
-    E0, _, holds = _references([graphs[k] for k in sets["energy"]], params, pm, spline.n, S, poses, dwell)
-    energies = [o["E"] + h for o, h in zip([Gk.plan(full, times) for Gk in graphs],
-                                           _holds(graphs, poses, dwell, task))]
-    return {"terms": _terms(seg, spline, G, poses, dwell, pm, (graphs, holds, sets)),
-            "control_points": ca.Function("control_points", [xm, pm], [cps]),
-            "lifted": ca.Function("lifted", [xm, pm], [jmax, ca.MX(0, 1)]),
-            **_energy_functions(xm, pm, [f, t_all, jmax * J0, E0, J0], energies, [], sets,
-                                G.problem.objective.scenarios),
-            "z_of_x": ca.Function("z_of_x", [xm], [core["outs"](xm, ca.MX.zeros(params.size))[5]])}
+    E0, _, holds = _references(
+        [graphs[k] for k in sets["energy"]], params, pm, spline.n, S, poses, dwell
+    )
+    energies = [
+        o["E"] + h
+        for o, h in zip([Gk.plan(full, times) for Gk in graphs], _holds(graphs, poses, dwell, task))
+    ]
+    return {
+        "terms": _terms(seg, spline, G, poses, dwell, pm, (graphs, holds, sets)),
+        "control_points": ca.Function("control_points", [xm, pm], [cps]),
+        "lifted": ca.Function("lifted", [xm, pm], [jmax, ca.MX(0, 1)]),
+        **_energy_functions(
+            xm, pm, [f, t_all, jmax * J0, E0, J0], energies, [], sets, G.problem.objective.scenarios
+        ),
+        "z_of_x": ca.Function("z_of_x", [xm], [core["outs"](xm, ca.MX.zeros(params.size))[5]]),
+    }
 
 
-def _constraints(blocks: Layout, x: Any, jerk: Any, kin: list[dict[str, Any]], task_rows: dict[str, Any],
-                 motors: bool) -> tuple[Layout, Any]:
+def _constraints(
+    blocks: Layout,
+    x: Any,
+    jerk: Any,
+    kin: list[dict[str, Any]],
+    task_rows: dict[str, Any],
+    motors: bool,
+) -> tuple[Layout, Any]:
     """(layout, g): the full NLP's groups in its order, the left-out ones empty."""
     Jv = blocks.get(x, "J")
-    parts = {"power": (3, 0, type(jerk)(0, 1)),
-             "jerk": (6, jerk.shape[1], ca.vertcat(rowmajor(jerk - Jv), rowmajor(-jerk - Jv))),
-             **{g: (r, m.shape[1], rowmajor(m)) for g, (r, m) in _rows(kin, motors).items()},
-             **task_rows}
-    return Layout.of({k: (r, c) for k, (r, c, _) in parts.items()}), ca.vertcat(*[e for _, _, e in parts.values()])
+    parts = {
+        "power": (3, 0, type(jerk)(0, 1)),
+        "jerk": (6, jerk.shape[1], ca.vertcat(rowmajor(jerk - Jv), rowmajor(-jerk - Jv))),
+        **{g: (r, m.shape[1], rowmajor(m)) for g, (r, m) in _rows(kin, motors).items()},
+        **task_rows,
+    }
+    return Layout.of({k: (r, c) for k, (r, c, _) in parts.items()}), ca.vertcat(
+        *[e for _, _, e in parts.values()]
+    )
 
 
-def _terms(seg: SegmentLayout, spline: Any, G: _Graph, poses: list[Any], dwell: Any, p: Any,
-           energies_of: tuple[list[_Graph], list[Any], dict[str, tuple[int, ...]]]) -> ca.Function:
+def _terms(
+    seg: SegmentLayout,
+    spline: Any,
+    G: _Graph,
+    poses: list[Any],
+    dwell: Any,
+    p: Any,
+    energies_of: tuple[list[_Graph], list[Any], dict[str, tuple[int, ...]]],
+) -> ca.Function:
     """The reduced problem (the GA's): z -> E [J] (the full model's, by the node
     quadrature, for the report), Tt [s], J [rad/s^3] and the kept path groups (and the
     task groups), in the kinematic NLP's row order.
@@ -192,9 +297,16 @@ def _terms(seg: SegmentLayout, spline: Any, G: _Graph, poses: list[Any], dwell: 
     z, fz, zt = reduced_plan(seg, spline, poses)
     kin = [_kinematics(G, cp, T) for cp, T in zip(fz, zt)]
     plans = [Gk.plan(fz, zt) for Gk in graphs]
-    energy = combine([plans[k]["E"] + h for k, h in zip(sets["energy"], holds)], G.problem.objective.scenarios)
+    energy = combine(
+        [plans[k]["E"] + h for k, h in zip(sets["energy"], holds)], G.problem.objective.scenarios
+    )
     task_z = [e for _, _, e in _task_rows(seg, fz, zt, dwell).values()] if G.problem.is_task else []
     rows = [rowmajor(m) for _, m in _rows(kin, G.problem.actuators is not None).values()]
     J = ca.mmax(ca.fabs(ca.horzcat(*[k["jerk"] for k in kin])))
-    return ca.Function("terms", [z, p], [energy, _total(zt, dwell), J, ca.vertcat(*rows, *task_z)],
-                       ["z", "p"], ["E", "Tt", "J", "path"])
+    return ca.Function(
+        "terms",
+        [z, p],
+        [energy, _total(zt, dwell), J, ca.vertcat(*rows, *task_z)],
+        ["z", "p"],
+        ["E", "Tt", "J", "path"],
+    )

@@ -1,4 +1,5 @@
 """Named blocks of a flat vector: the decision vector, the parameters, the constraints."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -37,7 +38,7 @@ class Layout:
     def get(self, v: Any, name: str) -> Any:
         """Block ``name`` of ``v`` (numpy or CasADi), reshaped row-major to its shape."""
         start, shape = self.entries[name]
-        blk = v[start:start + shape[0] * shape[1]]
+        blk = v[start : start + shape[0] * shape[1]]
         if isinstance(blk, np.ndarray):
             return blk.reshape(shape)
-        return ca.reshape(blk, shape[1], shape[0]).T   # row-major, like numpy
+        return ca.reshape(blk, shape[1], shape[0]).T  # row-major, like numpy

@@ -22,6 +22,7 @@ weights (0.5, 0.5, 0) 0.70950 against 0.70878 unpinned, at (0.7, 0.3, 0) 0.82152
 
 Fixed variables leave IPOPT's problem (``fixed_variable_treatment``: make_parameter).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -48,8 +49,15 @@ class LiftPins:
         free = K[0] * (c[:, 0] + c[:, 1]) == 0.0
         return cls(jerk=K[2] == 0.0 and not jerk_bounded, split=tuple(bool(v) for v in free))  # type: ignore[arg-type]
 
-    def apply(self, blocks: Layout, groups: Layout, lbx: np.ndarray, ubx: np.ndarray,
-              lbg: np.ndarray, ubg: np.ndarray) -> None:
+    def apply(
+        self,
+        blocks: Layout,
+        groups: Layout,
+        lbx: np.ndarray,
+        ubx: np.ndarray,
+        lbg: np.ndarray,
+        ubg: np.ndarray,
+    ) -> None:
         """Pin, in place, the bounds (lbx, ubx, lbg, ubg) of an NLP with ``blocks`` and ``groups``."""
         if self.jerk:
             lbx[blocks.slice("J")] = ubx[blocks.slice("J")] = 0.0
@@ -69,7 +77,9 @@ class LiftPins:
             mask[groups.slice("jerk")] = True
         return mask
 
-    def settle(self, blocks: Layout, x: np.ndarray, jerk: float, lam_x: np.ndarray | None = None) -> None:
+    def settle(
+        self, blocks: Layout, x: np.ndarray, jerk: float, lam_x: np.ndarray | None = None
+    ) -> None:
         """Make a start ``x`` (and its bound multipliers ``lam_x``) fit these pins, in place,
         keeping pp - pm: a warm start may come from a point pinned otherwise. ``jerk`` is
         max |jerk_k| / J0 of the plan in x, the value of an unpinned J (if it is below).
@@ -87,7 +97,7 @@ class LiftPins:
             elif np.any(x[pp] < 0.0) or np.any(x[pm] < 0.0):
                 x[pp], x[pm] = np.maximum(d, 0.0), np.maximum(-d, 0.0)
             if lam_x is not None and self.split[leg]:
-                lam_x[pp] = 0.0            # pp has no bound now
+                lam_x[pp] = 0.0  # pp has no bound now
         if lam_x is not None and self.jerk:
             lam_x[J] = 0.0
 

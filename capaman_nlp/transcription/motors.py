@@ -12,6 +12,7 @@ electrical power is the parameter ``electric`` (0 or 1), so one built NLP serves
 split into pp - pm as the mechanical power is (:mod:`.nlp`), with (c+, c-) = (1, -eta)
 per leg for the electrical energy.
 """
+
 from __future__ import annotations
 
 from typing import Any
@@ -30,8 +31,15 @@ def leg_weighted(ce: Any, pos: Any, neg: Any) -> Any:
     return ca.repmat(ce[:, 0], 1, N) * pos + ca.repmat(ce[:, 1], 1, N) * neg
 
 
-def motor_terms(act: Any, electric: Any, dalpha: Any, ddalpha: Any, tau: Any,
-                power: Any, scales: dict[str, np.ndarray]) -> tuple[Any, dict[str, Any]]:
+def motor_terms(
+    act: Any,
+    electric: Any,
+    dalpha: Any,
+    ddalpha: Any,
+    tau: Any,
+    power: Any,
+    scales: dict[str, np.ndarray],
+) -> tuple[Any, dict[str, Any]]:
     """Energy power p_E (3, Nc) [W] and the scaled motor groups, each (3, Nc).
 
     Args:

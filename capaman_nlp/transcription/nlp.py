@@ -37,6 +37,7 @@ all t); Tt limits are bounds on Tt. Everything that a sweep changes
 (model parameters, start/end, weights, T0, energy mode) is the parameter vector;
 every limit is a bound. So one built NLP (and one solver) serves a whole sweep.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -64,29 +65,31 @@ class NLP:
     problem: Problem
     model: str
     spline: ClampedBSpline
-    nodes: np.ndarray             # (N,) u of the quadrature nodes
-    weights: np.ndarray           # (N,) quadrature weights on [0, 1]
-    points: np.ndarray            # (Nc,) u of the path-constraint points (nodes, then knots)
-    x: Any                        # ca.MX; ca.SX for the kinematic NLP (.kinematic)
-    p: Any                        # the same kind as x
+    nodes: np.ndarray  # (N,) u of the quadrature nodes
+    weights: np.ndarray  # (N,) quadrature weights on [0, 1]
+    points: np.ndarray  # (Nc,) u of the path-constraint points (nodes, then knots)
+    x: Any  # ca.MX; ca.SX for the kinematic NLP (.kinematic)
+    p: Any  # the same kind as x
     f: Any
     g: Any
-    blocks: Layout                # of x
-    params: Layout                # of p
-    groups: Layout                # of g
+    blocks: Layout  # of x
+    params: Layout  # of p
+    groups: Layout  # of g
     lbx: np.ndarray
     ubx: np.ndarray
     lbg: np.ndarray
     ubg: np.ndarray
     x0: np.ndarray
     p0: np.ndarray
-    scales: dict[str, np.ndarray]   # (3,) per leg of each scaled path group (.scaling)
+    scales: dict[str, np.ndarray]  # (3,) per leg of each scaled path group (.scaling)
     hessian: str = "exact"
     funcs: dict[str, ca.Function] = field(default_factory=dict)
-    compiled: bool = False        # the per-node physics runs as compiled C
-    segments: SegmentLayout | None = None   # how the task's segments sit in x
-    machines: tuple[str, ...] = ("nominal",)   # the scenarios every path group holds on, in column order
-    kinematic: bool = False       # the dynamic rows left out (.kinematic); IPOPT's graph is then pure SX
+    compiled: bool = False  # the per-node physics runs as compiled C
+    segments: SegmentLayout | None = None  # how the task's segments sit in x
+    machines: tuple[str, ...] = (
+        "nominal",
+    )  # the scenarios every path group holds on, in column order
+    kinematic: bool = False  # the dynamic rows left out (.kinematic); IPOPT's graph is then pure SX
 
     @property
     def task(self) -> bool:
@@ -105,7 +108,7 @@ class NLP:
         if not self.task:
             return cp
         n = self.spline.n
-        return np.stack([cp[:, k * n:(k + 1) * n] for k in range(cp.shape[1] // n)])
+        return np.stack([cp[:, k * n : (k + 1) * n] for k in range(cp.shape[1] // n)])
 
     def plan_of(self, x: np.ndarray, p: np.ndarray | None = None) -> Plan:
         """(control points, Tt [s] or segment times (S,) [s]) of a decision vector."""
@@ -143,14 +146,18 @@ class NLP:
         S = b.slice("Tt").stop - b.slice("Tt").start
         x[b.slice("cp")] = z[:ncp]
         if "va" in b.entries:
-            x[b.slice("va")] = z[ncp:len(z) - S]
-        x[b.slice("Tt")] = z[len(z) - S:]
+            x[b.slice("va")] = z[ncp : len(z) - S]
+        x[b.slice("Tt")] = z[len(z) - S :]
         jerk, power = (np.array(v).ravel() for v in self.funcs["lifted"](x, p))
-        margin = margin * float(np.mean(np.abs(power))) if power.size and np.all(np.isfinite(power)) else 0.0
+        margin = (
+            margin * float(np.mean(np.abs(power)))
+            if power.size and np.all(np.isfinite(power))
+            else 0.0
+        )
         x[b.slice("J")] = jerk[0]
         x[b.slice("pp")] = np.maximum(power, 0.0) + margin
         x[b.slice("pm")] = np.maximum(-power, 0.0) + margin
-        if "Ew" in b.entries:          # the worst energy's epigraph at its tightest (+ the margin's share)
+        if "Ew" in b.entries:  # the worst energy's epigraph at its tightest (+ the margin's share)
             e = float(np.max(np.array(self.funcs["epigraph"](x, p))))
             x[b.slice("Ew")] = e + (1e-3 * abs(e) if margin else 0.0)
         return x
@@ -171,13 +178,22 @@ class NLP:
         """
         return self.pack_z(np.array(self.funcs["z_of_x"](x)).ravel(), p)
 
-    def pack(self, control_points: np.ndarray, travel_time: float | np.ndarray,
-             p: np.ndarray | None = None, margin: float = 0.0) -> np.ndarray:
+    def pack(
+        self,
+        control_points: np.ndarray,
+        travel_time: float | np.ndarray,
+        p: np.ndarray | None = None,
+        margin: float = 0.0,
+    ) -> np.ndarray:
         """Decision vector of a plan (see :meth:`pack_z`)."""
         return self.pack_z(self.to_z(control_points, travel_time), p, margin)
 
-    def metrics(self, control_points: np.ndarray, travel_time: float | np.ndarray,
-                p: np.ndarray | None = None) -> Metrics:
+    def metrics(
+        self,
+        control_points: np.ndarray,
+        travel_time: float | np.ndarray,
+        p: np.ndarray | None = None,
+    ) -> Metrics:
         """f, E, Tt, J of a plan as the NLP sees them: E by the node quadrature (dwell at
         the stops included), Tt the whole time, J exact, f = K1 E/E0 + K2 Tt/T0 + K3 J/J0
         with E0, J0 of the initial plan by the same quadrature (so f(initial) = K1 + K2 + K3
@@ -185,10 +201,13 @@ class NLP:
         computes); T0 includes the dwell.
         """
         p = self.p0 if p is None else p
-        E, Tt, J = (float(v) for v in self.funcs["terms"](self.to_z(control_points, travel_time), p)[:3])
+        E, Tt, J = (
+            float(v) for v in self.funcs["terms"](self.to_z(control_points, travel_time), p)[:3]
+        )
         K = p[self.params.slice("K")]
-        T0 = float(p[self.params.slice("T0")][0]) + (float(np.sum(p[self.params.slice("dwell")]))
-                                                     if self.task else 0.0)
+        T0 = float(p[self.params.slice("T0")][0]) + (
+            float(np.sum(p[self.params.slice("dwell")])) if self.task else 0.0
+        )
         E0, J0 = self.reference(p)
         return Metrics(f=float(K[0] * E / E0 + K[1] * Tt / T0 + K[2] * J / J0), E=E, Tt=Tt, J=J)
 
@@ -201,13 +220,17 @@ class NLP:
         plan0: tuple[np.ndarray, Any]
         if self.task:
             n = self.spline.n
-            plan0 = (np.stack([cp0[:, k * n:(k + 1) * n] for k in range(cp0.shape[1] // n)]),
-                     p[self.params.slice("T0s")])
+            plan0 = (
+                np.stack([cp0[:, k * n : (k + 1) * n] for k in range(cp0.shape[1] // n)]),
+                p[self.params.slice("T0s")],
+            )
         else:
             plan0 = (cp0, float(p[self.params.slice("T0")][0]))
         E0, _, J0, _ = self.funcs["terms"](self.to_z(*plan0), p)
         ref = p[self.params.slice("ref")]
-        return (float(ref[0]) if ref[0] > 0 else abs(float(E0))), (float(ref[1]) if ref[1] > 0 else float(J0))
+        return (float(ref[0]) if ref[0] > 0 else abs(float(E0))), (
+            float(ref[1]) if ref[1] > 0 else float(J0)
+        )
 
     def free(self, control_points: np.ndarray) -> np.ndarray:
         """The free control points (row-major) of full control points [rad]."""
@@ -222,8 +245,9 @@ class NLP:
         """Control points fixed at each end of a single move (3: v = a = 0; 2: v = 0)."""
         return self.problem.trajectory.fixed_ends
 
-    def with_problem(self, problem: Problem) -> tuple[np.ndarray, np.ndarray, np.ndarray,
-                                                         np.ndarray, np.ndarray, np.ndarray]:
+    def with_problem(
+        self, problem: Problem
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(p, lbx, ubx, lbg, ubg, x0) of another problem with the same structure."""
         check_compatible(problem, self.problem)
         p = parameter_values(problem, self.params)

@@ -6,6 +6,7 @@ alpha = cp b0, alpha' = cp b1 / Tt, alpha'' = cp b2 / Tt^2, and the node returns
 actuator power tau_i alpha_i' [W], the torques tau [N m], the strokes s [m] and the
 reachability margins of the direct kinematics (see :mod:`capaman_nlp.model.kinematics`).
 """
+
 from __future__ import annotations
 
 from typing import Any
@@ -24,8 +25,13 @@ def node_function(model: str) -> ca.Function:
     x = [ca.SX.sym(n, 3) for n in ("alpha", "dalpha", "ddalpha")]
     p = ca.SX.sym("p", N_PARAM)
     _, _, s, reach = pose_expressions(x[0], p)
-    return ca.Function(f"node_{model}", [*x, p], [torque_expressions(x[0], x[1], x[2], p, model), s, reach],
-                       ["alpha", "dalpha", "ddalpha", "p"], ["tau", "s", "reach"])
+    return ca.Function(
+        f"node_{model}",
+        [*x, p],
+        [torque_expressions(x[0], x[1], x[2], p, model), s, reach],
+        ["alpha", "dalpha", "ddalpha", "p"],
+        ["tau", "s", "reach"],
+    )
 
 
 def spline_node_function(model: str, n: int) -> ca.Function:
@@ -40,10 +46,15 @@ def spline_node_function(model: str, n: int) -> ca.Function:
     cp, T = ca.SX.sym("cp", 3, n), ca.SX.sym("Tt")
     b = [ca.SX.sym(f"b{k}", n) for k in range(3)]
     p = ca.SX.sym("p", N_PARAM)
-    al, dal, ddal = (ca.mtimes(cp, b[k]) / T ** k for k in range(3))
-    tau, s, reach = node_function(model)(al, dal, ddal, p)    # inlined: SX in, SX out
-    return ca.Function(f"spline_node_{model}", [cp, T, *b, p], [tau * dal, tau, s, reach],
-                       ["cp", "Tt", "b0", "b1", "b2", "p"], ["power", "tau", "s", "reach"])
+    al, dal, ddal = (ca.mtimes(cp, b[k]) / T**k for k in range(3))
+    tau, s, reach = node_function(model)(al, dal, ddal, p)  # inlined: SX in, SX out
+    return ca.Function(
+        f"spline_node_{model}",
+        [cp, T, *b, p],
+        [tau * dal, tau, s, reach],
+        ["cp", "Tt", "b0", "b1", "b2", "p"],
+        ["power", "tau", "s", "reach"],
+    )
 
 
 def node_map(model: str, n: int, A: list[np.ndarray], custom_jacobian: bool) -> ca.Function:
@@ -57,31 +68,40 @@ def node_map(model: str, n: int, A: list[np.ndarray], custom_jacobian: bool) -> 
     """
     f = spline_node_function(model, n)
     N = A[0].shape[1]
-    rows = [f.size1_out(k) for k in range(4)]                # 3, 3, 3, 2
+    rows = [f.size1_out(k) for k in range(4)]  # 3, 3, 3, 2
     cp, T = ca.SX.sym("cp", 3, n), ca.SX.sym("Tt")
     b = [ca.SX.sym(f"b{k}", n) for k in range(3)]
     p = ca.SX.sym("p", N_PARAM)
-    y = ca.vertcat(*f(cp, T, *b, p))                           # (11,) one node
+    y = ca.vertcat(*f(cp, T, *b, p))  # (11,) one node
     fy = ca.Function("node_y", [cp, T, *b, p], [y]).map(N, "serial")
     CP, TT, P = ca.MX.sym("cp", 3, n), ca.MX.sym("Tt"), ca.MX.sym("p", N_PARAM)
     Adm = [ca.DM(a) for a in A]
-    Y = ca.vec(fy(CP, TT, *Adm, P))                            # node-major (11 N,)
+    Y = ca.vec(fy(CP, TT, *Adm, P))  # node-major (11 N,)
     opts: dict[str, Any] = {}
     if custom_jacobian:
-        jy = ca.Function("node_jac", [cp, T, *b, p],
-                         [ca.jacobian(y, ca.vec(cp)), ca.jacobian(y, T), ca.jacobian(y, p)]).map(N, "serial")
-        blocks = jy(CP, TT, *Adm, P)                           # each (11, N * cols)
+        jy = ca.Function(
+            "node_jac",
+            [cp, T, *b, p],
+            [ca.jacobian(y, ca.vec(cp)), ca.jacobian(y, T), ca.jacobian(y, p)],
+        ).map(N, "serial")
+        blocks = jy(CP, TT, *Adm, P)  # each (11, N * cols)
 
         def stack(m: Any, cols: int) -> Any:
-            return ca.vertcat(*[m[:, k * cols:(k + 1) * cols] for k in range(N)])
+            return ca.vertcat(*[m[:, k * cols : (k + 1) * cols] for k in range(N)])
+
         Yn = ca.MX.sym("y", Y.sparsity())
-        jac = ca.Function("jac_nodes_y", [CP, TT, P, Yn],
-                          [stack(blocks[0], 3 * n), stack(blocks[1], 1), stack(blocks[2], N_PARAM)],
-                          ["cp", "Tt", "p", "out_y"], ["jac_y_cp", "jac_y_Tt", "jac_y_p"])
+        jac = ca.Function(
+            "jac_nodes_y",
+            [CP, TT, P, Yn],
+            [stack(blocks[0], 3 * n), stack(blocks[1], 1), stack(blocks[2], N_PARAM)],
+            ["cp", "Tt", "p", "out_y"],
+            ["jac_y_cp", "jac_y_Tt", "jac_y_p"],
+        )
         opts = {"custom_jacobian": jac, "jac_penalty": 0, "never_inline": True}
     G = ca.Function("nodes_y", [CP, TT, P], [Y], ["cp", "Tt", "p"], ["y"], opts)
     Ym = ca.reshape(G(CP, TT, P), sum(rows), N)
     offs = np.cumsum([0] + rows)
-    outs = [Ym[offs[k]:offs[k + 1], :] for k in range(4)]
-    return ca.Function(f"nodes_{model}", [CP, TT, P], outs, ["cp", "Tt", "p"],
-                       ["power", "tau", "s", "reach"])
+    outs = [Ym[offs[k] : offs[k + 1], :] for k in range(4)]
+    return ca.Function(
+        f"nodes_{model}", [CP, TT, P], outs, ["cp", "Tt", "p"], ["power", "tau", "s", "reach"]
+    )

@@ -11,6 +11,7 @@ symmetric limit [-L, L] scales by L, and [-0.6, 1e12] by 0.6); a leg without a f
 bound takes the largest scale of the other legs, or a physical size of the quantity
 when no leg is limited.
 """
+
 from __future__ import annotations
 
 from typing import Any
@@ -49,9 +50,11 @@ def scales(problem: Problem) -> dict[str, np.ndarray]:
     kinematic and motor groups by their limits, strokes [m] by the stroke range.
     """
     stroke = float(max(abs(s) for s in problem.geometry.stroke))
-    out = {"torque": leg_scales(problem.torque_limits, gravity_torque(problem)),
-           "stroke": np.full(3, stroke),
-           **{g: leg_scales(problem.kinematic_limits(k), 1.0) for g, k in KINEMATIC.items()}}
+    out = {
+        "torque": leg_scales(problem.torque_limits, gravity_torque(problem)),
+        "stroke": np.full(3, stroke),
+        **{g: leg_scales(problem.kinematic_limits(k), 1.0) for g, k in KINEMATIC.items()},
+    }
     if problem.actuators is not None:
         out.update({g: leg_scales(problem.motor_limits(g), 1.0) for g in MOTOR_GROUPS})
     return out

@@ -19,6 +19,7 @@ A run-in plan (:mod:`capaman_nlp.problem.task`) of K periods shares one junction
 among every visit of a cycle point, and lists in ``repeats`` the segments that repeat
 an earlier one (the ``period`` rows of the NLP make them equal).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -49,22 +50,29 @@ class SegmentLayout:
     repeats: tuple[tuple[int, int], ...] = ()
 
     @classmethod
-    def of(cls, n: int, rest: list[bool], rest_fixed: int, cycle: bool, periods: int = 0) -> SegmentLayout:
+    def of(
+        cls, n: int, rest: list[bool], rest_fixed: int, cycle: bool, periods: int = 0
+    ) -> SegmentLayout:
         """From the rest flags of the task's S + 1 points (and a run-in plan's ``periods``)."""
         fixed = fixed_counts(rest, rest_fixed, cycle)
         period = (len(rest) - 1) // periods if periods else 0
         junction: list[int] = []
-        index: dict[int, int] = {}                    # a run-in plan: the junction of each cycle point
+        index: dict[int, int] = {}  # a run-in plan: the junction of each cycle point
         for k, r in enumerate(rest):
             if r:
                 junction.append(-1)
             elif cycle and not periods and k == len(rest) - 1:
-                junction.append(junction[0])          # the wrap: the start's junction
+                junction.append(junction[0])  # the wrap: the start's junction
             else:
                 key = k % period if periods else k
                 junction.append(index.setdefault(key, len(index)))
         ends = tuple((fixed[k], fixed[k + 1]) for k in range(len(rest) - 1))
-        return cls(n=n, ends=ends, junction=tuple(junction), repeats=tuple(period_repeats(len(rest), periods)))
+        return cls(
+            n=n,
+            ends=ends,
+            junction=tuple(junction),
+            repeats=tuple(period_repeats(len(rest), periods)),
+        )
 
     @property
     def segments(self) -> int:
@@ -84,10 +92,13 @@ class SegmentLayout:
     def free_of(self, control_points: np.ndarray) -> np.ndarray:
         """(3, sum free) free control points of full ones (S, 3, n), segment after segment."""
         cp = np.asarray(control_points)
-        return np.concatenate([cp[k][:, a:self.n - b] for k, (a, b) in enumerate(self.ends)], axis=1)
+        return np.concatenate(
+            [cp[k][:, a : self.n - b] for k, (a, b) in enumerate(self.ends)], axis=1
+        )
 
-    def junction_states(self, spline: ClampedBSpline, control_points: np.ndarray,
-                        times: np.ndarray) -> np.ndarray:
+    def junction_states(
+        self, spline: ClampedBSpline, control_points: np.ndarray, times: np.ndarray
+    ) -> np.ndarray:
         """(3, 2 F) junction rates [rad/s] and accelerations [rad/s^2], read off full control
         points (S, 3, n) at the start of the segment leaving each junction.
         """
@@ -107,12 +118,18 @@ def _end(P: Any, v: Any, a: Any, T: Any, b1: np.ndarray, b2: np.ndarray, i: list
     """
     p0 = P
     p1 = (v * T - b1[i[0]] * p0) / b1[i[1]]
-    p2 = (a * T ** 2 - b2[i[0]] * p0 - b2[i[1]] * p1) / b2[i[2]]
+    p2 = (a * T**2 - b2[i[0]] * p0 - b2[i[1]] * p1) / b2[i[2]]
     return [p0, p1, p2]
 
 
-def assemble(layout: SegmentLayout, spline: ClampedBSpline, free: Any, states: Any, poses: list[Any],
-             times: Any) -> list[Any]:
+def assemble(
+    layout: SegmentLayout,
+    spline: ClampedBSpline,
+    free: Any,
+    states: Any,
+    poses: list[Any],
+    times: Any,
+) -> list[Any]:
     """Full control points (3, n) of every segment, as CasADi expressions.
 
     Args:
@@ -131,12 +148,21 @@ def assemble(layout: SegmentLayout, spline: ClampedBSpline, free: Any, states: A
         if jl < 0:
             head = [poses[k]] * left
         else:
-            head = _end(poses[k], states[:, 2 * jl], states[:, 2 * jl + 1], T, b1[0], b2[0], [0, 1, 2])
+            head = _end(
+                poses[k], states[:, 2 * jl], states[:, 2 * jl + 1], T, b1[0], b2[0], [0, 1, 2]
+            )
         if jr < 0:
             tail = [poses[k + 1]] * right
         else:
-            tail = _end(poses[k + 1], states[:, 2 * jr], states[:, 2 * jr + 1], T, b1[1], b2[1],
-                        [n - 1, n - 2, n - 3])[::-1]
+            tail = _end(
+                poses[k + 1],
+                states[:, 2 * jr],
+                states[:, 2 * jr + 1],
+                T,
+                b1[1],
+                b2[1],
+                [n - 1, n - 2, n - 3],
+            )[::-1]
         out.append(ca.horzcat(*head, *mid, *tail))
     return out
 

@@ -31,10 +31,17 @@ One concept a module, in the order a first run goes through them:
 The names below are the public face (the NLP's build, the CLI's ``compile``, ``inspect``);
 the rest is reached through its module.
 """
+
 from .builder import build_library
 from .index import library_path
 from .loading import compiled_node_function
 from .mapping import compiled_map
 from .messages import CompileWarning
 
-__all__ = ["CompileWarning", "build_library", "compiled_map", "compiled_node_function", "library_path"]
+__all__ = [
+    "CompileWarning",
+    "build_library",
+    "compiled_map",
+    "compiled_node_function",
+    "library_path",
+]

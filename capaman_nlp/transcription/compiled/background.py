@@ -7,6 +7,7 @@ interpreted one. The marker ``.capaman_node_MODEL.building`` in the cache says t
 is under way; it is written when the build starts and removed when ``compile`` ends, and
 a marker younger than a minute keeps other runs from starting another build.
 """
+
 from __future__ import annotations
 
 import os
@@ -17,7 +18,7 @@ from pathlib import Path
 
 from .cache import cache_dir
 
-MARKER_FRESH_S = 60.0          # a marker this young means a build is under way [s]
+MARKER_FRESH_S = 60.0  # a marker this young means a build is under way [s]
 
 
 def marker_path(model: str) -> Path:
@@ -40,11 +41,16 @@ def build_in_background(model: str, path: Path) -> bool:
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         if marker.exists() and time.time() - marker.stat().st_mtime < MARKER_FRESH_S:
-            return False                        # another process is building it
+            return False  # another process is building it
         marker.write_text(str(os.getpid()))
-        subprocess.Popen([sys.executable, "-m", "capaman_nlp", "compile", "--model", model],
-                         stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                         start_new_session=True, preexec_fn=_background_priority)
+        subprocess.Popen(
+            [sys.executable, "-m", "capaman_nlp", "compile", "--model", model],
+            stdin=subprocess.DEVNULL,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+            start_new_session=True,
+            preexec_fn=_background_priority,
+        )
     except OSError:
         return False
     return True

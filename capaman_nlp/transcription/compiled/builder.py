@@ -8,6 +8,7 @@ library are renamed into place, the record first, so that a library never lacks 
 concurrent build that installed the same library meanwhile wins; the folder is removed on
 the way out, also when the build is interrupted.
 """
+
 from __future__ import annotations
 
 import os
@@ -72,11 +73,13 @@ def _build(model: str, second_order: bool, path: Path, code: str) -> None:
     work = root / temp_name(path.stem)
     work.mkdir()
     try:
-        lib = compiler.compile_library(cc, _units(model, second_order, code), work)   # it runs in ``work``
+        lib = compiler.compile_library(
+            cc, _units(model, second_order, code), work
+        )  # it runs in ``work``
         record = work / "record.json"
         record.write_text(record_text(*digest(lib)))
         with locked(root):
-            if record_problem(path) is not None:      # else a concurrent build installed it meanwhile
+            if record_problem(path) is not None:  # else a concurrent build installed it meanwhile
                 os.replace(record, record_path(path))  # the record first: a library never lacks one
                 os.replace(lib, path)
     finally:

@@ -10,6 +10,7 @@ damaged one holds the lock of the folder. A builder that dies leaves its folder 
 the next build, or the next run that finds no usable library, removes those of builders
 that are gone (this host's, by process id) and any older than :data:`STALE_S`.
 """
+
 from __future__ import annotations
 
 import contextlib
@@ -23,10 +24,12 @@ import time
 from collections.abc import Iterator
 from pathlib import Path
 
-STALE_S = 3600.0                                   # a temporary file this old is a dead build's [s]
+STALE_S = 3600.0  # a temporary file this old is a dead build's [s]
 
 _TEMP = re.compile(r"\.(?P<base>.+)\.(?P<pid>\d+)@(?P<host>[^@/]*)\.[0-9a-f]+\.tmp")
-_OLD_TEMP = re.compile(r"\.capaman_node_[^./]+\.\d+(\.\d+)?\.(c|o|so)|\.capaman_node_[^/]*\.index-[0-9a-f]+\.\d+")
+_OLD_TEMP = re.compile(
+    r"\.capaman_node_[^./]+\.\d+(\.\d+)?\.(c|o|so)|\.capaman_node_[^/]*\.index-[0-9a-f]+\.\d+"
+)
 
 
 def cache_dir() -> Path:
@@ -50,7 +53,7 @@ def locked(folder: Path) -> Iterator[None]:
             fcntl.flock(fd, fcntl.LOCK_EX)
         yield
     finally:
-        os.close(fd)                                 # releases the lock
+        os.close(fd)  # releases the lock
 
 
 def temp_name(base: str) -> str:
@@ -92,7 +95,12 @@ def _is_stale(p: Path, host: str, now: float) -> bool:
         age = now - p.lstat().st_mtime
     except OSError:
         return False
-    gone = m is not None and m["host"] == host and int(m["pid"]) != os.getpid() and not _alive(int(m["pid"]))
+    gone = (
+        m is not None
+        and m["host"] == host
+        and int(m["pid"]) != os.getpid()
+        and not _alive(int(m["pid"]))
+    )
     return gone or age > STALE_S
 
 

@@ -8,6 +8,7 @@ loaded only when the file matches. The record is written before the library is r
 into place, so a library never lacks one, except one built before records existed
 (:data:`NO_RECORD`, checked in a child process: :mod:`.validation`).
 """
+
 from __future__ import annotations
 
 import functools

@@ -15,6 +15,7 @@ reverse-mode function ``adj1`` (lambda^T dy/d(alpha, alpha', alpha'', p), lambda
 loads derivatives by name (``jac_F``, ``adj1_F``, ``jac_adj1_F``), so the MX graph of the
 NLP, differentiated twice, runs that compiled Hessian at every node.
 """
+
 from __future__ import annotations
 
 import os
@@ -32,15 +33,21 @@ def node_y_function(model: str) -> ca.Function:
     q, dq, ddq = (ca.SX.sym(n, 3) for n in ("alpha", "dalpha", "ddalpha"))
     p = ca.SX.sym("p", N_PARAM)
     tau, s, reach = node_function(model)(q, dq, ddq, p)
-    return ca.Function(f"capaman_node_{model}", [q, dq, ddq, p], [ca.vertcat(tau * dq, tau, s, reach)],
-                       ["alpha", "dalpha", "ddalpha", "p"], ["y"], {"cse": True})
+    return ca.Function(
+        f"capaman_node_{model}",
+        [q, dq, ddq, p],
+        [ca.vertcat(tau * dq, tau, s, reach)],
+        ["alpha", "dalpha", "ddalpha", "p"],
+        ["y"],
+        {"cse": True},
+    )
 
 
 def generate_c(name: str, funs: list[ca.Function]) -> str:
     """The C source of ``funs`` in one unit ``name.c``, without a header."""
     with tempfile.TemporaryDirectory() as tmp:
         cwd = os.getcwd()
-        os.chdir(tmp)                       # CasADi's generator writes into the working directory
+        os.chdir(tmp)  # CasADi's generator writes into the working directory
         try:
             cg = ca.CodeGenerator(f"{name}.c", {"with_header": False})
             for f in funs:

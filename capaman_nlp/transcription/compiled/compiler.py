@@ -15,6 +15,7 @@ e.g. when the process is killed with SIGKILL. The driver's own children (gcc's `
 may then finish the stage they are in, writing only in the private folder, which the next
 build removes (:func:`.cache.clean_stale`).
 """
+
 from __future__ import annotations
 
 import contextlib
@@ -29,7 +30,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 CFLAGS: tuple[str, ...] = ("-O1", "-shared", "-fPIC")
-HESSIAN_CFLAGS: tuple[str, ...] = ("-O0",)         # the second-order unit (see module doc)
+HESSIAN_CFLAGS: tuple[str, ...] = ("-O0",)  # the second-order unit (see module doc)
 
 #: One C unit of a library: (file name, C source, compiler flags).
 Unit = tuple[str, str, tuple[str, ...]]
@@ -64,7 +65,7 @@ def _die_with_parent() -> Callable[[], None] | None:
         return None
 
     def arm() -> None:
-        prctl(1, int(signal.SIGKILL), 0, 0, 0)       # 1 = PR_SET_PDEATHSIG
+        prctl(1, int(signal.SIGKILL), 0, 0, 0)  # 1 = PR_SET_PDEATHSIG
         if os.getppid() != parent:
             os._exit(1)
 
@@ -75,18 +76,28 @@ def run_compilers(cmds: list[list[str]], work: Path) -> list[str]:
     """Run ``cmds`` concurrently in ``work``, each in its own process group (killed if this
     is interrupted); the error output of those that failed.
     """
-    env = dict(os.environ, TMPDIR=str(work))      # the compiler's own temporaries die with ``work``
+    env = dict(os.environ, TMPDIR=str(work))  # the compiler's own temporaries die with ``work``
     arm = _die_with_parent()
     procs: list[subprocess.Popen[str]] = []
     try:
         for cmd in cmds:
-            procs.append(subprocess.Popen(
-                cmd, cwd=work, env=env, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                stderr=subprocess.PIPE, text=True, start_new_session=True, preexec_fn=arm))
+            procs.append(
+                subprocess.Popen(
+                    cmd,
+                    cwd=work,
+                    env=env,
+                    stdin=subprocess.DEVNULL,
+                    stdout=subprocess.DEVNULL,
+                    stderr=subprocess.PIPE,
+                    text=True,
+                    start_new_session=True,
+                    preexec_fn=arm,
+                )
+            )
         errors = [p.communicate()[1] for p in procs]
     except BaseException:
         for p in procs:
-            if p.returncode is None:                 # not reaped: its group cannot be another's
+            if p.returncode is None:  # not reaped: its group cannot be another's
                 with contextlib.suppress(OSError):
                     os.killpg(p.pid, signal.SIGKILL)
         for p in procs:
@@ -107,8 +118,13 @@ def compile_library(cc: str, units: list[Unit], work: Path) -> Path:
         failed = run_compilers([[cc, *flags, name, "-o", "lib.so", "-lm"]], work)
     else:
         objects = [f"{k}.o" for k in range(len(units))]
-        failed = run_compilers([[cc, *[f for f in flags if f != "-shared"], "-fPIC", "-c", name, "-o", obj]
-                                for obj, (name, _, flags) in zip(objects, units)], work)
+        failed = run_compilers(
+            [
+                [cc, *[f for f in flags if f != "-shared"], "-fPIC", "-c", name, "-o", obj]
+                for obj, (name, _, flags) in zip(objects, units)
+            ],
+            work,
+        )
         if not failed:
             failed = run_compilers([[cc, "-shared", *objects, "-o", "lib.so", "-lm"]], work)
     if failed:

@@ -14,6 +14,7 @@ index (unreadable, of the wrong types, naming a library that is missing or diffe
 it) is passed over; the library is then found by its name and checked against its own
 record.
 """
+
 from __future__ import annotations
 
 import hashlib
@@ -32,8 +33,14 @@ from .codegen import generate_c, node_y_function
 
 #: Modules whose text fixes :func:`library_path`'s answer (the per-node graph, its C and
 #: the naming): an index keyed by their hash finds the library without generating C.
-GRAPH_SOURCES = ("model/machine.py", "model/kinematics.py", "model/dynamics.py", "transcription/nodes.py",
-                 "transcription/compiled/codegen.py", "transcription/compiled/index.py")
+GRAPH_SOURCES = (
+    "model/machine.py",
+    "model/kinematics.py",
+    "model/dynamics.py",
+    "transcription/nodes.py",
+    "transcription/compiled/codegen.py",
+    "transcription/compiled/index.py",
+)
 
 _LIBRARY_NAME = re.compile(r"capaman_node_[A-Za-z0-9_]+(-hess)?-[0-9a-f]{16}\.so")
 
@@ -53,12 +60,15 @@ def library_path(model: str, second_order: bool = False) -> tuple[Path, str]:
 
 def index_path(model: str, second_order: bool) -> Path:
     """Where the cache remembers which library the current source of the graph compiles to."""
-    root = Path(__file__).resolve().parents[2]                    # the package capaman_nlp
+    root = Path(__file__).resolve().parents[2]  # the package capaman_nlp
     flags = [ca.CasadiMeta.version(), " ".join(compiler.CFLAGS), " ".join(compiler.HESSIAN_CFLAGS)]
     h = hashlib.sha256("\n".join(flags).encode())
     for rel in GRAPH_SOURCES:
         h.update((root / rel).read_bytes())
-    return cache_dir() / f"capaman_node_{model}{'-hess' if second_order else ''}.index-{h.hexdigest()[:16]}"
+    return (
+        cache_dir()
+        / f"capaman_node_{model}{'-hess' if second_order else ''}.index-{h.hexdigest()[:16]}"
+    )
 
 
 def cached_library(model: str, second_order: bool) -> Path | None:

@@ -8,6 +8,7 @@ background (:mod:`.background`) while this run uses the interpreted graph. Every
 not having compiled derivatives says so in one :class:`.messages.CompileWarning`.
 ``CAPAMAN_NLP_COMPILE=0`` turns compiling off.
 """
+
 from __future__ import annotations
 
 import os
@@ -35,7 +36,9 @@ def _load(model: str, path: Path) -> ca.Function:
         raise OSError(f"{path.name} does not load: {load_error(str(exc), path)}") from None
 
 
-def compiled_node_function(model: str, wait: bool = False, second_order: bool = False) -> ca.Function | None:
+def compiled_node_function(
+    model: str, wait: bool = False, second_order: bool = False
+) -> ca.Function | None:
     """The compiled per-node function (with its Jacobian; with ``second_order``, also the
     Hessian of its weighted outputs) of ``model``, or None.
 
@@ -61,11 +64,17 @@ def compiled_node_function(model: str, wait: bool = False, second_order: bool = 
                 if not wait:
                     started = build_in_background(model, path)
                     if problem != MISSING:
-                        notice(f"damaged-{path.name}", f"{damaged(path, problem)}; rebuilding it in the "
-                               "background, this run uses the interpreted graph")
+                        notice(
+                            f"damaged-{path.name}",
+                            f"{damaged(path, problem)}; rebuilding it in the "
+                            "background, this run uses the interpreted graph",
+                        )
                     elif started:
-                        notice(f"bg-{model}", f"compiling the {model} model's derivatives in the background "
-                               "(about 5 s, once); this run uses the interpreted graph")
+                        notice(
+                            f"bg-{model}",
+                            f"compiling the {model} model's derivatives in the background "
+                            "(about 5 s, once); this run uses the interpreted graph",
+                        )
                     return None
                 if problem != MISSING:
                     notice(f"damaged-{path.name}", f"{damaged(path, problem)}; rebuilding it")
@@ -73,8 +82,10 @@ def compiled_node_function(model: str, wait: bool = False, second_order: bool = 
             remember(model, second_order, path)
         fun = _load(model, path)
     except (OSError, RuntimeError) as exc:
-        notice(f"off-{model}", f"compiled derivatives unavailable ({one_line(str(exc))}); "
-               "using the interpreted graph")
+        notice(
+            f"off-{model}",
+            f"compiled derivatives unavailable ({one_line(str(exc))}); using the interpreted graph",
+        )
         return None
     _LOADED[(model, second_order)] = fun
     return fun

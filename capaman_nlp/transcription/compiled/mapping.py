@@ -11,6 +11,7 @@ cp (3, n) the control points [rad] and Tt the duration [s]. The product is built
 the basis's structural zeros, so each node's Jacobian keeps the spline's support (degree +
 1 control points per leg), and its cost grows with the number of nodes only.
 """
+
 from __future__ import annotations
 
 import casadi as ca
@@ -24,11 +25,16 @@ def compiled_map(fun: ca.Function, n: int, A: list[ca.DM]) -> ca.Function:
     ``fun`` is the per-node function y (:func:`.codegen.node_y_function`, compiled).
     """
     N = A[0].shape[1]
-    A = [ca.sparsify(ca.DM(a)) for a in A]          # structural zeros: the Jacobian keeps the support
+    A = [ca.sparsify(ca.DM(a)) for a in A]  # structural zeros: the Jacobian keeps the support
     CP, TT, P = ca.MX.sym("cp", 3, n), ca.MX.sym("Tt"), ca.MX.sym("p", N_PARAM)
     alpha = ca.mtimes(CP, A[0])
     dalpha = ca.mtimes(CP, A[1]) / TT
-    ddalpha = ca.mtimes(CP, A[2]) / TT ** 2
+    ddalpha = ca.mtimes(CP, A[2]) / TT**2
     Y = fun.map(N, "serial")(alpha, dalpha, ddalpha, ca.repmat(P, 1, N))
-    return ca.Function("nodes_compiled", [CP, TT, P], [Y[0:3, :], Y[3:6, :], Y[6:9, :], Y[9:11, :]],
-                       ["cp", "Tt", "p"], ["power", "tau", "s", "reach"])
+    return ca.Function(
+        "nodes_compiled",
+        [CP, TT, P],
+        [Y[0:3, :], Y[3:6, :], Y[6:9, :], Y[9:11, :]],
+        ["cp", "Tt", "p"],
+        ["power", "tau", "s", "reach"],
+    )

@@ -1,6 +1,7 @@
 """What a run is told about its compiled derivatives: one :class:`CompileWarning` per
 cause and process, and errors cut to one line (not CasADi's 25-line load error).
 """
+
 from __future__ import annotations
 
 import re
@@ -43,5 +44,5 @@ def load_error(text: str, path: Path) -> str:
     """
     prefix = f"Error code: {path}: "
     lines = [ln.strip() for ln in text.splitlines() if ln.strip()]
-    why = next((ln[len(prefix):] for ln in lines if ln.startswith(prefix)), "")
+    why = next((ln[len(prefix) :] for ln in lines if ln.startswith(prefix)), "")
     return one_line(why or (lines[-1] if lines else "?"))

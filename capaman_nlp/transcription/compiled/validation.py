@@ -6,6 +6,7 @@ costs nothing (a truncated file dies there of SIGBUS, not in this process), and 
 that works. A library that does not match is removed with its record, under the lock of
 the cache folder, so that a rebuild replaces it.
 """
+
 from __future__ import annotations
 
 import contextlib
@@ -47,9 +48,20 @@ def probe(library: Path, model: str, second_order: bool) -> str | None:
     """
     try:
         before = digest(library)
-        r = subprocess.run([sys.executable, "-c", _PROBE, f"capaman_node_{model}", str(library),
-                            str(int(second_order))],
-                           stdin=subprocess.DEVNULL, capture_output=True, text=True, timeout=PROBE_TIMEOUT_S)
+        r = subprocess.run(
+            [
+                sys.executable,
+                "-c",
+                _PROBE,
+                f"capaman_node_{model}",
+                str(library),
+                str(int(second_order)),
+            ],
+            stdin=subprocess.DEVNULL,
+            capture_output=True,
+            text=True,
+            timeout=PROBE_TIMEOUT_S,
+        )
     except subprocess.TimeoutExpired:
         return f"loading it in a child process did not end in {PROBE_TIMEOUT_S} s"
     except OSError as exc:
@@ -81,7 +93,7 @@ def usable(library: Path, model: str, second_order: bool) -> str | None:
     if problem is None or problem == MISSING:
         return problem
     with locked(library.parent):
-        again = record_problem(library)          # a concurrent build may have replaced it meanwhile
+        again = record_problem(library)  # a concurrent build may have replaced it meanwhile
         if again is None or again == MISSING:
             return again
         for f in (library, record_path(library)):
