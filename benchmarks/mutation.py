@@ -70,8 +70,8 @@ MUTANTS = [
     Mutant(
         "payload-nonneg-dropped",
         "capaman_nlp/problem/sections.py",
-        'object.__setattr__(self, "payload", number("masses.payload", self.payload, nonneg=True,',
-        'object.__setattr__(self, "payload", number("masses.payload", self.payload, nonneg=False,',
+        'number("masses.payload", self.payload, nonneg=True, high=MAX_MASS, unit="kg"),',
+        'number("masses.payload", self.payload, nonneg=False, high=MAX_MASS, unit="kg"),',
         "a negative payload is accepted",
     ),
     Mutant(
@@ -113,8 +113,8 @@ MUTANTS = [
     Mutant(
         "verify-stroke-dropped",
         "capaman_nlp/planning/verify.py",
-        '("alpha", v.alpha_rad, TOL["alpha"]), ("stroke", v.stroke_m, TOL["stroke"]),',
-        '("alpha", v.alpha_rad, TOL["alpha"]),',
+        '("stroke", v.stroke_m, TOL["stroke"]),',
+        "# the stroke check dropped",
         "the stroke limit is never checked on the fine grid",
     ),
     Mutant(
@@ -142,8 +142,8 @@ MUTANTS = [
     Mutant(
         "stroke-node-bounds-dropped",
         "capaman_nlp/transcription/parameters.py",
-        'ubg[groups.slice("stroke")] = np.repeat(problem.geometry.stroke[1] / scales["stroke"], N)',
-        'ubg[groups.slice("stroke")] = np.inf',
+        'ubg[groups.slice("stroke")] = np.tile(np.repeat(strokes[:, 1], per), 3) / np.repeat(',
+        'ubg[groups.slice("stroke")] = np.inf / np.repeat(',
         "the NLP ignores geometry.stroke",
     ),
     # --- model
@@ -193,8 +193,8 @@ MUTANTS = [
     Mutant(
         "control-points-minimum",
         "capaman_nlp/problem/sections.py",
-        'n = integer("trajectory.control_points", self.control_points, max(2 * m + 1, deg + 1),',
-        'n = integer("trajectory.control_points", self.control_points, max(2 * m + 1, deg),',
+        "max(2 * m + 1, deg + 1),",
+        "max(2 * m + 1, deg),",
         "degree + 1 control points are not required for degree > 3",
     ),
     Mutant(
@@ -236,7 +236,7 @@ MUTANTS = [
     Mutant(
         "segments-fly-acceleration-units",
         "capaman_nlp/transcription/segments.py",
-        "p2 = (a * T ** 2 - b2[i[0]] * p0 - b2[i[1]] * p1) / b2[i[2]]",
+        "p2 = (a * T**2 - b2[i[0]] * p0 - b2[i[1]] * p1) / b2[i[2]]",
         "p2 = (a * T - b2[i[0]] * p0 - b2[i[1]] * p1) / b2[i[2]]",
         "a fly-through point's acceleration scaled by T, not T^2: C2 breaks between segments of unequal times",
     ),
@@ -251,29 +251,29 @@ MUTANTS = [
     Mutant(
         "task-continuity-one-side-with-itself",
         "capaman_nlp/planning/verify_task.py",
-        "cont = max(cont, *(float(np.abs(left[d] - right[d]).max() / max(1.0, float(np.abs(left[d]).max())))",
-        "cont = max(cont, *(float(np.abs(left[d] - left[d]).max() / max(1.0, float(np.abs(left[d]).max())))",
+        "float(np.abs(left[d] - right[d]).max() / max(1.0, float(np.abs(left[d]).max())))",
+        "float(np.abs(left[d] - left[d]).max() / max(1.0, float(np.abs(left[d]).max())))",
         "continuity compares one side of a fly-through point with itself: every jump passes",
     ),
     Mutant(
         "task-continuity-rate-only",
         "capaman_nlp/planning/verify_task.py",
-        "for d in (1, 2)))",
-        "for d in (1,)))",
+        "for d in (1, 2)",
+        "for d in (1,)",
         "an acceleration jump at a fly-through point passes",
     ),
     Mutant(
         "task-continuity-not-relative",
         "capaman_nlp/planning/verify_task.py",
-        "cont = max(cont, *(float(np.abs(left[d] - right[d]).max() / max(1.0, float(np.abs(left[d]).max())))",
-        "cont = max(cont, *(float(np.abs(left[d] - right[d]).max() / max(1e3, float(np.abs(left[d]).max())))",
+        "float(np.abs(left[d] - right[d]).max() / max(1.0, float(np.abs(left[d]).max())))",
+        "float(np.abs(left[d] - right[d]).max() / max(1e3, float(np.abs(left[d]).max())))",
         "continuity relative to max(1e3, |v|): a jump of 1e-9 x 1e3 passes",
     ),
     Mutant(
         "task-stop-rate-only",
         "capaman_nlp/planning/verify_task.py",
-        "stop = max(stop, *(float(np.abs(s[d]).max()) for s in (left, right) for d in range(1, need)))",
-        "stop = max(stop, *(float(np.abs(s[d]).max()) for s in (left, right) for d in range(1, 2)))",
+        "stop, *(float(np.abs(s[d]).max()) for s in (left, right) for d in range(1, need))",
+        "stop, *(float(np.abs(s[d]).max()) for s in (left, right) for d in range(1, 2))",
         "an acceleration at a stop with smooth ends (v = a = 0) passes",
     ),
     Mutant(
@@ -293,22 +293,22 @@ MUTANTS = [
     Mutant(
         "task-wrap-position-only",
         "capaman_nlp/planning/verify_task.py",
-        "for d in range(3))",
-        "for d in range(1))",
+        "for d in range(3)",
+        "for d in range(1)",
         "a cycle whose end rate and acceleration differ from its start's passes",
     ),
     Mutant(
         "task-wrap-no-acceleration",
         "capaman_nlp/planning/verify_task.py",
-        "for d in range(3))",
-        "for d in range(2))",
+        "for d in range(3)",
+        "for d in range(2)",
         "a cycle whose end acceleration differs from its start's passes",
     ),
     Mutant(
         "task-platform-target-tol-x10",
         "capaman_nlp/planning/verify_task.py",
-        'TASK_TOL = {"waypoint_rad": 1e-9, "waypoint_m": 1e-6, "continuity": 1e-9, "stop": 1e-9, "window_s": 1e-6}',
-        'TASK_TOL = {"waypoint_rad": 1e-9, "waypoint_m": 1e-5, "continuity": 1e-9, "stop": 1e-9, "window_s": 1e-6}',
+        '"waypoint_m": 1e-6,',
+        '"waypoint_m": 1e-5,',
         "a stop 2-10 um off its platform target passes",
     ),
     # tasks: segments in the decision vector, the task's time axis, the hull bounds
@@ -343,8 +343,8 @@ MUTANTS = [
     Mutant(
         "segments-wrap-own-junction",
         "capaman_nlp/transcription/segments.py",
-        "junction.append(junction[0])          # the wrap: the start's junction",
-        "junction.append(count)",
+        "junction.append(junction[0])  # the wrap: the start's junction",
+        "junction.append(len(index))",
         "a cycle flying through its start gets a second, unread junction state at its end",
     ),
     Mutant(
@@ -386,7 +386,7 @@ MUTANTS = [
     Mutant(
         "actuators-rest-threshold-1e-7",
         "capaman_nlp/model/actuators.py",
-        "REST_SPEED = 1e-9    # rad/s: below it a crank is at rest for the exact Coulomb sign",
+        "REST_SPEED = 1e-9  # rad/s: below it a crank is at rest for the exact Coulomb sign",
         "REST_SPEED = 1e-7",
         "a crank moving at 1e-8 rad/s counted at rest: its Coulomb friction dropped",
     ),
@@ -436,8 +436,8 @@ MUTANTS = [
     Mutant(
         "active-path-df-unscaled",
         "capaman_nlp/planning/active.py",
-        "df_dlimit=-(abs(lam) if group in _MAGNITUDES else lam) / scale[i])))",
-        "df_dlimit=-(abs(lam) if group in _MAGNITUDES else lam))))",
+        "df_dlimit=-(abs(lam) if group in _MAGNITUDES else lam) / scale[i],",
+        "df_dlimit=-(abs(lam) if group in _MAGNITUDES else lam),",
         "df*/d(limit) of a path limit per unit of its scaled row, not of the limit",
     ),
     Mutant(
@@ -514,8 +514,8 @@ MUTANTS = [
     Mutant(
         "spline-knots-not-in-time",
         "capaman_nlp/reports/export.py",
-        'segments = [{"t_start_s": float(t0), "duration_s": float(T), "knots_s": (t0 + path.spline.knots * T).tolist(),',
-        'segments = [{"t_start_s": float(t0), "duration_s": float(T), "knots_s": (t0 + path.spline.knots).tolist(),',
+        '"knots_s": (t0 + path.spline.knots * T).tolist(),',
+        '"knots_s": (t0 + path.spline.knots).tolist(),',
         "spline.json's knots are on u in [0, 1], not in seconds",
     ),
     Mutant(
@@ -586,22 +586,22 @@ MUTANTS = [
     Mutant(
         "compiled-acceleration-once",
         "capaman_nlp/transcription/compiled/mapping.py",
-        "ddalpha = ca.mtimes(CP, A[2]) / TT ** 2",
+        "ddalpha = ca.mtimes(CP, A[2]) / TT**2",
         "ddalpha = ca.mtimes(CP, A[2]) / TT",
         "the compiled map's crank accelerations scaled by 1/Tt, not 1/Tt^2",
     ),
     Mutant(
         "compiled-basis-dense",
         "capaman_nlp/transcription/compiled/mapping.py",
-        "A = [ca.sparsify(ca.DM(a)) for a in A]          # structural zeros: the Jacobian keeps the support",
+        "A = [ca.sparsify(ca.DM(a)) for a in A]  # structural zeros: the Jacobian keeps the support",
         "A = [ca.DM(a) for a in A]",
         "structural zeros of the basis kept: every node depends on every control point",
     ),
     Mutant(
         "compiled-power-of-acceleration",
         "capaman_nlp/transcription/compiled/codegen.py",
-        'return ca.Function(f"capaman_node_{model}", [q, dq, ddq, p], [ca.vertcat(tau * dq, tau, s, reach)],',
-        'return ca.Function(f"capaman_node_{model}", [q, dq, ddq, p], [ca.vertcat(tau * ddq, tau, s, reach)],',
+        "[ca.vertcat(tau * dq, tau, s, reach)],",
+        "[ca.vertcat(tau * ddq, tau, s, reach)],",
         "the compiled node's power is tau alpha'' instead of tau alpha'",
     ),
     Mutant(
@@ -615,8 +615,8 @@ MUTANTS = [
     Mutant(
         "scenarios-verify-nominal-only",
         "capaman_nlp/planning/verify_scenarios.py",
-        "for (name, m), ek in zip(problem.machines, e)]",
-        "for (name, m), ek in zip(problem.machines[:1], e)]",
+        "for (name, m), ek in zip(problem.machines, e)",
+        "for (name, m), ek in zip(problem.machines[:1], e)",
         "a robust plan is checked on the nominal machine only: the heavy one may break its limit",
     ),
     Mutant(
@@ -629,8 +629,8 @@ MUTANTS = [
     Mutant(
         "scenarios-torque-rows-nominal-only",
         "capaman_nlp/transcription/parameters.py",
-        'dyn = (0,) + tuple(i + 1 for i, keys in enumerate(changed) if any(k != "geometry.stroke" for k in keys))',
-        "dyn = (0,)",
+        "dyn = (0,) + tuple(",
+        "dyn = (0,) or tuple(",
         "the torque rows of the scenarios are never imposed",
     ),
     Mutant(
@@ -643,8 +643,8 @@ MUTANTS = [
     Mutant(
         "scenarios-not-machine-keys-accepted",
         "capaman_nlp/problem/scenarios.py",
-        'ok = parts[0] in MACHINE_SECTIONS and (len(parts) > 1 or parts[0] in ("gravity", "platform_inertia"))',
-        "ok = True",
+        "ok = parts[0] in MACHINE_SECTIONS and (",
+        "ok = True or (",
         "a scenario may change a limit or the task, which one shared plan cannot honour",
     ),
     Mutant(
@@ -657,8 +657,8 @@ MUTANTS = [
     Mutant(
         "scenarios-hold-nominal-only",
         "capaman_nlp/planning/prechecks.py",
-        'return [f"{line} in scenario {name!r}" for name, m in problem.machines for line in _holding(m, model)]',
-        "return _holding(problem, model)",
+        "if problem.is_robust:",
+        "if False:",
         "a scenario that cannot hold its rest pose is not proven infeasible",
     ),
     Mutant(
