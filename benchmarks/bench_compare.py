@@ -123,8 +123,8 @@ def compare(runs: int) -> list[str]:
                 w = med(r["wall"] for r in rs)
                 r0 = rs[0]
                 lines.append(
-                    f"| {name} / {model} | {label} | {r0['f']:.4f} | {r0['viol']:.2g} | {r0['evals']} | "
-                    f"{w:.2f} | {w / base:.2f} |"
+                    f"| {name} / {model} | {label} | {r0['f']:.4f} | {r0['viol']:.2g} | "
+                    f"{r0['evals']} | {w:.2f} | {w / base:.2f} |"
                 )
     return lines
 
@@ -152,7 +152,8 @@ def scaling(runs: int) -> list[str]:
         "## Scaling (prototype, complete model, from the initial trajectory, in-process, "
         f"median of {runs})",
         "",
-        "| control points n | nodes per span | variables | build [s] | solve [s] | iterations | f* | status |",
+        "| control points n | nodes per span | variables | build [s] | solve [s] | iterations | f* "
+        "| status |",
         "| --: | --: | --: | --: | --: | --: | --: | :-- |",
     ]
     for n, nps, nvar, b, s, it, f, st in rows:

@@ -39,8 +39,8 @@ def solve_times(problem, model: str, compiled: bool, runs: int) -> tuple[float, 
 def scaling(runs: int) -> list[str]:
     base = load_problem("capaman_prototype")
     rows = [
-        "| model | n | interpreted solve [s] | compiled solve [s] | ratio | iterations | ms per iteration "
-        "(compiled) | f* |",
+        "| model | n | interpreted solve [s] | compiled solve [s] | ratio | iterations | ms per "
+        "iteration (compiled) | f* |",
         "| :-- | --: | --: | --: | --: | --: | --: | --: |",
     ]
     ref = {}
@@ -51,8 +51,8 @@ def scaling(runs: int) -> list[str]:
             _, tc, itc, fc = solve_times(p, model, True, runs)
             ref[(model, n)] = tc
             rows.append(
-                f"| {model} | {n} | {ti:.3f} | {tc:.3f} | {ti / tc:.1f}x | {itc} | {1e3 * tc / max(itc, 1):.2f} | "
-                f"{fc:.5f} |"
+                f"| {model} | {n} | {ti:.3f} | {tc:.3f} | {ti / tc:.1f}x | {itc} | "
+                f"{1e3 * tc / max(itc, 1):.2f} | {fc:.5f} |"
             )
     for model in ("simplified", "complete"):
         rows.append(
@@ -87,8 +87,9 @@ def cold_cache() -> list[str]:
                 env=env,
             )
             out.append(f"| {label} | {wall:.2f} |")
-            # let the background build finish (both libraries: its marker goes) before the next run; it
-            # went on compiling the Hessian library beside the SLSQP runs, which took 1.7 s for 0.9 s
+            # let the background build finish (both libraries: its marker goes) before the next
+            # run; it went on compiling the Hessian library beside the SLSQP runs, which took 1.7 s
+            # for 0.9 s
             deadline = time.time() + 120
             while time.time() < deadline and (
                 list(Path(tmp).glob(".*.building")) or not list(Path(tmp).glob("*.so"))
@@ -150,7 +151,8 @@ def against_slsqp(runs: int) -> list[str]:
     ]
     rows.append(
         f"| SciPy SLSQP, FD gradients, interpreted objective (CAPAMAN_NLP_COMPILE=0) | "
-        f"{statistics.median(slow):.2f} | {statistics.median(slow) / statistics.median(theirs):.2f} |"
+        f"{statistics.median(slow):.2f} | "
+        f"{statistics.median(slow) / statistics.median(theirs):.2f} |"
     )
     return rows
 
@@ -161,8 +163,9 @@ def main() -> None:
         [
             "## Compiled derivatives",
             "",
-            f"Produced by `python benchmarks/bench_compiled.py --runs {runs}` (2 cores). In-process "
-            "IPOPT solves from the initial trajectory (limited-memory Hessian), prototype problem:",
+            f"Produced by `python benchmarks/bench_compiled.py --runs {runs}` (2 cores). "
+            "In-process IPOPT solves from the initial trajectory (limited-memory Hessian), "
+            "prototype problem:",
             "",
             *scaling(runs),
             "",

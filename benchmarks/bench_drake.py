@@ -242,10 +242,11 @@ def drake_program(problem: Problem, torque_points: np.ndarray | None = None) -> 
 def torque_function(
     problem: Problem, n: int, u: np.ndarray
 ) -> Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]:
-    """``x = [vec(P) (column-major, (3 n,)), Tt] -> (vec(tau) (3 N,), d vec(tau) / dx (3 N, 3 n + 1))``
-    at the points ``u`` (N,): one CasADi function of a node (tau and its Jacobian in alpha,
-    alpha', alpha''; our compiled node library where there is one, as ours uses), mapped over
-    the points, chained to P and Tt through the constant basis in numpy.
+    """``x = [vec(P) (column-major, (3 n,)), Tt] ->``
+    ``(vec(tau) (3 N,), d vec(tau) / dx (3 N, 3 n + 1))`` at the points ``u`` (N,): one CasADi
+    function of a node (tau and its Jacobian in alpha, alpha', alpha''; our compiled node
+    library where there is one, as ours uses), mapped over the points, chained to P and Tt
+    through the constant basis in numpy.
     """
     import casadi as ca
 
@@ -482,31 +483,30 @@ def _status(o: OursRun) -> str:
 def kinematic_tables(cases: list[Case], runs: int) -> list[str]:
     head = [
         "| n | planner | Tt [s] | Tt / Drake+SNOPT | solve [s], median of "
-        f"{runs} (min-max) | iterations | excess v [rad/s] | a [rad/s^2] | j [rad/s^3] | angle [rad] | "
-        "ends | within 1e-6 rel. | stroke excess [m] (machine, not posed to Drake) |",
+        f"{runs} (min-max) | iterations | excess v [rad/s] | a [rad/s^2] | j [rad/s^3] | angle "
+        "[rad] | ends | within 1e-6 rel. | stroke excess [m] (machine, not posed to Drake) |",
         "| --: | :-- | --: | --: | --: | --: | --: | --: | --: | --: | --: | :-- | --: |",
     ]
     rows = []
     for c in cases:
         ref, o = c.snopt.travel_time, c.ours
         rows.append(
-            f"| {c.n} | ours, solve(){_status(o)} | {o.travel_time:.5f} | {o.travel_time / ref:.4f} | "
-            f"{o.solve.cell()} | {o.iterations} ({o.passes} passes) | "
+            f"| {c.n} | ours, solve(){_status(o)} | {o.travel_time:.5f} | "
+            f"{o.travel_time / ref:.4f} | {o.solve.cell()} | {o.iterations} ({o.passes} passes) | "
             + " | ".join(o.check.cells())
             + " |"
         )
         rows.append(
-            f"| {c.n} | ours, Planner.solve() (Planner() built in {o.planner_build.median:.3f} s) | "
-            f"{o.travel_time:.5f} | {o.travel_time / ref:.4f} | {o.planner_solve.cell()} | {o.iterations} | "
-            "(the same plan) | | | | | | |"
+            f"| {c.n} | ours, Planner.solve() (Planner() built in {o.planner_build.median:.3f} s) "
+            f"| {o.travel_time:.5f} | {o.travel_time / ref:.4f} | {o.planner_solve.cell()} | "
+            f"{o.iterations} | (the same plan) | | | | | | |"
         )
         for d in (c.snopt, c.ipopt):
             label = f"Drake + {d.solver}" + ("" if d.success else f" ({d.result})")
             rows.append(
-                f"| {c.n} | {label} (program built in {d.build.median:.3f} s) | {d.travel_time:.5f} | "
-                f"{d.travel_time / ref:.4f} | {d.solve.cell()} | {d.iterations} | "
-                + " | ".join(d.check.cells())
-                + " |"
+                f"| {c.n} | {label} (program built in {d.build.median:.3f} s) | "
+                f"{d.travel_time:.5f} | {d.travel_time / ref:.4f} | {d.solve.cell()} | "
+                f"{d.iterations} | " + " | ".join(d.check.cells()) + " |"
             )
     return head + rows
 
@@ -515,7 +515,8 @@ def ratio_table(cases: list[Case]) -> tuple[list[str], list[str]]:
     """The ratios per n, and a sentence for each n where ours is slower (or longer)."""
     rows = [
         "| n | ours solve() / Drake+SNOPT (build + solve) | ours Planner.solve() / SNOPT solve | "
-        "ours solve() / Drake+IPOPT (build + solve) | Tt ours - Tt Drake+SNOPT [ms] | target met (time and Tt) |",
+        "ours solve() / Drake+IPOPT (build + solve) | Tt ours - Tt Drake+SNOPT [ms] | target met "
+        "(time and Tt) |",
         "| --: | --: | --: | --: | --: | :-- |",
     ]
     verdicts = []
@@ -532,18 +533,20 @@ def ratio_table(cases: list[Case]) -> tuple[list[str], list[str]]:
         )
         if not met:
             verdicts.append(
-                f"n = {c.n}: ours (solve()) takes {o.solve.median:.3f} s against Drake + SNOPT's {drake_s:.3f} s "
-                f"(build + solve): {r_solve:.1f}x as long ({r_planner:.0f}x for a built Planner's solve(), "
-                f"{o.planner_solve.median:.3f} s, against SNOPT's solve alone, {s.solve.median:.3f} s); its Tt is "
-                f"{abs(dT):.3f} ms {'shorter' if dT < 0 else 'longer'} than Drake + SNOPT's."
+                f"n = {c.n}: ours (solve()) takes {o.solve.median:.3f} s against Drake + SNOPT's "
+                f"{drake_s:.3f} s (build + solve): {r_solve:.1f}x as long ({r_planner:.0f}x for a "
+                f"built Planner's solve(), {o.planner_solve.median:.3f} s, against SNOPT's solve "
+                f"alone, {s.solve.median:.3f} s); its Tt is {abs(dT):.3f} ms "
+                f"{'shorter' if dT < 0 else 'longer'} than Drake + SNOPT's."
             )
     return rows, verdicts
 
 
 def time_split_table(cases: list[Case]) -> list[str]:
     rows = [
-        "| n | solve() [s] | build [s] | IPOPT [s] | 1 kHz verification [s] | the rest [s] | iterations (passes) | "
-        "IPOPT ms / iteration | Drake+SNOPT ms / major iteration | iterations per pass (left between the nodes) |",
+        "| n | solve() [s] | build [s] | IPOPT [s] | 1 kHz verification [s] | the rest [s] | "
+        "iterations (passes) | IPOPT ms / iteration | Drake+SNOPT ms / major iteration | "
+        "iterations per pass (left between the nodes) |",
         "| --: | --: | --: | --: | --: | --: | --: | --: | --: | :-- |",
     ]
     for c in cases:
@@ -556,9 +559,9 @@ def time_split_table(cases: list[Case]) -> list[str]:
             else "-"
         )
         rows.append(
-            f"| {c.n} | {total:.3f} | {b:.3f} | {ip:.3f} | {ver:.3f} | {total - b - ip - ver:.3f} | "
-            f"{c.ours.iterations} ({c.ours.passes}) | {1e3 * ip / max(c.ours.iterations, 1):.1f} | {per_major} | "
-            f"{c.ours.pass_log} |"
+            f"| {c.n} | {total:.3f} | {b:.3f} | {ip:.3f} | {ver:.3f} | {total - b - ip - ver:.3f} "
+            f"| {c.ours.iterations} ({c.ours.passes}) | {1e3 * ip / max(c.ours.iterations, 1):.1f} "
+            f"| {per_major} | {c.ours.pass_log} |"
         )
     return rows
 
@@ -567,16 +570,17 @@ def size_table(cases: list[Case]) -> list[str]:
     """The two NLPs' sizes: ours as IPOPT sees it, Drake's as SNOPT does."""
     rows = [
         "| n | ours: free variables | rows | of which power split (equalities) | stroke + reach | "
-        "velocity + acceleration (at the nodes and knots) | jerk limit | Drake: variables | variable bounds | "
-        "linear rows | nonlinear rows (acceleration, jerk) |",
+        "velocity + acceleration (at the nodes and knots) | jerk limit | Drake: variables | "
+        "variable bounds | linear rows | nonlinear rows (acceleration, jerk) |",
         "| --: | --: | --: | --: | --: | --: | --: | --: | --: | --: | --: |",
     ]
     for c in cases:
         o, d = c.ours.sizes, c.snopt.sizes
         rows.append(
             f"| {c.n} | {o['variables']} | {o['rows']} | {o.get('power', 0)} | "
-            f"{o.get('stroke', 0) + o.get('reach', 0)} | {o.get('velocity', 0) + o.get('acceleration', 0)} | "
-            f"{o.get('jerk_limit', 0)} | {d['variables']} | {d['bounds']} | {d['linear']} | {d['generic']} |"
+            f"{o.get('stroke', 0) + o.get('reach', 0)} | "
+            f"{o.get('velocity', 0) + o.get('acceleration', 0)} | {o.get('jerk_limit', 0)} | "
+            f"{d['variables']} | {d['bounds']} | {d['linear']} | {d['generic']} |"
         )
     return rows
 
@@ -594,29 +598,32 @@ def where_the_time_goes(cases: list[Case]) -> str:
     mid = cases[len(cases) // 2]
     o, d = mid.ours.sizes, mid.snopt.sizes
     return (
-        f"**Where ours' time goes.** IPOPT is {100 * min(ip):.0f}-{100 * max(ip):.0f} % of a solve() call; building "
-        "the NLP and the 1 kHz verification are the rest. (1) "
-        f"{sum(c.ours.passes > 1 for c in cases)} of the {len(cases)} sizes take more than one IPOPT pass "
-        f"({'; '.join(c.ours.pass_log for c in cases)} iterations): ours bounds v and a at the Gauss nodes and "
-        "knots, the 1 kHz check finds a limit passed between them (named in brackets), the bounds are tightened "
-        "and IPOPT runs again; Drake's convex-hull bounds hold everywhere at once (at the price of a Tt up to "
-        f"{max(1e3 * (c.snopt.travel_time - c.ours.travel_time) for c in cases):.2f} ms longer). (2) An iteration "
-        f"costs {min(per_it):.1f}-{max(per_it):.1f} ms against SNOPT's {min(per_major, default=0):.1f}-"
-        f"{max(per_major, default=0):.1f} ms per major iteration: at n = {mid.n} ours hands IPOPT {o['variables']} "
-        f"free variables and {o['rows']} rows where Drake has {d['variables']} variables and "
-        f"{d['linear'] + d['generic']} rows. Of ours, {o.get('power', 0)} variables and equalities are the power "
-        "split, carried although minimum time has K1 = 0 (each one needs the complete model's torque and its "
-        f"Jacobian at its node, every iteration); {o.get('stroke', 0) + o.get('reach', 0)} are strokes and reach "
-        "at every node (machine limits that Drake's problem has not; they do not bind here), and "
-        f"{o.get('velocity', 0) + o.get('acceleration', 0)} are v and a at every node instead of on the "
-        "derivative control points. IPOPT itself (Drake's build, limited-memory Hessian as ours) on Drake's small "
-        "problem is "
-        f"{min(vs_ipopt):.1f}-{max(vs_ipopt):.1f}x faster than a built Planner's solve(), so the formulation "
-        "costs more than the solver. (3) SNOPT, an active-set SQP, needs "
-        f"{min(int(c.snopt.iterations.split()[0]) for c in cases)}-{max(int(c.snopt.iterations.split()[0]) for c in cases)} "
+        f"**Where ours' time goes.** IPOPT is {100 * min(ip):.0f}-{100 * max(ip):.0f} % of a "
+        "solve() call; building the NLP and the 1 kHz verification are the rest. (1) "
+        f"{sum(c.ours.passes > 1 for c in cases)} of the {len(cases)} sizes take more than one "
+        f"IPOPT pass ({'; '.join(c.ours.pass_log for c in cases)} iterations): ours bounds v and a "
+        "at the Gauss nodes and knots, the 1 kHz check finds a limit passed between them (named in "
+        "brackets), the bounds are tightened and IPOPT runs again; Drake's convex-hull bounds hold "
+        "everywhere at once (at the price of a Tt up to "
+        f"{max(1e3 * (c.snopt.travel_time - c.ours.travel_time) for c in cases):.2f} ms longer). "
+        f"(2) An iteration costs {min(per_it):.1f}-{max(per_it):.1f} ms against SNOPT's "
+        f"{min(per_major, default=0):.1f}-{max(per_major, default=0):.1f} ms per major iteration: "
+        f"at n = {mid.n} ours hands IPOPT {o['variables']} free variables and {o['rows']} rows "
+        f"where Drake has {d['variables']} variables and {d['linear'] + d['generic']} rows. Of "
+        f"ours, {o.get('power', 0)} variables and equalities are the power split, carried although "
+        "minimum time has K1 = 0 (each one needs the complete model's torque and its Jacobian at "
+        f"its node, every iteration); {o.get('stroke', 0) + o.get('reach', 0)} are strokes and "
+        "reach at every node (machine limits that Drake's problem has not; they do not bind here), "
+        f"and {o.get('velocity', 0) + o.get('acceleration', 0)} are v and a at every node instead "
+        "of on the derivative control points. IPOPT itself (Drake's build, limited-memory Hessian "
+        f"as ours) on Drake's small problem is {min(vs_ipopt):.1f}-{max(vs_ipopt):.1f}x faster "
+        "than a built Planner's solve(), so the formulation costs more than the solver. (3) SNOPT, "
+        "an active-set SQP, needs "
+        f"{min(int(c.snopt.iterations.split()[0]) for c in cases)}-"
+        f"{max(int(c.snopt.iterations.split()[0]) for c in cases)} "
         "major iterations on these mostly linear constraints where IPOPT's interior point needs "
-        f"{min(c.ours.iterations for c in cases)}-{max(c.ours.iterations for c in cases)} (Drake + IPOPT: "
-        f"{', '.join(c.ipopt.iterations for c in cases)})."
+        f"{min(c.ours.iterations for c in cases)}-{max(c.ours.iterations for c in cases)} (Drake + "
+        f"IPOPT: {', '.join(c.ipopt.iterations for c in cases)})."
     )
 
 
@@ -636,8 +643,9 @@ def torque_tables(
 ) -> tuple[list[str], list[str]]:
     """Rows of the torque-limited runs, and sentences on ours against Drake + SNOPT's try."""
     rows = [
-        f"| n | abs(tau_i) <= [N m] | planner | Tt [s] | solve [s], median of {runs} (min-max) | iterations | "
-        "max abs(tau) [N m] | torque excess [N m] | excess v / a / j / angle | ends | within 1e-6 rel. |",
+        f"| n | abs(tau_i) <= [N m] | planner | Tt [s] | solve [s], median of {runs} (min-max) | "
+        "iterations | max abs(tau) [N m] | torque excess [N m] | excess v / a / j / angle | ends | "
+        "within 1e-6 rel. |",
         "| --: | --: | :-- | --: | --: | --: | --: | --: | --: | --: | :-- |",
     ]
     notes = []
@@ -650,7 +658,8 @@ def torque_tables(
             shown = f"{p.torque_limits[0, 1]:g}" + (" (min_time.yaml)" if limit is None else "")
             o = ours_run(p, runs, torque=True)
             rows.append(
-                f"| {n} | {shown} | ours, solve(){_status(o)} | {o.travel_time:.5f} | {o.solve.cell()} | "
+                f"| {n} | {shown} | ours, solve(){_status(o)} | {o.travel_time:.5f} | "
+                f"{o.solve.cell()} | "
                 f"{o.iterations} ({o.passes} passes) | " + _torque_cells(o.check)
             )
             if case is not None:
@@ -665,24 +674,28 @@ def torque_tables(
             u = constraint_points(p)
             d = drake_run(p, "SNOPT", runs, torque_points=u)
             rows.append(
-                f"| {n} | {shown} | Drake + SNOPT + generic torque constraint at ours' {len(u)} points"
+                f"| {n} | {shown} | Drake + SNOPT + generic torque constraint at ours' {len(u)} "
+                "points"
                 + ("" if d.success else f" ({d.result})")
                 + f" | {d.travel_time:.5f} | {d.solve.cell()} | "
                 f"{d.iterations} | " + _torque_cells(d.check)
             )
             notes.append(
-                f"n = {n}, abs(tau_i) <= {limit:g} N m: ours {o.solve.median:.3f} s, Tt {o.travel_time:.5f} s "
-                f"({'passes' if o.check.ok else 'fails'} the grid check); Drake + SNOPT with the torque "
-                f"constraint {d.build.median + d.solve.median:.3f} s (build + solve), Tt {d.travel_time:.5f} s "
-                f"({'passes' if d.check.ok else 'fails'}, torque excess {_num(d.check.excess['torque'])} N m "
-                "between its points): ours takes "
+                f"n = {n}, abs(tau_i) <= {limit:g} N m: ours {o.solve.median:.3f} s, Tt "
+                f"{o.travel_time:.5f} s ({'passes' if o.check.ok else 'fails'} the grid check); "
+                f"Drake + SNOPT with the torque constraint {d.build.median + d.solve.median:.3f} s "
+                f"(build + solve), Tt {d.travel_time:.5f} s "
+                f"({'passes' if d.check.ok else 'fails'}, torque excess "
+                f"{_num(d.check.excess['torque'])} N m between its points): ours takes "
                 f"{o.solve.median / (d.build.median + d.solve.median):.1f}x as long."
             )
     return rows, notes
 
 
 def profile_ours(n: int = 20, top: int = 10) -> str:
-    """A cProfile of one of our solve() calls (after an untimed one), the ``top`` entries by own time."""
+    """A cProfile of one of our solve() calls (after an untimed one), the ``top`` entries by
+    own time.
+    """
     import io
 
     p = kinematic_problem(n)
@@ -725,34 +738,38 @@ def section(runs: int, sizes: tuple[int, ...]) -> str:
         [
             "## Minimum time against Drake's KinematicTrajectoryOptimization",
             "",
-            f"Produced by `python benchmarks/bench_drake.py --runs {runs}` on {machine()}, drake {version('drake')}, "
-            f"in-process, {wall:.0f} s in all. Machine load (os.getloadavg, 1/5/15 min) at the start: "
-            f"{', '.join(f'{a:.2f}' for a in load0)}; after the kinematic part: {load_mid[0]:.2f}; at the end: "
-            f"{load1[0]:.2f} ({quiet}).",
+            f"Produced by `python benchmarks/bench_drake.py --runs {runs}` on {machine()}, drake "
+            f"{version('drake')}, in-process, {wall:.0f} s in all. Machine load (os.getloadavg, "
+            f"1/5/15 min) at the start: {', '.join(f'{a:.2f}' for a in load0)}; after the "
+            f"kinematic part: {load_mid[0]:.2f}; at the end: {load1[0]:.2f} ({quiet}).",
             "",
-            "The kinematic minimum-time problem of problems/min_time.yaml with its torque limits removed: cubic "
-            "clamped uniform B-spline with n control points, v = a = 0 at both ends, |v| <= 1.5 rad/s, "
-            "|a| <= 25 rad/s^2, |j| <= 600 rad/s^3 per leg, the crank-angle box, Tt in [0.05, 0.5] s, the same "
-            "start and end angles. Drake: `KinematicTrajectoryOptimization(3, n, spline_order=4)`, "
-            "`AddDurationCost(1)`, `AddPositionBounds`, `AddVelocityBounds`, `AddAccelerationBounds`, "
-            "`AddJerkBounds` (all on the derivative control points: convex hull, conservative), "
+            "The kinematic minimum-time problem of problems/min_time.yaml with its torque limits "
+            "removed: cubic clamped uniform B-spline with n control points, v = a = 0 at both "
+            "ends, |v| <= 1.5 rad/s, |a| <= 25 rad/s^2, |j| <= 600 rad/s^3 per leg, the "
+            "crank-angle box, Tt in [0.05, 0.5] s, the same start and end angles. Drake: "
+            "`KinematicTrajectoryOptimization(3, n, spline_order=4)`, `AddDurationCost(1)`, "
+            "`AddPositionBounds`, `AddVelocityBounds`, `AddAccelerationBounds`, `AddJerkBounds` "
+            "(all on the derivative control points: convex hull, conservative), "
             "`AddDurationConstraint`, `AddPathPositionConstraint` / `AddPathVelocityConstraint` / "
-            "`AddPathAccelerationConstraint` at s = 0 and 1, the straight line of T0 = 0.3 s as initial guess; "
-            "`SnoptSolver` and `IpoptSolver` at Drake's default options. Drake's solve time is `Solve(prog)` alone, "
-            "the program's build time beside it; its iterations (SNOPT: major, minor in brackets) come from an "
-            "extra untimed solve with a print file. Ours: `solve(problem, 'complete', start='initial')`, all that "
-            "the call does (build, IPOPT, the 1 kHz verification and the tightening passes it triggers; with K1 = 0 "
-            "it transcribes the problem kinematically, the dynamic rows left out and checked on the grid, "
-            "transcription/kinematic.py), and a built `Planner(problem, 'complete', transcription='auto')`'s "
-            "`solve()` (the same transcription; its IPOPT passes and verification, no build). The compiled "
-            "node library is built before anything is timed (warm cache), and every timed series follows one "
-            "untimed call, for both sides (imports and first calls are not timed).",
+            "`AddPathAccelerationConstraint` at s = 0 and 1, the straight line of T0 = 0.3 s as "
+            "initial guess; `SnoptSolver` and `IpoptSolver` at Drake's default options. Drake's "
+            "solve time is `Solve(prog)` alone, the program's build time beside it; its iterations "
+            "(SNOPT: major, minor in brackets) come from an extra untimed solve with a print file. "
+            "Ours: `solve(problem, 'complete', start='initial')`, all that the call does (build, "
+            "IPOPT, the 1 kHz verification and the tightening passes it triggers; with K1 = 0 it "
+            "transcribes the problem kinematically, the dynamic rows left out and checked on the "
+            "grid, transcription/kinematic.py), and a built `Planner(problem, 'complete', "
+            "transcription='auto')`'s `solve()` (the same transcription; its IPOPT passes and "
+            "verification, no build). The compiled node library is built before anything is timed "
+            "(warm cache), and every timed series follows one untimed call, for both sides "
+            "(imports and first calls are not timed).",
             "",
-            f"Every plan is checked by the same function on a {CHECK_RATE / 1e3:.0f} kHz grid: Drake's "
-            "`BsplineTrajectory` and its `MakeDerivative(1..3)`, ours through `model.bspline.evaluate`; the largest "
-            "excess over each limit and whether every one is within max(1e-6 |bound|, 1e-9), planning/verify.py's "
-            "tolerance (ends: the largest error of the start/end angles and of v, a there, within 1e-9). Drake's "
-            f"basis is ours: its control points through our evaluate() reproduce its trajectory to {basis:.0e}.",
+            f"Every plan is checked by the same function on a {CHECK_RATE / 1e3:.0f} kHz grid: "
+            "Drake's `BsplineTrajectory` and its `MakeDerivative(1..3)`, ours through "
+            "`model.bspline.evaluate`; the largest excess over each limit and whether every one is "
+            "within max(1e-6 |bound|, 1e-9), planning/verify.py's tolerance (ends: the largest "
+            "error of the start/end angles and of v, a there, within 1e-9). Drake's basis is ours: "
+            f"its control points through our evaluate() reproduce its trajectory to {basis:.0e}.",
             "",
             *kinematic_tables(cases, runs),
             "",
@@ -775,24 +792,27 @@ def section(runs: int, sizes: tuple[int, ...]) -> str:
             "",
             "### Torque limits",
             "",
-            "Ours with the torque limits of min_time.yaml (|tau_i| <= 5 N m; they do not bind: the kinematic plans "
-            f"peak below 1 N m) and with |tau_i| <= {BINDING_TORQUE:g} N m, which binds (added here so that the "
-            "torque constraint changes the answer).",
+            "Ours with the torque limits of min_time.yaml (|tau_i| <= 5 N m; they do not bind: the "
+            f"kinematic plans peak below 1 N m) and with |tau_i| <= {BINDING_TORQUE:g} N m, which "
+            "binds (added here so that the torque constraint changes the answer).",
             "",
-            "Drake's KinematicTrajectoryOptimization cannot pose the torque limits of this machine. It constrains "
-            "the path r(s) and its derivatives in configuration space only (bounds on the control points and the "
-            "derivative control points, scaled by the duration). Its one dynamic constraint, "
-            "`AddEffortBoundsAtNormalizedTimes(plant, s)`, needs a `MultibodyPlant` whose positions are the 3 "
-            "decision variables with v = q' and applies the plant's tree inverse dynamics M(q) v' + C(q, v) v - "
-            "tau_g(q) = B u: the CaPaMan's closed chains make a plant with more positions than its 3 cranks plus "
-            "loop constraints, whose constraint forces that inverse dynamics leaves out. Our crank torques of the "
-            "complete model are a nonlinear function tau(alpha, alpha', alpha'') (the closed-chain kinematics "
-            "solved inside), so they need a custom constraint per sample. Tried: one generic `prog.AddConstraint` "
-            "over all control points and the duration, tau at ours' constraint points (the Gauss nodes and knots) "
-            "with alpha = r(u), alpha' = r'(u) / T, alpha'' = r''(u) / T^2, evaluated with its Jacobian by a "
-            "CasADi function of our model through a Python callback (about 40 lines), solved by SNOPT from the same "
-            "straight line. It holds the torques at those points only; ours also checks the 1 kHz grid and tightens "
-            "the bounds where a torque leaves its limit between them.",
+            "Drake's KinematicTrajectoryOptimization cannot pose the torque limits of this "
+            "machine. It constrains the path r(s) and its derivatives in configuration space only "
+            "(bounds on the control points and the derivative control points, scaled by the "
+            "duration). Its one dynamic constraint, `AddEffortBoundsAtNormalizedTimes(plant, s)`, "
+            "needs a `MultibodyPlant` whose positions are the 3 decision variables with v = q' and "
+            "applies the plant's tree inverse dynamics M(q) v' + C(q, v) v - tau_g(q) = B u: the "
+            "CaPaMan's closed chains make a plant with more positions than its 3 cranks plus loop "
+            "constraints, whose constraint forces that inverse dynamics leaves out. Our crank "
+            "torques of the complete model are a nonlinear function tau(alpha, alpha', alpha'') "
+            "(the closed-chain kinematics solved inside), so they need a custom constraint per "
+            "sample. Tried: one generic `prog.AddConstraint` over all control points and the "
+            "duration, tau at ours' constraint points (the Gauss nodes and knots) with alpha = "
+            "r(u), alpha' = r'(u) / T, alpha'' = r''(u) / T^2, evaluated with its Jacobian by a "
+            "CasADi function of our model through a Python callback (about 40 lines), solved by "
+            "SNOPT from the same straight line. It holds the torques at those points only; ours "
+            "also checks the 1 kHz grid and tightens the bounds where a torque leaves its limit "
+            "between them.",
             "",
             *torque,
             "",

@@ -43,7 +43,8 @@ COMMANDS = (["--help"], ["inspect"], ["solve", "--start", "initial", "--no-plots
 #: Runs ``python -m capaman_nlp ARGS`` and prints, at exit, which HEAVY modules it imported.
 PROBE = (
     "import atexit, runpy, sys\n"
-    f"atexit.register(lambda: print('HEAVY', [m for m in {HEAVY!r} if m in sys.modules], file=sys.__stderr__))\n"
+    f"atexit.register(lambda: print('HEAVY', [m for m in {HEAVY!r} if m in sys.modules], "
+    "file=sys.__stderr__))\n"
     "sys.argv = ['capaman_nlp'] + sys.argv[1:]\n"
     "runpy.run_module('capaman_nlp', run_name='__main__', alter_sys=True)\n"
 )
@@ -110,13 +111,16 @@ def verdict(ratio: float) -> str:
     """Met, or by how much the ratio misses :data:`TARGET`."""
     if ratio <= TARGET:
         return "met"
-    return f"not met: {ratio:.2f}x is {ratio / TARGET:.2f} times the target ({100 * (ratio / TARGET - 1):.0f} % over)"
+    return (
+        f"not met: {ratio:.2f}x is {ratio / TARGET:.2f} times the target "
+        f"({100 * (ratio / TARGET - 1):.0f} % over)"
+    )
 
 
 def whole_table(runs: int, tree: Path, baseline: Path | None, label: str) -> list[str]:
     lines = [
-        f"| problem | command | wall [s] | ratio to --no-plots (of the medians) | median ratio of the rounds "
-        f"(min-max) | target <= {TARGET} | CPU [s] |",
+        "| problem | command | wall [s] | ratio to --no-plots (of the medians) | median ratio of "
+        f"the rounds (min-max) | target <= {TARGET} | CPU [s] |",
         "| :-- | :-- | --: | --: | --: | :-- | --: |",
     ]
     trees = {"with figures": (tree, []), "--no-plots": (tree, ["--no-plots"])}
@@ -131,7 +135,8 @@ def whole_table(runs: int, tree: Path, baseline: Path | None, label: str) -> lis
             target = verdict(med(walls) / med(none)) if name != "--no-plots" else ""
             lines.append(
                 f"| {problem} | {name} | {med(walls):.2f} | {med(walls) / med(none):.2f} | "
-                f"{med(ratios):.2f} ({min(ratios):.2f}-{max(ratios):.2f}) | {target} | {med(cpus):.2f} |"
+                f"{med(ratios):.2f} ({min(ratios):.2f}-{max(ratios):.2f}) | {target} | "
+                f"{med(cpus):.2f} |"
             )
             print(lines[-1], flush=True)
     return lines
@@ -172,8 +177,8 @@ def figure_table(runs: int) -> list[str]:
     ]
     for name, t2 in times.items():
         lines.append(
-            f"| {name} | {statistics.median(t2['fresh']):.3f} | {statistics.median(t2['prepared']):.3f} | "
-            f"{F.COST.get(name, 1.0):g} |"
+            f"| {name} | {statistics.median(t2['fresh']):.3f} | "
+            f"{statistics.median(t2['prepared']):.3f} | {F.COST.get(name, 1.0):g} |"
         )
     sums = {
         k: sum(statistics.median(t2[k]) for t2 in times.values()) for k in ("fresh", "prepared")
@@ -184,8 +189,8 @@ def figure_table(runs: int) -> list[str]:
     lines += [
         "",
         f"The two shares the figures' process and its copy draw (figures.shares): "
-        f"{', '.join(n for _, n in a)} ({share[0]:.2f} s prepared) and {', '.join(n for _, n in b)} "
-        f"({share[1]:.2f} s).",
+        f"{', '.join(n for _, n in a)} ({share[0]:.2f} s prepared) and "
+        f"{', '.join(n for _, n in b)} ({share[1]:.2f} s).",
     ]
     return lines
 
@@ -195,7 +200,8 @@ def import_table(runs: int, trees: dict[str, Path]) -> list[str]:
     imported, of each of :data:`COMMANDS` in each of ``trees``.
     """
     lines = [
-        "| command | checkout | wall [s], median | imports of matplotlib, mujoco, distributed, tqdm |",
+        "| command | checkout | wall [s], median | imports of matplotlib, mujoco, distributed, "
+        "tqdm |",
         "| :-- | :-- | --: | :-- |",
     ]
     with tempfile.TemporaryDirectory() as tmp:
@@ -215,7 +221,8 @@ def import_table(runs: int, trees: dict[str, Path]) -> list[str]:
                 seen = next((ln[6:] for ln in err.splitlines() if ln.startswith("HEAVY ")), "?")
                 lines.append(
                     f"| `python -m capaman_nlp {' '.join(args)}` | {label} | "
-                    f"{statistics.median(walls[label][1:]):.2f} | {seen if seen != '[]' else 'none'} |"
+                    f"{statistics.median(walls[label][1:]):.2f} | "
+                    f"{seen if seen != '[]' else 'none'} |"
                 )
     return lines
 
@@ -259,25 +266,30 @@ def main() -> None:
         [
             "## Figures: a whole solve with figures against the same without",
             "",
-            f"Produced by `{' '.join(['python benchmarks/bench_figures.py', *sys.argv[1:]])}` on {platform.machine()}, CPython "
-            f"{platform.python_version()}, {os.cpu_count()} cores, in {time.perf_counter() - t0:.0f} s"
+            f"Produced by `{' '.join(['python benchmarks/bench_figures.py', *sys.argv[1:]])}` on "
+            f"{platform.machine()}, CPython {platform.python_version()}, {os.cpu_count()} cores, "
+            f"in {time.perf_counter() - t0:.0f} s"
             + (f" (`--baseline`: {args.baseline_label})" if args.baseline else "")
             + ". Machine load "
-            f"(1/5/15 min) at the start: {load}; at the end: {after} (this script's own runs count: a solve with "
-            "figures keeps both cores busy). Whole processes, the runs with and without figures alternating, medians; "
-            f"PYTHONDONTWRITEBYTECODE={os.environ.get('PYTHONDONTWRITEBYTECODE', 'unset')}. The target of issue 24 is "
-            "a ratio of at most 1.3. CPU: user + system time of the command and every process it waited for (the "
-            "figures' process and its copy), a measure the other users' load touches less than the wall time.",
+            f"(1/5/15 min) at the start: {load}; at the end: {after} (this script's own runs "
+            "count: a solve with figures keeps both cores busy). Whole processes, the runs with "
+            "and without figures alternating, medians; "
+            f"PYTHONDONTWRITEBYTECODE={os.environ.get('PYTHONDONTWRITEBYTECODE', 'unset')}. The "
+            "target of issue 24 is a ratio of at most 1.3. CPU: user + system time of the command "
+            "and every process it waited for (the figures' process and its copy), a measure the "
+            "other users' load touches less than the wall time.",
             "",
             *whole,
             "",
-            "Each figure in one warm process (matplotlib imported and every figure drawn once before), built and "
-            "saved as PNG, median of the runs: fresh, and from a figure `figures.prepare` made ahead (what the "
-            "figures' process does while the solve runs, when the solve lasts long enough).",
+            "Each figure in one warm process (matplotlib imported and every figure drawn once "
+            "before), built and saved as PNG, median of the runs: fresh, and from a figure "
+            "`figures.prepare` made ahead (what the figures' process does while the solve runs, "
+            "when the solve lasts long enough).",
             "",
             *figs,
             "",
-            "Imports: whole process, median, and which of the modules a command may not need it imported.",
+            "Imports: whole process, median, and which of the modules a command may not need it "
+            "imported.",
             "",
             *imports,
         ]

@@ -23,7 +23,8 @@ def main() -> None:
     med = statistics.median
     print(f"GA: population {s.population}, {s.generations} generations (GAOT defaults)\n")
     print(
-        "| case | GA wall [s] | per generation [ms] | evaluating [%] | evaluations | GA f | GA + IPOPT f |"
+        "| case | GA wall [s] | per generation [ms] | evaluating [%] | evaluations | GA f | GA + "
+        "IPOPT f |"
     )
     print("| :-- | --: | --: | --: | --: | --: | --: |")
     for name, model in CASES:

@@ -22,8 +22,8 @@ SIZES = (8, 20)
 
 def hessian_table(runs: int) -> list[str]:
     rows = [
-        "| case | model | n | L-BFGS: iterations | time [s] | f* | exact: iterations | time [s] | f* | "
-        "exact / L-BFGS time |",
+        "| case | model | n | L-BFGS: iterations | time [s] | f* | exact: iterations | time [s] | "
+        "f* | exact / L-BFGS time |",
         "| :-- | :-- | --: | --: | --: | --: | --: | --: | --: | --: |",
     ]
     ratios = []
@@ -49,7 +49,8 @@ def hessian_table(runs: int) -> list[str]:
     rows.append(
         f"\nMedian exact / L-BFGS time ratio over the {len(ratios)} rows: "
         f"{_median(ratios):.2f} (Hessian unit compiled at {' '.join(HESSIAN_CFLAGS)}); "
-        f"the exact Hessian is faster in {wins} of {len(ratios)}, so the default (planning/options.py) "
+        f"the exact Hessian is faster in {wins} of {len(ratios)}, so the default "
+        "(planning/options.py) "
         f"{'should be exact' if wins > len(ratios) // 2 else 'stays limited-memory'}."
     )
     return rows
@@ -61,8 +62,8 @@ def _median(values: list[float]) -> float:
 
 def warm_table(runs: int) -> list[str]:
     rows = [
-        "| prototype, model | verify at 1 kHz [ms] | cold re-solve [ms] | warm re-solve [ms] (iterations) | "
-        "warm / verify | step of the weights |",
+        "| prototype, model | verify at 1 kHz [ms] | cold re-solve [ms] | warm re-solve [ms] "
+        "(iterations) | warm / verify | step of the weights |",
         "| :-- | --: | --: | --: | --: | :-- |",
     ]
     base = load_problem("capaman_prototype")

@@ -56,7 +56,11 @@ def measure(problem, model: str, runs: int, start: str) -> tuple[int, float, str
         sol = solve(problem, model, start=start)
         times.append(time.perf_counter() - t)
     assert sol is not None
-    return int(sol.solver.iterations), statistics.median(times), sol.status.value  # type: ignore[attr-defined]
+    return (
+        int(sol.solver.iterations),  # type: ignore[attr-defined]
+        statistics.median(times),
+        sol.status.value,
+    )
 
 
 def row(label: str, base, model: str, runs: int, start: str) -> tuple[str, bool]:
@@ -79,15 +83,15 @@ def row(label: str, base, model: str, runs: int, start: str) -> tuple[str, bool]
 def table(runs: int, start: str) -> str:
     words = {
         "initial": "IPOPT from the initial trajectory",
-        "coarse": "the move solved first with 8 control points, refitted to n (least squares, exact where "
-        "the knots nest), IPOPT from there; the iterations are the fine solve's, the time the whole "
-        "call's",
+        "coarse": "the move solved first with 8 control points, refitted to n (least squares, "
+        "exact where the knots nest), IPOPT from there; the iterations are the fine solve's, the "
+        "time the whole call's",
     }
     head = [
         f"### start = {start}",
         "",
-        f"`solve(problem, model, start='{start}')` at each n ({words[start]}; tightening passes included); "
-        "each cell is IPOPT's iterations / the median solve time [s].",
+        f"`solve(problem, model, start='{start}')` at each n ({words[start]}; tightening passes "
+        "included); each cell is IPOPT's iterations / the median solve time [s].",
         "",
         "| problem / model | "
         + " | ".join(f"n = {n}" for n in SIZES)
@@ -113,9 +117,9 @@ def report(runs: int) -> str:
     intro = [
         "## Iterations against the number of control points",
         "",
-        f"`python benchmarks/bench_iterations.py --runs {runs}`, in-process, the limited-memory Hessian (the "
-        "default). Targets of the issue: the worst iteration count at most 2x the median over the sizes, and "
-        "t(20) / t(8) at most 3.5.",
+        f"`python benchmarks/bench_iterations.py --runs {runs}`, in-process, the limited-memory "
+        "Hessian (the default). Targets of the issue: the worst iteration count at most 2x the "
+        "median over the sizes, and t(20) / t(8) at most 3.5.",
         "",
     ]
     return "\n".join(intro) + "\n" + table(runs, "initial") + "\n\n" + table(runs, "coarse")

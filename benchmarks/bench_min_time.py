@@ -90,8 +90,8 @@ def kinematic_rows(runs: int) -> list[str]:
         p = base.replace({"trajectory.control_points": n})
         t_med, sol = median_time(lambda: solve(p, "complete", start="initial"), runs)  # noqa: B023
         rows.append(
-            f"| capaman_nlp, weights (0, 1, 0) | {n} | {sol.travel_time:.5f} | {sol.travel_time / T_r:.4f} | "
-            f"{t_med:.3f} ({sol.status}) |"
+            f"| capaman_nlp, weights (0, 1, 0) | {n} | {sol.travel_time:.5f} | "
+            f"{sol.travel_time / T_r:.4f} | {t_med:.3f} ({sol.status}) |"
         )
     return rows
 
@@ -111,8 +111,8 @@ def torque_rows(runs: int) -> list[str]:
     rows = [
         "| planner | path | Tt [s] | time [s] |",
         "| :-- | :-- | --: | --: |",
-        f"| capaman_nlp, weights (0, 1, 0), v = 0 ends, n = 12 | optimised | {sol.travel_time:.5f} | "
-        f"{t_med:.3f} ({sol.status}) |",
+        f"| capaman_nlp, weights (0, 1, 0), v = 0 ends, n = 12 | optimised | {sol.travel_time:.5f} "
+        f"| {t_med:.3f} ({sol.status}) |",
     ]
     for label, cp in (
         ("capaman_nlp's path", sol.control_points),
@@ -135,14 +135,15 @@ def main() -> None:
             f"Produced by `python benchmarks/bench_min_time.py --runs {runs}`. Prototype, "
             "complete model, problems/min_time.yaml.",
             "",
-            f"Kinematic limits |v| <= {V} rad/s, |a| <= {A} rad/s^2, |j| <= {J} rad/s^3, rest to rest "
-            "with zero end accelerations (torque limits lifted):",
+            f"Kinematic limits |v| <= {V} rad/s, |a| <= {A} rad/s^2, |j| <= {J} rad/s^3, rest to "
+            "rest with zero end accelerations (torque limits lifted):",
             "",
             *kinematic_rows(runs),
             "",
             f"Torque limits |tau_i| <= {TAU} N m (complete model). toppra re-times a given path "
-            "(its ends may step in acceleration, as ours with v = 0 ends may); ours also chooses the "
-            "path, so it may end below toppra on the straight path but not below toppra on its own:",
+            "(its ends may step in acceleration, as ours with v = 0 ends may); ours also chooses "
+            "the path, so it may end below toppra on the straight path but not below toppra on its "
+            "own:",
             "",
             *torque_rows(runs),
             "",

@@ -41,7 +41,9 @@ def measure(k: int, mode: str, runs: int) -> dict[str, float]:
     def once() -> None:
         sol = planner.solve(problem)
         assert sol.status == "optimal", (k, mode, sol.status)
-        per_iteration.append(planner.clock["ipopt"] / max(sol.solver.iterations, 1))  # type: ignore[attr-defined]
+        per_iteration.append(
+            planner.clock["ipopt"] / max(sol.solver.iterations, 1)  # type: ignore[attr-defined]
+        )
 
     median_time(once, runs)
     return {
@@ -56,11 +58,12 @@ def table(runs: int) -> str:
     lines = [
         "## Robust planning: cost per IPOPT iteration against the number of machines",
         "",
-        f"`python benchmarks/bench_scenarios.py --runs {runs}`: the prototype, complete model, +-1 N m, "
-        "K machines (the nominal and K - 1 payloads over 0..1 kg); median over the runs of the IPOPT time "
-        "per iteration, and its ratio to K = 1.",
+        f"`python benchmarks/bench_scenarios.py --runs {runs}`: the prototype, complete model, +-1 "
+        "N m, K machines (the nominal and K - 1 payloads over 0..1 kg); median over the runs of "
+        "the IPOPT time per iteration, and its ratio to K = 1.",
         "",
-        "| objective.scenarios | K | rows of g | build [s] | iterations | ms / iteration | ratio to K = 1 |",
+        "| objective.scenarios | K | rows of g | build [s] | iterations | ms / iteration | ratio "
+        "to K = 1 |",
         "| :-- | --: | --: | --: | --: | --: | --: |",
     ]
     for mode in MODES:

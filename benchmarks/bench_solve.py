@@ -27,7 +27,8 @@ def main() -> None:
     runs = runs_argument(__doc__, 5)
     med = statistics.median
     print(
-        "| case | build [s] | solve [s] | iterations | f* | re-solve, new weights [s] | warm re-solve [s] |"
+        "| case | build [s] | solve [s] | iterations | f* | re-solve, new weights [s] | warm "
+        "re-solve [s] |"
     )
     print("| :-- | --: | --: | --: | --: | --: | --: |")
     for name, model in CASES:
@@ -82,8 +83,8 @@ def main() -> None:
     print("| whole process, prototype / complete | median wall [s] | f* | ratio to SLSQP |")
     print("| :-- | --: | --: | --: |")
     print(
-        f"| python -m capaman_nlp solve (IPOPT, files and figures written) | {med(ours):.2f} | {f_ours:.5f} | "
-        f"{med(ours) / med(theirs):.2f} |"
+        f"| python -m capaman_nlp solve (IPOPT, files and figures written) | {med(ours):.2f} | "
+        f"{f_ours:.5f} | {med(ours) / med(theirs):.2f} |"
     )
     print(
         f"| SciPy SLSQP, FD gradients (slsqp_cli.py) | {med(theirs):.2f} | {f_slsqp:.5f} | 1.00 |"

@@ -55,10 +55,12 @@ def breakdown(study: dict, tmp: Path) -> list[str]:
     return [
         "| one 1-worker sweep | [s] | share |",
         "| :-- | --: | --: |",
-        f"| IPOPT ({clocks['iterations']:.0f} iterations, {clocks['iterations'] / n:.0f} a point) | "
-        f"{clocks['ipopt']:.2f} | {clocks['ipopt'] / wall:.0%} |",
-        f"| verification (1 kHz grid) | {clocks['verification']:.2f} | {clocks['verification'] / wall:.0%} |",
-        f"| table and figures (write_study) | {clocks['write']:.2f} | {clocks['write'] / wall:.0%} |",
+        f"| IPOPT ({clocks['iterations']:.0f} iterations, {clocks['iterations'] / n:.0f} a point) "
+        f"| {clocks['ipopt']:.2f} | {clocks['ipopt'] / wall:.0%} |",
+        f"| verification (1 kHz grid) | {clocks['verification']:.2f} | "
+        f"{clocks['verification'] / wall:.0%} |",
+        f"| table and figures (write_study) | {clocks['write']:.2f} | "
+        f"{clocks['write'] / wall:.0%} |",
         f"| the rest (build, journal, packing) | {rest:.2f} | {rest / wall:.0%} |",
         f"| total | {wall:.2f} | 100% |",
     ]
@@ -85,7 +87,8 @@ def main() -> None:
         f"Produced by `python benchmarks/bench_sweep.py --runs {runs}` (2 cores). "
         f"The {n}-point weight sweep, prototype, simplified model, median of {runs} runs:",
         "",
-        "| workers | median wall [s] | points/s | ratio to 1 worker | the issue's number [s] | speed-up |",
+        "| workers | median wall [s] | points/s | ratio to 1 worker | the issue's number [s] | "
+        "speed-up |",
         "| --: | --: | --: | --: | --: | --: |",
     ]
     base = statistics.median(walls[1])

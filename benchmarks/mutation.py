@@ -1,4 +1,4 @@
-"""Mutation pass: are the package's checks themselves checked?
+r"""Mutation pass: are the package's checks themselves checked?
 
 Each mutant is a one-line bug, written as ``(file, exact original line, replacement)``.
 The script copies the repository to a temporary folder, applies one mutant at a time to
@@ -14,7 +14,8 @@ repository root, one at a time (it runs one pytest at a time itself)::
 
     .venv/bin/python benchmarks/mutation.py                  # every mutant, default suite
     .venv/bin/python benchmarks/mutation.py --list           # the mutants and where they apply
-    .venv/bin/python benchmarks/mutation.py --only verify-torque-tol-x1000 --only ga-elitism-default-off
+    .venv/bin/python benchmarks/mutation.py --only verify-torque-tol-x1000 \
+        --only ga-elitism-default-off
     .venv/bin/python benchmarks/mutation.py --tests tests/test_verification.py
     .venv/bin/python benchmarks/mutation.py --source head --with tests/test_new.py
     .venv/bin/python benchmarks/mutation.py --logs /tmp/mutation-logs   # pytest's output per run
@@ -77,8 +78,10 @@ MUTANTS = [
     Mutant(
         "verify-limit-tol-of-largest-leg",
         "capaman_nlp/planning/verify.py",
-        "tol = np.maximum(LIMIT_REL * np.abs(np.where(np.isfinite(bound), bound, 0.0)), LIMIT_FLOOR)",
-        "tol = np.maximum(LIMIT_REL * np.abs(np.where(np.isfinite(bound), bound, 0.0)).max(), LIMIT_FLOOR)",
+        "tol = np.maximum(LIMIT_REL * np.abs(np.where(np.isfinite(bound), bound, 0.0)), "
+        "LIMIT_FLOOR)",
+        "tol = np.maximum(LIMIT_REL * np.abs(np.where(np.isfinite(bound), bound, 0.0)).max(), "
+        "LIMIT_FLOOR)",
         "a leg's limit checked with a tolerance relative to the largest bound of any leg",
     ),
     Mutant(
@@ -99,7 +102,8 @@ MUTANTS = [
         "ga-elitism-branch-off",
         "capaman_nlp/planning/ga.py",
         "if self.settings.elitism and _better_than(best_f, best_v, f[order[0]], v[order[0]]):",
-        "if False and self.settings.elitism and _better_than(best_f, best_v, f[order[0]], v[order[0]]):",
+        "if False and self.settings.elitism and _better_than(best_f, best_v, f[order[0]], "
+        "v[order[0]]):",
         "the elitism step never runs",
     ),
     # --- planning
@@ -238,7 +242,8 @@ MUTANTS = [
         "capaman_nlp/transcription/segments.py",
         "p2 = (a * T**2 - b2[i[0]] * p0 - b2[i[1]] * p1) / b2[i[2]]",
         "p2 = (a * T - b2[i[0]] * p0 - b2[i[1]] * p1) / b2[i[2]]",
-        "a fly-through point's acceleration scaled by T, not T^2: C2 breaks between segments of unequal times",
+        "a fly-through point's acceleration scaled by T, not T^2: C2 breaks between segments of "
+        "unequal times",
     ),
     Mutant(
         "numbers-window-lower-dropped",
@@ -429,7 +434,8 @@ MUTANTS = [
     Mutant(
         "active-voltage-not-a-magnitude",
         "capaman_nlp/planning/active.py",
-        '_MAGNITUDES = ("velocity", "acceleration", "jerk_limit", "current", "voltage", "motor_torque")',
+        '_MAGNITUDES = ("velocity", "acceleration", "jerk_limit", "current", "voltage", '
+        '"motor_torque")',
         '_MAGNITUDES = ("velocity", "acceleration", "jerk_limit", "current", "motor_torque")',
         "a voltage limit binding on its negative side reports df*/d(limit) > 0",
     ),
@@ -500,8 +506,10 @@ MUTANTS = [
     Mutant(
         "exact-end-rate-states-the-request",
         "capaman_nlp/reports/export.py",
-        'return t, {"rate_hz": used, "period_s": 1.0 / used, "exact_end_rate": True, "events_s": []}',
-        'return t, {"rate_hz": rate, "period_s": 1.0 / used, "exact_end_rate": True, "events_s": []}',
+        'return t, {"rate_hz": used, "period_s": 1.0 / used, '
+        '"exact_end_rate": True, "events_s": []}',
+        'return t, {"rate_hz": rate, "period_s": 1.0 / used, '
+        '"exact_end_rate": True, "events_s": []}',
         "an export with --exact-end-rate states the requested rate, not the one written",
     ),
     Mutant(
@@ -593,7 +601,8 @@ MUTANTS = [
     Mutant(
         "compiled-basis-dense",
         "capaman_nlp/transcription/compiled/mapping.py",
-        "A = [ca.sparsify(ca.DM(a)) for a in A]  # structural zeros: the Jacobian keeps the support",
+        "A = [ca.sparsify(ca.DM(a)) for a in A]  # structural zeros: the Jacobian keeps the "
+        "support",
         "A = [ca.DM(a) for a in A]",
         "structural zeros of the basis kept: every node depends on every control point",
     ),
