@@ -40,7 +40,8 @@ def pose_lines(problem: Problem, label: str, alpha_deg: Sequence[float]) -> list
     lo, hi = problem.geometry.stroke
     if np.any(s < lo) or np.any(s > hi):
         lines.append(
-            f"    WARNING: strokes outside geometry.stroke = [{lo}, {hi}] m: no plan can be feasible"
+            f"    WARNING: strokes outside geometry.stroke = [{lo}, {hi}] m: "
+            "no plan can be feasible"
         )
     return lines
 
@@ -67,7 +68,8 @@ def overview(problem: Problem) -> str:
     lines += [
         "",
         "initial trajectory (E by the NLP's quadrature, as solve reports it):",
-        "| model | E [J] | J [rad/s^3] | avg abs tau_1 [N m] | avg abs tau_2 [N m] | avg abs tau_3 [N m] |",
+        "| model | E [J] | J [rad/s^3] | avg abs tau_1 [N m] | avg abs tau_2 [N m] | "
+        "avg abs tau_3 [N m] |",
         "| :-- | --: | --: | --: | --: | --: |",
     ]
     for model in MODELS:

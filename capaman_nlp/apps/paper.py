@@ -132,18 +132,20 @@ def smooth_section(
         "",
         "The paper's ends hold only v = 0, so every plan above starts and stops with a step in "
         "acceleration, hence in torque, that J never counts. Beside each, the same case with "
-        "v = a = 0 at both ends (`trajectory.boundary: acceleration`, 10 control points: the same 4 free "
-        "per angle), f normalised by the same E0, J0 and T0.",
+        "v = a = 0 at both ends (`trajectory.boundary: acceleration`, 10 control points: the same "
+        "4 free per angle), f normalised by the same E0, J0 and T0.",
         "",
-        "| case | f, paper's ends | f, smooth | Tt [s], paper's / smooth | J [rad/s^3], paper's / smooth "
-        "| end steps of the paper's plan: acceleration [rad/s^2], torque [N m] |",
+        "| case | f, paper's ends | f, smooth | Tt [s], paper's / smooth | "
+        "J [rad/s^3], paper's / smooth | "
+        "end steps of the paper's plan: acceleration [rad/s^2], torque [N m] |",
         "| :-- | --: | --: | --: | --: | :-- |",
     ]
     for key, sol in sols.items():
         sm, st = smooth[key], sol.verification.end_steps
         L.append(
             f"| {key[0]}, {key[1]} | {sol.optimal.f:.3f} | {sm.optimal.f:.3f} ({sm.status}) | "
-            f"{sol.optimal.Tt:.3f} / {sm.optimal.Tt:.3f} | {sol.optimal.J:.1f} / {sm.optimal.J:.1f} | "
+            f"{sol.optimal.Tt:.3f} / {sm.optimal.Tt:.3f} | "
+            f"{sol.optimal.J:.1f} / {sm.optimal.J:.1f} | "
             f"{max(st['acceleration']):.3g}, {max(st['torque']):.3g} |"
         )
     return "\n".join(L) + "\n"
@@ -163,12 +165,13 @@ def report(sols: dict[tuple[str, str], Solution]) -> str:
     L = [
         "# The paper's study, redone",
         "",
-        "Produced by `python -m capaman_nlp paper`. Four cases: the CaPaMan prototype and the robust "
-        "hypothetical machine, each with the simplified (platform only) and the complete (every body) "
-        "dynamic model; the paper's weights K = (0.3, 0.3, 0.4), T0 = 0.3 s, crank-angle and time limits. "
-        "Start and end poses, torque limits, platform inertia and control-point count are this project's "
-        "assumptions (the paper gives none of them; see `problems/*.yaml`). Energy E is the actuators' "
-        'absolute mechanical work in joules (docs/model.md), the paper\'s is in "N m/s^2"; only ratios compare.',
+        "Produced by `python -m capaman_nlp paper`. Four cases: the CaPaMan prototype and the "
+        "robust hypothetical machine, each with the simplified (platform only) and the complete "
+        "(every body) dynamic model; the paper's weights K = (0.3, 0.3, 0.4), T0 = 0.3 s, "
+        "crank-angle and time limits. Start and end poses, torque limits, platform inertia and "
+        "control-point count are this project's assumptions (the paper gives none of them; see "
+        "`problems/*.yaml`). Energy E is the actuators' absolute mechanical work in joules "
+        '(docs/model.md), the paper\'s is in "N m/s^2"; only ratios compare.',
         "",
     ]
     for (name, model), sol in sols.items():
@@ -176,33 +179,40 @@ def report(sols: dict[tuple[str, str], Solution]) -> str:
         pi = performance_index(sol)
         pp = [100 * (a - b) / a for a, b in zip(pap["initial"], pap["optimal"])]
         ga = next(s for s in sol.stages if s.stage == "ga")
+        verified = (
+            "all limits and end conditions hold"
+            if sol.verification.ok
+            else "violated " + ", ".join(sol.verification.violated)
+        )
         L += [
             f"## {name}, {model} model (paper's {pap['table']})",
             "",
             "| | f | E | Tt [s] | J [rad/s^3] |",
             "| :-- | --: | --: | --: | --: |",
-            f"| ours, initial | {sol.initial.f:.3f} | {sol.initial.E:.4g} J | {sol.initial.Tt:.3f} | {sol.initial.J:.1f} |",
+            f"| ours, initial | {sol.initial.f:.3f} | {sol.initial.E:.4g} J | "
+            f"{sol.initial.Tt:.3f} | {sol.initial.J:.1f} |",
             f"| ours, GA alone | {ga.f:.3f} | {ga.E:.4g} J | {ga.Tt:.3f} | {ga.J:.1f} |",
-            f"| ours, GA + IPOPT | {sol.optimal.f:.3f} | {sol.optimal.E:.4g} J | {sol.optimal.Tt:.3f} | "
-            f"{sol.optimal.J:.1f} |",
-            f"| ours, performance index | {pi['f']:.1f} % | {pi['E']:.1f} % | - | {pi['J']:.1f} % |",
-            f"| paper, initial | {pap['initial'][0]:.2f} | {pap['initial'][1]:g} | {pap['initial'][2]:.2f} | "
-            f"{pap['initial'][3]:g} |",
-            f"| paper, optimal (GA) | {pap['optimal'][0]:.2f} | {pap['optimal'][1]:g} | {pap['optimal'][2]:.2f} | "
-            f"{pap['optimal'][3]:g} |",
+            f"| ours, GA + IPOPT | {sol.optimal.f:.3f} | {sol.optimal.E:.4g} J | "
+            f"{sol.optimal.Tt:.3f} | {sol.optimal.J:.1f} |",
+            f"| ours, performance index | {pi['f']:.1f} % | {pi['E']:.1f} % | - | "
+            f"{pi['J']:.1f} % |",
+            f"| paper, initial | {pap['initial'][0]:.2f} | {pap['initial'][1]:g} | "
+            f"{pap['initial'][2]:.2f} | {pap['initial'][3]:g} |",
+            f"| paper, optimal (GA) | {pap['optimal'][0]:.2f} | {pap['optimal'][1]:g} | "
+            f"{pap['optimal'][2]:.2f} | {pap['optimal'][3]:g} |",
             f"| paper, performance index | {pp[0]:.1f} % | {pp[1]:.1f} % | - | {pp[3]:.1f} % |",
             "",
-            f"Status {sol.status}; verification on the 1 kHz grid: "
-            f"{'all limits and end conditions hold' if sol.verification.ok else 'violated ' + ', '.join(sol.verification.violated)}.",
+            f"Status {sol.status}; verification on the 1 kHz grid: {verified}.",
             "",
         ]
     L += [
         "## Average |tau| per leg (the paper's Table 7), N m",
         "",
-        "Time average of |tau_i| over the motion. The paper does not say whether its Table 7 is of the "
-        "initial or the optimal trajectory; both of ours are given.",
+        "Time average of |tau_i| over the motion. The paper does not say whether its Table 7 is of "
+        "the initial or the optimal trajectory; both of ours are given.",
         "",
-        "| machine, model | ours initial (legs 1 / 2 / 3) | ours optimal (legs 1 / 2 / 3) | paper (legs 1 / 2 / 3) |",
+        "| machine, model | ours initial (legs 1 / 2 / 3) | ours optimal (legs 1 / 2 / 3) | "
+        "paper (legs 1 / 2 / 3) |",
         "| :-- | :-- | :-- | :-- |",
     ]
     for (name, model), sol in sols.items():
@@ -229,8 +239,8 @@ def discussion(sols: dict[tuple[str, str], Solution]) -> list[str]:
             f"initial trajectory, {ratio:.2f}x (paper {pap:.2f}x): "
             f"{'agrees' if ratio > 1 else 'differs'} with the paper's conclusion. Average |tau|, "
             f"complete / simplified, legs 1 / 2 / 3: {' / '.join(f'{v:.2f}' for v in tauc / taus)} "
-            f"(higher on leg{'s' if len(more) > 1 else ''} {', '.join(more) or 'none'}; the paper has "
-            f"the complete model higher on all three)."
+            f"(higher on leg{'s' if len(more) > 1 else ''} {', '.join(more) or 'none'}; the paper "
+            "has the complete model higher on all three)."
         )
     gap_p = (
         _avg(sols[("capaman_prototype", "complete")], True).sum()
@@ -241,8 +251,9 @@ def discussion(sols: dict[tuple[str, str], Solution]) -> list[str]:
         - _avg(sols[("robust_hypothetical", "simplified")], True).sum()
     )
     out.append(
-        f"- The torque gap between the models is larger on the robust machine ({gap_r:.2f} N m summed over "
-        f"the legs against {gap_p:.3f} N m for the prototype), as the paper reports: heavy legs matter."
+        f"- The torque gap between the models is larger on the robust machine ({gap_r:.2f} N m "
+        f"summed over the legs against {gap_p:.3f} N m for the prototype), as the paper reports: "
+        "heavy legs matter."
     )
     better = all(
         sol.optimal.f < next(st for st in sol.stages if st.stage == "ga").f for sol in sols.values()
@@ -258,27 +269,31 @@ def discussion(sols: dict[tuple[str, str], Solution]) -> list[str]:
         ga = next(st for st in sol.stages if st.stage == "ga")
         paper = PAPER[(name, model)]
         out.append(
-            f"- {name}, {model}: f {sol.optimal.f:.3f} (paper {paper['optimal'][0]:.2f}); the GA alone "
-            f"reaches {ga.f:.3f}. J falls by {performance_index(sol)['J']:.0f} % (paper "
+            f"- {name}, {model}: f {sol.optimal.f:.3f} (paper {paper['optimal'][0]:.2f}); the GA "
+            f"alone reaches {ga.f:.3f}. J falls by {performance_index(sol)['J']:.0f} % (paper "
             f"{100 - 100 * paper['optimal'][3] / paper['initial'][3]:.0f} %). E falls by "
-            f"{performance_index(sol)['E']:.1f} % (paper {100 - 100 * paper['optimal'][1] / paper['initial'][1]:.0f} %): "
-            f"the absolute work of a rest-to-rest motion cannot go below the potential-energy change, "
-            f"here dV = {dV:.4g} J = {100 * dV / sol.initial.E:.0f} % of E0."
+            f"{performance_index(sol)['E']:.1f} % (paper "
+            f"{100 - 100 * paper['optimal'][1] / paper['initial'][1]:.0f} %): the absolute work of "
+            "a rest-to-rest motion cannot go below the potential-energy change, here dV = "
+            f"{dV:.4g} J = {100 * dV / sol.initial.E:.0f} % of E0."
         )
     out += [
-        "- Why the energy reductions cannot match: the paper's printed energy (eq. 17, signed work) equals the "
-        "potential-energy change for every rest-to-rest motion of a frictionless mechanism, so it cannot be "
-        "what was minimised; its unit (N m/s^2) and magnitudes (211 for a 3 kg platform moved a few mm in "
-        "0.3 s) are not joules of actuator work either. We minimise the absolute work, whose floor is dV.",
-        "- Why the travel times differ (paper 0.44-0.48 s, ours shorter): with K2 = 0.3 on Tt/T0 and an energy "
-        "term that barely depends on Tt, stretching the motion buys jerk (J ~ Tt^-3) at a linear cost in time; "
-        "the balance of our f lies where the marginal gains meet. The paper's J/J0 = 0.245 ~ (0.30/0.48)^3 "
-        "says its GA optimum was close to a pure time stretch of the initial trajectory (docs/model.md); the "
-        "gradient method also reshapes the trajectory and reaches a lower f.",
-        "- Unknowns: the paper's initial trajectory, start and end points, platform inertia, torque limits and "
-        "number of control points; its eqs. (6) and (8)-(9) are replaced by exact virtual-power dynamics "
-        "(docs/model.md lists the differences). Absolute E, and hence the paper's E columns, are not comparable; "
-        "ratios, the model ordering and the jerk and time trends are.",
+        "- Why the energy reductions cannot match: the paper's printed energy (eq. 17, signed "
+        "work) equals the potential-energy change for every rest-to-rest motion of a frictionless "
+        "mechanism, so it cannot be what was minimised; its unit (N m/s^2) and magnitudes (211 for "
+        "a 3 kg platform moved a few mm in 0.3 s) are not joules of actuator work either. We "
+        "minimise the absolute work, whose floor is dV.",
+        "- Why the travel times differ (paper 0.44-0.48 s, ours shorter): with K2 = 0.3 on Tt/T0 "
+        "and an energy term that barely depends on Tt, stretching the motion buys jerk (J ~ Tt^-3) "
+        "at a linear cost in time; the balance of our f lies where the marginal gains meet. The "
+        "paper's J/J0 = 0.245 ~ (0.30/0.48)^3 says its GA optimum was close to a pure time stretch "
+        "of the initial trajectory (docs/model.md); the gradient method also reshapes the "
+        "trajectory and reaches a lower f.",
+        "- Unknowns: the paper's initial trajectory, start and end points, platform inertia, "
+        "torque limits and number of control points; its eqs. (6) and (8)-(9) are replaced by "
+        "exact virtual-power dynamics (docs/model.md lists the differences). Absolute E, and hence "
+        "the paper's E columns, are not comparable; ratios, the model ordering and the jerk and "
+        "time trends are.",
     ]
     return out
 

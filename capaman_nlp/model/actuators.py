@@ -5,7 +5,8 @@ Per leg i (SI; joint side = crank side of the gearbox, motor side = rotor):
 
     tau_j = tau + J_r N^2 alpha'' + b_v alpha' + tau_c sgn(alpha')     joint torque [N m]
     tau_m = tau_j / N        I = tau_m / k_t        U = k_t N alpha' + R I
-    P     = U I = tau alpha' + J_r N^2 alpha'' alpha' + b_v alpha'^2 + tau_c sgn(alpha') alpha' + R I^2
+    P     = U I = tau alpha' + J_r N^2 alpha'' alpha' + b_v alpha'^2 + tau_c sgn(alpha') alpha'
+                  + R I^2
 
 with tau the crank torque of :mod:`.dynamics` [N m], N the gear ratio (motor turns per
 crank turn), J_r the rotor inertia [kg m^2] (reflected as J_r N^2), b_v [N m s/rad] and

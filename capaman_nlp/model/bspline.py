@@ -5,7 +5,8 @@ alpha(u) = sum_k p_k B_{k,d}(u), knots [0]*(d+1), 1/(n-d), ..., (n-d-1)/(n-d), [
 on control points, d/du sum p_k B_{k,d} = sum q_k B_{k,d-1} with
 q_k = d (p_{k+1} - p_k) / (t_{k+d+1} - t_{k+1}), written as a matrix D_d (n-1 x n), so
 
-    d^j alpha/du^j (u) = B_{d-j}(u) D_{d-j+1} ... D_d p,        d^j alpha/dt^j = Tt^-j d^j alpha/du^j.
+    d^j alpha/du^j (u) = B_{d-j}(u) D_{d-j+1} ... D_d p,
+    d^j alpha/dt^j     = Tt^-j d^j alpha/du^j.
 
 For the cubic (d = 3) the third derivative is piecewise constant: the n - 3 entries of
 D_1 D_2 D_3 p are exactly the jerks du^3 on the n - 3 spans. (The uniform third

@@ -8,7 +8,8 @@ e3 is up. The top of bar i is
 
 and the platform closes the loops, H_i = P + r_p R u_i. Given alpha (rad):
 
-    z_P = mean(z_i),  w = R^T e3 = ((z_1 - z_P)/r_p, (z_2 - z_3)/(sqrt(3) r_p), sqrt(1 - w1^2 - w2^2)),
+    z_P = mean(z_i),
+    w = R^T e3 = ((z_1 - z_P)/r_p, (z_2 - z_3)/(sqrt(3) r_p), sqrt(1 - w1^2 - w2^2)),
     R = Rz(theta) Q(w),   Q = w3 I + [k]x + k k^T / (1 + w3),  k = w x e3,
     sin(theta) = 2 sum(y_i) / (3 r_p (1 + w3)),
     P_xy = (2/3) sum_i t_i (y_i - r_p t_i^T R u_i),   s_i = n_i . (P + r_p R u_i) - r_b.

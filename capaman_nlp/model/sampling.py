@@ -147,7 +147,8 @@ def sample_path(
     *,
     hold: bool = False,
 ) -> Samples:
-    """:func:`sample` of a task's :class:`~.timeline.Timeline` (segments and dwells) at times ``t`` [s].
+    """:func:`sample` of a task's :class:`~.timeline.Timeline` (segments and dwells) at times
+    ``t`` [s].
 
     ``t``: one time (the :class:`Samples` then drop the time axis) or (N,) times, finite,
     in [0, path.total] (a time within :func:`end_tolerance` of an end is that end).

@@ -40,8 +40,8 @@ class SolveOptions:
         nodes_per_span: Gauss-Legendre nodes per knot span (default: the problem's).
         ipopt: extra IPOPT options, e.g. ``{"max_iter": 200}``.
         refine: how many times node bounds may be tightened after a fine-grid violation.
-        transcription: ``"auto"`` (kinematic when K1 = 0, :mod:`~capaman_nlp.transcription.kinematic`,
-            else full), ``"full"`` or ``"kinematic"``.
+        transcription: ``"auto"`` (kinematic when K1 = 0,
+            :mod:`~capaman_nlp.transcription.kinematic`, else full), ``"full"`` or ``"kinematic"``.
     """
 
     start: str = "ga"

@@ -407,7 +407,9 @@ class Planner:
         p: np.ndarray,
         bounds: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
     ) -> tuple[dict[str, Any], dict[str, Any]]:
-        """One IPOPT run over ``rows`` of g (cold, or warm from ``start``); g, lam_g over all rows."""
+        """One IPOPT run over ``rows`` of g (cold, or warm from ``start``);
+        g, lam_g over all rows.
+        """
         lbx, ubx, lbg, ubg = bounds
         solver = self._solver(nlp, rows, warm=start is not None)
         args: dict[str, Any] = {

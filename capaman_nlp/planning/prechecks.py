@@ -55,7 +55,10 @@ def _holding(problem: Problem, model: str) -> list[str]:
         tau = np.asarray(
             actuator_torques(problem, pt.alpha[:, None], np.zeros((3, 1)), np.zeros((3, 1)), model)
         )
-        pose = f"{pt.key.removesuffix('_deg').removesuffix('.alpha_deg')} {np.degrees(pt.alpha).round(3).tolist()} deg"
+        pose = (
+            f"{pt.key.removesuffix('_deg').removesuffix('.alpha_deg')} "
+            f"{np.degrees(pt.alpha).round(3).tolist()} deg"
+        )
         tl = problem.torque_limits
         quantities = [("torque", "limits.torque", tau, tl[:, 0], tl[:, 1], "N m")]
         if problem.actuators is not None:
@@ -78,8 +81,8 @@ def _holding(problem: Problem, model: str) -> list[str]:
             for i in np.flatnonzero(ratio > 1.0):
                 what = "a static torque" if name == "torque" else f"|{name}|"
                 out.append(
-                    f"leg {i + 1} needs {what} of {float(v[i, 0]):.4g} {unit} to hold {pose} ({model} "
-                    f"model), beyond {key}.{i} = {_bounds(lo[i], hi[i], name == 'torque')}"
+                    f"leg {i + 1} needs {what} of {float(v[i, 0]):.4g} {unit} to hold {pose} "
+                    f"({model} model), beyond {key}.{i} = {_bounds(lo[i], hi[i], name == 'torque')}"
                 )
     return out
 

@@ -177,7 +177,9 @@ class Problem:
     # ----------------------------------------------------------------- the task
     @property
     def task_points(self) -> tuple[TaskPoint, ...]:
-        """The S + 1 points of the task (:mod:`.task`): start, waypoints, end; 2 for a single move."""
+        """The S + 1 points of the task (:mod:`.task`): start, waypoints, end;
+        2 for a single move.
+        """
         points: tuple[TaskPoint, ...] = self.__dict__["_points"]
         return points
 
@@ -215,7 +217,9 @@ class Problem:
 
     @property
     def initial_task_control_points(self) -> np.ndarray:
-        """(S, 3, n) control points [rad] of the initial task (for S = 1: the initial trajectory)."""
+        """(S, 3, n) control points [rad] of the initial task
+        (for S = 1: the initial trajectory).
+        """
         if not self.is_task:
             return self.initial_control_points_rad[None]
         t = self.trajectory
@@ -326,7 +330,9 @@ class Problem:
         return np.vstack([self.start_rad] * (m - 1) + [pts] + [self.end_rad] * (m - 1)).T
 
     def kinematic_limits(self, kind: str) -> np.ndarray:
-        """(3,) limit on |d^k alpha_i/dt^k| for kind velocity, acceleration or jerk; inf where none."""
+        """(3,) limit on |d^k alpha_i/dt^k| for kind velocity, acceleration or jerk;
+        inf where none.
+        """
         v = getattr(self.limits, kind)
         return np.full(3, np.inf) if v is None else np.array(v, dtype=float)
 

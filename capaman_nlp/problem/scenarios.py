@@ -105,7 +105,9 @@ def flatten(key: str, data: Mapping[str, Any]) -> dict[str, Any]:
 
 
 def check_machine_key(key: str, dotted: str, value: Any) -> None:
-    """Raise unless ``dotted`` names a machine key a scenario may change (:data:`MACHINE_SECTIONS`)."""
+    """Raise unless ``dotted`` names a machine key a scenario may change
+    (:data:`MACHINE_SECTIONS`).
+    """
     parts = dotted.split(".")
     ok = parts[0] in MACHINE_SECTIONS and (
         len(parts) > 1 or parts[0] in ("gravity", "platform_inertia")

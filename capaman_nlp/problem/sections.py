@@ -127,7 +127,9 @@ class TrajectorySpec:
 
     @property
     def run_in_periods(self) -> int:
-        """The periods a run-in plan executes (``periods``, default :data:`DEFAULT_PERIODS`), 0 without a run-in."""
+        """The periods a run-in plan executes (``periods``, default :data:`DEFAULT_PERIODS`),
+        0 without a run-in.
+        """
         return (self.periods or DEFAULT_PERIODS) if self.run_in else 0
 
     @property

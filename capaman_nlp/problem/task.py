@@ -111,7 +111,8 @@ def resolve_points(problem: Any) -> tuple[TaskPoint, ...]:
             raise ProblemError(
                 b.key,
                 np.degrees(b.alpha).round(6).tolist(),
-                f"is within {np.degrees(MIN_MOVE):.2g} deg of the point before it: a segment must move",
+                f"is within {np.degrees(MIN_MOVE):.2g} deg of the point before it: "
+                "a segment must move",
             )
     return tuple(points)
 
@@ -183,7 +184,9 @@ def check_times(
 
 
 def resolve_end(problem: Any, end: str) -> np.ndarray:
-    """Crank angles [rad] of ``start`` or ``end`` given in platform space (``start_m``, ``end_m``)."""
+    """Crank angles [rad] of ``start`` or ``end`` given in platform space
+    (``start_m``, ``end_m``).
+    """
     t = problem.trajectory
     seeds = (
         []

@@ -276,7 +276,9 @@ def limit_lines(ax: Any, values: Any, peak: float, what: str, unit: str) -> None
 
 
 def marks(ax: Any, data: dict[str, Any]) -> None:
-    """Waypoints and segment boundaries (vertical lines) and dwells (bands), one style everywhere."""
+    """Waypoints and segment boundaries (vertical lines) and dwells (bands),
+    one style everywhere.
+    """
     for k, t in enumerate(data.get("marks", [])):
         ax.axvline(t, **MARK, label="waypoint / segment boundary" if k == 0 else None)
     for k, (a, b) in enumerate(data.get("dwells", [])):
@@ -314,7 +316,8 @@ def _per_leg(
     return fig, axes
 
 
-#: Line styles of the scenarios' torques (a robust plan); more scenarios than styles share one label.
+#: Line styles of the scenarios' torques (a robust plan);
+#: more scenarios than styles share one label.
 SCENARIO_STYLES = ("--", ":", "-.", (0, (5, 1, 1, 1)))
 
 

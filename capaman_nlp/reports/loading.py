@@ -111,7 +111,9 @@ def _metrics(key: str, v: Any) -> Metrics:
 def _solver(key: str, v: Any) -> SolverInfo:
     name = v.get("name") if isinstance(v, dict) else None
     if name == "ipopt":
-        passes = lambda k, p: [_record(IpoptPass, f"{k}.{i}", x) for i, x in enumerate(_list(k, p))]  # noqa: E731
+        passes = lambda k, p: [  # noqa: E731
+            _record(IpoptPass, f"{k}.{i}", x) for i, x in enumerate(_list(k, p))
+        ]
         return _record(IpoptInfo, key, v, {"passes": passes, "objective_nlp": _num})
     if name == "ga":
         return _record(GAInfo, key, v, {"best_violation": _num})

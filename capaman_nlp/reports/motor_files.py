@@ -74,7 +74,7 @@ def energy_split_lines(sol: Solution) -> list[str]:
         "| :-- | --: |",
         *[f"| {name} | {value:.6g} |" for name, value in rows],
         "",
-        f"Balance: drawn - braking = {split['drawn'] - split['braking']:.6g} J = sum of mechanical, rotor, "
-        f"friction and copper parts = {parts:.6g} J.",
+        f"Balance: drawn - braking = {split['drawn'] - split['braking']:.6g} J = sum of "
+        f"mechanical, rotor, friction and copper parts = {parts:.6g} J.",
         "",
     ]

@@ -14,7 +14,9 @@ from typing import Any
 
 
 def wanted(quiet: bool, forced: bool) -> bool:
-    """Whether to show progress: ``--progress`` forces it; ``--quiet`` or a non-terminal stderr hides it."""
+    """Whether to show progress: ``--progress`` forces it;
+    ``--quiet`` or a non-terminal stderr hides it.
+    """
     return forced or (not quiet and sys.stderr.isatty())
 
 

@@ -40,9 +40,9 @@ def robustness_lines(table: list[dict[str, Any]], keys: list[str]) -> list[str]:
         "",
         "## The price of robustness",
         "",
-        "Each point's robust plan (it holds on every scenario of the point) beside the plan for the nominal "
-        "machine alone, solved from the same start and checked on the same scenarios at 1 kHz. f* of both "
-        "share the base problem's E0 and J0.",
+        "Each point's robust plan (it holds on every scenario of the point) beside the plan for "
+        "the nominal machine alone, solved from the same start and checked on the same scenarios "
+        "at 1 kHz. f* of both share the base problem's E0 and J0.",
         "",
         "| # | "
         + " | ".join(keys)
@@ -61,8 +61,9 @@ def robustness_lines(table: list[dict[str, Any]], keys: list[str]) -> list[str]:
         )
         lines.append(
             f"| {r['index']} | {vals} | {r['f']:.4f} | {r['nominal f']:.4f} | "
-            f"{r['price of robustness f [%]']:.2f} | {r['Tt [s]']:.4f} | {r['nominal Tt [s]']:.4f} | "
-            f"{r['nominal torque excess [N m]']:.4g} | {r['nominal plan violates']} |"
+            f"{r['price of robustness f [%]']:.2f} | {r['Tt [s]']:.4f} | "
+            f"{r['nominal Tt [s]']:.4f} | {r['nominal torque excess [N m]']:.4g} | "
+            f"{r['nominal plan violates']} |"
         )
     return lines
 

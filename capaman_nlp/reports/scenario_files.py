@@ -49,7 +49,8 @@ def scenario_lines(sol: Solution) -> list[str]:
         "## Scenarios",
         "",
         f"One plan for {len(checks)} machines; the objective takes "
-        f"{OBJECTIVE_WORDS[sol.problem.objective.scenarios]}. Each machine is checked on the 1 kHz grid.",
+        f"{OBJECTIVE_WORDS[sol.problem.objective.scenarios]}. "
+        "Each machine is checked on the 1 kHz grid.",
         "",
         "| scenario | changes | E [J] | peak abs torque, legs 1/2/3 [N m] | peak abs current [A] | "
         "binding limits | fine-grid check |",

@@ -55,7 +55,8 @@ def sensitivity_markdown(sol: Solution, sens: list[Sensitivity]) -> str:
     ref = sol.problem.objective.reference or {}
     lines += [
         "",
-        f"References held fixed for every perturbation: E0 = {ref.get('energy', float('nan')):.6g} J, "
+        "References held fixed for every perturbation: "
+        f"E0 = {ref.get('energy', float('nan')):.6g} J, "
         f"J0 = {ref.get('jerk', float('nan')):.6g} rad/s^3, {time_reference_words(sol.problem)} "
         "(objective.reference).",
         "",
@@ -74,8 +75,8 @@ def sensitivity_markdown(sol: Solution, sens: list[Sensitivity]) -> str:
     lines += [
         "",
         "Elasticity: (theta / f*) df*/dtheta, the % change of f* per % change of theta.",
-        "df*/dtheta by the envelope theorem at the IPOPT solution; dE*, dTt*, dJ* by central differences "
-        "of warm-started re-solves (step 1e-4 of the value).",
+        "df*/dtheta by the envelope theorem at the IPOPT solution; dE*, dTt*, dJ* by central "
+        "differences of warm-started re-solves (step 1e-4 of the value).",
         "Torque and stroke limits are imposed at the quadrature nodes and knots; their "
         "multipliers are those of the node constraints.",
     ]
@@ -101,7 +102,8 @@ def write_sensitivity(sol: Solution, sens: list[Sensitivity], directory: str | P
                 "dTt_dp": "s/unit",
                 "dJ_dp": "rad/s^3/unit",
             },
-            "method": "df_dp: envelope theorem at the IPOPT solution, dL/dp . dp/dtheta - lambda . dbound/dtheta; "
+            "method": "df_dp: envelope theorem at the IPOPT solution, "
+            "dL/dp . dp/dtheta - lambda . dbound/dtheta; "
             "dE_dp, dTt_dp, dJ_dp: central differences of warm-started re-solves",
         }
         (tmp / "sensitivity.json").write_text(dump_json(data))

@@ -114,11 +114,13 @@ def summary_table(sol: Solution) -> str:
     """Markdown table in the layout of the paper's Tables 2, 3, 5 and 6."""
     a, b, pi = sol.initial, sol.optimal, performance_index(sol)
     rows = [
-        "|  | Multi-objective function f | Energy E [J] | Total traveling time Tt [s] | Jerk J [rad/s^3] |",
+        "|  | Multi-objective function f | Energy E [J] | Total traveling time Tt [s] | "
+        "Jerk J [rad/s^3] |",
         "| :-- | --: | --: | --: | --: |",
         f"| Initial value | {a.f:#.4g} | {a.E:#.4g} | {a.Tt:#.4g} | {a.J:#.4g} |",
         f"| {final_label(sol)} | {b.f:#.4g} | {b.E:#.4g} | {b.Tt:#.4g} | {b.J:#.4g} |",
-        f"| Performance index | {pi['f']:.1f} % | {pi['E']:.1f} % | {pi['Tt']:.1f} % | {pi['J']:.1f} % |",
+        f"| Performance index | {pi['f']:.1f} % | {pi['E']:.1f} % | {pi['Tt']:.1f} % | "
+        f"{pi['J']:.1f} % |",
     ]
     return "\n".join(rows)
 
@@ -184,10 +186,12 @@ def summary_markdown(sol: Solution) -> str:
         f"| travel time [s] | {v.time_s:.3g} |",
         f"| start / end pose [rad] | {max(v.start_rad, v.end_rad):.3g} |",
         rest_row(sol),
-        f"| E: fine grid vs quadrature (rel. to the integral of abs power) | {v.energy_rel_diff:.3g} |",
-        f"| max abs jerk on the grid / J [rad/s^3] | {v.jerk_fine_grid_rad_s3:.4g} / {v.jerk_reported_rad_s3:.4g} |",
-        f"| velocity / acceleration / jerk limits [rad/s, rad/s^2, rad/s^3] | {v.velocity_rad_s:.3g} / "
-        f"{v.acceleration_rad_s2:.3g} / {v.jerk_limit_rad_s3:.3g} |",
+        "| E: fine grid vs quadrature (rel. to the integral of abs power) | "
+        f"{v.energy_rel_diff:.3g} |",
+        "| max abs jerk on the grid / J [rad/s^3] | "
+        f"{v.jerk_fine_grid_rad_s3:.4g} / {v.jerk_reported_rad_s3:.4g} |",
+        "| velocity / acceleration / jerk limits [rad/s, rad/s^2, rad/s^3] | "
+        f"{v.velocity_rad_s:.3g} / {v.acceleration_rad_s2:.3g} / {v.jerk_limit_rad_s3:.3g} |",
         *motor_check_rows(v),
         "",
         "Violated: " + (", ".join(v.violated) if v.violated else "none"),
@@ -205,8 +209,8 @@ def summary_markdown(sol: Solution) -> str:
     if sol.active_constraints:
         lines += ["| limit | where | df*/d(limit) | unit |", "| :-- | :-- | --: | :-- |"]
         lines += [
-            f"| {c.name} ({c.side}) | {c.where}{f', scenario {c.scenario}' if c.scenario else ''} | "
-            f"{c.df_dlimit:.4g} | {c.unit} |"
+            f"| {c.name} ({c.side}) | {c.where}"
+            f"{f', scenario {c.scenario}' if c.scenario else ''} | {c.df_dlimit:.4g} | {c.unit} |"
             for c in sol.active_constraints
         ]
     else:
@@ -245,23 +249,25 @@ def ends_line(sol: Solution) -> str:
     b = sol.problem.trajectory.boundary
     if not sol.problem.task_points[0].rest:
         return (
-            f"Ends: the cycle flies through its start (trajectory.rest_at_start: false), so the plan is "
-            f"periodic: at t = 0 and Tt the cranks move at up to {max(v.rest_start_rad_s, v.rest_end_rad_s):.4g} "
-            f"rad/s and accelerate at up to {max(a):.4g} rad/s^2. The first period cannot start from rest: start "
-            "it from that moving state, plan a run-in and run-out from rest with the cycle "
-            "(trajectory.run_in: true, trajectory.periods: K), or set trajectory.rest_at_start: true."
+            "Ends: the cycle flies through its start (trajectory.rest_at_start: false), so the "
+            "plan is periodic: at t = 0 and Tt the cranks move at up to "
+            f"{max(v.rest_start_rad_s, v.rest_end_rad_s):.4g} rad/s and accelerate at up to "
+            f"{max(a):.4g} rad/s^2. The first period cannot start from rest: start it from that "
+            "moving state, plan a run-in and run-out from rest with the cycle (trajectory.run_in: "
+            "true, trajectory.periods: K), or set trajectory.rest_at_start: true."
         )
     if sol.problem.trajectory.run_in:
         K = sol.problem.trajectory.run_in_periods
         return (
-            f"Ends: a run-in from rest, {K} period(s) of the cycle flown through its start, a run-out to "
-            f"rest (trajectory.run_in: true): v = {max(v.rest_start_rad_s, v.rest_end_rad_s):.3g} rad/s and "
-            f"a = {max(a):.3g} rad/s^2 at t = 0 and Tt."
+            f"Ends: a run-in from rest, {K} period(s) of the cycle flown through its start, a "
+            "run-out to rest (trajectory.run_in: true): v = "
+            f"{max(v.rest_start_rad_s, v.rest_end_rad_s):.3g} rad/s and a = {max(a):.3g} rad/s^2 "
+            "at t = 0 and Tt."
         )
     if max(a + t) <= 1e-9:
         return (
-            f"End steps: none (trajectory.boundary: {b}: v = a = 0 at both ends; the torques start and end "
-            "at the static holding torques)."
+            f"End steps: none (trajectory.boundary: {b}: v = a = 0 at both ends; the torques start "
+            "and end at the static holding torques)."
         )
     cure = (
         "'acceleration' makes the ends smooth"
@@ -270,8 +276,8 @@ def ends_line(sol: Solution) -> str:
     )
     return (
         f"End steps: the acceleration jumps by {a[0]:.4g} / {a[1]:.4g} rad/s^2 and the torque by "
-        f"{t[0]:.4g} / {t[1]:.4g} N m from the holding torque at start / end (trajectory.boundary: {b}; "
-        f"{cure})."
+        f"{t[0]:.4g} / {t[1]:.4g} N m from the holding torque at start / end (trajectory.boundary: "
+        f"{b}; {cure})."
     )
 
 

@@ -56,8 +56,8 @@ def plans_compared(rows: Sequence[dict[str, Any]], degree: int = 3) -> list[str]
     lines = [
         "## Plans compared",
         "",
-        "Crank angles at equal normalised time u = t/Tt; E_supply is every plan's net energy from the "
-        "supply, whatever its objective counted, so plans made for different energies compare.",
+        "Crank angles at equal normalised time u = t/Tt; E_supply is every plan's net energy from "
+        "the supply, whatever its objective counted, so plans made for different energies compare.",
         "",
         head,
         rule,
@@ -67,8 +67,8 @@ def plans_compared(rows: Sequence[dict[str, Any]], degree: int = 3) -> list[str]
         d = np.degrees(np.abs(_angles(r, u, degree) - _angles(first, u, degree)).max(axis=1))
         point = ", ".join(f"{k}={v}" for k, v in r["point"].items())
         line = (
-            f"| {r['index']} | {point} | {r['Tt']:.4f} | {r['E']:.4g} | {first['index']} | {d.max():.3f} | "
-            f"{int(d.argmax()) + 1} |"
+            f"| {r['index']} | {point} | {r['Tt']:.4f} | {r['E']:.4g} | {first['index']} | "
+            f"{d.max():.3f} | {int(d.argmax()) + 1} |"
         )
         if motors:
             line += f" {r['E_supply']:.5g} | {r['E_mech_abs']:.5g} | {r['I_peak']:.4g} |"

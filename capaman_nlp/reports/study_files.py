@@ -4,10 +4,11 @@
 Tt [s], J [rad/s^3], active constraints, Pareto flag, IPOPT iterations, wall time);
 ``pareto.png``: E against J (one panel per energy definition), points numbered and coloured
 by a swept parameter, non-dominated points ringed, the infeasible ones counted in the title;
-``param_<key>.png``: each swept key (a list one figure) against f*, E, Tt and J; ``summary.md``; ``points/`` (the per-point
-records with control points, for scripts and for resuming). A study that executes its plans
-(``execution.*`` keys) adds each row's ``exec.* [unit]`` columns (or its ``execution_error``),
-a table of them in ``summary.md``, and draws an ``execution.*`` key against the first four.
+``param_<key>.png``: each swept key (a list one figure) against f*, E, Tt and J;
+``summary.md``; ``points/`` (the per-point records with control points, for scripts and for
+resuming). A study that executes its plans (``execution.*`` keys) adds each row's
+``exec.* [unit]`` columns (or its ``execution_error``), a table of them in ``summary.md``, and
+draws an ``execution.*`` key against the first four.
 """
 
 from __future__ import annotations
@@ -56,7 +57,8 @@ def _fmt(x: Any) -> str:
     return f"{x:.4g}" if isinstance(x, float) else str(x)
 
 
-#: Units of a study's execution settings (``execution.<name>``; ``execution.perturb.<key>`` has its key's).
+#: Units of a study's execution settings (``execution.<name>``;
+#: ``execution.perturb.<key>`` has its key's).
 EXECUTION_UNITS = {
     "bandwidth": "Hz",
     "damping": "-",
@@ -212,7 +214,8 @@ def summary(
         vals = " | ".join(_fmt(r.get(k, "")) for k in keys)
         lines.append(
             f"| {r['index']} | {vals} | {r['status']} | {r['f']:.4f} | {r['E [J]']:.4g} | "
-            f"{r['Tt [s]']:.3f} | {r['J [rad/s^3]']:.1f} | {'x' if r['pareto'] else ''} | {r['active']} |"
+            f"{r['Tt [s]']:.3f} | {r['J [rad/s^3]']:.1f} | {'x' if r['pareto'] else ''} | "
+            f"{r['active']} |"
         )
     return "\n".join(lines + robustness_lines(table, keys) + _executions(table, keys)) + "\n"
 
@@ -228,9 +231,9 @@ def _executions(table: list[dict[str, Any]], keys: list[str]) -> list[str]:
         "",
         "## Executions",
         "",
-        "Each verified plan executed in MuJoCo with its point's execution.* settings (docs/execution.md); points "
-        "that differ only in execution.* keys share one plan (start: plan of #i). Empty: a time that never came. "
-        "Every column is in table.csv.",
+        "Each verified plan executed in MuJoCo with its point's execution.* settings "
+        "(docs/execution.md); points that differ only in execution.* keys share one plan (start: "
+        "plan of #i). Empty: a time that never came. Every column is in table.csv.",
         "",
         "| # | " + " | ".join(keys + cols) + " | error |",
         "| " + " | ".join(["--:"] * (len(keys) + len(cols) + 1)) + " | :-- |",
@@ -253,8 +256,8 @@ def _timing(n: int, wall: float, reused: int) -> str:
     if reused == 0:
         return f"{wall:.1f} s wall{rate}."
     return (
-        f"{solved} solved in this run, {wall:.1f} s wall{rate}; {reused} taken from the journal of an "
-        "earlier run of this study."
+        f"{solved} solved in this run, {wall:.1f} s wall{rate}; {reused} taken from the journal of "
+        "an earlier run of this study."
     )
 
 
@@ -263,8 +266,9 @@ def _references(study: dict[str, Any]) -> str:
     if study.get("reference", "base") == "base" and ref:
         return (
             f"References: E0 = {ref['energy']:.6g} J, J0 = {ref['jerk']:.6g} rad/s^3, "
-            f"{time_reference_words(problem_from_dict(study['problem']))}, the base problem's, held fixed for every "
-            "point (f* compares machines); Pareto flags compare points of one machine only."
+            f"{time_reference_words(problem_from_dict(study['problem']))}, the base problem's, "
+            "held fixed for every point (f* compares machines); Pareto flags compare points of one "
+            "machine only."
         )
     return "References: each point's own initial trajectory (reference: per-point)."
 

@@ -71,12 +71,13 @@ def task_lines(sol: Solution) -> list[str]:
         )
     lines += [
         "",
-        "| segment | start [s] | duration [s] | E [J] | max abs tau [N m] | max abs jerk [rad/s^3] |",
+        "| segment | start [s] | duration [s] | E [J] | max abs tau [N m] | "
+        "max abs jerk [rad/s^3] |",
         "| --: | --: | --: | --: | --: | --: |",
     ]
     lines += [
-        f"| {r['segment']} | {r['start']:.4f} | {r['duration']:.4f} | {r['E']:.4g} | {r['tau']:.4g} | "
-        f"{r['jerk']:.4g} |"
+        f"| {r['segment']} | {r['start']:.4f} | {r['duration']:.4f} | {r['E']:.4g} | "
+        f"{r['tau']:.4g} | {r['jerk']:.4g} |"
         for r in segment_rows(sol)
     ]
     lines.append("")
@@ -84,8 +85,8 @@ def task_lines(sol: Solution) -> list[str]:
         lines += [run_in_line(sol), ""]
     elif pr.trajectory.cycle:
         lines += [
-            f"Cycle: {sol.travel_time:.4f} s (dwell {pr.dwell_time:g} s included), energy per cycle "
-            f"E = {sol.optimal.E:.5g} J, {3600.0 / sol.travel_time:.1f} cycles per hour, "
+            f"Cycle: {sol.travel_time:.4f} s (dwell {pr.dwell_time:g} s included), energy per "
+            f"cycle E = {sol.optimal.E:.5g} J, {3600.0 / sol.travel_time:.1f} cycles per hour, "
             f"{sol.optimal.E / sol.travel_time:.4g} W on average.",
             "",
         ]
@@ -103,7 +104,7 @@ def run_in_line(sol: Solution) -> str:
         else ""
     )
     return (
-        f"Run-in plan: from rest at the start, {K} period(s) of the cycle, to rest at the start (the run-in "
-        f"is segment 1, the run-out segment {pr.segments}): {sol.travel_time:.4f} s (dwells "
-        f"{pr.dwell_time:g} s included), E = {sol.optimal.E:.5g} J, both in f.{period}"
+        f"Run-in plan: from rest at the start, {K} period(s) of the cycle, to rest at the start "
+        f"(the run-in is segment 1, the run-out segment {pr.segments}): {sol.travel_time:.4f} s "
+        f"(dwells {pr.dwell_time:g} s included), E = {sol.optimal.E:.5g} J, both in f.{period}"
     )

@@ -102,7 +102,8 @@ def execute(
         noise_deg, seed: white noise [deg] on the measured crank angles, and its seed.
         dt: step [s] (default 1e-4 for the complete mechanism, 5e-5 for the simplified).
         settle: window [s] after the motion holding the end pose; cycles: times round a cycle.
-        keep_series: keep the step-by-step :class:`.execution_record.Series` (figures) in the result.
+        keep_series: keep the step-by-step :class:`.execution_record.Series` (figures) in
+            the result.
 
     Raises:
         ProblemError: naming the argument or the ``--perturb`` key that is invalid.

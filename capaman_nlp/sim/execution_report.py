@@ -30,9 +30,9 @@ def setup_line(ex: Execution) -> str:
         gains = ""
     elif ex.bandwidth is not None:
         gains = (
-            f"; gains from a {ex.bandwidth:g} Hz bandwidth, damping {ex.damping:g}: Kp = {_legs(ex.kp)} N m/rad, "
-            f"Kd = {_legs(ex.kd)} N m s/rad (M_ii = {_legs(ex.crank_inertia)} kg m^2, nominal {ex.mechanism} "
-            "model at the start pose)"
+            f"; gains from a {ex.bandwidth:g} Hz bandwidth, damping {ex.damping:g}: Kp = "
+            f"{_legs(ex.kp)} N m/rad, Kd = {_legs(ex.kd)} N m s/rad (M_ii = "
+            f"{_legs(ex.crank_inertia)} kg m^2, nominal {ex.mechanism} model at the start pose)"
         )
     else:
         gains = f"; gains given: Kp = {_legs(ex.kp)} N m/rad, Kd = {_legs(ex.kd)} N m s/rad"
@@ -46,9 +46,9 @@ def setup_line(ex: Execution) -> str:
     )
     cyc = f", {ex.cycles} cycles" if ex.cycles > 1 else ""
     return (
-        f"{ex.control}: {how}, on the {ex.mechanism} mechanism, the {ex.plan_model} model's plan run continuously "
-        f"over {ex.motion_time:.4f} s{cyc} and {ex.settle_window:g} s more holding the end pose; RK4, "
-        f"dt = {ex.dt:.3g} s ({ex.steps} steps){fb}{gains}."
+        f"{ex.control}: {how}, on the {ex.mechanism} mechanism, the {ex.plan_model} model's plan "
+        f"run continuously over {ex.motion_time:.4f} s{cyc} and {ex.settle_window:g} s more "
+        f"holding the end pose; RK4, dt = {ex.dt:.3g} s ({ex.steps} steps){fb}{gains}."
     )
 
 
@@ -75,7 +75,10 @@ def _short(v: object) -> str:
 def _saturation(ex: Execution, i: int) -> str:
     if ex.saturated_s[i] == 0:
         return "0"
-    return f"{ex.saturated_s[i]:.4g} ({ex.saturation_max[i]:.3g}, {', '.join(ex.saturation_limits[i])})"
+    return (
+        f"{ex.saturated_s[i]:.4g} ({ex.saturation_max[i]:.3g}, "
+        f"{', '.join(ex.saturation_limits[i])})"
+    )
 
 
 def markdown(ex: Execution, heading: str = "##") -> str:
@@ -89,46 +92,54 @@ def markdown(ex: Execution, heading: str = "##") -> str:
         "",
         perturbed_line(ex),
         "",
-        "| leg | crank error RMS / max [deg] | peak torque [N m] | peak feedback [N m] | feedback effort "
-        "[N^2 m^2 s] (share) | mechanical energy, executed / plan [J] | saturated [s] (largest excess [N m], limit) |",
+        "| leg | crank error RMS / max [deg] | peak torque [N m] | peak feedback [N m] | "
+        "feedback effort [N^2 m^2 s] (share) | mechanical energy, executed / plan [J] | "
+        "saturated [s] (largest excess [N m], limit) |",
         "| :-- | --: | --: | --: | --: | --: | :-- |",
     ]
     for i in range(3):
         L.append(
-            f"| {i + 1} | {ex.alpha_rms_deg[i]:.3g} / {ex.alpha_max_deg[i]:.3g} | {ex.peak_torque[i]:.3g} | "
-            f"{ex.peak_feedback[i]:.3g} | {ex.feedback_effort[i]:.3g} ({ex.feedback_share[i]:.2g}) | "
-            f"{ex.mechanical_energy[i]:.4g} / {ex.mechanical_energy_plan[i]:.4g} | {_saturation(ex, i)} |"
+            f"| {i + 1} | {ex.alpha_rms_deg[i]:.3g} / {ex.alpha_max_deg[i]:.3g} | "
+            f"{ex.peak_torque[i]:.3g} | {ex.peak_feedback[i]:.3g} | "
+            f"{ex.feedback_effort[i]:.3g} ({ex.feedback_share[i]:.2g}) | "
+            f"{ex.mechanical_energy[i]:.4g} / {ex.mechanical_energy_plan[i]:.4g} | "
+            f"{_saturation(ex, i)} |"
         )
     L.append(
-        f"| all | {ex.alpha_rms_total_deg:.3g} / {ex.alpha_max_total_deg:.3g} | {max(ex.peak_torque):.3g} | "
-        f"{max(ex.peak_feedback):.3g} | {ex.feedback_effort_total:.3g} ({ex.feedback_share_total:.2g}) | "
-        f"{sum(ex.mechanical_energy):.4g} / {sum(ex.mechanical_energy_plan):.4g} | {sum(ex.saturated_s):.4g} |"
+        f"| all | {ex.alpha_rms_total_deg:.3g} / {ex.alpha_max_total_deg:.3g} | "
+        f"{max(ex.peak_torque):.3g} | {max(ex.peak_feedback):.3g} | "
+        f"{ex.feedback_effort_total:.3g} ({ex.feedback_share_total:.2g}) | "
+        f"{sum(ex.mechanical_energy):.4g} / {sum(ex.mechanical_energy_plan):.4g} | "
+        f"{sum(ex.saturated_s):.4g} |"
     )
     L += [
         "",
-        f"Platform: position error RMS / max {ex.platform_rms_mm:.3g} / {ex.platform_max_mm:.3g} mm, tilt error "
-        f"RMS / max {ex.tilt_rms_deg:.3g} / {ex.tilt_max_deg:.3g} deg; largest loop-closure residual "
-        f"{ex.closure_residual_m:.2e} m.",
+        f"Platform: position error RMS / max {ex.platform_rms_mm:.3g} / "
+        f"{ex.platform_max_mm:.3g} mm, tilt error RMS / max {ex.tilt_rms_deg:.3g} / "
+        f"{ex.tilt_max_deg:.3g} deg; largest loop-closure residual {ex.closure_residual_m:.2e} m.",
     ]
     if ex.diverged_s is not None:
         L += [
             "",
-            f"**The simulation diverged at t = {ex.diverged_s:.4g} s** (MuJoCo found the accelerations "
-            "unbounded); the numbers hold the last state before it.",
+            f"**The simulation diverged at t = {ex.diverged_s:.4g} s** (MuJoCo found the "
+            "accelerations unbounded); the numbers hold the last state before it.",
         ]
     if ex.electrical_energy is not None and ex.electrical_energy_plan is not None:
         L += [
             "",
-            f"Electrical energy from the supply, executed / plan: {sum(ex.electrical_energy):.4g} / "
-            f"{sum(ex.electrical_energy_plan):.4g} J (legs: {_legs(ex.electrical_energy, '.4g')} / "
-            f"{_legs(ex.electrical_energy_plan, '.4g')} J).",
+            f"Electrical energy from the supply, executed / plan: {sum(ex.electrical_energy):.4g} "
+            f"/ {sum(ex.electrical_energy_plan):.4g} J (legs: {_legs(ex.electrical_energy, '.4g')} "
+            f"/ {_legs(ex.electrical_energy_plan, '.4g')} J).",
         ]
     if ex.settle_s is None:
         settled = f"NOT within {SETTLE_MM:g} mm of its end position by the end of the window"
     elif ex.settle_s == 0:
         settled = f"within {SETTLE_MM:g} mm of its end position throughout"
     else:
-        settled = f"within {SETTLE_MM:g} mm of its end position from {ex.settle_s:.4g} s after the motion on"
+        settled = (
+            f"within {SETTLE_MM:g} mm of its end position from {ex.settle_s:.4g} s "
+            "after the motion on"
+        )
     rest = (
         ""
         if ex.residual_s is None
@@ -138,9 +149,9 @@ def markdown(ex: Execution, heading: str = "##") -> str:
     )
     L += [
         "",
-        f"After the motion ({ex.settle_window:g} s holding the end pose): the platform is {settled}; peak "
-        f"error in the window {ex.settle_peak_mm:.3g} mm and {ex.settle_peak_deg:.3g} deg, "
-        f"{ex.settle_final_mm:.3g} mm at its end.{rest}",
+        f"After the motion ({ex.settle_window:g} s holding the end pose): the platform is "
+        f"{settled}; peak error in the window {ex.settle_peak_mm:.3g} mm and "
+        f"{ex.settle_peak_deg:.3g} deg, {ex.settle_final_mm:.3g} mm at its end.{rest}",
     ]
     return "\n".join(L + _task_tables(ex)) + "\n"
 
@@ -156,14 +167,15 @@ def _task_tables(ex: Execution) -> list[str]:
         "| --: | --: | --: | :-- | --: |",
     ]
     L += [
-        f"| {p.cycle} | {p.point} | {p.t:.4f} | {_legs(p.alpha_error_deg)} | {p.platform_error_mm:.3g} |"
+        f"| {p.cycle} | {p.point} | {p.t:.4f} | {_legs(p.alpha_error_deg)} | "
+        f"{p.platform_error_mm:.3g} |"
         for p in ex.waypoints
     ]
     if ex.dwells:
         L += [
             "",
-            "| cycle | dwell at point | from / to [s] | largest crank error, legs 1 / 2 / 3 [deg] | largest / "
-            "final P error [mm] |",
+            "| cycle | dwell at point | from / to [s] | "
+            "largest crank error, legs 1 / 2 / 3 [deg] | largest / final P error [mm] |",
             "| --: | --: | :-- | :-- | :-- |",
         ]
         L += [

@@ -4,7 +4,8 @@ Over the motion, steps 0 .. n (t in [0, T_m]), per leg i and over all legs, with
 error e = alpha - alpha_ref [deg]:
 
     crank error            RMS_k(e_ik) = sqrt(mean_k e_ik^2),   max_k |e_ik|
-    platform position      |P_k - P_ref,k| [mm], P_ref the plan's platform centre on the nominal machine
+    platform position      |P_k - P_ref,k| [mm], P_ref the plan's platform centre on the
+                           nominal machine
     platform tilt          the angle between R e3 and R_ref e3 [deg]
     feedback effort        E_u,i = sum_k u_ik^2 h [N^2 m^2 s], its share E_u,i / sum_k tau_ik^2 h
     mechanical energy      sum_k |tau_ik (alpha_i,k+1 - alpha_ik)| [J]

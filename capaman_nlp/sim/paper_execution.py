@@ -1,4 +1,5 @@
-"""``paper --execute``: the paper's plans run as a robot would (docs/execution.md#the-papers-plans-executed).
+"""``paper --execute``: the paper's plans run as a robot would
+(docs/execution.md#the-papers-plans-executed).
 
 Each machine's two plans (simplified and complete model) are executed on the complete
 mechanism under the same computed-torque controller (default gains: 10 Hz, damping 1, from
@@ -40,7 +41,9 @@ def _f(x: float | None) -> str:
 
 
 def run_all(sols: Mapping[tuple[str, str], Solution]) -> Runs:
-    """Every (machine, plan model, condition) execution, computed torque on the complete mechanism."""
+    """Every (machine, plan model, condition) execution,
+    computed torque on the complete mechanism.
+    """
     return {
         (name, model, label): execute(
             sol, "computed-torque", pert, mechanism="complete", keep_series=False
@@ -53,17 +56,20 @@ def run_all(sols: Mapping[tuple[str, str], Solution]) -> Runs:
 def table(runs: Runs) -> list[str]:
     """One row per execution."""
     L = [
-        "| machine | plan's model | mechanism error | crank error RMS / max [deg] | P error max [mm] | "
-        "peak feedback [N m] | feedback share | within 0.1 mm of the end after [s] | P error at the end of the "
-        "settle window [mm] | residual motion settles within 0.1 mm after [s] |",
+        "| machine | plan's model | mechanism error | crank error RMS / max [deg] | "
+        "P error max [mm] | peak feedback [N m] | feedback share | "
+        "within 0.1 mm of the end after [s] | P error at the end of the settle window [mm] | "
+        "residual motion settles within 0.1 mm after [s] |",
         "| :-- | :-- | :-- | --: | --: | --: | --: | --: | --: | --: |",
     ]
     for (name, model, label), ex in runs.items():
         settle = "never" if ex.settle_s is None else f"{ex.settle_s:.3g}"
         L.append(
-            f"| {name} | {model} | {label} | {ex.alpha_rms_total_deg:.3g} / {ex.alpha_max_total_deg:.3g} | "
-            f"{ex.platform_max_mm:.3g} | {max(ex.peak_feedback):.3g} | {ex.feedback_share_total:.2g} | {settle} | "
-            f"{ex.settle_final_mm:.3g} | {_f(ex.residual_s)} |"
+            f"| {name} | {model} | {label} | "
+            f"{ex.alpha_rms_total_deg:.3g} / {ex.alpha_max_total_deg:.3g} | "
+            f"{ex.platform_max_mm:.3g} | {max(ex.peak_feedback):.3g} | "
+            f"{ex.feedback_share_total:.2g} | {settle} | {ex.settle_final_mm:.3g} | "
+            f"{_f(ex.residual_s)} |"
         )
     return L
 
@@ -81,14 +87,16 @@ def conclusion(runs: Runs) -> list[str]:
         simp = [runs[(name, "simplified", label)].alpha_max_total_deg for label, _ in CONDITIONS]
         a, c = s0.alpha_max_total_deg, errs[worst]
         out.append(
-            f"- {name}: on the complete mechanism, under the same controller, the simplified model's plan is off "
-            f"by up to {a:.3g} deg (feedback share {s0.feedback_share_total:.2g}), the complete model's by "
-            f"{c0.alpha_max_total_deg:.2g} deg (share {c0.feedback_share_total:.2g}). With the mass errors the "
-            f"complete plan stays within {c:.3g} deg (worst: {worst}), the simplified plan within "
+            f"- {name}: on the complete mechanism, under the same controller, the simplified "
+            f"model's plan is off by up to {a:.3g} deg (feedback share "
+            f"{s0.feedback_share_total:.2g}), the complete model's by {c0.alpha_max_total_deg:.2g} "
+            f"deg (share {c0.feedback_share_total:.2g}). With the mass errors the complete plan "
+            f"stays within {c:.3g} deg (worst: {worst}), the simplified plan within "
             f"{min(simp):.3g}-{max(simp):.3g} deg. Leaving the legs out of the model costs "
-            f"{'more' if a > c else 'less'} tracking than any of these mass errors does ({a:.3g} against {c:.3g} "
-            f"deg), and the feedback has to supply {'more' if s0.feedback_share_total > c0.feedback_share_total else 'less'}"
-            " of the torque."
+            f"{'more' if a > c else 'less'} tracking than any of these mass errors does ({a:.3g} "
+            f"against {c:.3g} deg), and the feedback has to supply "
+            f"{'more' if s0.feedback_share_total > c0.feedback_share_total else 'less'} of the "
+            "torque."
         )
     return out
 
@@ -146,14 +154,16 @@ def execute_paper(sols: Mapping[tuple[str, str], Solution], folder: Path) -> str
     runs = run_all(sols)
     some = next(iter(runs.values()))
     body = [
-        "Each plan is run on the complete mechanism (every body, as the robot is) by a computed-torque "
-        "controller: its own torques as feedforward plus PD feedback on the cranks, Kp = M_ii w^2, Kd = 2 zeta "
-        f"M_ii w for {some.bandwidth:g} Hz and zeta = {some.damping:g}, M_ii of the complete model at the start "
-        f"pose, sampled at {some.control_rate:.4g} Hz; then {some.settle_window:g} s holding the end pose. The "
-        "mechanism is nominal, or its platform mass (what it carries: the paper's cases have no payload) is off "
-        "by +-20 %, or its link masses (cranks, couplers, bars) by +-10 %; the plans and their feedforward stay "
-        "nominal. Errors over the motion; the feedback share is the integral of the feedback torque squared "
-        "over that of the applied torque (docs/execution.md).",
+        "Each plan is run on the complete mechanism (every body, as the robot is) by a "
+        "computed-torque controller: its own torques as feedforward plus PD feedback on the "
+        f"cranks, Kp = M_ii w^2, Kd = 2 zeta M_ii w for {some.bandwidth:g} Hz and zeta = "
+        f"{some.damping:g}, M_ii of the complete model at the start pose, sampled at "
+        f"{some.control_rate:.4g} Hz; then {some.settle_window:g} s holding the end pose. The "
+        "mechanism is nominal, or its platform mass (what it carries: the paper's cases have no "
+        "payload) is off by +-20 %, or its link masses (cranks, couplers, bars) by +-10 %; the "
+        "plans and their feedforward stay nominal. Errors over the motion; the feedback share is "
+        "the integral of the feedback torque squared over that of the applied torque "
+        "(docs/execution.md).",
         "",
         *table(runs),
         "",

@@ -4,15 +4,15 @@
 the problem's machine (docs/execution.md#model-error), while the plan and the controller's
 feedforward stay the nominal ones. VALUE is one of
 
-=================  ==========================================================  ===================
-form               meaning                                                     example
-=================  ==========================================================  ===================
-``X``              the new value, in the key's unit                            ``masses.payload=0.5``
-``X%``             X percent of the nominal value                              ``masses.bar=90%``
-``+X`` / ``-X``    an absolute offset from the nominal value, in its unit      ``geometry.h=+0.002``
-``+X%`` / ``-X%``  a relative offset: nominal (1 +- X/100)                     ``masses.platform=+10%``
-``[...]``          a list, set as given (YAML flow syntax)                     ``limits.torque=[-1, 1]``
-=================  ==========================================================  ===================
+=================  ======================================================  =========================
+form               meaning                                                 example
+=================  ======================================================  =========================
+``X``              the new value, in the key's unit                        ``masses.payload=0.5``
+``X%``             X percent of the nominal value                          ``masses.bar=90%``
+``+X`` / ``-X``    an absolute offset from the nominal value, in its unit  ``geometry.h=+0.002``
+``+X%`` / ``-X%``  a relative offset: nominal (1 +- X/100)                 ``masses.platform=+10%``
+``[...]``          a list, set as given (YAML flow syntax)                 ``limits.torque=[-1, 1]``
+=================  ======================================================  =========================
 
 A leading sign therefore always means an offset; a negative value is set through its
 list (``geometry.stroke=[-0.04, 0.04]``). Offsets apply to every number of a list value

@@ -70,8 +70,8 @@ def replay_solution_dir(
         except ProblemError as exc:
             raise ProblemError("--scenario", scenario, exc.reason) from None
         where = [
-            f"On scenario {scenario!r} of the robust plan ({_changes(sol.problem, scenario)}): its machine is "
-            "simulated and its inverse dynamics gives the torques.",
+            f"On scenario {scenario!r} of the robust plan ({_changes(sol.problem, scenario)}): its "
+            "machine is simulated and its inverse dynamics gives the torques.",
             "",
         ]
         sol = dataclasses.replace(sol, problem=machine)
@@ -86,10 +86,11 @@ def replay_solution_dir(
         f"# MuJoCo replay of {problem.name}, {model} model",
         "",
         *where,
-        f"Open loop, RK4, dt = {right.dt:.3g} s, {right.steps} steps over Tt = {Tt:.4f} s; torques evaluated "
-        "from the solution's control points at the middle of each step.",
+        f"Open loop, RK4, dt = {right.dt:.3g} s, {right.steps} steps over Tt = {Tt:.4f} s; torques "
+        "evaluated from the solution's control points at the middle of each step.",
         "",
-        "| torques applied | max abs alpha error, legs 1 / 2 / 3 [deg] | max P error [mm] | max closure residual [m] |",
+        "| torques applied | max abs alpha error, legs 1 / 2 / 3 [deg] | max P error [mm] | "
+        "max closure residual [m] |",
         "| :-- | :-- | --: | --: |",
     ]
     for r in (right, wrong):

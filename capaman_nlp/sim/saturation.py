@@ -23,7 +23,9 @@ from .control import Saturation
 
 
 def drive_gain(nominal: Problem, real: Problem) -> np.ndarray:
-    """The drives' gain g (3,) [-]: the real drives' N k_t over the nominal ones' (ones without motors)."""
+    """The drives' gain g (3,) [-]: the real drives' N k_t over the nominal ones'
+    (ones without motors).
+    """
     nom, drives = nominal.actuator_parameters, real.actuator_parameters
     if drives is None or nom is None:
         return np.ones(3)

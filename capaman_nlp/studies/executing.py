@@ -106,6 +106,6 @@ def need_executor(study: dict[str, Any], executor: Executor | None) -> None:
         raise ProblemError(
             "study.execution",
             study.get("execution") or sorted(k for k in study["vary"] if is_execution_key(k)),
-            "executing the plans needs the sim layer: sweep(study, executor=capaman_nlp.sim.StudyExecutor()) "
-            "(the command line passes it)",
+            "executing the plans needs the sim layer: "
+            "sweep(study, executor=capaman_nlp.sim.StudyExecutor()) (the command line passes it)",
         )

@@ -19,12 +19,13 @@ vary, by the problem's own dotted keys::
 
 With ``execution.*`` keys (:mod:`.executing`) each point's plan is also executed in MuJoCo
 by an injected executor, and the points of one plan (differing only in ``execution.*``
-keys) share one solve, in one block. Points are cut into fixed blocks; within a block each point starts from the previous
-point's solution (its solved neighbour), the first from the base start. Blocks do not
-depend on the number of workers, so 1, N processes or a Dask cluster give the same
-table. Every finished point is written at once to ``<out>.partial/points/`` (keyed by
-a hash of the study): an interrupted sweep resumes there without recomputing them.
-When all are done, the table, figures and points replace ``<out>`` in one rename.
+keys) share one solve, in one block. Points are cut into fixed blocks; within a block each
+point starts from the previous point's solution (its solved neighbour), the first from the
+base start. Blocks do not depend on the number of workers, so 1, N processes or a Dask
+cluster give the same table. Every finished point is written at once to
+``<out>.partial/points/`` (keyed by a hash of the study): an interrupted sweep resumes there
+without recomputing them. When all are done, the table, figures and points replace ``<out>``
+in one rename.
 """
 
 from __future__ import annotations
@@ -379,7 +380,8 @@ def _sweep_into(
     reused = len(from_journal)
     guess = _base_guess(s) if reused < n else None
     t0 = time.perf_counter()
-    # the figures' process imports matplotlib while the points solve (not beside a Dask client's threads)
+    # the figures' process imports matplotlib while the points solve
+    # (not beside a Dask client's threads)
     worker = PlotWorker() if plots and dask is None else None
     try:
         results = _run_blocks(

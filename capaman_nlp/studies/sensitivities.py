@@ -141,7 +141,8 @@ class SensitivityModel:
         problem, kkt = sol.problem, sol.kkt
         keys = default_keys(problem) if keys is None else keys
         lam_x, lam_g = self._clean(kkt.lam_x, kkt.lam_g)
-        # at the plan's own lifts: a pinned J = 0 (K3 = 0) or pm = 0 (eta = 1) would give df*/dK3 = 0
+        # at the plan's own lifts: a pinned J = 0 (K3 = 0) or pm = 0 (eta = 1)
+        # would give df*/dK3 = 0
         x = self.planner.nlp.tight(kkt.x, kkt.p)
         dLdp = np.array(self.grad_p(x, kkt.p, lam_g)).ravel()
         out = []

@@ -273,7 +273,9 @@ def with_reference(problem: Problem, model: str) -> Problem:
 def point_problem(
     base: Problem, study: dict[str, Any], point: dict[str, Any]
 ) -> tuple[Problem, float | None]:
-    """(problem, jerk bound or None) of one point (its ``execution.*`` keys are not the problem's)."""
+    """(problem, jerk bound or None) of one point
+    (its ``execution.*`` keys are not the problem's).
+    """
     changes = {
         k: v for k, v in point.items() if not k.startswith("epsilon.") and not is_execution_key(k)
     }

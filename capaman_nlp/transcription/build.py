@@ -292,7 +292,9 @@ def build_nlp(
 
 
 def _poses(params: Layout, p: Any, S: int, task: bool) -> tuple[list[Any], Any]:
-    """(the task's points start, via..., end as (3, 1) parameters [rad], the dwells [s] (1, S + 1))."""
+    """(the task's points start, via..., end as (3, 1) parameters [rad],
+    the dwells [s] (1, S + 1)).
+    """
     start, end = params.get(p, "start").T, params.get(p, "end").T
     poses = [start] + ([params.get(p, "via")[k, :].T for k in range(S - 1)] if task else []) + [end]
     return poses, params.get(p, "dwell") if task else type(p)(

@@ -47,7 +47,10 @@ class LiftPins:
         K = problem.objective.weights
         c = energy_coefficients(problem)
         free = K[0] * (c[:, 0] + c[:, 1]) == 0.0
-        return cls(jerk=K[2] == 0.0 and not jerk_bounded, split=tuple(bool(v) for v in free))  # type: ignore[arg-type]
+        return cls(
+            jerk=K[2] == 0.0 and not jerk_bounded,
+            split=tuple(bool(v) for v in free),  # type: ignore[arg-type]
+        )
 
     def apply(
         self,
@@ -58,7 +61,9 @@ class LiftPins:
         lbg: np.ndarray,
         ubg: np.ndarray,
     ) -> None:
-        """Pin, in place, the bounds (lbx, ubx, lbg, ubg) of an NLP with ``blocks`` and ``groups``."""
+        """Pin, in place, the bounds (lbx, ubx, lbg, ubg) of an NLP
+        with ``blocks`` and ``groups``.
+        """
         if self.jerk:
             lbx[blocks.slice("J")] = ubx[blocks.slice("J")] = 0.0
             lbg[groups.slice("jerk")], ubg[groups.slice("jerk")] = -np.inf, np.inf

@@ -82,7 +82,8 @@ def check_compatible(problem: Problem, built: Problem) -> None:
         raise ProblemError(
             "actuators",
             "present" if problem.actuators is not None else None,
-            f"the NLP was built {'without' if built.actuators is None else 'with'} an actuator model",
+            f"the NLP was built {'without' if built.actuators is None else 'with'} "
+            "an actuator model",
         )
     if task_structure(problem) != task_structure(built):
         raise ProblemError(
