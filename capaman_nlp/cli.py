@@ -27,7 +27,9 @@ EXIT_INTERRUPTED, EXIT_TERMINATED = 130, 143  # 128 + SIGINT, 128 + SIGTERM, as 
 
 
 def cmd_replay(args: argparse.Namespace) -> int:
-    """``replay``: replay a solution folder in MuJoCo and execute it; exit 0 when the open-loop replay tracks."""
+    """``replay``: replay a solution folder in MuJoCo and execute it; exit 0 when the open-loop
+    replay tracks.
+    """
     from .exceptions import ProblemError
     from .sim.replay_report import replay_solution_dir
 
@@ -161,11 +163,13 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         counts = ", ".join(f"{v} {k}" for k, v in sorted(statuses.items()))
         if study["mode"] == "epsilon":
             print(
-                "mode epsilon: each point minimises E [J] (its f column is E/E0) subject to its J and Tt bounds"
+                "mode epsilon: each point minimises E [J] (its f column is E/E0) "
+                "subject to its J and Tt bounds"
             )
         reused = sum(r.journaled for r in rows)
         print(
-            f"study {study['name']}: {len(rows)} points ({counts}; {sum(r['ok'] for r in rows)} verified), "
+            f"study {study['name']}: {len(rows)} points "
+            f"({counts}; {sum(r['ok'] for r in rows)} verified), "
             f"{sum(r.get('pareto', False) for r in rows)} non-dominated; {wall:.1f} s "
             f"({(len(rows) - reused) / wall:.2f} points/s solved here)"
         )
@@ -173,7 +177,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             print(_executed_line(rows))
         if reused:
             print(
-                f"{reused} of {len(rows)} points were taken from the journal of an earlier run, not solved "
+                f"{reused} of {len(rows)} points were taken from the journal of an earlier run, "
+                "not solved "
                 "again (--fresh solves every point)"
             )
         print(f"results: {out}/")
@@ -189,7 +194,8 @@ def _executed_line(rows: Sequence[dict[str, Any]]) -> str:
     plans = {plan_key(r["point"]) for r in ran}
     failed = sum("execution_error" in r for r in rows)
     return (
-        f"executed in MuJoCo: {len(ran)} points on {len(plans)} plan{'s' * (len(plans) != 1)} (points that "
+        f"executed in MuJoCo: {len(ran)} points on {len(plans)} "
+        f"plan{'s' * (len(plans) != 1)} (points that "
         "differ only in execution.* keys share one solve)"
         + (f"; {failed} executions failed (execution_error in table.csv)" if failed else "")
     )

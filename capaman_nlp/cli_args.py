@@ -45,7 +45,8 @@ def _quiet(p: argparse.ArgumentParser, progress: bool = False) -> None:
         p.add_argument(
             "--progress",
             action="store_true",
-            help="show progress on stderr even when it is not a terminal (default: only on a terminal)",
+            help="show progress on stderr even when it is not a terminal "
+            "(default: only on a terminal)",
         )
 
 
@@ -243,7 +244,8 @@ def _replay_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> 
         "--scenario",
         default=None,
         metavar="NAME",
-        help="a robust plan: replay and execute it on this scenario's machine (default: the nominal)",
+        help="a robust plan: replay and execute it on this scenario's machine "
+        "(default: the nominal)",
     )
     ex = rp.add_argument_group("execution (docs/execution.md)")
     ex.add_argument(
@@ -257,7 +259,8 @@ def _replay_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> 
         "--mechanism",
         choices=MODELS,
         default="complete",
-        help="the mechanism executed: every body (the robot) or the platform alone (default: %(default)s)",
+        help="the mechanism executed: every body (the robot) or the platform alone "
+        "(default: %(default)s)",
     )
     ex.add_argument(
         "--bandwidth",
@@ -296,7 +299,8 @@ def _replay_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> 
         "--noise-deg",
         type=float,
         default=0.0,
-        help="white noise on the measured crank angles, standard deviation [deg] (default: %(default)s)",
+        help="white noise on the measured crank angles, standard deviation [deg] "
+        "(default: %(default)s)",
     )
     ex.add_argument(
         "--seed", type=int, default=0, help="seed of the sensor noise (default: %(default)s)"

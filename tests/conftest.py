@@ -4,10 +4,17 @@ helper functions are in helpers.py).
 
 from __future__ import annotations
 
-import pytest
-from helpers import PROBLEMS, random_machine
+import os
 
-from capaman_nlp import load_problem
+# One BLAS thread per process: the suite runs one pytest-xdist worker per core, and a second
+# OpenBLAS thread in each would fight the other worker for its core (about 12 % of the time).
+# Set before numpy is first imported; a value the caller gives is kept.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import pytest  # noqa: E402
+from helpers import PROBLEMS, random_machine  # noqa: E402
+
+from capaman_nlp import load_problem  # noqa: E402
 
 
 @pytest.fixture(scope="session")
@@ -26,3 +33,25 @@ def machine(request):
     if isinstance(request.param, int):
         return random_machine(request.param)
     return request.getfixturevalue(request.param)
+
+
+@pytest.fixture(scope="session")
+def compiled_cache(tmp_path_factory):
+    """A cache as ``python -m capaman_nlp compile --model simplified`` leaves it (both
+    libraries at the default flags, each with its record), made once a session: the user's
+    cache is brought up to date (nothing to do when it is warm) and the two libraries are
+    copied, so that the tests which damage or extend such a cache start from a copy instead
+    of compiling C again. The builds from cold are tested on their own, in empty caches.
+    """
+    import shutil
+
+    from capaman_nlp.transcription.compiled import build_library
+    from capaman_nlp.transcription.compiled.checksums import record_path
+
+    cache = tmp_path_factory.mktemp("compiled") / "cache"
+    cache.mkdir()
+    for second_order in (False, True):
+        library, _ = build_library("simplified", second_order)
+        for path in (library, record_path(library)):
+            shutil.copy2(path, cache / path.name)
+    return cache

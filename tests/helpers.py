@@ -50,7 +50,9 @@ def base_dict(**over) -> dict:
 
 
 def set_key(d: dict, dotted: str, value, create: bool = False) -> dict:
-    """Set ``d[a][b][i] = value`` for ``dotted = "a.b.i"`` (``create``: missing dicts made); returns d."""
+    """Set ``d[a][b][i] = value`` for ``dotted = "a.b.i"`` (``create``: missing dicts made);
+    returns d.
+    """
     parts = dotted.split(".")
     node = d
     for p in parts[:-1]:

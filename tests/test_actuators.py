@@ -150,6 +150,7 @@ def test_electrical_plan_verified_against_the_exact_coulomb_model(motors):
     assert v.motor_peaks["current_A"] > 0.3
 
 
+@pytest.mark.slow
 def test_current_and_voltage_limits_bind_and_hold(motors):
     free = Planner(motors, "complete").solve(motors)
     for key, kind, factor in (
@@ -257,6 +258,7 @@ def test_actuators_round_trip_and_mechanical_models_unchanged(motors):
         Planner(plain, "simplified").solve(motors)  # a different structure
 
 
+@pytest.mark.slow
 def test_sensitivity_to_a_motor_parameter_matches_re_solves(motors):
     from capaman_nlp.studies.sensitivities import actuator_keys, sensitivity
     from capaman_nlp.studies.study import with_reference

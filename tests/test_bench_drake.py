@@ -27,6 +27,7 @@ def bench_drake():
         sys.path.remove(str(BENCH))
 
 
+@pytest.mark.slow
 def test_smallest_case_both_planners_pass_the_same_check(bench_drake):
     case = bench_drake.kinematic_case(12, runs=1)
     assert case.ours.status == "optimal" and case.ours.check.ok

@@ -113,33 +113,22 @@ def _run(args, env, cwd=ROOT):
     )
 
 
-@pytest.fixture(scope="module")
-def built_cache(tmp_path_factory):
-    """A cache with the simplified model's two libraries, built once for the module (the
-    tests below copy it instead of compiling into fresh caches).
-    """
-    cache = tmp_path_factory.mktemp("built") / "cache"
-    first = _run(
-        ["compile", "--model", "simplified"], dict(os.environ, CAPAMAN_NLP_CACHE=str(cache))
-    )
-    assert first.returncode == 0 and "built" in first.stdout, first.stderr
-    return cache
-
-
-def _copy_of(built_cache, tmp_path):
-    shutil.copytree(built_cache, tmp_path / "cache")
+def _copy_of(compiled_cache, tmp_path):
+    shutil.copytree(compiled_cache, tmp_path / "cache")
     return dict(os.environ, CAPAMAN_NLP_CACHE=str(tmp_path / "cache"))
 
 
-def test_the_cache_is_reused_and_rebuilt_for_other_code(built_cache, tmp_path):
-    env = _copy_of(built_cache, tmp_path)
+@pytest.mark.slow
+def test_the_cache_is_reused_and_rebuilt_for_other_code(compiled_cache, tmp_path):
+    env = _copy_of(compiled_cache, tmp_path)
     second = _run(["compile", "--model", "simplified"], env)
     assert second.returncode == 0 and "cached" in second.stdout
     libs = sorted((tmp_path / "cache").glob("*.so"))  # first order; with the Hessian
     assert len(libs) == 2 and sum("-hess-" in p.name for p in libs) == 1
     assert not [p for p in (tmp_path / "cache").iterdir() if p.name.startswith(".")]
     code = (
-        "import capaman_nlp.transcription.compiled as c; import capaman_nlp.transcription.compiled.compiler as cc; "
+        "import capaman_nlp.transcription.compiled as c; "
+        "import capaman_nlp.transcription.compiled.compiler as cc; "
         "cc.CFLAGS = ('-O0', '-shared', '-fPIC'); print(c.build_library('simplified', False))"
     )
     r = subprocess.run(
@@ -149,6 +138,7 @@ def test_the_cache_is_reused_and_rebuilt_for_other_code(built_cache, tmp_path):
     assert len(list((tmp_path / "cache").glob("*.so"))) == 3
 
 
+@pytest.mark.slow
 def test_without_a_compiler_the_interpreted_graph_is_used_with_one_notice(tmp_path):
     env = dict(os.environ, CAPAMAN_NLP_CACHE=str(tmp_path / "empty"), CC="/nonexistent/cc")
     r = _run(
@@ -220,10 +210,14 @@ def test_the_exact_hessian_planner_runs_compiled(proto):
     assert abs(sol.optimal.f - lbfgs.optimal.f) <= 1e-5 * lbfgs.optimal.f
 
 
-def test_a_warm_cache_loads_without_generating_c_again(built_cache, tmp_path):
+@pytest.mark.slow
+def test_a_warm_cache_loads_without_generating_c_again(compiled_cache, tmp_path):
     """The index (keyed by the graph's source, CasADi and flags) finds the library: no codegen."""
-    env = _copy_of(built_cache, tmp_path)
-    load = "import capaman_nlp.transcription.compiled as c; print(c.compiled_node_function('simplified') is not None)"
+    env = _copy_of(compiled_cache, tmp_path)
+    load = (
+        "import capaman_nlp.transcription.compiled as c; "
+        "print(c.compiled_node_function('simplified') is not None)"
+    )
     first = subprocess.run(
         [sys.executable, "-c", load], capture_output=True, text=True, env=env, timeout=300
     )

@@ -51,8 +51,8 @@ with warnings.catch_warnings(record=True) as caught:
     fun = c.compiled_node_function(sys.argv[1], wait=sys.argv[2] == "wait")
     if fun is not None:
         fun(*[ca.DM.ones(fun.sparsity_in(i)) for i in range(fun.n_in())])
-print(json.dumps({"compiled": fun is not None, "scheduled": scheduled,
-                  "warnings": [str(w.message) for w in caught if issubclass(w.category, c.CompileWarning)]}))
+said = [str(w.message) for w in caught if issubclass(w.category, c.CompileWarning)]
+print(json.dumps({"compiled": fun is not None, "scheduled": scheduled, "warnings": said}))
 """
 
 #: Child: ``build_library`` of the first-order library at -O0 (what ``compile`` runs).
@@ -104,6 +104,16 @@ def _index(cache: Path) -> Path:
     return index
 
 
+def _whole(library: Path, size: int) -> bool:
+    """``library``, truncated from ``size`` bytes, was rebuilt: full length again (a build
+    elsewhere, as the shared cache's copy is, may differ by a few bytes) and its record
+    (size, SHA-256) matches it.
+    """
+    from capaman_nlp.transcription.compiled.checksums import record_problem
+
+    return library.stat().st_size > 0.9 * size and record_problem(library) is None
+
+
 def _one_short_warning(out: dict, *words: str) -> str:
     assert len(out["warnings"]) == 1, out["warnings"]
     (w,) = out["warnings"]
@@ -142,6 +152,7 @@ def test_a_missing_library_behind_the_index_runs_interpreted_and_schedules_a_reb
     _one_short_warning(out, "in the background")
 
 
+@pytest.mark.slow
 def test_a_truncated_library_does_not_crash_warns_once_and_is_rebuilt(cache):
     """The SIGBUS of issue 21: ``casadi.external`` of a .so cut to half its size."""
     lib = _library(cache)
@@ -263,6 +274,7 @@ def test_a_corrupt_index_and_a_truncated_library_fall_back_without_a_crash(cache
     _one_short_warning(out, "damaged")
 
 
+@pytest.mark.slow
 def test_build_library_rebuilds_a_damaged_library_instead_of_calling_it_cached(cache):
     """What ``python -m capaman_nlp compile`` prints is 'built' or 'cached' as this says."""
     lib = _library(cache)
@@ -367,6 +379,7 @@ def reap():
 needs_proc = pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs Linux's /proc")
 
 
+@pytest.mark.slow
 @needs_proc
 @pytest.mark.parametrize(
     "sig, code, word", [(signal.SIGTERM, 143, "terminated"), (signal.SIGINT, 130, "interrupted")]
@@ -393,6 +406,7 @@ def test_a_compile_ended_by_a_signal_kills_its_compilers_and_leaves_no_file(
     assert list(cache.iterdir()) == []  # no library, no partial file
 
 
+@pytest.mark.slow
 @needs_proc
 def test_a_compile_killed_by_sigkill_takes_its_compiler_along_and_the_next_run_cleans_up(
     tmp_path, slow_cc, reap
@@ -423,11 +437,12 @@ def test_stale_temporary_files_are_removed_and_live_ones_kept(tmp_path):
     done = subprocess.Popen(["true"])
     done.wait()  # a process id that is gone
     host, me = socket.gethostname(), os.getpid()
+    other = "elsewhere.example"
     names = {
         "dead": f".capaman_node_x-0123456789abcdef.{done.pid}@{host}.0a1b2c3d.tmp",
         "live": f".capaman_node_x-0123456789abcdef.{me}@{host}.0a1b2c3e.tmp",
-        "other host, recent": f".capaman_node_x-0123456789abcdef.{done.pid}@elsewhere.example.0a1b2c3f.tmp",
-        "other host, old": f".capaman_node_x-0123456789abcdef.{done.pid}@elsewhere.example.0a1b2c40.tmp",
+        "other host, recent": f".capaman_node_x-0123456789abcdef.{done.pid}@{other}.0a1b2c3f.tmp",
+        "other host, old": f".capaman_node_x-0123456789abcdef.{done.pid}@{other}.0a1b2c40.tmp",
         "old index temp": f".capaman_node_x.index-0123456789abcdef.{me}@{host}.0a1b2c41.tmp",
         "earlier version's, old": ".capaman_node_x-0123456789abcdef.4242.1.o",
         "earlier version's, recent": ".capaman_node_x-0123456789abcdef.4243.so",
@@ -464,38 +479,28 @@ def _compile(cache: Path) -> subprocess.CompletedProcess[str]:
     )
 
 
-@pytest.fixture(scope="module")
-def compiled(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """A cache after ``compile`` at the default flags (both libraries), built once for the
-    slow tests below, which copy it.
-    """
-    cache = tmp_path_factory.mktemp("compiled") / "cache"
-    assert "built" in _compile(cache).stdout
-    return cache
-
-
 @pytest.mark.slow
-def test_compile_does_not_call_a_truncated_library_cached(compiled, tmp_path):
+def test_compile_does_not_call_a_truncated_library_cached(compiled_cache, tmp_path):
     cache = tmp_path / "cache"
-    shutil.copytree(compiled, cache)
+    shutil.copytree(compiled_cache, cache)
     (lib,) = [p for p in cache.glob(f"capaman_node_{MODEL}-*.so") if "-hess-" not in p.name]
     size = lib.stat().st_size
     os.truncate(lib, size // 2)
     r = _compile(cache)
     assert r.returncode == 0 and f"{MODEL}: built" in r.stdout and "cached" not in r.stdout, r
     assert r.stderr.count("warning:") == 1 and "damaged" in r.stderr, r.stderr
-    assert lib.stat().st_size == size
+    assert _whole(lib, size)
     again = _compile(cache)
     assert again.returncode == 0 and f"{MODEL}: cached" in again.stdout and again.stderr == ""
 
 
 @pytest.mark.slow
-def test_a_truncated_library_is_rebuilt_in_the_background(compiled, tmp_path):
+def test_a_truncated_library_is_rebuilt_in_the_background(compiled_cache, tmp_path):
     """End to end at the default flags: the run stays interpreted (one warning), the
     background ``compile`` rebuilds the library, and the next run loads it.
     """
     cache = tmp_path / "cache"
-    shutil.copytree(compiled, cache)
+    shutil.copytree(compiled_cache, cache)
     args = [MODEL, "now", "real-background"]
     assert _child(LOAD, args, cache)["compiled"]  # writes the index
     (lib,) = [p for p in cache.glob(f"capaman_node_{MODEL}-*.so") if "-hess-" not in p.name]
@@ -508,5 +513,5 @@ def test_a_truncated_library_is_rebuilt_in_the_background(compiled, tmp_path):
     deadline = time.time() + 300
     while time.time() < deadline and stamp.exists():  # the background build removes it when done
         time.sleep(0.5)
-    assert not stamp.exists() and lib.stat().st_size == size
+    assert not stamp.exists() and _whole(lib, size)
     assert _child(LOAD, args, cache) == {"compiled": True, "scheduled": [], "warnings": []}

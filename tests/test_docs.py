@@ -39,9 +39,10 @@ RUN = {"python": "python", "bash": "shell", "sh": "shell", "console": "console"}
 MAX_NOT_RUN = 8
 TIMEOUT = 600  # s, per block
 FRONT_PAGE_LIMIT = 8 * 1024
+VENV = "python3 -m venv .venv && . .venv/bin/activate && "
 QUICKSTART = (
-    "python3 -m venv .venv && . .venv/bin/activate && pip install -e . && python -m capaman_nlp solve --model complete",
-    "python3 -m venv .venv && . .venv/bin/activate && pip install -e '.[test]' && python -m pytest -q",
+    VENV + "pip install -e . && python -m capaman_nlp solve --model complete",
+    VENV + "pip install -e '.[test]' && python -m pytest -q",
 )
 
 FENCE = re.compile(r"^```(?P<lang>[^\s`]*)\s*$")
@@ -189,7 +190,8 @@ def test_block_runs(block: Block, workdir: Path) -> None:
         for command, expected in _console(block):
             got = _run(["bash", "-e", "-c", command], workdir, block).stdout.split("\n")
             assert _without_times(got) == _without_times(expected), (
-                f"{block.name} (line {block.line}): `{command}` no longer prints what the page shows"
+                f"{block.name} (line {block.line}): `{command}` "
+                "no longer prints what the page shows"
             )
 
 
@@ -220,7 +222,8 @@ def test_marks_stand_before_a_fence() -> None:
             if MARK.match(line.strip()):
                 nxt = lines[i + 1] if i + 1 < len(lines) else ""
                 assert FENCE.match(nxt) and nxt.strip() != "```", (
-                    f"{page.relative_to(ROOT)}:{i + 1}: a run mark must stand on the line before a fence"
+                    f"{page.relative_to(ROOT)}:{i + 1}: "
+                    "a run mark must stand on the line before a fence"
                 )
 
 
@@ -323,7 +326,9 @@ def _sections(page: Path) -> dict[str, str]:
 
 
 def test_every_command_and_option_is_in_cli_md() -> None:
-    """docs/cli.md has a section per command that names each of its options (argparse's own list)."""
+    """docs/cli.md has a section per command that names each of its options (argparse's own
+    list).
+    """
     import argparse
 
     from capaman_nlp.cli_args import build_parser

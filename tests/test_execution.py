@@ -127,7 +127,9 @@ def test_a_saturating_torque_limit_is_reported_with_its_duration(plan):
 
 
 def test_motor_limits_saturate_through_the_motor_equations():
-    """Voltage |k_t N alpha' + R I| <= U: the bound moves with the crank rate; electrical energy reported."""
+    """Voltage |k_t N alpha' + R I| <= U: the bound moves with the crank rate; electrical energy
+    reported.
+    """
     p = load_problem("capaman_prototype_motors")
     sol = solve(p, "complete", start="initial")
     ex = execute(
@@ -151,6 +153,7 @@ def test_motor_limits_saturate_through_the_motor_equations():
     )  # voltage, current, motor torque
 
 
+@pytest.mark.slow
 def test_a_task_runs_continuously_and_reports_each_point():
     from capaman_nlp.planning.planner import Planner
 
@@ -201,7 +204,8 @@ def test_the_perturbed_mechanism_differs_exactly_in_the_given_keys(proto):
         - Replay(proto, "complete").model.body_mass.sum()
     )
     assert body == pytest.approx(0.5 - 3 * 0.01 - 6 * 0.0103)
-    # a key whose default follows it is listed as following (the plate inertia follows the platform mass)
+    # a key whose default follows it is listed as following (the plate inertia follows the
+    # platform mass)
     _, changes = perturbed(proto, {"masses.platform": "+10%"})
     assert changes[0].value == pytest.approx(3.2032) and all(c.given is None for c in changes[1:])
     assert {c.key for c in changes[1:]} == {
@@ -240,6 +244,7 @@ def test_a_bad_perturbation_exits_2_naming_it(run, item, key, capsys, tmp_path):
     assert not out.exists()
 
 
+@pytest.mark.slow
 def test_cli_replay_writes_the_execution(run, capsys):
     out = run / "replay-pd"
     assert (
@@ -337,7 +342,9 @@ def test_the_steps_land_on_the_motions_end_and_the_window_keeps_the_step():
 
 
 def test_each_cycle_reports_its_points_and_dwells_once():
-    """A later cycle's start is the earlier one's end: reported once; each point at its nearest step."""
+    """A later cycle's start is the earlier one's end: reported once; each point at its nearest
+    step.
+    """
     from capaman_nlp.sim.task_errors import task_errors
 
     path, h = load_problem("pick_and_place").initial_path, 1e-3

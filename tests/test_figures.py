@@ -84,6 +84,7 @@ def _hlines(ax):
     return out
 
 
+@pytest.mark.slow
 def test_files_at_150_dpi(min_time, tmp_path):
     files = render(min_time, tmp_path)
     assert {p.name for p in files} >= {
@@ -153,6 +154,7 @@ def test_motor_limits_and_the_initial_trajectory(motors):
     assert "initial" in labels
 
 
+@pytest.mark.slow
 def test_task_marks_one_style_apart_from_the_initial_trajectory(task):
     assert task["marks"] and task["dwells"]
     for name in ("torques.png", "angles.png", "jerk.png", "motion.png"):
@@ -180,6 +182,7 @@ def _same_files(a, b):
         assert (a / name).read_bytes() == (b / name).read_bytes(), f"{name} differs"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("which", ["min_time", "motors", "task"])
 def test_figures_made_ahead_and_drawn_in_two_processes_are_the_same_files(which, request, tmp_path):
     """What the figures' process does: the empty figures (axes and ticks) made ahead while
@@ -200,6 +203,7 @@ def test_figures_made_ahead_and_drawn_in_two_processes_are_the_same_files(which,
     _same_files(tmp_path / "here", tmp_path / "ahead")
 
 
+@pytest.mark.slow
 def test_a_solution_saved_with_its_figures_overlapped_is_the_same_files(task_plan, tmp_path):
     """save_solution with a PlotWorker (figures drawn in its process while the other files
     are written) against without (drawn here, after them): the same files, byte for byte.
@@ -256,6 +260,7 @@ def _rows():
     return rows
 
 
+@pytest.mark.slow
 def test_study_figures(tmp_path):
     data = {
         "study": {"name": "s", "model": "complete", "energy": "absolute"},

@@ -88,6 +88,7 @@ def test_ga_plus_ipopt_is_never_worse(proto):
     assert both.stages[0].f == pytest.approx(ga_alone.optimal.f, rel=1e-12)
 
 
+@pytest.mark.slow
 def test_multistart_lists_every_start(proto):
     s = solve(proto, "simplified", start="multistart", starts=3, ga=SMALL, rng_seed=1)
     assert s.ok and len(s.multistart) == 3

@@ -48,6 +48,7 @@ def test_a_solve_without_figures_imports_none_of_them(tmp_path):
     )
 
 
+@pytest.mark.slow
 def test_a_solve_with_figures_leaves_matplotlib_to_the_figures_process(tmp_path):
     out = tmp_path / "o"
     assert imported("solve", "--start", "initial", "--quiet", "--out", str(out)) == []

@@ -66,7 +66,9 @@ def run(master, tmp_path):
 
 
 def refused(args: list[str], capsys, root: Path, *words: str) -> None:
-    """``main(args)`` exits 2 with one line naming --out (and ``words``), touching nothing under ``root``."""
+    """``main(args)`` exits 2 with one line naming --out (and ``words``), touching nothing under
+    ``root``.
+    """
     before = snapshot(root)
     capsys.readouterr()
     assert main(args) == 2

@@ -128,6 +128,7 @@ def test_every_option_of_every_command_has_help_text():
                 )
 
 
+@pytest.mark.slow
 def test_the_motion_gif_has_the_expected_frames(saved, tmp_path):
     from PIL import Image, ImageSequence
 
@@ -154,6 +155,7 @@ def test_the_motion_gif_has_the_expected_frames(saved, tmp_path):
     )
 
 
+@pytest.mark.slow
 def test_sweep_progress_advances_once_per_point(tmp_path):
     study = tmp_path / "s.yaml"
     study.write_text(
@@ -167,6 +169,7 @@ def test_sweep_progress_advances_once_per_point(tmp_path):
     assert "3 optimal" in r.stdout
 
 
+@pytest.mark.slow
 def test_sweep_rows_give_the_table_csv_columns(tmp_path):
     import csv
 

@@ -56,7 +56,8 @@ def test_importing_the_package_leaves_the_heavy_optional_modules_alone():
     import sys
 
     code = (
-        "import sys, capaman_nlp; heavy = [m for m in ('matplotlib', 'mujoco', 'distributed', 'tqdm') "
+        "import sys, capaman_nlp; "
+        "heavy = [m for m in ('matplotlib', 'mujoco', 'distributed', 'tqdm') "
         "if m in sys.modules]; print(heavy)"
     )
     out = subprocess.run(

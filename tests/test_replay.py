@@ -87,6 +87,7 @@ def test_simplified_plan_tracks_on_the_platform_only_mechanism(robust):
     assert max(wrong.alpha_error_deg) > 1.0
 
 
+@pytest.mark.slow
 def test_cli_replay(plan, tmp_path):
     save_solution(plan, tmp_path / "run", plots=False)
     r = cli("replay", str(tmp_path / "run"), cwd=ROOT)
@@ -101,7 +102,8 @@ def test_cli_replay(plan, tmp_path):
 
 def mujoco_inverse_dynamics(sim, problem, a, da, dda):
     """Tau = J^T (M qacc + bias) with MuJoCo's mass matrix and bias forces, J = dqvel/dalpha'
-    from the closed-form kinematics (docs/model.md): virtual power on MuJoCo's own model of every body.
+    from the closed-form kinematics (docs/model.md): virtual power on MuJoCo's own model of every
+    body.
     """
     from capaman_nlp.model.kinematics import platform_motion
 
@@ -150,6 +152,7 @@ def test_torques_match_mujoco_inverse_dynamics(machine, request):
         assert np.abs(ours - theirs).max() <= 1e-9 * max(1.0, np.abs(ours).max())
 
 
+@pytest.mark.slow
 def test_multi_segment_task_replays(tmp_path):
     """A cycle with a fly-through waypoint and a stop with dwell, replayed open loop end to end."""
     from capaman_nlp.planning.planner import Planner

@@ -38,6 +38,7 @@ def _joins(path):
     return [(path.ends(k)[1], path.ends(k + 1)[0]) for k in range(len(path.times) - 1)]
 
 
+@pytest.mark.slow
 def test_the_executed_motion_starts_and_ends_at_rest_and_is_c2(run_in):
     p, s = run_in
     assert s.ok, s.verification.violated
@@ -80,6 +81,7 @@ def test_the_periodic_part_is_one_cycle(run_in):
     assert SegmentLayout.of(8, [pt.rest for pt in p.task_points], 3, True, 2).repeats == ((4, 1),)
 
 
+@pytest.mark.slow
 def test_a_cycle_without_run_in_is_unchanged(flying):
     seg = SegmentLayout.of(8, [pt.rest for pt in flying.task_points], 3, True)
     assert seg.junction == (0, 1, -1, 0) and seg.repeats == ()
@@ -87,6 +89,7 @@ def test_a_cycle_without_run_in_is_unchanged(flying):
     assert s.optimal.f == pytest.approx(FLY_F, rel=1e-8)
 
 
+@pytest.mark.slow
 def test_every_limit_holds_on_the_run_in_and_out(flying, run_in):
     _, free = run_in
     S = free.sample()
@@ -166,6 +169,7 @@ def test_an_open_task_has_no_run_in():
     assert e.value.key == "trajectory.run_in"
 
 
+@pytest.mark.slow
 def test_saved_exported_and_summarised_from_rest(run_in, tmp_path):
     p, s = run_in
     out = save_solution(s, tmp_path / "r")

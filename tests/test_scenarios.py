@@ -295,6 +295,7 @@ def test_the_torque_figure_draws_the_plan_on_every_scenario(robust):
 
 
 # ------------------------------------------------------------------ studies and sensitivities
+@pytest.mark.slow
 def test_a_scenario_key_has_a_sensitivity_that_finite_differences_confirm(base):
     from capaman_nlp.studies import default_keys, sensitivity
     from capaman_nlp.studies.study import with_reference
@@ -313,6 +314,7 @@ def test_a_scenario_key_has_a_sensitivity_that_finite_differences_confirm(base):
     assert s.df_dp == pytest.approx((f[0] - f[1]) / (2 * h), rel=0.02)
 
 
+@pytest.mark.slow
 def test_a_study_sets_the_robust_plan_beside_the_nominal_plan(base, tmp_path):
     from capaman_nlp.studies import sweep
 

@@ -19,6 +19,7 @@ from capaman_nlp import solve
 
 
 # ------------------------------------------------------------------- signals
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "sig, code, word", [(signal.SIGINT, 130, "interrupted"), (signal.SIGTERM, 143, "terminated")]
 )
@@ -133,6 +134,7 @@ def _children_outlive_a_kill(cmd: list[str], at_least: int) -> list[int]:
     return alive
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="PR_SET_PDEATHSIG is Linux's")
 def test_pool_workers_die_with_their_parent(tmp_path):
     study = write_file(
@@ -161,6 +163,7 @@ def test_pool_workers_die_with_their_parent(tmp_path):
     )
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
 def test_the_plot_worker_ends_with_a_killed_solve(tmp_path):
     """The figures' process waits for its job on a pipe: a killed parent must end it (it
@@ -208,6 +211,7 @@ def test_a_dead_plot_worker_is_one_clear_error(tmp_path):
     worker.close()
 
 
+@pytest.mark.slow
 def test_a_dask_sweep_without_workers_gives_up(proto, tmp_path):
     import threading
 

@@ -48,6 +48,7 @@ def test_quadrature_energy_within_one_percent_of_fine_grid(paper_solution):
     assert paper_solution.optimal.E == pytest.approx(v.energy_fine_grid_J, rel=1e-3)
 
 
+@pytest.mark.slow
 def test_weights_drive_travel_time(planner, proto):
     fast = planner.solve(proto.replace({"objective.weights": [0, 1, 0]}))
     smooth = planner.solve(proto.replace({"objective.weights": [0, 0, 1]}))
@@ -181,6 +182,7 @@ def test_cli_solve_infeasible_exit_3(tmp_path):
     assert d["status"] == "infeasible" and "torque" in d["verification"]["violated"]
 
 
+@pytest.mark.slow
 def test_cli_solve_writes_everything(tmp_path):
     out = tmp_path / "out"
     r = subprocess.run(

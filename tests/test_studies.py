@@ -27,6 +27,7 @@ def fd_of_resolves(problem, model, sol, key, value, rel_step=1e-3):
     return (f[0] - f[1]) / (2 * h)
 
 
+@pytest.mark.slow
 def test_sensitivities_match_finite_differences_of_resolves(proto):
     """Time bound active (Tt <= 0.25 s binds); others through the parameters."""
     problem = proto.replace({"limits.time": [0.1, 0.25]})
@@ -94,6 +95,7 @@ def strip(rows):
     return [{k: v for k, v in r.items() if k != "wall_s"} for r in rows]
 
 
+@pytest.mark.slow
 def test_one_and_two_workers_give_the_same_table(proto, tmp_path):
     a = sweep(small(proto), workers=1, out=tmp_path / "a")
     b = sweep(small(proto), workers=2, out=tmp_path / "b")
@@ -111,6 +113,7 @@ def test_one_and_two_workers_give_the_same_table(proto, tmp_path):
     assert strip(c) == strip(a) and not list((tmp_path / "c").glob("*.png"))
 
 
+@pytest.mark.slow
 def test_resume_does_not_recompute_finished_points(proto, tmp_path):
     study = resolve_study(small(proto))
     out = tmp_path / "run"
@@ -128,6 +131,7 @@ def test_resume_does_not_recompute_finished_points(proto, tmp_path):
     assert "4 taken from the journal of an earlier run" in (out / "summary.md").read_text()
 
 
+@pytest.mark.slow
 def test_dask_matches_serial(proto, tmp_path):
     """Two threads in one worker run the two blocks at once: each needs a planner of its own
     (one shared planner corrupted CasADi's memory and crashed).
@@ -144,6 +148,7 @@ def test_dask_matches_serial(proto, tmp_path):
     assert strip(rows) == strip(serial)
 
 
+@pytest.mark.slow
 def test_epsilon_constraint_front(proto, tmp_path):
     study = {
         "problem": proto,
@@ -180,6 +185,7 @@ def test_bad_studies_name_the_key(proto, change, key):
     assert e.value.key == key
 
 
+@pytest.mark.slow
 def test_cli_sweep_and_sensitivity(tmp_path):
 
     study = tmp_path / "s.yaml"
@@ -272,6 +278,7 @@ def test_with_fixed_references_a_heavier_payload_costs_more(proto):
     assert s.dE_dp == pytest.approx((E[0] - E[1]) / 0.02, rel=2e-2)
 
 
+@pytest.mark.slow
 def test_an_epsilon_point_lists_the_jerk_bound_it_sits_on(proto):
     """J <= 400 binds and Tt ends at 0.388 s, below its 0.4 s bound (the paper's ends, where
     main once listed the time limit, multiplier 2e-7, and not the jerk bound).
@@ -302,6 +309,7 @@ def test_a_point_the_problem_rejects_stops_the_study_before_any_solve(proto, tmp
     assert not (tmp_path / "o").exists() and not (tmp_path / "o.partial").exists()
 
 
+@pytest.mark.slow
 def test_a_point_that_raises_while_solving_is_a_row(proto, tmp_path, monkeypatch):
     import capaman_nlp.studies.runner as runner
 

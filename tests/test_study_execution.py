@@ -84,6 +84,7 @@ def executed(proto, tmp_path_factory):
     return rows, solves, out
 
 
+@pytest.mark.slow
 def test_points_that_differ_only_in_execution_keys_share_one_solve(executed):
     rows, solves, _ = executed
     assert len(rows) == 4 and len(solves) == 2  # 4 points, 2 plans
@@ -180,6 +181,7 @@ def test_a_study_that_executes_needs_an_executor(proto, tmp_path):
         run_block(study_of(proto), [0], str(tmp_path))
 
 
+@pytest.mark.slow
 def test_the_journal_resumes_with_the_executions(proto, tmp_path, monkeypatch):
     """A sweep killed after its first block (one plan, two executions) resumes: the second
     plan alone is solved and executed; a journaled point missing its execution runs again.

@@ -84,6 +84,7 @@ def test_waypoints_stops_and_the_cycle_hold_on_the_plan(task, planned):
     )  # the graph's Tt: dwell in
 
 
+@pytest.mark.slow
 def test_moving_a_waypoint_reuses_the_built_nlp(task):
     pl = Planner(task, "complete")
     nlp = pl.nlp
@@ -99,6 +100,7 @@ def test_moving_a_waypoint_reuses_the_built_nlp(task):
         pl.solve(task.replace({"trajectory.waypoints.0.stop": True}))
 
 
+@pytest.mark.slow
 def test_a_passage_window_binds(task):
     tight = task.replace({"trajectory.waypoints.1.time_s": [0.0, 0.35]})
     s = Planner(tight, "complete").solve(tight)
@@ -185,6 +187,7 @@ def test_unreachable_platform_target_exits_2(tmp_path, capsys):
     assert "trajectory.waypoints.1.platform_m" in err and not (tmp_path / "out").exists()
 
 
+@pytest.mark.slow
 def test_a_sweep_and_a_sensitivity_move_a_waypoint(tmp_path):
     from capaman_nlp.studies.runner import sweep
     from capaman_nlp.studies.sensitivities import sensitivity, waypoint_keys
@@ -204,10 +207,12 @@ def test_a_sweep_and_a_sensitivity_move_a_waypoint(tmp_path):
         task
     )
     _, (s,) = sensitivity(task, "simplified", keys=[key])
-    # a longer dwell: Tt grows by it at least (T0 includes the dwell, so time gets cheaper and the motion slower)
+    # a longer dwell: Tt grows by it at least (T0 includes the dwell, so time gets cheaper and
+    # the motion slower)
     assert s.unit == "s" and 0.99 < s.dTt_dp < 2.0 and np.isfinite(s.df_dp)
 
 
+@pytest.mark.slow
 def test_a_sweep_mixing_one_value_and_three_per_leg_writes_every_column(tmp_path):
     from capaman_nlp.studies.runner import sweep
 

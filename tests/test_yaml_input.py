@@ -200,7 +200,9 @@ def test_a_flow_list_within_the_size_is_refused_by_its_values(tmp_path):
 
 
 def test_aliases_count_as_the_values_they_stand_for(tmp_path):
-    """A 40 KB file whose 30 aliases stand for 10^9 values (a message quoting it walked them all)."""
+    """A 40 KB file whose 30 aliases stand for 10^9 values (a message quoting it walked them
+    all).
+    """
     items = ["&a [" + ",".join(["1"] * 19000) + "]"] + [
         f"&{k} [*{p}, *{p}, *{p}]" for p, k in zip("abcdefghij", "bcdefghijk")
     ]

@@ -87,7 +87,9 @@ def cached_library(model: str, second_order: bool) -> Path | None:
 
 
 def remember(model: str, second_order: bool, path: Path) -> None:
-    """Write the index entry of ``path`` with its record (atomically; losing the race is harmless)."""
+    """Write the index entry of ``path`` with its record (atomically; losing the race is
+    harmless).
+    """
     try:
         record = json.loads(record_path(path).read_text())
         entry = {"library": path.name, "size": record["size"], "sha256": record["sha256"]}
