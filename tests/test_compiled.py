@@ -153,12 +153,20 @@ def test_without_a_compiler_the_interpreted_graph_is_used_with_one_notice(tmp_pa
     assert json.loads((tmp_path / "o" / "solution.json").read_text())["solver"]["compiled"] is False
 
 
+#: What ``compile --model simplified`` runs, at -O0: the race, not the optimiser, is tested.
+WARM_AT_O0 = (
+    "import capaman_nlp.transcription.compiled as c; "
+    "import capaman_nlp.transcription.compiled.compiler as cc; "
+    "cc.CFLAGS = ('-O0', '-shared', '-fPIC'); c.build_library('simplified')"
+)
+
+
 @pytest.mark.slow  # two cold builds at once (the smaller model: the race, not the size, is tested)
 def test_two_processes_warming_the_cache_at_once_both_succeed(tmp_path):
     env = dict(os.environ, CAPAMAN_NLP_CACHE=str(tmp_path / "cache"))
     procs = [
         subprocess.Popen(
-            [sys.executable, "-m", "capaman_nlp", "compile", "--model", "simplified"],
+            [sys.executable, "-c", WARM_AT_O0],
             cwd=ROOT,
             env=env,
             stdout=subprocess.PIPE,

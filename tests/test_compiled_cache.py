@@ -173,11 +173,12 @@ def test_a_truncated_library_does_not_crash_warns_once_and_is_rebuilt(cache):
     [
         "one byte changed",
         "empty",
-        "garbage",
-        "record unreadable",
-        "record of wrong types",
         "truncated, no record",
-        "empty, no record",
+        # more of the same kinds, in CI's slow run (each loads in a fresh process)
+        *(
+            pytest.param(d, marks=pytest.mark.slow)
+            for d in ("garbage", "record unreadable", "record of wrong types", "empty, no record")
+        ),
     ],
 )
 def test_a_damaged_library_is_not_loaded(cache, damage):
@@ -237,13 +238,13 @@ def test_a_library_from_before_records_is_checked_in_a_child_and_recorded(cache)
     "text",
     [
         "\x00\x01garbage",
-        "[1, 2]",
-        '{"library": 5}',
-        "old-format.so",
         '{"library": "../../../etc/passwd", "size": 1, "sha256": "00"}',
-        "OTHER SIZE",
         "OTHER DIGEST",
-        "NO SUCH LIBRARY",
+        # more of the same kinds, in CI's slow run (each loads in a fresh process)
+        *(
+            pytest.param(t, marks=pytest.mark.slow)
+            for t in ("[1, 2]", '{"library": 5}', "old-format.so", "OTHER SIZE", "NO SUCH LIBRARY")
+        ),
     ],
 )
 def test_a_corrupt_or_stale_index_is_passed_over(cache, text):

@@ -42,7 +42,7 @@ def test_it_needs_no_energy_term(min_time):
     assert e.value.key == "objective.weights.0"
 
 
-@pytest.mark.parametrize("n", [12, 20])
+@pytest.mark.parametrize("n", [12, pytest.param(20, marks=pytest.mark.slow)])
 def test_the_kinematic_optimum_is_the_full_one(min_time, n):
     p = min_time.replace({"trajectory.control_points": n})
     kin = solve(p, "complete", start="initial")

@@ -62,6 +62,7 @@ def test_the_executed_motion_starts_and_ends_at_rest_and_is_c2(run_in):
     assert s.verification.task["cycle_wrap"] < 1e-9
 
 
+@pytest.mark.slow
 def test_the_periodic_part_is_one_cycle(run_in):
     """The run-in ends in the junction state period 2 passes w_0 with; the segment that
     repeats (w_0 to the place stop) is the same spline; one period ends where it starts.

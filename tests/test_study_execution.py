@@ -19,7 +19,7 @@ import capaman_nlp.studies.runner as runner
 from capaman_nlp import ProblemError, sweep
 from capaman_nlp.studies import resolve_study, run_block
 from capaman_nlp.studies.executing import plan_groups, settings_of
-from capaman_nlp.studies.runner import JournalWarning
+from capaman_nlp.studies.journal import JournalWarning
 
 #: Two plans (two time limits) x two bandwidths; the bandwidth axis first, so the points of
 #: one plan are not neighbours in the grid. No settle window: the tests stay fast.
@@ -97,6 +97,7 @@ def test_points_that_differ_only_in_execution_keys_share_one_solve(executed):
         assert rows[a]["execution"] != rows[b]["execution"]
 
 
+@pytest.mark.slow
 def test_rows_gain_execution_metrics_with_units(executed):
     rows, _, out = executed
     with open(out / "table.csv") as fh:

@@ -34,7 +34,17 @@ def printed(text: str) -> dict[str, float]:
     return {"f": f, "E": E, "Tt": Tt, "J": J, "E0": E0, "J0": J0, "T0": T0, "K": K}
 
 
-@pytest.mark.parametrize("name", sorted(p.stem for p in PROBLEMS.glob("*.yaml")))
+#: The robust problem solves on two machines: its formula is checked by CI's slow run.
+HEAVY = {"pick_and_place_payloads"}
+
+
+@pytest.mark.parametrize(
+    "name",
+    [
+        pytest.param(n, marks=pytest.mark.slow) if n in HEAVY else n
+        for n in sorted(p.stem for p in PROBLEMS.glob("*.yaml"))
+    ],
+)
 def test_the_printed_formula_gives_the_printed_f(name):
     sol = solve(load_problem(PROBLEMS / f"{name}.yaml"), "complete", start="initial")
     n = printed(summary_markdown(sol))

@@ -14,7 +14,7 @@ from capaman_nlp import load_problem, sweep
 from capaman_nlp.exceptions import OutputError
 from capaman_nlp.reports.output import output_lock
 from capaman_nlp.studies import resolve_study, run_block
-from capaman_nlp.studies.runner import JournalWarning
+from capaman_nlp.studies.journal import JournalWarning
 
 STUDY = {
     "name": "small",

@@ -30,17 +30,10 @@ in one rename.
 
 from __future__ import annotations
 
-import concurrent.futures as cf
-import ctypes
 import json
-import multiprocessing as mp
-import os
 import shutil
-import signal
-import sys
 import threading
 import time
-import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -48,7 +41,7 @@ from typing import Any
 
 import numpy as np
 
-from ..exceptions import OutputError, ProblemError, SolverError
+from ..exceptions import ProblemError
 from ..planning.planner import Planner
 from ..planning.solving import solve_with_planner
 from ..problem import problem_from_dict
@@ -58,11 +51,17 @@ from ..reports.output import output_lock
 from ..reports.safety import MARKERS, check_target
 from ..reports.study_files import StudyRow, write_study
 from .executing import Executor, executes, need_executor, plan_groups, plan_key, settings_of
+from .journal import (
+    METRICS,
+    is_row_of,
+    journal_folder,
+    journaled,
+    read_json,
+    write_json,
+)
+from .parallel import run_blocks
 from .robustness import nominal_columns
 from .study import check_execution, load_study, point_problem, resolve_study
-
-METRICS = ("f", "E", "Tt", "J")
-PR_SET_PDEATHSIG = 1  # linux/prctl.h
 
 
 def _row(
@@ -104,67 +103,6 @@ def _motor_columns(sol: Solution) -> dict[str, float]:
     }
 
 
-class JournalWarning(UserWarning):
-    """A journaled point could not be read back and is solved again."""
-
-
-#: What every journal row holds, and what a row that solved holds besides.
-ROW_KEYS = ("index", "point", "status", "ok", *METRICS, "iterations", "active", "wall_s", "start")
-OK_KEYS = ("control_points_rad", "travel_time")
-
-
-def journaled(
-    path: Path, index: int, point: dict[str, Any], executed: bool = False
-) -> dict[str, Any] | None:
-    """The journal row of point ``index`` at ``path``, or None (with a
-    :class:`JournalWarning`) when it is unreadable or not that point's: truncated JSON, a
-    missing field, another point's values, a solved point of a study that ``executed`` its
-    plans without its execution. The caller then solves the point again.
-    """
-    row = _read_json(path)
-    if _is_row_of(row, index, point, executed):
-        return row
-    warnings.warn(
-        f"the journal of point {index} ({path}) is damaged or not this point's: solving it again",
-        JournalWarning,
-        stacklevel=2,
-    )
-    return None
-
-
-def _is_row_of(
-    row: dict[str, Any], index: int, point: dict[str, Any], executed: bool = False
-) -> bool:
-    keys = ROW_KEYS + (OK_KEYS if row.get("ok") else ())
-    ran = (
-        not (executed and row.get("ok"))
-        or isinstance(row.get("execution"), dict)
-        or "execution_error" in row
-    )
-    return (
-        bool(row)
-        and all(k in row for k in keys)
-        and row["index"] == index
-        and row["point"] == json.loads(json.dumps(point))
-        and ran
-    )
-
-
-def _read_json(path: Path) -> dict[str, Any]:
-    """A journal or study record; an unreadable one counts as another study's."""
-    try:
-        data = json.loads(path.read_text())
-    except (OSError, ValueError):
-        return {}
-    return data if isinstance(data, dict) else {}
-
-
-def _write_json(path: Path, data: Any) -> None:
-    tmp = path.with_suffix(f".tmp-{os.getpid()}")
-    tmp.write_text(json.dumps(data))
-    os.replace(tmp, path)
-
-
 def run_block(
     study: dict[str, Any],
     indices: list[int],
@@ -199,10 +137,9 @@ def run_block(
             if executor is not None and executed and row["ok"]:
                 assert plan.solution is not None
                 row.update(_execute(executor, settings_of(study, point), plan.solution))
-            row["wall_s"] = (
-                time.perf_counter() - t
-            )  # this point's solve (if it solved) and execution
-            _write_json(path, row)
+            # this point's solve (if it solved) and execution
+            row["wall_s"] = time.perf_counter() - t
+            write_json(path, row)
         rows.append(row)
         if on_point is not None:
             on_point()
@@ -365,17 +302,16 @@ def _sweep_into(
     executor: Executor | None = None,
 ) -> list[StudyRow]:
     """:func:`sweep` of the resolved study ``s`` into ``out``, whose lock this process holds."""
-    work = _journal(s, out, reuse_finished=not fresh)
+    work = journal_folder(s, out, reuse_finished=not fresh)
     n, b = len(s["points"]), s["block"]
-    groups = plan_groups(
-        s
-    )  # a block: ``block`` plans, each one point or all the points executing it
+    # a block: ``block`` plans, each one point or all the points executing it
+    groups = plan_groups(s)
     blocks = [[i for g in groups[k : k + b] for i in g] for k in range(0, len(groups), b)]
     executed = executes(s)
     from_journal = {
         i
         for i in range(n)  # by an earlier run
-        if _is_row_of(_read_json(work / "points" / f"{i:05d}.json"), i, s["points"][i], executed)
+        if is_row_of(read_json(work / "points" / f"{i:05d}.json"), i, s["points"][i], executed)
     }
     reused = len(from_journal)
     guess = _base_guess(s) if reused < n else None
@@ -384,8 +320,8 @@ def _sweep_into(
     # (not beside a Dask client's threads)
     worker = PlotWorker() if plots and dask is None else None
     try:
-        results = _run_blocks(
-            s, blocks, work, guess, workers, dask, progress, worker_timeout, executor
+        results = run_blocks(
+            run_block, s, blocks, work, guess, workers, dask, progress, worker_timeout, executor
         )
         rows = [
             StudyRow(r)
@@ -403,143 +339,6 @@ def _sweep_into(
         _PLANNERS.held = None  # this thread's planner, kept for the blocks only
     shutil.rmtree(work, ignore_errors=True)
     return rows
-
-
-def _run_blocks(
-    s: dict[str, Any],
-    blocks: list[list[int]],
-    work: Path,
-    guess: Any,
-    workers: int,
-    dask: Any,
-    progress: Callable[[int, int], None] | None,
-    worker_timeout: float,
-    executor: Executor | None = None,
-) -> list[list[dict[str, Any]]]:
-    """The journal rows of every block: on a Dask cluster, local processes or here."""
-    n = len(s["points"])
-    if dask is not None:
-        client = dask
-        if isinstance(dask, str):
-            from distributed import Client
-
-            client = Client(dask)
-        futures = client.map(
-            run_block,
-            [s] * len(blocks),
-            blocks,
-            [str(work)] * len(blocks),
-            [guess] * len(blocks),
-            pure=False,
-            executor=executor,
-        )
-        tick = (lambda: progress(_count_done(work), n)) if progress else None
-        results = gather_or_give_up(client, futures, worker_timeout, tick=tick)
-    elif workers > 1:
-        ctx = mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
-        with cf.ProcessPoolExecutor(
-            max_workers=workers, mp_context=ctx, initializer=die_with_parent
-        ) as pool:
-            futs = [
-                pool.submit(run_block, s, blk, str(work), guess, executor=executor)
-                for blk in blocks
-            ]
-            pending = set(futs)
-            while pending:  # per point, from the journal the workers write
-                _, pending = cf.wait(pending, timeout=0.25)
-                if progress:
-                    progress(_count_done(work), n)
-            results = [fu.result() for fu in futs]
-    else:
-        results = []
-        on_point = (lambda: progress(_count_done(work), n)) if progress else None
-        for blk in blocks:
-            results.append(
-                run_block(s, blk, str(work), guess, on_point=on_point, executor=executor)
-            )
-    return results
-
-
-def _journal(s: dict[str, Any], out: Path, reuse_finished: bool = True) -> Path:
-    """The journal folder ``<out>.partial`` of this study: kept when it is this study's,
-    started afresh otherwise (with the points of a finished run of the same study in
-    ``out``, unless not ``reuse_finished``).
-    """
-    work = out.parent / f"{out.name}.partial"
-    stamp = work / "study.json"
-    if (work.exists() or work.is_symlink()) and not (work.is_dir() and stamp.is_file()):
-        raise OutputError(
-            "--out", str(work), "the sweep's journal folder exists and is not a sweep journal"
-        )
-    if not (stamp.exists() and _read_json(stamp).get("hash") == s["hash"]):
-        shutil.rmtree(work, ignore_errors=True)  # another study's journal: never mix its points
-        (work / "points").mkdir(parents=True)
-        _write_json(stamp, {"hash": s["hash"], "name": s["name"]})
-        done = out / "points"  # a finished run of this same study
-        if (
-            reuse_finished
-            and (out / "study.json").exists()
-            and _read_json(out / "study.json").get("hash") == s["hash"]
-        ):
-            for f in done.glob("*.json"):
-                shutil.copy2(f, work / "points" / f.name)
-    return work
-
-
-def die_with_parent() -> None:
-    """Pool initializer: on Linux, ask the kernel to end this worker when its parent dies
-    (a killed ``sweep --workers 2`` left both workers running, still journaling).
-    """
-    # a forked worker inherits the CLI's handlers: SIGTERM must end it, Ctrl-C is the parent's
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    if not sys.platform.startswith("linux"):
-        return
-    try:
-        libc = ctypes.CDLL("libc.so.6", use_errno=True)
-        libc.prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
-    except (OSError, AttributeError):  # pragma: no cover - exotic libc
-        return
-    if os.getppid() == 1:  # the parent died before we asked
-        os._exit(1)
-
-
-def _count_done(work: Path) -> int:
-    return sum(1 for _ in (work / "points").glob("*.json"))
-
-
-def gather_or_give_up(
-    client: Any,
-    futures: list[Any],
-    worker_timeout: float,
-    poll: float = 1.0,
-    tick: Callable[[], None] | None = None,
-) -> list[Any]:
-    """``client.gather(futures)``, but raise :class:`SolverError` ("no_workers") once the
-    cluster has had no worker for ``worker_timeout`` seconds while results are pending.
-    """
-    from distributed import wait
-
-    alone_since: float | None = None
-    while True:
-        try:
-            wait(futures, timeout=poll, return_when="ALL_COMPLETED")
-            return list(client.gather(futures))
-        except TimeoutError:  # not all finished within this poll
-            pass
-        if tick is not None:
-            tick()
-        workers = client.scheduler_info().get("workers", {})
-        if workers:
-            alone_since = None
-        elif alone_since is None:
-            alone_since = time.monotonic()
-        elif time.monotonic() - alone_since > worker_timeout:
-            raise SolverError(
-                "no_workers",
-                f"the Dask cluster has had no worker for {worker_timeout:g} s; "
-                f"{sum(f.done() for f in futures)} of {len(futures)} blocks finished (journaled)",
-            )
 
 
 def mark_pareto(rows: Sequence[dict[str, Any]]) -> None:
