@@ -31,6 +31,7 @@ The unmutated copy is run first: if the suite does not pass there, nothing is re
 from __future__ import annotations
 
 import argparse
+import ast
 import os
 import shutil
 import signal
@@ -49,7 +50,8 @@ TIMEOUT_S = 1200.0  # a mutant that makes the suite hang is killed by the timeou
 @dataclass(frozen=True)
 class Mutant:
     """A one-line bug: in ``path``, the line whose stripped text is ``original`` becomes
-    ``replacement`` (indented as the original).
+    ``replacement`` (indented as the original); with ``within``, only the lines of the
+    function of that name are searched (for a line that occurs in other functions too).
     """
 
     name: str
@@ -57,6 +59,7 @@ class Mutant:
     original: str
     replacement: str
     why: str
+    within: str = ""
 
 
 MUTANTS = [
@@ -449,9 +452,10 @@ MUTANTS = [
     Mutant(
         "active-task-df-sign",
         "capaman_nlp/planning/active.py",
-        "side=_side(lam), where=where, multiplier=lam, df_dlimit=-lam,",
-        "side=_side(lam), where=where, multiplier=lam, df_dlimit=lam,",
+        "df_dlimit=-lam,",
+        "df_dlimit=lam,",
         "df*/d(limit) of a binding hull, window or task time with the wrong sign",
+        within="_task_active",
     ),
     Mutant(
         "active-task-side-swapped",
@@ -696,7 +700,17 @@ def locate(tree: Path, m: Mutant) -> tuple[int | None, str]:
     path = tree / m.path
     if not path.is_file():
         return None, f"{m.path} does not exist"
-    hits = [i for i, line in enumerate(path.read_text().splitlines()) if line.strip() == m.original]
+    text = path.read_text()
+    hits = [i for i, line in enumerate(text.splitlines()) if line.strip() == m.original]
+    if m.within:
+        spans = [
+            range(node.lineno - 1, node.end_lineno or node.lineno)
+            for node in ast.walk(ast.parse(text))
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)) and node.name == m.within
+        ]
+        if len(spans) != 1:
+            return None, f"function {m.within} found {len(spans)} times"
+        hits = [i for i in hits if i in spans[0]]
     if len(hits) != 1:
         return None, f"original line found {len(hits)} times"
     return hits[0], ""
