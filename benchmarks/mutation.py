@@ -751,6 +751,17 @@ def copy_repo(source: str, dest: Path, extra: list[str] | None = None) -> Path:
                 "*.partial",
             ),
         )
+        # results/ holds the user's runs too; the committed files are the docs' (the tests
+        # read them), so only those come along
+        tracked = subprocess.run(
+            ["git", "-C", str(ROOT), "ls-files", "results"],
+            check=True,
+            capture_output=True,
+            text=True,
+        ).stdout.split()
+        for rel in tracked:
+            (tree / rel).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(ROOT / rel, tree / rel)
         return tree
     tree.mkdir()
     archive = subprocess.run(
