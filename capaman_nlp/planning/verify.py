@@ -171,6 +171,39 @@ def _end_checks(
     return out
 
 
+def _checks(
+    v: Verification, ratios: dict[str, float], extra: list[tuple[str, float, float]]
+) -> list[tuple[str, float, float]]:
+    """(name, value, tolerance) of every check of ``v``, a value within its tolerance passing:
+    the limits' ``ratios`` compare the excess in units of each bound's own tolerance with 1,
+    the other values have their tolerance in :data:`TOL`; then the motors' and the task's
+    checks (``extra``).
+    """
+    return [
+        ("alpha", v.alpha_rad, TOL["alpha"]),
+        ("stroke", v.stroke_m, TOL["stroke"]),
+        ("torque", ratios["torque"], 1.0),
+        ("reach", v.reach, TOL["reach"]),
+        ("time", v.time_s, TOL["time"]),
+        ("start", v.start_rad, TOL["end"]),
+        ("end", v.end_rad, TOL["end"]),
+        ("rest_start", v.rest_start_rad_s, TOL["rest"]),
+        ("rest_end", v.rest_end_rad_s, TOL["rest"]),
+        ("energy_quadrature", v.energy_rel_diff, TOL["energy_rel"]),
+        # J is exact for cubics and a control-polygon bound above: never below the grid
+        ("jerk", _jerk_gap(v), 1e-9),
+        ("velocity", ratios["velocity"], 1.0),
+        ("acceleration", ratios["acceleration"], 1.0),
+        ("jerk_limit", ratios["jerk_limit"], 1.0),
+        *extra,
+    ]
+
+
+def _jerk_gap(v: Verification) -> float:
+    """How far the fine grid's peak jerk exceeds the reported J, relative to J."""
+    return (v.jerk_fine_grid_rad_s3 - v.jerk_reported_rad_s3) / max(v.jerk_reported_rad_s3, 1e-300)
+
+
 def plan_path(problem: Problem, control_points: np.ndarray, travel_time: Any) -> Timeline:
     """The :class:`~capaman_nlp.model.timeline.Timeline` of a single move (3, n), Tt or a task's
     segments (S, 3, n), times (S,), with the dwells of its stops.
@@ -247,26 +280,8 @@ def verify(
     )
     task_fields, task_list = task_checks(problem, path) if problem.is_task else ({}, [])
     v.task = task_fields
-    # the limits' checks compare the excess in units of each bound's own tolerance with 1
-    checks: list[tuple[str, float, float]] = [
-        ("alpha", v.alpha_rad, TOL["alpha"]),
-        ("stroke", v.stroke_m, TOL["stroke"]),
-        ("torque", torque_ratio, 1.0),
-        ("reach", v.reach, TOL["reach"]),
-        ("time", v.time_s, TOL["time"]),
-        ("start", v.start_rad, TOL["end"]),
-        ("end", v.end_rad, TOL["end"]),
-        ("rest_start", v.rest_start_rad_s, TOL["rest"]),
-        ("rest_end", v.rest_end_rad_s, TOL["rest"]),
-        ("energy_quadrature", v.energy_rel_diff, TOL["energy_rel"]),
-        # J is exact for cubics and a control-polygon bound above: never below the grid
-        ("jerk", (jerk_fine - jerk_rep) / max(jerk_rep, 1e-300), 1e-9),
-        ("velocity", r_v, 1.0),
-        ("acceleration", r_acc, 1.0),
-        ("jerk_limit", r_j, 1.0),
-        *motor_checks,
-        *task_list,
-    ]
+    ratios = {"torque": torque_ratio, "velocity": r_v, "acceleration": r_acc, "jerk_limit": r_j}
+    checks = _checks(v, ratios, [*motor_checks, *task_list])
     checks = _end_checks(problem, checks, steps)
     v.violated = [name for name, val, tol in checks if not val <= tol]
     return v
