@@ -310,26 +310,7 @@ class Planner:
         """IPOPT, then the fine-grid check, tightening node bounds and warm-starting again
         while only torque/stroke limits are left between nodes (at most ``refine`` times).
         """
-        p, lbx, ubx, lbg, ubg, x0 = nlp.with_problem(problem)
-        check_reference(problem, nlp.reference(p))
-        if jerk_max is not None:
-            ubx[nlp.blocks.slice("J")] = jerk_max / nlp.reference(p)[1]
-        pins = LiftPins.of(problem, jerk_bounded=jerk_max is not None)
-        pins.apply(nlp.blocks, nlp.groups, lbx, ubx, lbg, ubg)
-        cp0, T0 = (
-            nlp.initial_plan(problem)
-            if guess is None
-            else (np.asarray(guess[0], dtype=float), guess[1])
-        )
-        x0 = nlp.pack(cp0, T0, p, margin=START_MARGIN)
-        pins.settle(nlp.blocks, x0, float(x0[nlp.blocks.slice("J")][0]))
-        need = finite_rows(lbg, ubg)
-        built = self._rows if nlp.kinematic == self.nlp.kinematic else finite_rows(nlp.lbg, nlp.ubg)
-        rows = (need | built) & ~pins.freed_rows(nlp.groups)  # the built rows, any newly bounded
-        start = self._warm_start(nlp, guess)
-        if start is not None:  # the previous point may have been pinned otherwise
-            start = (start[0].copy(), start[1].copy(), start[2])
-            pins.settle(nlp.blocks, start[0], float(nlp.funcs["lifted"](start[0], p)[0]), start[1])
+        p, (lbx, ubx, lbg, ubg), x0, rows, start = self._prepare(nlp, problem, guess, jerk_max)
         passes = [] if passes is None else list(passes)
         for k in range(refine + 1):
             while True:  # a failed warm start is repeated cold (and recorded)
@@ -363,11 +344,6 @@ class Planner:
             x0 = x
             start = (x, r["lam_x"], r["lam_g"])  # warm: only bounds moved, by a little
         ret = st["return_status"]
-        if ret in SUCCESS:
-            status = SUCCESS[ret] if ver.ok else Status.LIMIT_VIOLATED
-        else:
-            proven = ret in INFEASIBLE or ends_infeasible(problem)
-            status = Status.INFEASIBLE if proven else Status.FAILED
         return IpoptRun(
             nlp=nlp,
             result=r,
@@ -377,11 +353,44 @@ class Planner:
             travel_time=Tt,
             verification=ver,
             return_status=ret,
-            status=status,
+            status=_status(ret, ver.ok, problem),
             passes=passes,
             iterations=iters,
             bounds=(lbx, ubx, lbg, ubg),
         )
+
+    def _prepare(
+        self,
+        nlp: NLP,
+        problem: Problem,
+        guess: tuple[np.ndarray, float] | None,
+        jerk_max: float | None,
+    ) -> tuple[np.ndarray, tuple[np.ndarray, ...], np.ndarray, np.ndarray, Start | None]:
+        """The numbers a run starts from: p, the bounds (lbx, ubx, lbg, ubg) with J's bound
+        and the pinned lifts, x0 from ``guess`` (or the initial trajectory), the rows of g
+        IPOPT is given, and the warm start when ``guess`` is this planner's last solution.
+        """
+        p, lbx, ubx, lbg, ubg, x0 = nlp.with_problem(problem)
+        check_reference(problem, nlp.reference(p))
+        if jerk_max is not None:
+            ubx[nlp.blocks.slice("J")] = jerk_max / nlp.reference(p)[1]
+        pins = LiftPins.of(problem, jerk_bounded=jerk_max is not None)
+        pins.apply(nlp.blocks, nlp.groups, lbx, ubx, lbg, ubg)
+        cp0, T0 = (
+            nlp.initial_plan(problem)
+            if guess is None
+            else (np.asarray(guess[0], dtype=float), guess[1])
+        )
+        x0 = nlp.pack(cp0, T0, p, margin=START_MARGIN)
+        pins.settle(nlp.blocks, x0, float(x0[nlp.blocks.slice("J")][0]))
+        need = finite_rows(lbg, ubg)
+        built = self._rows if nlp.kinematic == self.nlp.kinematic else finite_rows(nlp.lbg, nlp.ubg)
+        rows = (need | built) & ~pins.freed_rows(nlp.groups)  # the built rows, any newly bounded
+        start = self._warm_start(nlp, guess)
+        if start is not None:  # the previous point may have been pinned otherwise
+            start = (start[0].copy(), start[1].copy(), start[2])
+            pins.settle(nlp.blocks, start[0], float(nlp.funcs["lifted"](start[0], p)[0]), start[1])
+        return p, (lbx, ubx, lbg, ubg), x0, rows, start
 
     def _warm_start(self, nlp: NLP, guess: tuple[np.ndarray, float] | None) -> Start | None:
         """(x, lam_x, lam_g) of this planner's last solution when ``guess`` is that solution."""
@@ -476,3 +485,13 @@ class Planner:
             verification=verification,
             active_constraints=active or [],
         )
+
+
+def _status(return_status: str, verified: bool, problem: Problem) -> Status:
+    """The plan's status from IPOPT's word and the fine-grid check: optimal (or the
+    acceptable level) only when verified, infeasible only when proven.
+    """
+    if return_status in SUCCESS:
+        return SUCCESS[return_status] if verified else Status.LIMIT_VIOLATED
+    proven = return_status in INFEASIBLE or ends_infeasible(problem)
+    return Status.INFEASIBLE if proven else Status.FAILED
