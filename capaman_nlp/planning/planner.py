@@ -240,25 +240,7 @@ class Planner:
         problem = self.nlp.problem if problem is None else problem
         t_start = time.perf_counter()
         self.clock = {"ipopt": 0.0, "verification": 0.0}
-        first = (
-            self.nlp if not self.nlp.kinematic or kinematic_eligible(problem) else self._full_nlp()
-        )
-        run = self._run(first, problem, guess, refine, jerk_max)
-        fallback = None
-        if self.fallback and run.status == Status.FAILED and first is self.nlp:
-            fallback = run.return_status
-            run = self._run(
-                self._exact_nlp(), problem, guess, refine, jerk_max, run.passes, run.iterations
-            )
-        transcription = "kinematic" if run.nlp.kinematic else "full"
-        if run.nlp.kinematic and needs_full(
-            run
-        ):  # a left-out limit binds: the full NLP, from this plan
-            transcription = "kinematic, then full"
-            start = (run.control_points, run.travel_time) if run.status != Status.FAILED else guess
-            run = self._run(
-                self._full_nlp(), problem, start, refine, jerk_max, run.passes, run.iterations
-            )
+        run, fallback, transcription = self._runs(problem, guess, refine, jerk_max)
         nlp, r = run.nlp, run.result
         if run.status in (Status.OPTIMAL, Status.ACCEPTABLE, Status.LIMIT_VIOLATED):
             self._last = (nlp, run.control_points, run.travel_time, r)
@@ -296,6 +278,37 @@ class Planner:
             hessian=nlp.hessian,
         )
         return sol
+
+    def _runs(
+        self,
+        problem: Problem,
+        guess: tuple[np.ndarray, float] | None,
+        refine: int,
+        jerk_max: float | None,
+    ) -> tuple[IpoptRun, str | None, str]:
+        """The runs of one solve, on this planner's NLP (or the full one where a kinematic
+        transcription does not apply); after a failure, on the exact-Hessian NLP (``fallback``:
+        the first run's return status); after a kinematic plan that breaks a left-out limit,
+        on the full NLP from that plan. Returns (the last run, fallback, transcription).
+        """
+        first = (
+            self.nlp if not self.nlp.kinematic or kinematic_eligible(problem) else self._full_nlp()
+        )
+        run = self._run(first, problem, guess, refine, jerk_max)
+        fallback = None
+        if self.fallback and run.status == Status.FAILED and first is self.nlp:
+            fallback = run.return_status
+            run = self._run(
+                self._exact_nlp(), problem, guess, refine, jerk_max, run.passes, run.iterations
+            )
+        transcription = "kinematic" if run.nlp.kinematic else "full"
+        if run.nlp.kinematic and needs_full(run):  # a left-out limit binds: the full NLP
+            transcription = "kinematic, then full"
+            start = (run.control_points, run.travel_time) if run.status != Status.FAILED else guess
+            run = self._run(
+                self._full_nlp(), problem, start, refine, jerk_max, run.passes, run.iterations
+            )
+        return run, fallback, transcription
 
     def _run(
         self,
