@@ -192,23 +192,45 @@ def active_constraints(
     so they may differ from the built problem's), for the times of a task's limits.
     """
     lbx, ubx, lbg, ubg = bounds
-    lam_x, lam_g = np.array(r["lam_x"]).ravel(), np.array(r["lam_g"]).ravel()
-    g = np.array(r["g"]).ravel()
-    b = nlp.blocks
+    lam_x = np.array(r["lam_x"]).ravel()
     out = _variable_active(nlp, lam_x, x, lbx, ubx, jerk_max)
-    times = np.asarray(x[b.slice("Tt")], dtype=float)
+    times = np.asarray(x[nlp.blocks.slice("Tt")], dtype=float)
     starts = segment_starts(times, nlp.problem.dwells if dwells is None else dwells)
+    timed = _task_active(nlp, r, bounds) + _path_active(nlp, r, (lbg, ubg), times, starts)
+    out += [c for _, c in sorted(timed, key=lambda tc: tc[0])]
+    return out
 
-    def when(group: str, j: int) -> tuple[float, str]:
-        """Time [s] and description of column j of a path group (segment after segment)."""
-        per = nlp.spline.n - 3 if group == "jerk_limit" else len(nlp.points)
-        k, jj = divmod(j, per)
-        u = nlp.spline.breakpoints[jj] if group == "jerk_limit" else nlp.points[jj]
-        t = float(starts[k] + u * times[k])
-        seg = f"segment {k + 1}, " if nlp.task else ""
-        return t, (f"{seg}span {jj + 1}" if group == "jerk_limit" else f"{seg}t = {t:.4f} s")
 
-    timed: list[tuple[float, ActiveConstraint]] = _task_active(nlp, r, bounds)
+def _when(nlp: NLP, times: np.ndarray, starts: np.ndarray, group: str, j: int) -> tuple[float, str]:
+    """Time [s] and description of column j of a path group (segment after segment)."""
+    per = nlp.spline.n - 3 if group == "jerk_limit" else len(nlp.points)
+    k, jj = divmod(j, per)
+    u = nlp.spline.breakpoints[jj] if group == "jerk_limit" else nlp.points[jj]
+    t = float(starts[k] + u * times[k])
+    seg = f"segment {k + 1}, " if nlp.task else ""
+    return t, (f"{seg}span {jj + 1}" if group == "jerk_limit" else f"{seg}t = {t:.4f} s")
+
+
+def _path_name(key: str, group: str, i: int, hi: str, per_leg: bool) -> str:
+    """The problem key of a path limit: per leg and bound, per bound, per leg, or one."""
+    if group == "torque":
+        return f"{key}.{i}.{hi}"
+    if group == "stroke":
+        return f"{key}.{hi}"
+    return f"{key}.{i}" if per_leg else key
+
+
+def _path_active(
+    nlp: NLP,
+    r: dict[str, Any],
+    bounds_g: tuple[np.ndarray, np.ndarray],
+    times: np.ndarray,
+    starts: np.ndarray,
+) -> list[tuple[float, ActiveConstraint]]:
+    """Binding path limits (torque, stroke, reach, rates, motors) with their times [s]."""
+    lbg, ubg = bounds_g
+    lam_g, g = np.array(r["lam_g"]).ravel(), np.array(r["g"]).ravel()
+    timed: list[tuple[float, ActiveConstraint]] = []
     for group, (key, kind, unit, per_leg) in _GROUPS.items():
         if group not in nlp.groups.entries:  # the motor groups exist only with actuators
             continue
@@ -222,22 +244,13 @@ def active_constraints(
                 continue
             i, j = divmod(idx - gs.start, cols)
             hi = "1" if lam > 0 else "0"
-            name = (
-                f"{key}.{i}.{hi}"
-                if group == "torque"
-                else f"{key}.{hi}"
-                if group == "stroke"
-                else f"{key}.{i}"
-                if per_leg
-                else key
-            )
             m, j = divmod(j, per)
-            t, where = when(group, j)
+            t, where = _when(nlp, times, starts, group, j)
             timed.append(
                 (
                     t,
                     ActiveConstraint(
-                        name=name,
+                        name=_path_name(key, group, i, hi, per_leg),
                         kind=kind,
                         leg=i + 1,
                         side=_side(lam),
@@ -249,5 +262,4 @@ def active_constraints(
                     ),
                 )
             )
-    out += [c for _, c in sorted(timed, key=lambda tc: tc[0])]
-    return out
+    return timed
