@@ -215,38 +215,10 @@ def _app_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> No
     _replay_parser(sub)
 
 
-def _replay_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    rp = sub.add_parser(
-        "replay",
-        help="replay a solution's torques open-loop in MuJoCo, then execute it "
-        "closed loop, with model error if asked (extra 'sim')",
-    )
-    rp.add_argument("result", help="a solve output folder (with solution.json)")
-    rp.add_argument(
-        "--engine",
-        choices=("mujoco",),
-        default="mujoco",
-        help="physics engine (default: %(default)s)",
-    )
-    rp.add_argument(
-        "--dt",
-        type=float,
-        default=None,
-        help="time step [s] (default: 1e-4 for the complete model, 5e-5 for the simplified)",
-    )
-    rp.add_argument("--out", default=None, help="output folder (default: RESULT/replay/)")
-    rp.add_argument(
-        "--force",
-        action="store_true",
-        help="replay a plan whose status is not ok (default: refuse)",
-    )
-    rp.add_argument(
-        "--scenario",
-        default=None,
-        metavar="NAME",
-        help="a robust plan: replay and execute it on this scenario's machine "
-        "(default: the nominal)",
-    )
+def _execution_options(rp: argparse.ArgumentParser) -> None:
+    """``replay``'s execution group: the controller, its gains and rate, sensor noise, the
+    model error of the simulated mechanism, and how long it runs (docs/execution.md).
+    """
     ex = rp.add_argument_group("execution (docs/execution.md)")
     ex.add_argument(
         "--control",
@@ -323,4 +295,39 @@ def _replay_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> 
     ex.add_argument(
         "--cycles", type=int, default=1, help="times round a cycle task (default: %(default)s)"
     )
+
+
+def _replay_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    rp = sub.add_parser(
+        "replay",
+        help="replay a solution's torques open-loop in MuJoCo, then execute it "
+        "closed loop, with model error if asked (extra 'sim')",
+    )
+    rp.add_argument("result", help="a solve output folder (with solution.json)")
+    rp.add_argument(
+        "--engine",
+        choices=("mujoco",),
+        default="mujoco",
+        help="physics engine (default: %(default)s)",
+    )
+    rp.add_argument(
+        "--dt",
+        type=float,
+        default=None,
+        help="time step [s] (default: 1e-4 for the complete model, 5e-5 for the simplified)",
+    )
+    rp.add_argument("--out", default=None, help="output folder (default: RESULT/replay/)")
+    rp.add_argument(
+        "--force",
+        action="store_true",
+        help="replay a plan whose status is not ok (default: refuse)",
+    )
+    rp.add_argument(
+        "--scenario",
+        default=None,
+        metavar="NAME",
+        help="a robust plan: replay and execute it on this scenario's machine "
+        "(default: the nominal)",
+    )
+    _execution_options(rp)
     _quiet(rp)
