@@ -155,35 +155,41 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         )
     finally:
         bar.close()
-    wall = time.perf_counter() - t0
     if not args.quiet:
-        statuses: dict[str, int] = {}
-        for r in rows:
-            statuses[r["status"]] = statuses.get(r["status"], 0) + 1
-        counts = ", ".join(f"{v} {k}" for k, v in sorted(statuses.items()))
-        if study["mode"] == "epsilon":
-            print(
-                "mode epsilon: each point minimises E [J] (its f column is E/E0) "
-                "subject to its J and Tt bounds"
-            )
-        reused = sum(r.journaled for r in rows)
-        print(
-            f"study {study['name']}: {len(rows)} points "
-            f"({counts}; {sum(r['ok'] for r in rows)} verified), "
-            f"{sum(r.get('pareto', False) for r in rows)} non-dominated; {wall:.1f} s "
-            f"({(len(rows) - reused) / wall:.2f} points/s solved here)"
-        )
-        if executor is not None:
-            print(_executed_line(rows))
-        if reused:
-            print(
-                f"{reused} of {len(rows)} points were taken from the journal of an earlier run, "
-                "not solved "
-                "again (--fresh solves every point)"
-            )
-        print(f"results: {out}/")
+        _print_sweep(study, rows, out, time.perf_counter() - t0, executor is not None)
     # a point that fails is a row of the table; the sweep itself failed only if none solved
     return EXIT_OK if any(r["ok"] for r in rows) else EXIT_FAILED
+
+
+def _print_sweep(
+    study: dict[str, Any], rows: Sequence[Any], out: Path, wall: float, executed: bool
+) -> None:
+    """``sweep``'s console report: the points by status, the non-dominated ones, the rate,
+    the executions and the points taken from an earlier run's journal.
+    """
+    from collections import Counter
+
+    counts = ", ".join(f"{v} {k}" for k, v in sorted(Counter(r["status"] for r in rows).items()))
+    if study["mode"] == "epsilon":
+        print(
+            "mode epsilon: each point minimises E [J] (its f column is E/E0) "
+            "subject to its J and Tt bounds"
+        )
+    reused = sum(r.journaled for r in rows)
+    print(
+        f"study {study['name']}: {len(rows)} points "
+        f"({counts}; {sum(r['ok'] for r in rows)} verified), "
+        f"{sum(r.get('pareto', False) for r in rows)} non-dominated; {wall:.1f} s "
+        f"({(len(rows) - reused) / wall:.2f} points/s solved here)"
+    )
+    if executed:
+        print(_executed_line(rows))
+    if reused:
+        print(
+            f"{reused} of {len(rows)} points were taken from the journal of an earlier run, "
+            "not solved again (--fresh solves every point)"
+        )
+    print(f"results: {out}/")
 
 
 def _executed_line(rows: Sequence[dict[str, Any]]) -> str:
