@@ -13,8 +13,8 @@ another checkout's commands instead, and print without writing).
    (issue 24), and where it is not met the table says by how much.
 2. In one warm process (matplotlib imported, one figure drawn before), each figure of the
    prototype's plan: built and saved fresh, and built from a prepared figure
-   (``reports.figures.prepare``, what the figures' process does while the solve runs); the
-   median over the runs [s], from which ``figures.COST`` is set.
+   (``reports.plot_worker.prepare``, what the figures' process does while the solve runs);
+   the median over the runs [s], from which ``plot_worker.COST`` is set.
 3. Imports: the whole-process wall time of ``--help``, ``inspect`` and ``solve --no-plots``
    (median), and which of matplotlib, mujoco, distributed and tqdm each one imported.
 """
@@ -146,6 +146,7 @@ def figure_table(runs: int) -> list[str]:
     """Each figure of the prototype's plan in one warm process: fresh and prepared."""
     from capaman_nlp import load_problem, solve
     from capaman_nlp.reports import figures as F
+    from capaman_nlp.reports import plot_worker as W
 
     sol = solve(load_problem("capaman_prototype"), "complete", start="initial")
     sampling = []
@@ -153,7 +154,7 @@ def figure_table(runs: int) -> list[str]:
         t = time.perf_counter()
         data = F.figure_data(sol)
         sampling.append(time.perf_counter() - t)
-    F._warm_up()
+    W._warm_up()
     jobs = F._jobs(data)
     for fn, _ in jobs:  # every code path once
         F._save(fn(data), io.BytesIO())  # type: ignore[arg-type]
@@ -163,14 +164,14 @@ def figure_table(runs: int) -> list[str]:
     for _ in range(runs):
         for kind in ("fresh", "prepared"):
             if kind == "prepared":
-                F.prepare()
+                W.prepare()
             for fn, name in jobs:
                 t = time.perf_counter()
                 F._save(fn(data), io.BytesIO())  # type: ignore[arg-type]
                 times[name][kind].append(time.perf_counter() - t)
-            F.discard_prepared()
+            W.discard_prepared()
     lines = [
-        "| figure | fresh [s] | from a prepared figure [s] | figures.COST |",
+        "| figure | fresh [s] | from a prepared figure [s] | plot_worker.COST |",
         "| :-- | --: | --: | --: |",
         f"| (figure_data: the initial trajectory and the plan on the 1 kHz grid) | "
         f"{statistics.median(sampling[1:]):.3f} | | |",
@@ -178,17 +179,17 @@ def figure_table(runs: int) -> list[str]:
     for name, t2 in times.items():
         lines.append(
             f"| {name} | {statistics.median(t2['fresh']):.3f} | "
-            f"{statistics.median(t2['prepared']):.3f} | {F.COST.get(name, 1.0):g} |"
+            f"{statistics.median(t2['prepared']):.3f} | {W.COST.get(name, 1.0):g} |"
         )
     sums = {
         k: sum(statistics.median(t2[k]) for t2 in times.values()) for k in ("fresh", "prepared")
     }
     lines.append(f"| all, one process | {sums['fresh']:.3f} | {sums['prepared']:.3f} | |")
-    a, b = F.shares(jobs)
+    a, b = W.shares(jobs)
     share = [sum(statistics.median(times[n]["prepared"]) for _, n in s) for s in (a, b)]
     lines += [
         "",
-        f"The two shares the figures' process and its copy draw (figures.shares): "
+        f"The two shares the figures' process and its copy draw (plot_worker.shares): "
         f"{', '.join(n for _, n in a)} ({share[0]:.2f} s prepared) and "
         f"{', '.join(n for _, n in b)} ({share[1]:.2f} s).",
     ]
@@ -283,8 +284,8 @@ def main() -> None:
             "",
             "Each figure in one warm process (matplotlib imported and every figure drawn once "
             "before), built and saved as PNG, median of the runs: fresh, and from a figure "
-            "`figures.prepare` made ahead (what the figures' process does while the solve runs, "
-            "when the solve lasts long enough).",
+            "`plot_worker.prepare` made ahead (what the figures' process does while the solve "
+            "runs, when the solve lasts long enough).",
             "",
             *figs,
             "",

@@ -338,7 +338,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
         options = options.replace(progress=ga_callback(bar))
     worker = None
     if not args.no_plots:
-        from .reports.figures import PlotWorker
+        from .reports.plot_worker import PlotWorker
 
         worker = PlotWorker()  # imports matplotlib on the other core while we solve
     try:

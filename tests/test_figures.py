@@ -17,14 +17,8 @@ from PIL import Image
 
 from capaman_nlp import load_problem, save_solution, solve
 from capaman_nlp.reports import figures as figures_module
-from capaman_nlp.reports.figures import (
-    PlotWorker,
-    discard_prepared,
-    figure_data,
-    figures,
-    prepare,
-    render,
-)
+from capaman_nlp.reports.figures import figure_data, figures
+from capaman_nlp.reports.plot_worker import PlotWorker, discard_prepared, prepare, render
 from capaman_nlp.reports.sensitivity_files import sensitivity_figure
 from capaman_nlp.reports.study_files import pareto_figure, render_study
 

@@ -129,7 +129,8 @@ def test_no_import_cycles():
 def test_the_checker_sees_a_violation():
     """The parser resolves relative and deferred imports (so the tests above can fail)."""
     assert "capaman_nlp.model.kinematics" in GRAPH["capaman_nlp.problem.poses"]
-    assert "capaman_nlp.reports.figures" in GRAPH["capaman_nlp.reports.solution_files"]  # deferred
+    deferred = GRAPH["capaman_nlp.reports.robustness_files"]  # imports figures in a function only
+    assert "capaman_nlp.reports.figures" in deferred
     assert layer("capaman_nlp.planning.planner") > layer("capaman_nlp.records")
 
 

@@ -194,7 +194,7 @@ def test_a_dead_plot_worker_is_one_clear_error(tmp_path):
     """Killed (say, out of memory) before it drew: one RuntimeError that says so, and close()
     after it raises nothing (it used to hide the first error behind a BrokenPipeError).
     """
-    from capaman_nlp.reports.figures import PlotWorker
+    from capaman_nlp.reports.plot_worker import PlotWorker
     from capaman_nlp.reports.study_files import render_study
 
     worker = PlotWorker()

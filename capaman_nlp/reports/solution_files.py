@@ -28,7 +28,7 @@ from .scenario_files import scenario_lines
 from .task_files import segments_dict, task_lines
 
 if TYPE_CHECKING:
-    from .figures import PlotWorker
+    from .plot_worker import PlotWorker
 
 
 def _metrics_dict(m: Metrics) -> dict[str, float]:
@@ -369,10 +369,10 @@ def save_solution(
     animate: bool = False,
 ) -> Path:
     """Write solution.json, trajectory.csv, summary.md and (optionally) the figures,
-    rendered by ``worker`` (a :class:`~.figures.PlotWorker`) when given, while the other
+    rendered by ``worker`` (a :class:`~.plot_worker.PlotWorker`) when given, while the other
     files are written.
     """
-    from .figures import (
+    from .plot_worker import (
         figures_drawn,
     )  # imports no matplotlib: the figures' process or renderer does
 

@@ -24,8 +24,8 @@ import numpy as np
 
 from ..problem import problem_from_dict
 from ..units import QUANTITY_UNITS, key_label
-from .figures import PlotWorker, draw
 from .output import atomic_dir, dump_json
+from .plot_worker import PlotWorker, draw
 from .robustness_files import nominal_row, robustness_figure, robustness_lines
 from .safety import MARKERS
 from .solution_files import time_reference_words
@@ -143,7 +143,7 @@ def write_study(
     reused: int = 0,
 ) -> Path:
     """Replace ``out`` with the study's table, figures (if ``plots``), summary and point
-    records; the figures are drawn by ``worker`` (a :class:`~.figures.PlotWorker`) when given.
+    records; the figures are drawn by ``worker`` (a :class:`~.plot_worker.PlotWorker`) when given.
     ``reused``: points taken from the journal of an earlier run (``wall`` [s] is this run's).
     """
     table = table_rows(rows)
@@ -278,7 +278,7 @@ def render_study(data: dict[str, Any], directory: Path, processes: int = 1) -> l
     per swept key (a list-valued key is one figure, its components apart), of ``data`` =
     {"study": {name, model, energy}, "rows": the feasible points, "infeasible": how many
     failed}; with ``processes`` = 2 a forked copy draws every other figure (see
-    :func:`~.figures.draw`).
+    :func:`~.plot_worker.draw`).
     """
     if not data["rows"]:
         return []

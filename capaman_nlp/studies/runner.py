@@ -46,8 +46,8 @@ from ..planning.planner import Planner
 from ..planning.solving import solve_with_planner
 from ..problem import problem_from_dict
 from ..records import IpoptInfo, Solution, Status
-from ..reports.figures import PlotWorker
 from ..reports.output import output_lock
+from ..reports.plot_worker import PlotWorker
 from ..reports.safety import MARKERS, check_target
 from ..reports.study_files import StudyRow, write_study
 from .executing import Executor, executes, need_executor, plan_groups, plan_key, settings_of
