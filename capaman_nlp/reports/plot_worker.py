@@ -94,7 +94,8 @@ def draw(jobs: list[tuple[Any, str]], data: Any, directory: Path, processes: int
 
 def render(data: dict[str, Any], directory: Path, processes: int = 1) -> list[Path]:
     """Write the figures of ``data`` (see :func:`~.figures.figure_data`) into ``directory``;
-    with ``processes`` = 2 (and ``fork``), a forked copy of this process draws every other one.
+    with ``processes`` = 2 (and ``fork``), a forked copy of this process draws a share of
+    about equal cost (:func:`shares`).
     """
     return draw(_jobs(data), data, directory, processes)
 

@@ -277,7 +277,7 @@ def render_study(data: dict[str, Any], directory: Path, processes: int = 1) -> l
     """``pareto.png`` (E vs J, one panel per energy definition) and one ``param_<key>.png``
     per swept key (a list-valued key is one figure, its components apart), of ``data`` =
     {"study": {name, model, energy}, "rows": the feasible points, "infeasible": how many
-    failed}; with ``processes`` = 2 a forked copy draws every other figure (see
+    failed}; with ``processes`` = 2 a forked copy draws a share of about equal cost (see
     :func:`~.plot_worker.draw`).
     """
     if not data["rows"]:
