@@ -1,15 +1,25 @@
-"""Building the NLP's graph (:func:`build_nlp`); the NLP itself and the maths are in :mod:`.nlp`.
+"""Building the full NLP (:func:`build_nlp`) from its steps; the NLP itself and the maths
+are in :mod:`.nlp`, the per-machine graph of a plan in :mod:`.graphs`.
 
 A single move is one segment; a task has S segments (:mod:`.segments`), each with its
 own time T_k, evaluated by the same per-node map. Every per-segment quantity is
 concatenated along columns, segment after segment, so each constraint group keeps one
 row per leg.
+
+The steps, in the order :func:`build_nlp` takes them: the discretisation
+(:func:`discretisation`), the decision vector's blocks (:func:`decision_blocks`) and the
+parameters, the task's poses and dwells (:func:`task_poses`), every machine's graph
+(:func:`.graphs.machine_graph`, :func:`.graphs.machines`), E0 and J0 of the initial plan
+(:func:`references`, the scenarios' energy by :func:`combine`), the objective
+(:func:`_objective`, the whole time by :func:`total_time`), the constraint groups
+(:func:`_constraints`, a task's by :func:`task_rows`), the reporting functions
+(:func:`energy_functions`) and the GA's reduced problem (:func:`reduced_plan`,
+:func:`_reduced_terms`). The kinematic transcription (:mod:`.kinematic`) shares the public
+steps.
 """
 
 from __future__ import annotations
 
-import dataclasses
-from dataclasses import dataclass
 from typing import Any
 
 import casadi as ca
@@ -17,161 +27,23 @@ import numpy as np
 
 from ..exceptions import ProblemError
 from ..model.bspline import ClampedBSpline
-from ..model.dynamics import check_model, torque_function
+from ..model.dynamics import check_model
 from ..problem import Problem
-from .compiled import compiled_map, compiled_node_function
+from .graphs import (
+    PATH,
+    MachineGraph,
+    hold_energies,
+    machine_graph,
+    machines,
+    path_rows,
+    path_shapes,
+    rowmajor,
+)
 from .layout import Layout
-from .motors import leg_weighted, motor_terms
+from .motors import leg_weighted
 from .nlp import NLP
-from .nodes import node_map
-from .parameters import MOTOR_GROUPS, bounds, machine_sets, parameter_layout, parameter_values
-from .scaling import per_leg, scales
+from .parameters import bounds, machine_sets, parameter_layout, parameter_values
 from .segments import SegmentLayout, assemble, derived_points
-
-
-def rowmajor(m: Any) -> Any:
-    """A matrix as one column, row after row (leg after leg)."""
-    return ca.vec(m.T)
-
-
-@dataclass
-class _Graph:
-    """The pieces every evaluation of a plan shares (symbols, basis data, node map)."""
-
-    problem: Problem
-    model: str
-    node: Any
-    A: list[Any]
-    D3: Any
-    wdm: Any
-    N: int
-    pm: Any
-    ce: Any
-    act: Any
-    electric: Any
-    scales: dict[str, np.ndarray]
-
-    def work(self, pw: Any) -> Any:
-        """Sum over legs and nodes of w_k (c+ max(p, 0) + c- max(-p, 0)): E_k / T_k [W]."""
-        return ca.sum2(self.wdm * ca.sum1(leg_weighted(self.ce, ca.fmax(pw, 0), ca.fmax(-pw, 0))))
-
-    def segment(self, cp: Any, T: Any) -> dict[str, Any]:
-        """Outputs of one segment: energy power at the N nodes, torques, strokes, reach and
-        the scaled motor and kinematic groups at the constraint points, jerks per span.
-        """
-        pw, tau, s, reach = self.node(cp, T, self.pm)
-        out = {
-            "pw": pw[:, : self.N],
-            "tau": tau,
-            "s": s,
-            "reach": reach,
-            "jerk": ca.mtimes(cp, self.D3.T) / T**3,
-        }
-        dal, ddal = (
-            ca.mtimes(cp, self.A[1]) / T,
-            ca.mtimes(cp, self.A[2]) / T**2,
-        )  # at the constraint points
-        if self.problem.actuators is not None:
-            pe, motor = motor_terms(self.act, self.electric, dal, ddal, tau, pw, self.scales)
-            out["pw"] = pe[:, : self.N]
-            out.update(motor)
-        sc = self.scales
-        out["velocity"] = per_leg(dal, sc["velocity"])
-        out["acceleration"] = per_leg(ddal, sc["acceleration"])
-        out["jerk_limit"] = per_leg(out["jerk"], sc["jerk_limit"])
-        out["work"] = T * self.work(out["pw"])
-        return out
-
-    def hold(self, poses: list[Any], dwell: Any) -> Any:
-        """Energy [J] of resting at the task's points for their dwell times: the supply
-        power of holding each pose (the motors' copper loss; 0 for a mechanical energy),
-        from the static torque at that one pose.
-        """
-        rest = ca.DM.zeros(3, 1)
-        total = 0.0
-        for j, P in enumerate(poses):
-            tau = torque_function(self.model)(P, rest, rest, self.pm)
-            pe, _ = motor_terms(self.act, self.electric, rest, rest, tau, rest, self.scales)
-            total = total + dwell[j] * ca.sum1(pe)
-        return total
-
-    def plan(self, full: list[Any], times: list[Any]) -> dict[str, Any]:
-        """Every segment's outputs, concatenated along columns; ``E`` the summed work [J]."""
-        parts = [self.segment(cp, T) for cp, T in zip(full, times)]
-        out = {k: ca.horzcat(*[q[k] for q in parts]) for k in parts[0] if k != "work"}
-        out["E"] = sum(q["work"] for q in parts[1:]) + parts[0]["work"]
-        return out
-
-    def path(self, o: dict[str, Any]) -> list[Any]:
-        """The path-constraint groups of a plan's outputs, scaled, each (rows, columns)
-        (order of :data:`PATH`).
-        """
-        sc = self.scales
-        rows = [
-            per_leg(o["tau"], sc["torque"]),
-            per_leg(o["s"], sc["stroke"]),
-            o["reach"],
-            o["velocity"],
-            o["acceleration"],
-            o["jerk_limit"],
-        ]
-        return rows + [o[k] for k in MOTOR_GROUPS if k in o]
-
-
-def path_rows(
-    graphs: list[_Graph], outs: list[dict[str, Any]], sets: dict[str, tuple[int, ...]]
-) -> list[Any]:
-    """Every path group over its machines (``sets``, :func:`.parameters.machine_sets`),
-    row-major: a group's columns hold the nominal machine's points, then the next
-    machine's, so each group keeps one row per leg.
-    """
-    per_machine = [Gk.path(o) for Gk, o in zip(graphs, outs)]
-    groups = [g for g in PATH if g not in MOTOR_GROUPS or graphs[0].problem.actuators is not None]
-    return [
-        rowmajor(ca.horzcat(*[per_machine[k][j] for k in sets[g]])) for j, g in enumerate(groups)
-    ]
-
-
-def _node(model: str, n: int, A: list[Any], hessian: str, compiled: bool) -> tuple[Any, bool]:
-    """The per-node map: compiled (with second derivatives for the exact Hessian) unless
-    compiling is off or unavailable.
-    """
-    fun = compiled_node_function(model, second_order=hessian == "exact") if compiled else None
-    if fun is not None:
-        return compiled_map(fun, n, A), True
-    return node_map(
-        model, n, [np.array(a) for a in A], custom_jacobian=hessian == "limited-memory"
-    ), False
-
-
-def _task_rows(seg: SegmentLayout, full: list[Any], times: list[Any], dwell: Any) -> dict[str, Any]:
-    """Task-only groups: derived control points in the crank box [rad], the passage time of
-    every inner point [s] (segment times and earlier dwells), the task's total time [s];
-    a run-in plan's ``period`` rows, each repeated segment's free control points [rad] and
-    time [s] minus those of its first occurrence (= 0: with the shared junction states, the
-    periods are one periodic cycle; the fixed points then agree by construction).
-    """
-    S = seg.segments
-    hull = derived_points(seg, full)
-    passage = [sum(times[:j]) + ca.sum2(dwell[:, :j]) for j in range(1, S)]
-    rows = {
-        "hull": (3, hull.shape[1], rowmajor(hull)),
-        "window": (1, S - 1, ca.vertcat(*passage)),  # a task has S >= 2
-        "task_time": (1, 1, _total(times, dwell)),
-    }
-    if seg.repeats:
-        free = [slice(a, seg.n - b) for a, b in seg.ends]
-        diff = [
-            ca.vertcat(rowmajor(full[k][:, free[k]] - full[j][:, free[j]]), times[k] - times[j])
-            for k, j in seg.repeats
-        ]
-        rows["period"] = (1, sum(3 * seg.free[k] + 1 for k, _ in seg.repeats), ca.vertcat(*diff))
-    return rows
-
-
-def _total(times: list[Any], dwell: Any) -> Any:
-    """The whole time [s]: the segment times and every dwell (none for a single move)."""
-    return sum(times[1:], times[0]) + ca.sum2(dwell)
 
 
 def build_nlp(
@@ -193,14 +65,15 @@ def build_nlp(
         :class:`NLP` with symbols, bounds, parameters and the initial guess.
 
     The steps (module doc of :mod:`.nlp`): the discretisation, the variables and parameters,
-    the per-node graph of every machine (:func:`_machines`; one without scenarios), E0 and J0
-    of the initial plan (:func:`_references`), the objective (:func:`_objective`), the scaled
-    constraint groups and their bounds, the GA's reduced problem (:func:`_reduced_terms`).
+    the per-node graph of every machine (:func:`.graphs.machines`; one without scenarios),
+    E0 and J0 of the initial plan (:func:`references`), the objective (:func:`_objective`),
+    the scaled constraint groups and their bounds, the GA's reduced problem
+    (:func:`_reduced_terms`).
     """
     check_model(model)
     if hessian not in ("exact", "limited-memory"):
         raise ProblemError("hessian", hessian, "must be 'exact' or 'limited-memory'")
-    problem, spline, u, w, uc = _discretisation(problem, nodes_per_span)
+    problem, spline, u, w, uc = discretisation(problem, nodes_per_span)
     n, N = spline.n, len(u)
     seg = SegmentLayout.of(
         n,
@@ -212,24 +85,24 @@ def build_nlp(
     S, F, task = seg.segments, seg.junctions, problem.is_task
     K, mode, sets = len(problem.machines), problem.objective.scenarios, machine_sets(problem)
     blocks, params = (
-        _blocks(seg, N, len(sets["energy"]), mode),
+        decision_blocks(seg, N, len(sets["energy"]), mode),
         parameter_layout(n, S if task else 1, K),
     )
     x, p = ca.MX.sym("x", blocks.size), ca.MX.sym("p", params.size)
-    poses, dwell = _poses(params, p, S, task)
-    G, is_compiled = _graph(problem, model, spline, uc, w, params, p, hessian, compiled)
-    graphs = _machines(G, params, p, K)
+    poses, dwell = task_poses(params, p, S, task)
+    G, is_compiled = machine_graph(problem, model, spline, uc, w, params, p, hessian, compiled)
+    graphs = machines(G, params, p, K)
     va, Tv = (blocks.get(x, "va") if F else None), blocks.get(x, "Tt")
     times = [Tv[k] for k in range(S)]
     full = assemble(seg, spline, blocks.get(x, "cp"), va, poses, times)
-    E0, J0, holds = _references([graphs[k] for k in sets["energy"]], params, p, n, S, poses, dwell)
+    E0, J0, holds = references([graphs[k] for k in sets["energy"]], params, p, n, S, poses, dwell)
     outs = [Gk.plan(full, times) for Gk in graphs]
     o, T0 = outs[0], params.get(p, "T0")
     f, t_all, e_norm = _objective(G, blocks, x, params.get(p, "K"), T0, times, dwell, holds, E0)
     jerk, pw = o["jerk"] / J0, ca.horzcat(*[outs[k]["pw"] for k in sets["energy"]])
-    energies = [q["E"] + h for q, h in zip(outs, _holds(graphs, poses, dwell, task))]
+    energies = [q["E"] + h for q, h in zip(outs, hold_energies(graphs, poses, dwell, task))]
     extra = {
-        **(_task_rows(seg, full, times, dwell) if task else {}),  # the worst energy's epigraph rows
+        **(task_rows(seg, full, times, dwell) if task else {}),  # the worst energy's epigraph rows
         **(
             {"worst": (1, len(e_norm), ca.vertcat(*e_norm) - blocks.get(x, "Ew"))}
             if mode == "worst"
@@ -251,7 +124,7 @@ def build_nlp(
         "terms": _reduced_terms(seg, spline, graphs, poses, dwell, holds, p, sets),
         "control_points": ca.Function("control_points", [x, p], [ca.horzcat(*full)]),
         "lifted": ca.Function("lifted", [x, p], [ca.mmax(ca.fabs(jerk)), rowmajor(pw * T0 / E0)]),
-        **_energy_functions(
+        **energy_functions(
             x, p, [f, t_all, ca.mmax(ca.fabs(jerk)) * J0, E0, J0], energies, e_norm, sets, mode
         ),
         "z_of_x": ca.Function(
@@ -291,18 +164,22 @@ def build_nlp(
     return nlp
 
 
-def _poses(params: Layout, p: Any, S: int, task: bool) -> tuple[list[Any], Any]:
-    """(the task's points start, via..., end as (3, 1) parameters [rad],
-    the dwells [s] (1, S + 1)).
+def discretisation(
+    problem: Problem, nodes_per_span: int | None
+) -> tuple[Problem, ClampedBSpline, Any, Any, Any]:
+    """(problem with its nodes per span, spline, Gauss nodes u and weights w on [0, 1], the
+    constraint points uc): path constraints hold at the nodes and at the knots, t = 0 and
+    t = T_k included, since the accelerations, hence the torques, peak at the ends.
     """
-    start, end = params.get(p, "start").T, params.get(p, "end").T
-    poses = [start] + ([params.get(p, "via")[k, :].T for k in range(S - 1)] if task else []) + [end]
-    return poses, params.get(p, "dwell") if task else type(p)(
-        1, 1
-    )  # a single move: no dwell (0); SX or MX
+    nps = problem.transcription.nodes_per_span if nodes_per_span is None else nodes_per_span
+    if nodes_per_span is not None:
+        problem = problem.replace({"transcription.nodes_per_span": nps})
+    spline = ClampedBSpline(problem.trajectory.control_points, problem.trajectory.degree)
+    u, w = spline.gauss_nodes(nps)
+    return problem, spline, u, w, np.concatenate([u, spline.breakpoints])
 
 
-def _blocks(seg: SegmentLayout, N: int, Ke: int, mode: str) -> Layout:
+def decision_blocks(seg: SegmentLayout, N: int, Ke: int, mode: str) -> Layout:
     """The decision vector's blocks (module doc of :mod:`.nlp`): the power split at the N
     nodes of every segment of each of the Ke machines whose energy enters f, the
     junction states of a task, the worst energy's epigraph variable.
@@ -324,32 +201,37 @@ def _blocks(seg: SegmentLayout, N: int, Ke: int, mode: str) -> Layout:
     )
 
 
-def _energy_functions(
-    x: Any,
-    p: Any,
-    terms: list[Any],
-    energies: list[Any],
-    e_norm: list[Any],
-    sets: dict[str, tuple[int, ...]],
-    mode: str,
-) -> dict[str, ca.Function]:
-    """``metrics`` (f, E of ``objective.scenarios`` [J], Tt [s], J [rad/s^3], E0, J0 from
-    ``terms`` = [f, Tt, J, E0, J0]), every machine's ``energies`` [J] and the ``epigraph``
-    values E_k/E0 of the machines whose energy enters f, as functions of (x, p).
+def task_poses(params: Layout, p: Any, S: int, task: bool) -> tuple[list[Any], Any]:
+    """(the task's points start, via..., end as (3, 1) parameters [rad], the dwells [s]
+    (1, S + 1)) from the parameter vector ``p`` (SX or MX); a single move (``task`` false)
+    has its start and end and one structurally zero dwell.
     """
-    f, t_all, J, E0, J0 = terms
-    E = combine([energies[k] for k in sets["energy"]], mode)
-    return {
-        "metrics": ca.Function(
-            "metrics",
-            [x, p],
-            [f, E, t_all, J, E0, J0],
-            ["x", "p"],
-            ["f", "E", "Tt", "J", "E0", "J0"],
-        ),
-        "energies": ca.Function("energies", [x, p], [ca.vertcat(*energies)], ["x", "p"], ["E"]),
-        "epigraph": ca.Function("epigraph", [x, p], [ca.vertcat(*e_norm)]),
-    }
+    start, end = params.get(p, "start").T, params.get(p, "end").T
+    poses = [start] + ([params.get(p, "via")[k, :].T for k in range(S - 1)] if task else []) + [end]
+    return poses, params.get(p, "dwell") if task else type(p)(
+        1, 1
+    )  # a single move: no dwell (0); SX or MX
+
+
+def references(
+    graphs: list[MachineGraph], params: Layout, p: Any, n: int, S: int, poses: list[Any], dwell: Any
+) -> tuple[Any, Any, list[Any]]:
+    """(E0 [J], J0 [rad/s^3], holds [J]): the energy (of ``objective.scenarios``, over the
+    machines of ``graphs``) and peak jerk of the initial plan, whose control points and
+    segment times are parameters (objective.reference where given), and each machine's
+    energy of holding a task's stops.
+    """
+    task = "T0s" in params.entries  # a task: its initial segment times are parameters
+    cp0 = params.get(p, "cp0")
+    T0s = params.get(p, "T0s") if task else params.get(p, "T0")
+    plan0 = ([cp0[:, k * n : (k + 1) * n] for k in range(S)], [T0s[k] for k in range(S)])
+    o0 = [Gk.plan(*plan0) for Gk in graphs]
+    holds = hold_energies(graphs, poses, dwell, task)
+    ref = params.get(p, "ref")  # objective.reference, 0 where not given
+    e0 = combine([q["E"] + h for q, h in zip(o0, holds)], graphs[0].problem.objective.scenarios)
+    E0 = ca.if_else(ref[0] > 0, ref[0], ca.fabs(e0))  # the magnitude (.nlp)
+    J0 = ca.if_else(ref[1] > 0, ref[1], ca.mmax(ca.fabs(o0[0]["jerk"])))
+    return E0, J0, holds
 
 
 def combine(energies: list[Any], mode: str) -> Any:
@@ -363,135 +245,8 @@ def combine(energies: list[Any], mode: str) -> Any:
     return energies[0]
 
 
-def _machines(G: _Graph, params: Layout, p: Any, K: int) -> list[_Graph]:
-    """The graph of each machine: the nominal ``G``, then each scenario's, which differ only
-    in their model and motor parameters (rows of ``scen_model`` and ``scen_act``).
-    """
-    out = [G]
-    for k in range(1, K):
-        act = (
-            params.get(p, "scen_act")[3 * (k - 1) : 3 * k, :]
-            if G.problem.actuators is not None
-            else G.act
-        )
-        out.append(dataclasses.replace(G, pm=params.get(p, "scen_model")[k - 1, :].T, act=act))
-    return out
-
-
-def _holds(graphs: list[_Graph], poses: list[Any], dwell: Any, task: bool) -> list[Any]:
-    """Each machine's energy of holding a task's stops [J] (0 without motors or a task)."""
-    motors = graphs[0].problem.actuators is not None
-    return [Gk.hold(poses, dwell) if task and motors else 0.0 for Gk in graphs]
-
-
-def _graph(
-    problem: Problem,
-    model: str,
-    spline: ClampedBSpline,
-    uc: np.ndarray,
-    w: np.ndarray,
-    params: Layout,
-    p: Any,
-    hessian: str,
-    compiled: bool,
-) -> tuple[_Graph, bool]:
-    """The per-node graph of every segment (and whether it runs as compiled C): the basis
-    at the constraint points uc, (n, Nc) sparse (the support), the node map, the
-    parameters of the machine, the energy and the motors, the row scales.
-    """
-    A = [ca.sparsify(ca.DM(spline.basis_matrix(uc, k).T)) for k in range(3)]
-    node, is_compiled = _node(model, spline.n, A, hessian, compiled)
-    return _Graph(
-        problem=problem,
-        model=model,
-        node=node,
-        A=A,
-        D3=ca.sparsify(ca.DM(spline.span_jerk_matrix())),
-        wdm=ca.DM(w).T,
-        N=len(w),
-        pm=params.get(p, "model").T,
-        ce=params.get(p, "energy"),
-        act=params.get(p, "act"),
-        electric=params.get(p, "electric"),
-        scales=scales(problem),
-    ), is_compiled
-
-
-def _constraints(
-    G: _Graph,
-    outs: list[dict[str, Any]],
-    split: Any,
-    jerk: Any,
-    Jv: Any,
-    extra: dict[str, Any],
-    Nc: int,
-    n: int,
-) -> tuple[Layout, Any]:
-    """(layout, g) of the constraint groups, in order: the power split (``split`` = pp - pm -
-    p T0/E0 = 0 at the nodes), the jerk epigraph (+-jerk/J0 - J <= 0 per span), the scaled
-    path groups at the ``Nc`` constraint points of each segment of each machine (``outs``,
-    one plan's outputs per machine), a task's rows and the worst-energy epigraph.
-    """
-    S = outs[0]["jerk"].shape[1] // (n - 3)  # segments of n - 3 spans each
-    sets = machine_sets(G.problem)
-    graphs = [G] * len(outs)  # path() only scales: one graph serves
-    parts = {
-        "power": (3, split.shape[1], rowmajor(split)),
-        "jerk": (2 * 3, S * (n - 3), ca.vertcat(rowmajor(jerk - Jv), rowmajor(-jerk - Jv))),
-        **{
-            k: v for k, v in extra.items() if k == "worst"
-        },  # before the path: terms' rows follow torque
-        **{
-            g: (r, len(sets[g]) * S * c, e)
-            for g, (r, c), e in zip(
-                PATH, _path_shapes(G.problem, Nc, n), path_rows(graphs, outs, sets)
-            )
-        },
-        **{k: v for k, v in extra.items() if k != "worst"},
-    }
-    return Layout.of({k: (r, c) for k, (r, c, _) in parts.items()}), ca.vertcat(
-        *[e for _, _, e in parts.values()]
-    )
-
-
-def _discretisation(
-    problem: Problem, nodes_per_span: int | None
-) -> tuple[Problem, ClampedBSpline, Any, Any, Any]:
-    """(problem with its nodes per span, spline, Gauss nodes u and weights w on [0, 1], the
-    constraint points uc): path constraints hold at the nodes and at the knots, t = 0 and
-    t = T_k included, since the accelerations, hence the torques, peak at the ends.
-    """
-    nps = problem.transcription.nodes_per_span if nodes_per_span is None else nodes_per_span
-    if nodes_per_span is not None:
-        problem = problem.replace({"transcription.nodes_per_span": nps})
-    spline = ClampedBSpline(problem.trajectory.control_points, problem.trajectory.degree)
-    u, w = spline.gauss_nodes(nps)
-    return problem, spline, u, w, np.concatenate([u, spline.breakpoints])
-
-
-def _references(
-    graphs: list[_Graph], params: Layout, p: Any, n: int, S: int, poses: list[Any], dwell: Any
-) -> tuple[Any, Any, list[Any]]:
-    """(E0 [J], J0 [rad/s^3], holds [J]): the energy (of ``objective.scenarios``, over the
-    machines of ``graphs``) and peak jerk of the initial plan, whose control points and
-    segment times are parameters (objective.reference where given), and each machine's
-    energy of holding a task's stops.
-    """
-    task = "T0s" in params.entries  # a task: its initial segment times are parameters
-    cp0 = params.get(p, "cp0")
-    T0s = params.get(p, "T0s") if task else params.get(p, "T0")
-    plan0 = ([cp0[:, k * n : (k + 1) * n] for k in range(S)], [T0s[k] for k in range(S)])
-    o0 = [Gk.plan(*plan0) for Gk in graphs]
-    holds = _holds(graphs, poses, dwell, task)
-    ref = params.get(p, "ref")  # objective.reference, 0 where not given
-    e0 = combine([q["E"] + h for q, h in zip(o0, holds)], graphs[0].problem.objective.scenarios)
-    E0 = ca.if_else(ref[0] > 0, ref[0], ca.fabs(e0))  # the magnitude (.nlp)
-    J0 = ca.if_else(ref[1] > 0, ref[1], ca.mmax(ca.fabs(o0[0]["jerk"])))
-    return E0, J0, holds
-
-
 def _objective(
-    G: _Graph,
+    G: MachineGraph,
     blocks: Layout,
     x: Any,
     K: Any,
@@ -522,12 +277,107 @@ def _objective(
     e = [e_norm(m) for m in range(pp.shape[1] // (S * N))]
     mode = G.problem.objective.scenarios
     energy = blocks.get(x, "Ew") if mode == "worst" else combine(e, mode)
-    t_all = _total(times, dwell)
+    t_all = total_time(times, dwell)
     return (
         K[0] * energy + K[1] * t_all / (T0 + ca.sum2(dwell)) + K[2] * blocks.get(x, "J"),
         t_all,
         e,
     )
+
+
+def total_time(times: list[Any], dwell: Any) -> Any:
+    """The whole time [s]: the segment times and every dwell (none for a single move)."""
+    return sum(times[1:], times[0]) + ca.sum2(dwell)
+
+
+def _constraints(
+    G: MachineGraph,
+    outs: list[dict[str, Any]],
+    split: Any,
+    jerk: Any,
+    Jv: Any,
+    extra: dict[str, Any],
+    Nc: int,
+    n: int,
+) -> tuple[Layout, Any]:
+    """(layout, g) of the constraint groups, in order: the power split (``split`` = pp - pm -
+    p T0/E0 = 0 at the nodes), the jerk epigraph (+-jerk/J0 - J <= 0 per span), the scaled
+    path groups at the ``Nc`` constraint points of each segment of each machine (``outs``,
+    one plan's outputs per machine), a task's rows and the worst-energy epigraph.
+    """
+    S = outs[0]["jerk"].shape[1] // (n - 3)  # segments of n - 3 spans each
+    sets = machine_sets(G.problem)
+    graphs = [G] * len(outs)  # path() only scales: one graph serves
+    parts = {
+        "power": (3, split.shape[1], rowmajor(split)),
+        "jerk": (2 * 3, S * (n - 3), ca.vertcat(rowmajor(jerk - Jv), rowmajor(-jerk - Jv))),
+        **{
+            k: v for k, v in extra.items() if k == "worst"
+        },  # before the path: terms' rows follow torque
+        **{
+            g: (r, len(sets[g]) * S * c, e)
+            for g, (r, c), e in zip(
+                PATH, path_shapes(G.problem, Nc, n), path_rows(graphs, outs, sets)
+            )
+        },
+        **{k: v for k, v in extra.items() if k != "worst"},
+    }
+    return Layout.of({k: (r, c) for k, (r, c, _) in parts.items()}), ca.vertcat(
+        *[e for _, _, e in parts.values()]
+    )
+
+
+def task_rows(seg: SegmentLayout, full: list[Any], times: list[Any], dwell: Any) -> dict[str, Any]:
+    """Task-only groups: derived control points in the crank box [rad], the passage time of
+    every inner point [s] (segment times and earlier dwells), the task's total time [s];
+    a run-in plan's ``period`` rows, each repeated segment's free control points [rad] and
+    time [s] minus those of its first occurrence (= 0: with the shared junction states, the
+    periods are one periodic cycle; the fixed points then agree by construction).
+    """
+    S = seg.segments
+    hull = derived_points(seg, full)
+    passage = [sum(times[:j]) + ca.sum2(dwell[:, :j]) for j in range(1, S)]
+    rows = {
+        "hull": (3, hull.shape[1], rowmajor(hull)),
+        "window": (1, S - 1, ca.vertcat(*passage)),  # a task has S >= 2
+        "task_time": (1, 1, total_time(times, dwell)),
+    }
+    if seg.repeats:
+        free = [slice(a, seg.n - b) for a, b in seg.ends]
+        diff = [
+            ca.vertcat(rowmajor(full[k][:, free[k]] - full[j][:, free[j]]), times[k] - times[j])
+            for k, j in seg.repeats
+        ]
+        rows["period"] = (1, sum(3 * seg.free[k] + 1 for k, _ in seg.repeats), ca.vertcat(*diff))
+    return rows
+
+
+def energy_functions(
+    x: Any,
+    p: Any,
+    terms: list[Any],
+    energies: list[Any],
+    e_norm: list[Any],
+    sets: dict[str, tuple[int, ...]],
+    mode: str,
+) -> dict[str, ca.Function]:
+    """``metrics`` (f, E of ``objective.scenarios`` [J], Tt [s], J [rad/s^3], E0, J0 from
+    ``terms`` = [f, Tt, J, E0, J0]), every machine's ``energies`` [J] and the ``epigraph``
+    values E_k/E0 of the machines whose energy enters f, as functions of (x, p).
+    """
+    f, t_all, J, E0, J0 = terms
+    E = combine([energies[k] for k in sets["energy"]], mode)
+    return {
+        "metrics": ca.Function(
+            "metrics",
+            [x, p],
+            [f, E, t_all, J, E0, J0],
+            ["x", "p"],
+            ["f", "E", "Tt", "J", "E0", "J0"],
+        ),
+        "energies": ca.Function("energies", [x, p], [ca.vertcat(*energies)], ["x", "p"], ["E"]),
+        "epigraph": ca.Function("epigraph", [x, p], [ca.vertcat(*e_norm)]),
+    }
 
 
 def reduced_plan(
@@ -548,7 +398,7 @@ def reduced_plan(
 def _reduced_terms(
     seg: SegmentLayout,
     spline: ClampedBSpline,
-    graphs: list[_Graph],
+    graphs: list[MachineGraph],
     poses: list[Any],
     dwell: Any,
     holds: list[Any],
@@ -562,7 +412,7 @@ def _reduced_terms(
     z, fz, zt = reduced_plan(seg, spline, poses)
     oz = [Gk.plan(fz, zt) for Gk in graphs]
     task_z = (
-        [e for _, _, e in _task_rows(seg, fz, zt, dwell).values()]
+        [e for _, _, e in task_rows(seg, fz, zt, dwell).values()]
         if graphs[0].problem.is_task
         else []
     )
@@ -572,18 +422,8 @@ def _reduced_terms(
     )
     terms = [
         energy,
-        _total(zt, dwell),
+        total_time(zt, dwell),
         ca.mmax(ca.fabs(oz[0]["jerk"])),
         ca.vertcat(*path_rows(graphs, oz, sets), *task_z),
     ]
     return ca.Function("terms", [z, p], terms, ["z", "p"], ["E", "Tt", "J", "path"])
-
-
-#: The path-constraint groups, in the order of :meth:`_Graph.path`.
-PATH = ("torque", "stroke", "reach", "velocity", "acceleration", "jerk_limit", *MOTOR_GROUPS)
-
-
-def _path_shapes(problem: Problem, Nc: int, n: int) -> list[tuple[int, int]]:
-    """(rows, columns per segment) of each path group that exists."""
-    shapes = [(3, Nc), (3, Nc), (2, Nc), (3, Nc), (3, Nc), (3, n - 3)]
-    return shapes + ([(3, Nc)] * 3 if problem.actuators is not None else [])

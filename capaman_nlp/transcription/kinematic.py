@@ -32,20 +32,17 @@ from ..exceptions import ProblemError
 from ..model.dynamics import check_model
 from ..problem import Problem
 from .build import (
-    PATH,
-    _blocks,
-    _discretisation,
-    _energy_functions,
-    _Graph,
-    _graph,
-    _holds,
-    _machines,
-    _poses,
-    _references,
-    _task_rows,
-    _total,
-    rowmajor,
+    combine,
+    decision_blocks,
+    discretisation,
+    energy_functions,
+    reduced_plan,
+    references,
+    task_poses,
+    task_rows,
+    total_time,
 )
+from .graphs import PATH, MachineGraph, hold_energies, machine_graph, machines, rowmajor
 from .layout import Layout
 from .nlp import NLP
 from .parameters import bounds, machine_sets, parameter_layout, parameter_values
@@ -61,7 +58,7 @@ def kinematic_eligible(problem: Problem) -> bool:
     return problem.objective.weights[0] == 0.0
 
 
-def _kinematics(G: _Graph, cp: Any, T: Any) -> dict[str, Any]:
+def _kinematics(G: MachineGraph, cp: Any, T: Any) -> dict[str, Any]:
     """One segment's scaled rate and acceleration rows at the constraint points and its
     jerks per span (raw [rad/s^3] and scaled), from the control points alone.
     """
@@ -77,7 +74,7 @@ def _kinematics(G: _Graph, cp: Any, T: Any) -> dict[str, Any]:
 
 
 def _rows(kin: list[dict[str, Any]], motors: bool) -> dict[str, Any]:
-    """The path groups in the order of :data:`.build.PATH`: the kept ones over the segments,
+    """The path groups in the order of :data:`.graphs.PATH`: the kept ones over the segments,
     the others empty (of the symbols' type, SX or MX).
     """
     groups = [g for g in PATH if motors or g not in ("current", "voltage", "motor_torque")]
@@ -112,7 +109,7 @@ def build_kinematic_nlp(
             problem.objective.weights[0],
             "the kinematic transcription needs K1 = 0 (no energy term)",
         )
-    problem, spline, u, w, uc = _discretisation(problem, nodes_per_span)
+    problem, spline, u, w, uc = discretisation(problem, nodes_per_span)
     seg = SegmentLayout.of(
         spline.n,
         [pt.rest for pt in problem.task_points],
@@ -122,9 +119,12 @@ def build_kinematic_nlp(
     )
     S, task = seg.segments, problem.is_task
     K, sets = len(problem.machines), machine_sets(problem)
-    blocks, params = _blocks(seg, 0, 0, "nominal"), parameter_layout(spline.n, S if task else 1, K)
+    blocks, params = (
+        decision_blocks(seg, 0, 0, "nominal"),
+        parameter_layout(spline.n, S if task else 1, K),
+    )
     pm = ca.MX.sym("p", params.size)
-    G, is_compiled = _graph(problem, model, spline, uc, w, params, pm, hessian, compiled)
+    G, is_compiled = machine_graph(problem, model, spline, uc, w, params, pm, hessian, compiled)
     x, p = ca.SX.sym("x", blocks.size), ca.SX.sym("p", params.size)
     core = _core(G, seg, spline, blocks, params, x, p, task)
     groups = core["groups"]
@@ -163,7 +163,7 @@ def build_kinematic_nlp(
 
 
 def _core(
-    G: _Graph,
+    G: MachineGraph,
     seg: SegmentLayout,
     spline: Any,
     blocks: Layout,
@@ -176,7 +176,7 @@ def _core(
     and what the reporting functions need (the control points, the whole time, J0).
     """
     S, F, n = seg.segments, seg.junctions, spline.n
-    poses, dwell = _poses(params, p, S, task)
+    poses, dwell = task_poses(params, p, S, task)
     va, Tv = (blocks.get(x, "va") if F else None), blocks.get(x, "Tt")
     times = [Tv[k] for k in range(S)]
     full = assemble(seg, spline, blocks.get(x, "cp"), va, poses, times)
@@ -200,14 +200,14 @@ def _core(
         ),
     )
     jerk = ca.horzcat(*[k["jerk"] for k in kin]) / J0
-    t_all = _total(times, dwell)
+    t_all = total_time(times, dwell)
     f = Kw[1] * t_all / (T0 + ca.sum2(dwell)) + Kw[2] * blocks.get(x, "J")
     groups, g = _constraints(
         blocks,
         x,
         jerk,
         kin,
-        _task_rows(seg, full, times, dwell) if task else {},
+        task_rows(seg, full, times, dwell) if task else {},
         G.problem.actuators is not None,
     )
     z = ca.vertcat(rowmajor(blocks.get(x, "cp")), rowmajor(va) if F else ca.SX(0, 1), Tv.T)
@@ -218,7 +218,7 @@ def _core(
 
 
 def _functions(
-    G: _Graph,
+    G: MachineGraph,
     seg: SegmentLayout,
     spline: Any,
     blocks: Layout,
@@ -234,23 +234,25 @@ def _functions(
     S, F, task = seg.segments, seg.junctions, G.problem.is_task
     xm = ca.MX.sym("x", blocks.size)
     f, t_all, jmax, J0, cps, z = core["outs"](xm, pm)
-    poses, dwell = _poses(params, pm, S, task)
+    poses, dwell = task_poses(params, pm, S, task)
     va, Tv = (blocks.get(xm, "va") if F else None), blocks.get(xm, "Tt")
     times = [Tv[k] for k in range(S)]
     full = assemble(seg, spline, blocks.get(xm, "cp"), va, poses, times)
-    graphs = _machines(G, params, pm, K)
-    E0, _, holds = _references(
+    graphs = machines(G, params, pm, K)
+    E0, _, holds = references(
         [graphs[k] for k in sets["energy"]], params, pm, spline.n, S, poses, dwell
     )
     energies = [
         o["E"] + h
-        for o, h in zip([Gk.plan(full, times) for Gk in graphs], _holds(graphs, poses, dwell, task))
+        for o, h in zip(
+            [Gk.plan(full, times) for Gk in graphs], hold_energies(graphs, poses, dwell, task)
+        )
     ]
     return {
         "terms": _terms(seg, spline, G, poses, dwell, pm, (graphs, holds, sets)),
         "control_points": ca.Function("control_points", [xm, pm], [cps]),
         "lifted": ca.Function("lifted", [xm, pm], [jmax, ca.MX(0, 1)]),
-        **_energy_functions(
+        **energy_functions(
             xm, pm, [f, t_all, jmax * J0, E0, J0], energies, [], sets, G.problem.objective.scenarios
         ),
         "z_of_x": ca.Function("z_of_x", [xm], [core["outs"](xm, ca.MX.zeros(params.size))[5]]),
@@ -262,16 +264,18 @@ def _constraints(
     x: Any,
     jerk: Any,
     kin: list[dict[str, Any]],
-    task_rows: dict[str, Any],
+    extra: dict[str, Any],
     motors: bool,
 ) -> tuple[Layout, Any]:
-    """(layout, g): the full NLP's groups in its order, the left-out ones empty."""
+    """(layout, g): the full NLP's groups in its order, the left-out ones empty; ``extra``
+    a task's rows (:func:`.build.task_rows`).
+    """
     Jv = blocks.get(x, "J")
     parts = {
         "power": (3, 0, type(jerk)(0, 1)),
         "jerk": (6, jerk.shape[1], ca.vertcat(rowmajor(jerk - Jv), rowmajor(-jerk - Jv))),
         **{g: (r, m.shape[1], rowmajor(m)) for g, (r, m) in _rows(kin, motors).items()},
-        **task_rows,
+        **extra,
     }
     return Layout.of({k: (r, c) for k, (r, c, _) in parts.items()}), ca.vertcat(
         *[e for _, _, e in parts.values()]
@@ -281,18 +285,16 @@ def _constraints(
 def _terms(
     seg: SegmentLayout,
     spline: Any,
-    G: _Graph,
+    G: MachineGraph,
     poses: list[Any],
     dwell: Any,
     p: Any,
-    energies_of: tuple[list[_Graph], list[Any], dict[str, tuple[int, ...]]],
+    energies_of: tuple[list[MachineGraph], list[Any], dict[str, tuple[int, ...]]],
 ) -> ca.Function:
     """The reduced problem (the GA's): z -> E [J] (the full model's, by the node
     quadrature, for the report), Tt [s], J [rad/s^3] and the kept path groups (and the
     task groups), in the kinematic NLP's row order.
     """
-    from .build import combine, reduced_plan
-
     graphs, holds, sets = energies_of
     z, fz, zt = reduced_plan(seg, spline, poses)
     kin = [_kinematics(G, cp, T) for cp, T in zip(fz, zt)]
@@ -300,13 +302,13 @@ def _terms(
     energy = combine(
         [plans[k]["E"] + h for k, h in zip(sets["energy"], holds)], G.problem.objective.scenarios
     )
-    task_z = [e for _, _, e in _task_rows(seg, fz, zt, dwell).values()] if G.problem.is_task else []
+    task_z = [e for _, _, e in task_rows(seg, fz, zt, dwell).values()] if G.problem.is_task else []
     rows = [rowmajor(m) for _, m in _rows(kin, G.problem.actuators is not None).values()]
     J = ca.mmax(ca.fabs(ca.horzcat(*[k["jerk"] for k in kin])))
     return ca.Function(
         "terms",
         [z, p],
-        [energy, _total(zt, dwell), J, ca.vertcat(*rows, *task_z)],
+        [energy, total_time(zt, dwell), J, ca.vertcat(*rows, *task_z)],
         ["z", "p"],
         ["E", "Tt", "J", "path"],
     )
