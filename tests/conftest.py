@@ -7,7 +7,8 @@ from __future__ import annotations
 import os
 
 # One BLAS thread per process: the suite runs one pytest-xdist worker per core, and a second
-# OpenBLAS thread in each would fight the other worker for its core (about 12 % of the time).
+# OpenBLAS thread in each would fight the other worker for its core (the default suite took
+# 139 s with them and 123 s without, one run each on this 2-core machine).
 # Set before numpy is first imported; a value the caller gives is kept.
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
