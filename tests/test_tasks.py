@@ -100,8 +100,7 @@ def test_moving_a_waypoint_reuses_the_built_nlp(task):
         pl.solve(task.replace({"trajectory.waypoints.0.stop": True}))
 
 
-@pytest.mark.slow
-def test_a_passage_window_binds(task):
+def test_a_passage_window_binds(task):  # the default suite's only catch of a dropped window bound
     tight = task.replace({"trajectory.waypoints.1.time_s": [0.0, 0.35]})
     s = Planner(tight, "complete").solve(tight)
     assert s.ok and s.waypoint_times[2] <= 0.35 + 1e-6  # within the NLP's tolerance on a time
