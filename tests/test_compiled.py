@@ -118,7 +118,7 @@ def _copy_of(compiled_cache, tmp_path):
     return dict(os.environ, CAPAMAN_NLP_CACHE=str(tmp_path / "cache"))
 
 
-@pytest.mark.slow
+# the default suite's catch of a library name that ignores the compiler flags
 def test_the_cache_is_reused_and_rebuilt_for_other_code(compiled_cache, tmp_path):
     env = _copy_of(compiled_cache, tmp_path)
     second = _run(["compile", "--model", "simplified"], env)
