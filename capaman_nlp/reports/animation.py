@@ -9,8 +9,16 @@ the platform triangle H_1 H_2 H_3.
 
 Playback is slowed by a whole factor stated in the caption of every frame (``slow``;
 by default the one that makes the longer motion last about :data:`PLAYBACK_S` seconds):
-frame k shows t = k / (fps slow). The artists are made once and moved frame to frame,
-so a GIF takes about a second to write, not the 10 s of clearing and redrawing.
+frame k shows t = k / (fps slow).
+
+What a frame costs: the still parts (the 3-D axes, its panes, ticks and labels, the title)
+are drawn once by matplotlib, which also fixes the projection; every frame restores that
+picture in the same Agg renderer (blitting) and draws over it two line collections per
+motion, at the pixels the 3-D axes projects their points to (:func:`project`, all frames
+at once; what mplot3d's lines do each draw, without their 30 artists' and re-projection's
+60 ms a frame). The clock is Pillow's text, the GIF Pillow's with one palette for all
+frames. A GIF takes about 0.45 s in a warm process; a whole ``export --format gif``, about
+as long as its imports (docs/performance.md).
 """
 
 from __future__ import annotations
@@ -62,51 +70,95 @@ def _states(problem: Any, plan: Timeline, times: np.ndarray) -> list[dict[str, n
     return [mechanism_points(problem, alpha[:, k]) for k in range(len(times))]
 
 
-def _lines(ax: Any, style: dict[str, Any], colors: tuple[str, ...]) -> dict[str, Any]:
-    """The artists of one mechanism: base, 4 bones per leg, platform, the trace of P."""
-    out = {
-        "base": ax.plot([], [], [], color="0.6", lw=1.0)[0],
-        "platform": ax.plot(
-            [], [], [], color="k" if style["ls"] == "-" else "0.5", lw=2.0, ls=style["ls"]
-        )[0],
-        "trace": ax.plot([], [], [], color=style["trace"], lw=1.2, ls=style["ls"])[0],
-    }
-    for i in range(3):
-        for a, b in BONES:
-            out[f"{i}{a}{b}"] = ax.plot(
-                [], [], [], color=colors[i], lw=style["lw"], ls=style["ls"]
-            )[0]
+def _segments(st: dict[str, np.ndarray]) -> np.ndarray:
+    """The points [m] of one mechanism's polylines, (:data:`N_POINTS`, 3): the base
+    triangle closed, the platform triangle closed, then per leg the two points of each of
+    :data:`BONES`.
+    """
+    return np.vstack(
+        [st["O"], st["O"][:1], st["H"], st["H"][:1]]
+        + [np.vstack([st[a][i], st[b][i]]) for i in range(3) for a, b in BONES]
+    )
+
+
+N_POINTS = 8 + 2 * 3 * len(BONES)
+
+
+def project(ax: Any, points: np.ndarray) -> np.ndarray:
+    """Display pixels (..., 2) of world points (..., 3) as the drawn 3-D axes ``ax`` puts
+    them: its projection ``ax.M``, then its ``transData`` (what mplot3d's Line3D does each
+    draw); NaN (a gap in a line, as Line3D masks it) where its perspective would clip.
+    """
+    flat = points.reshape(-1, 3)
+    w = ax.M @ np.vstack([flat.T, np.ones(len(flat))])
+    x, y, z = w[:3] / w[3]
+    out = ax.transData.transform(np.column_stack([x, y]))
+    if np.isfinite(getattr(ax, "_focal_length", np.inf)):  # Line3D clips a perspective
+        out[~((-1 <= x) & (x <= 1) & (-1 <= y) & (y <= 1) & (z <= 0))] = np.nan
+    return out.reshape(*points.shape[:-1], 2)
+
+
+def _lines(fig: Any, clip: Any, style: dict[str, Any], colors: tuple[str, ...]) -> list[Any]:
+    """The artists of one mechanism, in display pixels, in the order they are drawn: the
+    base (a solid line), then one collection of the platform, the trace of P and per leg
+    its :data:`BONES`, each segment in its own colour, width and line style, with the caps
+    and joins a line of that style has.
+    """
+    from matplotlib import rcParams
+    from matplotlib.collections import LineCollection
+    from matplotlib.transforms import IdentityTransform
+
+    kinds = [
+        ("k" if style["ls"] == "-" else "0.5", 2.0),
+        (style["trace"], 1.2),
+        *((colors[i], style["lw"]) for i in range(3) for _ in BONES),
+    ]
+    cap = rcParams["lines.solid_capstyle" if style["ls"] == "-" else "lines.dash_capstyle"]
+    out = [
+        LineCollection(
+            [],
+            colors="0.6",
+            linewidths=1.0,
+            capstyle=rcParams["lines.solid_capstyle"],
+            joinstyle=rcParams["lines.solid_joinstyle"],
+        ),
+        LineCollection(
+            [],
+            colors=[c for c, _ in kinds],
+            linewidths=[lw for _, lw in kinds],
+            linestyles=style["ls"],
+            capstyle=cap,
+            joinstyle=rcParams[
+                "lines.solid_joinstyle" if style["ls"] == "-" else "lines.dash_joinstyle"
+            ],
+        ),
+    ]
+    for art in out:
+        art.set_transform(IdentityTransform())
+        art.set_figure(fig)
+        art.set_clip_box(clip)  # as the 3-D axes clips its lines to its box
     return out
 
 
-def _move(lines: dict[str, Any], st: dict[str, np.ndarray], trace: np.ndarray) -> None:
-    mm = {key: 1e3 * v for key, v in st.items()}
-    lines["base"].set_data_3d(*np.vstack([mm["O"], mm["O"][:1]]).T)
-    lines["platform"].set_data_3d(*np.vstack([mm["H"], mm["H"][:1]]).T)
-    lines["trace"].set_data_3d(*trace.T)
-    for i in range(3):
-        for a, b in BONES:
-            lines[f"{i}{a}{b}"].set_data_3d(*np.vstack([mm[a][i], mm[b][i]]).T)
+def _move(lines: list[Any], pts: np.ndarray, trace: np.ndarray) -> None:
+    """Put ``lines`` (:func:`_lines`) at the pixels ``pts`` (:data:`N_POINTS`, 2) of
+    :func:`_segments` and the trace ``trace`` (k, 2).
+    """
+    lines[0].set_segments([pts[0:4]])
+    lines[1].set_segments(
+        [pts[4:8], trace, *(pts[8 + 2 * j : 10 + 2 * j] for j in range(3 * len(BONES)))]
+    )
 
 
-def animate(
+def render_frames(
     sol: Solution,
-    path: Path,
     frames: int | None = None,
     fps: int = FPS,
     slow: int | None = None,
     dpi: int = 80,
-) -> Path:
-    """Write the GIF of ``sol`` (the plan over its initial trajectory) to ``path``.
-
-    The still parts (axes in mm, title) are drawn once; each frame draws only the moving
-    lines and the clock on a transparent canvas laid over them, and Pillow writes the GIF
-    with one palette for all frames.
-
-    Args:
-        frames: how many frames (default: the whole of the longer motion at ``fps``
-            frames per second of playback, slowed ``slow`` times); fps: playback rate;
-        slow: slow-motion factor (default :func:`slow_motion` of the longer motion).
+) -> tuple[list[Any], int]:
+    """(the RGB Pillow images of the frames of ``sol``'s GIF, the slow-motion factor); see
+    :func:`animate`.
     """
     use_style()
     from matplotlib import font_manager
@@ -150,27 +202,25 @@ def animate(
         zlabel="z [mm]",
     )
     ax.set_box_aspect((hi[0] - lo[0], hi[1] - lo[1], hi[2]))
-    title = fig.suptitle(
+    fig.suptitle(
         f"{pr.name}, {sol.model} model ({sol.status.value}):\nplan (colour) over the initial "
         "trajectory (grey, dashed)"
     )
-    canvas.draw()  # the still parts, once
-    still = Image.fromarray(np.asarray(canvas.buffer_rgba()).copy())
-    ax.set_axis_off()  # the same projection, nothing but lines
-    title.set_visible(False)
-    fig.patch.set_alpha(0.0)
-    ax.patch.set_alpha(0.0)
-    artists = [_lines(ax, style, colors) for _, style, colors in runs]
-    traces = [np.array([1e3 * st["P"] for st in sts]) for sts, _, _ in runs]
+    canvas.draw()  # the still parts, once; it also sets the projection ax.M
+    renderer = canvas.get_renderer()
+    still = canvas.copy_from_bbox(fig.bbox)
+    artists = [_lines(fig, ax.bbox, style, colors) for _, style, colors in runs]
+    pixels = [project(ax, 1e3 * np.array([_segments(st) for st in sts])) for sts, _, _ in runs]
+    traces = [project(ax, np.array([1e3 * st["P"] for st in sts])) for sts, _, _ in runs]
     font = ImageFont.truetype(font_manager.findfont("DejaVu Sans"), int(round(9 * dpi / 72)))
     images = []
     for k in range(frames):
-        for lines, (sts, _, _), trace in zip(artists, runs, traces):
-            _move(lines, sts[k], trace[: k + 1])
-        canvas.draw()
-        frame = Image.alpha_composite(
-            still, Image.fromarray(np.asarray(canvas.buffer_rgba()))
-        ).convert("RGB")
+        canvas.restore_region(still)  # the still picture, then the moving lines over it
+        for lines, pts, trace in zip(artists, pixels, traces):
+            _move(lines, pts[k], trace[: k + 1])
+            for art in lines:
+                art.draw(renderer)
+        frame = Image.fromarray(np.asarray(renderer.buffer_rgba())).convert("RGB")
         ImageDraw.Draw(
             frame
         ).text(  # the clock, by Pillow: matplotlib's text layout cost 30 ms a frame
@@ -182,7 +232,36 @@ def animate(
             anchor="mb",
         )
         images.append(frame)
-    palette = images[-1].quantize(colors=64)  # every colour is on the last frame
+    return images, slow
+
+
+def animate(
+    sol: Solution,
+    path: Path,
+    frames: int | None = None,
+    fps: int = FPS,
+    slow: int | None = None,
+    dpi: int = 80,
+) -> Path:
+    """Write the GIF of ``sol`` (the plan over its initial trajectory) to ``path``: the
+    frames of :func:`render_frames` by :func:`write_gif` (the same bytes for the same plan).
+
+    Args:
+        frames: how many frames (default: the whole of the longer motion at ``fps``
+            frames per second of playback, slowed ``slow`` times); fps: playback rate;
+        slow: slow-motion factor (default :func:`slow_motion` of the longer motion).
+    """
+    images, _ = render_frames(sol, frames, fps, slow, dpi)
+    return write_gif(images, path, fps)
+
+
+def write_gif(images: list[Any], path: Path, fps: int = FPS) -> Path:
+    """Write RGB ``images`` as a looping GIF of ``1000 / fps`` ms a frame, in one palette:
+    the last frame's 64 colours (every colour is on it), no dithering.
+    """
+    from PIL import Image
+
+    palette = images[-1].quantize(colors=64)
     gif = [im.quantize(palette=palette, dither=Image.Dither.NONE) for im in images]
     gif[0].save(path, save_all=True, append_images=gif[1:], duration=int(round(1000 / fps)), loop=0)
     return path
