@@ -69,33 +69,39 @@ class ClampedBSpline:
 
     def derivative_control_map(self, order: int) -> np.ndarray:
         """(n - order, n) map from control points to those of the ``order``-th derivative."""
-        M = np.eye(self.n)
-        for j in range(order):
-            M = self._diff_matrix(self.degree - j) @ M
-        return M
+        return self._control_maps[order].copy()
+
+    @cached_property
+    def _control_maps(self) -> list[np.ndarray]:
+        """The maps of :meth:`derivative_control_map` for orders 0..degree, made once."""
+        maps = [np.eye(self.n)]
+        for j in range(self.degree):
+            maps.append(self._diff_matrix(self.degree - j) @ maps[-1])
+        return maps
 
     def _basis(self, u: np.ndarray, degree: int) -> np.ndarray:
         """(len(u), n - (d - degree)) Cox-de Boor basis of ``degree`` on the trimmed knots."""
         off = self.degree - degree
         t = self.knots[off : len(self.knots) - off]
         m = len(t) - 1  # degree-0 functions
-        u = np.clip(np.asarray(u, dtype=float).ravel(), 0.0, 1.0)
-        B = np.zeros((len(u), m))
+        u = np.clip(np.asarray(u, dtype=float).ravel(), 0.0, 1.0)[:, None]
         # degree 0: half-open spans, the last non-empty span closed at u = 1
-        last = max(k for k in range(m) if t[k + 1] > t[k])
-        for k in range(m):
-            if t[k + 1] > t[k]:
-                B[:, k] = (u >= t[k]) & ((u < t[k + 1]) | ((k == last) & (u == t[k + 1])))
+        lo, hi = t[:-1], t[1:]
+        last = np.arange(m) == np.flatnonzero(hi > lo).max()
+        B = ((hi > lo) & (u >= lo) & ((u < hi) | (last & (u == hi)))).astype(float)
         for d in range(1, degree + 1):
-            Bn = np.zeros((len(u), m - d))
-            for k in range(m - d):
-                left = t[k + d] - t[k]
-                right = t[k + d + 1] - t[k + 1]
-                if left > 0:
-                    Bn[:, k] += (u - t[k]) / left * B[:, k]
-                if right > 0:
-                    Bn[:, k] += (t[k + d + 1] - u) / right * B[:, k + 1]
-            B = Bn
+            # B_k,d = (u - t_k)/(t_k+d - t_k) B_k,d-1 + (t_k+d+1 - u)/(t_k+d+1 - t_k+1) B_k+1,d-1,
+            # a term left out where its knot span is empty; whole columns at once
+            left, right = t[d:m] - t[: m - d], t[d + 1 : m + 1] - t[1 : m - d + 1]
+            a = np.where(
+                left > 0, (u - t[: m - d]) / np.where(left > 0, left, 1.0) * B[:, :-1], 0.0
+            )
+            b = np.where(
+                right > 0,
+                (t[d + 1 : m + 1] - u) / np.where(right > 0, right, 1.0) * B[:, 1:],
+                0.0,
+            )
+            B = a + b
         return B
 
     def basis_matrix(self, u: np.ndarray, order: int = 0) -> np.ndarray:
@@ -106,7 +112,38 @@ class ClampedBSpline:
         """
         if not 0 <= order <= self.degree:
             raise ValueError(f"order must be in 0..{self.degree}, got {order}")
-        return self._basis(u, self.degree - order) @ self.derivative_control_map(order)
+        return self._basis(u, self.degree - order) @ self._control_maps[order]
+
+    def basis_matrices(self, u: np.ndarray) -> list[np.ndarray]:
+        """[A_0, ..., A_degree], A_k of :meth:`basis_matrix` (u, k), from one Cox-de Boor
+        recursion on the whole knot vector: its degree d - k stage, without the functions
+        that vanish on the clamped ends, is the basis of the trimmed knots (the same
+        numbers, bit for bit).
+        """
+        t, d = self.knots, self.degree
+        m = len(t) - 1
+        u = np.clip(np.asarray(u, dtype=float).ravel(), 0.0, 1.0)[:, None]
+        lo, hi = t[:-1], t[1:]
+        last = np.arange(m) == np.flatnonzero(hi > lo).max()
+        B = ((hi > lo) & (u >= lo) & ((u < hi) | (last & (u == hi)))).astype(float)
+        stages = [B]
+        for j in range(1, d + 1):
+            left, right = t[j:m] - t[: m - j], t[j + 1 : m + 1] - t[1 : m - j + 1]
+            a = np.where(
+                left > 0, (u - t[: m - j]) / np.where(left > 0, left, 1.0) * B[:, :-1], 0.0
+            )
+            b = np.where(
+                right > 0,
+                (t[j + 1 : m + 1] - u) / np.where(right > 0, right, 1.0) * B[:, 1:],
+                0.0,
+            )
+            B = a + b
+            stages.append(B)
+        out = []
+        for k in range(d + 1):
+            S = stages[d - k]
+            out.append((S[:, k : S.shape[1] - k] if k else S) @ self._control_maps[k])
+        return out
 
     def span_jerk_matrix(self) -> np.ndarray:
         """(n - 3, n) map p -> d^3 alpha/du^3 coefficients (per span, exact for d = 3)."""
@@ -138,7 +175,7 @@ def evaluate(
     """
     u = np.asarray(t, dtype=float) / travel_time
     cp = np.asarray(control_points, dtype=float)
-    return [(spline.basis_matrix(u, k) @ cp.T).T / travel_time**k for k in range(4)]
+    return [(A @ cp.T).T / travel_time**k for k, A in enumerate(spline.basis_matrices(u)[:4])]
 
 
 def refit(
