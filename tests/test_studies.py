@@ -331,6 +331,42 @@ def test_a_point_that_raises_while_solving_is_a_row(proto, tmp_path, monkeypatch
     assert table[1]["f"] is None  # strict JSON: NaN is written as null
 
 
+def test_a_neighbour_pinned_otherwise_lends_its_plan_not_its_multipliers(
+    proto, tmp_path, monkeypatch
+):
+    """K3 = 0 pins J and leaves out the jerk rows: the multipliers of a neighbour across that
+    change belong to other rows (such warm starts ran into their iteration limit in the
+    weight sweep), so the point starts from the neighbour's plan alone; a neighbour pinned
+    alike lends its multipliers too.
+    """
+    real_solve, real_pass = Planner.solve, Planner._pass
+    first_pass_warm: list[bool] = []
+    passes: list[bool] = []
+
+    def solve(self, *a, **k):
+        passes.clear()
+        sol = real_solve(self, *a, **k)
+        first_pass_warm.append(passes[0])
+        return sol
+
+    def spy(self, nlp, rows, start, *a, **k):
+        passes.append(start is not None)
+        return real_pass(self, nlp, rows, start, *a, **k)
+
+    monkeypatch.setattr(Planner, "solve", solve)
+    monkeypatch.setattr(Planner, "_pass", spy)
+    weights = [[0.2, 0.7, 0.1], [0.2, 0.6, 0.2], [0.2, 0.8, 0.0], [0.3, 0.7, 0.0]]
+    study = resolve_study(
+        {"problem": proto, "model": "simplified", "vary": {"objective.weights": weights}}
+    )
+    (tmp_path / "points").mkdir()
+    rows = run_block(study, [0, 1, 2, 3], str(tmp_path))
+    assert all(r["ok"] for r in rows)
+    assert [r["start"] for r in rows] == ["base", "neighbour", "neighbour", "neighbour"]
+    # cold; warm (same pins); the plan alone (K3 -> 0 pins J); warm (both K3 = 0)
+    assert first_pass_warm == [False, True, False, True]
+
+
 # ----------------------------------------------------------------------- studies
 MALFORMED_STUDIES = {
     "vary_a_list": ("vary: [1, 2]\n", "study.vary"),

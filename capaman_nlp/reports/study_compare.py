@@ -19,14 +19,20 @@ from ..model.bspline import ClampedBSpline
 SAMPLES = 201
 
 
-def _angles(row: dict[str, Any], u: np.ndarray, degree: int) -> np.ndarray:
+def _angles(
+    row: dict[str, Any], u: np.ndarray, degree: int, bases: dict[int, np.ndarray] | None = None
+) -> np.ndarray:
     """(3, len(u)) crank angles [rad] at normalised times u; a task's segments one after
-    another, each at its own u.
+    another, each at its own u. ``bases``: the basis matrices (n, len(u)) already made, by n
+    (filled here; one per number of control points, not one per plan).
     """
     cp = np.asarray(row["control_points_rad"], dtype=float)
     segments = cp if cp.ndim == 3 else cp[None]
-    basis = ClampedBSpline(segments.shape[2], degree).basis_matrix(u).T
-    return np.hstack([c @ basis for c in segments])
+    n = segments.shape[2]
+    bases = {} if bases is None else bases
+    if n not in bases:
+        bases[n] = ClampedBSpline(n, degree).basis_matrix(u).T
+    return np.hstack([c @ bases[n] for c in segments])
 
 
 def _move(row: dict[str, Any]) -> str:
@@ -62,9 +68,11 @@ def plans_compared(rows: Sequence[dict[str, Any]], degree: int = 3) -> list[str]
         head,
         rule,
     ]
+    bases: dict[int, np.ndarray] = {}
+    angles = {id(r): _angles(r, u, degree, bases) for r in ok}  # each plan's once
     for r in ok:
         first = firsts[_move(r)]
-        d = np.degrees(np.abs(_angles(r, u, degree) - _angles(first, u, degree)).max(axis=1))
+        d = np.degrees(np.abs(angles[id(r)] - angles[id(first)]).max(axis=1))
         point = ", ".join(f"{k}={v}" for k, v in r["point"].items())
         line = (
             f"| {r['index']} | {point} | {r['Tt']:.4f} | {r['E']:.4g} | {first['index']} | "
