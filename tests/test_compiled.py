@@ -76,6 +76,40 @@ def test_compiled_and_interpreted_give_the_same_hessian_of_the_lagrangian(proto,
         assert np.max(np.abs(ga - gb)) <= 1e-12 * np.max(np.abs(gb))
 
 
+@pytest.mark.parametrize("model", ["simplified", "complete"])
+def test_the_fine_grid_check_reads_the_same_torques_compiled(proto, model, monkeypatch):
+    """verify() takes its torques from the compiled node where the cache has it: the same
+    numbers as the interpreted graph (every field of the record), only faster.
+    """
+    import dataclasses
+    import importlib
+
+    from capaman_nlp.transcription.compiled import loaded_node_function
+
+    verify_module = importlib.import_module("capaman_nlp.planning.verify")
+
+    node, calls = loaded_node_function(model), []
+    assert node is not None
+    monkeypatch.setattr(
+        verify_module, "loaded_node_function", lambda m: lambda *a: calls.append(m) or node(*a)
+    )
+    cp, T = proto.initial_control_points_rad, proto.trajectory.initial_time
+    compiled = verify_module.verify(proto, model, cp, T, 0.3)
+    assert calls == [model]  # the grid's torques came from the library
+    monkeypatch.setattr(verify_module, "loaded_node_function", lambda m: None)
+    interpreted = verify_module.verify(proto, model, cp, T, 0.3)
+    assert dataclasses.asdict(compiled) == dataclasses.asdict(interpreted)  # bit for bit
+
+
+def test_a_library_missing_from_the_cache_is_not_built_for_the_grid(tmp_path, monkeypatch):
+    from capaman_nlp.transcription.compiled import loading
+
+    monkeypatch.setenv("CAPAMAN_NLP_CACHE", str(tmp_path / "empty"))
+    monkeypatch.setattr(loading, "_LOADED", {})
+    assert loading.loaded_node_function("complete") is None
+    assert not (tmp_path / "empty").exists() or not any((tmp_path / "empty").iterdir())
+
+
 def test_the_node_jacobian_has_the_spline_support(proto):
     """Each point's torques depend on exactly the degree + 1 control points per leg whose
     basis functions are non-zero there: the Jacobian keeps the true sparsity.

@@ -123,6 +123,8 @@ def sample(
     t: np.ndarray,
     degree: int = 3,
     actuators: np.ndarray | None = None,
+    *,
+    node: Any = None,
 ) -> Samples:
     """States, torques, power, platform centre and strokes at times ``t`` [s].
 
@@ -131,10 +133,10 @@ def sample(
         ``complete``; control_points: (3, n) [rad]; travel_time: Tt [s]; t: (N,) in
         [0, Tt] or one time (see :func:`sample_path`); degree: of the clamped B-spline;
         actuators: (3, 8) motor parameters (default: the machine's
-        ``actuator_parameters``, if any).
+        ``actuator_parameters``, if any); node: see :func:`sample_path`.
     """
     return sample_path(
-        machine, model, Timeline.of(control_points, travel_time, degree), t, actuators
+        machine, model, Timeline.of(control_points, travel_time, degree), t, actuators, node=node
     )
 
 
@@ -146,6 +148,7 @@ def sample_path(
     actuators: np.ndarray | None = None,
     *,
     hold: bool = False,
+    node: Any = None,
 ) -> Samples:
     """:func:`sample` of a task's :class:`~.timeline.Timeline` (segments and dwells) at times
     ``t`` [s].
@@ -154,7 +157,10 @@ def sample_path(
     in [0, path.total] (a time within :func:`end_tolerance` of an end is that end).
     ``hold``: a time before 0 or after the end is allowed and sees the end state held at
     rest: the pose at 0 (or at the end), rates, accelerations and jerks zero, so the
-    torques are the static holding torques and the power zero.
+    torques are the static holding torques and the power zero. ``node``: the compiled
+    per-node function of ``model`` (``y = (tau_i alpha_i', tau, s, reach)``, built from
+    this model's graphs by ``transcription.compiled``), which gives the same torques
+    several times faster than the interpreted graph; None evaluates the graph.
 
     Raises:
         ValueError: naming ``t``, for an empty, non-finite or out-of-range time.
@@ -168,7 +174,10 @@ def sample_path(
         if outside.any():
             for q in (da, dda, jerk):
                 q[:, outside] = 0.0
-    tau = actuator_torques(machine, a, da, dda, model)
+    if node is None:
+        tau = actuator_torques(machine, a, da, dda, model)
+    else:
+        tau = np.array(node(a, da, dda, parameters_of(machine)))[3:6].reshape(a.shape)
     P, _, s, reach = pose_function()(a, parameters_of(machine))
     act = (
         actuator_parameters_of(machine) if actuators is None else np.asarray(actuators, dtype=float)

@@ -19,6 +19,7 @@ from ..model.timeline import Timeline
 from ..problem import Problem
 from ..records import Verification
 from ..transcription import MOTOR_GROUPS
+from ..transcription.compiled import loaded_node_function
 from .verify_task import task_checks
 
 #: Tolerances of the verification (SI units). A limit's check is per leg and per bound:
@@ -227,7 +228,8 @@ def verify(
     """
     path = plan_path(problem, control_points, travel_time)
     travel_time = path.total
-    S = sample_path(problem, model, path, fine_grid(travel_time, rate))
+    node = loaded_node_function(model)  # compiled where the cache has it: the same torques
+    S = sample_path(problem, model, path, fine_grid(travel_time, rate), node=node)
     lim = problem.alpha_limits_rad
     ex_a = _excess(S.alpha, lim[:, 0], lim[:, 1])
     lo, hi = problem.geometry.stroke

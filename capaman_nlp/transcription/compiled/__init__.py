@@ -12,7 +12,8 @@ so. ``CAPAMAN_NLP_COMPILE=0`` turns compiling off.
 
 One concept a module, in the order a first run goes through them:
 
-- :mod:`.loading`: :func:`compiled_node_function`, what a run calls (the library, or None);
+- :mod:`.loading`: :func:`compiled_node_function`, what a run calls (the library, or None),
+  and :func:`loaded_node_function`, the library only if the cache already has it;
 - :mod:`.index`: the library's name (a hash of its C and the flags) and the index that
   finds it without generating C;
 - :mod:`.checksums`: a library's record (size, SHA-256), checked before it is loaded;
@@ -34,7 +35,7 @@ the rest is reached through its module.
 
 from .builder import build_library
 from .index import library_path
-from .loading import compiled_node_function
+from .loading import compiled_node_function, loaded_node_function
 from .mapping import compiled_map
 from .messages import CompileWarning
 
@@ -44,4 +45,5 @@ __all__ = [
     "compiled_map",
     "compiled_node_function",
     "library_path",
+    "loaded_node_function",
 ]

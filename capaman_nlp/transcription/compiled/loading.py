@@ -89,3 +89,24 @@ def compiled_node_function(
         return None
     _LOADED[(model, second_order)] = fun
     return fun
+
+
+def loaded_node_function(model: str) -> ca.Function | None:
+    """The compiled per-node function of ``model`` when this process has it or the cache
+    holds it for the current code (loaded then), else None: never a build, never a
+    warning. For numeric evaluations that are as right interpreted (the fine-grid check),
+    only faster compiled.
+    """
+    if (model, False) in _LOADED:
+        return _LOADED[(model, False)]
+    if os.environ.get("CAPAMAN_NLP_COMPILE", "1") == "0":
+        return None
+    path = cached_library(model, False)
+    if path is None:
+        return None
+    try:
+        fun = _load(model, path)
+    except OSError:
+        return None
+    _LOADED[(model, False)] = fun
+    return fun
