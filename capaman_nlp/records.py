@@ -153,7 +153,7 @@ class IpoptPass:
 
 @dataclass
 class SolverInfo:
-    """How a plan was produced; ``name`` is ``"ipopt"`` or ``"ga"``."""
+    """How a plan was produced; ``name`` is ``"ipopt"``, ``"lp"``, ``"ga"`` or ``"precheck"``."""
 
     name: str
     return_status: str
@@ -176,6 +176,20 @@ class IpoptInfo(SolverInfo):
     objective_nlp: float = float("nan")
     compiled: bool = False  # per-node derivatives as compiled C
     transcription: str = "full"  # "kinematic", "kinematic, then full" (a left-out limit bound)
+
+
+@dataclass
+class LPInfo(SolverInfo):
+    """The minimum-time plan by linear programs (``planning/time_optimal.py``):
+    ``return_status`` optimal / infeasible / failed, the LPs solved, the velocity rows cut
+    in, a proven lower bound on Tt [s] (the plan's Tt is within ``1e-5`` of it) and the
+    LP backend (``highspy``, or ``casadi``'s HiGHS plugin).
+    """
+
+    lps: int = 0
+    cuts: int = 0
+    lower_bound_s: float = float("nan")
+    backend: str = "highspy"
 
 
 @dataclass

@@ -27,8 +27,8 @@ UNIT = re.compile(r"\[[^\]]+\]")
 
 @pytest.fixture(scope="module")
 def min_time():
-    """A minimum-time plan (GA start: ga_history.png too), its limits reached."""
-    return figure_data(solve(load_problem(PROBLEMS / "min_time.yaml")))
+    """A minimum-time plan (GA start, IPOPT's NLP: ga_history.png too), its limits reached."""
+    return figure_data(solve(load_problem(PROBLEMS / "min_time.yaml"), transcription="kinematic"))
 
 
 @pytest.fixture(scope="module")

@@ -45,7 +45,7 @@ def test_it_needs_no_energy_term(min_time):
 @pytest.mark.parametrize("n", [12, pytest.param(20, marks=pytest.mark.slow)])
 def test_the_kinematic_optimum_is_the_full_one(min_time, n):
     p = min_time.replace({"trajectory.control_points": n})
-    kin = solve(p, "complete", start="initial")
+    kin = solve(p, "complete", start="initial", transcription="kinematic")
     full = solve(p, "complete", start="initial", transcription="full")
     assert kin.solver.transcription == "kinematic" and full.solver.transcription == "full"
     assert kin.status == full.status == "optimal"
@@ -60,6 +60,9 @@ def test_a_binding_torque_limit_sends_the_plan_to_the_full_nlp(min_time):
     auto = solve(p, "complete", start="initial")
     full = solve(p, "complete", start="initial", transcription="full")
     assert auto.solver.transcription == "kinematic, then full" and auto.ok
+    # the linear programs' plan came first and broke the torque limit on the grid
+    assert [st.stage for st in auto.stages] == ["lp", "ipopt"]
+    assert auto.stages[0].status == "limit_violated"
     assert auto.optimal.Tt == pytest.approx(full.optimal.Tt, abs=1e-6)
     assert max(auto.verification.peak_torque_Nm) <= 0.7 * (1 + 1e-6)
     assert any(c.kind == "torque" for c in auto.active_constraints)

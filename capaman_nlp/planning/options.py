@@ -18,7 +18,7 @@ HESSIANS = ("limited-memory", "exact")
 
 
 #: How a problem is transcribed (:class:`SolveOptions`).
-TRANSCRIPTIONS = ("auto", "full", "kinematic")
+TRANSCRIPTIONS = ("auto", "full", "kinematic", "linear")
 
 
 @dataclass(frozen=True)
@@ -40,8 +40,10 @@ class SolveOptions:
         nodes_per_span: Gauss-Legendre nodes per knot span (default: the problem's).
         ipopt: extra IPOPT options, e.g. ``{"max_iter": 200}``.
         refine: how many times node bounds may be tightened after a fine-grid violation.
-        transcription: ``"auto"`` (kinematic when K1 = 0,
-            :mod:`~capaman_nlp.transcription.kinematic`, else full), ``"full"`` or ``"kinematic"``.
+        transcription: ``"auto"``: linear programs for a minimum-time move
+            (:mod:`~.time_optimal`, the NLP where a dynamic limit binds), else kinematic when
+            K1 = 0 (:mod:`~capaman_nlp.transcription.kinematic`), else full; or ``"linear"``,
+            ``"full"``, ``"kinematic"`` (IPOPT's NLP, either way).
     """
 
     start: str = "ga"

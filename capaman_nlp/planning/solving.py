@@ -15,14 +15,17 @@ from typing import Any
 
 import numpy as np
 
+from ..exceptions import ProblemError
 from ..model.bspline import refit
 from ..problem import Problem
 from ..records import GAHistory, GAInfo, IpoptInfo, Solution, SolverInfo, Stage, StartRecord, Status
 from .ga import GARun
+from .lp_solution import lp_solution
 from .options import SolveOptions
 from .planner import Planner
 from .prechecks import holding_violations
 from .seeding import CapamanGA, distinct_starts, run_ga
+from .time_optimal import time_optimal_eligible
 
 
 def solve(
@@ -38,7 +41,44 @@ def solve(
     Returns:
         :class:`~capaman_nlp.records.Solution`; check ``.ok`` and ``.status``.
     """
-    return solve_with_planner(problem, model, options, **overrides)[1]
+    opts = _options(options, overrides)
+    if not _linear(problem, opts):
+        return solve_with_planner(problem, model, opts)[1]
+    sol = lp_solution(problem, model, opts.nodes_per_span)
+    stage = sol.stage("lp", sol.solver.solve_time_s)
+    if sol.status in (Status.OPTIMAL, Status.INFEASIBLE):
+        sol.stages.append(stage)
+        return sol
+    # a limit the LPs leave out binds (or they failed): IPOPT's NLP, from the start
+    full = solve_with_planner(problem, model, opts)[1]
+    full.stages.insert(0, stage)
+    return full
+
+
+def _options(options: SolveOptions | None, overrides: dict[str, Any]) -> SolveOptions:
+    """``options`` (default :class:`~.options.SolveOptions`) with ``overrides`` applied."""
+    opts = options or SolveOptions()
+    return opts.replace(**overrides) if overrides else opts
+
+
+def _linear(problem: Problem, opts: SolveOptions) -> bool:
+    """Whether to plan by linear programs (:mod:`.time_optimal`): ``transcription`` auto or
+    linear, no guess, not the GA alone, and a minimum-time move.
+
+    Raises:
+        ProblemError: for ``transcription="linear"`` on a problem that is not one.
+    """
+    if opts.transcription not in ("auto", "linear") or opts.guess is not None:
+        return False
+    eligible = opts.solver == "ipopt" and time_optimal_eligible(problem)
+    if opts.transcription == "linear" and not eligible:
+        raise ProblemError(
+            "transcription",
+            "linear",
+            "needs a minimum-time move: weights (0, K2 > 0, 0), one machine, a single move of "
+            "a cubic with a kinematic limit, ends inside the crank box, and solver 'ipopt'",
+        )
+    return eligible
 
 
 def solve_with_planner(
@@ -49,18 +89,14 @@ def solve_with_planner(
     where the rest poses cannot be held (no solve then); IPOPT from the initial trajectory
     or a guess, or the GA's stage and then IPOPT from one or several of its individuals.
     """
-    opts = (
-        (options or SolveOptions()).replace(**overrides)
-        if overrides
-        else (options or SolveOptions())
-    )
+    opts = _options(options, overrides)
     planner = Planner(
         problem,
         model,
         hessian=opts.hessian,
         nodes_per_span=opts.nodes_per_span,
         ipopt=opts.ipopt,
-        transcription=opts.transcription,
+        transcription="auto" if opts.transcription == "linear" else opts.transcription,
     )
     problem = planner.problem
     held = holding_violations(problem, model)

@@ -44,7 +44,7 @@ def plan_label(sol: Solution) -> str:
     """What the plan is, for titles and legends: optimal, GA-only, or its failure status."""
     if not sol.ok:
         return f"{sol.status.value.upper().replace('_', ' ')} plan"
-    return "optimal plan" if sol.solver.name == "ipopt" else "GA-only plan (feasible)"
+    return "optimal plan" if sol.solver.name in ("ipopt", "lp") else "GA-only plan (feasible)"
 
 
 def figure_data(sol: Solution) -> dict[str, Any]:

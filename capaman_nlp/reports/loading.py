@@ -28,6 +28,7 @@ from ..records import (
     GAInfo,
     IpoptInfo,
     IpoptPass,
+    LPInfo,
     Metrics,
     Solution,
     SolverInfo,
@@ -117,9 +118,11 @@ def _solver(key: str, v: Any) -> SolverInfo:
         return _record(IpoptInfo, key, v, {"passes": passes, "objective_nlp": _num})
     if name == "ga":
         return _record(GAInfo, key, v, {"best_violation": _num})
+    if name == "lp":
+        return _record(LPInfo, key, v, {"lower_bound_s": _num})
     if name == "precheck":  # proven infeasible before any solve
         return _record(SolverInfo, key, v)
-    raise ProblemError(f"{key}.name", name, "must be 'ipopt', 'ga' or 'precheck'")
+    raise ProblemError(f"{key}.name", name, "must be 'ipopt', 'lp', 'ga' or 'precheck'")
 
 
 def _list(key: str, v: Any) -> list[Any]:

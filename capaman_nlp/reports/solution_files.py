@@ -19,7 +19,7 @@ import numpy as np
 
 from ..model.sampling import RATE, uniform_grid
 from ..problem import Problem
-from ..records import GAInfo, IpoptInfo, Metrics, Solution
+from ..records import GAInfo, IpoptInfo, LPInfo, Metrics, Solution
 from ..units import QUANTITY_UNITS
 from .digest import with_digest
 from .motor_files import energy_split_lines, motor_check_rows, motor_columns
@@ -106,7 +106,7 @@ def performance_index(sol: Solution) -> dict[str, float]:
 def final_label(sol: Solution) -> str:
     """Row label of the final plan: "Optimal value" only for a verified optimum."""
     if sol.ok:
-        return "Optimal value" if sol.solver.name == "ipopt" else "GA best (feasible)"
+        return "Optimal value" if sol.solver.name in ("ipopt", "lp") else "GA best (feasible)"
     return f"Final value, {sol.status.upper()}"
 
 
@@ -131,7 +131,11 @@ def stage_table(sol: Solution) -> str:
         "| stage | status | f | E [J] | Tt [s] | J [rad/s^3] | time [s] |",
         "| :-- | :-- | --: | --: | --: | --: | --: |",
     ]
-    names = {"ga": "GA alone", "ipopt": "GA + IPOPT" if len(sol.stages) > 1 else "IPOPT"}
+    names = {
+        "ga": "GA alone",
+        "ipopt": "GA + IPOPT" if sol.stages and sol.stages[0].stage == "ga" else "IPOPT",
+        "lp": "linear programs",
+    }
     rows += [
         f"| {names.get(st.stage, st.stage)} | {st.status} | {st.f:#.4g} | {st.E:#.4g} | "
         f"{st.Tt:#.4g} | {st.J:#.4g} | {st.time_s:#.4g} |"
@@ -233,6 +237,11 @@ def solver_line(sol: Solution) -> str:
         return f"IPOPT: {s.return_status}, {s.iterations} iterations"
     if isinstance(s, GAInfo):
         return f"GA alone: {s.generations} generations, {s.evaluations} evaluations"
+    if isinstance(s, LPInfo):
+        return (
+            f"linear programs (HiGHS, {s.backend}): {s.return_status}, {s.lps} LPs; "
+            f"no plan of this spline is faster than {s.lower_bound_s:.6g} s"
+        )
     if s.name == "precheck":
         return f"proven before any solve: {s.return_status}; the initial trajectory is written"
     return f"{s.name}: {s.return_status}"

@@ -1,0 +1,169 @@
+"""A small linear program solved again and again with new row bounds: HiGHS, kept hot.
+
+    min c^T x   subject to   A x <= u,   lo <= x <= hi
+
+:mod:`.time_optimal` solves one such LP for each trial travel time; only ``u`` changes
+between them (and rows are added), so the dual simplex restarts from the last optimal
+basis and a re-solve takes a few pivots. The backend is HiGHS through ``highspy`` where
+it is installed; otherwise the same HiGHS through CasADi's ``conic`` plugin, solved
+from scratch each time (correct, slower).
+
+Duals follow one convention whatever the backend: ``row_dual[r]`` = d(optimal cost) /
+d u_r, so it is <= 0 on a binding row of a minimisation.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+__all__ = ["LPResult", "LinearProgram", "BACKENDS"]
+
+#: The backends, in the order they are tried.
+BACKENDS = ("highspy", "casadi")
+#: Primal and dual feasibility tolerances of HiGHS (its defaults are 1e-7).
+TOLERANCE = 1e-10
+
+
+@dataclass(frozen=True)
+class LPResult:
+    """One solve: ``ok`` (an optimal basis), the primal ``x``, ``row_dual`` (d cost / d u,
+    <= 0 where a row binds), the optimal ``cost``, and the simplex pivots it took.
+    """
+
+    ok: bool
+    x: np.ndarray
+    row_dual: np.ndarray
+    cost: float
+    pivots: int
+
+
+def _highspy() -> Any:
+    """The ``highspy`` module, or None where it is not installed."""
+    try:
+        import highspy
+    except ImportError:
+        return None
+    return highspy
+
+
+class LinearProgram:
+    """The LP of the module doc, with ``A`` (m, k) dense, cost ``c`` (k,), column bounds
+    ``lo``, ``hi`` (k,) and row upper bounds ``u`` (m,); ``backend`` one of :data:`BACKENDS`
+    (default: ``highspy`` where installed).
+    """
+
+    def __init__(
+        self,
+        A: np.ndarray,
+        c: np.ndarray,
+        lo: np.ndarray,
+        hi: np.ndarray,
+        u: np.ndarray,
+        backend: str | None = None,
+    ) -> None:
+        hs = _highspy()
+        self.backend = backend or ("highspy" if hs is not None else "casadi")
+        if self.backend not in BACKENDS:
+            raise ValueError(f"backend = {self.backend!r}: must be one of {BACKENDS}")
+        if self.backend == "highspy" and hs is None:
+            raise ValueError("backend = 'highspy': the highspy package is not installed")
+        self.A, self.c = np.array(A, dtype=float), np.array(c, dtype=float)
+        self.lo, self.hi, self.u = (np.array(v, dtype=float) for v in (lo, hi, u))
+        self.solves = 0
+        self._h: Any = self._highs(hs) if self.backend == "highspy" else None
+        self._conic: Any = None
+
+    # ------------------------------------------------------------------ highspy
+    def _highs(self, hs: Any) -> Any:
+        h = hs.Highs()
+        for name, value in (
+            ("output_flag", False),
+            ("primal_feasibility_tolerance", TOLERANCE),
+            ("dual_feasibility_tolerance", TOLERANCE),
+            ("presolve", "off"),  # re-solves start from the last basis, not a presolved model
+        ):
+            h.setOptionValue(name, value)
+        m, k = self.A.shape
+        lp = hs.HighsLp()
+        lp.num_col_, lp.num_row_ = k, m
+        lp.col_cost_, lp.col_lower_, lp.col_upper_ = self.c, self.lo, self.hi
+        lp.row_lower_, lp.row_upper_ = np.full(m, -np.inf), self.u
+        rows, cols = np.nonzero(self.A.T)  # column-wise: for each column, its rows
+        lp.a_matrix_.format_ = hs.MatrixFormat.kColwise
+        lp.a_matrix_.start_ = np.searchsorted(rows, np.arange(k + 1)).astype(np.int32)
+        lp.a_matrix_.index_ = cols.astype(np.int32)
+        lp.a_matrix_.value_ = self.A.T[rows, cols]
+        h.passModel(lp)
+        return h
+
+    # ------------------------------------------------------------------ both
+    def set_upper(self, u: np.ndarray) -> None:
+        """New row upper bounds (m,)."""
+        self.u = np.array(u, dtype=float)
+        if self._h is not None:
+            m = len(self.u)
+            self._h.changeRowsBounds(m, np.arange(m, dtype=np.int32), np.full(m, -np.inf), self.u)
+
+    def set_cost(self, c: np.ndarray) -> None:
+        """A new cost vector (k,)."""
+        self.c = np.array(c, dtype=float)
+        if self._h is not None:
+            k = len(self.c)
+            self._h.changeColsCost(k, np.arange(k, dtype=np.int32), self.c)
+
+    def add_rows(self, A: np.ndarray, u: np.ndarray) -> None:
+        """Append rows ``A`` (r, k) x <= ``u`` (r,)."""
+        A, u = np.atleast_2d(np.asarray(A, dtype=float)), np.asarray(u, dtype=float)
+        self.A, self.u = np.vstack([self.A, A]), np.concatenate([self.u, u])
+        self._conic = None
+        if self._h is not None:
+            r, c = np.nonzero(A)
+            starts = np.searchsorted(r, np.arange(len(u))).astype(np.int32)
+            self._h.addRows(
+                len(u), np.full(len(u), -np.inf), u, len(r), starts, c.astype(np.int32), A[r, c]
+            )
+
+    def solve(self) -> LPResult:
+        """Solve with the current bounds (hot from the last basis with ``highspy``)."""
+        self.solves += 1
+        return self._solve_highspy() if self._h is not None else self._solve_casadi()
+
+    def _solve_highspy(self) -> LPResult:
+        h = self._h
+        h.run()
+        ok = h.getModelStatus() == _highspy().HighsModelStatus.kOptimal
+        sol, info = h.getSolution(), h.getInfo()
+        return LPResult(
+            ok=bool(ok),
+            x=np.array(sol.col_value, dtype=float),
+            row_dual=np.array(sol.row_dual, dtype=float),
+            cost=float(info.objective_function_value),
+            pivots=int(info.simplex_iteration_count),
+        )
+
+    def _solve_casadi(self) -> LPResult:
+        import casadi as ca
+
+        if self._conic is None:
+            opts: dict[str, Any] = {
+                "error_on_fail": False,
+                "highs": {
+                    "output_flag": False,
+                    "primal_feasibility_tolerance": TOLERANCE,
+                    "dual_feasibility_tolerance": TOLERANCE,
+                },
+            }
+            self._dm = ca.sparsify(ca.DM(self.A))
+            self._conic = ca.conic("lp", "highs", {"a": self._dm.sparsity()}, opts)
+        r = self._conic(g=self.c, a=self._dm, lba=-np.inf, uba=self.u, lbx=self.lo, ubx=self.hi)
+        stats = self._conic.stats()
+        return LPResult(
+            ok=bool(stats.get("success", False)),
+            x=np.array(r["x"], dtype=float).ravel(),
+            row_dual=-np.array(r["lam_a"], dtype=float).ravel(),  # CasADi: d cost/d u = -lam_a
+            cost=float(r["cost"]),
+            pivots=int(stats.get("simplex_iteration_count", 0)),
+        )

@@ -1,0 +1,419 @@
+"""Minimum time under kinematic limits, solved exactly by a few linear programs.
+
+The problem (one rest-to-rest move, f = K2 Tt/T0): the smallest T in [tmin, tmax] and
+control points p_i (n,) of each leg i, the ``f`` first and last fixed by the ends, with
+
+    |alpha_i'|   = |B1(u) p_i| / T   <= v_i   for every u in [0, 1],
+    |alpha_i''|  = |B2(u) p_i| / T^2 <= a_i   (at the knots: alpha'' is piecewise linear),
+    |alpha_i'''| = |D3 p_i| / T^3    <= j_i   (per span: exact for the cubic),
+    lo_i <= p_i <= hi_i                       (the crank box on the control points),
+
+u = t / T. The legs share only T, so T* = max_i T_i*, each leg's own minimum. For a fixed
+T every row of a leg is linear in p_i, and its feasible set only grows with T, so T_i* is
+the root of the decreasing function
+
+    g_i(T) = min over p_i, s of s   subject to   row_r(p_i) <= lim_r (T^k_r + s T_ref^k_r),
+
+the least relative excess a plan of the leg must accept at T (k_r = 1, 2, 3 for the
+velocity, acceleration and jerk rows). LP duality with the optimal duals y_r <= 0 at T_k
+gives, for every T,
+
+    g_i(T) >= L(T) = g_i(T_k) + sum_r y_r lim_r (T^k_r - T_k^k_r) / nu_r
+
+(nu_r the row's norm), a decreasing cubic, so its root T_{k+1} satisfies
+T_k < T_{k+1} <= T_i*: steps from below that never overshoot and end at T_i* (a dual
+vertex serves once; a handful of LPs). Each LP differs from the last in its row bounds,
+so HiGHS re-solves from the last basis (:mod:`.linear_program`). A leg is stepped only
+from the largest time found so far, and not at all when it already fits there.
+
+Velocity holds at sample points (the knots and :data:`VELOCITY_SAMPLES` of each span).
+Once g_i(T) = 0 the exact largest |alpha_i'| of every span (a quadratic's vertex) is
+checked; a vertex over the limit by more than :data:`CUT_TOL` joins the samples with its
+neighbours (a cut) and the steps resume from T, still a lower bound. At T* each leg's
+plan is the one that minimises its s (the most relative margin it can keep), and T is
+stretched by the exact worst ratio (of the velocities, the square root of the
+accelerations', the cube root of the jerks'), which makes the plan feasible to round-off:
+T <= T_lower (1 + CUT_TOL), T_lower proven.
+
+The dynamic limits (torques, strokes, reach, motors) are not rows here: the planner checks
+the plan on the model's fine grid and solves the NLP where one of them binds.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import lru_cache
+
+import numpy as np
+
+from ..model.bspline import ClampedBSpline
+from ..problem import Problem
+from .linear_program import LinearProgram, LPResult
+
+__all__ = ["Binding", "TimeOptimalPlan", "plan_min_time", "time_optimal_eligible"]
+
+KINDS = ("velocity", "acceleration", "jerk")
+G_TOL = 1e-11  # relative excess at which g(T) counts as 0
+#: Relative excess of an exact span maximum of |alpha'| that adds a cut; it also bounds
+#: the final stretch of T: T <= T_lower (1 + CUT_TOL).
+CUT_TOL = 1e-5
+MAX_LPS = 60  # per leg
+#: Rounds of cuts per leg and time; past them T is stretched all the same (exactly
+#: feasible, the gap to the lower bound then over CUT_TOL, and reported).
+MAX_CUT_ROUNDS = 12
+#: Where a cut adds rows beside the vertex, as shares of its span.
+CUT_OFFSETS = (-1 / 4, -1 / 16, -1 / 64, 1 / 64, 1 / 16, 1 / 4)
+#: Where in each span (x in (0, 1)) the velocity rows are, beside the knots.
+VELOCITY_SAMPLES = (0.5,)
+
+
+@dataclass(frozen=True)
+class Binding:
+    """A row that binds at T*: ``kind`` (velocity, acceleration, jerk, or time for the
+    lower time limit), ``leg`` (0-based; -1 for time), ``side`` (``hi`` / ``lo``), ``u``
+    (normalised time of the row; a jerk row's span start), ``span`` (0-based), ``dT_dlimit``
+    (dT*/d(limit), s per unit of the limit) and ``dual`` (|y|, the LP's).
+    """
+
+    kind: str
+    leg: int
+    side: str
+    u: float
+    span: int
+    dT_dlimit: float
+    dual: float
+
+
+@dataclass(frozen=True)
+class TimeOptimalPlan:
+    """The answer: ``control_points`` (3, n) [rad], ``travel_time`` T [s], ``lower_bound``
+    [s] (proven: no plan of these limits is faster), ``status`` (``optimal``,
+    ``infeasible``: even tmax is too short, or ``failed``), the LPs solved, the velocity
+    rows cut in, the LP backend, and the rows that bind.
+    """
+
+    control_points: np.ndarray
+    travel_time: float
+    lower_bound: float
+    status: str
+    lps: int
+    cuts: int
+    backend: str
+    binding: list[Binding] = field(default_factory=list)
+
+
+def time_optimal_eligible(problem: Problem) -> bool:
+    """Whether ``problem`` is a minimum-time move this module solves: weights (0, K2 > 0, 0),
+    one machine, a single rest-to-rest move of a cubic, some finite kinematic limit, and
+    ends inside the crank box.
+    """
+    K = problem.objective.weights
+    lim = problem.alpha_limits_rad
+    ends = np.stack([problem.start_rad, problem.end_rad], axis=1)
+    return (
+        K[0] == 0.0
+        and K[2] == 0.0
+        and K[1] > 0.0
+        and len(problem.machines) == 1
+        and not problem.is_task
+        and problem.trajectory.degree == 3
+        and any(np.isfinite(problem.kinematic_limits(k)).any() for k in KINDS)
+        and bool(np.all((ends >= lim[:, :1]) & (ends <= lim[:, 1:])))
+    )
+
+
+@lru_cache(maxsize=32)
+def _spline(n: int) -> ClampedBSpline:
+    """The cubic with ``n`` control points (one instance, its matrices made once)."""
+    return ClampedBSpline(n, 3)
+
+
+@lru_cache(maxsize=32)
+def _spline_rows(n: int) -> dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """The cubic with ``n`` control points: kind -> (M, u, span), M p the kind's derivative
+    in u at the row points u of spans ``span``: velocity at the knots and at
+    :data:`VELOCITY_SAMPLES` of every span, acceleration at the knots, jerk per span; and
+    ``peaks``: alpha' at each span's start, middle and end (:func:`velocity_peaks`).
+    """
+    sp = _spline(n)
+    b, spans = sp.breakpoints, np.arange(sp.spans)
+    at_knots = np.minimum(np.arange(len(b)), sp.spans - 1)
+    inner = [b[:-1] + (b[1:] - b[:-1]) * x for x in VELOCITY_SAMPLES]
+    uv = np.concatenate([b, *inner])
+    sv = np.concatenate([at_knots, *[spans] * len(inner)])
+    thirds = np.stack([b[:-1], (b[:-1] + b[1:]) / 2, b[1:]], axis=1).ravel()
+    return {
+        "velocity": (sp.basis_matrix(uv, 1), uv, sv),
+        "acceleration": (sp.basis_matrix(b, 2), b, at_knots),
+        "jerk": (sp.span_jerk_matrix(), b[:-1], spans),
+        "peaks": (sp.basis_matrix(thirds, 1), thirds, np.repeat(spans, 3)),
+    }
+
+
+def velocity_peaks(n: int, cp: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Exact largest |alpha'(u)| (in u: times 1/T for rad/s) on each span of one leg's
+    control points ``cp`` (n,), and where: ((spans,) values, (spans,) u). On a span alpha'
+    is a quadratic q(x) = q0 + B x + C x^2 of the span's own x in [0, 1]; its extremes are
+    its ends and, when 0 < -B/2C < 1, its vertex.
+    """
+    b = _spline(n).breakpoints
+    q0, qm, q1 = (_spline_rows(n)["peaks"][0] @ cp).reshape(-1, 3).T
+    B, C = -3 * q0 + 4 * qm - q1, 2 * q0 - 4 * qm + 2 * q1
+    with np.errstate(divide="ignore", invalid="ignore"):
+        xv = np.where(np.abs(C) > 0, -B / (2 * C), -1.0)
+    xv = np.where((xv > 0) & (xv < 1), xv, 0.0)
+    cand = np.abs(np.stack([q0, q1, q0 + B * xv + C * xv**2]))
+    x = np.choose(np.argmax(cand, axis=0), [np.zeros_like(xv), np.ones_like(xv), xv])
+    return cand.max(axis=0), b[:-1] + x * np.diff(b)
+
+
+class _Leg:
+    """One leg's LP (module doc): columns z (its nz free control points) and s; rows
+    (a_r z - lim_r T_ref^k s) / nu_r <= u_r(T) = (lim_r T^k - c_r) / nu_r, c_r the fixed
+    control points' share.
+    """
+
+    def __init__(self, problem: Problem, leg: int, t_ref: float, backend: str | None) -> None:
+        tr = problem.trajectory
+        self.n, self.f, self.t_ref = tr.control_points, tr.fixed_ends, t_ref
+        self.nz = self.n - 2 * self.f
+        ends = (problem.start_rad[leg], problem.end_rad[leg])
+        self.fixed = np.repeat(ends, self.f)
+        self.limits = {k: float(problem.kinematic_limits(k)[leg]) for k in KINDS}
+        self.meta = np.zeros((6, 0))  # per row: k, sign, lim, c / nu, 1 / nu, u
+        self.span = np.zeros(0, dtype=int)
+        at = _spline_rows(self.n)
+        kinds = [k for k in KINDS if np.isfinite(self.limits[k])]
+        A = np.vstack([np.zeros((0, self.nz + 1)), *(self._rows(k, *at[k]) for k in kinds)])
+        box = problem.alpha_limits_rad[leg]
+        lo = np.append(np.full(self.nz, box[0]), -1.0)
+        hi = np.append(np.full(self.nz, box[1]), np.inf)
+        cost = np.append(np.zeros(self.nz), 1.0)
+        self.lp = LinearProgram(A, cost, lo, hi, self.upper(t_ref), backend)
+
+    def _rows(self, kind: str, M: np.ndarray, u: np.ndarray, span: np.ndarray) -> np.ndarray:
+        """The rows (2 r, nz + 1) of |M p| <= lim T^k at times ``u``, both signs; rows the
+        ends alone fix (v = 0 at a rest) are left out. Their meta is recorded.
+        """
+        k, lim = KINDS.index(kind) + 1, self.limits[kind]
+        free = M[:, self.f : self.n - self.f]
+        nu = np.linalg.norm(free, axis=1)
+        keep = nu > 1e-12 * max(float(np.abs(M).max()), 1.0)
+        free, nu = free[keep], nu[keep]
+        c = np.hstack([M[keep, : self.f], M[keep, self.n - self.f :]]) @ self.fixed
+        R = np.hstack([free / nu[:, None], (-lim * self.t_ref**k / nu)[:, None]])
+        R = np.vstack([R, R * np.append(-np.ones(self.nz), 1.0)])
+        ones = np.ones(len(nu))
+        block = [k * ones, ones, lim * ones, c / nu, 1 / nu, u[keep]]
+        signs = (1, -1, 1, -1, 1, 1)  # the lower side: sign and c flip
+        self.meta = np.hstack(
+            [self.meta, np.array([np.concatenate([v, s * v]) for v, s in zip(block, signs)])]
+        )
+        self.span = np.concatenate([self.span, span[keep], span[keep]])
+        return R
+
+    def upper(self, T: float) -> np.ndarray:
+        """(rows,) u_r(T)."""
+        k, _, lim, c, inv, _ = self.meta
+        return lim * inv * T**k - c
+
+    def solve(self, T: float) -> LPResult:
+        """The LP at ``T``: g(T) is its cost, x its plan."""
+        self.lp.set_upper(self.upper(T))
+        return self.lp.solve()
+
+    def lowest(
+        self, T: float, tmax: float, r: LPResult | None = None
+    ) -> tuple[float, LPResult, str]:
+        """Steps from below (module doc) from ``T`` (``r``: its LP, when solved) to the
+        smallest time with g <= G_TOL: (T, its LP, ``optimal``), (a lower bound past tmax,
+        LP, ``infeasible``) or ``failed``.
+        """
+        while True:
+            r = self.solve(T) if r is None else r
+            if not r.ok or self.lp.solves > MAX_LPS:
+                return T, r, "failed"
+            if r.cost <= G_TOL:
+                return T, r, "optimal"
+            Tn = self._step(r, T)
+            if Tn > tmax * (1 + 1e-12):
+                return Tn, r, "infeasible"
+            if Tn <= T * (1 + 1e-15):  # g > 0 and no progress: the duals are not usable
+                return T, r, "failed"
+            T, r = Tn, None
+
+    def _step(self, r: LPResult, T: float) -> float:
+        """The root T' > T of L(T') = g(T) + sum_r y_r lim_r (T'^k - T^k) / nu_r."""
+        k, _, lim, _, inv, _ = self.meta
+        w = -r.row_dual.clip(max=0.0) * lim * inv
+        a = np.array([w[k == j].sum() for j in (1, 2, 3)])
+        roots = np.roots([-a[2], -a[1], -a[0], r.cost + float(a @ [T, T**2, T**3])])
+        real = roots[(np.abs(roots.imag) <= 1e-9 * np.abs(roots)) & (roots.real > 0)].real
+        Tn = float(real.min()) if len(real) else 2.0 * T
+        for _ in range(3):  # polish the root in full precision
+            L = r.cost - float(a @ [Tn - T, Tn**2 - T**2, Tn**3 - T**3])
+            dL = -float(a @ [1.0, 2 * Tn, 3 * Tn**2])
+            Tn -= L / dL if dL < 0 else 0.0
+        return max(Tn, T)
+
+    def control_points(self, x: np.ndarray) -> np.ndarray:
+        """(n,) control points [rad] of the LP's x."""
+        return np.concatenate([self.fixed[: self.f], x[: self.nz], self.fixed[self.f :]])
+
+    def cut(self, cp: np.ndarray, T: float) -> int:
+        """Add rows at the span vertices where the exact |alpha'| of ``cp`` exceeds the limit
+        by more than CUT_TOL, and at :data:`CUT_OFFSETS` around each (the next plan's peak
+        moves, but stays close); how many rows were added.
+        """
+        peak, u = velocity_peaks(self.n, cp)
+        over = np.flatnonzero(peak / T > self.limits["velocity"] * (1 + CUT_TOL))
+        if not len(over):
+            return 0
+        sp = _spline(self.n)
+        b = sp.breakpoints
+        h = b[over + 1] - b[over]
+        spans = np.tile(over, 1 + len(CUT_OFFSETS))
+        uu = np.concatenate([u[over], *(u[over] + d * h for d in CUT_OFFSETS)])
+        uu = np.clip(uu, b[spans], b[spans + 1])
+        rows = self._rows("velocity", sp.basis_matrix(uu, 1), uu, spans)
+        self.lp.add_rows(rows, self.upper(T)[-len(rows) :])
+        return len(rows)
+
+    def ratio(self, cp: np.ndarray, T: float) -> float:
+        """The factor T must grow by for ``cp`` to meet the leg's limits exactly: the largest
+        of |v|/v_max, sqrt(|a|/a_max), cbrt(|j|/j_max) (exact maxima; 0 without limits).
+        """
+        at = _spline_rows(self.n)
+        peaks = (
+            velocity_peaks(self.n, cp)[0].max(),
+            np.abs(at["acceleration"][0] @ cp).max(),
+            np.abs(at["jerk"][0] @ cp).max(),
+        )
+        ratios = [
+            float(q / (self.limits[kind] * T**k)) ** (1 / k)
+            for k, (kind, q) in enumerate(zip(KINDS, peaks), start=1)
+        ]
+        return max(ratios)
+
+    def binding(self, r: LPResult, T: float, leg: int) -> list[Binding]:
+        """The rows with a dual at the leg's T_i*, dT/dlim_r by the implicit function
+        theorem on g(T, lim) = 0: -(y_r T^k / nu_r) / (sum_r y_r lim_r k T^(k-1) / nu_r).
+        """
+        k, sign, lim, _, inv, u = self.meta
+        y = r.row_dual.clip(max=0.0)
+        dg_dT = float(np.sum(y * lim * k * T ** (k - 1) * inv))
+        if not dg_dT < 0:
+            return []
+        return [
+            Binding(
+                kind=KINDS[int(k[i]) - 1],
+                leg=leg,
+                side="hi" if sign[i] > 0 else "lo",
+                u=float(u[i]),
+                span=int(self.span[i]),
+                dT_dlimit=float(-(y[i] * T ** k[i] * inv[i]) / dg_dT),
+                dual=float(-y[i]),
+            )
+            for i in np.flatnonzero(y < -1e-12)
+        ]
+
+
+def _lower_bound(problem: Problem) -> float:
+    """A time no plan beats [s]: rest to rest over d_i = |alpha_i(Tt) - alpha_i(0)| needs
+    d/v, 2 sqrt(d/a) and (c d/j)^(1/3) (c = 32 with a = 0 ends, 12 without).
+    """
+    d = np.abs(problem.end_rad - problem.start_rad)
+    c = 32.0 if problem.trajectory.fixed_ends == 3 else 12.0
+    v, a, j = (problem.kinematic_limits(k) for k in KINDS)
+    bounds = np.concatenate([d / v, 2.0 * np.sqrt(d / a), np.cbrt(c * d / j)])
+    return float(bounds.max())
+
+
+def _leg_time(leg: _Leg, T: float, tmax: float) -> tuple[float, LPResult, str, int]:
+    """(T_leg, LP, status, cuts): the leg's own minimum time from ``T`` up, exact in its
+    velocity maxima to CUT_TOL (cuts, module doc); ``fits`` when it fits at T as sampled
+    (its plan there is checked with the others', :func:`_plans_at`).
+    """
+    cuts = 0
+    r = leg.solve(T)
+    if r.ok and r.cost < -G_TOL:
+        return T, r, "fits", 0
+    T, r, status = leg.lowest(T, tmax, r)
+    for _ in range(MAX_CUT_ROUNDS):
+        if status != "optimal" or not (added := leg.cut(leg.control_points(r.x), T)):
+            break
+        cuts += added
+        T, r, status = leg.lowest(T, tmax)
+    return T, r, status, cuts
+
+
+def _plan_at(leg: _Leg, T: float, r: LPResult | None) -> tuple[np.ndarray, LPResult, int]:
+    """(control points, LP, cuts): the leg's plan of least s at ``T`` (``r`` when it is
+    already that LP), cut until its exact velocity maxima hold to CUT_TOL.
+    """
+    r = leg.solve(T) if r is None else r
+    cuts = 0
+    for _ in range(MAX_CUT_ROUNDS):
+        if not (r.ok and (added := leg.cut(leg.control_points(r.x), T))):
+            break
+        cuts += added
+        r = leg.solve(T)
+    return leg.control_points(r.x), r, cuts
+
+
+def plan_min_time(problem: Problem, backend: str | None = None) -> TimeOptimalPlan:
+    """The minimum-time plan of an eligible ``problem`` (:func:`time_optimal_eligible`)
+    under its kinematic limits, crank box and time limits (module doc); ``backend`` of the
+    LPs (:data:`.linear_program.BACKENDS`, default ``highspy`` where installed).
+
+    The legs are taken longest move first; a leg steps T up only when it does not fit at
+    the largest T so far. Then every leg's plan at T is cut to exactness; a leg that no
+    longer fits steps T up again (rare).
+    """
+    tmin, tmax = problem.limits.time
+    T = max(tmin, (1.0 - 1e-9) * _lower_bound(problem))
+    legs = [_Leg(problem, i, max(T, 1e-3), backend) for i in range(3)]
+    order = np.argsort(-np.abs(problem.end_rad - problem.start_rad), kind="stable")
+    status, cuts = "optimal", 0
+    last: dict[int, tuple[float, LPResult]] = {}
+    binding: dict[int, list[Binding]] = {}
+    pending = [int(i) for i in order]
+    for _ in range(MAX_CUT_ROUNDS):  # a leg the cuts at T* made too slow steps T up again
+        if not pending or status != "optimal":
+            break
+        for i in pending:
+            Ti, r, st, c = _leg_time(legs[i], T, tmax)
+            cuts += c
+            if st not in ("optimal", "fits"):
+                status, T = st, max(T, Ti)
+                break
+            if st == "optimal":
+                binding = {j: b for j, b in binding.items() if Ti <= T * (1 + 1e-12)}
+                binding[i] = legs[i].binding(r, Ti, i)
+            T, last[i] = max(T, Ti), (Ti, r)
+        pending = []
+        if status == "optimal":
+            cps = []
+            for i, leg in enumerate(legs):
+                cp_i, r, c = _plan_at(leg, T, last[i][1] if last.get(i, (0,))[0] == T else None)
+                cuts += c
+                cps.append(cp_i)
+                if not (r.ok and r.cost <= G_TOL):  # the cuts made it not fit: step T up
+                    pending.append(i)
+    lower = T
+    cp = np.array(cps) if status == "optimal" else problem.initial_control_points_rad
+    if status == "optimal":
+        T *= max(1.0, *(leg.ratio(cp[i], T) for i, leg in enumerate(legs)))
+    rows = [b for i in sorted(binding) for b in binding[i]]
+    if status == "optimal" and not rows and lower <= tmin:
+        rows = [Binding("time", -1, "lo", 0.0, -1, 1.0, 0.0)]
+    return TimeOptimalPlan(
+        control_points=cp,
+        travel_time=float(T),
+        lower_bound=float(lower),
+        status=status,
+        lps=sum(leg.lp.solves for leg in legs),
+        cuts=cuts,
+        backend=legs[0].lp.backend,
+        binding=rows,
+    )
