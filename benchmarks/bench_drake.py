@@ -10,9 +10,10 @@ the crank-angle box, Tt in [0.05, 0.5] s, torque limits removed. Drake poses it 
 [0, 1] is ours), its bounds on the derivative control points (convex hull: conservative)
 and a straight-line initial guess of T0 = 0.3 s (ours starts from the same straight line);
 solved with SNOPT and with IPOPT, both at Drake's default options. Ours is
-``capaman_nlp.solve(problem, "complete", start="initial")`` in-process (the compiled
-node library is built before timing, and every measured call follows one untimed call),
-and a built :class:`~capaman_nlp.Planner`'s ``solve()`` alone.
+``capaman_nlp.solve(problem, "complete", start="initial")`` in-process (linear programs for
+this problem, the compiled node library built before timing, every measured call after one
+untimed call), and beside it our IPOPT route: ``solve(..., transcription="kinematic")`` and a
+built :class:`~capaman_nlp.Planner`'s ``solve()`` alone.
 
 Every plan is checked by the same function on a 10 kHz grid (times t_k of each plan's own
 [0, Tt] and Tt itself): Drake's ``BsplineTrajectory`` and its derivatives, ours through
@@ -375,23 +376,47 @@ def drake_run(
 # ----------------------------------------------------------------------------- ours
 @dataclass
 class OursRun:
-    """Our solve() and a built Planner's solve() of one problem."""
+    """Our solve() (linear programs for this problem, planning/time_optimal.py) and, for
+    comparison, our IPOPT route: solve(..., transcription="kinematic") and a built Planner's
+    solve() of the same NLP.
+    """
+
+    travel_time: float
+    status: str
+    solver: str  # "lp", or "ipopt" where the LPs' plan broke a dynamic limit
+    iterations: int  # LPs solved (lp), IPOPT iterations (ipopt)
+    lower_bound: float  # the LPs' proven lower bound on Tt [s] (nan for ipopt)
+    solve: Timing  # solve(): everything the call does
+    timings: dict[str, float]  # the last solve()'s own clock: lp / build / ipopt / verification
+    check: Check
+    ipopt: IpoptRun
+
+
+@dataclass
+class IpoptRun:
+    """Our IPOPT route on the same problem."""
 
     travel_time: float
     status: str
     iterations: int
     passes: int
-    solve: Timing  # solve(): build + IPOPT passes + verification
-    planner_build: Timing  # Planner(problem, model)
+    solve: Timing  # solve(transcription="kinematic"): build + IPOPT passes + verification
+    planner_build: Timing  # Planner(problem, model, transcription="auto")
     planner_solve: Timing  # its solve()
-    timings: dict[str, float]  # the last solve()'s own clock: build / ipopt / verification
-    check: Check
+    timings: dict[str, float]
     sizes: dict[str, int]  # what IPOPT sees: free variables, rows per group
     pass_log: str  # iterations of each IPOPT pass (what the check found after it)
+    check: Check
 
 
-def ours_run(problem: Problem, runs: int, torque: bool = False) -> OursRun:
-    timing, sol = timed(lambda: solve(problem, MODEL, start="initial"), runs)
+def _iterations(sol: Any) -> int:
+    return int(getattr(sol.solver, "iterations", getattr(sol.solver, "lps", 0)))
+
+
+def ipopt_run(problem: Problem, runs: int) -> IpoptRun:
+    timing, sol = timed(
+        lambda: solve(problem, MODEL, start="initial", transcription="kinematic"), runs
+    )
     build, planner = timed(lambda: Planner(problem, MODEL, transcription="auto"), runs)
     p_timing, p_sol = timed(planner.solve, runs)
     if (
@@ -402,21 +427,36 @@ def ours_run(problem: Problem, runs: int, torque: bool = False) -> OursRun:
         raise RuntimeError(
             f"Planner.solve() reached Tt = {p_sol.travel_time}, solve() {sol.travel_time}"
         )
-    return OursRun(
+    return IpoptRun(
         float(sol.travel_time),
         str(sol.status.value),
-        int(sol.solver.iterations),
+        _iterations(sol),
         len(sol.solver.passes),
         timing,
         build,
         p_timing,
         dict(sol.solver.timings),
-        check_ours(problem, np.asarray(sol.control_points), float(sol.travel_time), torque),
         ours_sizes(planner, problem),
         " + ".join(
             f"{q.iterations}" + (f" ({', '.join(q.violated)})" if q.violated else "")
             for q in sol.solver.passes
         ),
+        check_ours(problem, np.asarray(sol.control_points), float(sol.travel_time)),
+    )
+
+
+def ours_run(problem: Problem, runs: int, torque: bool = False) -> OursRun:
+    timing, sol = timed(lambda: solve(problem, MODEL, start="initial"), runs)
+    return OursRun(
+        float(sol.travel_time),
+        str(sol.status.value),
+        sol.solver.name,
+        _iterations(sol),
+        float(getattr(sol.solver, "lower_bound_s", float("nan"))),
+        timing,
+        dict(sol.solver.timings),
+        check_ours(problem, np.asarray(sol.control_points), float(sol.travel_time), torque),
+        ipopt_run(problem, runs),
     )
 
 
@@ -480,6 +520,10 @@ def _status(o: OursRun) -> str:
     return "" if o.status == "optimal" else f" ({o.status})"
 
 
+def _route(o: OursRun) -> str:
+    return f"{o.iterations} LPs" if o.solver == "lp" else f"{o.iterations} (IPOPT, after the LPs)"
+
+
 def kinematic_tables(cases: list[Case], runs: int) -> list[str]:
     head = [
         "| n | planner | Tt [s] | Tt / Drake+SNOPT | solve [s], median of "
@@ -489,17 +533,22 @@ def kinematic_tables(cases: list[Case], runs: int) -> list[str]:
     ]
     rows = []
     for c in cases:
-        ref, o = c.snopt.travel_time, c.ours
+        ref, o, ip = c.snopt.travel_time, c.ours, c.ours.ipopt
         rows.append(
-            f"| {c.n} | ours, solve(){_status(o)} | {o.travel_time:.5f} | "
-            f"{o.travel_time / ref:.4f} | {o.solve.cell()} | {o.iterations} ({o.passes} passes) | "
+            f"| {c.n} | ours, solve(): linear programs{_status(o)} | {o.travel_time:.5f} | "
+            f"{o.travel_time / ref:.4f} | {o.solve.cell()} | {_route(o)} | "
             + " | ".join(o.check.cells())
             + " |"
         )
         rows.append(
-            f"| {c.n} | ours, Planner.solve() (Planner() built in {o.planner_build.median:.3f} s) "
-            f"| {o.travel_time:.5f} | {o.travel_time / ref:.4f} | {o.planner_solve.cell()} | "
-            f"{o.iterations} | (the same plan) | | | | | | |"
+            f"| {c.n} | ours, IPOPT: solve(transcription='kinematic') | {ip.travel_time:.5f} | "
+            f"{ip.travel_time / ref:.4f} | {ip.solve.cell()} | {ip.iterations} ({ip.passes} "
+            "passes) | " + " | ".join(ip.check.cells()) + " |"
+        )
+        rows.append(
+            f"| {c.n} | ours, IPOPT: Planner.solve() (Planner() built in "
+            f"{ip.planner_build.median:.3f} s) | {ip.travel_time:.5f} | {ip.travel_time / ref:.4f} "
+            f"| {ip.planner_solve.cell()} | {ip.iterations} | (the same plan) | | | | | | |"
         )
         for d in (c.snopt, c.ipopt):
             label = f"Drake + {d.solver}" + ("" if d.success else f" ({d.result})")
@@ -514,29 +563,32 @@ def kinematic_tables(cases: list[Case], runs: int) -> list[str]:
 def ratio_table(cases: list[Case]) -> tuple[list[str], list[str]]:
     """The ratios per n, and a sentence for each n where ours is slower (or longer)."""
     rows = [
-        "| n | ours solve() / Drake+SNOPT (build + solve) | ours Planner.solve() / SNOPT solve | "
-        "ours solve() / Drake+IPOPT (build + solve) | Tt ours - Tt Drake+SNOPT [ms] | target met "
-        "(time and Tt) |",
-        "| --: | --: | --: | --: | --: | :-- |",
+        "| n | ours solve() / Drake+SNOPT (build + solve) | Tt ours - Tt Drake+SNOPT [ms] | "
+        "target met (time and Tt) | ours IPOPT solve() / Drake+SNOPT | ours IPOPT "
+        "Planner.solve() / SNOPT solve | ours solve() / Drake+IPOPT (build + solve) |",
+        "| --: | --: | --: | :-- | --: | --: | --: |",
     ]
     verdicts = []
     for c in cases:
         o, s, i = c.ours, c.snopt, c.ipopt
         drake_s = s.build.median + s.solve.median
-        r_solve, r_planner = o.solve.median / drake_s, o.planner_solve.median / s.solve.median
+        r_solve = o.solve.median / drake_s
+        r_ip, r_planner = (
+            o.ipopt.solve.median / drake_s,
+            o.ipopt.planner_solve.median / s.solve.median,
+        )
         r_ipopt = o.solve.median / (i.build.median + i.solve.median)
         dT = 1e3 * (o.travel_time - s.travel_time)
         met = r_solve <= 1.0 and dT <= 0.0
         rows.append(
-            f"| {c.n} | {r_solve:.1f}x | {r_planner:.1f}x | {r_ipopt:.2f}x | {dT:+.3f} | "
-            f"{'yes' if met else '**no**'} |"
+            f"| {c.n} | {r_solve:.2f}x | {dT:+.3f} | {'yes' if met else '**no**'} | {r_ip:.1f}x | "
+            f"{r_planner:.1f}x | {r_ipopt:.2f}x |"
         )
         if not met:
             verdicts.append(
-                f"n = {c.n}: ours (solve()) takes {o.solve.median:.3f} s against Drake + SNOPT's "
-                f"{drake_s:.3f} s (build + solve): {r_solve:.1f}x as long ({r_planner:.0f}x for a "
-                f"built Planner's solve(), {o.planner_solve.median:.3f} s, against SNOPT's solve "
-                f"alone, {s.solve.median:.3f} s); its Tt is {abs(dT):.3f} ms "
+                f"n = {c.n}: ours (solve()) takes {o.solve.median:.4f} s against Drake + SNOPT's "
+                f"{drake_s:.4f} s (build + solve), {r_solve:.2f}x as long, "
+                f"{100 * (r_solve - 1):.0f} % over the target; its Tt is {abs(dT):.3f} ms "
                 f"{'shorter' if dT < 0 else 'longer'} than Drake + SNOPT's."
             )
     return rows, verdicts
@@ -544,14 +596,16 @@ def ratio_table(cases: list[Case]) -> tuple[list[str], list[str]]:
 
 def time_split_table(cases: list[Case]) -> list[str]:
     rows = [
-        "| n | solve() [s] | build [s] | IPOPT [s] | 1 kHz verification [s] | the rest [s] | "
+        "| n | solve() [s] | linear programs [s] | LPs | ms / LP | 1 kHz verification [s] | the "
+        "rest [s] | IPOPT route: solve() [s] | build [s] | IPOPT [s] | verification [s] | "
         "iterations (passes) | IPOPT ms / iteration | Drake+SNOPT ms / major iteration | "
-        "iterations per pass (left between the nodes) |",
-        "| --: | --: | --: | --: | --: | --: | --: | --: | --: | :-- |",
+        "IPOPT iterations per pass (left between the nodes) |",
+        "|" + " --: |" * 14 + " :-- |",
     ]
     for c in cases:
-        tm, total = c.ours.timings, c.ours.solve.times[-1]
-        b, ip, ver = (tm.get(k, 0.0) for k in ("build", "ipopt", "verification"))
+        tm, total, ip = c.ours.timings, c.ours.solve.times[-1], c.ours.ipopt
+        lp, ver = tm.get("lp", 0.0), tm.get("verification", 0.0)
+        b, it, iv = (ip.timings.get(k, 0.0) for k in ("build", "ipopt", "verification"))
         major = c.snopt.iterations.split()[0]
         per_major = (
             f"{1e3 * c.snopt.solve.median / int(major):.1f}"
@@ -559,9 +613,11 @@ def time_split_table(cases: list[Case]) -> list[str]:
             else "-"
         )
         rows.append(
-            f"| {c.n} | {total:.3f} | {b:.3f} | {ip:.3f} | {ver:.3f} | {total - b - ip - ver:.3f} "
-            f"| {c.ours.iterations} ({c.ours.passes}) | {1e3 * ip / max(c.ours.iterations, 1):.1f} "
-            f"| {per_major} | {c.ours.pass_log} |"
+            f"| {c.n} | {total:.4f} | {lp:.4f} | {c.ours.iterations} | "
+            f"{1e3 * lp / max(c.ours.iterations, 1):.2f} | {ver:.4f} | {total - lp - ver:.4f} | "
+            f"{ip.solve.times[-1]:.3f} | {b:.3f} | {it:.3f} | {iv:.3f} | {ip.iterations} "
+            f"({ip.passes}) | {1e3 * it / max(ip.iterations, 1):.1f} | {per_major} | "
+            f"{ip.pass_log} |"
         )
     return rows
 
@@ -569,13 +625,14 @@ def time_split_table(cases: list[Case]) -> list[str]:
 def size_table(cases: list[Case]) -> list[str]:
     """The two NLPs' sizes: ours as IPOPT sees it, Drake's as SNOPT does."""
     rows = [
-        "| n | ours: free variables | rows | of which power split (equalities) | stroke + reach | "
+        "| n | ours (IPOPT's NLP): free variables | rows | of which power split (equalities) | "
+        "stroke + reach | "
         "velocity + acceleration (at the nodes and knots) | jerk limit | Drake: variables | "
         "variable bounds | linear rows | nonlinear rows (acceleration, jerk) |",
         "| --: | --: | --: | --: | --: | --: | --: | --: | --: | --: | --: |",
     ]
     for c in cases:
-        o, d = c.ours.sizes, c.snopt.sizes
+        o, d = c.ours.ipopt.sizes, c.snopt.sizes
         rows.append(
             f"| {c.n} | {o['variables']} | {o['rows']} | {o.get('power', 0)} | "
             f"{o.get('stroke', 0) + o.get('reach', 0)} | "
@@ -587,43 +644,30 @@ def size_table(cases: list[Case]) -> list[str]:
 
 def where_the_time_goes(cases: list[Case]) -> str:
     """The conclusion drawn from the tables above, with their numbers."""
-    ip = [c.ours.timings.get("ipopt", 0.0) / c.ours.solve.times[-1] for c in cases]
-    per_it = [1e3 * c.ours.timings.get("ipopt", 0.0) / max(c.ours.iterations, 1) for c in cases]
-    per_major = [
-        1e3 * c.snopt.solve.median / max(int(c.snopt.iterations.split()[0]), 1)
-        for c in cases
-        if c.snopt.iterations.split()[0].isdigit()
-    ]
-    vs_ipopt = [c.ours.planner_solve.median / c.ipopt.solve.median for c in cases]
-    mid = cases[len(cases) // 2]
-    o, d = mid.ours.sizes, mid.snopt.sizes
+    share = {
+        k: [c.ours.timings.get(k, 0.0) / c.ours.solve.times[-1] for c in cases]
+        for k in ("lp", "verification")
+    }
+    per_lp = [1e3 * c.ours.timings.get("lp", 0.0) / max(c.ours.iterations, 1) for c in cases]
+    gap = [c.ours.travel_time / c.ours.lower_bound - 1.0 for c in cases]
+    vs_ip = [c.ours.ipopt.solve.median / c.ours.solve.median for c in cases]
+    longer = [1e3 * (c.snopt.travel_time - c.ours.travel_time) for c in cases]
+    shorter_ip = [1e3 * (c.ours.ipopt.travel_time - c.ours.travel_time) for c in cases]
     return (
-        f"**Where ours' time goes.** IPOPT is {100 * min(ip):.0f}-{100 * max(ip):.0f} % of a "
-        "solve() call; building the NLP and the 1 kHz verification are the rest. (1) "
-        f"{sum(c.ours.passes > 1 for c in cases)} of the {len(cases)} sizes take more than one "
-        f"IPOPT pass ({'; '.join(c.ours.pass_log for c in cases)} iterations): ours bounds v and a "
-        "at the Gauss nodes and knots, the 1 kHz check finds a limit passed between them (named in "
-        "brackets), the bounds are tightened and IPOPT runs again; Drake's convex-hull bounds hold "
-        "everywhere at once (at the price of a Tt up to "
-        f"{max(1e3 * (c.snopt.travel_time - c.ours.travel_time) for c in cases):.2f} ms longer). "
-        f"(2) An iteration costs {min(per_it):.1f}-{max(per_it):.1f} ms against SNOPT's "
-        f"{min(per_major, default=0):.1f}-{max(per_major, default=0):.1f} ms per major iteration: "
-        f"at n = {mid.n} ours hands IPOPT {o['variables']} free variables and {o['rows']} rows "
-        f"where Drake has {d['variables']} variables and {d['linear'] + d['generic']} rows. Of "
-        f"ours, {o.get('power', 0)} variables and equalities are the power split, carried although "
-        "minimum time has K1 = 0 (each one needs the complete model's torque and its Jacobian at "
-        f"its node, every iteration); {o.get('stroke', 0) + o.get('reach', 0)} are strokes and "
-        "reach at every node (machine limits that Drake's problem has not; they do not bind here), "
-        f"and {o.get('velocity', 0) + o.get('acceleration', 0)} are v and a at every node instead "
-        "of on the derivative control points. IPOPT itself (Drake's build, limited-memory Hessian "
-        f"as ours) on Drake's small problem is {min(vs_ipopt):.1f}-{max(vs_ipopt):.1f}x faster "
-        "than a built Planner's solve(), so the formulation costs more than the solver. (3) SNOPT, "
-        "an active-set SQP, needs "
-        f"{min(int(c.snopt.iterations.split()[0]) for c in cases)}-"
-        f"{max(int(c.snopt.iterations.split()[0]) for c in cases)} "
-        "major iterations on these mostly linear constraints where IPOPT's interior point needs "
-        f"{min(c.ours.iterations for c in cases)}-{max(c.ours.iterations for c in cases)} (Drake + "
-        f"IPOPT: {', '.join(c.ipopt.iterations for c in cases)})."
+        "**Where ours' time goes.** solve() plans this problem by linear programs "
+        "(planning/time_optimal.py): each leg's minimum time by steps from below on the LPs' "
+        "duals, velocity cuts at the span vertices, every LP re-solved by HiGHS from the last "
+        f"basis: {min(c.ours.iterations for c in cases)}-{max(c.ours.iterations for c in cases)} "
+        f"LPs at {min(per_lp):.2f}-{max(per_lp):.2f} ms each (Python included), "
+        f"{100 * min(share['lp']):.0f}-{100 * max(share['lp']):.0f} % of the call; the 1 kHz "
+        "verification on the complete model (compiled torques) "
+        f"{100 * min(share['verification']):.0f}-{100 * max(share['verification']):.0f} %; the "
+        "rest is E of the initial trajectory and of the plan by the node quadrature and the "
+        "Solution. Its Tt is within "
+        f"{max(gap):.1e} of the LPs' proven lower bound, {min(longer):.3f}-{max(longer):.3f} ms "
+        "shorter than Drake + SNOPT's (whose convex-hull bounds are conservative) and "
+        f"{min(shorter_ip):.3f}-{max(shorter_ip):.3f} ms shorter than our IPOPT route's "
+        f"(tightened node bounds), which takes {min(vs_ip):.0f}-{max(vs_ip):.0f}x as long."
     )
 
 
@@ -659,8 +703,7 @@ def torque_tables(
             o = ours_run(p, runs, torque=True)
             rows.append(
                 f"| {n} | {shown} | ours, solve(){_status(o)} | {o.travel_time:.5f} | "
-                f"{o.solve.cell()} | "
-                f"{o.iterations} ({o.passes} passes) | " + _torque_cells(o.check)
+                f"{o.solve.cell()} | {_route(o)} | " + _torque_cells(o.check)
             )
             if case is not None:
                 for d in (case.snopt, case.ipopt):
@@ -755,13 +798,16 @@ def section(runs: int, sizes: tuple[int, ...]) -> str:
             "initial guess; `SnoptSolver` and `IpoptSolver` at Drake's default options. Drake's "
             "solve time is `Solve(prog)` alone, the program's build time beside it; its iterations "
             "(SNOPT: major, minor in brackets) come from an extra untimed solve with a print file. "
-            "Ours: `solve(problem, 'complete', start='initial')`, all that the call does (build, "
-            "IPOPT, the 1 kHz verification and the tightening passes it triggers; with K1 = 0 it "
-            "transcribes the problem kinematically, the dynamic rows left out and checked on the "
-            "grid, transcription/kinematic.py), and a built `Planner(problem, 'complete', "
-            "transcription='auto')`'s `solve()` (the same transcription; its IPOPT passes and "
-            "verification, no build). The compiled node library is built before anything is timed "
-            "(warm cache), and every timed series follows one untimed call, for both sides "
+            "Ours: `solve(problem, 'complete', start='initial')`, all that the call does: with "
+            "weights (0, 1, 0) and kinematic limits it plans by linear programs "
+            "(planning/time_optimal.py: HiGHS through highspy), then verifies the plan on the "
+            "complete model's 1 kHz grid (torques, strokes, reach included; the NLP would "
+            "take over where one of them broke) and reports E by the node quadrature. Beside it, "
+            "our IPOPT route: `solve(..., transcription='kinematic')` (build, IPOPT, the "
+            "verification and the tightening passes it triggers) and a built `Planner(problem, "
+            "'complete', transcription='auto')`'s `solve()` (its IPOPT passes and verification, "
+            "no build). The compiled node library is built before anything is timed (warm "
+            "cache), and every timed series follows one untimed call, for both sides "
             "(imports and first calls are not timed).",
             "",
             f"Every plan is checked by the same function on a {CHECK_RATE / 1e3:.0f} kHz grid: "
@@ -782,7 +828,8 @@ def section(runs: int, sizes: tuple[int, ...]) -> str:
                 else "nowhere: ours is at or below Drake + SNOPT at every n, with a Tt no longer."
             ),
             "",
-            "The time of our last timed solve() by its own clock, and the sizes of the two NLPs:",
+            "The time of our last timed solve() by its own clock (and of the IPOPT route's), and "
+            "the sizes of IPOPT's and Drake's NLPs:",
             "",
             *time_split_table(cases),
             "",

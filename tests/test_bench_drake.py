@@ -36,10 +36,16 @@ def test_smallest_case_both_planners_pass_the_same_check(bench_drake):
         assert d.basis_diff < 1e-9  # Drake's clamped uniform basis is ours
         assert d.travel_time == pytest.approx(0.28198, abs=1e-4)
         assert d.solve.median > 0 and d.iterations != "?"
-    # Drake's convex-hull bounds are conservative: ours, checked between its nodes, is shorter
-    assert case.ours.travel_time == pytest.approx(0.28150, abs=1e-4)
+    # Drake's convex-hull bounds are conservative: ours is shorter, by linear programs within
+    # 1e-5 of their proven lower bound, and by IPOPT (node bounds checked between the nodes)
+    assert case.ours.solver == "lp" and case.ours.iterations > 0
+    assert case.ours.lower_bound <= case.ours.travel_time <= case.ours.lower_bound * (1 + 1e-5)
+    assert case.ours.travel_time == pytest.approx(0.281326, abs=1e-5)
+    assert case.ours.ipopt.travel_time == pytest.approx(0.28150, abs=1e-4)
+    assert case.ours.ipopt.status == "optimal" and case.ours.ipopt.check.ok
+    assert case.ours.travel_time < case.ours.ipopt.travel_time < case.snopt.travel_time
     assert case.ours.travel_time < case.snopt.travel_time
-    assert case.ours.solve.median > 0 and case.ours.planner_solve.median > 0
+    assert case.ours.solve.median > 0 and case.ours.ipopt.planner_solve.median > 0
     rows, _ = bench_drake.ratio_table([case])
     assert len(rows) == 3
 

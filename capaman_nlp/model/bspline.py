@@ -21,7 +21,7 @@ samples are linear in the control points.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cached_property
+from functools import cached_property, lru_cache
 
 import numpy as np
 
@@ -160,6 +160,14 @@ class ClampedBSpline:
         u = (b[:-1, None] + h[:, None] * (x[None, :] + 1.0) / 2.0).ravel()
         ww = (h[:, None] * w[None, :] / 2.0).ravel()
         return u, ww
+
+
+@lru_cache(maxsize=64)
+def spline_of(n: int, degree: int = 3) -> ClampedBSpline:
+    """The shared :class:`ClampedBSpline` of ``n`` control points and ``degree``: immutable,
+    so one instance serves every caller and its knots and derivative maps are made once.
+    """
+    return ClampedBSpline(n, degree)
 
 
 def evaluate(

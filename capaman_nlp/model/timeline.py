@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .bspline import ClampedBSpline, evaluate
+from .bspline import ClampedBSpline, evaluate, spline_of
 
 
 def segment_starts(times: np.ndarray, dwells: np.ndarray) -> np.ndarray:
@@ -51,7 +51,7 @@ class Timeline:
     @property
     def spline(self) -> ClampedBSpline:
         """The basis every segment uses."""
-        return ClampedBSpline(self.control_points.shape[2], self.degree)
+        return spline_of(self.control_points.shape[2], self.degree)
 
     @property
     def arrivals(self) -> np.ndarray:

@@ -10,11 +10,14 @@ with df*/d(limit) = (K2/T0) dT*/d(limit) from the LPs' duals (:class:`.time_opti
 from __future__ import annotations
 
 import time
+from functools import lru_cache
 
 import numpy as np
 
-from ..model.bspline import ClampedBSpline
-from ..model.sampling import energy_integrand, sample
+from ..model.bspline import spline_of
+from ..model.dynamics import actuator_torques
+from ..model.machine import parameters_of
+from ..model.sampling import energy_integrand, sample, work_integrand
 from ..problem import Problem
 from ..records import ActiveConstraint, LPInfo, Metrics, Solution, Status
 from ..transcription.compiled import loaded_node_function
@@ -26,26 +29,43 @@ __all__ = ["lp_solution", "node_energy"]
 _UNITS = {"velocity": "1/(rad/s)", "acceleration": "1/(rad/s^2)", "jerk": "1/(rad/s^3)"}
 
 
+@lru_cache(maxsize=32)
+def _nodes(n: int, degree: int, per_span: int) -> tuple[np.ndarray, list[np.ndarray]]:
+    """(w, [A_0, A_1, A_2]): the Gauss-Legendre weights of ``per_span`` nodes on every knot
+    span and the basis matrices of alpha, alpha', alpha'' (in u) there.
+    """
+    spline = spline_of(n, degree)
+    u, w = spline.gauss_nodes(per_span)
+    return w, spline.basis_matrices(u)[:3]
+
+
 def node_energy(
     problem: Problem, model: str, control_points: np.ndarray, travel_time: float, per_span: int
 ) -> float:
     """E [J] of a single move by the NLP's node quadrature: Tt sum_k w_k e(u_k Tt), the
     Gauss-Legendre nodes u_k and weights w_k of ``per_span`` nodes on every knot span, e the
-    integrand of ``objective.energy`` summed over the legs.
+    integrand of ``objective.energy`` summed over the legs (the mechanical modes from the
+    crank power tau alpha', by the compiled node where the cache has it).
     """
-    spline = ClampedBSpline(np.asarray(control_points).shape[1], problem.trajectory.degree)
-    u, w = spline.gauss_nodes(per_span)
+    cp, T, mode = np.asarray(control_points), travel_time, problem.objective.energy
+    w, (A0, A1, A2) = _nodes(cp.shape[1], problem.trajectory.degree, per_span)
+    if mode == "electrical":  # the motors' supply power: the whole sample
+        u, _ = spline_of(cp.shape[1], problem.trajectory.degree).gauss_nodes(per_span)
+        S = sample(problem, model, cp, T, u * T, problem.trajectory.degree)
+        e = energy_integrand(S, mode).sum(axis=0)
+        return float(T * np.sum(e * w))
+    a, da, dda = cp @ A0.T, cp @ A1.T / T, cp @ A2.T / T**2
     node = loaded_node_function(model)
-    S = sample(
-        problem, model, control_points, travel_time, u * travel_time, spline.degree, node=node
-    )
-    e = energy_integrand(S, problem.objective.energy).sum(axis=0)
-    return float(travel_time * np.sum(e * w))
+    if node is not None:
+        power = np.array(node(a, da, dda, parameters_of(problem)))[:3]
+    else:
+        power = actuator_torques(problem, a, da, dda, model) * da
+    return float(T * np.sum(work_integrand(power, mode).sum(axis=0) * w))
 
 
 def _metrics(problem: Problem, model: str, cp: np.ndarray, T: float, per_span: int) -> Metrics:
     """F = K2 Tt/T0 (K1 = K3 = 0), E by the node quadrature, Tt, J the exact peak jerk."""
-    d3 = ClampedBSpline(cp.shape[1], 3).span_jerk_matrix()
+    d3 = spline_of(cp.shape[1], 3).span_jerk_matrix()
     J = float(np.abs(cp @ d3.T).max()) / T**3
     f = problem.objective.weights[1] * T / problem.trajectory.initial_time
     return Metrics(f=float(f), E=node_energy(problem, model, cp, T, per_span), Tt=float(T), J=J)
@@ -105,7 +125,7 @@ def lp_solution(problem: Problem, model: str, per_span: int | None = None) -> So
         backend=plan.backend,
     )
     cp0, T0 = problem.initial_control_points_rad, problem.trajectory.initial_time
-    spline = ClampedBSpline(cp.shape[1], 3)
+    spline = spline_of(cp.shape[1], 3)
     return Solution(
         problem=problem,
         model=model,

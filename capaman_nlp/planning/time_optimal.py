@@ -46,7 +46,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from ..model.bspline import ClampedBSpline
+from ..model.bspline import ClampedBSpline, spline_of
 from ..problem import Problem
 from .linear_program import LinearProgram, LPResult
 
@@ -122,10 +122,9 @@ def time_optimal_eligible(problem: Problem) -> bool:
     )
 
 
-@lru_cache(maxsize=32)
 def _spline(n: int) -> ClampedBSpline:
-    """The cubic with ``n`` control points (one instance, its matrices made once)."""
-    return ClampedBSpline(n, 3)
+    """The cubic with ``n`` control points (the shared instance)."""
+    return spline_of(n, 3)
 
 
 @lru_cache(maxsize=32)
@@ -160,11 +159,39 @@ def velocity_peaks(n: int, cp: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     q0, qm, q1 = (_spline_rows(n)["peaks"][0] @ cp).reshape(-1, 3).T
     B, C = -3 * q0 + 4 * qm - q1, 2 * q0 - 4 * qm + 2 * q1
     with np.errstate(divide="ignore", invalid="ignore"):
-        xv = np.where(np.abs(C) > 0, -B / (2 * C), -1.0)
-    xv = np.where((xv > 0) & (xv < 1), xv, 0.0)
-    cand = np.abs(np.stack([q0, q1, q0 + B * xv + C * xv**2]))
-    x = np.choose(np.argmax(cand, axis=0), [np.zeros_like(xv), np.ones_like(xv), xv])
-    return cand.max(axis=0), b[:-1] + x * np.diff(b)
+        xv = -B / (2 * C)
+    xv[~((xv > 0) & (xv < 1))] = 0.0  # no interior vertex (C = 0 gives inf or nan)
+    vals = np.abs(np.stack([q0, q1, q0 + B * xv + C * xv**2]))
+    best = vals.argmax(axis=0)
+    x = np.where(best == 0, 0.0, np.where(best == 1, 1.0, xv))
+    return vals[best, np.arange(len(best))], b[:-1] + x * (b[1:] - b[:-1])
+
+
+def _pieces(M: np.ndarray, f: int, u: np.ndarray, span: np.ndarray) -> tuple[np.ndarray, ...]:
+    """What every leg's rows of M share: (the free columns of M over their norms nu, nu,
+    the row sums of the ``f`` fixed columns at each end, u, span), rows the ends alone fix
+    (v = 0 at a rest: nu = 0) left out.
+    """
+    n = M.shape[1]
+    free = M[:, f : n - f]
+    nu = np.sqrt(np.einsum("ij,ij->i", free, free))
+    keep = nu > 1e-12 * max(float(np.abs(M).max()), 1.0)
+    nu = nu[keep]
+    return (
+        free[keep] / nu[:, None],
+        nu,
+        M[keep, :f].sum(axis=1),
+        M[keep, n - f :].sum(axis=1),
+        u[keep],
+        span[keep],
+    )
+
+
+@lru_cache(maxsize=64)
+def _initial_pieces(n: int, f: int, kind: str) -> tuple[np.ndarray, ...]:
+    """:func:`_pieces` of a kind's initial rows (:func:`_spline_rows`), made once."""
+    M, u, span = _spline_rows(n)[kind]
+    return _pieces(M, f, u, span)
 
 
 class _Leg:
@@ -182,9 +209,10 @@ class _Leg:
         self.limits = {k: float(problem.kinematic_limits(k)[leg]) for k in KINDS}
         self.meta = np.zeros((6, 0))  # per row: k, sign, lim, c / nu, 1 / nu, u
         self.span = np.zeros(0, dtype=int)
-        at = _spline_rows(self.n)
+        self.cut_at: list[tuple[np.ndarray, np.ndarray]] = []  # (u, spans) of the cuts
         kinds = [k for k in KINDS if np.isfinite(self.limits[k])]
-        A = np.vstack([np.zeros((0, self.nz + 1)), *(self._rows(k, *at[k]) for k in kinds)])
+        blocks = (self._append(k, _initial_pieces(self.n, self.f, k)) for k in kinds)
+        A = np.vstack([np.zeros((0, self.nz + 1)), *blocks])
         box = problem.alpha_limits_rad[leg]
         lo = np.append(np.full(self.nz, box[0]), -1.0)
         hi = np.append(np.full(self.nz, box[1]), np.inf)
@@ -192,24 +220,26 @@ class _Leg:
         self.lp = LinearProgram(A, cost, lo, hi, self.upper(t_ref), backend)
 
     def _rows(self, kind: str, M: np.ndarray, u: np.ndarray, span: np.ndarray) -> np.ndarray:
-        """The rows (2 r, nz + 1) of |M p| <= lim T^k at times ``u``, both signs; rows the
-        ends alone fix (v = 0 at a rest) are left out. Their meta is recorded.
+        """The rows (2 r, nz + 1) of |M p| <= lim T^k at times ``u``, both signs (module doc);
+        their meta is recorded.
         """
-        k, lim = KINDS.index(kind) + 1, self.limits[kind]
-        free = M[:, self.f : self.n - self.f]
-        nu = np.linalg.norm(free, axis=1)
-        keep = nu > 1e-12 * max(float(np.abs(M).max()), 1.0)
-        free, nu = free[keep], nu[keep]
-        c = np.hstack([M[keep, : self.f], M[keep, self.n - self.f :]]) @ self.fixed
-        R = np.hstack([free / nu[:, None], (-lim * self.t_ref**k / nu)[:, None]])
-        R = np.vstack([R, R * np.append(-np.ones(self.nz), 1.0)])
-        ones = np.ones(len(nu))
-        block = [k * ones, ones, lim * ones, c / nu, 1 / nu, u[keep]]
-        signs = (1, -1, 1, -1, 1, 1)  # the lower side: sign and c flip
-        self.meta = np.hstack(
-            [self.meta, np.array([np.concatenate([v, s * v]) for v, s in zip(block, signs)])]
-        )
-        self.span = np.concatenate([self.span, span[keep], span[keep]])
+        return self._append(kind, _pieces(M, self.f, u, span))
+
+    def _append(self, kind: str, pieces: tuple[np.ndarray, ...]) -> np.ndarray:
+        """:meth:`_rows` of the :func:`_pieces` of a kind's rows."""
+        a, nu, s0, s1, u, span = pieces
+        k, lim, r = KINDS.index(kind) + 1, self.limits[kind], len(nu)
+        c = s0 * self.fixed[0] + s1 * self.fixed[-1]
+        R = np.empty((2 * r, self.nz + 1))
+        R[:r, :-1], R[r:, :-1] = a, -a
+        w = -lim * self.t_ref**k / nu
+        R[:r, -1], R[r:, -1] = w, w
+        block = np.empty((6, 2 * r))
+        block[0], block[1, :r], block[1, r:], block[2] = k, 1.0, -1.0, lim
+        block[3, :r], block[3, r:] = c / nu, -c / nu
+        block[4, :r], block[4, r:], block[5, :r], block[5, r:] = 1.0 / nu, 1.0 / nu, u, u
+        self.meta = np.hstack([self.meta, block])
+        self.span = np.concatenate([self.span, span, span])
         return R
 
     def upper(self, T: float) -> np.ndarray:
@@ -243,17 +273,23 @@ class _Leg:
             T, r = Tn, None
 
     def _step(self, r: LPResult, T: float) -> float:
-        """The root T' > T of L(T') = g(T) + sum_r y_r lim_r (T'^k - T^k) / nu_r."""
+        """The root T' > T of L(T') = g(T) - sum_k a_k (T'^k - T^k), a_k = sum over the rows
+        of power k of -y_r lim_r / nu_r >= 0: L is concave and decreasing, so Newton from
+        the tangent's root (past the root, L <= 0 there) comes down to it monotonically.
+        """
         k, _, lim, _, inv, _ = self.meta
         w = -r.row_dual.clip(max=0.0) * lim * inv
-        a = np.array([w[k == j].sum() for j in (1, 2, 3)])
-        roots = np.roots([-a[2], -a[1], -a[0], r.cost + float(a @ [T, T**2, T**3])])
-        real = roots[(np.abs(roots.imag) <= 1e-9 * np.abs(roots)) & (roots.real > 0)].real
-        Tn = float(real.min()) if len(real) else 2.0 * T
-        for _ in range(3):  # polish the root in full precision
-            L = r.cost - float(a @ [Tn - T, Tn**2 - T**2, Tn**3 - T**3])
-            dL = -float(a @ [1.0, 2 * Tn, 3 * Tn**2])
-            Tn -= L / dL if dL < 0 else 0.0
+        a1, a2, a3 = (float(w[k == j].sum()) for j in (1, 2, 3))
+        slope = a1 + 2 * a2 * T + 3 * a3 * T**2  # -L'(T)
+        if not slope > 0:
+            return T
+        Tn = T + r.cost / slope
+        for _ in range(30):
+            L = r.cost - a1 * (Tn - T) - a2 * (Tn**2 - T**2) - a3 * (Tn**3 - T**3)
+            step = L / (a1 + 2 * a2 * Tn + 3 * a3 * Tn**2)
+            Tn += step  # L <= 0: a step down
+            if -step <= 1e-15 * Tn:
+                break
         return max(Tn, T)
 
     def control_points(self, x: np.ndarray) -> np.ndarray:
@@ -272,11 +308,18 @@ class _Leg:
         sp = _spline(self.n)
         b = sp.breakpoints
         h = b[over + 1] - b[over]
-        spans = np.tile(over, 1 + len(CUT_OFFSETS))
+        spans = np.concatenate([over] * (1 + len(CUT_OFFSETS)))
         uu = np.concatenate([u[over], *(u[over] + d * h for d in CUT_OFFSETS)])
         uu = np.clip(uu, b[spans], b[spans + 1])
-        rows = self._rows("velocity", sp.basis_matrix(uu, 1), uu, spans)
+        return self.sample_velocity(uu, spans, T)
+
+    def sample_velocity(self, u: np.ndarray, spans: np.ndarray, T: float) -> int:
+        """Add velocity rows at normalised times ``u`` (in ``spans``); how many rows."""
+        if not (len(u) and np.isfinite(self.limits["velocity"])):
+            return 0
+        rows = self._rows("velocity", _spline(self.n).basis_matrix(u, 1), u, spans)
         self.lp.add_rows(rows, self.upper(T)[-len(rows) :])
+        self.cut_at.append((u, spans))
         return len(rows)
 
     def ratio(self, cp: np.ndarray, T: float) -> float:
@@ -361,6 +404,16 @@ def _plan_at(leg: _Leg, T: float, r: LPResult | None) -> tuple[np.ndarray, LPRes
     return leg.control_points(r.x), r, cuts
 
 
+def _cut_points(legs: list[_Leg]) -> tuple[np.ndarray, np.ndarray]:
+    """(u, spans) of every cut of ``legs``, without repeats."""
+    if not any(leg.cut_at for leg in legs):
+        return np.zeros(0), np.zeros(0, dtype=int)
+    u = np.concatenate([c[0] for leg in legs for c in leg.cut_at])
+    spans = np.concatenate([c[1] for leg in legs for c in leg.cut_at])
+    u, first = np.unique(u, return_index=True)
+    return u, spans[first]
+
+
 def plan_min_time(problem: Problem, backend: str | None = None) -> TimeOptimalPlan:
     """The minimum-time plan of an eligible ``problem`` (:func:`time_optimal_eligible`)
     under its kinematic limits, crank box and time limits (module doc); ``backend`` of the
@@ -382,6 +435,9 @@ def plan_min_time(problem: Problem, backend: str | None = None) -> TimeOptimalPl
         if not pending or status != "optimal":
             break
         for i in pending:
+            # the velocity peaks of a leg done are where another leg's are likely to be
+            u, spans = _cut_points([legs[j] for j in last if j != i])
+            legs[i].sample_velocity(u, spans, T)
             Ti, r, st, c = _leg_time(legs[i], T, tmax)
             cuts += c
             if st not in ("optimal", "fits"):
