@@ -9,6 +9,7 @@ the table and figures). Writes the "sweep" section of ``results/benchmarks.md``.
 
 from __future__ import annotations
 
+import os
 import shutil
 import statistics
 import tempfile
@@ -71,6 +72,7 @@ def main() -> None:
     study = load_study(ROOT / "problems" / "studies" / "weights_simplex.yaml")
     n = len(study["points"])
     walls: dict[int, list[float]] = {1: [], 2: []}
+    load0 = os.getloadavg()
     with tempfile.TemporaryDirectory() as tmp:
         for _ in range(runs):
             for w in (1, 2):
@@ -81,11 +83,16 @@ def main() -> None:
                 walls[w].append(time.perf_counter() - t)
                 assert len(rows) == n and all(r["ok"] for r in rows)
         parts = breakdown(study, Path(tmp))
+    load1 = os.getloadavg()
     lines = [
         "## Weight sweep",
         "",
         f"Produced by `python benchmarks/bench_sweep.py --runs {runs}` (2 cores). "
-        f"The {n}-point weight sweep, prototype, simplified model, median of {runs} runs:",
+        f"The {n}-point weight sweep, prototype, simplified model, median of {runs} runs. "
+        "Machine load (os.getloadavg, 1/5/15 min) at the start: "
+        f"{', '.join(f'{x:.2f}' for x in load0)}; at the end: "
+        f"{', '.join(f'{x:.2f}' for x in load1)} (above ~2, other processes shared the 2 cores "
+        "and every time is inflated):",
         "",
         "| workers | median wall [s] | points/s | ratio to 1 worker | the issue's number [s] | "
         "speed-up |",
