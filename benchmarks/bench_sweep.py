@@ -15,17 +15,19 @@ import statistics
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 from common import ROOT, publish, runs_argument  # noqa: E402
 
 import capaman_nlp.studies.runner as runner  # noqa: E402
 from capaman_nlp.planning.planner import Planner  # noqa: E402
+from capaman_nlp.records import IpoptInfo  # noqa: E402
 from capaman_nlp.studies import load_study, sweep  # noqa: E402
 
 BEFORE = {1: 18.7, 2: 11.1}  # s, the issue's numbers (another run, not this one)
 
 
-def breakdown(study: dict, tmp: Path) -> list[str]:
+def breakdown(study: dict[str, Any], tmp: Path) -> list[str]:
     """Where one 1-worker sweep's time goes: solver clocks summed over the points, the
     write_study step (table, figures), and the rest.
     """
@@ -36,7 +38,7 @@ def breakdown(study: dict, tmp: Path) -> list[str]:
         sol = solve(self, *a, **k)
         clocks["ipopt"] += self.clock["ipopt"]
         clocks["verification"] += self.clock["verification"]
-        clocks["iterations"] += sol.solver.iterations
+        clocks["iterations"] += sol.solver.iterations if isinstance(sol.solver, IpoptInfo) else 0
         return sol
 
     def timed_write(*a, **k):  # type: ignore[no-untyped-def]
