@@ -15,10 +15,9 @@ What a frame costs: the still parts (the 3-D axes, its panes, ticks and labels, 
 are drawn once by matplotlib, which also fixes the projection; every frame restores that
 picture in the same Agg renderer (blitting) and draws over it two line collections per
 motion, at the pixels the 3-D axes projects their points to (:func:`project`, all frames
-at once; what mplot3d's lines do each draw, without their 30 artists' and re-projection's
-60 ms a frame). The clock is Pillow's text, the GIF Pillow's with one palette for all
-frames. A GIF takes about 0.45 s in a warm process; a whole ``export --format gif``, about
-as long as its imports (docs/performance.md).
+at once: where mplot3d's lines would fall, without 30 of them re-projected and redrawn
+each frame). The clock is Pillow's text, the GIF Pillow's with one palette for all frames.
+What it costs: ``benchmarks/bench_animation.py`` (docs/performance.md).
 """
 
 from __future__ import annotations
