@@ -107,6 +107,13 @@ class LinearProgram:
             m = len(self.u)
             self._h.changeRowsBounds(m, np.arange(m, dtype=np.int32), np.full(m, -np.inf), self.u)
 
+    def set_bounds(self, lo: np.ndarray, hi: np.ndarray) -> None:
+        """New column bounds (k,) each."""
+        self.lo, self.hi = np.array(lo, dtype=float), np.array(hi, dtype=float)
+        if self._h is not None:
+            k = len(self.lo)
+            self._h.changeColsBounds(k, np.arange(k, dtype=np.int32), self.lo, self.hi)
+
     def set_cost(self, c: np.ndarray) -> None:
         """A new cost vector (k,)."""
         self.c = np.array(c, dtype=float)

@@ -57,7 +57,7 @@ G_TOL = 1e-11  # relative excess at which g(T) counts as 0
 #: Relative excess of an exact span maximum of |alpha'| that adds a cut; it also bounds
 #: the final stretch of T: T <= T_lower (1 + CUT_TOL).
 CUT_TOL = 1e-5
-MAX_LPS = 60  # per leg
+MAX_LPS = 150  # per program (the legs that share their limits)
 #: Rounds of cuts per leg and time; past them T is stretched all the same (exactly
 #: feasible, the gap to the lower bound then over CUT_TOL, and reported).
 MAX_CUT_ROUNDS = 12
@@ -194,62 +194,96 @@ def _initial_pieces(n: int, f: int, kind: str) -> tuple[np.ndarray, ...]:
     return _pieces(M, f, u, span)
 
 
-class _Leg:
-    """One leg's LP (module doc): columns z (its nz free control points) and s; rows
-    (a_r z - lim_r T_ref^k s) / nu_r <= u_r(T) = (lim_r T^k - c_r) / nu_r, c_r the fixed
-    control points' share.
+class _Program:
+    """The LP of the legs that share their limits (module doc): columns z (a leg's nz free
+    control points) and s; rows (a_r z - lim_r T_ref^k s) / nu_r <= u_r(T) = (lim_r T^k -
+    c_r) / nu_r. The rows are the same for those legs: only c_r, the share of the fixed
+    control points (the leg's ends), and the crank box differ, so one HiGHS model serves
+    them all, each leg's solve hot from the basis of the last, and a cut made for one leg
+    is a row for every leg (another sample of the same limit).
     """
 
     def __init__(self, problem: Problem, leg: int, t_ref: float, backend: str | None) -> None:
         tr = problem.trajectory
         self.n, self.f, self.t_ref = tr.control_points, tr.fixed_ends, t_ref
         self.nz = self.n - 2 * self.f
-        ends = (problem.start_rad[leg], problem.end_rad[leg])
-        self.fixed = np.repeat(ends, self.f)
         self.limits = {k: float(problem.kinematic_limits(k)[leg]) for k in KINDS}
-        self.meta = np.zeros((6, 0))  # per row: k, sign, lim, c / nu, 1 / nu, u
+        self.meta = np.zeros((7, 0))  # per row: k, sign, lim, s0 / nu, s1 / nu, 1 / nu, u
         self.span = np.zeros(0, dtype=int)
-        self.cut_at: list[tuple[np.ndarray, np.ndarray]] = []  # (u, spans) of the cuts
         kinds = [k for k in KINDS if np.isfinite(self.limits[k])]
         blocks = (self._append(k, _initial_pieces(self.n, self.f, k)) for k in kinds)
         A = np.vstack([np.zeros((0, self.nz + 1)), *blocks])
-        box = problem.alpha_limits_rad[leg]
-        lo = np.append(np.full(self.nz, box[0]), -1.0)
-        hi = np.append(np.full(self.nz, box[1]), np.inf)
         cost = np.append(np.zeros(self.nz), 1.0)
-        self.lp = LinearProgram(A, cost, lo, hi, self.upper(t_ref), backend)
-
-    def _rows(self, kind: str, M: np.ndarray, u: np.ndarray, span: np.ndarray) -> np.ndarray:
-        """The rows (2 r, nz + 1) of |M p| <= lim T^k at times ``u``, both signs (module doc);
-        their meta is recorded.
-        """
-        return self._append(kind, _pieces(M, self.f, u, span))
+        inf = np.full(self.nz + 1, np.inf)
+        self.lp = LinearProgram(A, cost, -inf, inf, np.zeros(len(A)), backend)
+        self.active: _Leg | None = None  # whose crank box the columns have
 
     def _append(self, kind: str, pieces: tuple[np.ndarray, ...]) -> np.ndarray:
-        """:meth:`_rows` of the :func:`_pieces` of a kind's rows."""
+        """The rows (2 r, nz + 1) of |M p| <= lim T^k, both signs, from the :func:`_pieces`
+        of M; their meta is recorded.
+        """
         a, nu, s0, s1, u, span = pieces
         k, lim, r = KINDS.index(kind) + 1, self.limits[kind], len(nu)
-        c = s0 * self.fixed[0] + s1 * self.fixed[-1]
         R = np.empty((2 * r, self.nz + 1))
         R[:r, :-1], R[r:, :-1] = a, -a
         w = -lim * self.t_ref**k / nu
         R[:r, -1], R[r:, -1] = w, w
-        block = np.empty((6, 2 * r))
+        block = np.empty((7, 2 * r))
         block[0], block[1, :r], block[1, r:], block[2] = k, 1.0, -1.0, lim
-        block[3, :r], block[3, r:] = c / nu, -c / nu
-        block[4, :r], block[4, r:], block[5, :r], block[5, r:] = 1.0 / nu, 1.0 / nu, u, u
+        block[3, :r], block[3, r:], block[4, :r], block[4, r:] = (
+            s0 / nu,
+            -s0 / nu,
+            s1 / nu,
+            -s1 / nu,
+        )
+        block[5, :r], block[5, r:], block[6, :r], block[6, r:] = 1.0 / nu, 1.0 / nu, u, u
         self.meta = np.hstack([self.meta, block])
         self.span = np.concatenate([self.span, span, span])
         return R
 
-    def upper(self, T: float) -> np.ndarray:
-        """(rows,) u_r(T)."""
-        k, _, lim, c, inv, _ = self.meta
-        return lim * inv * T**k - c
+    def upper(self, T: float, q0: float, qf: float) -> np.ndarray:
+        """(rows,) u_r(T) of the leg that moves from ``q0`` to ``qf`` [rad]."""
+        k, _, lim, s0, s1, inv, _ = self.meta
+        return lim * inv * T**k - (s0 * q0 + s1 * qf)
+
+    def sample_velocity(self, u: np.ndarray, spans: np.ndarray, leg: _Leg, T: float) -> int:
+        """Add velocity rows at normalised times ``u`` (in ``spans``) not sampled yet; how
+        many rows (their bounds those of ``leg`` at ``T``, reset at every solve).
+        """
+        known = self.meta[6][self.meta[0] == 1]
+        if len(known):
+            new = np.abs(u[:, None] - known[None, :]).min(axis=1) > 1e-12
+            u, spans = u[new], spans[new]
+        if not (len(u) and np.isfinite(self.limits["velocity"])):
+            return 0
+        M = _spline(self.n).basis_matrix(u, 1)
+        rows = self._append("velocity", _pieces(M, self.f, u, spans))
+        self.lp.add_rows(rows, self.upper(T, leg.q0, leg.qf)[-len(rows) :])
+        return len(rows)
+
+
+class _Leg:
+    """One leg on its :class:`_Program`: its ends, its crank box, its solves."""
+
+    def __init__(self, program: _Program, problem: Problem, leg: int) -> None:
+        self.program, self.leg = program, leg
+        self.n, self.f, self.nz = program.n, program.f, program.nz
+        self.limits = program.limits
+        self.q0, self.qf = float(problem.start_rad[leg]), float(problem.end_rad[leg])
+        box = problem.alpha_limits_rad[leg]
+        self.lo = np.append(np.full(self.nz, box[0]), -1.0)
+        self.hi = np.append(np.full(self.nz, box[1]), np.inf)
+
+    @property
+    def lp(self) -> LinearProgram:
+        return self.program.lp
 
     def solve(self, T: float) -> LPResult:
         """The LP at ``T``: g(T) is its cost, x its plan."""
-        self.lp.set_upper(self.upper(T))
+        if self.program.active is not self:
+            self.lp.set_bounds(self.lo, self.hi)
+            self.program.active = self
+        self.lp.set_upper(self.program.upper(T, self.q0, self.qf))
         return self.lp.solve()
 
     def lowest(
@@ -277,7 +311,7 @@ class _Leg:
         of power k of -y_r lim_r / nu_r >= 0: L is concave and decreasing, so Newton from
         the tangent's root (past the root, L <= 0 there) comes down to it monotonically.
         """
-        k, _, lim, _, inv, _ = self.meta
+        k, _, lim, _, _, inv, _ = self.program.meta
         w = -r.row_dual.clip(max=0.0) * lim * inv
         a1, a2, a3 = (float(w[k == j].sum()) for j in (1, 2, 3))
         slope = a1 + 2 * a2 * T + 3 * a3 * T**2  # -L'(T)
@@ -294,7 +328,8 @@ class _Leg:
 
     def control_points(self, x: np.ndarray) -> np.ndarray:
         """(n,) control points [rad] of the LP's x."""
-        return np.concatenate([self.fixed[: self.f], x[: self.nz], self.fixed[self.f :]])
+        q0, qf = np.full(self.f, self.q0), np.full(self.f, self.qf)
+        return np.concatenate([q0, x[: self.nz], qf])
 
     def cut(self, cp: np.ndarray, T: float) -> int:
         """Add rows at the span vertices where the exact |alpha'| of ``cp`` exceeds the limit
@@ -305,22 +340,12 @@ class _Leg:
         over = np.flatnonzero(peak / T > self.limits["velocity"] * (1 + CUT_TOL))
         if not len(over):
             return 0
-        sp = _spline(self.n)
-        b = sp.breakpoints
+        b = _spline(self.n).breakpoints
         h = b[over + 1] - b[over]
         spans = np.concatenate([over] * (1 + len(CUT_OFFSETS)))
         uu = np.concatenate([u[over], *(u[over] + d * h for d in CUT_OFFSETS)])
         uu = np.clip(uu, b[spans], b[spans + 1])
-        return self.sample_velocity(uu, spans, T)
-
-    def sample_velocity(self, u: np.ndarray, spans: np.ndarray, T: float) -> int:
-        """Add velocity rows at normalised times ``u`` (in ``spans``); how many rows."""
-        if not (len(u) and np.isfinite(self.limits["velocity"])):
-            return 0
-        rows = self._rows("velocity", _spline(self.n).basis_matrix(u, 1), u, spans)
-        self.lp.add_rows(rows, self.upper(T)[-len(rows) :])
-        self.cut_at.append((u, spans))
-        return len(rows)
+        return self.program.sample_velocity(uu, spans, self, T)
 
     def ratio(self, cp: np.ndarray, T: float) -> float:
         """The factor T must grow by for ``cp`` to meet the leg's limits exactly: the largest
@@ -338,11 +363,11 @@ class _Leg:
         ]
         return max(ratios)
 
-    def binding(self, r: LPResult, T: float, leg: int) -> list[Binding]:
+    def binding(self, r: LPResult, T: float) -> list[Binding]:
         """The rows with a dual at the leg's T_i*, dT/dlim_r by the implicit function
         theorem on g(T, lim) = 0: -(y_r T^k / nu_r) / (sum_r y_r lim_r k T^(k-1) / nu_r).
         """
-        k, sign, lim, _, inv, u = self.meta
+        k, sign, lim, _, _, inv, u = self.program.meta
         y = r.row_dual.clip(max=0.0)
         dg_dT = float(np.sum(y * lim * k * T ** (k - 1) * inv))
         if not dg_dT < 0:
@@ -350,15 +375,27 @@ class _Leg:
         return [
             Binding(
                 kind=KINDS[int(k[i]) - 1],
-                leg=leg,
+                leg=self.leg,
                 side="hi" if sign[i] > 0 else "lo",
                 u=float(u[i]),
-                span=int(self.span[i]),
+                span=int(self.program.span[i]),
                 dT_dlimit=float(-(y[i] * T ** k[i] * inv[i]) / dg_dT),
                 dual=float(-y[i]),
             )
             for i in np.flatnonzero(y < -1e-12)
         ]
+
+
+def _legs(problem: Problem, t_ref: float, backend: str | None) -> list[_Leg]:
+    """The three legs, those with the same limits on one :class:`_Program`."""
+    programs: dict[tuple[float, ...], _Program] = {}
+    legs = []
+    for i in range(3):
+        key = tuple(float(problem.kinematic_limits(k)[i]) for k in KINDS)
+        if key not in programs:
+            programs[key] = _Program(problem, i, t_ref, backend)
+        legs.append(_Leg(programs[key], problem, i))
+    return legs
 
 
 def _lower_bound(problem: Problem) -> float:
@@ -404,16 +441,6 @@ def _plan_at(leg: _Leg, T: float, r: LPResult | None) -> tuple[np.ndarray, LPRes
     return leg.control_points(r.x), r, cuts
 
 
-def _cut_points(legs: list[_Leg]) -> tuple[np.ndarray, np.ndarray]:
-    """(u, spans) of every cut of ``legs``, without repeats."""
-    if not any(leg.cut_at for leg in legs):
-        return np.zeros(0), np.zeros(0, dtype=int)
-    u = np.concatenate([c[0] for leg in legs for c in leg.cut_at])
-    spans = np.concatenate([c[1] for leg in legs for c in leg.cut_at])
-    u, first = np.unique(u, return_index=True)
-    return u, spans[first]
-
-
 def plan_min_time(problem: Problem, backend: str | None = None) -> TimeOptimalPlan:
     """The minimum-time plan of an eligible ``problem`` (:func:`time_optimal_eligible`)
     under its kinematic limits, crank box and time limits (module doc); ``backend`` of the
@@ -425,7 +452,7 @@ def plan_min_time(problem: Problem, backend: str | None = None) -> TimeOptimalPl
     """
     tmin, tmax = problem.limits.time
     T = max(tmin, (1.0 - 1e-9) * _lower_bound(problem))
-    legs = [_Leg(problem, i, max(T, 1e-3), backend) for i in range(3)]
+    legs = _legs(problem, max(T, 1e-3), backend)
     order = np.argsort(-np.abs(problem.end_rad - problem.start_rad), kind="stable")
     status, cuts = "optimal", 0
     last: dict[int, tuple[float, LPResult]] = {}
@@ -435,9 +462,6 @@ def plan_min_time(problem: Problem, backend: str | None = None) -> TimeOptimalPl
         if not pending or status != "optimal":
             break
         for i in pending:
-            # the velocity peaks of a leg done are where another leg's are likely to be
-            u, spans = _cut_points([legs[j] for j in last if j != i])
-            legs[i].sample_velocity(u, spans, T)
             Ti, r, st, c = _leg_time(legs[i], T, tmax)
             cuts += c
             if st not in ("optimal", "fits"):
@@ -445,7 +469,7 @@ def plan_min_time(problem: Problem, backend: str | None = None) -> TimeOptimalPl
                 break
             if st == "optimal":
                 binding = {j: b for j, b in binding.items() if Ti <= T * (1 + 1e-12)}
-                binding[i] = legs[i].binding(r, Ti, i)
+                binding[i] = legs[i].binding(r, Ti)
             T, last[i] = max(T, Ti), (Ti, r)
         pending = []
         if status == "optimal":
@@ -468,7 +492,7 @@ def plan_min_time(problem: Problem, backend: str | None = None) -> TimeOptimalPl
         travel_time=float(T),
         lower_bound=float(lower),
         status=status,
-        lps=sum(leg.lp.solves for leg in legs),
+        lps=sum({id(leg.lp): leg.lp.solves for leg in legs}.values()),
         cuts=cuts,
         backend=legs[0].lp.backend,
         binding=rows,
