@@ -336,8 +336,9 @@ def test_a_neighbour_pinned_otherwise_lends_its_plan_not_its_multipliers(
 ):
     """K3 = 0 pins J and leaves out the jerk rows: the multipliers of a neighbour across that
     change belong to other rows (such warm starts ran into their iteration limit in the
-    weight sweep), so the point starts from the neighbour's plan alone; a neighbour pinned
-    alike lends its multipliers too.
+    weight sweep), so the planner starts the point from the neighbour's plan alone
+    (Planner._warm_start compares the pins of its last solution); a neighbour pinned alike
+    lends its multipliers too.
     """
     real_solve, real_pass = Planner.solve, Planner._pass
     first_pass_warm: list[bool] = []

@@ -14,7 +14,8 @@ exact Hessian.
 IPOPT sees only the rows of g with a finite bound (absent kinematic limits are +-inf rows,
 a third of g and ~40 % of an iteration); their multipliers are 0. A re-solve from this
 planner's previous solution (a sweep's neighbour, a re-plan) starts IPOPT from its x and
-multipliers with a small barrier parameter (:data:`WARM_START`), and cold if that fails.
+multipliers (:data:`WARM_START`), and cold if that fails; when the two problems pin other
+lifted variables (:class:`~capaman_nlp.transcription.lift_pins.LiftPins`), from its plan alone.
 """
 
 from __future__ import annotations
@@ -153,7 +154,8 @@ class Planner:
         self._rows = finite_rows(self.nlp.lbg, self.nlp.ubg)
         self._solvers: dict[tuple[int, bool, bytes], tuple[NLP, Any]] = {}  # NLP held: unique ids
         self._g: dict[int, ca.Function] = {}
-        self._last: tuple[NLP, np.ndarray, Any, dict[str, Any]] | None = None
+        # the last solution: (NLP, control points, Tt, IPOPT result, its problem's pins)
+        self._last: tuple[NLP, np.ndarray, Any, dict[str, Any], LiftPins] | None = None
         self._exact: NLP | None = None
         # the instance the base problem's first solve uses: its rows less those its pins free
         # (an instance over other rows was built here and never used: 0.1 s a Planner)
@@ -243,7 +245,8 @@ class Planner:
         run, fallback, transcription = self._runs(problem, guess, refine, jerk_max)
         nlp, r = run.nlp, run.result
         if run.status in (Status.OPTIMAL, Status.ACCEPTABLE, Status.LIMIT_VIOLATED):
-            self._last = (nlp, run.control_points, run.travel_time, r)
+            pins = LiftPins.of(problem, jerk_bounded=jerk_max is not None)
+            self._last = (nlp, run.control_points, run.travel_time, r, pins)
         info = IpoptInfo(
             name="ipopt",
             return_status=run.return_status,
@@ -399,19 +402,27 @@ class Planner:
         need = finite_rows(lbg, ubg)
         built = self._rows if nlp.kinematic == self.nlp.kinematic else finite_rows(nlp.lbg, nlp.ubg)
         rows = (need | built) & ~pins.freed_rows(nlp.groups)  # the built rows, any newly bounded
-        start = self._warm_start(nlp, guess)
-        if start is not None:  # the previous point may have been pinned otherwise
+        start = self._warm_start(nlp, guess, pins)
+        if start is not None:  # x exactly on the pins, J at least the plan's jerk
             start = (start[0].copy(), start[1].copy(), start[2])
             pins.settle(nlp.blocks, start[0], float(nlp.funcs["lifted"](start[0], p)[0]), start[1])
         return p, (lbx, ubx, lbg, ubg), x0, rows, start
 
-    def _warm_start(self, nlp: NLP, guess: tuple[np.ndarray, float] | None) -> Start | None:
-        """(x, lam_x, lam_g) of this planner's last solution when ``guess`` is that solution."""
+    def _warm_start(
+        self, nlp: NLP, guess: tuple[np.ndarray, float] | None, pins: LiftPins
+    ) -> Start | None:
+        """(x, lam_x, lam_g) of this planner's last solution when ``guess`` is that solution
+        and its problem has these ``pins``. Across a change of pins (K3 = 0 fixes J and drops
+        the jerk rows, K1 = 0 frees the power split) its multipliers belong to other rows and
+        bounds: such warm starts ran into their iteration limit in the weight sweep (1427
+        against 1182 iterations over its 66 points), so the run starts cold from ``guess``.
+        """
         last = self._last
         if (
             guess is None
             or last is None
             or last[0] is not nlp
+            or last[4] != pins
             or not np.array_equal(
                 np.asarray(guess[1], dtype=float), np.asarray(last[2], dtype=float)
             )

@@ -50,7 +50,6 @@ from ..reports.output import output_lock
 from ..reports.plot_worker import PlotWorker
 from ..reports.safety import MARKERS, check_target
 from ..reports.study_files import StudyRow, write_study
-from ..transcription.lift_pins import LiftPins
 from .executing import Executor, executes, need_executor, plan_groups, plan_key, settings_of
 from .journal import (
     METRICS,
@@ -124,12 +123,10 @@ def run_block(
     executed = executes(study)
     rows, prev = [], guess
     plan: _Plan | None = None
-    pins: LiftPins | None = None  # of the point whose plan ``prev`` is
     for i in indices:
         point = study["points"][i]
         path = folder / f"{i:05d}.json"
         row = journaled(path, i, point, executed) if path.exists() else None
-        solved = row is None
         if row is None:
             t = time.perf_counter()
             if plan is None or plan.key != plan_key(point):
@@ -140,7 +137,6 @@ def run_block(
                     i,
                     prev,
                     "neighbour" if prev is not guess else "base",
-                    pins,
                 )
             row = plan.row(i, point)
             if executor is not None and executed and row["ok"]:
@@ -154,8 +150,6 @@ def run_block(
             on_point()
         if row.get("ok"):
             prev = (np.array(row["control_points_rad"]), _times(row))
-            # a journaled neighbour's plan is not the planner's last solution: no multipliers
-            pins = plan.pins if solved and plan is not None else None
     return rows
 
 
@@ -172,7 +166,6 @@ class _Plan:
     solution: Solution | None = None
     error: Exception | None = None
     compared: dict[str, Any] | None = None  # ``nominal``: the nominal plan beside it (.robustness)
-    pins: LiftPins | None = None  # the lifted variables the point's problem pins
 
     def row(self, i: int, point: dict[str, Any]) -> dict[str, Any]:
         """The journal row of point ``i`` on this plan (before its execution)."""
@@ -201,20 +194,15 @@ def _solve(
     i: int,
     prev: Any,
     start: str,
-    prev_pins: LiftPins | None = None,
 ) -> _Plan:
-    """The plan of point ``i``, warm-started from ``prev`` (its multipliers too when
-    ``prev_pins``, the pins of the point ``prev`` solved, are this point's); a point that
-    cannot be solved is a row (its error), not a crash.
+    """The plan of point ``i``, warm-started from ``prev`` (the planner adds its multipliers
+    where ``prev`` is its last solution, pinned alike: :meth:`Planner._warm_start`); a point
+    that cannot be solved is a row (its error), not a crash.
     """
     t = time.perf_counter()
     point = study["points"][i]
-    pins = None
     try:
         problem, jerk = point_problem(base, study, point)
-        pins = LiftPins.of(problem, jerk_bounded=jerk is not None)
-        if pins != prev_pins:
-            forget_multipliers(planner)
         sol = planner.solve(problem, guess=prev, jerk_max=jerk)
         compared = (
             {"nominal": nominal_columns(planner, problem, study["model"], study["hash"], prev)}
@@ -230,15 +218,7 @@ def _solve(
         time.perf_counter() - t,
         solution=sol,
         compared=compared,
-        pins=pins,
     )
-
-
-def forget_multipliers(planner: Planner) -> None:
-    """Make ``planner``'s next solve start from its guess alone, without the multipliers of
-    its last solution (:meth:`Planner._warm_start` takes them when the guess is that solution).
-    """
-    planner._last = None
 
 
 def _execute(executor: Executor, settings: dict[str, Any], sol: Solution) -> dict[str, Any]:
