@@ -65,7 +65,10 @@ SUCCESS = {"Solve_Succeeded": Status.OPTIMAL, "Solved_To_Acceptable_Level": Stat
 INFEASIBLE = {"Infeasible_Problem_Detected"}
 START_MARGIN = 0.01  # power split of IPOPT's start, inside its bounds (see NLP.pack)
 #: IPOPT options of a warm re-solve from the previous solution and its multipliers (a
-#: warm start that needs more than max_iter iterations is repeated cold).
+#: warm start that needs more than max_iter iterations is repeated cold). ``mu_init`` only
+#: applies with mu_strategy monotone, IPOPT's default for the exact Hessian; with the
+#: limited-memory Hessian its default is adaptive, which ignores mu_init
+#: (print_user_options: "used: no").
 WARM_START = {
     "warm_start_init_point": "yes",
     "mu_init": 1e-4,
