@@ -681,6 +681,51 @@ MUTANTS = [
         "if False:",
         "compare: nominal on a problem without scenarios compares a plan with itself",
     ),
+    # --- minimum time by linear programs (planning/time_optimal.py, lp_solution.py)
+    Mutant(
+        "lp-no-final-stretch",
+        "capaman_nlp/planning/time_optimal.py",
+        "T *= max(1.0, *(leg.ratio(cp[i], T) for i, leg in enumerate(legs)))",
+        "pass",
+        "the LPs' plan is not stretched to its exact velocity maxima (left up to 1e-5 over)",
+    ),
+    Mutant(
+        "lp-no-velocity-cuts",
+        "capaman_nlp/planning/time_optimal.py",
+        "if not len(over):",
+        "if True:",
+        "no cut at the span vertices: velocity held at the samples only",
+        within="cut",
+    ),
+    Mutant(
+        "lp-step-overshoots",
+        "capaman_nlp/planning/time_optimal.py",
+        "return max(Tn, T)",
+        "return max(Tn, T) * 1.001",
+        "the step from below passes the root of the duals' cubic",
+        within="_step",
+    ),
+    Mutant(
+        "lp-infeasible-not-proven",
+        "capaman_nlp/planning/time_optimal.py",
+        "if Tn > tmax * (1 + 1e-12):",
+        "if False:",
+        "a time past tmax is stepped to instead of being reported infeasible",
+    ),
+    Mutant(
+        "lp-sensitivity-sign",
+        "capaman_nlp/planning/time_optimal.py",
+        "dT_dlimit=float(-(y[i] * T ** k[i] * inv[i]) / dg_dT),",
+        "dT_dlimit=float((y[i] * T ** k[i] * inv[i]) / dg_dT),",
+        "dT*/d(limit) of a binding row with the wrong sign",
+    ),
+    Mutant(
+        "lp-violation-labelled-optimal",
+        "capaman_nlp/planning/lp_solution.py",
+        "status = Status.OPTIMAL if not ver.violated else Status.LIMIT_VIOLATED",
+        "status = Status.OPTIMAL",
+        "an LP plan that breaks a dynamic limit on the grid is labelled optimal",
+    ),
 ]
 
 

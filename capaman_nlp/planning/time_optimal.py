@@ -155,16 +155,28 @@ def velocity_peaks(n: int, cp: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     is a quadratic q(x) = q0 + B x + C x^2 of the span's own x in [0, 1]; its extremes are
     its ends and, when 0 < -B/2C < 1, its vertex.
     """
-    b = _spline(n).breakpoints
-    q0, qm, q1 = (_spline_rows(n)["peaks"][0] @ cp).reshape(-1, 3).T
-    B, C = -3 * q0 + 4 * qm - q1, 2 * q0 - 4 * qm + 2 * q1
-    with np.errstate(divide="ignore", invalid="ignore"):
+    P, start, width = _peak_data(n)
+    q = (P @ cp).reshape(-1, 3)
+    q0, qm, q1 = q[:, 0], q[:, 1], q[:, 2]
+    B, C = 4 * qm - 3 * q0 - q1, 2 * (q0 + q1) - 4 * qm
+    with np.errstate(divide="ignore", invalid="ignore"):  # C = 0: inf or nan, no vertex
         xv = -B / (2 * C)
-    xv[~((xv > 0) & (xv < 1))] = 0.0  # no interior vertex (C = 0 gives inf or nan)
-    vals = np.abs(np.stack([q0, q1, q0 + B * xv + C * xv**2]))
-    best = vals.argmax(axis=0)
-    x = np.where(best == 0, 0.0, np.where(best == 1, 1.0, xv))
-    return vals[best, np.arange(len(best))], b[:-1] + x * (b[1:] - b[:-1])
+        inside = (xv > 0) & (xv < 1)
+        vertex = np.where(inside, np.abs(q0 + (B + C * xv) * xv), 0.0)
+    e0, e1 = np.abs(q0), np.abs(q1)
+    ends = np.maximum(e0, e1)
+    at_vertex = vertex > ends
+    x = np.where(at_vertex, xv, (e1 > e0).astype(float))
+    return np.where(at_vertex, vertex, ends), start + x * width
+
+
+@lru_cache(maxsize=32)
+def _peak_data(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(the (3 spans, n) map to alpha' at each span's start, middle and end, the spans'
+    starts, their widths), in u.
+    """
+    b = _spline(n).breakpoints
+    return _spline_rows(n)["peaks"][0], b[:-1], np.diff(b)
 
 
 def _pieces(M: np.ndarray, f: int, u: np.ndarray, span: np.ndarray) -> tuple[np.ndarray, ...]:
