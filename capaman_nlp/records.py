@@ -175,7 +175,9 @@ class IpoptInfo(SolverInfo):
     nodes_per_span: int = 0
     objective_nlp: float = float("nan")
     compiled: bool = False  # per-node derivatives as compiled C
-    transcription: str = "full"  # "kinematic", "kinematic, then full" (a left-out limit bound)
+    #: "full", "kinematic", "kinematic, then full" (a left-out limit bound), or "linear, then
+    #: full" (the linear programs' plan broke a dynamic limit: the full NLP from it)
+    transcription: str = "full"
 
 
 @dataclass

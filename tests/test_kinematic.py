@@ -57,10 +57,14 @@ def test_a_binding_torque_limit_sends_the_plan_to_the_full_nlp(min_time):
     p = min_time.replace(
         {"limits.torque": [-0.7, 0.7]}
     )  # binds: the kinematic plan peaks at 0.87 N m
-    auto = solve(p, "complete", start="initial")
+    kin = solve(p, "complete", start="initial", transcription="kinematic")
     full = solve(p, "complete", start="initial", transcription="full")
-    assert auto.solver.transcription == "kinematic, then full" and auto.ok
-    # the linear programs' plan came first and broke the torque limit on the grid
+    assert kin.solver.transcription == "kinematic, then full" and kin.ok
+    assert kin.optimal.Tt == pytest.approx(full.optimal.Tt, abs=1e-6)
+    # by default the linear programs' plan comes first, breaks the torque limit on the grid,
+    # and the full NLP starts from it
+    auto = solve(p, "complete", start="initial")
+    assert auto.solver.transcription == "linear, then full" and auto.ok
     assert [st.stage for st in auto.stages] == ["lp", "ipopt"]
     assert auto.stages[0].status == "limit_violated"
     assert auto.optimal.Tt == pytest.approx(full.optimal.Tt, abs=1e-6)

@@ -49,8 +49,15 @@ def solve(
     if sol.status in (Status.OPTIMAL, Status.INFEASIBLE):
         sol.stages.append(stage)
         return sol
-    # a limit the LPs leave out binds (or they failed): IPOPT's NLP, from the start
-    full = solve_with_planner(problem, model, opts)[1]
+    if sol.status == Status.LIMIT_VIOLATED:
+        # a limit the LPs leave out binds: the full NLP, from their plan (the kinematic NLP
+        # would only find that plan again)
+        plan = (sol.control_points, sol.travel_time)
+        full = solve_with_planner(problem, model, opts.replace(transcription="full", guess=plan))[1]
+        if isinstance(full.solver, IpoptInfo):
+            full.solver.transcription = "linear, then full"
+    else:  # the LPs failed: IPOPT's route, from the start
+        full = solve_with_planner(problem, model, opts.replace(transcription="auto"))[1]
     full.stages.insert(0, stage)
     return full
 
