@@ -479,8 +479,8 @@ def plan_min_time(problem: Problem, backend: str | None = None) -> TimeOptimalPl
             if st not in ("optimal", "fits"):
                 status, T = st, max(T, Ti)
                 break
-            if st == "optimal":
-                binding = {j: b for j, b in binding.items() if Ti <= T * (1 + 1e-12)}
+            if st == "optimal":  # the leg binds at Ti: legs that bound a shorter T no longer do
+                binding = binding if Ti <= T * (1 + 1e-12) else {}
                 binding[i] = legs[i].binding(r, Ti)
             T, last[i] = max(T, Ti), (Ti, r)
         pending = []
