@@ -49,18 +49,17 @@ OURS = (
 
 
 def measure(problem, model: str, runs: int, start: str) -> tuple[int, float, str]:
-    """(IPOPT iterations of the last solve, median solve time [s], status) from ``start``."""
+    """(IPOPT iterations of the last solve, or the LPs of a minimum-time move planned by linear
+    programs, median solve time [s], status) from ``start``.
+    """
     times, sol = [], None
     for _ in range(runs):
         t = time.perf_counter()
         sol = solve(problem, model, start=start)
         times.append(time.perf_counter() - t)
     assert sol is not None
-    return (
-        int(sol.solver.iterations),  # type: ignore[attr-defined]
-        statistics.median(times),
-        sol.status.value,
-    )
+    count = getattr(sol.solver, "iterations", getattr(sol.solver, "lps", 0))
+    return int(count), statistics.median(times), sol.status.value
 
 
 def row(label: str, base, model: str, runs: int, start: str) -> tuple[str, bool]:
@@ -69,7 +68,8 @@ def row(label: str, base, model: str, runs: int, start: str) -> tuple[str, bool]
     for n in SIZES:
         it, t, status = measure(base.replace({"trajectory.control_points": n}), model, runs, start)
         iters[n], secs[n] = it, t
-        cells.append(f"{it} / {t:.2f}" + ("" if status == "optimal" else f" ({status})"))
+        lps = " LPs" if label.startswith("min_time") else ""
+        cells.append(f"{it}{lps} / {t:.2f}" + ("" if status == "optimal" else f" ({status})"))
     med = statistics.median(iters.values())
     worst = max(iters.values()) / med
     growth = secs[20] / secs[8]
@@ -91,7 +91,9 @@ def table(runs: int, start: str) -> str:
         f"### start = {start}",
         "",
         f"`solve(problem, model, start='{start}')` at each n ({words[start]}; tightening passes "
-        "included); each cell is IPOPT's iterations / the median solve time [s].",
+        "included); each cell is IPOPT's iterations / the median solve time [s]; the "
+        "minimum-time move is planned by linear programs (docs/time_optimal.md), its cells count "
+        "its LPs.",
         "",
         "| problem / model | "
         + " | ".join(f"n = {n}" for n in SIZES)
