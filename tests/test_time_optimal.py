@@ -145,3 +145,50 @@ def test_node_energy_is_the_nlps_quadrature(min_time):
     cp, T = min_time.initial_control_points_rad, min_time.trajectory.initial_time
     E = node_energy(min_time, "complete", cp, T, 5)
     assert E == pytest.approx(build_kinematic_nlp(min_time, "complete").metrics(cp, T).E, rel=1e-12)
+
+
+# ------------------------------------------------------------------ found by a hostile review
+def test_a_lower_time_limit_just_above_the_optimum_is_reached(min_time):
+    """Two legs on one LP fit at tmin; the cuts of the first must reach the second's plan."""
+    T = plan_min_time(min_time).travel_time
+    sol = solve(min_time.replace({"limits.time": [T + 1e-4, 0.5]}), start="initial")
+    assert sol.ok and sol.travel_time == T + 1e-4
+    assert [a.name for a in sol.active_constraints] == ["limits.time.0"]
+
+
+@pytest.mark.parametrize("boundary, n", [("acceleration", 7), ("velocity", 5)])
+def test_the_fewest_control_points_keep_the_rows_the_ends_fix(min_time, boundary, n):
+    """With the fewest points the middle knot's velocity is fixed by the ends alone: a floor
+    on T, not a row to drop.
+    """
+    p = min_time.replace({"trajectory.control_points": n, "trajectory.boundary": boundary})
+    plans = [plan_min_time(p, backend) for backend in ("highspy", "casadi")]
+    for plan in plans:
+        assert plan.status == "optimal"
+        assert plan.lower_bound <= plan.travel_time <= plan.lower_bound * (1 + to.CUT_TOL)
+    assert plans[0].travel_time == pytest.approx(plans[1].travel_time, rel=1e-9)
+    sol = solve(p, start="initial")
+    assert sol.ok and [st.stage for st in sol.stages] == ["lp"]
+
+
+def test_an_upper_time_limit_inside_the_stretch_is_met_or_proven_too_short(min_time):
+    lower = plan_min_time(min_time).lower_bound
+    short = solve(min_time.replace({"limits.time": [0.05, lower]}), start="initial")
+    assert short.status == "infeasible" and short.solver.lower_bound_s > lower
+    tmax = lower * (1 + 3e-6)  # above T*, below the stretched plan's time
+    sol = solve(min_time.replace({"limits.time": [0.05, tmax]}), start="initial")
+    assert sol.ok and sol.travel_time == tmax and sol.verification.velocity_rad_s == 0.0
+
+
+def test_tied_legs_share_the_sensitivity(min_time, monkeypatch):
+    """Legs 0 and 1 make the same move: the rows of both sum to dTt/dv of the common limit."""
+    monkeypatch.setattr(to, "CUT_TOL", 1e-8)
+    plan = plan_min_time(min_time)
+    assert {b.leg for b in plan.binding} == {0, 1}
+    dT = sum(b.dT_dlimit for b in plan.binding if b.kind == "velocity")
+    h = 1.5e-4
+    T = [
+        plan_min_time(min_time.replace({"limits.velocity": 1.5 + s * h})).travel_time
+        for s in (-1, 1)
+    ]
+    assert dT == pytest.approx((T[1] - T[0]) / (2 * h), rel=1e-2)

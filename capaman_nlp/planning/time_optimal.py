@@ -41,7 +41,7 @@ the plan on the model's fine grid and solves the NLP where one of them binds.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import lru_cache
 
 import numpy as np
@@ -181,21 +181,24 @@ def _peak_data(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 def _pieces(M: np.ndarray, f: int, u: np.ndarray, span: np.ndarray) -> tuple[np.ndarray, ...]:
     """What every leg's rows of M share: (the free columns of M over their norms nu, nu,
-    the row sums of the ``f`` fixed columns at each end, u, span), rows the ends alone fix
-    (v = 0 at a rest: nu = 0) left out.
+    the row sums of the ``f`` fixed columns at each end, u, span), and the same row sums of
+    the rows the ends alone fix (nu = 0): those are no LP rows but a floor on T (zero at a
+    rest end, where v = 0; not at the middle knot of the fewest control points).
     """
     n = M.shape[1]
     free = M[:, f : n - f]
     nu = np.sqrt(np.einsum("ij,ij->i", free, free))
     keep = nu > 1e-12 * max(float(np.abs(M).max()), 1.0)
-    nu = nu[keep]
+    s0, s1 = M[:, :f].sum(axis=1), M[:, n - f :].sum(axis=1)
     return (
-        free[keep] / nu[:, None],
-        nu,
-        M[keep, :f].sum(axis=1),
-        M[keep, n - f :].sum(axis=1),
+        free[keep] / nu[keep, None],
+        nu[keep],
+        s0[keep],
+        s1[keep],
         u[keep],
         span[keep],
+        s0[~keep],
+        s1[~keep],
     )
 
 
@@ -222,6 +225,8 @@ class _Program:
         self.limits = {k: float(problem.kinematic_limits(k)[leg]) for k in KINDS}
         self.meta = np.zeros((7, 0))  # per row: k, sign, lim, s0 / nu, s1 / nu, 1 / nu, u
         self.span = np.zeros(0, dtype=int)
+        #: rows the ends alone fix: (k, lim, s0, s1), |s0 q0 + s1 qf| <= lim T^k
+        self.fixed_rows: list[tuple[int, float, np.ndarray, np.ndarray]] = []
         kinds = [k for k in KINDS if np.isfinite(self.limits[k])]
         blocks = (self._append(k, _initial_pieces(self.n, self.f, k)) for k in kinds)
         A = np.vstack([np.zeros((0, self.nz + 1)), *blocks])
@@ -234,8 +239,10 @@ class _Program:
         """The rows (2 r, nz + 1) of |M p| <= lim T^k, both signs, from the :func:`_pieces`
         of M; their meta is recorded.
         """
-        a, nu, s0, s1, u, span = pieces
+        a, nu, s0, s1, u, span, c0, c1 = pieces
         k, lim, r = KINDS.index(kind) + 1, self.limits[kind], len(nu)
+        if len(c0):
+            self.fixed_rows.append((k, lim, c0, c1))
         R = np.empty((2 * r, self.nz + 1))
         R[:r, :-1], R[r:, :-1] = a, -a
         w = -lim * self.t_ref**k / nu
@@ -270,7 +277,8 @@ class _Program:
             return 0
         M = _spline(self.n).basis_matrix(u, 1)
         rows = self._append("velocity", _pieces(M, self.f, u, spans))
-        self.lp.add_rows(rows, self.upper(T, leg.q0, leg.qf)[-len(rows) :])
+        if len(rows):
+            self.lp.add_rows(rows, self.upper(T, leg.q0, leg.qf)[-len(rows) :])
         return len(rows)
 
 
@@ -290,13 +298,30 @@ class _Leg:
     def lp(self) -> LinearProgram:
         return self.program.lp
 
+    def floor(self) -> float:
+        """The least T [s] the rows the ends alone fix allow: (|s0 q0 + s1 qf| / lim)^(1/k)."""
+        return max(
+            (
+                float(np.max(np.abs(s0 * self.q0 + s1 * self.qf)) / lim) ** (1 / k)
+                for k, lim, s0, s1 in self.program.fixed_rows
+            ),
+            default=0.0,
+        )
+
     def solve(self, T: float) -> LPResult:
-        """The LP at ``T``: g(T) is its cost, x its plan."""
+        """The LP at ``T``: g(T) is its cost, x its plan (:attr:`last` remembers it)."""
         if self.program.active is not self:
             self.lp.set_bounds(self.lo, self.hi)
             self.program.active = self
         self.lp.set_upper(self.program.upper(T, self.q0, self.qf))
-        return self.lp.solve()
+        r = self.lp.solve()
+        self.last = (T, r, len(self.lp.u))
+        return r
+
+    def fresh(self, T: float) -> LPResult | None:
+        """This leg's last LP if it was solved at ``T`` with every row the LP has now."""
+        last = getattr(self, "last", None)
+        return last[1] if last and last[0] == T and last[2] == len(self.lp.u) else None
 
     def lowest(
         self, T: float, tmax: float, r: LPResult | None = None
@@ -343,13 +368,13 @@ class _Leg:
         q0, qf = np.full(self.f, self.q0), np.full(self.f, self.qf)
         return np.concatenate([q0, x[: self.nz], qf])
 
-    def cut(self, cp: np.ndarray, T: float) -> int:
+    def cut(self, cp: np.ndarray, T: float, tol: float = CUT_TOL) -> int:
         """Add rows at the span vertices where the exact |alpha'| of ``cp`` exceeds the limit
-        by more than CUT_TOL, and at :data:`CUT_OFFSETS` around each (the next plan's peak
-        moves, but stays close); how many rows were added.
+        by more than ``tol`` (relative), and at :data:`CUT_OFFSETS` around each (the next
+        plan's peak moves, but stays close); how many rows were added.
         """
         peak, u = velocity_peaks(self.n, cp)
-        over = np.flatnonzero(peak / T > self.limits["velocity"] * (1 + CUT_TOL))
+        over = np.flatnonzero(peak / T > self.limits["velocity"] * (1 + tol))
         if not len(over):
             return 0
         b = _spline(self.n).breakpoints
@@ -427,7 +452,10 @@ def _leg_time(leg: _Leg, T: float, tmax: float) -> tuple[float, LPResult, str, i
     (its plan there is checked with the others', :func:`_plans_at`).
     """
     cuts = 0
+    T = max(T, leg.floor())
     r = leg.solve(T)
+    if T > tmax * (1 + 1e-12):  # the rows the ends alone fix need more than tmax
+        return T, r, "infeasible", 0
     if r.ok and r.cost < -G_TOL:
         return T, r, "fits", 0
     T, r, status = leg.lowest(T, tmax, r)
@@ -453,6 +481,49 @@ def _plan_at(leg: _Leg, T: float, r: LPResult | None) -> tuple[np.ndarray, LPRes
     return leg.control_points(r.x), r, cuts
 
 
+def _at_limit(legs: list[_Leg], T: float) -> tuple[np.ndarray | None, str, float]:
+    """(plans, status, lower bound [s]) at the upper time limit ``T`` when the stretch would
+    pass it: each leg cut until its exact maxima hold to 1e-9 (``optimal``), or its LP no
+    longer fits at T (a proof, ``infeasible``, the bound one step past T), or neither within
+    MAX_CUT_ROUNDS (``failed``).
+    """
+    cps = []
+    for leg in legs:
+        r = leg.solve(T)
+        for _ in range(MAX_CUT_ROUNDS):
+            if not r.ok:
+                return None, "failed", T
+            if r.cost > G_TOL:
+                return None, "infeasible", leg._step(r, T)
+            cp = leg.control_points(r.x)
+            if leg.ratio(cp, T) <= 1.0 + 1e-9 or not leg.cut(cp, T, tol=0.0):
+                break
+            r = leg.solve(T)
+        if leg.ratio(cp, T) > 1.0 + 1e-9:
+            return None, "failed", T
+        cps.append(cp)
+    return np.array(cps), "optimal", T
+
+
+def _legs_at(
+    legs: list[_Leg], T: float, tmax: float, order: list[int], binding: dict[int, list[Binding]]
+) -> tuple[float, str, int, dict[int, list[Binding]]]:
+    """(T*, status, cuts, the binding rows of each leg that binds, from ``binding`` on): each
+    leg in ``order`` steps T up from ``T`` when it does not fit there (module doc).
+    """
+    status, cuts = "optimal", 0
+    for i in order:
+        Ti, r, st, c = _leg_time(legs[i], T, tmax)
+        cuts += c
+        if st not in ("optimal", "fits"):
+            return max(T, Ti), st, cuts, binding
+        if st == "optimal":  # the leg binds at Ti: legs that bound a shorter T no longer do
+            binding = dict(binding) if Ti <= T * (1 + 1e-12) else {}
+            binding[i] = legs[i].binding(r, Ti)
+        T = max(T, Ti)
+    return T, status, cuts, binding
+
+
 def plan_min_time(problem: Problem, backend: str | None = None) -> TimeOptimalPlan:
     """The minimum-time plan of an eligible ``problem`` (:func:`time_optimal_eligible`)
     under its kinematic limits, crank box and time limits (module doc); ``backend`` of the
@@ -460,43 +531,39 @@ def plan_min_time(problem: Problem, backend: str | None = None) -> TimeOptimalPl
 
     The legs are taken longest move first; a leg steps T up only when it does not fit at
     the largest T so far. Then every leg's plan at T is cut to exactness; a leg that no
-    longer fits steps T up again (rare).
+    longer fits steps T up again (rare). Where the final stretch would pass tmax, the plans
+    at tmax are cut further instead (:func:`_at_limit`). Where legs tie, each one's dT*/d(limit)
+    is its own share: divided by the number of legs that bind (a subgradient, as IPOPT's
+    multipliers split it), so that the rows of a limit common to them sum to its derivative.
     """
     tmin, tmax = problem.limits.time
     T = max(tmin, (1.0 - 1e-9) * _lower_bound(problem))
     legs = _legs(problem, max(T, 1e-3), backend)
-    order = np.argsort(-np.abs(problem.end_rad - problem.start_rad), kind="stable")
-    status, cuts = "optimal", 0
-    last: dict[int, tuple[float, LPResult]] = {}
+    pending = [
+        int(i) for i in np.argsort(-np.abs(problem.end_rad - problem.start_rad), kind="stable")
+    ]
+    status, cuts, cp = "optimal", 0, problem.initial_control_points_rad
     binding: dict[int, list[Binding]] = {}
-    pending = [int(i) for i in order]
     for _ in range(MAX_CUT_ROUNDS):  # a leg the cuts at T* made too slow steps T up again
-        if not pending or status != "optimal":
+        T, status, c, binding = _legs_at(legs, T, tmax, pending, binding)
+        cuts += c
+        if status != "optimal":
             break
-        for i in pending:
-            Ti, r, st, c = _leg_time(legs[i], T, tmax)
-            cuts += c
-            if st not in ("optimal", "fits"):
-                status, T = st, max(T, Ti)
-                break
-            if st == "optimal":  # the leg binds at Ti: legs that bound a shorter T no longer do
-                binding = binding if Ti <= T * (1 + 1e-12) else {}
-                binding[i] = legs[i].binding(r, Ti)
-            T, last[i] = max(T, Ti), (Ti, r)
-        pending = []
-        if status == "optimal":
-            cps = []
-            for i, leg in enumerate(legs):
-                cp_i, r, c = _plan_at(leg, T, last[i][1] if last.get(i, (0,))[0] == T else None)
-                cuts += c
-                cps.append(cp_i)
-                if not (r.ok and r.cost <= G_TOL):  # the cuts made it not fit: step T up
-                    pending.append(i)
+        plans = [_plan_at(leg, T, leg.fresh(T)) for leg in legs]
+        cuts += sum(c for _, _, c in plans)
+        cp = np.array([p for p, _, _ in plans])
+        pending = [i for i, (_, r, _) in enumerate(plans) if not (r.ok and r.cost <= G_TOL)]
+        if not pending:
+            break
     lower = T
-    cp = np.array(cps) if status == "optimal" else problem.initial_control_points_rad
     if status == "optimal":
         T *= max(1.0, *(leg.ratio(cp[i], T) for i, leg in enumerate(legs)))
-    rows = [b for i in sorted(binding) for b in binding[i]]
+        if T > tmax * (1 + 1e-12):
+            at, status, bound = _at_limit(legs, tmax)
+            T, lower = tmax, bound if status == "infeasible" else lower
+            cp = at if at is not None else cp
+    share = 1.0 / max(len(binding), 1)
+    rows = [replace(b, dT_dlimit=b.dT_dlimit * share) for i in sorted(binding) for b in binding[i]]
     if status == "optimal" and not rows and lower <= tmin:
         rows = [Binding("time", -1, "lo", 0.0, -1, 1.0, 0.0)]
     return TimeOptimalPlan(
@@ -507,5 +574,5 @@ def plan_min_time(problem: Problem, backend: str | None = None) -> TimeOptimalPl
         lps=sum({id(leg.lp): leg.lp.solves for leg in legs}.values()),
         cuts=cuts,
         backend=legs[0].lp.backend,
-        binding=rows,
+        binding=rows if status == "optimal" else [],
     )
