@@ -82,27 +82,7 @@ class ClampedBSpline:
     def _basis(self, u: np.ndarray, degree: int) -> np.ndarray:
         """(len(u), n - (d - degree)) Cox-de Boor basis of ``degree`` on the trimmed knots."""
         off = self.degree - degree
-        t = self.knots[off : len(self.knots) - off]
-        m = len(t) - 1  # degree-0 functions
-        u = np.clip(np.asarray(u, dtype=float).ravel(), 0.0, 1.0)[:, None]
-        # degree 0: half-open spans, the last non-empty span closed at u = 1
-        lo, hi = t[:-1], t[1:]
-        last = np.arange(m) == np.flatnonzero(hi > lo).max()
-        B = ((hi > lo) & (u >= lo) & ((u < hi) | (last & (u == hi)))).astype(float)
-        for d in range(1, degree + 1):
-            # B_k,d = (u - t_k)/(t_k+d - t_k) B_k,d-1 + (t_k+d+1 - u)/(t_k+d+1 - t_k+1) B_k+1,d-1,
-            # a term left out where its knot span is empty; whole columns at once
-            left, right = t[d:m] - t[: m - d], t[d + 1 : m + 1] - t[1 : m - d + 1]
-            a = np.where(
-                left > 0, (u - t[: m - d]) / np.where(left > 0, left, 1.0) * B[:, :-1], 0.0
-            )
-            b = np.where(
-                right > 0,
-                (t[d + 1 : m + 1] - u) / np.where(right > 0, right, 1.0) * B[:, 1:],
-                0.0,
-            )
-            B = a + b
-        return B
+        return _cox_de_boor(self.knots[off : len(self.knots) - off], u, degree)[-1]
 
     def basis_matrix(self, u: np.ndarray, order: int = 0) -> np.ndarray:
         """(len(u), n) matrix A with d^order alpha/du^order (u_j) = (A p)_j.
@@ -120,25 +100,8 @@ class ClampedBSpline:
         that vanish on the clamped ends, is the basis of the trimmed knots (the same
         numbers, bit for bit).
         """
-        t, d = self.knots, self.degree
-        m = len(t) - 1
-        u = np.clip(np.asarray(u, dtype=float).ravel(), 0.0, 1.0)[:, None]
-        lo, hi = t[:-1], t[1:]
-        last = np.arange(m) == np.flatnonzero(hi > lo).max()
-        B = ((hi > lo) & (u >= lo) & ((u < hi) | (last & (u == hi)))).astype(float)
-        stages = [B]
-        for j in range(1, d + 1):
-            left, right = t[j:m] - t[: m - j], t[j + 1 : m + 1] - t[1 : m - j + 1]
-            a = np.where(
-                left > 0, (u - t[: m - j]) / np.where(left > 0, left, 1.0) * B[:, :-1], 0.0
-            )
-            b = np.where(
-                right > 0,
-                (t[j + 1 : m + 1] - u) / np.where(right > 0, right, 1.0) * B[:, 1:],
-                0.0,
-            )
-            B = a + b
-            stages.append(B)
+        d = self.degree
+        stages = _cox_de_boor(self.knots, u, d)
         out = []
         for k in range(d + 1):
             S = stages[d - k]
@@ -160,6 +123,30 @@ class ClampedBSpline:
         u = (b[:-1, None] + h[:, None] * (x[None, :] + 1.0) / 2.0).ravel()
         ww = (h[:, None] * w[None, :] / 2.0).ravel()
         return u, ww
+
+
+def _cox_de_boor(t: np.ndarray, u: np.ndarray, degree: int) -> list[np.ndarray]:
+    """The B-spline bases of degrees 0..``degree`` on the knots ``t`` at ``u`` (clipped to
+    [0, 1]): (len(u), len(t) - 1 - j) each, by the recursion
+    B_k,j = (u - t_k)/(t_k+j - t_k) B_k,j-1 + (t_k+j+1 - u)/(t_k+j+1 - t_k+1) B_k+1,j-1,
+    a term left out where its knot span is empty; whole columns at once.
+    """
+    m = len(t) - 1  # degree-0 functions
+    u = np.clip(np.asarray(u, dtype=float).ravel(), 0.0, 1.0)[:, None]
+    # degree 0: half-open spans, the last non-empty span closed at u = 1
+    lo, hi = t[:-1], t[1:]
+    last = np.arange(m) == np.flatnonzero(hi > lo).max()
+    B = ((hi > lo) & (u >= lo) & ((u < hi) | (last & (u == hi)))).astype(float)
+    stages = [B]
+    for j in range(1, degree + 1):
+        left, right = t[j:m] - t[: m - j], t[j + 1 : m + 1] - t[1 : m - j + 1]
+        a = np.where(left > 0, (u - t[: m - j]) / np.where(left > 0, left, 1.0) * B[:, :-1], 0.0)
+        b = np.where(
+            right > 0, (t[j + 1 : m + 1] - u) / np.where(right > 0, right, 1.0) * B[:, 1:], 0.0
+        )
+        B = a + b
+        stages.append(B)
+    return stages
 
 
 @lru_cache(maxsize=64)
