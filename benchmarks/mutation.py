@@ -681,7 +681,7 @@ MUTANTS = [
         "if False:",
         "compare: nominal on a problem without scenarios compares a plan with itself",
     ),
-    # --- minimum time by linear programs (planning/time_optimal.py, lp_solution.py)
+    # --- minimum time by linear programs (planning/time_optimal.py, leg_programs.py, ...)
     Mutant(
         "lp-no-final-stretch",
         "capaman_nlp/planning/time_optimal.py",
@@ -691,7 +691,7 @@ MUTANTS = [
     ),
     Mutant(
         "lp-no-velocity-cuts",
-        "capaman_nlp/planning/time_optimal.py",
+        "capaman_nlp/planning/leg_programs.py",
         "if not len(over):",
         "if True:",
         "no cut at the span vertices: velocity held at the samples only",
@@ -699,7 +699,7 @@ MUTANTS = [
     ),
     Mutant(
         "lp-step-overshoots",
-        "capaman_nlp/planning/time_optimal.py",
+        "capaman_nlp/planning/leg_programs.py",
         "return max(Tn, T)",
         "return max(Tn, T) * 1.001",
         "the step from below passes the root of the duals' cubic",
@@ -744,7 +744,7 @@ MUTANTS = [
     ),
     Mutant(
         "lp-sensitivity-sign",
-        "capaman_nlp/planning/time_optimal.py",
+        "capaman_nlp/planning/leg_programs.py",
         "dT_dlimit=float(-(y[i] * T ** k[i] * inv[i]) / dg_dT),",
         "dT_dlimit=float((y[i] * T ** k[i] * inv[i]) / dg_dT),",
         "dT*/d(limit) of a binding row with the wrong sign",

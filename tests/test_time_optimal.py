@@ -11,7 +11,7 @@ import json
 import numpy as np
 import pytest
 
-import capaman_nlp.planning.time_optimal as to
+import capaman_nlp.planning.leg_programs as lp
 from capaman_nlp import ProblemError, load_problem, solve
 from capaman_nlp.planning.lp_solution import lp_solution, node_energy
 from capaman_nlp.planning.time_optimal import plan_min_time, time_optimal_eligible
@@ -48,7 +48,7 @@ def test_the_plan_is_feasible_and_no_longer_than_ipopts(min_time, n):
     assert isinstance(sol.solver, LPInfo) and sol.status == "optimal" and sol.verification.ok
     assert [st.stage for st in sol.stages] == ["lp"]
     lower = sol.solver.lower_bound_s
-    assert lower <= sol.travel_time <= lower * (1 + to.CUT_TOL)
+    assert lower <= sol.travel_time <= lower * (1 + lp.CUT_TOL)
     ipopt = solve(p, "complete", start="initial", transcription="kinematic")
     assert ipopt.ok and lower <= ipopt.travel_time  # no plan beats the bound, IPOPT's neither
     assert sol.travel_time <= ipopt.travel_time + 1e-9  # IPOPT's rows are tightened
@@ -60,8 +60,8 @@ def test_the_plan_is_feasible_and_no_longer_than_ipopts(min_time, n):
 
 def test_the_steps_from_below_never_pass_the_lower_bound(min_time, monkeypatch):
     tried = []
-    solve_at = to._Leg.solve
-    monkeypatch.setattr(to._Leg, "solve", lambda self, T: tried.append(T) or solve_at(self, T))
+    solve_at = lp.Leg.solve
+    monkeypatch.setattr(lp.Leg, "solve", lambda self, T: tried.append(T) or solve_at(self, T))
     plan = plan_min_time(min_time)
     assert plan.status == "optimal" and len(tried) == plan.lps
     assert max(tried) <= plan.lower_bound * (1 + 1e-12)
@@ -120,7 +120,7 @@ def test_both_backends_reach_the_same_time(min_time):
 
 @pytest.mark.parametrize("kind, limit", [("velocity", 1.5), ("jerk", 600.0)])
 def test_the_sensitivity_of_tt_is_a_finite_difference(min_time, monkeypatch, kind, limit):
-    monkeypatch.setattr(to, "CUT_TOL", 1e-8)  # a clean difference
+    monkeypatch.setattr(lp, "CUT_TOL", 1e-8)  # a clean difference
     p = min_time.replace({"trajectory.end_deg": [85.0, 72.0, 95.0]})  # one leg binds
     plan = plan_min_time(p)
     dT = sum(b.dT_dlimit for b in plan.binding if b.kind == kind)
@@ -165,7 +165,7 @@ def test_the_fewest_control_points_keep_the_rows_the_ends_fix(min_time, boundary
     plans = [plan_min_time(p, backend) for backend in ("highspy", "casadi")]
     for plan in plans:
         assert plan.status == "optimal"
-        assert plan.lower_bound <= plan.travel_time <= plan.lower_bound * (1 + to.CUT_TOL)
+        assert plan.lower_bound <= plan.travel_time <= plan.lower_bound * (1 + lp.CUT_TOL)
     assert plans[0].travel_time == pytest.approx(plans[1].travel_time, rel=1e-9)
     sol = solve(p, start="initial")
     assert sol.ok and [st.stage for st in sol.stages] == ["lp"]
@@ -182,7 +182,7 @@ def test_an_upper_time_limit_inside_the_stretch_is_met_or_proven_too_short(min_t
 
 def test_tied_legs_share_the_sensitivity(min_time, monkeypatch):
     """Legs 0 and 1 make the same move: the rows of both sum to dTt/dv of the common limit."""
-    monkeypatch.setattr(to, "CUT_TOL", 1e-8)
+    monkeypatch.setattr(lp, "CUT_TOL", 1e-8)
     plan = plan_min_time(min_time)
     assert {b.leg for b in plan.binding} == {0, 1}
     dT = sum(b.dT_dlimit for b in plan.binding if b.kind == "velocity")
