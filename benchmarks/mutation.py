@@ -724,7 +724,7 @@ MUTANTS = [
         "lp-stale-plan-kept",
         "capaman_nlp/planning/time_optimal.py",
         "plans = [_plan_at(leg, T, leg.fresh(T)) for leg in legs]",
-        "plans = [_plan_at(leg, T, getattr(leg, 'last', (0, None))[1]) for leg in legs]",
+        "plans = [_plan_at(leg, T, leg.last[1] if leg.last else None) for leg in legs]",
         "a leg's plan solved before another leg's cuts is kept",
     ),
     Mutant(

@@ -131,6 +131,7 @@ class Leg:
         self.n, self.f, self.nz = program.n, program.f, program.nz
         self.limits = program.limits
         self.q0, self.qf = float(problem.start_rad[leg]), float(problem.end_rad[leg])
+        self.last: tuple[float, LPResult, int] | None = None  # (T, LP, rows) of the last solve
         box = problem.alpha_limits_rad[leg]
         self.lo = np.append(np.full(self.nz, box[0]), -1.0)
         self.hi = np.append(np.full(self.nz, box[1]), np.inf)
@@ -162,7 +163,7 @@ class Leg:
 
     def fresh(self, T: float) -> LPResult | None:
         """This leg's last LP if it was solved at ``T`` with every row the LP has now."""
-        last = getattr(self, "last", None)
+        last = self.last
         return last[1] if last and last[0] == T and last[2] == len(self.lp.u) else None
 
     def lowest(
