@@ -141,10 +141,13 @@ def test_a_saved_plan_reads_back_with_its_lp_record(min_time, tmp_path):
     assert back.solver.lower_bound_s == sol.solver.lower_bound_s
 
 
-def test_node_energy_is_the_nlps_quadrature(min_time):
-    cp, T = min_time.initial_control_points_rad, min_time.trajectory.initial_time
-    E = node_energy(min_time, "complete", cp, T, 5)
-    assert E == pytest.approx(build_kinematic_nlp(min_time, "complete").metrics(cp, T).E, rel=1e-12)
+@pytest.mark.parametrize("name", ["min_time", "capaman_prototype_motors"])
+def test_node_energy_is_the_nlps_quadrature(name):
+    """Mechanical work, and the motors' electrical energy with the NLP's smoothed Coulomb sign."""
+    p = load_problem(name).replace({"objective.weights": [0.0, 1.0, 0.0]})
+    cp, T = p.initial_control_points_rad, p.trajectory.initial_time
+    E = node_energy(p, "complete", cp, T, p.transcription.nodes_per_span)
+    assert E == pytest.approx(build_kinematic_nlp(p, "complete").metrics(cp, T).E, rel=1e-12)
 
 
 # ------------------------------------------------------------------ found by a hostile review

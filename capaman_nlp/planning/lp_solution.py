@@ -14,10 +14,11 @@ from functools import lru_cache
 
 import numpy as np
 
+from ..model.actuators import actuator_parameters_of, motor_quantities, supply_power
 from ..model.bspline import spline_of
 from ..model.dynamics import actuator_torques
 from ..model.machine import parameters_of
-from ..model.sampling import energy_integrand, sample, work_integrand
+from ..model.sampling import work_integrand
 from ..problem import Problem
 from ..records import ActiveConstraint, LPInfo, Metrics, Solution, Status
 from ..transcription.compiled import loaded_node_function
@@ -44,22 +45,24 @@ def node_energy(
 ) -> float:
     """E [J] of a single move by the NLP's node quadrature: Tt sum_k w_k e(u_k Tt), the
     Gauss-Legendre nodes u_k and weights w_k of ``per_span`` nodes on every knot span, e the
-    integrand of ``objective.energy`` summed over the legs (the mechanical modes from the
-    crank power tau alpha', by the compiled node where the cache has it).
+    integrand of ``objective.energy`` summed over the legs: the crank power tau alpha' (by the
+    compiled node where the cache has it), or the motors' supply power with the NLP's
+    smoothed Coulomb sign (``electrical``).
     """
     cp, T, mode = np.asarray(control_points), travel_time, problem.objective.energy
     w, (A0, A1, A2) = _nodes(cp.shape[1], problem.trajectory.degree, per_span)
-    if mode == "electrical":  # the motors' supply power: the whole sample
-        u, _ = spline_of(cp.shape[1], problem.trajectory.degree).gauss_nodes(per_span)
-        S = sample(problem, model, cp, T, u * T, problem.trajectory.degree)
-        e = energy_integrand(S, mode).sum(axis=0)
-        return float(T * np.sum(e * w))
     a, da, dda = cp @ A0.T, cp @ A1.T / T, cp @ A2.T / T**2
     node = loaded_node_function(model)
     if node is not None:
-        power = np.array(node(a, da, dda, parameters_of(problem)))[:3]
+        y = np.array(node(a, da, dda, parameters_of(problem)))
+        power, tau = y[:3], y[3:6]
     else:
-        power = actuator_torques(problem, a, da, dda, model) * da
+        tau = actuator_torques(problem, a, da, dda, model)
+        power = tau * da
+    if mode == "electrical":  # the supply power, with the NLP's smoothed Coulomb sign
+        act = actuator_parameters_of(problem)
+        supply = supply_power(act, motor_quantities(act, tau, da, dda)["power"])
+        return float(T * np.sum(supply.sum(axis=0) * w))
     return float(T * np.sum(work_integrand(power, mode).sum(axis=0) * w))
 
 
