@@ -78,8 +78,9 @@ def test_compiled_and_interpreted_give_the_same_hessian_of_the_lagrangian(proto,
 
 @pytest.mark.parametrize("model", ["simplified", "complete"])
 def test_the_fine_grid_check_reads_the_same_torques_compiled(proto, model, monkeypatch):
-    """verify() takes its torques from the compiled node where the cache has it: the same
-    numbers as the interpreted graph (every field of the record), only faster.
+    """verify() takes its torques (the grid's and the held ones at the ends) from the
+    compiled node where the cache has it: the same numbers as the interpreted graph (every
+    field of the record), only faster.
     """
     import dataclasses
     import importlib
@@ -87,17 +88,21 @@ def test_the_fine_grid_check_reads_the_same_torques_compiled(proto, model, monke
     from capaman_nlp.transcription.compiled import loaded_node_function
 
     verify_module = importlib.import_module("capaman_nlp.planning.verify")
+    sampling = importlib.import_module("capaman_nlp.model.sampling")
 
-    node, calls = loaded_node_function(model), []
+    node, used = loaded_node_function(model), []
     assert node is not None
+    evaluate = sampling.columnwise
     monkeypatch.setattr(
-        verify_module, "loaded_node_function", lambda m: lambda *a: calls.append(m) or node(*a)
+        sampling, "columnwise", lambda f, *a: used.append(f.name()) or evaluate(f, *a)
     )
     cp, T = proto.initial_control_points_rad, proto.trajectory.initial_time
     compiled = verify_module.verify(proto, model, cp, T, 0.3)
-    assert calls == [model]  # the grid's torques came from the library
+    assert used.count(node.name()) == 2  # the grid's and the ends' torques: the library's
+    used.clear()
     monkeypatch.setattr(verify_module, "loaded_node_function", lambda m: None)
     interpreted = verify_module.verify(proto, model, cp, T, 0.3)
+    assert node.name() not in used
     assert dataclasses.asdict(compiled) == dataclasses.asdict(interpreted)  # bit for bit
 
 

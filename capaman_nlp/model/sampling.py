@@ -17,6 +17,7 @@ import numpy as np
 from ..exceptions import quote
 from .actuators import actuator_parameters_of, motor_quantities, supply_power
 from .bspline import ClampedBSpline
+from .columns import columnwise
 from .dynamics import actuator_torques
 from .kinematics import pose_function
 from .machine import parameters_of
@@ -140,6 +141,23 @@ def sample(
     )
 
 
+def state_torques(
+    machine: Any,
+    model: str,
+    alpha: np.ndarray,
+    dalpha: np.ndarray,
+    ddalpha: np.ndarray,
+    node: Any = None,
+) -> np.ndarray:
+    """(3, N) actuator torques [N m] at N states, ``alpha``, ``dalpha``, ``ddalpha`` (3, N)
+    each [rad, rad/s, rad/s^2]: by the compiled per-node function ``node`` where given
+    (its outputs 3:6, the same numbers; see :func:`sample_path`), else by ``model``'s graph.
+    """
+    if node is None:
+        return np.asarray(actuator_torques(machine, alpha, dalpha, ddalpha, model))
+    return columnwise(node, alpha, dalpha, ddalpha, parameters_of(machine))[0][3:6]
+
+
 def sample_path(
     machine: Any,
     model: str,
@@ -174,11 +192,8 @@ def sample_path(
         if outside.any():
             for q in (da, dda, jerk):
                 q[:, outside] = 0.0
-    if node is None:
-        tau = actuator_torques(machine, a, da, dda, model)
-    else:
-        tau = np.array(node(a, da, dda, parameters_of(machine)))[3:6].reshape(a.shape)
-    P, _, s, reach = pose_function()(a, parameters_of(machine))
+    tau = state_torques(machine, model, a, da, dda, node)
+    P, _, s, reach = columnwise(pose_function(), a, parameters_of(machine))
     act = (
         actuator_parameters_of(machine) if actuators is None else np.asarray(actuators, dtype=float)
     )
@@ -191,9 +206,9 @@ def sample_path(
         jerk=jerk,
         tau=tau,
         power=tau * da,
-        P=np.array(P),
-        s=np.array(s),
-        reach=np.array(reach),
+        P=P,
+        s=s,
+        reach=reach,
         actuators=act,
         motor=motor,
     )

@@ -16,6 +16,7 @@ import numpy as np
 
 from ..model.actuators import actuator_parameters_of, motor_quantities, supply_power
 from ..model.bspline import spline_of
+from ..model.columns import columnwise
 from ..model.dynamics import actuator_torques
 from ..model.machine import parameters_of
 from ..model.sampling import work_integrand
@@ -54,7 +55,7 @@ def node_energy(
     a, da, dda = cp @ A0.T, cp @ A1.T / T, cp @ A2.T / T**2
     node = loaded_node_function(model)
     if node is not None:
-        y = np.array(node(a, da, dda, parameters_of(problem)))
+        y = columnwise(node, a, da, dda, parameters_of(problem))[0]
         power, tau = y[:3], y[3:6]
     else:
         tau = actuator_torques(problem, a, da, dda, model)

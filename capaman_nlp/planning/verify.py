@@ -13,8 +13,14 @@ from typing import Any
 import numpy as np
 
 from ..model.actuators import energy_split
-from ..model.dynamics import actuator_torques
-from ..model.sampling import RATE, Samples, energy_integrand, fine_grid, sample_path
+from ..model.sampling import (
+    RATE,
+    Samples,
+    energy_integrand,
+    fine_grid,
+    sample_path,
+    state_torques,
+)
 from ..model.timeline import Timeline
 from ..problem import Problem
 from ..records import Verification
@@ -133,17 +139,13 @@ def span_jerks(path: Timeline) -> np.ndarray:
     return np.hstack([np.abs(cp @ d3.T) / T**3 for cp, T in zip(path.control_points, path.times)])
 
 
-def _end_steps(problem: Problem, model: str, S: Samples) -> dict[str, list[float]]:
+def _end_steps(problem: Problem, model: str, S: Samples, node: Any) -> dict[str, list[float]]:
     """Largest jump over the legs at [start, end]: of the acceleration [rad/s^2] from rest
-    and of the torque from the static holding torque [N m].
+    and of the torque from the static holding torque [N m] (by ``node``, the compiled
+    per-node function, where given: :func:`~capaman_nlp.model.sampling.state_torques`).
     """
-    held = actuator_torques(
-        problem,
-        np.stack([problem.start_rad, problem.end_rad], axis=1),
-        np.zeros((3, 2)),
-        np.zeros((3, 2)),
-        model,
-    )
+    ends, rest = np.stack([problem.start_rad, problem.end_rad], axis=1), np.zeros((3, 2))
+    held = state_torques(problem, model, ends, rest, rest, node)
     return {
         "acceleration": [
             float(np.abs(S.ddalpha[:, 0]).max()),
@@ -244,7 +246,7 @@ def verify(
     jerks = span_jerks(path)
     jerk_rep = float(jerks.max())
     (_, ex_v, r_v), (_, ex_acc, r_acc), (_, ex_j, r_j) = _kinematic_excess(problem, S, jerks)
-    steps = _end_steps(problem, model, S)
+    steps = _end_steps(problem, model, S, node)
     v = Verification(
         alpha_rad=float(ex_a.max()),
         stroke_m=float(ex_s.max()),
