@@ -1,7 +1,9 @@
 """Are IPOPT's iteration counts predictable? The issue's targets, measured.
 
-Run: ``python benchmarks/bench_iterations.py [--runs 3]``; writes the "Iterations against
-the number of control points" section of ``results/benchmarks.md``.
+Run: ``python benchmarks/bench_iterations.py [--runs 3] [--variants]``; writes the
+"Iterations against the number of control points" section of ``results/benchmarks.md``
+(``--variants``: also the same problems under the other solver settings of
+:data:`VARIANTS`, about 10 minutes more).
 
 For each problem (the paper's four cases, and three of ours with longer moves) and each
 number of control points n in :data:`SIZES`: ``solve(problem, model, start="initial")``,
@@ -13,10 +15,12 @@ at most 2x) and the time at 20 control points against the time at 8 (target at m
 
 from __future__ import annotations
 
+import argparse
 import statistics
 import time
+from typing import Any
 
-from common import publish, runs_argument  # noqa: E402
+from common import publish  # noqa: E402
 
 from capaman_nlp import load_problem, solve  # noqa: E402
 from capaman_nlp.apps.paper import CASES  # noqa: E402
@@ -48,25 +52,41 @@ OURS = (
 )
 
 
-def measure(problem, model: str, runs: int, start: str) -> tuple[int, float, str]:
+#: Other solver settings tried against the targets (``--variants``), from the initial
+#: trajectory: the exact (compiled) Hessian, and limited-memory IPOPT with one option changed
+#: each, the changes that moved the iteration counts most in a search over IPOPT's
+#: limited-memory and barrier options (docs/performance.md).
+VARIANTS: dict[str, dict[str, Any]] = {
+    "exact Hessian": {"hessian": "exact"},
+    "alpha_for_y = full": {"ipopt": {"alpha_for_y": "full"}},
+    "limited_memory_max_history = 20": {"ipopt": {"limited_memory_max_history": 20}},
+    "mu_strategy = monotone, mu_init = 1e-2": {
+        "ipopt": {"mu_strategy": "monotone", "mu_init": 1e-2}
+    },
+}
+
+
+def measure(problem, model: str, runs: int, start: str, **options: Any) -> tuple[int, float, str]:
     """(IPOPT iterations of the last solve, or the LPs of a minimum-time move planned by linear
-    programs, median solve time [s], status) from ``start``.
+    programs, median solve time [s], status) from ``start``, with the :class:`SolveOptions`
+    ``options``.
     """
     times, sol = [], None
     for _ in range(runs):
         t = time.perf_counter()
-        sol = solve(problem, model, start=start)
+        sol = solve(problem, model, start=start, **options)
         times.append(time.perf_counter() - t)
     assert sol is not None
     count = getattr(sol.solver, "iterations", getattr(sol.solver, "lps", 0))
     return int(count), statistics.median(times), sol.status.value
 
 
-def row(label: str, base, model: str, runs: int, start: str) -> tuple[str, bool]:
+def row(label: str, base, model: str, runs: int, start: str, **options: Any) -> tuple[str, bool]:
     """One problem's table row and whether both targets are met."""
     cells, iters, secs = [], {}, {}
     for n in SIZES:
-        it, t, status = measure(base.replace({"trajectory.control_points": n}), model, runs, start)
+        p = base.replace({"trajectory.control_points": n})
+        it, t, status = measure(p, model, runs, start, **options)
         iters[n], secs[n] = it, t
         lps = " LPs" if label.startswith("min_time") else ""
         cells.append(f"{it}{lps} / {t:.2f}" + ("" if status == "optimal" else f" ({status})"))
@@ -115,17 +135,61 @@ def table(runs: int, start: str) -> str:
     )
 
 
-def report(runs: int) -> str:
+def variants_table(runs: int) -> str:
+    """The IPOPT problems of :func:`table` under each of :data:`VARIANTS`, from the initial
+    trajectory (the minimum-time move is planned by linear programs: no IPOPT option applies).
+    """
+    head = [
+        "### Other solver settings (start = initial)",
+        "",
+        "The same IPOPT problems and sizes under other settings, each cell IPOPT's iterations / "
+        "the median solve time [s] (an iteration count with * includes the exact-Hessian "
+        "retry after 150 limited-memory iterations).",
+        "",
+        "| setting | problem / model | "
+        + " | ".join(f"n = {n}" for n in SIZES)
+        + " | worst / median iterations | t(20) / t(8) | both met |",
+        "| :-- | :-- | " + " | ".join("--:" for _ in SIZES) + " | --: | --: | :-- |",
+    ]
+    problems = [(name, load_problem(name), model) for name, model in CASES] + [
+        (label, load_problem(name).replace(changes), model)
+        for name, model, changes, label in OURS
+        if not label.startswith("min_time")
+    ]
+    rows, summary = [], []
+    for setting, options in VARIANTS.items():
+        met = 0
+        for label, base, model in problems:
+            r, ok = row(label, base, model, runs, "initial", **options)
+            rows.append(f"| {setting} {r}")
+            met += ok
+        summary.append(f"{setting}: both met on {met} of {len(problems)}")
+    return "\n".join(head + rows + ["", "; ".join(summary) + "."])
+
+
+def report(runs: int, variants: bool) -> str:
     intro = [
         "## Iterations against the number of control points",
         "",
-        f"`python benchmarks/bench_iterations.py --runs {runs}`, in-process, the limited-memory "
+        f"`python benchmarks/bench_iterations.py --runs {runs}"
+        f"{' --variants' if variants else ''}`, in-process, the limited-memory "
         "Hessian (the default). Targets of the issue: the worst iteration count at most 2x the "
         "median over the sizes, and t(20) / t(8) at most 3.5.",
         "",
     ]
-    return "\n".join(intro) + "\n" + table(runs, "initial") + "\n\n" + table(runs, "coarse")
+    tables = [table(runs, "initial"), table(runs, "coarse")]
+    if variants:
+        tables.append(variants_table(runs))
+    return "\n".join(intro) + "\n" + "\n\n".join(tables)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
+    ap.add_argument("--runs", type=int, default=3, help="runs per solve, median (default 3)")
+    ap.add_argument("--variants", action="store_true", help="also the settings of VARIANTS (slow)")
+    args = ap.parse_args()
+    publish("iterations", report(args.runs, args.variants))
 
 
 if __name__ == "__main__":
-    publish("iterations", report(runs_argument(__doc__)))
+    main()

@@ -30,3 +30,39 @@ def test_bench_compiled_solves_both_ways(bench_compiled, proto, compiled):
     build, t, iterations, f = bench_compiled.solve_times(p, "simplified", compiled, 1)
     assert build > 0 and t > 0 and iterations > 0
     assert f == pytest.approx(0.86633, abs=5e-5)  # the same optimum both ways
+
+
+@pytest.fixture(scope="module")
+def bench_iterations():
+    sys.path.insert(0, str(BENCH))
+    try:
+        import bench_iterations
+
+        yield bench_iterations
+    finally:
+        sys.path.remove(str(BENCH))
+
+
+def test_bench_iterations_variants_reach_the_solver(bench_iterations, proto, monkeypatch):
+    """Each setting of VARIANTS is passed to solve() (an option that never arrived would
+    measure the default under another name): the exact-Hessian variant solves with the exact
+    Hessian, and a changed IPOPT option changes the iteration count of the same problem.
+    """
+    import capaman_nlp
+
+    seen = []
+    real = capaman_nlp.solve
+
+    def spy(*args, **kwargs):
+        sol = real(*args, **kwargs)
+        seen.append(sol.solver)
+        return sol
+
+    monkeypatch.setattr(bench_iterations, "solve", spy)
+    p = proto.replace({"trajectory.control_points": 8})
+    counts = {}
+    for setting, options in bench_iterations.VARIANTS.items():
+        counts[setting] = bench_iterations.measure(p, "simplified", 1, "initial", **options)[0]
+    assert seen[0].hessian == "exact" and all(s.hessian == "limited-memory" for s in seen[1:])
+    default = bench_iterations.measure(p, "simplified", 1, "initial")[0]
+    assert any(c != default for s, c in counts.items() if s != "exact Hessian")
