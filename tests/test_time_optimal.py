@@ -195,3 +195,18 @@ def test_tied_legs_share_the_sensitivity(min_time, monkeypatch):
         for s in (-1, 1)
     ]
     assert dT == pytest.approx((T[1] - T[0]) / (2 * h), rel=1e-2)
+
+
+def test_a_legs_velocity_peaks_are_those_of_the_control_points_given(min_time):
+    """Leg.peaks keeps the last maxima for the cut and the stretch of one plan: never those
+    of other control points, nor of the same array changed in place.
+    """
+    from capaman_nlp.planning.limit_rows import velocity_peaks
+
+    leg = lp.legs_of(min_time, 0.3, None)[0]
+    rng = np.random.default_rng(5)
+    a, b = rng.standard_normal((2, 12))
+    for cp in (a, b, a, a):
+        assert all(map(np.array_equal, leg.peaks(cp), velocity_peaks(12, cp)))
+    a[4] += 0.5
+    assert all(map(np.array_equal, leg.peaks(a), velocity_peaks(12, a)))

@@ -132,6 +132,8 @@ class Leg:
         self.limits = program.limits
         self.q0, self.qf = float(problem.start_rad[leg]), float(problem.end_rad[leg])
         self.last: tuple[float, LPResult, int] | None = None  # (T, LP, rows) of the last solve
+        #: (cp, peaks, where) of the last :meth:`peaks`: a plan is cut, then stretched
+        self._peaks: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         box = problem.alpha_limits_rad[leg]
         self.lo = np.append(np.full(self.nz, box[0]), -1.0)
         self.hi = np.append(np.full(self.nz, box[1]), np.inf)
@@ -211,13 +213,22 @@ class Leg:
         q0, qf = np.full(self.f, self.q0), np.full(self.f, self.qf)
         return np.concatenate([q0, x[: self.nz], qf])
 
+    def peaks(self, cp: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:func:`.limit_rows.velocity_peaks` of ``cp`` (n,), computed once for the same
+        control points (a leg's plan is cut, then its time stretched, on the same maxima).
+        """
+        last = self._peaks
+        if last is None or not np.array_equal(last[0], cp):
+            last = self._peaks = (np.array(cp, dtype=float), *velocity_peaks(self.n, cp))
+        return last[1], last[2]
+
     def cut(self, cp: np.ndarray, T: float, tol: float | None = None) -> int:
         """Add rows at the span vertices where the exact |alpha'| of ``cp`` exceeds the limit
         by more than ``tol`` (relative; default :data:`CUT_TOL`), and at :data:`CUT_OFFSETS`
         around each (the next plan's peak moves, but stays close); how many rows were added.
         """
         tol = CUT_TOL if tol is None else tol
-        peak, u = velocity_peaks(self.n, cp)
+        peak, u = self.peaks(cp)
         over = np.flatnonzero(peak / T > self.limits["velocity"] * (1 + tol))
         if not len(over):
             return 0
@@ -234,7 +245,7 @@ class Leg:
         """
         at = spline_rows(self.n)
         peaks = (
-            velocity_peaks(self.n, cp)[0].max(),
+            self.peaks(cp)[0].max(),
             np.abs(at["acceleration"][0] @ cp).max(),
             np.abs(at["jerk"][0] @ cp).max(),
         )

@@ -73,8 +73,15 @@ class LinearProgram:
         self.A, self.c = np.array(A, dtype=float), np.array(c, dtype=float)
         self.lo, self.hi, self.u = (np.array(v, dtype=float) for v in (lo, hi, u))
         self.solves = 0
+        self._rows = self._every_row(len(self.u))
         self._h: Any = self._highs(hs) if self.backend == "highspy" else None
+        self._optimal = hs.HighsModelStatus.kOptimal if self._h is not None else None
         self._conic: Any = None
+
+    @staticmethod
+    def _every_row(m: int) -> tuple[np.ndarray, np.ndarray]:
+        """(indices (m,) int32, lower bounds (m,) all -inf) of every row, for HiGHS."""
+        return np.arange(m, dtype=np.int32), np.full(m, -np.inf)
 
     # ------------------------------------------------------------------ highspy
     def _highs(self, hs: Any) -> Any:
@@ -104,8 +111,7 @@ class LinearProgram:
         """New row upper bounds (m,)."""
         self.u = np.array(u, dtype=float)
         if self._h is not None:
-            m = len(self.u)
-            self._h.changeRowsBounds(m, np.arange(m, dtype=np.int32), np.full(m, -np.inf), self.u)
+            self._h.changeRowsBounds(len(self.u), *self._rows, self.u)
 
     def set_bounds(self, lo: np.ndarray, hi: np.ndarray) -> None:
         """New column bounds (k,) each."""
@@ -125,6 +131,7 @@ class LinearProgram:
         """Append rows ``A`` (r, k) x <= ``u`` (r,)."""
         A, u = np.atleast_2d(np.asarray(A, dtype=float)), np.asarray(u, dtype=float)
         self.A, self.u = np.vstack([self.A, A]), np.concatenate([self.u, u])
+        self._rows = self._every_row(len(self.u))
         self._conic = None
         if self._h is not None:
             r, c = np.nonzero(A)
@@ -141,14 +148,13 @@ class LinearProgram:
     def _solve_highspy(self) -> LPResult:
         h = self._h
         h.run()
-        ok = h.getModelStatus() == _highspy().HighsModelStatus.kOptimal
-        sol, info = h.getSolution(), h.getInfo()
-        return LPResult(
-            ok=bool(ok),
+        sol = h.getSolution()
+        return LPResult(  # single values, not getInfo(): it copies the whole record
+            ok=bool(h.getModelStatus() == self._optimal),
             x=np.array(sol.col_value, dtype=float),
             row_dual=np.array(sol.row_dual, dtype=float),
-            cost=float(info.objective_function_value),
-            pivots=int(info.simplex_iteration_count),
+            cost=float(h.getObjectiveValue()),
+            pivots=int(h.getInfoValue("simplex_iteration_count")[1]),
         )
 
     def _solve_casadi(self) -> LPResult:

@@ -203,7 +203,8 @@ def plan_min_time(problem: Problem, backend: str | None = None) -> TimeOptimalPl
     pending = [
         int(i) for i in np.argsort(-np.abs(problem.end_rad - problem.start_rad), kind="stable")
     ]
-    status, cuts, cp = "optimal", 0, problem.initial_control_points_rad
+    status, cuts = "optimal", 0
+    cp: np.ndarray | None = None  # the initial trajectory's unless a round plans
     binding: dict[int, list[Binding]] = {}
     for _ in range(MAX_CUT_ROUNDS):  # a leg the cuts at T* made too slow steps T up again
         T, status, c, binding = _legs_at(legs, T, tmax, pending, binding)
@@ -217,7 +218,7 @@ def plan_min_time(problem: Problem, backend: str | None = None) -> TimeOptimalPl
         if not pending:
             break
     lower = T
-    if status == "optimal":
+    if status == "optimal" and cp is not None:  # cp: the plans of the last round
         T *= max(1.0, *(leg.ratio(cp[i], T) for i, leg in enumerate(legs)))
         if T > tmax * (1 + 1e-12):
             at, status, bound = _at_limit(legs, tmax)
@@ -228,7 +229,7 @@ def plan_min_time(problem: Problem, backend: str | None = None) -> TimeOptimalPl
     if status == "optimal" and not rows and lower <= tmin:
         rows = [Binding("time", -1, "lo", 0.0, -1, 1.0, 0.0)]
     return TimeOptimalPlan(
-        control_points=cp,
+        control_points=problem.initial_control_points_rad if cp is None else cp,
         travel_time=float(T),
         lower_bound=float(lower),
         status=status,
