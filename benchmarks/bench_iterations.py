@@ -81,8 +81,10 @@ def measure(problem, model: str, runs: int, start: str, **options: Any) -> tuple
     return int(count), statistics.median(times), sol.status.value
 
 
-def row(label: str, base, model: str, runs: int, start: str, **options: Any) -> tuple[str, bool]:
-    """One problem's table row and whether both targets are met."""
+def row(
+    label: str, base, model: str, runs: int, start: str, **options: Any
+) -> tuple[str, bool, bool]:
+    """One problem's table row, whether both targets are met, and whether the iterations'."""
     cells, iters, secs = [], {}, {}
     for n in SIZES:
         p = base.replace({"trajectory.control_points": n})
@@ -95,9 +97,13 @@ def row(label: str, base, model: str, runs: int, start: str, **options: Any) -> 
     growth = secs[20] / secs[8]
     ok = worst <= 2.0 and growth <= 3.5
     return (
-        f"| {label} / {model} | " + " | ".join(cells) + f" | {worst:.2f} | {growth:.2f} | "
-        f"{'yes' if ok else '**no**'} |"
-    ), ok
+        (
+            f"| {label} / {model} | " + " | ".join(cells) + f" | {worst:.2f} | {growth:.2f} | "
+            f"{'yes' if ok else '**no**'} |"
+        ),
+        ok,
+        worst <= 2.0,
+    )
 
 
 def table(runs: int, start: str) -> str:
@@ -123,11 +129,11 @@ def table(runs: int, start: str) -> str:
     ]
     rows, met = [], 0
     for name, model in CASES:
-        r, ok = row(name, load_problem(name), model, runs, start)
+        r, ok, _ = row(name, load_problem(name), model, runs, start)
         rows.append(r)
         met += ok
     for name, model, changes, label in OURS:
-        r, ok = row(label, load_problem(name).replace(changes), model, runs, start)
+        r, ok, _ = row(label, load_problem(name).replace(changes), model, runs, start)
         rows.append(r)
         met += ok
     return "\n".join(
@@ -158,12 +164,14 @@ def variants_table(runs: int) -> str:
     ]
     rows, summary = [], []
     for setting, options in VARIANTS.items():
-        met = 0
+        met = steady = 0
         for label, base, model in problems:
-            r, ok = row(label, base, model, runs, "initial", **options)
+            r, ok, iterations_ok = row(label, base, model, runs, "initial", **options)
             rows.append(f"| {setting} {r}")
-            met += ok
-        summary.append(f"{setting}: both met on {met} of {len(problems)}")
+            met, steady = met + ok, steady + iterations_ok
+        summary.append(
+            f"{setting}: both met on {met} of {len(problems)}, the iterations' target on {steady}"
+        )
     return "\n".join(head + rows + ["", "; ".join(summary) + "."])
 
 
