@@ -40,6 +40,17 @@ class LPResult:
     pivots: int
 
 
+def _pass_rows(h: Any, A: np.ndarray, u: np.ndarray) -> None:
+    """Append the rows ``A`` (r, k) x <= ``u`` (r,) to the HiGHS model ``h`` (its nonzeros
+    row by row).
+    """
+    if not len(u):
+        return
+    r, c = np.nonzero(A)
+    starts = np.searchsorted(r, np.arange(len(u))).astype(np.int32)
+    h.addRows(len(u), np.full(len(u), -np.inf), u, len(r), starts, c.astype(np.int32), A[r, c])
+
+
 def _highspy() -> Any:
     """The ``highspy`` module, or None where it is not installed."""
     try:
@@ -93,17 +104,12 @@ class LinearProgram:
             ("presolve", "off"),  # re-solves start from the last basis, not a presolved model
         ):
             h.setOptionValue(name, value)
-        m, k = self.A.shape
-        lp = hs.HighsLp()
-        lp.num_col_, lp.num_row_ = k, m
-        lp.col_cost_, lp.col_lower_, lp.col_upper_ = self.c, self.lo, self.hi
-        lp.row_lower_, lp.row_upper_ = np.full(m, -np.inf), self.u
-        rows, cols = np.nonzero(self.A.T)  # column-wise: for each column, its rows
-        lp.a_matrix_.format_ = hs.MatrixFormat.kColwise
-        lp.a_matrix_.start_ = np.searchsorted(rows, np.arange(k + 1)).astype(np.int32)
-        lp.a_matrix_.index_ = cols.astype(np.int32)
-        lp.a_matrix_.value_ = self.A.T[rows, cols]
-        h.passModel(lp)
+        # the columns, then the rows, through the calls that take numpy arrays as they are (a
+        # HighsLp's fields copy a sequence element by element: 0.4 ms against 0.13 ms)
+        k = len(self.c)
+        h.addVars(k, self.lo, self.hi)
+        h.changeColsCost(k, np.arange(k, dtype=np.int32), self.c)
+        _pass_rows(h, self.A, self.u)
         return h
 
     # ------------------------------------------------------------------ both
@@ -134,11 +140,7 @@ class LinearProgram:
         self._rows = self._every_row(len(self.u))
         self._conic = None
         if self._h is not None:
-            r, c = np.nonzero(A)
-            starts = np.searchsorted(r, np.arange(len(u))).astype(np.int32)
-            self._h.addRows(
-                len(u), np.full(len(u), -np.inf), u, len(r), starts, c.astype(np.int32), A[r, c]
-            )
+            _pass_rows(self._h, A, u)
 
     def solve(self) -> LPResult:
         """Solve with the current bounds (hot from the last basis with ``highspy``)."""
