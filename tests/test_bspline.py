@@ -86,3 +86,47 @@ def test_time_scaling():
     a2 = evaluate(s, cp, 1.0, np.array([0.2, 0.4]))
     for k in range(4):
         np.testing.assert_allclose(a1[k], a2[k] * 2.0**k, rtol=1e-13)
+
+
+def _scalar_cox_de_boor(t: np.ndarray, x: float, degree: int) -> list[list[float]]:
+    """The recursion entry by entry in Python floats (the same IEEE operations, in the order
+    the docstring of ``_cox_de_boor`` writes them): the reference for its vectorised form.
+    """
+    m = len(t) - 1
+    last = max(k for k in range(m) if t[k + 1] > t[k])
+    x = min(max(x, 0.0), 1.0)
+    B = [
+        float(t[k + 1] > t[k] and t[k] <= x and (x < t[k + 1] or (k == last and x == t[k + 1])))
+        for k in range(m)
+    ]
+    stages = [B]
+    for j in range(1, degree + 1):
+        nxt = []
+        for k in range(m - j):
+            left, right = t[k + j] - t[k], t[k + j + 1] - t[k + 1]
+            a = (x - t[k]) / left * B[k] if left > 0 else 0.0
+            b = (t[k + j + 1] - x) / right * B[k + 1] if right > 0 else 0.0
+            nxt.append(a + b)
+        B = nxt
+        stages.append(B)
+    return stages
+
+
+@pytest.mark.parametrize("n,d", CASES)
+def test_the_vectorised_recursion_is_the_scalar_one_bit_for_bit(n, d):
+    """Every stage, signed zeros included, at the knots, the ends, outside [0, 1] (clipped)
+    and in between: the bases the NLP and the fine grid use are the recursion's own numbers.
+    """
+    from capaman_nlp.model.bspline import _cox_de_boor
+
+    s = ClampedBSpline(n, d)
+    rng = np.random.default_rng(n + d)
+    u = np.concatenate([s.breakpoints, rng.random(40), [-0.1, 1.2, 1e-17, 1 - 1e-16]])
+    stages = _cox_de_boor(s.knots, u, d)
+    for i, x in enumerate(u):
+        for got, ref in zip(stages, _scalar_cox_de_boor(s.knots, float(x), d)):
+            row = np.array(ref)
+            assert np.array_equal(got[i], row) and np.array_equal(
+                np.signbit(got[i]), np.signbit(row)
+            )
+    assert all(S.flags.c_contiguous for S in stages)

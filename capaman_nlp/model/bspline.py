@@ -129,24 +129,26 @@ def _cox_de_boor(t: np.ndarray, u: np.ndarray, degree: int) -> list[np.ndarray]:
     """The B-spline bases of degrees 0..``degree`` on the knots ``t`` at ``u`` (clipped to
     [0, 1]): (len(u), len(t) - 1 - j) each, by the recursion
     B_k,j = (u - t_k)/(t_k+j - t_k) B_k,j-1 + (t_k+j+1 - u)/(t_k+j+1 - t_k+1) B_k+1,j-1,
-    a term left out where its knot span is empty; whole columns at once.
+    a term left out (0) where its knot span is empty. Computed with the functions along the
+    rows (each stage (functions, len(u)), the points contiguous: twice as fast at a
+    thousand points), then returned C-ordered as (len(u), functions).
     """
     m = len(t) - 1  # degree-0 functions
-    u = np.clip(np.asarray(u, dtype=float).ravel(), 0.0, 1.0)[:, None]
+    u = np.clip(np.asarray(u, dtype=float).ravel(), 0.0, 1.0)[None, :]
     # degree 0: half-open spans, the last non-empty span closed at u = 1
-    lo, hi = t[:-1], t[1:]
-    last = np.arange(m) == np.flatnonzero(hi > lo).max()
+    lo, hi = t[:-1, None], t[1:, None]
+    last = (np.arange(m) == np.flatnonzero(t[1:] > t[:-1]).max())[:, None]
     B = ((hi > lo) & (u >= lo) & ((u < hi) | (last & (u == hi)))).astype(float)
     stages = [B]
     for j in range(1, degree + 1):
         left, right = t[j:m] - t[: m - j], t[j + 1 : m + 1] - t[1 : m - j + 1]
-        a = np.where(left > 0, (u - t[: m - j]) / np.where(left > 0, left, 1.0) * B[:, :-1], 0.0)
-        b = np.where(
-            right > 0, (t[j + 1 : m + 1] - u) / np.where(right > 0, right, 1.0) * B[:, 1:], 0.0
-        )
+        a = (u - t[: m - j, None]) / np.where(left > 0, left, 1.0)[:, None] * B[:-1]
+        a[left <= 0] = 0.0
+        b = (t[j + 1 : m + 1, None] - u) / np.where(right > 0, right, 1.0)[:, None] * B[1:]
+        b[right <= 0] = 0.0
         B = a + b
         stages.append(B)
-    return stages
+    return [np.ascontiguousarray(S.T) for S in stages]
 
 
 @lru_cache(maxsize=64)
