@@ -105,3 +105,29 @@ def test_custom_node_jacobian_equals_plain_ad(proto):
     for a, b in zip(jf(x, fast.p0), jp(x, plain.p0)):
         a, b = np.array(a), np.array(b)
         assert np.abs(a - b).max() <= 1e-9 * max(1.0, np.abs(b).max())
+
+
+@pytest.mark.parametrize(
+    "name, changes",
+    [
+        ("capaman_prototype", {}),
+        ("pick_and_place", {}),  # a task: segment times and junction states
+        ("pick_and_place_payloads", {"objective.scenarios": "worst"}),  # the Ew epigraph
+    ],
+)
+def test_the_quasi_newton_model_covers_the_spline_variables_only(name, changes):
+    """NLP.quasi_newton_variables is True on the control points, the segment times and a
+    task's junction states, and False on J, the power split and Ew, block by block.
+    """
+    from capaman_nlp import load_problem
+
+    nlp = build_nlp(load_problem(name).replace(changes), "simplified", hessian="limited-memory")
+    mask = nlp.quasi_newton_variables
+    assert mask.shape == (nlp.blocks.size,)
+    spline = {"cp", "Tt", "va"}
+    assert spline <= set(nlp.blocks.entries) or name == "capaman_prototype"
+    for block in nlp.blocks.entries:
+        expected = block in spline
+        assert mask[nlp.blocks.slice(block)].all() == expected, block
+        assert mask[nlp.blocks.slice(block)].any() == expected, block
+    assert 0 < mask.sum() < mask.size

@@ -18,8 +18,10 @@ from capaman_nlp.reports.export import export_result
 from capaman_nlp.reports.solution_files import save_solution
 from capaman_nlp.transcription.segments import SegmentLayout
 
-#: f of pick_and_place flying through its start (simplified model), on main before the run-in.
-FLY_F = 0.6102450460020299
+#: f of pick_and_place flying through its start (simplified model, exact Hessian), on main
+#: before the run-in (38ceb8f^). The exact Hessian, because the limited-memory IPOPT's path
+#: (and the local optimum it ends at, 5e-5 apart here) follows its update, not the NLP.
+FLY_F = 0.6102451037577984
 
 
 @pytest.fixture(scope="module")
@@ -86,7 +88,7 @@ def test_the_periodic_part_is_one_cycle(run_in):
 def test_a_cycle_without_run_in_is_unchanged(flying):
     seg = SegmentLayout.of(8, [pt.rest for pt in flying.task_points], 3, True)
     assert seg.junction == (0, 1, -1, 0) and seg.repeats == ()
-    s = Planner(flying, "simplified").solve(flying)
+    s = Planner(flying, "simplified", hessian="exact").solve(flying)
     assert s.optimal.f == pytest.approx(FLY_F, rel=1e-8)
 
 

@@ -290,3 +290,50 @@ def test_a_planner_builds_only_the_ipopt_instance_its_solve_uses():
     built = planner.solver
     planner.solve(refine=0)
     assert len(planner._solvers) == 1 and next(iter(planner._solvers.values()))[1] is built
+
+
+def test_ipopt_builds_its_limited_memory_update_in_the_spline_variables(proto, monkeypatch):
+    """The limited-memory IPOPT is given NLP.quasi_newton_variables as its nonlinear
+    variables; the exact-Hessian one is not (its Hessian is exact everywhere).
+    """
+    import casadi as ca
+
+    from capaman_nlp import Planner
+    from capaman_nlp.transcription import build_nlp
+
+    seen = {}
+    real = ca.nlpsol
+
+    def spy(name, plugin, d, opts):
+        seen[opts.get("ipopt.hessian_approximation", "exact")] = opts
+        return real(name, plugin, d, opts)
+
+    monkeypatch.setattr(ca, "nlpsol", spy)
+    for hessian in ("limited-memory", "exact"):
+        Planner(proto, "simplified", hessian=hessian, fallback=False).solve()
+    lm = seen["limited-memory"]
+    mask = build_nlp(proto, "simplified", hessian="limited-memory").quasi_newton_variables
+    assert lm["pass_nonlinear_variables"] is True and lm["nonlinear_variables"] == mask.tolist()
+    assert "nonlinear_variables" not in seen["exact"]
+
+
+def test_a_long_move_takes_iterations_by_its_size_not_by_luck():
+    """The prototype's leg 2 travelling 50 deg at 12 control points (simplified model): 187
+    IPOPT iterations (150 limited-memory, then the exact Hessian from the start) while the
+    update spanned the power split's lifts too, 33 with it in the spline's variables; the
+    same optimum as the exact Hessian's to IPOPT's tolerance (f 5e-7 lower, relative).
+    """
+    from capaman_nlp import load_problem, solve
+
+    p = load_problem("capaman_prototype").replace(
+        {
+            "trajectory.end_deg": [88.0, 110.0, 98.0],
+            "limits.time": [0.1, 1.0],
+            "trajectory.initial_time": 0.6,
+            "trajectory.control_points": 12,
+        }
+    )
+    lm = solve(p, "simplified", start="initial")
+    exact = solve(p, "simplified", start="initial", hessian="exact")
+    assert lm.ok and lm.solver.fallback_from is None and lm.solver.iterations <= 50
+    assert lm.solver.objective_nlp == pytest.approx(exact.solver.objective_nlp, rel=1e-6)

@@ -57,6 +57,12 @@ from .segments import SegmentLayout
 #: segment times (S,) [s] of a task.
 Plan = tuple[np.ndarray, "float | np.ndarray"]
 
+#: The blocks of x the spline is made of: the free control points, the segment times and a
+#: task's junction states. The dynamics, the kinematic rows and E0/J0 depend on x through
+#: them alone; J, the power split and Ew enter f and g linearly, but for the product
+#: T_k/T0 * (pp, pm) of the energy quadrature (see :attr:`NLP.quasi_newton_variables`).
+SPLINE_BLOCKS = ("cp", "Tt", "va")
+
 
 @dataclass
 class NLP:
@@ -99,6 +105,24 @@ class NLP:
     def nlp_dict(self) -> dict[str, Any]:
         """The ``{x, p, f, g}`` dict that ``casadi.nlpsol`` takes."""
         return {"x": self.x, "p": self.p, "f": self.f, "g": self.g}
+
+    @property
+    def quasi_newton_variables(self) -> np.ndarray:
+        """(x.size,) bool: the variables of :data:`SPLINE_BLOCKS`, the subspace in which the
+        limited-memory Hessian is built (IPOPT's ``nonlinear_variables``).
+
+        The other blocks carry no curvature of the dynamics: their only second derivative
+        is the constant K1 w_k c/T0 of T_k * (pp, pm) in E/E0, which the quasi-Newton model
+        then leaves out. An L-BFGS model over all of x spends its few pairs on the ~6N lifts
+        of the power split instead, and its steps there stay short: on bench_iterations'
+        grid the iterations grew with n up to 187 (at n = 12), against 81 at most this way,
+        with the same optima. The exact Hessian is not affected.
+        """
+        mask = np.zeros(self.blocks.size, dtype=bool)
+        for name in SPLINE_BLOCKS:
+            if name in self.blocks.entries:
+                mask[self.blocks.slice(name)] = True
+        return mask
 
     # -------------------------------------------------------------- numeric helpers
     def control_points(self, x: np.ndarray, p: np.ndarray | None = None) -> np.ndarray:
