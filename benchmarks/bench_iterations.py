@@ -16,14 +16,18 @@ at most 2x) and the time at 20 control points against the time at 8 (target at m
 from __future__ import annotations
 
 import argparse
+import contextlib
 import statistics
 import time
+from collections.abc import Iterator
 from typing import Any
 
+import numpy as np
 from common import publish  # noqa: E402
 
 from capaman_nlp import load_problem, solve  # noqa: E402
 from capaman_nlp.apps.paper import CASES  # noqa: E402
+from capaman_nlp.transcription.nlp import NLP  # noqa: E402
 
 SIZES = (8, 12, 20, 30)
 #: Ours, with longer moves than the paper's: the prototype's leg 2 travelling 50 deg, the
@@ -57,6 +61,7 @@ OURS = (
 #: each, the changes that moved the iteration counts most in a search over IPOPT's
 #: limited-memory and barrier options (docs/performance.md).
 VARIANTS: dict[str, dict[str, Any]] = {
+    "L-BFGS over all of x (before 742593f)": {"update": "all"},
     "exact Hessian": {"hessian": "exact"},
     "alpha_for_y = full": {"ipopt": {"alpha_for_y": "full"}},
     "limited_memory_max_history = 20": {"ipopt": {"limited_memory_max_history": 20}},
@@ -66,16 +71,33 @@ VARIANTS: dict[str, dict[str, Any]] = {
 }
 
 
+@contextlib.contextmanager
+def _update_over_all_of_x() -> Iterator[None]:
+    """IPOPT's limited-memory update over every variable, as before 742593f built it in the
+    spline's (``NLP.quasi_newton_variables`` all true: IPOPT's default, every variable
+    nonlinear).
+    """
+    prop = NLP.quasi_newton_variables
+    NLP.quasi_newton_variables = property(lambda self: np.ones(self.blocks.size, dtype=bool))
+    try:
+        yield
+    finally:
+        NLP.quasi_newton_variables = prop
+
+
 def measure(problem, model: str, runs: int, start: str, **options: Any) -> tuple[int, float, str]:
     """(IPOPT iterations of the last solve, or the LPs of a minimum-time move planned by linear
     programs, median solve time [s], status) from ``start``, with the :class:`SolveOptions`
     ``options``.
     """
     times, sol = [], None
-    for _ in range(runs):
-        t = time.perf_counter()
-        sol = solve(problem, model, start=start, **options)
-        times.append(time.perf_counter() - t)
+    options = dict(options)
+    update = options.pop("update", None)
+    with _update_over_all_of_x() if update == "all" else contextlib.nullcontext():
+        for _ in range(runs):
+            t = time.perf_counter()
+            sol = solve(problem, model, start=start, **options)
+            times.append(time.perf_counter() - t)
     assert sol is not None
     count = getattr(sol.solver, "iterations", getattr(sol.solver, "lps", 0))
     return int(count), statistics.median(times), sol.status.value

@@ -49,6 +49,7 @@ def test_bench_iterations_variants_reach_the_solver(bench_iterations, proto, mon
     Hessian, and a changed IPOPT option changes the iteration count of the same problem.
     """
     import capaman_nlp
+    from capaman_nlp.transcription import build_nlp
 
     seen = []
     real = capaman_nlp.solve
@@ -63,6 +64,12 @@ def test_bench_iterations_variants_reach_the_solver(bench_iterations, proto, mon
     counts = {}
     for setting, options in bench_iterations.VARIANTS.items():
         counts[setting] = bench_iterations.measure(p, "simplified", 1, "initial", **options)[0]
-    assert seen[0].hessian == "exact" and all(s.hessian == "limited-memory" for s in seen[1:])
+    names = list(bench_iterations.VARIANTS)
+    exact = names.index("exact Hessian")
+    assert seen[exact].hessian == "exact"
+    assert all(s.hessian == "limited-memory" for k, s in enumerate(seen) if k != exact)
     default = bench_iterations.measure(p, "simplified", 1, "initial")[0]
-    assert any(c != default for s, c in counts.items() if s != "exact Hessian")
+    assert counts[names[0]] != default  # the update over all of x: another path (17 vs 23 here)
+    assert any(c != default for s, c in counts.items() if s not in (names[0], "exact Hessian"))
+    nlp = build_nlp(p, "simplified", hessian="limited-memory")  # the property is restored
+    assert not nlp.quasi_newton_variables.all()
