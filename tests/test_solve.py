@@ -294,7 +294,8 @@ def test_a_planner_builds_only_the_ipopt_instance_its_solve_uses():
 
 def test_ipopt_builds_its_limited_memory_update_in_the_spline_variables(proto, monkeypatch):
     """The limited-memory IPOPT is given NLP.quasi_newton_variables as its nonlinear
-    variables; the exact-Hessian one is not (its Hessian is exact everywhere).
+    variables, but not for a warm re-solve; the exact-Hessian one is not (its Hessian is
+    exact everywhere).
     """
     import casadi as ca
 
@@ -305,16 +306,21 @@ def test_ipopt_builds_its_limited_memory_update_in_the_spline_variables(proto, m
     real = ca.nlpsol
 
     def spy(name, plugin, d, opts):
-        seen[opts.get("ipopt.hessian_approximation", "exact")] = opts
+        warm = "ipopt.warm_start_init_point" in opts
+        seen[(opts.get("ipopt.hessian_approximation", "exact"), warm)] = opts
         return real(name, plugin, d, opts)
 
     monkeypatch.setattr(ca, "nlpsol", spy)
     for hessian in ("limited-memory", "exact"):
-        Planner(proto, "simplified", hessian=hessian, fallback=False).solve()
-    lm = seen["limited-memory"]
+        planner = Planner(proto, "simplified", hessian=hessian, fallback=False)
+        sol = planner.solve()
+        planner.solve(guess=(sol.control_points, sol.travel_time))  # a warm re-solve
+    lm = seen[("limited-memory", False)]
     mask = build_nlp(proto, "simplified", hessian="limited-memory").quasi_newton_variables
     assert lm["pass_nonlinear_variables"] is True and lm["nonlinear_variables"] == mask.tolist()
-    assert "nonlinear_variables" not in seen["exact"]
+    # a warm re-solve (from an optimum and its multipliers) keeps the update over all of x
+    assert "nonlinear_variables" not in seen[("limited-memory", True)]
+    assert "nonlinear_variables" not in seen[("exact", False)]
 
 
 def test_a_long_move_takes_iterations_by_its_size_not_by_luck():
@@ -337,3 +343,23 @@ def test_a_long_move_takes_iterations_by_its_size_not_by_luck():
     exact = solve(p, "simplified", start="initial", hessian="exact")
     assert lm.ok and lm.solver.fallback_from is None and lm.solver.iterations <= 50
     assert lm.solver.objective_nlp == pytest.approx(exact.solver.objective_nlp, rel=1e-6)
+
+
+def test_warm_re_solves_keep_the_update_over_all_of_x(proto):
+    """Three weight steps of a built planner, each warm from the last optimum and its
+    multipliers (complete model): 4 + 6 + 6 iterations with the limited-memory update over
+    all of x, 8 + 8 + 10 with it in the spline's variables only, as a cold solve has it.
+    """
+    from capaman_nlp import Planner
+
+    planner = Planner(proto, "complete")
+    sol = planner.solve()
+    iterations, w = [], [0.3, 0.3, 0.4]
+    for _ in range(3):
+        w = [w[0] + 0.02, w[1] - 0.02, w[2]]
+        sol = planner.solve(
+            proto.replace({"objective.weights": w}), guess=(sol.control_points, sol.travel_time)
+        )
+        assert sol.ok
+        iterations.append(sol.solver.iterations)
+    assert sum(iterations) <= 20, iterations

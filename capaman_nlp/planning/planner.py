@@ -194,9 +194,10 @@ class Planner:
             # the update's 2m columns as rows of one factorised system, not 2m back-solves per
             # iteration (Sherman-Morrison): same iterations, 1.3-2.5x less time per solve here
             opts["ipopt.limited_memory_aug_solver"] = "extended"
-            # the update only in the spline's variables (NLP.quasi_newton_variables)
-            opts["pass_nonlinear_variables"] = True
-            opts["nonlinear_variables"] = nlp.quasi_newton_variables.tolist()
+            if not warm:  # the update in the spline's variables only (NLP.quasi_newton_variables);
+                # a warm re-solve keeps it over all of x: 42 iterations, not 83, for 8 weight steps
+                opts["pass_nonlinear_variables"] = True
+                opts["nonlinear_variables"] = nlp.quasi_newton_variables.tolist()
         for k, v in {**(WARM_START if warm else {}), **self._args[2]}.items():
             opts[f"ipopt.{k}"] = v
         if nlp.kinematic:  # no compiled or mapped node in the graph: evaluate it as SX
