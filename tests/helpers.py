@@ -6,6 +6,7 @@ in-process or as a process.
 from __future__ import annotations
 
 import contextlib
+import importlib
 import io
 import os
 import subprocess
@@ -213,3 +214,16 @@ def one_line_error(r, *words: str) -> None:
     assert "Traceback" not in r.stderr
     for w in words:
         assert w in lines[0], lines[0]
+
+
+def bench_script(name: str):
+    """Import ``benchmarks/NAME.py`` (the scripts import their siblings by plain name, so
+    the folder is on sys.path while a test module uses it); a generator for a fixture:
+    ``yield from bench_script("bench_drake")``.
+    """
+    folder = str(Path(__file__).resolve().parents[1] / "benchmarks")
+    sys.path.insert(0, folder)
+    try:
+        yield importlib.import_module(name)
+    finally:
+        sys.path.remove(folder)

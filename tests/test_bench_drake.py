@@ -5,26 +5,16 @@ constraint it gives Drake against central differences. Timings are not asserted.
 
 from __future__ import annotations
 
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
+from helpers import bench_script
 
 pytest.importorskip("pydrake")
-
-BENCH = Path(__file__).resolve().parents[1] / "benchmarks"
 
 
 @pytest.fixture(scope="module")
 def bench_drake():
-    sys.path.insert(0, str(BENCH))
-    try:
-        import bench_drake
-
-        yield bench_drake
-    finally:
-        sys.path.remove(str(BENCH))
+    yield from bench_script("bench_drake")
 
 
 @pytest.mark.slow

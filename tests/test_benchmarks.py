@@ -5,23 +5,13 @@ nothing noticed): the smallest cases, one run each; timings are not asserted.
 
 from __future__ import annotations
 
-import sys
-from pathlib import Path
-
 import pytest
-
-BENCH = Path(__file__).resolve().parents[1] / "benchmarks"
+from helpers import bench_script
 
 
 @pytest.fixture(scope="module")
 def bench_compiled():
-    sys.path.insert(0, str(BENCH))
-    try:
-        import bench_compiled
-
-        yield bench_compiled
-    finally:
-        sys.path.remove(str(BENCH))
+    yield from bench_script("bench_compiled")
 
 
 @pytest.mark.parametrize("compiled", [False, True])
@@ -34,13 +24,7 @@ def test_bench_compiled_solves_both_ways(bench_compiled, proto, compiled):
 
 @pytest.fixture(scope="module")
 def bench_iterations():
-    sys.path.insert(0, str(BENCH))
-    try:
-        import bench_iterations
-
-        yield bench_iterations
-    finally:
-        sys.path.remove(str(BENCH))
+    yield from bench_script("bench_iterations")
 
 
 def test_bench_iterations_variants_reach_the_solver(bench_iterations, proto, monkeypatch):
