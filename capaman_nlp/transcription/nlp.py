@@ -114,9 +114,12 @@ class NLP:
         The other blocks carry no curvature of the dynamics: their only second derivative
         is the constant K1 w_k c/T0 of T_k * (pp, pm) in E/E0, which the quasi-Newton model
         then leaves out. An L-BFGS model over all of x spends its few pairs on the ~6N lifts
-        of the power split instead, and its steps there stay short: on bench_iterations'
-        grid the iterations grew with n up to 187 (at n = 12), against 81 at most this way,
-        with the same optima. The exact Hessian is not affected.
+        of the power split as well, and its steps in the control points stay short: from
+        the initial trajectory, bench_iterations' counts grew with n up to 187 (at n = 12),
+        against 81 at most this way, with the same optima. The planner passes it to cold
+        solves; a warm re-solve, which starts at an optimum, converges faster with the update
+        over all of x (:meth:`~capaman_nlp.planning.planner.Planner._ipopt`). The exact
+        Hessian is not affected.
         """
         mask = np.zeros(self.blocks.size, dtype=bool)
         for name in SPLINE_BLOCKS:
