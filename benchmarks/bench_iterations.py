@@ -57,9 +57,10 @@ OURS = (
 
 
 #: Other solver settings tried against the targets (``--variants``), from the initial
-#: trajectory: the exact (compiled) Hessian, and limited-memory IPOPT with one option changed
-#: each, the changes that moved the iteration counts most in a search over IPOPT's
-#: limited-memory and barrier options (docs/performance.md).
+#: trajectory: the limited-memory update over all of x (``"update": "all"``, not a solve()
+#: option: :func:`measure` applies it), the exact (compiled) Hessian, and limited-memory
+#: IPOPT with one option changed each, the changes that moved the iteration counts most in
+#: a search over IPOPT's limited-memory and barrier options (docs/performance.md).
 VARIANTS: dict[str, dict[str, Any]] = {
     "L-BFGS over all of x (before 742593f)": {"update": "all"},
     "exact Hessian": {"hessian": "exact"},
@@ -88,7 +89,7 @@ def _update_over_all_of_x() -> Iterator[None]:
 def measure(problem, model: str, runs: int, start: str, **options: Any) -> tuple[int, float, str]:
     """(IPOPT iterations of the last solve, or the LPs of a minimum-time move planned by linear
     programs, median solve time [s], status) from ``start``, with the :class:`SolveOptions`
-    ``options``.
+    ``options`` (and ``update="all"``: the update over all of x, :func:`_update_over_all_of_x`).
     """
     times, sol = [], None
     options = dict(options)

@@ -30,7 +30,8 @@ def bench_iterations():
 def test_bench_iterations_variants_reach_the_solver(bench_iterations, proto, monkeypatch):
     """Each setting of VARIANTS is passed to solve() (an option that never arrived would
     measure the default under another name): the exact-Hessian variant solves with the exact
-    Hessian, and a changed IPOPT option changes the iteration count of the same problem.
+    Hessian, the update over all of x and a changed IPOPT option change the iteration count of
+    the same problem, and the patched property is restored afterwards.
     """
     import capaman_nlp
     from capaman_nlp.transcription import build_nlp

@@ -195,7 +195,8 @@ class Planner:
             # iteration (Sherman-Morrison): same iterations, 1.3-2.5x less time per solve here
             opts["ipopt.limited_memory_aug_solver"] = "extended"
             if not warm:  # the update in the spline's variables only (NLP.quasi_newton_variables);
-                # a warm re-solve keeps it over all of x: 42 iterations, not 83, for 8 weight steps
+                # a warm re-solve keeps it over all of x: 16 iterations, not 26, for 3 weight steps
+                # (tests/test_solve.py::test_warm_re_solves_keep_the_update_over_all_of_x)
                 opts["pass_nonlinear_variables"] = True
                 opts["nonlinear_variables"] = nlp.quasi_newton_variables.tolist()
         for k, v in {**(WARM_START if warm else {}), **self._args[2]}.items():
